@@ -1,0 +1,332 @@
+"""YAML loading that remembers where every value came from.
+
+Every declarative file (robot, sensor, scene, object, skill, plan) goes through
+:func:`load_model`: the YAML is composed with PyYAML's node API so each key keeps its line,
+then validated by a pydantic model with ``extra="forbid"``. Any problem becomes one
+:class:`~explore.errors.ConfigError` reading ``file:line: 'key': what was wrong`` with a
+"did you mean" for misspelt keys and names.
+"""
+from __future__ import annotations
+
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Iterable, Mapping, TypeVar
+
+import yaml
+from pydantic import BaseModel, ConfigDict, ValidationError
+
+from explore.errors import ConfigError, Location, _relpath, did_you_mean
+
+__all__ = [
+    "StrictModel",
+    "YamlDocument",
+    "load_yaml",
+    "load_yaml_text",
+    "parse_model",
+    "load_model",
+    "ShippedFiles",
+]
+
+M = TypeVar("M", bound=BaseModel)
+KeyPath = tuple[Any, ...]
+
+
+class StrictModel(BaseModel):
+    """Base of every config model: unknown keys are errors, values are immutable."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+
+
+@dataclass
+class YamlDocument:
+    """Plain data of a YAML file plus the (line, column) of every key path, 1-based."""
+
+    data: Any
+    file: str
+    marks: dict[KeyPath, tuple[int, int]] = field(default_factory=dict)
+
+    def location(self, path: Iterable[Any], key: str | None = None) -> Location:
+        """Location of the deepest existing prefix of ``path``."""
+        line = col = None
+        walked: list[Any] = []
+        best: KeyPath = ()
+        for part in path:
+            trial = tuple(walked) + (part,)
+            if trial in self.marks:
+                walked.append(part)
+                best = trial
+            # keys pydantic adds (union tags, 'function-after', ...) are skipped
+        if best in self.marks:
+            line, col = self.marks[best]
+        elif () in self.marks:
+            line, col = self.marks[()]
+        dotted = key if key is not None else _dotted(path)
+        return Location(self.file, line, col, dotted or None)
+
+    def sub(self, path: KeyPath) -> "YamlDocument":
+        """The sub-document at ``path`` with marks re-rooted there."""
+        data = self.data
+        for p in path:
+            data = data[p]
+        n = len(path)
+        marks = {k[n:]: v for k, v in self.marks.items() if k[:n] == tuple(path)}
+        return YamlDocument(data, self.file, marks)
+
+
+def _dotted(path: Iterable[Any]) -> str:
+    out = ""
+    for p in path:
+        if isinstance(p, int):
+            out += f"[{p}]"
+        else:
+            out += ("." if out else "") + str(p)
+    return out
+
+
+class _Loader(yaml.SafeLoader):
+    pass
+
+
+def _construct(node: yaml.Node, path: KeyPath, marks: dict, file: str) -> Any:
+    marks.setdefault(path, (node.start_mark.line + 1, node.start_mark.column + 1))
+    if isinstance(node, yaml.MappingNode):
+        out: dict[Any, Any] = {}
+        loader = _Loader("")
+        loader.flatten_mapping(node)
+        for key_node, value_node in node.value:
+            key = loader.construct_object(key_node)
+            if not isinstance(key, (str, int, float, bool)) or key is None:
+                raise ConfigError(
+                    f"a mapping key must be a plain name, got {type(key).__name__}",
+                    Location(file, key_node.start_mark.line + 1, key_node.start_mark.column + 1),
+                )
+            if key in out:
+                raise ConfigError(
+                    "duplicate key",
+                    Location(file, key_node.start_mark.line + 1, key_node.start_mark.column + 1, str(key)),
+                )
+            marks[path + (key,)] = (key_node.start_mark.line + 1, key_node.start_mark.column + 1)
+            out[key] = _construct(value_node, path + (key,), marks, file)
+        return out
+    if isinstance(node, yaml.SequenceNode):
+        return [_construct(v, path + (i,), marks, file) for i, v in enumerate(node.value)]
+    loader = _Loader("")
+    return loader.construct_object(node, deep=True)
+
+
+def load_yaml_text(text: str, file: str = "<string>") -> YamlDocument:
+    """Parse YAML text; syntax errors become a located :class:`ConfigError`."""
+    try:
+        node = yaml.compose(text, Loader=_Loader)
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = mark.line + 1 if mark else None
+        col = mark.column + 1 if mark else None
+        problem = exc.problem or "malformed YAML"
+        raise ConfigError(f"YAML syntax error: {problem}", Location(file, line, col)) from None
+    except yaml.YAMLError as exc:  # e.g. reader errors on binary input
+        raise ConfigError(f"YAML error: {exc}", Location(file)) from None
+    marks: dict[KeyPath, tuple[int, int]] = {}
+    if node is None:
+        return YamlDocument(None, file, {(): (1, 1)})
+    try:
+        data = _construct(node, (), marks, file)
+    except ConfigError:
+        raise
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise ConfigError(
+            f"YAML error: {getattr(exc, 'problem', exc)}",
+            Location(file, mark.line + 1 if mark else None),
+        ) from None
+    return YamlDocument(data, file, marks)
+
+
+def load_yaml(path: str | Path) -> YamlDocument:
+    """Read and parse a YAML file; a missing or unreadable file is a :class:`ConfigError`."""
+    p = Path(path)
+    shown = _relpath(p)
+    if not p.exists():
+        raise ConfigError("file not found", Location(shown))
+    if not p.is_file():
+        raise ConfigError("not a file", Location(shown))
+    try:
+        text = p.read_text(encoding="utf-8")
+    except UnicodeDecodeError:
+        raise ConfigError("not a UTF-8 text file", Location(shown)) from None
+    except OSError as exc:
+        raise ConfigError(f"cannot read: {exc.strerror}", Location(shown)) from None
+    return load_yaml_text(text, shown)
+
+
+# --- pydantic error → located message -------------------------------------------------
+
+
+def _unwrap(tp: Any) -> list[Any]:
+    """Concrete classes hidden in Optional/Union/list/dict/Annotated annotations."""
+    origin = typing.get_origin(tp)
+    if origin is None:
+        return [tp]
+    if origin is typing.Annotated:
+        return _unwrap(typing.get_args(tp)[0])
+    out: list[Any] = []
+    for a in typing.get_args(tp):
+        out.extend(_unwrap(a))
+    return out
+
+
+def _model_at(model: type[BaseModel], loc: KeyPath, data: Any) -> type[BaseModel] | None:
+    """The pydantic model class that owns the value at ``loc`` (best effort)."""
+    current: list[type[BaseModel]] = [model]
+    value = data
+    for part in loc:
+        nxt: list[type[BaseModel]] = []
+        for m in current:
+            if isinstance(part, str) and part in m.model_fields:
+                for c in _unwrap(m.model_fields[part].annotation):
+                    if isinstance(c, type) and issubclass(c, BaseModel):
+                        nxt.append(c)
+        if isinstance(part, int) or not nxt:
+            # list index or union tag: stay on the same candidates
+            if isinstance(part, str) and any(
+                isinstance(c, type) and c.__name__ == part for c in current
+            ):
+                nxt = [c for c in current if c.__name__ == part]
+            elif not nxt:
+                nxt = current
+        # choose the candidate whose fields best match the data here
+        if isinstance(value, Mapping) and isinstance(part, (str, int)) and part in value:
+            value = value[part]
+        elif isinstance(value, list) and isinstance(part, int) and part < len(value):
+            value = value[part]
+        current = nxt
+    if isinstance(value, Mapping) and len(current) > 1:
+        tag = value.get("type") or value.get("kind")
+        for m in current:
+            f = m.model_fields.get("type") or m.model_fields.get("kind")
+            if f is not None and tag in (typing.get_args(f.annotation) or ()):
+                return m
+    return current[0] if current else None
+
+
+def _tidy(msg: str) -> str:
+    msg = msg.replace("Value error, ", "").replace("Assertion failed, ", "")
+    return msg[0].lower() + msg[1:] if msg else msg
+
+
+def format_validation_error(
+    exc: ValidationError, model: type[BaseModel], doc: YamlDocument, base: KeyPath = ()
+) -> ConfigError:
+    """Turn the first pydantic error into a located :class:`ConfigError`."""
+    errors = exc.errors(include_url=False)
+    err = errors[0]
+    loc = tuple(err.get("loc", ()))
+    # Drop union-tag and validator segments that are not keys of the data.
+    data_loc: list[Any] = []
+    value: Any = doc.sub(base).data if base else doc.data
+    for part in loc:
+        if isinstance(value, Mapping) and part in value:
+            data_loc.append(part)
+            value = value[part]
+        elif isinstance(value, list) and isinstance(part, int) and 0 <= part < len(value):
+            data_loc.append(part)
+            value = value[part]
+        elif isinstance(part, str) and part not in ("function-after", "function-before"):
+            if err["type"] in ("missing", "extra_forbidden") and part == loc[-1]:
+                data_loc.append(part)
+    full = base + tuple(data_loc)
+    etype = err["type"]
+    key = _dotted(full) or None
+    if etype == "extra_forbidden":
+        owner = _model_at(model, tuple(data_loc[:-1]), doc.sub(base).data if base else doc.data)
+        name = str(data_loc[-1]) if data_loc else "?"
+        choices = list(owner.model_fields) if owner else []
+        where = owner.__doc__.strip().splitlines()[0].rstrip(".") if owner and owner.__doc__ else ""
+        what = f"'{name}' is not a known key" + (f" of {_owner_name(owner)}" if owner else "")
+        _ = where
+        return ConfigError(what + did_you_mean(name, choices), doc.location(full, key))
+    if etype == "missing":
+        parent = full[:-1]
+        return ConfigError("required key is missing", doc.location(parent, key))
+    msg = _tidy(err.get("msg", "invalid value"))
+    if etype in ("literal_error", "enum"):
+        ctx = err.get("ctx") or {}
+        expected = ctx.get("expected", "")
+        given = err.get("input")
+        choices = [c.strip().strip("'\"") for c in str(expected).replace(" or ", ",").split(",") if c.strip()]
+        suggestion = did_you_mean(str(given), choices) if choices else ""
+        msg = f"{given!r} is not a valid choice{suggestion}"
+    elif etype == "union_tag_invalid":
+        ctx = err.get("ctx") or {}
+        tags = [t.strip().strip("'\"") for t in str(ctx.get("expected_tags", "")).split(",")]
+        given = ctx.get("tag")
+        msg = f"{given!r} is not a known type{did_you_mean(str(given), tags)}"
+    elif "input" in err and etype not in ("missing",) and not isinstance(err["input"], (dict, list)):
+        msg = f"{msg} (got {err['input']!r})"
+    if len(errors) > 1:
+        msg += f" [and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''}]"
+    return ConfigError(msg, doc.location(full, key))
+
+
+def _owner_name(owner: type[BaseModel]) -> str:
+    title = owner.model_config.get("title") if hasattr(owner, "model_config") else None
+    return f"'{title}'" if title else f"{owner.__name__}"
+
+
+def parse_model(model: type[M], doc: YamlDocument, base: KeyPath = (), context: dict | None = None) -> M:
+    """Validate ``doc`` (or its sub-tree at ``base``) against ``model``."""
+    data = doc.sub(base).data if base else doc.data
+    if data is None:
+        raise ConfigError("the file is empty", doc.location(base))
+    if not isinstance(data, Mapping):
+        raise ConfigError(
+            f"expected a mapping of keys, got {type(data).__name__}", doc.location(base)
+        )
+    try:
+        return model.model_validate(data, context=context)
+    except ValidationError as exc:
+        raise format_validation_error(exc, model, doc, base) from None
+
+
+def load_model(path: str | Path, model: type[M], context: dict | None = None) -> M:
+    """Load a YAML file into ``model``; every problem is one located :class:`ConfigError`."""
+    doc = load_yaml(path)
+    ctx = {"file": doc.file, "dir": str(Path(path).resolve().parent)}
+    if context:
+        ctx.update(context)
+    return parse_model(model, doc, context=ctx)
+
+
+class ShippedFiles:
+    """Named YAML files shipped in a package folder, e.g. ``sim/sensors/*.yaml``.
+
+    ``resolve("wts0614")`` gives the shipped file; a value that looks like a path is taken
+    as a path; an unknown name is a :class:`ConfigError` with "did you mean".
+    """
+
+    def __init__(self, kind: str, folder: Path) -> None:
+        self.kind = kind
+        self.folder = folder
+
+    def names(self) -> list[str]:
+        return sorted(p.stem for p in self.folder.glob("*.yaml"))
+
+    def paths(self) -> list[Path]:
+        return sorted(self.folder.glob("*.yaml"))
+
+    def resolve(self, name_or_path: str | Path, relative_to: Path | None = None,
+                location: Location | None = None) -> Path:
+        s = str(name_or_path)
+        looks_like_path = s.endswith((".yaml", ".yml")) or "/" in s or "\\" in s
+        if looks_like_path:
+            p = Path(s)
+            if not p.is_absolute() and relative_to is not None and (relative_to / p).exists():
+                p = relative_to / p
+            if not p.exists():
+                raise ConfigError(f"{self.kind} file '{s}' not found", location)
+            return p
+        candidate = self.folder / f"{s}.yaml"
+        if candidate.exists():
+            return candidate
+        raise ConfigError(f"unknown {self.kind} '{s}'" + did_you_mean(s, self.names()), location)

@@ -1,0 +1,173 @@
+"""Typed models of the sensor YAML files (``sim/sensors/*.yaml``).
+
+The same models describe a simulated sensor and a real one: the simulator reads them to
+synthesise readings, the haptic layer reads them to calibrate and interpret readings.
+Defaults are the paper's sensors with their sources cited.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from explore.config import ShippedFiles, StrictModel, load_model
+
+__all__ = [
+    "TactileSensorSpec",
+    "ForceTorqueSensorSpec",
+    "SensorFile",
+    "SENSOR_FILES",
+    "load_sensor_file",
+]
+
+# Weiss WTS 0614: 6 x 14 cells at 3.4 mm (seed 001, ch. 2; seed 004, sec. III).
+_WTS_PITCH_M = 0.0034
+# Weiss DSA-class sensors report 12-bit values.
+_WTS_BITS = 12
+# WTS 0614 frame rate: up to 270 frames/s (issue 3); we run the sim at 250 Hz by default.
+_WTS_RATE_HZ = 250.0
+# SCHUNK FTC 50-40: +-150 N, +-4 Nm (Mx, My), +-8 Nm (Mz), 5 % accuracy, 1 kHz (seed 003, 3.2).
+_FTC_FORCE_RANGE_N = (150.0, 150.0, 150.0)
+_FTC_TORQUE_RANGE_NM = (4.0, 4.0, 8.0)
+_FTC_RATE_HZ = 1000.0
+
+
+class TactileSensorSpec(StrictModel):
+    """A tactile sensor matrix on a compliant pad.
+
+    Geometry (pad surface frame, x along the long side): taxel ``(i, j)`` (row i, column j)
+    has its centre at ``x = offset_x + (j - (cols-1)/2) * pitch``,
+    ``y = offset_y + (i - (rows-1)/2) * pitch``. The pad rectangle extends ``border_m``
+    beyond the active area on each side, so contacts there are seen by the F/T sensor only.
+
+    Characteristic curve (pressure p in Pa → counts c, what the haptic layer inverts):
+    ``c = c_max * (1 - exp(-p / curve_pressure_pa))`` with ``c_max = 2**adc_bits - 1``,
+    clipped at saturation; inverse ``p = -curve_pressure_pa * ln(1 - c / c_max)``.
+    """
+
+    model_config = {"title": "tactile sensor"}
+
+    name: str = "tactile"
+    rows: int = Field(6, ge=1, le=256, description="taxel rows (along pad y)")
+    cols: int = Field(14, ge=1, le=256, description="taxel columns (along pad x, long side)")
+    pitch_m: float = Field(_WTS_PITCH_M, gt=0.0, le=0.05)
+    active_offset_m: tuple[float, float] = Field((0.0, 0.0), description="active-area centre in pad frame")
+    border_m: tuple[float, float] = Field(
+        (0.003, 0.003), description="pad border beyond the active area, (x, y) each side"
+    )
+    foam_thickness_m: float = Field(0.006, gt=0.0, le=0.05)
+    contact_stiffness_n_per_m: float = Field(2500.0, gt=0.0)
+    contact_damping: float = Field(40.0, ge=0.0)
+    psf_sigma_m: float = Field(0.0015, ge=0.0, description="Gaussian point-spread of the foam")
+    noise_counts: float = Field(2.0, ge=0.0, description="std of additive noise in counts")
+    adc_bits: int = Field(_WTS_BITS, ge=4, le=16)
+    curve_pressure_pa: float = Field(60_000.0, gt=0.0, description="scale of the characteristic curve")
+    threshold_counts: int = Field(40, ge=0, description="a taxel below this reads as no contact")
+    frame_rate_hz: float = Field(_WTS_RATE_HZ, gt=0.0, le=10_000.0)
+
+    @model_validator(mode="after")
+    def _check(self) -> "TactileSensorSpec":
+        if self.threshold_counts >= self.max_counts:
+            raise ValueError(
+                f"threshold_counts {self.threshold_counts} must be below the ADC maximum {self.max_counts}"
+            )
+        return self
+
+    @property
+    def max_counts(self) -> int:
+        return (1 << self.adc_bits) - 1
+
+    @property
+    def taxel_area_m2(self) -> float:
+        return self.pitch_m * self.pitch_m
+
+    @property
+    def active_size_m(self) -> tuple[float, float]:
+        return (self.cols * self.pitch_m, self.rows * self.pitch_m)
+
+    @property
+    def pad_size_m(self) -> tuple[float, float]:
+        ax, ay = self.active_size_m
+        return (ax + 2 * self.border_m[0] + 2 * abs(self.active_offset_m[0]),
+                ay + 2 * self.border_m[1] + 2 * abs(self.active_offset_m[1]))
+
+    def taxel_centres_m(self) -> np.ndarray:
+        """(rows, cols, 2) array of taxel centres (x, y) in the pad surface frame."""
+        j = (np.arange(self.cols) - (self.cols - 1) / 2.0) * self.pitch_m + self.active_offset_m[0]
+        i = (np.arange(self.rows) - (self.rows - 1) / 2.0) * self.pitch_m + self.active_offset_m[1]
+        xx, yy = np.meshgrid(j, i)
+        return np.stack([xx, yy], axis=-1)
+
+    def pressure_to_counts(self, pressure_pa: np.ndarray) -> np.ndarray:
+        """Characteristic curve, as floats (the simulator adds noise and quantises)."""
+        p = np.maximum(np.asarray(pressure_pa, dtype=float), 0.0)
+        return self.max_counts * (1.0 - np.exp(-p / self.curve_pressure_pa))
+
+    def counts_to_pressure(self, counts: np.ndarray) -> np.ndarray:
+        """Inverse characteristic curve; a saturated taxel reads as the curve's 99.9 % point."""
+        c = np.clip(np.asarray(counts, dtype=float), 0.0, self.max_counts * 0.999)
+        return -self.curve_pressure_pa * np.log1p(-c / self.max_counts)
+
+    @property
+    def saturation_pressure_pa(self) -> float:
+        return float(-self.curve_pressure_pa * math.log1p(-0.999))
+
+
+class ForceTorqueSensorSpec(StrictModel):
+    """A 6-axis wrist force-torque sensor; readings saturate at its range.
+
+    Noise: white Gaussian per axis. "5 % class accuracy" (FTC 50-40, seed 003) is taken as
+    3 sigma of the noise being 5 % of the paper's 8 N working force (0.13 N); after the
+    haptic layer's median filter this is well inside the sensor's class.
+    """
+
+    model_config = {"title": "force-torque sensor"}
+
+    name: str = "ft"
+    force_range_n: tuple[float, float, float] = _FTC_FORCE_RANGE_N
+    torque_range_nm: tuple[float, float, float] = _FTC_TORQUE_RANGE_NM
+    noise_force_n: float = Field(0.13, ge=0.0, description="noise std per force axis")
+    noise_torque_nm: float = Field(0.004, ge=0.0, description="noise std per torque axis")
+    bias: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    rate_hz: float = Field(_FTC_RATE_HZ, gt=0.0, le=100_000.0)
+    thickness_m: float = Field(0.03, gt=0.0, le=0.2, description="standoff flange→pad (sensor body)")
+    mass_kg: float = Field(0.1, ge=0.0)
+
+    @model_validator(mode="after")
+    def _check(self) -> "ForceTorqueSensorSpec":
+        for name, rng in (("force_range_n", self.force_range_n), ("torque_range_nm", self.torque_range_nm)):
+            if min(rng) <= 0:
+                raise ValueError(f"{name} must be positive on every axis, got {rng}")
+        return self
+
+    @property
+    def range(self) -> np.ndarray:
+        return np.array(self.force_range_n + self.torque_range_nm)
+
+
+class SensorFile(StrictModel):
+    """A sensor YAML file: a tactile matrix, an F/T sensor, or both."""
+
+    model_config = {"title": "sensor file"}
+
+    kind: Literal["sensor"] = "sensor"
+    description: str = ""
+    tactile: TactileSensorSpec | None = None
+    force_torque: ForceTorqueSensorSpec | None = None
+
+    @model_validator(mode="after")
+    def _need_one(self) -> "SensorFile":
+        if self.tactile is None and self.force_torque is None:
+            raise ValueError("a sensor file needs 'tactile', 'force_torque' or both")
+        return self
+
+
+SENSOR_FILES = ShippedFiles("sensor", Path(__file__).resolve().parent.parent / "sim" / "sensors")
+
+
+def load_sensor_file(name_or_path: str | Path) -> SensorFile:
+    """Load a shipped sensor preset by name (``wts0614``) or any sensor YAML by path."""
+    return load_model(SENSOR_FILES.resolve(name_or_path), SensorFile)

@@ -1,0 +1,217 @@
+"""The data model shared by every layer: poses, wrenches, joint states, tactile frames.
+
+Conventions (see ``docs/conventions.md``):
+- lengths in metres, angles in radians unless a name says ``_deg``, forces in newtons,
+  torques in newton-metres, time in seconds of *simulation* time;
+- quaternions are ``(x, y, z, w)`` as in scipy and PyBullet;
+- a :class:`Pose` ``T_a_b`` maps coordinates in frame ``b`` to frame ``a``
+  (``p_a = T_a_b.transform_point(p_b)``).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
+
+if TYPE_CHECKING:  # pragma: no cover
+    from explore.specs import TactileSensorSpec
+
+__all__ = ["Pose", "Wrench", "JointState", "TactileFrame", "PadGeometry"]
+
+FloatArray = NDArray[np.float64]
+
+
+def _vec(x: object, n: int, name: str) -> FloatArray:
+    a = np.asarray(x, dtype=float).reshape(-1)
+    if a.shape != (n,):
+        raise ValueError(f"{name} must have {n} elements, got shape {np.shape(x)}")
+    return a
+
+
+@dataclass(frozen=True)
+class Pose:
+    """A rigid transform: ``position`` (3,) in metres and unit quaternion ``quat_xyzw`` (4,)."""
+
+    position: FloatArray = field(default_factory=lambda: np.zeros(3))
+    quat_xyzw: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, 0.0, 1.0]))
+
+    def __post_init__(self) -> None:
+        p = _vec(self.position, 3, "position")
+        q = _vec(self.quat_xyzw, 4, "quat_xyzw")
+        n = float(np.linalg.norm(q))
+        if not np.isfinite(n) or n < 1e-9:
+            raise ValueError(f"quaternion {q} has no direction")
+        object.__setattr__(self, "position", p)
+        object.__setattr__(self, "quat_xyzw", q / n)
+
+    @classmethod
+    def identity(cls) -> "Pose":
+        return cls()
+
+    @classmethod
+    def from_matrix(cls, T: NDArray) -> "Pose":
+        T = np.asarray(T, dtype=float)
+        return cls(T[:3, 3].copy(), Rotation.from_matrix(T[:3, :3]).as_quat())
+
+    @classmethod
+    def from_rotation(cls, position: object, rotation: Rotation) -> "Pose":
+        return cls(np.asarray(position, dtype=float), rotation.as_quat())
+
+    @classmethod
+    def from_xyz_rpy(cls, xyz: object, rpy: object = (0.0, 0.0, 0.0)) -> "Pose":
+        """URDF convention: fixed-axis roll, pitch, yaw (extrinsic x-y-z)."""
+        return cls(np.asarray(xyz, dtype=float), Rotation.from_euler("xyz", rpy).as_quat())
+
+    @property
+    def rotation(self) -> Rotation:
+        return Rotation.from_quat(self.quat_xyzw)
+
+    @property
+    def R(self) -> FloatArray:
+        """3×3 rotation matrix."""
+        return self.rotation.as_matrix()
+
+    def matrix(self) -> FloatArray:
+        T = np.eye(4)
+        T[:3, :3] = self.R
+        T[:3, 3] = self.position
+        return T
+
+    def __matmul__(self, other: "Pose") -> "Pose":
+        return Pose(
+            self.position + self.rotation.apply(other.position),
+            (self.rotation * other.rotation).as_quat(),
+        )
+
+    def inverse(self) -> "Pose":
+        inv = self.rotation.inv()
+        return Pose(-inv.apply(self.position), inv.as_quat())
+
+    def transform_point(self, p: NDArray) -> FloatArray:
+        """Map point(s) ``p`` (…, 3) from this pose's child frame to its parent frame."""
+        return self.rotation.apply(np.asarray(p, dtype=float)) + self.position
+
+    def transform_vector(self, v: NDArray) -> FloatArray:
+        return self.rotation.apply(np.asarray(v, dtype=float))
+
+    def distance_to(self, other: "Pose") -> tuple[float, float]:
+        """(translation error in m, rotation error in rad) between two poses."""
+        dp = float(np.linalg.norm(self.position - other.position))
+        dr = float((self.rotation.inv() * other.rotation).magnitude())
+        return dp, dr
+
+    def __eq__(self, other: object) -> bool:  # exact, for determinism tests
+        if not isinstance(other, Pose):
+            return NotImplemented
+        return bool(
+            np.array_equal(self.position, other.position)
+            and np.array_equal(self.quat_xyzw, other.quat_xyzw)
+        )
+
+    def __hash__(self) -> int:
+        return hash((self.position.tobytes(), self.quat_xyzw.tobytes()))
+
+    def to_dict(self) -> dict[str, list[float]]:
+        return {"position": self.position.tolist(), "quat_xyzw": self.quat_xyzw.tolist()}
+
+
+@dataclass(frozen=True)
+class Wrench:
+    """Force (N) and torque (N·m) in a named frame, about that frame's origin."""
+
+    force: FloatArray
+    torque: FloatArray
+    time_s: float = 0.0
+    frame: str = "ft"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "force", _vec(self.force, 3, "force"))
+        object.__setattr__(self, "torque", _vec(self.torque, 3, "torque"))
+
+    @classmethod
+    def from_array(cls, w: NDArray, time_s: float = 0.0, frame: str = "ft") -> "Wrench":
+        w = np.asarray(w, dtype=float).reshape(6)
+        return cls(w[:3].copy(), w[3:].copy(), time_s, frame)
+
+    def as_array(self) -> FloatArray:
+        return np.concatenate([self.force, self.torque])
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Wrench):
+            return NotImplemented
+        return bool(
+            np.array_equal(self.force, other.force)
+            and np.array_equal(self.torque, other.torque)
+            and self.time_s == other.time_s
+            and self.frame == other.frame
+        )
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True)
+class JointState:
+    """Joint positions (rad or m), velocities and measured torques, in URDF joint order."""
+
+    q: FloatArray
+    dq: FloatArray
+    tau: FloatArray
+    time_s: float = 0.0
+
+    def __post_init__(self) -> None:
+        q = np.asarray(self.q, dtype=float).reshape(-1)
+        object.__setattr__(self, "q", q)
+        object.__setattr__(self, "dq", _vec(self.dq, q.size, "dq"))
+        object.__setattr__(self, "tau", _vec(self.tau, q.size, "tau"))
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True)
+class TactileFrame:
+    """One raw frame of the tactile matrix: ADC counts, shape ``(rows, cols)``.
+
+    ``counts[i, j]`` is the taxel in row ``i`` (along the pad's y axis) and column ``j``
+    (along the pad's x axis, the long side); see ``docs/conventions.md`` for where taxel
+    centres lie. ``time_s`` is when the frame was sampled (sample-and-hold: it can be older
+    than the robot's clock). Calibration to pressure is the haptic layer's job.
+    """
+
+    counts: NDArray[np.integer]
+    time_s: float
+    spec: "TactileSensorSpec"
+    sequence: int = 0
+
+    def __post_init__(self) -> None:
+        c = np.asarray(self.counts)
+        if c.shape != (self.spec.rows, self.spec.cols):
+            raise ValueError(
+                f"tactile frame shape {c.shape} does not match sensor "
+                f"'{self.spec.name}' ({self.spec.rows}, {self.spec.cols})"
+            )
+        object.__setattr__(self, "counts", c)
+
+    __hash__ = None  # type: ignore[assignment]
+
+
+@dataclass(frozen=True)
+class PadGeometry:
+    """What the haptic layer must know about the pad mounted on the F/T sensor.
+
+    - ``size_m``: (l_x, l_y) of the pad's contact rectangle (x = long side);
+    - ``surface_in_ft``: pose of the pad *surface frame* (origin at the centre of the
+      contact surface, z = outward normal) in the F/T sensor frame;
+    - ``mass_kg`` and ``com_in_ft_m``: the load the F/T sensor carries beyond itself (pad),
+      for gravity compensation.
+    """
+
+    size_m: tuple[float, float]
+    surface_in_ft: Pose
+    mass_kg: float
+    com_in_ft_m: FloatArray = field(default_factory=lambda: np.zeros(3))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "com_in_ft_m", _vec(self.com_in_ft_m, 3, "com_in_ft_m"))
