@@ -220,6 +220,8 @@ def format_validation_error(
 ) -> ConfigError:
     """Turn the first pydantic error into a located :class:`ConfigError`."""
     errors = exc.errors(include_url=False)
+    # a misspelt key shows up as "unknown" + "missing": the unknown one says more
+    errors.sort(key=lambda e: 0 if e["type"] == "extra_forbidden" else 1)
     err = errors[0]
     loc = tuple(err.get("loc", ()))
     # Drop union-tag and validator segments that are not keys of the data.
@@ -262,10 +264,14 @@ def format_validation_error(
         tags = [t.strip().strip("'\"") for t in str(ctx.get("expected_tags", "")).split(",")]
         given = ctx.get("tag")
         msg = f"{given!r} is not a known type{did_you_mean(str(given), tags)}"
-    elif "input" in err and etype not in ("missing",) and not isinstance(err["input"], (dict, list)):
+    elif "input" in err and etype not in ("missing", "value_error", "assertion_error") \
+            and not isinstance(err["input"], (dict, list)):
         msg = f"{msg} (got {err['input']!r})"
-    if len(errors) > 1:
-        msg += f" [and {len(errors) - 1} more problem{'s' if len(errors) > 2 else ''}]"
+    # a union reports one error per branch at the same place: count other places only
+    others = {tuple(e.get("loc", ()))[: len(loc)] for e in errors[1:]} - {loc}
+    others = {o for o in others if not (set(o) >= set(loc) or set(loc) >= set(o))}
+    if others:
+        msg += f" [and {len(others)} more problem{'s' if len(others) > 1 else ''}]"
     return ConfigError(msg, doc.location(full, key))
 
 

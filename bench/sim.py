@@ -1,0 +1,94 @@
+"""``explore bench sim``: the framework's simulation loop against a bare PyBullet loop.
+
+Both loops simulate the same work in the same process: the iiwa with pad on a table box,
+physics at 1 kHz, the F/T joint sensor read every step, one tactile ray frame at the
+sensor's frame rate. The framework loop goes through the Robot protocol with the Cartesian
+controller running at 1 kHz (a slow circular motion over the box) and the full tactile model
+(rays + force distribution + spread + noise + quantisation). Figures are per simulated ms.
+"""
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import pybullet as p
+
+from explore.haptic.motion import ArmModel, CartesianController
+from explore.types import Pose
+from sim.robot import SimRobot
+from sim.world import WORLD_GROUP, World
+
+__all__ = ["bench_sim"]
+
+
+def _add_box(world: World) -> None:
+    c = world.client
+    col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.15, 0.15, 0.1], physicsClientId=c)
+    body = p.createMultiBody(0, col, -1, [0.6, 0.0, 0.1], physicsClientId=c)
+    p.setCollisionFilterGroupMask(body, -1, WORLD_GROUP, 0x3, physicsClientId=c)
+
+
+def _raw_loop(sim_ms: int, tactile_every: int) -> float:
+    """Bare PyBullet: step + F/T read + one batched ray frame every ``tactile_every`` steps."""
+    with World(seed=0) as world:
+        robot = SimRobot(world, "iiwa")  # same bodies; the loop below bypasses the framework
+        _add_box(world)
+        c, body, joint, link = world.client, robot.body, robot.ft_joint, robot.pad_link
+        spec = robot.tactile_spec
+        xy = spec.taxel_centres_m().reshape(-1, 2)
+        z0 = robot.arm.pad_thickness_m / 2
+        start = np.column_stack([xy, np.full(len(xy), z0 - spec.foam_thickness_m)]).tolist()
+        end = np.column_stack([xy, np.full(len(xy), z0)]).tolist()
+        t0 = time.perf_counter()
+        for k in range(sim_ms):
+            p.stepSimulation(physicsClientId=c)
+            p.getJointState(body, joint, physicsClientId=c)
+            if k % tactile_every == 0:
+                p.rayTestBatch(start, end, parentObjectUniqueId=body, parentLinkIndex=link,
+                               collisionFilterMask=WORLD_GROUP, physicsClientId=c)
+        return (time.perf_counter() - t0) * 1e6 / sim_ms
+
+
+def _framework_loop(sim_ms: int) -> float:
+    with World(seed=0) as world:
+        robot = SimRobot(world, "iiwa")
+        _add_box(world)
+        model = ArmModel(robot.urdf_path, robot.tool_frame, robot.joint_names)
+        ctrl = CartesianController(robot, model, mode="position")
+        start = robot.tool_pose()
+        t0 = time.perf_counter()
+        for k in range(sim_ms):
+            phase = 2 * np.pi * k / max(sim_ms, 1)
+            if k % 10 == 0:
+                offset = 0.03 * np.array([np.cos(phase) - 1.0, np.sin(phase), 0.0])
+                ctrl.set_target_pose(Pose(start.position + offset, start.quat_xyzw))
+            ctrl.update()
+            robot.step()
+            robot.raw_wrench()
+            robot.raw_tactile()
+        return (time.perf_counter() - t0) * 1e6 / sim_ms
+
+
+def bench_sim(sim_seconds: float = 4.0, repeats: int = 3) -> dict:
+    """Median over ``repeats`` interleaved runs of each loop (noisy machines)."""
+    sim_ms = int(sim_seconds * 1000)
+    with World() as w:
+        r = SimRobot(w, "iiwa")
+        every = int(round(w.physics_hz / r.tactile_spec.frame_rate_hz))
+        rate = r.tactile_spec.frame_rate_hz
+    raw, fw = [], []
+    for _ in range(repeats):
+        raw.append(_raw_loop(sim_ms, every))
+        fw.append(_framework_loop(sim_ms))
+    raw_us, fw_us = float(np.median(raw)), float(np.median(fw))
+    return {
+        "raw_us_per_ms": round(raw_us, 2),
+        "framework_us_per_ms": round(fw_us, 2),
+        "overhead_ratio": round(fw_us / raw_us, 3),
+        "real_time_factor": round(1000.0 / fw_us, 2),
+        "physics_hz": 1000.0,
+        "control_hz": 1000.0,
+        "tactile_hz": rate,
+        "sim_seconds_per_run": sim_seconds,
+        "repeats": repeats,
+    }

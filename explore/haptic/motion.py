@@ -1,0 +1,584 @@
+"""Arm kinematics (Pinocchio) and a non-blocking Cartesian controller for the pad.
+
+- :class:`ArmModel` wraps a Pinocchio model built from the arm's URDF: forward kinematics,
+  the ``LOCAL_WORLD_ALIGNED`` Jacobian (rows ``[v; ω]``, as PyBullet's ``calculateJacobian``),
+  gravity torques, the mass matrix and a damped-least-squares inverse kinematics.
+- :class:`CartesianController` moves the tool (pad surface) frame towards a target pose or
+  along a twist. Call :meth:`CartesianController.update` once per control tick; it sends one
+  command to the :class:`~explore.robot.Robot` and never steps it.
+
+Joint vectors are in the URDF order of the non-fixed joints, which is PyBullet's order and
+``Robot.joint_names``. This module talks to an arm only through the ``Robot`` protocol and
+never imports the simulator.
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Literal, Sequence
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from explore.errors import ConfigError, UnreachablePoseError, did_you_mean
+from explore.robot import Robot
+from explore.types import Pose
+
+__all__ = ["ArmModel", "CartesianController", "move_to", "pose_to_se3", "se3_to_pose"]
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+_LOCAL = pin.ReferenceFrame.LOCAL
+_EPS_M = 1e-12
+_EPS_RAD = 1e-12
+
+
+def pose_to_se3(pose: Pose) -> pin.SE3:
+    return pin.XYZQUATToSE3(np.concatenate([pose.position, pose.quat_xyzw]))
+
+
+def se3_to_pose(M: pin.SE3) -> Pose:
+    return Pose(M.translation.copy(), pin.Quaternion(M.rotation).coeffs().copy())
+
+
+def _jacobian_and_placement(model: pin.Model, data: pin.Data, q: NDArray, fid: int,
+                            rf: pin.ReferenceFrame) -> tuple[NDArray, pin.SE3]:
+    """Frame Jacobian and placement at ``q`` (one kinematic pass; the SE3 is a view in data)."""
+    pin.computeJointJacobians(model, data, q)
+    M = pin.updateFramePlacement(model, data, fid)
+    return pin.getFrameJacobian(model, data, fid, rf), M
+
+
+def _fmt_pose(pose: Pose) -> str:
+    p = np.array2string(pose.position, precision=4, separator=", ")
+    q = np.array2string(pose.quat_xyzw, precision=4, separator=", ")
+    return f"position {p} m, quat_xyzw {q}"
+
+
+class ArmModel:
+    """Kinematics and dynamics of an arm from its URDF (no meshes needed).
+
+    ``joint_names``, when given, must equal the URDF order of the non-fixed joints (the order
+    of ``Robot.joint_names``); a mismatch raises :class:`~explore.errors.ConfigError`.
+    ``gravity`` defaults to ``(0, 0, -9.81)``.
+    """
+
+    def __init__(
+        self,
+        urdf_path: str | Path,
+        tool_frame: str,
+        joint_names: Sequence[str] | None = None,
+        gravity: NDArray | Sequence[float] | None = None,
+    ) -> None:
+        path = Path(urdf_path)
+        if not path.is_file():
+            raise ConfigError(f"{path}: URDF file not found")
+        try:
+            model = pin.buildModelFromUrdf(str(path))
+        except (RuntimeError, ValueError) as exc:
+            raise ConfigError(f"{path}: Pinocchio cannot load the URDF: {exc}") from None
+        if model.nq != model.nv:
+            raise ConfigError(
+                f"{path}: only 1-DoF revolute/prismatic joints are supported "
+                f"(nq={model.nq} != nv={model.nv}; continuous or floating joints?)"
+            )
+        names = tuple(model.names[1:])
+        if joint_names is not None and tuple(joint_names) != names:
+            raise ConfigError(
+                f"{path}: joint order {tuple(joint_names)} does not match the URDF's "
+                f"non-fixed joints {names}"
+            )
+        self.urdf_path = path
+        self.model = model
+        self.data = model.createData()
+        self.joint_names: tuple[str, ...] = names
+        self.n_joints: int = model.nv
+        self.lower = model.lowerPositionLimit.copy()
+        self.upper = model.upperPositionLimit.copy()
+        self.velocity_limit = model.velocityLimit.copy()
+        self.effort_limit = model.effortLimit.copy()
+        self._frame_ids: dict[str, int] = {}
+        self.tool_frame = tool_frame
+        self.tool_frame_id = self.frame_id(tool_frame)
+        self.set_gravity(np.array([0.0, 0.0, -9.81]) if gravity is None else gravity)
+
+    @classmethod
+    def from_robot(cls, robot: Robot) -> "ArmModel":
+        """The model of ``robot``'s URDF and tool frame, with its gravity and joint order."""
+        return cls(robot.urdf_path, robot.tool_frame, robot.joint_names, robot.gravity)
+
+    # -- frames --------------------------------------------------------------------------
+    def frame_id(self, frame: str | None = None) -> int:
+        if frame is None:
+            return self.tool_frame_id
+        fid = self._frame_ids.get(frame)
+        if fid is None:
+            if not self.model.existFrame(frame):
+                names = [f.name for f in self.model.frames]
+                raise ConfigError(f"{self.urdf_path}: no frame '{frame}'" + did_you_mean(frame, names))
+            fid = self.model.getFrameId(frame)
+            self._frame_ids[frame] = fid
+        return fid
+
+    @property
+    def frame_names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.model.frames)
+
+    @property
+    def gravity(self) -> NDArray:
+        return self.model.gravity.linear.copy()
+
+    def set_gravity(self, g: NDArray | Sequence[float]) -> None:
+        g = np.asarray(g, dtype=float).reshape(3)
+        self.model.gravity = pin.Motion(g, np.zeros(3))
+
+    @property
+    def mid_range(self) -> NDArray:
+        return 0.5 * (self.lower + self.upper)
+
+    def clamp(self, q: NDArray) -> NDArray:
+        return np.minimum(np.maximum(q, self.lower), self.upper)
+
+    def _q(self, q: NDArray) -> NDArray:
+        q = np.asarray(q, dtype=float).reshape(-1)
+        if q.shape[0] != self.n_joints:
+            raise ValueError(f"q has {q.shape[0]} entries, the arm has {self.n_joints} joints")
+        return q
+
+    # -- kinematics ----------------------------------------------------------------------
+    def placement(self, q: NDArray, frame: str | None = None) -> pin.SE3:
+        """Pose of ``frame`` (default: the tool) in the world as a ``pin.SE3`` (a copy)."""
+        fid = self.frame_id(frame)
+        pin.forwardKinematics(self.model, self.data, self._q(q))
+        return pin.SE3(pin.updateFramePlacement(self.model, self.data, fid))
+
+    def fk(self, q: NDArray, frame: str | None = None) -> Pose:
+        """Pose of ``frame`` (default: the tool frame) in the world."""
+        return se3_to_pose(self.placement(q, frame))
+
+    def jacobian(self, q: NDArray, frame: str | None = None) -> NDArray:
+        """(6, n) Jacobian of ``frame``'s origin, world-aligned axes, rows ``[v; ω]``."""
+        fid = self.frame_id(frame)
+        return pin.computeFrameJacobian(self.model, self.data, self._q(q), fid, _LWA).copy()
+
+    def gravity_torques(self, q: NDArray) -> NDArray:
+        return pin.computeGeneralizedGravity(self.model, self.data, self._q(q)).copy()
+
+    def mass_matrix(self, q: NDArray) -> NDArray:
+        M = pin.crba(self.model, self.data, self._q(q))
+        return np.triu(M) + np.triu(M, 1).T
+
+    # -- inverse kinematics --------------------------------------------------------------
+    def ik(
+        self,
+        target: Pose,
+        q0: NDArray | None = None,
+        tol_m: float = 1e-4,
+        tol_rad: float = 1e-3,
+        max_iters: int = 150,
+        frame: str | None = None,
+        damping: float = 1e-2,
+        max_step_rad: float = 0.5,
+        nullspace_gain: float = 0.05,
+        restarts: int = 20,
+    ) -> NDArray:
+        """Joint positions that put ``frame`` (default: the tool) at ``target``.
+
+        Damped least squares on the ``log6`` error, clamped to the joint limits at every
+        iteration, with a small null-space pull towards ``q0`` (the seed; mid-range if
+        ``None``). If the seed does not converge, up to ``restarts`` further seeds drawn from
+        a fixed-seed generator are tried (so the answer depends on the inputs only).
+        Raises :class:`~explore.errors.UnreachablePoseError` with the best residual.
+        """
+        fid = self.frame_id(frame)
+        model, data = self.model, self.data
+        goal = pose_to_se3(target)
+        q_rest = self.mid_range if q0 is None else self.clamp(self._q(q0))
+        lam2 = damping * damping
+        best_err, best_score = (np.inf, np.inf), np.inf
+        rng: np.random.Generator | None = None
+        for attempt in range(restarts + 1):
+            if attempt == 0:
+                q = q_rest.copy()
+            else:
+                rng = rng or np.random.default_rng(0)
+                span = self.upper - self.lower
+                q = rng.uniform(self.lower + 0.05 * span, self.upper - 0.05 * span)
+            history: list[float] = []
+            for _ in range(max_iters):
+                J, M = _jacobian_and_placement(model, data, q, fid, _LOCAL)
+                dM = M.actInv(goal)
+                err = pin.log6(dM).vector
+                e_pos = float(np.linalg.norm(goal.translation - M.translation))
+                e_rot = float(np.linalg.norm(err[3:]))
+                score = e_pos / tol_m + e_rot / tol_rad
+                if score < best_score:
+                    best_score, best_err = score, (e_pos, e_rot)
+                if e_pos <= tol_m and e_rot <= tol_rad:
+                    return q
+                A = pin.Jlog6(dM.inverse()) @ J
+                AAt = A @ A.T
+                # Levenberg-Marquardt-style: damp far from the goal, Gauss-Newton near it
+                AAt[np.diag_indices(6)] += lam2 * min(1.0, float(err @ err))
+                # null-space pull towards the seed while far (the damped projector leaks)
+                z = nullspace_gain * (q_rest - q) if score > 100.0 else np.zeros_like(q)
+                dq = z + A.T @ np.linalg.solve(AAt, err - A @ z)
+                m = float(np.max(np.abs(dq)))
+                if m > max_step_rad:
+                    dq *= max_step_rad / m
+                q = self.clamp(q + dq)
+                history.append(score)
+                if len(history) > 40 and score > 0.95 * history[-30]:
+                    break  # stalled (limits or out of reach): try another seed
+        raise UnreachablePoseError(
+            f"IK for frame '{model.frames[fid].name}' did not converge: residual "
+            f"{best_err[0] * 1e3:.2f} mm / {np.rad2deg(best_err[1]):.2f} deg "
+            f"(tolerance {tol_m * 1e3:.2f} mm / {np.rad2deg(tol_rad):.2f} deg) "
+            f"for target {_fmt_pose(target)}"
+        )
+
+
+class CartesianController:
+    """Moves the tool frame of ``robot`` towards a target pose or along a twist.
+
+    A *commanded* pose moves towards the target with a trapezoidal speed profile (speed and
+    acceleration limited separately for translation and rotation); the final target may
+    jump, the commanded pose does not.
+
+    - ``mode="position"``: differential IK (DLS, ``ik_iterations`` steps) from the last
+      *commanded* joint positions — not the measured ones, so a position-controlled arm's
+      tracking error does not feed back into the command and nothing drifts or sags —
+      then ``robot.command_joint_positions(q, dq)``. The measured state is read only by
+      :meth:`reset`.
+    - ``mode="impedance"``: ``tau = J^T K e + N^T k_n (q_posture - q) - D (dq - J^+ v_cmd)
+      + g(q)`` with ``e`` the measured-to-commanded pose error (world axes, ``[p; rotvec]``),
+      ``N`` the null-space projector and ``D`` chosen every tick for a constant damping
+      ratio on every mode of the linearised loop (so the light last link and the heavy
+      shoulder are both damped without a per-arm tuning), then
+      ``robot.command_joint_torques``. Gravity comes from the model: a wrong pad mass or a
+      model/arm mismatch shows up as a static offset ``K^-1 * wrench``.
+
+    Call :meth:`update` once per control tick (it never steps the robot). After commanding
+    the arm by other means, call :meth:`reset` to re-synchronise with the measured state.
+
+    Gains (impedance mode): ``stiffness`` = (N/m for translation, N·m/rad for rotation),
+    ``damping_ratio`` (1 = critical), ``nullspace_stiffness`` in N·m/rad. The fastest mode
+    ``sqrt(K / I)`` must stay well below the control rate: with the iiwa's last link
+    (``I ≈ 1e-3 kg·m²``) 50 N·m/rad gives 220 rad/s at 1 kHz.
+    """
+
+    def __init__(
+        self,
+        robot: Robot,
+        model: ArmModel | None = None,
+        mode: Literal["position", "impedance"] = "position",
+        max_linear_speed_m_s: float = 0.1,
+        max_angular_speed_rad_s: float = 0.5,
+        max_linear_accel_m_s2: float = 1.0,
+        max_angular_accel_rad_s2: float = 5.0,
+        stiffness: tuple[float, float] = (1000.0, 50.0),
+        damping_ratio: float = 1.0,
+        nullspace_stiffness: float = 2.0,
+        posture: NDArray | None = None,
+        posture_gain: float = 1.0,
+        ik_damping: float = 1e-3,
+        ik_iterations: int = 2,
+        ik_step_tol_rad: float = 1e-3,
+    ) -> None:
+        if mode not in ("position", "impedance"):
+            raise ValueError(f"mode must be 'position' or 'impedance', got {mode!r}")
+        for name, v in (("max_linear_speed_m_s", max_linear_speed_m_s),
+                        ("max_angular_speed_rad_s", max_angular_speed_rad_s),
+                        ("max_linear_accel_m_s2", max_linear_accel_m_s2),
+                        ("max_angular_accel_rad_s2", max_angular_accel_rad_s2)):
+            if not v > 0:
+                raise ValueError(f"{name} must be positive, got {v}")
+        self.robot = robot
+        self.model = model if model is not None else ArmModel.from_robot(robot)
+        if self.model.n_joints != robot.n_joints:
+            raise ConfigError(
+                f"model has {self.model.n_joints} joints, robot has {robot.n_joints}"
+            )
+        self.model.set_gravity(robot.gravity)
+        self.mode: str = mode
+        self.max_linear_speed_m_s = float(max_linear_speed_m_s)
+        self.max_angular_speed_rad_s = float(max_angular_speed_rad_s)
+        self.max_linear_accel_m_s2 = float(max_linear_accel_m_s2)
+        self.max_angular_accel_rad_s2 = float(max_angular_accel_rad_s2)
+        self.K = np.repeat(np.asarray(stiffness, dtype=float), 3)
+        self.damping_ratio = float(damping_ratio)
+        self.nullspace_stiffness = float(nullspace_stiffness)
+        self.posture_gain = float(posture_gain)
+        self.ik_iterations = max(1, int(ik_iterations))
+        self.ik_step_tol_rad = float(ik_step_tol_rad)
+        self._lam2 = float(ik_damping) ** 2
+        self._lam2I = self._lam2 * np.eye(6)
+        self._e = np.zeros(6)
+        limits = robot.joint_limits
+        self._lower = np.maximum(limits.lower, self.model.lower)
+        self._upper = np.minimum(limits.upper, self.model.upper)
+        vel = np.asarray(limits.velocity, dtype=float)
+        self._vel_limit = np.where(vel > 0, vel, np.inf)
+        self._inv_vel_step = 1.0 / (self._vel_limit * float(robot.dt_s))
+        self._effort = np.where(limits.effort > 0, limits.effort, np.inf)
+        self._fid = self.model.tool_frame_id
+        self._posture = None if posture is None else np.asarray(posture, dtype=float).copy()
+        self.reset()
+
+    # -- state ---------------------------------------------------------------------------
+    def reset(self) -> None:
+        """Synchronise with the measured arm state and hold the current pose."""
+        q = self.model.clamp(np.asarray(self.robot.joint_state().q, dtype=float))
+        self._q_cmd = q.copy()
+        self._dq_cmd = np.zeros_like(q)
+        if self._posture is None:
+            self._posture = q.copy()
+        M = self.model.placement(q)
+        self._p_cmd = M.translation.copy()
+        self._R_cmd = M.rotation.copy()
+        self._vel = np.zeros(6)  # commanded twist, world axes, [v; ω]
+        self._p_tgt = self._p_cmd.copy()
+        self._R_tgt = self._R_cmd.copy()
+        self._twist: tuple[NDArray, NDArray, str] | None = None
+        self._arrived_lin = self._arrived_ang = True
+
+    def set_mode(self, mode: Literal["position", "impedance"]) -> None:
+        if mode not in ("position", "impedance"):
+            raise ValueError(f"mode must be 'position' or 'impedance', got {mode!r}")
+        if mode != self.mode:
+            self.mode = mode
+            self.reset()
+
+    def set_posture(self, q: NDArray) -> None:
+        """Null-space posture the arm is pulled towards (default: q at construction)."""
+        self._posture = np.asarray(q, dtype=float).copy()
+
+    def set_target_pose(self, pose: Pose) -> None:
+        """Move (speed-limited) to ``pose`` of the tool frame in the world."""
+        self._p_tgt = np.asarray(pose.position, dtype=float).copy()
+        self._R_tgt = pose.R
+        self._twist = None
+        self._arrived_lin = self._arrived_ang = False
+
+    def set_twist(self, linear: NDArray | Sequence[float], angular: NDArray | Sequence[float] = (0.0, 0.0, 0.0),
+                  frame: Literal["world", "tool"] = "world") -> None:
+        """Velocity mode: move the tool at ``linear`` (m/s) and ``angular`` (rad/s).
+
+        ``frame="tool"`` reads both vectors in the tool axes (re-evaluated every tick, so the
+        direction turns with the tool); the angular velocity is about the tool origin.
+        Speeds are clipped to the controller's limits; the change of speed is
+        acceleration-limited.
+        """
+        if frame not in ("world", "tool"):
+            raise ValueError(f"frame must be 'world' or 'tool', got {frame!r}")
+        v = np.asarray(linear, dtype=float).reshape(3).copy()
+        w = np.asarray(angular, dtype=float).reshape(3).copy()
+        nv, nw = np.linalg.norm(v), np.linalg.norm(w)
+        if nv > self.max_linear_speed_m_s:
+            v *= self.max_linear_speed_m_s / nv
+        if nw > self.max_angular_speed_rad_s:
+            w *= self.max_angular_speed_rad_s / nw
+        self._twist = (v, w, frame)
+        self._arrived_lin = self._arrived_ang = False
+
+    def hold(self) -> None:
+        """Stop where the commanded pose is now, at once (``set_twist(0)`` ramps down)."""
+        self._p_tgt = self._p_cmd.copy()
+        self._R_tgt = self._R_cmd.copy()
+        self._twist = None
+        self._vel[:] = 0.0
+        self._arrived_lin = self._arrived_ang = True
+
+    @property
+    def target_pose(self) -> Pose:
+        return se3_to_pose(pin.SE3(self._R_tgt, self._p_tgt))
+
+    @property
+    def commanded_pose(self) -> Pose:
+        return se3_to_pose(pin.SE3(self._R_cmd, self._p_cmd))
+
+    @property
+    def commanded_q(self) -> NDArray:
+        return self._q_cmd.copy()
+
+    @property
+    def commanded_twist(self) -> NDArray:
+        """Commanded tool twist ``[v; ω]`` in world axes."""
+        return self._vel.copy()
+
+    def ik_residual(self) -> tuple[float, float]:
+        """(m, rad) the last differential-IK step started from (position mode).
+
+        Stays near zero while the arm can follow; grows when the commanded pose runs into a
+        joint limit, a singularity or out of reach (then :meth:`at_target` never comes).
+        """
+        e = self._e
+        return math.sqrt(float(e[:3] @ e[:3])), math.sqrt(float(e[3:] @ e[3:]))
+
+    def error(self) -> tuple[float, float]:
+        """(m, rad) from the measured tool pose to the final target."""
+        return self.robot.tool_pose().distance_to(self.target_pose)
+
+    def at_target(self, tol_m: float = 5e-4, tol_rad: float = float(np.deg2rad(0.5))) -> bool:
+        """The commanded pose has arrived and the measured tool pose is within tolerance."""
+        if self._twist is not None or not (self._arrived_lin and self._arrived_ang):
+            return False
+        e_m, e_rad = self.error()
+        return e_m <= tol_m and e_rad <= tol_rad
+
+    # -- the control tick ----------------------------------------------------------------
+    def update(self) -> None:
+        """One control tick: advance the commanded pose and send one command."""
+        dt = float(self.robot.dt_s)
+        if self._twist is not None:
+            self._step_twist(dt)
+        else:
+            self._step_to_target(dt)
+        if self.mode == "position":
+            self._update_position(dt)
+        else:
+            self._update_impedance()
+
+    def _step_twist(self, dt: float) -> None:
+        v, w, frame = self._twist  # type: ignore[misc]
+        if frame == "tool":
+            v = self._R_cmd @ v
+            w = self._R_cmd @ w
+        dv = v - self._vel[:3]
+        dw = w - self._vel[3:]
+        n = np.linalg.norm(dv)
+        if n > self.max_linear_accel_m_s2 * dt:
+            dv *= self.max_linear_accel_m_s2 * dt / n
+        n = np.linalg.norm(dw)
+        if n > self.max_angular_accel_rad_s2 * dt:
+            dw *= self.max_angular_accel_rad_s2 * dt / n
+        self._vel[:3] += dv
+        self._vel[3:] += dw
+        self._p_cmd = self._p_cmd + self._vel[:3] * dt
+        self._R_cmd = pin.exp3(self._vel[3:] * dt) @ self._R_cmd
+        self._p_tgt = self._p_cmd.copy()
+        self._R_tgt = self._R_cmd.copy()
+
+    @staticmethod
+    def _trapezoid(dist: float, speed: float, vmax: float, amax: float, dt: float) -> float:
+        """Step length this tick along a remaining distance, speed- and accel-limited."""
+        v = min(vmax, speed + amax * dt, math.sqrt(2.0 * amax * dist))
+        return min(v * dt, dist)
+
+    def _step_to_target(self, dt: float) -> None:
+        vel = self._vel
+        if not self._arrived_lin:
+            d = self._p_tgt - self._p_cmd
+            dist = math.sqrt(float(d @ d))
+            v = vel[:3]
+            s = self._trapezoid(dist, math.sqrt(float(v @ v)), self.max_linear_speed_m_s,
+                                self.max_linear_accel_m_s2, dt)
+            if s >= dist or dist < _EPS_M:
+                vel[:3] = d / dt
+                self._p_cmd = self._p_tgt.copy()
+                self._arrived_lin = True
+            else:
+                step = d * (s / dist)
+                vel[:3] = step / dt
+                self._p_cmd = self._p_cmd + step
+        else:
+            vel[:3] = 0.0
+        if not self._arrived_ang:
+            r = pin.log3(self._R_cmd.T @ self._R_tgt)  # in commanded axes
+            ang = math.sqrt(float(r @ r))
+            w = vel[3:]
+            s = self._trapezoid(ang, math.sqrt(float(w @ w)), self.max_angular_speed_rad_s,
+                                self.max_angular_accel_rad_s2, dt)
+            if s >= ang or ang < _EPS_RAD:
+                vel[3:] = self._R_cmd @ r / dt
+                self._R_cmd = self._R_tgt.copy()
+                self._arrived_ang = True
+            else:
+                step = r * (s / ang)
+                vel[3:] = self._R_cmd @ step / dt
+                self._R_cmd = self._R_cmd @ pin.exp3(step)
+        else:
+            vel[3:] = 0.0
+
+    def _update_position(self, dt: float) -> None:
+        model, data, fid = self.model.model, self.model.data, self._fid
+        q_prev = self._q_cmd
+        q = q_prev.copy()
+        e = self._e
+        for it in range(self.ik_iterations):
+            J, M = _jacobian_and_placement(model, data, q, fid, _LWA)
+            R = M.rotation
+            e[:3] = self._p_cmd - M.translation
+            e[3:] = R @ pin.log3(R.T @ self._R_cmd)
+            A = J @ J.T
+            A += self._lam2I
+            if it == 0 and self.posture_gain > 0.0:
+                z = (self.posture_gain * dt) * (self._posture - q)
+                dq = z + J.T @ np.linalg.solve(A, e - J @ z)
+            else:
+                dq = J.T @ np.linalg.solve(A, e)
+            q += dq
+            np.clip(q, self._lower, self._upper, out=q)
+            if float(np.max(np.abs(dq))) < self.ik_step_tol_rad:
+                break  # the linearisation error of such a step is negligible
+        step = q - q_prev
+        ratio = float(np.max(np.abs(step) * self._inv_vel_step))
+        if ratio > 1.0:  # joint speed limit: slow down uniformly, catch up next ticks
+            step /= ratio
+            q = q_prev + step
+        self._q_cmd = q
+        self._dq_cmd = step / dt
+        self.robot.command_joint_positions(q, self._dq_cmd)
+
+    def _update_impedance(self) -> None:
+        model, data, fid = self.model.model, self.model.data, self._fid
+        js = self.robot.joint_state()
+        q = np.asarray(js.q, dtype=float)
+        dq = np.asarray(js.dq, dtype=float)
+        J, M = _jacobian_and_placement(model, data, q, fid, _LWA)
+        R = M.rotation
+        e = self._e
+        e[:3] = self._p_cmd - M.translation
+        e[3:] = R @ pin.log3(R.T @ self._R_cmd)
+        A = J @ J.T
+        A += self._lam2I
+        Jpinv = np.linalg.solve(A, J).T  # (n, 6) damped pseudo-inverse
+        N = np.eye(q.size) - Jpinv @ J  # null-space projector
+        kn = self.nullspace_stiffness
+        tau = J.T @ (self.K * e) + N.T @ (kn * (self._posture - q))
+        # Damping with a constant damping ratio on every mode of the linearised closed loop
+        # M x'' + D x' + Kq x = 0, Kq = J^T K J + kn N^T N: with M = L L^T and
+        # L^-1 Kq L^-T = V diag(w^2) V^T, D = 2 zeta L V diag(w) V^T L^T.
+        Mq = pin.crba(model, data, q)
+        Mq = np.triu(Mq) + np.triu(Mq, 1).T
+        Kq = (J.T * self.K) @ J + kn * (N.T @ N)
+        L = np.linalg.cholesky(Mq)
+        Li = np.linalg.inv(L)
+        w2, V = np.linalg.eigh(Li @ Kq @ Li.T)
+        LV = L @ V
+        Dq = (LV * (2.0 * self.damping_ratio * np.sqrt(np.maximum(w2, 0.0)))) @ LV.T
+        dq_ref = Jpinv @ self._vel  # follow the commanded pose's velocity
+        tau -= Dq @ (dq - dq_ref)
+        tau += pin.computeGeneralizedGravity(model, data, q)
+        np.clip(tau, -self._effort, self._effort, out=tau)
+        self._q_cmd = q.copy()
+        self.robot.command_joint_torques(tau)
+
+
+def move_to(
+    robot: Robot,
+    controller: CartesianController,
+    target: Pose,
+    timeout_s: float = 10.0,
+    tol_m: float = 5e-4,
+    tol_rad: float = float(np.deg2rad(0.5)),
+) -> bool:
+    """Blocking convenience for tests and benchmarks: step until at ``target`` or timeout."""
+    controller.set_target_pose(target)
+    t_end = robot.time_s() + timeout_s
+    while robot.time_s() < t_end:
+        controller.update()
+        robot.step()
+        if controller.at_target(tol_m, tol_rad):
+            return True
+    return False

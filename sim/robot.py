@@ -1,0 +1,229 @@
+"""``SimRobot``: the PyBullet arm that implements :class:`explore.robot.Robot`.
+
+It loads the arm-with-pad URDF generated from a robot YAML file, puts every arm link in
+the robot collision group, and serves joint state, tool pose, the raw F/T wrench (sampled at
+the sensor's rate) and the raw tactile frame (sample-and-hold at the sensor's frame rate).
+Commands are joint positions (PyBullet's position servo) or joint torques.
+"""
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+import pybullet as p
+from numpy.typing import NDArray
+
+from explore.errors import SimulationError
+from explore.robot import JointLimits
+from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec
+from explore.types import JointState, PadGeometry, Pose, TactileFrame, Wrench
+from sim.arm import FT_JOINT, PAD_LINK, PAD_SURFACE_LINK, ArmURDF, RobotFile, build_arm_urdf, load_robot_file
+from sim.ft_sensor import ForceTorqueSensor
+from sim.world import ROBOT_GROUP, WORLD_GROUP, World
+
+__all__ = ["SimRobot"]
+
+log = logging.getLogger(__name__)
+
+
+class SimRobot:
+    """A simulated arm with a wrist F/T sensor and a tactile pad (see :class:`explore.robot.Robot`)."""
+
+    tool_frame = PAD_SURFACE_LINK
+
+    def __init__(self, world: World, robot: RobotFile | str | Path = "iiwa",
+                 folder: Path | None = None,
+                 tactile_spec: TactileSensorSpec | None = None,
+                 ft_spec: ForceTorqueSensorSpec | None = None,
+                 control_hz: float | None = None) -> None:
+        if isinstance(robot, RobotFile):
+            self.robot_file, self.folder = robot, folder or Path.cwd()
+        else:
+            self.robot_file, self.folder = load_robot_file(robot)
+        if tactile_spec is not None or ft_spec is not None:
+            update = {}
+            if tactile_spec is not None:
+                update["tactile"] = tactile_spec
+            if ft_spec is not None:
+                update["force_torque"] = ft_spec
+            self.robot_file = self.robot_file.model_copy(update=update)
+        self.world = world
+        self.client = world.client
+        self.tactile_spec = self.robot_file.tactile_spec()
+        self.ft_spec = self.robot_file.ft_spec()
+        self.arm: ArmURDF = build_arm_urdf(self.robot_file, self.folder)
+        self.urdf_path = self.arm.path
+        self.pad: PadGeometry = self.arm.pad
+
+        control_hz = control_hz or world.physics_hz
+        ratio = world.physics_hz / control_hz
+        if abs(ratio - round(ratio)) > 1e-9 or ratio < 1:
+            raise SimulationError(
+                f"control period 1/{control_hz} s is not a multiple of the physics period 1/{world.physics_hz} s"
+            )
+        self._substeps = int(round(ratio))
+        self.dt_s = self._substeps * world.dt_s
+
+        base = self.robot_file.base.to_pose()
+        try:
+            self.body = p.loadURDF(
+                str(self.urdf_path), base.position.tolist(), base.quat_xyzw.tolist(),
+                useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=self.client,
+            )
+        except p.error as exc:
+            raise SimulationError(f"PyBullet could not load {self.urdf_path}: {exc}") from None
+
+        c = self.client
+        self._link_index: dict[str, int] = {}
+        self._joint_index: dict[str, int] = {}
+        movable: list[int] = []
+        lower, upper, vel, effort = [], [], [], []
+        for j in range(p.getNumJoints(self.body, physicsClientId=c)):
+            info = p.getJointInfo(self.body, j, physicsClientId=c)
+            jname, jtype, lname = info[1].decode(), info[2], info[12].decode()
+            self._link_index[lname] = j
+            self._joint_index[jname] = j
+            if jtype in (p.JOINT_REVOLUTE, p.JOINT_PRISMATIC):
+                movable.append(j)
+                lo, hi = info[8], info[9]
+                if hi < lo:  # continuous joint
+                    lo, hi = -np.pi * 4, np.pi * 4
+                lower.append(lo)
+                upper.append(hi)
+                vel.append(info[11] if info[11] > 0 else 2.0)
+                effort.append(info[10] if info[10] > 0 else 100.0)
+            p.setCollisionFilterGroupMask(self.body, j, ROBOT_GROUP, WORLD_GROUP, physicsClientId=c)
+            p.changeDynamics(self.body, j, linearDamping=0.0, angularDamping=0.0, physicsClientId=c)
+        p.setCollisionFilterGroupMask(self.body, -1, ROBOT_GROUP, WORLD_GROUP, physicsClientId=c)
+        self._movable = movable
+        self.joint_names = tuple(p.getJointInfo(self.body, j, physicsClientId=c)[1].decode() for j in movable)
+        self._limits = JointLimits(np.array(lower), np.array(upper), np.array(vel), np.array(effort))
+        self.pad_link = self._link_index[PAD_LINK]
+        self.surface_link = self._link_index[PAD_SURFACE_LINK]
+        self.ft_joint = self._joint_index[FT_JOINT]
+
+        q_home = np.deg2rad(np.asarray(self.robot_file.home_q_deg, dtype=float))
+        if q_home.shape != (len(movable),):
+            raise SimulationError(
+                f"home_q_deg has {q_home.size} values but {self.robot_file.name} has {len(movable)} movable joints"
+            )
+        self.q_home = q_home
+        self.reset(q_home)
+
+        # sensors get child generators in a fixed order: F/T first, then tactile
+        self.ft = ForceTorqueSensor(c, self.body, self.ft_joint, self.ft_spec, world.spawn_rng())
+        from sim.tactile_array import TactileArray  # the foam + taxel model
+
+        self.tactile = TactileArray(c, self.body, self.pad_link, self.tactile_spec,
+                                    self.arm.pad_thickness_m, world.spawn_rng(), ray_mask=WORLD_GROUP)
+        self._ft_period_steps = max(1, int(round(world.physics_hz / self.ft_spec.rate_hz)))
+        self._tactile_period_steps = max(1, int(round(world.physics_hz / self.tactile_spec.frame_rate_hz)))
+        self._frame_seq = 0
+        self._wrench = self.ft.read(world.time_s)
+        self._frame = self.tactile.sample(world.time_s)
+        self._mode: Literal["position", "torque"] = "position"
+        self._hold_position(q_home)
+
+    # --- Robot protocol: description -------------------------------------------------
+    @property
+    def n_joints(self) -> int:
+        return len(self._movable)
+
+    @property
+    def gravity(self) -> NDArray:
+        return self.world.gravity
+
+    @property
+    def joint_limits(self) -> JointLimits:
+        return self._limits
+
+    def time_s(self) -> float:
+        return self.world.time_s
+
+    # --- state --------------------------------------------------------------------
+    def reset(self, q: NDArray) -> None:
+        """Teleport the joints to ``q`` at rest (setup only; never during a run)."""
+        for j, qi in zip(self._movable, np.asarray(q, dtype=float)):
+            p.resetJointState(self.body, j, float(qi), 0.0, physicsClientId=self.client)
+        if hasattr(self, "_mode"):
+            self._hold_position(np.asarray(q, dtype=float))
+
+    def joint_state(self) -> JointState:
+        states = p.getJointStates(self.body, self._movable, physicsClientId=self.client)
+        q = np.fromiter((s[0] for s in states), float, len(states))
+        dq = np.fromiter((s[1] for s in states), float, len(states))
+        tau = np.fromiter((s[3] for s in states), float, len(states))
+        return JointState(q, dq, tau, self.world.time_s)
+
+    def _link_pose(self, link: int) -> Pose:
+        s = p.getLinkState(self.body, link, computeForwardKinematics=True, physicsClientId=self.client)
+        return Pose(np.asarray(s[4]), np.asarray(s[5]))
+
+    def tool_pose(self) -> Pose:
+        return self._link_pose(self.surface_link)
+
+    def ft_pose(self) -> Pose:
+        return self._link_pose(self.pad_link)
+
+    def raw_wrench(self) -> Wrench:
+        return self._wrench
+
+    def raw_tactile(self) -> TactileFrame:
+        return self._frame
+
+    # --- commands -------------------------------------------------------------------
+    def _hold_position(self, q: NDArray) -> None:
+        self._mode = "position"
+        self.command_joint_positions(q)
+
+    def command_joint_positions(self, q: NDArray, dq: NDArray | None = None) -> None:
+        q = np.asarray(q, dtype=float)
+        if q.shape != (self.n_joints,) or not np.all(np.isfinite(q)):
+            raise SimulationError(f"joint position command must be {self.n_joints} finite values, got {q}")
+        n = self.n_joints
+        rf = self.robot_file
+        kwargs = dict(
+            targetPositions=q.tolist(),
+            forces=self._limits.effort.tolist(),
+            positionGains=[rf.position_gain] * n,
+            velocityGains=[rf.velocity_gain] * n,
+        )
+        if dq is not None:
+            kwargs["targetVelocities"] = np.asarray(dq, dtype=float).tolist()
+        self._mode = "position"
+        p.setJointMotorControlArray(self.body, self._movable, p.POSITION_CONTROL,
+                                    physicsClientId=self.client, **kwargs)
+
+    def command_joint_torques(self, tau: NDArray) -> None:
+        tau = np.asarray(tau, dtype=float)
+        if tau.shape != (self.n_joints,) or not np.all(np.isfinite(tau)):
+            raise SimulationError(f"joint torque command must be {self.n_joints} finite values, got {tau}")
+        if self._mode != "torque":
+            # free the joints from PyBullet's default velocity motors (platform notes)
+            p.setJointMotorControlArray(self.body, self._movable, p.VELOCITY_CONTROL,
+                                        forces=[0.0] * self.n_joints, physicsClientId=self.client)
+            self._mode = "torque"
+        tau = np.clip(tau, -self._limits.effort, self._limits.effort)
+        p.setJointMotorControlArray(self.body, self._movable, p.TORQUE_CONTROL, forces=tau.tolist(),
+                                    physicsClientId=self.client)
+
+    def step(self, n: int = 1) -> None:
+        w = self.world
+        for _ in range(n * self._substeps):
+            w.step()
+            k = w.steps
+            if k % self._ft_period_steps == 0:
+                self._wrench = self.ft.read(w.time_s)
+            if k % self._tactile_period_steps == 0:
+                self._frame_seq += 1
+                self._frame = self.tactile.sample(w.time_s)
+
+    # --- helpers for tests and tools (not part of the protocol) ----------------------
+    def true_contact_wrench(self) -> NDArray:
+        """Noise-free contact wrench on the pad in the F/T frame (ground truth for tests)."""
+        R = self.ft_pose().R
+        return self.ft.true_wrench() - np.concatenate(
+            [self.pad.mass_kg * R.T @ self.gravity,
+             np.cross(self.pad.com_in_ft_m, self.pad.mass_kg * R.T @ self.gravity)])

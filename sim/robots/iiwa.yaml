@@ -1,0 +1,16 @@
+# KUKA LBR iiwa (pybullet_data) carrying a SCHUNK FTC 50-40-class F/T sensor and a Weiss
+# WTS 0614 tactile pad on its flange — the default platform (seed 003, Fig. 3).
+kind: robot
+name: iiwa
+description: KUKA LBR iiwa with wrist F/T sensor and WTS 0614 tactile pad
+urdf: pybullet_data:kuka_iiwa/model.urdf
+flange_link: lbr_iiwa_link_7
+base: {xyz: [0, 0, 0], rpy_deg: [0, 0, 0]}
+# pad facing down in front of the robot, about 0.55 m out and 0.35 m high
+home_q_deg: [0, 45, 0, -75, 0, 60, 0]
+pad:
+  mount: {xyz: [0, 0, 0], rpy_deg: [0, 0, 0]}
+  thickness_m: 0.012   # backing + 6 mm foam
+  mass_kg: 0.05
+tactile: wts0614
+force_torque: ftc50_40

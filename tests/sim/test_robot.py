@@ -1,0 +1,132 @@
+"""The simulated arm: loading from YAML, F/T sign and accuracy, determinism, bad input."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from explore.config import load_model
+from explore.errors import ConfigError
+from explore.robot import Robot
+from sim.arm import RobotFile, load_robot_file
+from sim.robot import SimRobot
+from sim.world import World
+
+ROBOTS = ["iiwa", "panda"]
+
+
+@pytest.fixture(params=ROBOTS)
+def robot(request):
+    with World(seed=3) as world:
+        yield SimRobot(world, request.param)
+
+
+def test_implements_the_robot_protocol(robot: SimRobot) -> None:
+    assert isinstance(robot, Robot)
+    assert robot.n_joints == 7
+    assert robot.raw_tactile().counts.shape == (robot.tactile_spec.rows, robot.tactile_spec.cols)
+
+
+def test_holds_home_posture_with_pad_facing_down(robot: SimRobot) -> None:
+    robot.step(500)
+    q = robot.joint_state().q
+    assert np.max(np.abs(q - robot.q_home)) < 1e-4
+    normal = robot.tool_pose().R[:, 2]
+    assert normal[2] < -0.99  # the shipped home postures press downwards
+    assert robot.time_s() == pytest.approx(0.5)
+
+
+def _contact_force_in_ft(robot: SimRobot, raw: np.ndarray) -> np.ndarray:
+    R = robot.ft_pose().R
+    return raw[:3] - robot.pad.mass_kg * R.T @ robot.gravity
+
+
+def test_free_space_reading_is_the_pad_weight(robot: SimRobot) -> None:
+    robot.step(200)
+    R = robot.ft_pose().R
+    expected = robot.pad.mass_kg * R.T @ robot.gravity
+    readings = []
+    for _ in range(200):
+        robot.step()
+        readings.append(robot.raw_wrench().force)
+    mean = np.mean(readings, axis=0)
+    assert np.allclose(mean, expected, atol=0.03)
+
+
+@pytest.mark.parametrize("load_n", [2.0, 8.0, 20.0])
+def test_ft_reading_matches_a_known_load_within_2_percent(load_n: float) -> None:
+    """A known force on the pad surface centre, pushing the pad back towards the flange."""
+    with World(seed=5) as world:
+        robot = SimRobot(world, "iiwa")
+        robot.step(300)
+        samples = []
+        for k in range(400):
+            surface = robot.tool_pose()
+            push = -surface.R[:, 2] * load_n  # along -z_tool (into the pad)
+            p.applyExternalForce(robot.body, robot.surface_link, push.tolist(),
+                                 surface.position.tolist(), p.WORLD_FRAME, physicsClientId=world.client)
+            robot.step()
+            if k >= 200:
+                samples.append(_contact_force_in_ft(robot, robot.raw_wrench().as_array()))
+        f = np.mean(samples, axis=0)
+        expected_ft = robot.ft_pose().R.T @ (-robot.tool_pose().R[:, 2] * load_n)
+        assert np.linalg.norm(f - expected_ft) / load_n < 0.02
+
+
+def test_same_seed_same_sensor_stream() -> None:
+    def stream(seed: int) -> tuple[np.ndarray, np.ndarray]:
+        with World(seed=seed) as world:
+            robot = SimRobot(world, "iiwa")
+            w, t = [], []
+            for _ in range(60):
+                robot.step(5)
+                w.append(robot.raw_wrench().as_array())
+                t.append(robot.raw_tactile().counts.copy())
+            return np.array(w), np.array(t)
+
+    a, b, c = stream(11), stream(11), stream(12)
+    assert np.array_equal(a[0], b[0]) and np.array_equal(a[1], b[1])
+    assert not np.array_equal(a[0], c[0])
+
+
+def test_every_shipped_robot_file_loads() -> None:
+    for path in sorted(Path("sim/robots").glob("*.yaml")):
+        rf, folder = load_robot_file(path)
+        assert rf.urdf_path(folder).exists()
+
+
+@pytest.mark.parametrize(
+    "change, line, key, words",
+    [
+        (("flange_link: lbr_iiwa_link_7", "flange_lnk: lbr_iiwa_link_7"), 7, "flange_lnk", "did you mean 'flange_link'"),
+        (("tactile: wts0614", "tactile: wts0641"), None, "tactile", "did you mean 'wts0614'"),
+        (("  mass_kg: 0.05", "  mass_kg: -1"), None, "pad.mass_kg", "greater than 0"),
+        (("urdf: pybullet_data:kuka_iiwa/model.urdf", "urdf: nowhere/model.urdf"), None, "urdf", "not found"),
+    ],
+)
+def test_malformed_robot_file_gives_one_located_line(tmp_path: Path, change, line, key, words) -> None:
+    text = Path("sim/robots/iiwa.yaml").read_text()
+    old, new = change
+    assert old in text
+    bad = tmp_path / "bad_robot.yaml"
+    bad.write_text(text.replace(old, new))
+    with pytest.raises(ConfigError) as err:
+        load_robot_file(bad)
+    msg = str(err.value)
+    assert "\n" not in msg
+    assert msg.startswith(f"{bad}:") or "bad_robot.yaml:" in msg
+    expected_line = line or next(i for i, l in enumerate(bad.read_text().splitlines(), 1) if new.strip() in l)
+    assert f"bad_robot.yaml:{expected_line}:" in msg
+    assert f"'{key}'" in msg
+    assert words in msg
+
+
+def test_panda_gripper_is_replaced_by_the_pad() -> None:
+    with World() as world:
+        robot = SimRobot(world, "panda")
+        names = {p.getJointInfo(robot.body, j, physicsClientId=world.client)[12].decode()
+                 for j in range(p.getNumJoints(robot.body, physicsClientId=world.client))}
+        assert "panda_hand" not in names and "panda_leftfinger" not in names
+        assert {"ft_body", "pad", "pad_surface"} <= names
