@@ -16,7 +16,7 @@ import pybullet as p
 from explore.haptic.motion import ArmModel, CartesianController
 from explore.types import Pose
 from sim.robot import SimRobot
-from sim.world import WORLD_GROUP, World
+from sim.world import WORLD_GROUP, WORLD_MASK, World
 
 __all__ = ["bench_sim"]
 
@@ -25,7 +25,7 @@ def _add_box(world: World) -> None:
     c = world.client
     col = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.15, 0.15, 0.1], physicsClientId=c)
     body = p.createMultiBody(0, col, -1, [0.6, 0.0, 0.1], physicsClientId=c)
-    p.setCollisionFilterGroupMask(body, -1, WORLD_GROUP, 0x3, physicsClientId=c)
+    p.setCollisionFilterGroupMask(body, -1, WORLD_GROUP, WORLD_MASK, physicsClientId=c)
 
 
 def _raw_loop(sim_ms: int, tactile_every: int) -> float:

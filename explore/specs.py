@@ -59,7 +59,8 @@ class TactileSensorSpec(StrictModel):
         (0.003, 0.003), description="pad border beyond the active area, (x, y) each side"
     )
     foam_thickness_m: float = Field(0.006, gt=0.0, le=0.05)
-    contact_stiffness_n_per_m: float = Field(2500.0, gt=0.0)
+    contact_stiffness_n_per_m: float = Field(
+        3000.0, gt=0.0, description="PyBullet corner-spring stiffness; 3000 gives the paper's 18° critical angle at 8 N")
     contact_damping: float = Field(40.0, ge=0.0)
     psf_sigma_m: float = Field(0.0015, ge=0.0, description="Gaussian point-spread of the foam")
     noise_counts: float = Field(2.0, ge=0.0, description="std of additive noise in counts")

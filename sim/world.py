@@ -14,12 +14,18 @@ import pybullet_data
 
 from explore.errors import SimulationError
 
-__all__ = ["World", "WORLD_GROUP", "ROBOT_GROUP", "GRAVITY"]
+__all__ = ["World", "WORLD_GROUP", "ROBOT_GROUP", "RAY_GROUP", "WORLD_MASK", "GRAVITY"]
 
 log = logging.getLogger(__name__)
 
-WORLD_GROUP = 0x1  # table and objects
-ROBOT_GROUP = 0x2  # every arm link, pad included; never collides with itself
+# Collision groups. PyBullet's rays carry the fixed group 0x1 and are narrow-phase tested
+# against every body whose *mask* has 0x1, before their own collisionFilterMask drops the
+# hit: so only world bodies have 0x1 in their mask, and the arm (link 7 is a big mesh) is
+# never ray-tested. Measured: 1.1 ms → 0.09 ms per tactile frame on the iiwa.
+RAY_GROUP = 0x1  # what rayTestBatch uses, fixed by PyBullet
+ROBOT_GROUP = 0x2  # every arm link, pad included; mask WORLD_GROUP: no self-collision
+WORLD_GROUP = 0x4  # table and objects
+WORLD_MASK = WORLD_GROUP | ROBOT_GROUP | RAY_GROUP  # world bodies meet each other, the arm, rays
 GRAVITY = (0.0, 0.0, -9.81)
 
 
