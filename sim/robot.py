@@ -111,6 +111,7 @@ class SimRobot:
             )
         self.q_home = q_home
         self.reset(q_home)
+        self._check_pad_is_outermost()  # at home: some arms fold over the flange at q = 0
 
         # sensors get child generators in a fixed order: F/T first, then tactile
         self.ft = ForceTorqueSensor(c, self.body, self.ft_joint, self.ft_spec, world.spawn_rng())
@@ -125,6 +126,38 @@ class SimRobot:
         self._frame = self.tactile.sample(world.time_s)
         self._mode: Literal["position", "torque"] = "position"
         self._hold_position(q_home)
+
+    def _check_pad_is_outermost(self) -> None:
+        """Fail early if an arm link reaches past the pad surface (it would take the contact).
+
+        A probe box fills the space in front of the pad surface (from 0.5 mm out, over the
+        pad's footprint plus 2 cm); any arm link but the pad touching it is an error that
+        names the link and how far it protrudes.
+        """
+        c = self.client
+        tool = self.tool_pose()
+        lx, ly = self.pad.size_m
+        half = [lx / 2 + 0.02, ly / 2 + 0.02, 0.05]
+        centre = tool.transform_point([0.0, 0.0, 0.0005 + half[2]])
+        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=half, physicsClientId=c)
+        probe = p.createMultiBody(0, shape, -1, centre.tolist(), tool.quat_xyzw.tolist(), physicsClientId=c)
+        try:
+            worst: dict[str, float] = {}
+            for link in range(p.getNumJoints(self.body, physicsClientId=c)):
+                if link in (self.pad_link, self.surface_link):
+                    continue
+                for pt in p.getClosestPoints(probe, self.body, 0.0, linkIndexB=link, physicsClientId=c):
+                    depth = -pt[8] + 0.0005
+                    name = p.getJointInfo(self.body, link, physicsClientId=c)[12].decode()
+                    worst[name] = max(worst.get(name, 0.0), depth)
+        finally:
+            p.removeBody(probe, physicsClientId=c)
+        if worst:
+            name, depth = max(worst.items(), key=lambda kv: kv[1])
+            raise SimulationError(
+                f"robot '{self.robot_file.name}': link '{name}' reaches {depth * 1e3:.1f} mm past the pad "
+                "surface and would take the contacts; move the pad out with pad.mount.xyz in the robot file"
+            )
 
     # --- Robot protocol: description -------------------------------------------------
     @property

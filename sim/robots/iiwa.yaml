@@ -9,7 +9,8 @@ base: {xyz: [0, 0, 0], rpy_deg: [0, 0, 0]}
 # pad facing down in front of the robot, about 0.55 m out and 0.35 m high
 home_q_deg: [0, 45, 0, -75, 0, 60, 0]
 pad:
-  mount: {xyz: [0, 0, 0], rpy_deg: [0, 0, 0]}
+  # link 7's mesh reaches 46 mm beyond its frame along z: mount on that face (the flange)
+  mount: {xyz: [0, 0, 0.046], rpy_deg: [0, 0, 0]}
   thickness_m: 0.012   # backing + 6 mm foam
   mass_kg: 0.05
 tactile: wts0614

@@ -1,0 +1,151 @@
+"""``explore bench features``: speed of the tactile feature extraction (explore.haptic.tactile).
+
+Frames are synthetic but realistic *edge images*: the imprint of an edge pressed into the
+foam (a band 1-3 mm wide at a random angle and offset, 20-60 kPa, some partial and unevenly
+loaded), area-averaged per taxel, blurred with the spec's Gaussian point spread, mapped
+through the characteristic curve, given the spec's count noise, rounded and clipped — the
+same read-out as ``sim.tactile_array``, without PyBullet. Each frame goes through
+:meth:`TactilePerception.process` (calibration + the full feature set and contact type).
+
+- ``us_per_frame_6x14`` / ``us_per_frame_16x16``: mean µs per frame of the best of
+  ``repeats`` passes over ``frames`` edge images (the best pass is the one least disturbed by
+  other processes; ``*_median`` gives the median pass), for the WTS 0614 (6×14) and a 16×16
+  array (seed 000's Sensoflex: 16×16 over about one inch);
+- ``sensor_rate_hz``: the default spec's ``frame_rate_hz``; ``speed_over_rate_*`` = frames/s
+  over that rate, ``speed_over_max_rate_6x14`` over the WTS 0614's maximum of 270 frames/s
+  (target: ≥ 100);
+- ``*_boundary_frames``: the same on surface-edge and corner images (half-planes and wedges:
+  the pad flush on a face overhanging its edge or corner), whose contact type needs the
+  seed-000 boundary-edge analysis;
+- ``*_with_boundary_edges``: edge images with the boundary edges also computed (what a caller
+  reading :attr:`TactileFeatures.boundary_edges` on every frame pays);
+- ``contact_types_*``: how the edge images were classified (a sanity check of the set).
+
+Every figure is measured when the function runs (``time.perf_counter``).
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections import Counter
+from statistics import median
+from typing import Callable
+
+import numpy as np
+from scipy.ndimage import gaussian_filter
+
+from explore.haptic.tactile import TactilePerception
+from explore.specs import TactileSensorSpec
+from explore.types import TactileFrame
+
+__all__ = ["bench_features", "edge_frames", "boundary_frames", "SPEC_16X16"]
+
+MAX_RATE_HZ = 270.0  # WTS 0614: "the maximum scanning rate is 270 frame/s" (seed 004)
+SPEC_16X16 = TactileSensorSpec(name="array16x16", rows=16, cols=16, pitch_m=0.0254 / 16)
+_SUB = 4  # sub-samples per taxel and axis
+
+
+def _render(spec: TactileSensorSpec, field: Callable[[np.ndarray, np.ndarray], np.ndarray],
+            rng: np.random.Generator) -> TactileFrame:
+    k = (np.arange(_SUB) + 0.5) / _SUB - 0.5
+    c = spec.taxel_centres_m()
+    X = c[:, :, 0][:, :, None, None] + k[None, None, None, :] * spec.pitch_m
+    Y = c[:, :, 1][:, :, None, None] + k[None, None, :, None] * spec.pitch_m
+    X, Y = np.broadcast_arrays(X, Y)
+    p = field(X, Y).mean(axis=(2, 3))
+    if spec.psf_sigma_m > 0:
+        p = gaussian_filter(p, spec.psf_sigma_m / spec.pitch_m, mode="reflect")
+    counts = spec.pressure_to_counts(p) + rng.normal(0.0, spec.noise_counts, size=p.shape)
+    return TactileFrame(np.clip(np.rint(counts), 0, spec.max_counts).astype(np.int64), 0.0, spec)
+
+
+def edge_frames(spec: TactileSensorSpec, n: int, seed: int = 0) -> list[TactileFrame]:
+    """``n`` edge images: bands at random angles/offsets, a third partial and unevenly loaded."""
+    rng = np.random.default_rng(seed)
+    lx, ly = spec.active_size_m
+    frames = []
+    for k in range(n):
+        # mostly near the pad's x axis (edge tracking aligns it), some anywhere
+        a = rng.normal(0.0, math.radians(15.0)) if k % 4 else rng.uniform(-math.pi / 2, math.pi / 2)
+        px, py = rng.uniform(-lx / 4, lx / 4), rng.uniform(-ly / 4, ly / 4)
+        w = rng.uniform(0.001, 0.003)
+        p0 = rng.uniform(20_000.0, 60_000.0)
+        partial = k % 3 == 0
+        t_end = rng.uniform(0.0, lx / 3) if partial else math.inf
+        slope = rng.uniform(-2e6, 0.0) if partial else 0.0
+        d = (math.cos(a), math.sin(a))
+
+        def field(X, Y, d=d, px=px, py=py, w=w, p0=p0, t_end=t_end, slope=slope):
+            u, v = X - px, Y - py
+            t = u * d[0] + v * d[1]
+            s = -u * d[1] + v * d[0]
+            inside = (np.abs(s) <= w / 2) & (t <= t_end)
+            return np.where(inside, np.maximum(p0 + slope * t, 0.0), 0.0)
+
+        frames.append(_render(spec, field, rng))
+    return frames
+
+
+def boundary_frames(spec: TactileSensorSpec, n: int, seed: int = 1) -> list[TactileFrame]:
+    """``n`` surface images with a boundary: half-planes (odd k) and right-angle wedges (even k)."""
+    rng = np.random.default_rng(seed)
+    lx, ly = spec.active_size_m
+    frames = []
+    for k in range(n):
+        a = rng.uniform(-math.pi, math.pi)
+        px, py = rng.uniform(-lx / 3, lx / 3), rng.uniform(-ly / 4, ly / 4)
+        p0 = rng.uniform(20_000.0, 60_000.0)
+        na = (math.cos(a), math.sin(a))
+        nb = (math.cos(a + math.pi / 2), math.sin(a + math.pi / 2)) if k % 2 == 0 else None
+
+        def field(X, Y, na=na, nb=nb, px=px, py=py, p0=p0):
+            inside = (X - px) * na[0] + (Y - py) * na[1] >= 0
+            if nb is not None:
+                inside &= (X - px) * nb[0] + (Y - py) * nb[1] >= 0
+            return np.where(inside, p0, 0.0)
+
+        frames.append(_render(spec, field, rng))
+    return frames
+
+
+def _time_us(fn: Callable[[TactileFrame], object], frames: list[TactileFrame], repeats: int) -> tuple[float, float]:
+    """(best, median) mean µs per frame over ``repeats`` passes."""
+    for f in frames[: min(50, len(frames))]:  # warm caches
+        fn(f)
+    passes = []
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        for f in frames:
+            fn(f)
+        passes.append((time.perf_counter() - t0) / len(frames) * 1e6)
+    return min(passes), median(passes)
+
+
+def bench_features(frames: int = 3000, repeats: int = 5) -> dict:
+    """Measured µs per frame of the tactile features (see the module docstring)."""
+    out: dict = {}
+    rate = float(TactileSensorSpec().frame_rate_hz)
+    for tag, spec in (("6x14", TactileSensorSpec()), ("16x16", SPEC_16X16)):
+        tp = TactilePerception(spec)
+        edges = edge_frames(spec, frames)
+        best, med = _time_us(tp.process, edges, repeats)
+        out[f"us_per_frame_{tag}"] = round(best, 2)
+        out[f"us_per_frame_{tag}_median"] = round(med, 2)
+        out[f"speed_over_rate_{tag}"] = round(1e6 / best / rate, 1)
+        nb = max(frames // 3, 1)
+        best_b, _ = _time_us(tp.process, boundary_frames(spec, nb), max(repeats // 2, 1))
+        out[f"us_per_frame_{tag}_boundary_frames"] = round(best_b, 2)
+        best_e, _ = _time_us(lambda f: tp.process(f).boundary_edges, edges[:nb], max(repeats // 2, 1))
+        out[f"us_per_frame_{tag}_with_boundary_edges"] = round(best_e, 2)
+        out[f"contact_types_{tag}"] = dict(Counter(tp.process(f).contact_type.value for f in edges))
+    out["sensor_rate_hz"] = rate
+    out["speed_over_max_rate_6x14"] = round(1e6 / out["us_per_frame_6x14"] / MAX_RATE_HZ, 1)
+    out["frames"] = frames
+    out["repeats"] = repeats
+    return out
+
+
+if __name__ == "__main__":  # pragma: no cover
+    import json
+
+    print(json.dumps(bench_features(), indent=1))

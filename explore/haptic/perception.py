@@ -1,0 +1,97 @@
+"""The haptic layer as one object a skill ticks: robot readings in, fused contacts out.
+
+Each :meth:`HapticLayer.update` reads the robot through the protocol (raw wrench, raw tactile
+frame, poses), runs kinesthetic perception on every new F/T sample and tactile perception on
+every new tactile frame, and applies the decision rule of seed 003 sec. 3 (TS-contact, else
+FTS-contact). ``sensors`` restricts the rule for the paper's single-sensor experiments:
+``"ts"`` keeps TS-contacts only, ``"fts"`` ignores the tactile matrix.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from explore.haptic.fusion import Contact, ContactKind, fuse
+from explore.haptic.kinesthetic import KinestheticEstimate, KinestheticPerception
+from explore.haptic.tactile import TactileFeatures, TactilePerception
+from explore.robot import Robot
+from explore.types import Pose
+
+__all__ = ["HapticLayer", "HapticState", "SensorMode"]
+
+SensorMode = Literal["combined", "ts", "fts"]
+
+
+@dataclass(frozen=True)
+class HapticState:
+    """What the haptic layer knows after one tick."""
+
+    time_s: float
+    tool_pose: Pose
+    kinesthetic: KinestheticEstimate
+    tactile: TactileFeatures
+    contact: Contact | None
+
+    @property
+    def in_contact(self) -> bool:
+        """Either sensor feels something (F/T above threshold or taxels active)."""
+        return bool(self.kinesthetic.in_contact or self.tactile.in_contact)
+
+    @property
+    def normal_force_n(self) -> float:
+        """Pressing force along the pad normal from the F/T sensor (≥ 0 while pressing)."""
+        return max(float(-self.kinesthetic.contact_wrench.force[2]), 0.0)
+
+
+class HapticLayer:
+    """Tactile + kinesthetic perception and fusion for one robot."""
+
+    def __init__(self, robot: Robot, sensors: SensorMode = "combined",
+                 contact_threshold_n: float = 0.5,
+                 tactile: TactilePerception | None = None,
+                 kinesthetic: KinestheticPerception | None = None) -> None:
+        if sensors not in ("combined", "ts", "fts"):
+            from explore.errors import ConfigError, did_you_mean
+
+            raise ConfigError(f"unknown sensor mode {sensors!r}" + did_you_mean(sensors, ["combined", "ts", "fts"]))
+        self.robot = robot
+        self.sensors: SensorMode = sensors
+        self.kinesthetic = kinesthetic or KinestheticPerception(
+            robot.pad, robot.ft_spec, robot.gravity, contact_threshold_n=contact_threshold_n)
+        self.tactile = tactile or TactilePerception(robot.tactile_spec)
+        self._last_wrench_t: float | None = None
+        self._last_frame: tuple[float, int] | None = None
+        self._kin: KinestheticEstimate | None = None
+        self._tac: TactileFeatures | None = None
+        self._state: HapticState | None = None
+
+    @property
+    def state(self) -> HapticState:
+        if self._state is None:
+            return self.update()
+        return self._state
+
+    def reset(self) -> None:
+        self.kinesthetic.reset()
+        self._last_wrench_t = None
+        self._last_frame = None
+        self._state = None
+
+    def update(self) -> HapticState:
+        robot = self.robot
+        tool = robot.tool_pose()
+        raw = robot.raw_wrench()
+        if self._kin is None or raw.time_s != self._last_wrench_t:
+            self._kin = self.kinesthetic.process(raw, robot.ft_pose(), tool)
+            self._last_wrench_t = raw.time_s
+        frame = robot.raw_tactile()
+        key = (frame.time_s, frame.sequence)
+        if self._tac is None or key != self._last_frame:
+            self._tac = self.tactile.process(frame)
+            self._last_frame = key
+        tactile = None if self.sensors == "fts" else self._tac
+        contact = fuse(tactile, self._kin, tool)
+        if self.sensors == "ts" and contact is not None and contact.kind is ContactKind.FTS:
+            contact = None
+        self._state = HapticState(robot.time_s(), tool, self._kin, self._tac, contact)
+        return self._state

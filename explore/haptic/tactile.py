@@ -1,0 +1,1316 @@
+"""Tactile perception: from one raw tactile frame to contact features in the pad frame.
+
+Pipeline (one frame, vectorised numpy, no Python loop over taxels):
+
+1. **Calibration** (seed 003, 3.1.1: "the voltage image has to be transferred to a pressure
+   image ... characteristic curve"): counts → pressure (Pa) through
+   :meth:`TactileSensorSpec.counts_to_pressure`; taxels below ``spec.threshold_counts`` read
+   0 Pa. Integer frames go through a per-spec look-up table that also yields the binary
+   contact mask and a saturation flag per taxel, so calibration is a single ``take``.
+   Unintentional frames are dropped with the max/sum thresholds of seed 004's
+   preprocessing (:func:`is_intentional`).
+2. **Moments** (seed 003, eqs. 1-9): raw moments ``m_pq`` (eq. 1) of the pressure image
+   ``f(x, y)``, centre of gravity ``x_c = m10/m00, y_c = m01/m00`` (eqs. 2-3; this is the
+   centre of pressure, CoP), second-order central moments μ20, μ02, μ11 (eqs. 4-7),
+   eccentricity ε (eq. 8) and orientation θ (eq. 9, the quality measure q1). All moments
+   of the frame, and the per-region and per-side taxel counts, come out of **one** matrix
+   product with a per-spec design matrix.
+3. **Centring quality** q2 (eq. 11) and the **9-region vector** (seed 003, Fig. 5).
+4. **CoC vs CoP and ZMP** (seed 001, ch. 2): the centre of contact (CoC) is the centroid of
+   the binarised image, the centre of pressure (CoP) the pressure-weighted one; the ZMP
+   features are their offset ``CoP − CoC``, proportional to the moment of force the load
+   exerts about the in-plane axes through the CoC (Fig. 2.12, 2.20). PCA of the contact
+   region (eigenvalues λ1 ≥ λ2 of the binary region's covariance, Fig. 2.10) separates
+   point from edge contacts.
+5. **Boundary edges** (seed 000, IV-A, Fig. 3/4 and Table I): boundary taxels of the contact
+   region (image borders are not edges: the surface goes on beyond the pad), grouped by
+   their outward normal into edges, each fitted with a line (and a circle for the
+   curvature class of Table III), with the side of the edge the pressed surface lies on.
+   Computed when the contact type needs it (thick regions touching the pad border) and
+   otherwise on first access of :attr:`TactileFeatures.boundary_edges`.
+
+Coordinates: metres in the pad surface frame (``docs/conventions.md``): taxel ``(i, j)``
+(row i along y, column j along x) sits at :meth:`TactileSensorSpec.taxel_centres_m`.
+Angles are radians in the pad x-y plane, counter-clockwise from +x.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+from typing import Any, Literal
+
+import numpy as np
+from numpy.typing import NDArray
+from scipy.special import erfcinv
+
+from explore.errors import SensorError
+from explore.specs import TactileSensorSpec
+from explore.types import Pose, TactileFrame
+
+__all__ = [
+    "ContactType",
+    "REGION_NAMES",
+    "CORNER_REGIONS",
+    "BORDER_REGIONS",
+    "INTERIOR_REGION",
+    "SIDE_NAMES",
+    "CURVATURE_CLASSES_TABLE_III",
+    "curvature_classes",
+    "BoundaryEdge",
+    "TactileFeatures",
+    "WorldContact",
+    "TactilePerception",
+    "calibrate",
+    "is_intentional",
+    "extract_features",
+    "features_from_pressure",
+    "boundary_edges",
+    "to_world",
+    "perception_for",
+]
+
+FloatArray = NDArray[np.float64]
+
+TWO_PI = 2.0 * math.pi
+INCH_M = 0.0254
+
+
+class ContactType(str, Enum):
+    """What the pad is pressed against, as far as one tactile image tells.
+
+    - ``NONE``: no (intentional) contact on the active area;
+    - ``POINT``: a compact contact, round or short (ε low; seed 001 point contact; also a
+      vertex pressed by a tilted pad, which seed 003 notes "results to an eccentricity close
+      to zero"), or any non-elongated contact lying wholly inside the active area;
+    - ``EDGE``: an elongated imprint (seed 001 edge contact: PCA eigenvalue ratio small) or a
+      pressed surface with one boundary edge across the pad (seed 000 *edge* feature);
+    - ``CORNER``: the pressed surface is bounded by two straight, non-parallel boundary
+      edges meeting on the pad (seed 000 *corner* feature: an object vertex under the pad);
+    - ``SURFACE``: flush contact covering (nearly) the whole active area (seed 000 *surface*).
+    """
+
+    NONE = "none"
+    POINT = "point"
+    EDGE = "edge"
+    CORNER = "corner"
+    SURFACE = "surface"
+
+
+# The 9 regions of the pad (seed 003, Fig. 5), row-major over a 3x3 grid of bands:
+# index = 3 * iy + ix with iy, ix in {0: the -y (-x) border band, 1: middle, 2: +y (+x)}.
+REGION_NAMES: tuple[str, ...] = (
+    "corner_-x-y", "border_-y", "corner_+x-y",
+    "border_-x", "interior", "border_+x",
+    "corner_-x+y", "border_+y", "corner_+x+y",
+)
+CORNER_REGIONS: tuple[int, ...] = (0, 2, 6, 8)
+BORDER_REGIONS: tuple[int, ...] = (1, 3, 5, 7)
+INTERIOR_REGION: int = 4
+# The four sides of the active area (outermost taxel column/row).
+SIDE_NAMES: tuple[str, ...] = ("-x", "+x", "-y", "+y")
+
+# Seed 000, Table III: curve type -> (min, max) radius of curvature, in the paper's length
+# unit (the inch: its sensor is "about one square inch"). The ranges overlap on purpose
+# ("some surfaces will have curvatures which could be detected as belonging to either of two
+# categories"), so a radius maps to one or two classes.
+CURVATURE_CLASSES_TABLE_III: tuple[tuple[int, float, float], ...] = (
+    (0, 2.0, math.inf),  # r > 2.0 (straight within resolution); strict lower bound
+    (1, 0.75, 2.2),
+    (2, 0.5, 0.9),
+    (3, 0.3, 0.6),
+    (4, 0.0, 0.35),
+)
+
+
+def curvature_classes(radius_m: float, unit_m: float = INCH_M) -> tuple[int, ...]:
+    """Curvature classes of seed 000's Table III for a radius of curvature (metres).
+
+    ``unit_m`` is the length unit Table III is read in (default: inch, the paper's unit).
+    ``math.inf`` (a straight edge or flat surface) is class 0. The table's ranges overlap,
+    so one or two classes come back, in increasing order.
+    """
+    if not (radius_m >= 0.0):  # NaN or negative: treat as straight (never NaN out)
+        return (0,)
+    r = radius_m / unit_m
+    out = []
+    for cls, lo, hi in CURVATURE_CLASSES_TABLE_III:
+        if cls == 0:
+            if r > lo:
+                out.append(0)
+        elif lo <= r <= hi:
+            out.append(cls)
+    return tuple(out) or (0,)
+
+
+# --------------------------------------------------------------------------------------
+# Result types
+# --------------------------------------------------------------------------------------
+
+
+@dataclass(slots=True, eq=False)
+class BoundaryEdge:
+    """One edge of the contact region's boundary (seed 000, Table I), in the pad frame.
+
+    - ``point_m``: centroid of the edge on the fitted line; ``start_m``/``end_m`` the extreme
+      boundary taxels projected on the line. The line is offset from the boundary taxel
+      centres along the outward normal by ``pitch/2 − e``: the binary region reaches about
+      half a pitch beyond the last pressed taxel centre, and it overshoots the true edge by
+      ``e``, how far the taxel's cell averaging and the foam's point spread carry a step of
+      plateau pressure P above the threshold pressure p_t: ``e = pitch (1/2 − p_t/P)``
+      without spread, ``e ≈ σ √2 erfcinv(2 p_t / P)`` with ``σ² = psf_sigma² + pitch²/12``
+      (a Gaussian approximation). P is the frame's maximum pressure; without it (a bare
+      mask) ``e = 0``.
+    - ``direction``: unit vector along the edge, canonical: angle in (-π/2, π/2] (pointing
+      towards +x, or +y when vertical); ``angle_rad`` its angle; ``start_m`` → ``end_m``
+      runs along it.
+    - ``surface_normal``: unit in-plane vector from the edge into the pressed surface;
+      ``surface_side``: ``"left"`` when the surface lies to the left of ``direction``
+      (counter-clockwise, +z up), else ``"right"`` (seed 000: "an edge may arise from the
+      contacted surface being on the left or right side of the sensor").
+    - ``straight``: the rms perpendicular residual of the taxels about the line is within
+      tolerance; else ``radius_m`` is the circle fit (Kasa) and ``curvature_per_m`` its signed
+      inverse (positive when the region is convex there, circle centre on the surface side).
+    - ``curvature_classes``: Table III classes of ``radius_m`` (``(0,)`` for straight).
+    - ``closed``: the boundary normals go all the way round (a blob's outline, not an edge).
+    - ``taxels``: (k, 2) int array of the boundary taxels (row, column).
+    """
+
+    point_m: FloatArray
+    direction: FloatArray
+    angle_rad: float
+    start_m: FloatArray
+    end_m: FloatArray
+    length_m: float
+    surface_normal: FloatArray
+    surface_side: Literal["left", "right"]
+    straight: bool
+    radius_m: float
+    curvature_per_m: float
+    curvature_classes: tuple[int, ...]
+    rms_residual_m: float
+    n_taxels: int
+    closed: bool
+    taxels: NDArray[np.int64]
+
+    def as_dict(self) -> dict[str, Any]:
+        return {
+            "point_m": _fl(self.point_m),
+            "direction": _fl(self.direction),
+            "angle_rad": _f(self.angle_rad),
+            "start_m": _fl(self.start_m),
+            "end_m": _fl(self.end_m),
+            "length_m": _f(self.length_m),
+            "surface_normal": _fl(self.surface_normal),
+            "surface_side": self.surface_side,
+            "straight": bool(self.straight),
+            "radius_m": _f(self.radius_m),
+            "curvature_per_m": _f(self.curvature_per_m),
+            "curvature_classes": list(self.curvature_classes),
+            "rms_residual_m": _f(self.rms_residual_m),
+            "n_taxels": int(self.n_taxels),
+            "closed": bool(self.closed),
+            "taxels": self.taxels.tolist(),
+        }
+
+
+@dataclass(slots=True, eq=False)
+class TactileFeatures:
+    """Features of one tactile frame. Positions in metres in the pad surface frame.
+
+    Fields other modules rely on:
+
+    - ``in_contact``: an intentional contact on the active area (at least
+      ``min_active_taxels`` taxels above threshold and the max/sum thresholds met);
+    - ``contact_type``: :class:`ContactType`;
+    - ``contact_position_m`` (2,): the contact point (x, y) = the centre of pressure (CoP,
+      eqs. 2-3); ``position_sigma_m`` its 1-σ uncertainty per axis (model in
+      :class:`TactilePerception`);
+    - ``total_force_n``: Σ taxel pressure × taxel area (≈ m00 × pitch², eq. 1);
+    - ``theta_rad``: orientation of the principal axis, eq. 9 (q1), in (-π/2, π/2];
+    - ``eccentricity``: ε of eq. 8, in [0, 1];
+    - ``q2``: centring quality of eq. 11 in metres, ``sqrt(y_p² − y_c²)`` with ``y_p`` the
+      pad half-width along y (``spec.pad_size_m[1] / 2``) and ``y_c`` the CoP's y measured
+      from the pad centre; 0 when ``|y_c| ≥ y_p``; ``q2_norm = q2 / y_p`` ∈ [0, 1];
+    - ``regions`` (9,) bool: the 9-region vector, order :data:`REGION_NAMES`;
+    - ``coc_m`` (2,): centre of contact (centroid of the binarised image); ``cop_m`` (2,):
+      centre of pressure; ``zmp`` (2,): ZMP features ``CoP − CoC`` in metres (seed 001);
+      ``zmp_moment_nm`` (2,): the moments (Mx, My) of the normal load about the CoC,
+      ``(−F·zmp_y, F·zmp_x)``, for a load pushing the pad along −z;
+    - ``eigenvalues`` (2,): λ1 ≥ λ2 (m²) of the binary contact region's covariance (PCA);
+      ``pressure_eigenvalues`` (2,) those of the pressure-weighted covariance (μ/m00);
+    - ``edge_point_m`` (2,), ``edge_direction`` (2,) unit: the edge as a line in the pad frame
+      for EDGE and CORNER contacts, else ``None``; the direction is canonical, angle in
+      (−π/2, π/2]. For an elongated imprint (a line contact) it is the principal axis through
+      the CoP (direction at θ); for a surface bounded by an edge it is that boundary edge
+      (seed 000; the longest qualifying one), for a CORNER the longer of its two edges.
+      ``edge_angle_rad`` is the direction's angle; ``edge_partial`` says the imprint reaches
+      at most one side of the active area (an edge that ends on the pad, or presses on it
+      only partly: seed 001's partial edge, see ``zmp``);
+    - ``corner_m`` (2,): the vertex for CORNER contacts, else ``None``;
+      ``edge_surface_normal`` (2,): when the edge line is a boundary edge, the unit in-plane
+      vector from it into the pressed surface (seed 000: which side the surface lies on);
+    - ``fault``: ``None``, or why the frame is suspect (non-finite taxels were read as 0 Pa).
+      Features are always finite.
+    """
+
+    in_contact: bool
+    contact_type: ContactType
+    contact_position_m: FloatArray
+    position_sigma_m: float
+    total_force_n: float
+    theta_rad: float
+    eccentricity: float
+    q2: float
+    regions: NDArray[np.bool_]
+    coc_m: FloatArray
+    cop_m: FloatArray
+    zmp: FloatArray
+    eigenvalues: FloatArray
+    edge_point_m: FloatArray | None
+    edge_direction: FloatArray | None
+    fault: str | None = None
+    # --- further features --------------------------------------------------------------
+    q2_norm: float = 0.0
+    zmp_moment_nm: FloatArray = field(default_factory=lambda: np.zeros(2))
+    central_moments: tuple[float, float, float] = (0.0, 0.0, 0.0)  # (μ20, μ11, μ02)/m00, m²
+    pressure_eigenvalues: FloatArray = field(default_factory=lambda: np.zeros(2))
+    edge_angle_rad: float | None = None
+    edge_partial: bool = False
+    corner_m: FloatArray | None = None
+    edge_surface_normal: FloatArray | None = None
+    n_active: int = 0
+    active_fraction: float = 0.0
+    max_pressure_pa: float = 0.0
+    saturated_taxels: int = 0
+    sides: tuple[bool, bool, bool, bool] = (False, False, False, False)  # SIDE_NAMES
+    time_s: float = 0.0
+    sequence: int = 0
+    pressure_pa: FloatArray | None = None  # (rows, cols) calibrated image, for inspection
+    _perception: "TactilePerception | None" = field(default=None, repr=False, compare=False)
+    _edges: "list[BoundaryEdge] | None" = field(default=None, repr=False, compare=False)
+
+    @property
+    def q1(self) -> float:
+        """Seed 003 names the orientation θ of eq. 9 the quality measure q1."""
+        return self.theta_rad
+
+    @property
+    def boundary_edges(self) -> list[BoundaryEdge]:
+        """Boundary edges of the contact region (seed 000), computed on first access."""
+        if self._edges is None:
+            if self._perception is None or self.pressure_pa is None or not self.in_contact:
+                self._edges = []
+            else:
+                self._edges = self._perception.boundary_edges(self.pressure_pa > 0.0, self.max_pressure_pa)
+        return self._edges
+
+    def as_dict(self, *, include_edges: bool = False, include_image: bool = False) -> dict[str, Any]:
+        """JSON-safe dict (lists, floats, bools, strings, ``None``; no NaN or infinity).
+
+        ``include_edges`` adds the seed-000 boundary edges (computing them if need be: ~0.1 ms,
+        so off by default for per-frame logging); ``include_image`` the pressure image."""
+        d: dict[str, Any] = {
+            "in_contact": bool(self.in_contact),
+            "contact_type": self.contact_type.value,
+            "contact_position_m": _fl(self.contact_position_m),
+            "position_sigma_m": _f(self.position_sigma_m),
+            "total_force_n": _f(self.total_force_n),
+            "theta_rad": _f(self.theta_rad),
+            "eccentricity": _f(self.eccentricity),
+            "q2": _f(self.q2),
+            "q2_norm": _f(self.q2_norm),
+            "regions": [bool(r) for r in self.regions],
+            "coc_m": _fl(self.coc_m),
+            "cop_m": _fl(self.cop_m),
+            "zmp": _fl(self.zmp),
+            "zmp_moment_nm": _fl(self.zmp_moment_nm),
+            "eigenvalues": _fl(self.eigenvalues),
+            "central_moments": [_f(v) for v in self.central_moments],
+            "pressure_eigenvalues": _fl(self.pressure_eigenvalues),
+            "edge_point_m": _fl(self.edge_point_m),
+            "edge_direction": _fl(self.edge_direction),
+            "edge_angle_rad": _f(self.edge_angle_rad),
+            "edge_partial": bool(self.edge_partial),
+            "corner_m": _fl(self.corner_m),
+            "edge_surface_normal": _fl(self.edge_surface_normal),
+            "n_active": int(self.n_active),
+            "active_fraction": _f(self.active_fraction),
+            "max_pressure_pa": _f(self.max_pressure_pa),
+            "saturated_taxels": int(self.saturated_taxels),
+            "sides": [bool(s) for s in self.sides],
+            "fault": self.fault,
+            "time_s": _f(self.time_s),
+            "sequence": int(self.sequence),
+        }
+        if include_edges:
+            d["boundary_edges"] = [e.as_dict() for e in self.boundary_edges]
+        if include_image and self.pressure_pa is not None:
+            d["pressure_pa"] = np.where(np.isfinite(self.pressure_pa), self.pressure_pa, 0.0).tolist()
+        return d
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class WorldContact:
+    """A tactile contact in the world frame (see :func:`to_world`)."""
+
+    position: FloatArray  # (3,) m
+    normal: FloatArray  # (3,) unit: object surface normal, from the object towards the pad
+    sigma_m: float  # in-plane 1-σ of the position (the pad-frame σ, rotation-invariant)
+    edge_point: FloatArray | None = None  # (3,)
+    edge_direction: FloatArray | None = None  # (3,) unit
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"position": _fl(self.position), "normal": _fl(self.normal), "sigma_m": _f(self.sigma_m),
+                "edge_point": _fl(self.edge_point), "edge_direction": _fl(self.edge_direction)}
+
+
+def _f(v: float | None) -> float | None:
+    if v is None:
+        return None
+    v = float(v)
+    return v if math.isfinite(v) else None
+
+
+def _fl(a: NDArray | None) -> list[float | None] | None:
+    if a is None:
+        return None
+    return [_f(v) for v in np.asarray(a, dtype=float).ravel()]
+
+
+# --------------------------------------------------------------------------------------
+# Per-spec precomputation
+# --------------------------------------------------------------------------------------
+
+# Columns of the design matrix: every linear statistic of a frame in one product.
+_C1, _CX, _CY, _CXX, _CXY, _CYY = 0, 1, 2, 3, 4, 5
+_CREG = 6  # 9 region indicators
+_CSIDE = 15  # 4 side indicators (-x, +x, -y, +y)
+_K = 19
+_MIN_PRESSURE_PA = 1e-3  # a pressure image's floor: below it a taxel reads 0 Pa
+
+# 8-neighbourhood offsets (dj, di): axial first (4-connectivity), then diagonal.
+_NB = ((1, 0), (-1, 0), (0, 1), (0, -1), (1, 1), (1, -1), (-1, 1), (-1, -1))
+
+
+class _Geometry:
+    """What never changes for a spec: coordinates, design matrix, LUT, neighbour tables."""
+
+    def __init__(self, spec: TactileSensorSpec, border_taxels: int | None) -> None:
+        R, C = spec.rows, spec.cols
+        self.spec = spec
+        self.shape = (R, C)
+        self.n = R * C
+        self.pitch = float(spec.pitch_m)
+        self.area = float(spec.taxel_area_m2)
+        self.offset = (float(spec.active_offset_m[0]), float(spec.active_offset_m[1]))
+        self.cj = (C - 1) / 2.0
+        self.ci = (R - 1) / 2.0
+        xy = spec.taxel_centres_m().reshape(-1, 2)
+        x, y = xy[:, 0], xy[:, 1]
+        ii, jj = np.divmod(np.arange(self.n), C)
+
+        w = border_taxels if border_taxels is not None else max(1, min(R, C) // 3)
+        self.border_taxels = int(w)
+
+        def band(k: NDArray, n: int) -> NDArray:
+            return np.where(k < w, 0, np.where(k >= n - w, 2, 1))
+
+        region = 3 * band(ii, R) + band(jj, C)
+        B = np.zeros((self.n, _K))
+        B[:, _C1] = 1.0
+        B[:, _CX] = x
+        B[:, _CY] = y
+        B[:, _CXX] = x * x
+        B[:, _CXY] = x * y
+        B[:, _CYY] = y * y
+        B[np.arange(self.n), _CREG + region] = 1.0
+        B[:, _CSIDE + 0] = jj == 0
+        B[:, _CSIDE + 1] = jj == C - 1
+        B[:, _CSIDE + 2] = ii == 0
+        B[:, _CSIDE + 3] = ii == R - 1
+        self.B = B
+        self.region_of_taxel = region.reshape(R, C)
+
+        # LUT: counts -> (pressure Pa, active 0/1, saturated 0/1); below threshold -> 0 Pa.
+        cmax = spec.max_counts
+        c = np.arange(cmax + 1)
+        p = spec.counts_to_pressure(c)
+        active = (c >= spec.threshold_counts) & (c > 0)
+        p = np.where(active, p, 0.0)
+        self.lut = np.ascontiguousarray(np.stack([p, active.astype(float), (c >= cmax).astype(float)], axis=1))
+        self.threshold = int(spec.threshold_counts)
+
+        # Boundary analysis tables (taxel units: u along columns, v along rows, centred).
+        nb = np.empty((8, self.n), dtype=np.int64)
+        for k, (dj, di) in enumerate(_NB):
+            nj = np.clip(jj + dj, 0, C - 1)  # replicate: beyond the image = the taxel itself
+            ni = np.clip(ii + di, 0, R - 1)
+            nb[k] = ni * C + nj
+        self.nb = nb
+        wts = np.array([2.0, 2.0, 2.0, 2.0, 1.0, 1.0, 1.0, 1.0])
+        self.normal_w = np.stack([wts * np.array([o[0] for o in _NB]),
+                                  wts * np.array([o[1] for o in _NB])])  # (2, 8)
+        u = jj - self.cj
+        v = ii - self.ci
+        self.uv = np.stack([u, v], axis=1).astype(float)
+        self.rc = np.stack([ii, jj], axis=1).astype(np.int64)
+        self.poly = np.stack([np.ones(self.n), u, v, u * u, u * v, v * v,
+                              u * u * u, u * u * v, u * v * v, v * v * v], axis=1)
+
+    def uv_to_m(self, u: float, v: float) -> tuple[float, float]:
+        return (self.offset[0] + u * self.pitch, self.offset[1] + v * self.pitch)
+
+
+# --------------------------------------------------------------------------------------
+# The perception object
+# --------------------------------------------------------------------------------------
+
+
+class TactilePerception:
+    """Tactile perception bound to one sensor spec: calibration + features of a frame.
+
+    Thresholds and classifier parameters (all documented defaults):
+
+    - ``max_threshold_pa``, ``sum_threshold_pa``: a frame whose maximum or sum of pressure is
+      below these is unintentional (seed 004 preprocessing) → not in contact;
+    - ``min_active_taxels``: fewer taxels above threshold → not in contact;
+    - ``border_taxels``: width of the border bands of the 9 regions, in taxels (default
+      ``max(1, min(rows, cols) // 3)``: 2 for 6×14, 5 for 16×16); corners are square;
+    - ``sigma_floor_m``: floor of the position σ (default pitch / 10).
+
+    Position uncertainty model: a single taxel localises a contact to its cell, a uniform
+    error of one pitch, σ = pitch/√12 (seed 003 measured 0.2 cm at 0.6 cm cell distance,
+    ≈ pitch/3). Averaging over N active taxels with independent quantisation errors shrinks
+    it by √N; calibration, threshold and foam spread bound the gain, hence the floor:
+    ``σ = max(pitch / √12 / √N, sigma_floor_m)``. With no contact σ is the spread of a point
+    uniform over the pad rectangle, ``sqrt((l_x² + l_y²) / 12)``.
+
+    Contact classification (binary contact region: N active taxels, area fraction a,
+    PCA eigenvalues λ1 ≥ λ2, the sides of the active area it touches):
+
+    1. N < ``min_active_taxels`` or unintentional → NONE;
+    2. a ≥ ``surface_fraction`` → SURFACE;
+    3. *elongated* (width² ≤ ``edge_ratio`` · length², with width √(12·(λ2' − σ²)) and length
+       √(12·(λ1' − σ²)): λ' the eigenvalues of the pressure-weighted covariance, eqs. 5-7
+       over m00, σ the foam's point spread; and a length of at least ``min_edge_length_taxels``
+       pitches), *thin* (width ≤ ``edge_max_width_taxels`` pitches) and not
+       lying along a side of the active area (a line imprint; a band along a side is a
+       surface's edge) → EDGE along the principal axis through the CoP (θ);
+    4. touching no side → EDGE along the principal axis if elongated, else POINT (a contact
+       wholly on the pad);
+    5. otherwise (a thick region reaching the pad border) the boundary edges decide. Unless
+       the outline is round (three or more edges whose taxels lie on one circle of radius
+       ≤ 2·``point_max_radius_m``): two straight edges at least ``min_edge_length_taxels``
+       long, ≥ ``corner_min_angle_deg`` apart, meeting convexly on the pad → CORNER (vertex
+       in ``corner_m``). Else a small region (equivalent radius, less the overshoot, ≤
+       ``point_max_radius_m``, not elongated) → POINT; else a boundary edge (straight and
+       long enough, or curved with a radius above 2·``point_max_radius_m``; longest first)
+       → EDGE with that edge as the line; else EDGE along the principal axis if elongated;
+       else POINT.
+
+    Boundary edges (seed 000): boundary taxels are contact taxels with a free 4-neighbour
+    inside the image; their outward normals come from a Sobel-weighted sum of the free
+    8-neighbours; sorted by normal angle, a jump larger than ``normal_gap_deg`` starts a new
+    edge; edges with fewer than ``min_edge_taxels`` taxels are dropped. An edge is straight
+    when its rms residual about the fitted line is at most ``straight_tol_taxels`` pitches.
+    Curvature classes (Table III) read the radius in ``curvature_unit_m`` (default inch).
+
+    The object holds no per-frame state (one instance may serve several threads); a result
+    caches its lazily computed boundary edges on itself.
+    """
+
+    def __init__(
+        self,
+        spec: TactileSensorSpec,
+        *,
+        max_threshold_pa: float = 0.0,
+        sum_threshold_pa: float = 0.0,
+        min_active_taxels: int = 1,
+        border_taxels: int | None = None,
+        surface_fraction: float = 0.85,
+        edge_ratio: float = 0.2,
+        edge_max_width_taxels: float = 2.5,
+        point_max_radius_m: float = 0.006,
+        sigma_floor_m: float | None = None,
+        normal_gap_deg: float = 30.0,
+        min_edge_taxels: int = 3,
+        straight_tol_taxels: float = 0.45,
+        corner_min_angle_deg: float = 20.0,
+        min_edge_length_taxels: float = 3.0,
+        round_tol_taxels: float = 0.35,
+        arc_ratio: float = 1.2,
+        curvature_unit_m: float = INCH_M,
+    ) -> None:
+        if not isinstance(spec, TactileSensorSpec):
+            raise SensorError(f"expected a TactileSensorSpec, got {type(spec).__name__}")
+        self.spec = spec
+        self.geometry = _geometry_for(spec, border_taxels)
+        g = self.geometry
+        self.max_threshold_pa = float(max_threshold_pa)
+        self.sum_threshold_pa = float(sum_threshold_pa)
+        self.min_active_taxels = max(1, int(min_active_taxels))
+        self.surface_fraction = float(surface_fraction)
+        self.edge_ratio = float(edge_ratio)
+        self.edge_max_width_taxels = float(edge_max_width_taxels)
+        self.point_max_radius_m = float(point_max_radius_m)
+        self.sigma_floor_m = float(sigma_floor_m) if sigma_floor_m is not None else g.pitch / 10.0
+        self.normal_gap_rad = math.radians(normal_gap_deg)
+        self.min_edge_taxels = max(2, int(min_edge_taxels))
+        self.straight_tol_taxels = float(straight_tol_taxels)
+        self.corner_min_angle_rad = math.radians(corner_min_angle_deg)
+        self.curvature_unit_m = float(curvature_unit_m)
+        self.min_edge_length_taxels = float(min_edge_length_taxels)
+        self.round_tol_taxels = float(round_tol_taxels)
+        self.arc_ratio = float(arc_ratio)
+        positive = g.lut[:, 0][g.lut[:, 0] > 0.0]
+        self._p_threshold_pa = float(positive.min()) if positive.size else 0.0
+        lx, ly = spec.pad_size_m
+        self.pad_half_width_m = ly / 2.0
+        self.sigma_no_contact_m = math.sqrt((lx * lx + ly * ly) / 12.0)
+        self._edge_max_width_m = self.edge_max_width_taxels * g.pitch
+        self._psf_var = spec.psf_sigma_m ** 2
+        self._min_length_m = self.min_edge_length_taxels * g.pitch
+        self._sigma_single = g.pitch / math.sqrt(12.0)
+
+    # --- calibration -------------------------------------------------------------------
+
+    def _check_shape(self, a: NDArray, what: str) -> None:
+        if a.shape != self.geometry.shape:
+            raise SensorError(
+                f"tactile {what} shape {a.shape} does not match sensor '{self.spec.name}' "
+                f"{self.geometry.shape}")
+
+    def _calibrated(self, counts: object) -> tuple[NDArray, str | None]:
+        """(n, 3) columns (pressure Pa, active, saturated) of a raw frame, and a fault."""
+        c = counts if isinstance(counts, np.ndarray) else np.asarray(counts)
+        self._check_shape(c, "frame")
+        g = self.geometry
+        if c.dtype.kind in "iu":
+            return g.lut.take(c.reshape(-1), axis=0, mode="clip"), None
+        try:
+            cf = np.asarray(c, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            raise SensorError(f"tactile frame of dtype {c.dtype} is not numeric: {exc}") from None
+        fault = None
+        finite = np.isfinite(cf)
+        if not finite.all():
+            bad = int(cf.size - np.count_nonzero(finite))
+            fault = f"{bad} of {cf.size} taxels non-finite (read as 0 Pa)"
+            cf = np.where(finite, cf, 0.0)
+        active = (cf >= g.threshold) & (cf > 0.0)
+        p = np.where(active, self.spec.counts_to_pressure(cf), 0.0)
+        sat = cf >= self.spec.max_counts
+        return np.stack([p, active, sat], axis=1).astype(float), fault
+
+    def calibrate(self, counts: object, *, nan_policy: Literal["raise", "zero"] = "raise") -> FloatArray:
+        """Pressure image (rows, cols) in Pa of raw counts (see :func:`calibrate`)."""
+        V, fault = self._calibrated(counts.counts if isinstance(counts, TactileFrame) else counts)
+        if fault is not None and nan_policy == "raise":
+            raise SensorError(f"tactile frame of '{self.spec.name}': {fault}")
+        return V[:, 0].reshape(self.geometry.shape).copy()
+
+    def is_intentional(self, pressure: NDArray) -> bool:
+        return is_intentional(pressure, self.spec, self.max_threshold_pa, self.sum_threshold_pa)
+
+    # --- features ----------------------------------------------------------------------
+
+    def process(self, frame: TactileFrame) -> TactileFeatures:
+        """Features of one raw frame (never raises for NaN: see ``fault``)."""
+        spec = frame.spec
+        if spec is not self.spec and spec != self.spec:
+            raise SensorError(
+                f"frame from sensor '{spec.name}' given to the perception of '{self.spec.name}'")
+        V, fault = self._calibrated(frame.counts)
+        return self._features(V, fault, frame.time_s, frame.sequence)
+
+    def features(self, pressure: NDArray) -> TactileFeatures:
+        """Features of a calibrated pressure image (Pa); non-finite taxels → 0 Pa + fault;
+        pressures below 1 mPa (and negative ones) read as 0 Pa."""
+        p = pressure if isinstance(pressure, np.ndarray) else np.asarray(pressure, dtype=float)
+        self._check_shape(p, "pressure image")
+        p = np.asarray(p, dtype=float).reshape(-1)
+        fault = None
+        finite = np.isfinite(p)
+        if not finite.all():
+            bad = int(p.size - np.count_nonzero(finite))
+            fault = f"{bad} of {p.size} taxels non-finite (read as 0 Pa)"
+            p = np.where(finite, p, 0.0)
+        p = np.where(p >= _MIN_PRESSURE_PA, p, 0.0)
+        active = p > 0.0
+        sat = p >= self.spec.saturation_pressure_pa
+        V = np.stack([p, active, sat], axis=1).astype(float)
+        return self._features(V, fault, 0.0, 0)
+
+    def _features(self, V: NDArray, fault: str | None, time_s: float, sequence: int) -> TactileFeatures:
+        g = self.geometry
+        S = (V.T @ g.B).tolist()  # [pressure row, mask row, saturated row]
+        sp, sm = S[0], S[1]
+        n_sat = int(round(S[2][_C1]))
+        pressure = V[:, 0].reshape(g.shape)
+        m00 = sp[_C1]
+        n_act = int(round(sm[_C1]))
+        pmax = float(V[:, 0].max()) if m00 > 0.0 else 0.0
+        total_force = m00 * g.area
+        intentional = pmax >= self.max_threshold_pa and m00 >= self.sum_threshold_pa
+        if n_act < self.min_active_taxels or m00 <= 0.0 or not intentional:
+            return self._no_contact(pressure, fault, time_s, sequence, total_force, pmax, n_act, n_sat)
+
+        # eqs. 1-3: raw moments and centre of gravity (the CoP)
+        xc = sp[_CX] / m00
+        yc = sp[_CY] / m00
+        # eqs. 5-7 expanded: μ20 = m20 − m00·xc², μ02 = m02 − m00·yc², μ11 = m11 − m00·xc·yc
+        mu20 = max(sp[_CXX] - m00 * xc * xc, 0.0)
+        mu02 = max(sp[_CYY] - m00 * yc * yc, 0.0)
+        mu11 = sp[_CXY] - m00 * xc * yc
+        den = mu20 + mu02
+        # eq. 8: ε = ((μ20 − μ02)² + 4 μ11²) / (μ20 + μ02)²; 0 for a single-taxel contact
+        den2 = den * den
+        if den > 1e-30 * m00 and den2 > 0.0:
+            ecc = ((mu20 - mu02) ** 2 + 4.0 * mu11 * mu11) / den2
+            ecc = min(max(ecc, 0.0), 1.0)
+        else:
+            ecc = 0.0
+        # eq. 9: θ = ½ atan(2μ11 / (μ20 − μ02)); atan2 picks the major axis' quadrant, so θ is
+        # the principal axis angle in (−π/2, π/2] (equal to eq. 9 where μ20 > μ02).
+        theta = 0.5 * math.atan2(2.0 * mu11, mu20 - mu02)
+        if theta <= -math.pi / 2.0:
+            theta += math.pi
+        # eq. 11: q2 = sqrt(y_p² − |y_c − y_p|²) with y_p the pad half-width and y_c counted from
+        # the pad's edge; here y_c is counted from the pad centre, so |y_c − y_p| → |y_c|.
+        h = self.pad_half_width_m
+        q2 = math.sqrt(h * h - yc * yc) if abs(yc) < h else 0.0
+
+        # CoC: centroid of the binarised image; PCA of the binary region
+        n = sm[_C1]
+        cx = sm[_CX] / n
+        cy = sm[_CY] / n
+        a = max(sm[_CXX] / n - cx * cx, 0.0)
+        c = max(sm[_CYY] / n - cy * cy, 0.0)
+        b = sm[_CXY] / n - cx * cy
+        half_tr = 0.5 * (a + c)
+        rad = math.sqrt(0.25 * (a - c) ** 2 + b * b)
+        lam1 = half_tr + rad
+        lam2 = max(half_tr - rad, 0.0)
+        dzx, dzy = xc - cx, yc - cy
+
+        regions = np.array(sm[_CREG:_CREG + 9]) > 0.5
+        sides = (sm[_CSIDE] > 0.5, sm[_CSIDE + 1] > 0.5, sm[_CSIDE + 2] > 0.5, sm[_CSIDE + 3] > 0.5)
+        n_sides = sides[0] + sides[1] + sides[2] + sides[3]
+        frac = n_act / g.n
+
+        sigma = max(self._sigma_single / math.sqrt(n_act), self.sigma_floor_m)
+
+        # --- contact type -----------------------------------------------------------------
+        edges: list[BoundaryEdge] | None = None
+        edge_pt: tuple[float, float] | None = None
+        edge_dir: tuple[float, float] | None = None
+        corner: tuple[float, float] | None = None
+        surf_n: NDArray | None = None
+        # shape of the imprint from the pressure-weighted covariance (eqs. 5-7 / m00) less the
+        # foam's point spread: width and length of a uniform band with those variances
+        pa, pb, pc = mu20 / m00, mu11 / m00, mu02 / m00
+        prad = math.sqrt(0.25 * (pa - pc) ** 2 + pb * pb)
+        plam1 = 0.5 * (pa + pc) + prad
+        plam2 = max(0.5 * (pa + pc) - prad, 0.0)
+        width = math.sqrt(12.0 * max(plam2 - self._psf_var, 0.0))
+        length = math.sqrt(12.0 * max(plam1 - self._psf_var, 0.0))
+        elongated = length >= self._min_length_m and width * width <= self.edge_ratio * length * length
+        side_mean = [sp[_CSIDE + k] / sm[_CSIDE + k] if sides[k] else 0.0 for k in range(4)]
+        thin = elongated and width <= self._edge_max_width_m and not self._along_side(
+            side_mean, pmax, theta, cx, cy, lam2)
+        if frac >= self.surface_fraction:
+            ctype = ContactType.SURFACE
+        elif thin:
+            ctype = ContactType.EDGE
+            edge_pt, edge_dir = (xc, yc), _canonical(math.cos(theta), math.sin(theta))
+        elif n_sides == 0:
+            if elongated:
+                ctype = ContactType.EDGE
+                edge_pt, edge_dir = (xc, yc), _canonical(math.cos(theta), math.sin(theta))
+            else:
+                ctype = ContactType.POINT
+        else:
+            edges = self.boundary_edges(pressure > 0.0, pmax)
+            # equivalent radius of the region, less the overshoot of the binary outline
+            r_eq = math.sqrt(n_act * g.area / math.pi) - self.edge_overshoot_m(pmax) + 0.5 * g.pitch
+            small = r_eq <= self.point_max_radius_m and not elongated
+            corner_info = e = None
+            if not self._round_outline(edges):
+                corner_info = self._find_corner(edges)
+                if corner_info is None and not small:
+                    e = self._edge_of(edges)
+            if corner_info is None and (small or (e is None and not elongated)):
+                ctype = ContactType.POINT
+            elif corner_info is not None:
+                ctype = ContactType.CORNER
+                corner, e = corner_info
+                edge_pt, edge_dir, surf_n = tuple(e.point_m), tuple(e.direction), e.surface_normal.copy()
+            elif e is not None:
+                ctype = ContactType.EDGE
+                edge_pt, edge_dir, surf_n = tuple(e.point_m), tuple(e.direction), e.surface_normal.copy()
+            else:
+                ctype = ContactType.EDGE
+                edge_pt, edge_dir = (xc, yc), _canonical(math.cos(theta), math.sin(theta))
+
+        edge_partial = False
+        edge_angle = None
+        if edge_dir is not None:
+            edge_angle = math.atan2(edge_dir[1], edge_dir[0])
+            edge_partial = n_sides <= 1
+
+        cop = np.array((xc, yc))
+        return TactileFeatures(
+            in_contact=True,
+            contact_type=ctype,
+            contact_position_m=cop,
+            position_sigma_m=sigma,
+            total_force_n=total_force,
+            theta_rad=theta,
+            eccentricity=ecc,
+            q2=q2,
+            regions=regions,
+            coc_m=np.array((cx, cy)),
+            cop_m=cop.copy(),
+            zmp=np.array((dzx, dzy)),
+            eigenvalues=np.array((lam1, lam2)),
+            pressure_eigenvalues=np.array((plam1, plam2)),
+            edge_point_m=np.array(edge_pt) if edge_pt is not None else None,
+            edge_direction=np.array(edge_dir) if edge_dir is not None else None,
+            fault=fault,
+            q2_norm=q2 / h if h > 0.0 else 0.0,
+            zmp_moment_nm=np.array((-total_force * dzy, total_force * dzx)),
+            central_moments=(mu20 / m00, mu11 / m00, mu02 / m00),
+            edge_angle_rad=edge_angle,
+            edge_partial=edge_partial,
+            corner_m=np.array(corner) if corner is not None else None,
+            edge_surface_normal=surf_n,
+            n_active=n_act,
+            active_fraction=frac,
+            max_pressure_pa=pmax,
+            saturated_taxels=n_sat,
+            sides=sides,
+            time_s=float(time_s),
+            sequence=int(sequence),
+            pressure_pa=pressure,
+            _perception=self,
+            _edges=edges,
+        )
+
+    def _along_side(self, side_mean: list[float], pmax: float, theta: float, cx: float, cy: float,
+                    lam2: float) -> bool:
+        """A band lying along a side of the active area: parallel to it within 15°, its CoC
+        within half its width plus half a pitch of it, and pressed nearly as hard on that
+        side as anywhere (mean active pressure there ≥ 0.7 × the maximum; a line passing near
+        the side reaches it with the flank of the foam's spread only). That is a pressed
+        surface whose edge is the band's far boundary, not a line imprint."""
+        g = self.geometry
+        reach = math.sqrt(3.0 * lam2) + 0.5 * g.pitch
+        s, c = abs(math.sin(theta)), abs(math.cos(theta))
+        lim = 0.2588  # sin 15°
+        x0, y0 = g.offset
+        hx, hy = g.shape[1] * g.pitch / 2.0, g.shape[0] * g.pitch / 2.0
+        half = 0.7 * pmax
+        if s < lim:  # along x: the ±y sides
+            if side_mean[2] >= half and cy - (y0 - hy) <= reach:
+                return True
+            if side_mean[3] >= half and (y0 + hy) - cy <= reach:
+                return True
+        if c < lim:  # along y: the ±x sides
+            if side_mean[0] >= half and cx - (x0 - hx) <= reach:
+                return True
+            if side_mean[1] >= half and (x0 + hx) - cx <= reach:
+                return True
+        return False
+
+    def _no_contact(self, pressure: NDArray, fault: str | None, time_s: float, sequence: int,
+                    total_force: float, pmax: float, n_act: int, n_sat: int) -> TactileFeatures:
+        z = np.zeros(2)
+        return TactileFeatures(
+            in_contact=False,
+            contact_type=ContactType.NONE,
+            contact_position_m=z,
+            position_sigma_m=self.sigma_no_contact_m,
+            total_force_n=total_force,
+            theta_rad=0.0,
+            eccentricity=0.0,
+            q2=0.0,
+            regions=np.zeros(9, dtype=bool),
+            coc_m=z.copy(),
+            cop_m=z.copy(),
+            zmp=z.copy(),
+            eigenvalues=z.copy(),
+            edge_point_m=None,
+            edge_direction=None,
+            fault=fault,
+            n_active=n_act,
+            active_fraction=n_act / self.geometry.n,
+            max_pressure_pa=pmax,
+            saturated_taxels=n_sat,
+            time_s=float(time_s),
+            sequence=int(sequence),
+            pressure_pa=pressure,
+            _perception=self,
+            _edges=[],
+        )
+
+    # --- boundary edges (seed 000) -------------------------------------------------------
+
+    def _split_bent(self, idx_o: NDArray, N_o: NDArray, starts: NDArray, sizes: NDArray,
+                    bent: NDArray) -> tuple[NDArray, NDArray]:
+        """Split bent edges that are two straight edges meeting at a corner whose corner
+        taxels bridged the normal-angle gap.
+
+        Along a convex outline the taxels' normal-angle order is the contour order, up to
+        staircase noise; their order of projection on the edge's principal axis is too, for a
+        bend below 90°. In either order (the first that works; ``idx_o`` and ``N_o`` are
+        reordered in place) a corner is a split point of the sequence: the split minimising
+        the summed squared line residuals (all split points at once from prefix sums) is
+        taken when both parts are straight, at least ``corner_min_angle_deg`` apart, and a
+        circle does not fit the taxels about as well: an arc's two halves are straight too at
+        this resolution, so the split needs the circle's rms residual to exceed
+        ``arc_ratio`` × the two lines' rms residual. One split per edge: an edge bent twice
+        stays one (curved) edge.
+        """
+        g = self.geometry
+        tol2 = self.straight_tol_taxels ** 2
+        mn = self.min_edge_taxels
+        cos_max = math.cos(self.corner_min_angle_rad)
+        out: list[tuple[int, int]] = []
+        for s0, sz, is_bent in zip(starts.tolist(), sizes.tolist(), bent.tolist()):
+            if not is_bent or sz < 2 * mn:
+                out.append((s0, sz))
+                continue
+            seg0 = idx_o[s0:s0 + sz]
+            t = np.arange(mn, sz - mn + 1)
+            found = None
+            for attempt in range(2):
+                if attempt == 0:
+                    perm = None
+                    seg = seg0
+                else:
+                    d = g.uv[seg0] - g.uv[seg0].mean(axis=0)
+                    _, V = np.linalg.eigh(d.T @ d)
+                    perm = np.argsort(d @ V[:, 1], kind="stable")
+                    seg = seg0[perm]
+                C = np.cumsum(g.poly[seg, :6], axis=0)
+                A = C[t - 1]
+                B = C[-1] - A
+                la, da = _line_stats(A)
+                lb, db = _line_stats(B)
+                cost = A[:, 0] * la + B[:, 0] * lb
+                j = int(np.argmin(cost))
+                if la[j] <= tol2 and lb[j] <= tol2 and abs(float(da[j] @ db[j])) <= cos_max:
+                    found = (int(t[j]), perm, float(cost[j]))
+                    break
+            if found is None or self._circle_rms2(seg0) * sz <= (self.arc_ratio ** 2) * found[2]:
+                out.append((s0, sz))
+                continue
+            tj, perm, _ = found
+            if perm is not None:
+                idx_o[s0:s0 + sz] = seg0[perm]
+                N_o[:, s0:s0 + sz] = N_o[:, s0:s0 + sz][:, perm]
+            out.extend(((s0, tj), (s0 + tj, sz - tj)))  # both parts are straight
+        st = np.array([o[0] for o in out], dtype=np.int64)
+        sz_ = np.array([o[1] for o in out], dtype=np.int64)
+        return st, sz_
+
+    def _circle_rms2(self, pix: NDArray) -> float:
+        """Mean squared distance of the taxels from their (Kasa) circle, taxels²."""
+        g = self.geometry
+        fit = _line_fit(s := g.poly[pix].sum(axis=0).tolist())
+        r, uc, vc = _kasa(s, fit[1], fit[2], fit[3], fit[4], fit[5])
+        if not math.isfinite(r):
+            return math.inf
+        uv = g.uv[pix]
+        d = np.hypot(uv[:, 0] - uc, uv[:, 1] - vc) - r
+        return float(d @ d) / d.size
+
+    def _on_circle(self, pix: NDArray) -> bool:
+        """The taxels lie on a circle no larger than ``2 · point_max_radius_m`` (rms within
+        ``round_tol_taxels``)."""
+        g = self.geometry
+        fit = _line_fit(s := g.poly[pix].sum(axis=0).tolist())
+        r, uc, vc = _kasa(s, fit[1], fit[2], fit[3], fit[4], fit[5])
+        if not (r * g.pitch <= 2.0 * self.point_max_radius_m):  # also inf: a straight line
+            return False
+        uv = g.uv[pix]
+        d = np.hypot(uv[:, 0] - uc, uv[:, 1] - vc) - r
+        return float(d @ d) <= self.round_tol_taxels ** 2 * d.size
+
+    def edge_overshoot_m(self, plateau_pa: float | None) -> float:
+        """How far the binary region overshoots a pressure step of ``plateau_pa`` (see
+        :class:`BoundaryEdge`), in metres; 0 without a plateau pressure."""
+        g = self.geometry
+        if plateau_pa is None or not (plateau_pa > 2.0 * self._p_threshold_pa):
+            return 0.0
+        ratio = self._p_threshold_pa / plateau_pa
+        if self.spec.psf_sigma_m <= 0.0:
+            return g.pitch * max(0.5 - ratio, 0.0)
+        sigma = math.sqrt(self.spec.psf_sigma_m ** 2 + g.pitch ** 2 / 12.0)
+        return sigma * math.sqrt(2.0) * float(erfcinv(2.0 * ratio))
+
+    def boundary_edges(self, mask: NDArray, plateau_pa: float | None = None) -> list[BoundaryEdge]:
+        """Edges of the boundary of a binary contact mask (rows, cols), seed 000 IV-A.
+
+        ``plateau_pa`` (the pressure inside the region, e.g. the frame's maximum) lets the
+        edge lines be corrected for the overshoot of the binary region (:class:`BoundaryEdge`).
+        """
+        g = self.geometry
+        e_t = self.edge_overshoot_m(plateau_pa) / g.pitch
+        shift = min(max(0.5 - e_t, -1.0), 0.5)  # taxels, along the outward normal
+        m = np.asarray(mask, dtype=bool)
+        self._check_shape(m, "mask")
+        m = m.reshape(-1)
+        free = ~m[g.nb]  # (8, n): neighbour k of each taxel is free (image border: never)
+        idx = np.flatnonzero(m & free[:4].any(axis=0))
+        if idx.size < self.min_edge_taxels:
+            return []
+        N = g.normal_w @ free[:, idx]  # (2, k) outward normals (Sobel weights), taxel units
+        good = np.abs(N).sum(axis=0) > 0.5  # a 1-taxel-wide line has no outward normal
+        idx, N = idx[good], N[:, good]
+        k = idx.size
+        if k < self.min_edge_taxels:
+            return []
+        ang = np.arctan2(N[1], N[0])
+        order = np.argsort(ang, kind="stable")
+        a = ang[order]
+        gaps = np.empty(k)
+        gaps[:-1] = a[1:] - a[:-1]
+        gaps[-1] = a[0] + TWO_PI - a[-1]
+        big = int(np.argmax(gaps))
+        closed = bool(gaps[big] <= self.normal_gap_rad)
+        start = (big + 1) % k
+        if start:  # begin after the largest gap so no edge wraps round ±π
+            order = np.concatenate((order[start:], order[:start]))
+            gaps = np.concatenate((gaps[start:], gaps[:start]))
+        starts = np.flatnonzero(gaps[:-1] > self.normal_gap_rad) + 1  # gaps[t]: t → t+1
+        starts = np.concatenate(([0], starts))
+        sizes = np.diff(np.append(starts, k))
+        idx_o = idx[order]
+        N_o = N[:, order]
+        Pl = np.add.reduceat(g.poly[idx_o], starts, axis=0).tolist()  # power sums per edge
+        fits = [_line_fit(s) for s in Pl]  # closed form, scalars; canonical direction
+        if not closed:
+            tol2 = self.straight_tol_taxels ** 2
+            mn2 = 2 * self.min_edge_taxels
+            bent = [sz >= mn2 and f[8] > tol2 for sz, f in zip(sizes.tolist(), fits)]
+            if any(bent):
+                starts, sizes = self._split_bent(idx_o, N_o, starts, sizes, np.array(bent))
+                Pl = np.add.reduceat(g.poly[idx_o], starts, axis=0).tolist()
+                fits = [_line_fit(s) for s in Pl]
+        keep = sizes >= self.min_edge_taxels
+        if not keep.any():
+            return []
+        Ns = np.add.reduceat(N_o, starts, axis=1)  # (2, L) summed outward normals
+        L_all = sizes.size
+        F = np.array([(f[1], f[2], f[6], f[7]) for f in fits])  # centre u, v, direction u, v
+        lab = np.repeat(np.arange(L_all), sizes)
+        Fl = F[lab]
+        uv = g.uv[idx_o]
+        t = (uv[:, 0] - Fl[:, 0]) * Fl[:, 2] + (uv[:, 1] - Fl[:, 1]) * Fl[:, 3]
+        tmin = np.minimum.reduceat(t, starts).tolist()
+        tmax = np.maximum.reduceat(t, starts).tolist()
+        Nsl = Ns.T.tolist()
+        keep_l = keep.tolist()
+        seg_l = starts.tolist()
+        sizes_l = sizes.tolist()
+
+        out: list[BoundaryEdge] = []
+        pitch = g.pitch
+        for e in range(L_all):
+            if not keep_l[e]:
+                continue
+            n, cu, cv, suu, suv, svv, du, dv, lmin = fits[e]
+            nu, nv = Nsl[e]  # summed outward normal of the taxels
+            t0, t1 = tmin[e], tmax[e]
+            pu, pv = -dv, du  # left of the direction
+            s_left = nu * pu + nv * pv
+            out_u, out_v = (pu, pv) if s_left > 0 else (-pu, -pv)  # outward, ⟂ to the edge
+            surface_side: Literal["left", "right"] = "right" if s_left > 0 else "left"
+            # the true edge: pitch/2 − e beyond the boundary taxel centres (see BoundaryEdge)
+            ou, ov = cu + shift * out_u, cv + shift * out_v
+            rms = math.sqrt(lmin)
+            straight = (rms <= self.straight_tol_taxels) and not closed
+            radius = math.inf
+            curv = 0.0
+            if not straight:
+                r_t, ccu, ccv = _kasa(Pl[e], cu, cv, suu, suv, svv)
+                if math.isfinite(r_t) and r_t > 0.0:
+                    radius = r_t * pitch
+                    # convex when the circle centre lies on the surface side of the edge
+                    side = (ccu - cu) * (-out_u) + (ccv - cv) * (-out_v)
+                    curv = (1.0 if side > 0 or closed else -1.0) / radius
+                elif not closed:
+                    straight = True
+            pt = g.uv_to_m(ou, ov)
+            st = g.uv_to_m(ou + t0 * du, ov + t0 * dv)
+            en = g.uv_to_m(ou + t1 * du, ov + t1 * dv)
+            tax = g.rc[idx_o[seg_l[e]:seg_l[e] + sizes_l[e]]]
+            out.append(BoundaryEdge(
+                point_m=np.array(pt),
+                direction=np.array((du, dv)),
+                angle_rad=math.atan2(dv, du),
+                start_m=np.array(st),
+                end_m=np.array(en),
+                length_m=(t1 - t0) * pitch,
+                surface_normal=np.array((-out_u, -out_v)),
+                surface_side=surface_side,
+                straight=bool(straight),
+                radius_m=radius,
+                curvature_per_m=curv,
+                curvature_classes=(0,) if straight else curvature_classes(radius, self.curvature_unit_m),
+                rms_residual_m=rms * pitch,
+                n_taxels=int(n),
+                closed=closed,
+                taxels=tax,
+            ))
+        return out
+
+    def _round_outline(self, edges: list[BoundaryEdge]) -> bool:
+        """Three or more boundary edges whose taxels (image borders excluded) lie on one
+        circle of a radius below ``2 · point_max_radius_m``: the facets of a round contact's
+        digitised outline (maybe cut by the pad border), not a polygon's edges."""
+        if len(edges) < 3 and not (len(edges) == 1 and edges[0].closed):
+            return False
+        g = self.geometry
+        rc = np.concatenate([e.taxels for e in edges])
+        if rc.shape[0] < 5:
+            return False
+        return self._on_circle(rc[:, 0] * g.shape[1] + rc[:, 1])
+
+    def _edge_of(self, edges: list[BoundaryEdge]) -> BoundaryEdge | None:
+        """The boundary edge that makes an EDGE contact: straight and at least
+        ``min_edge_length_taxels`` long, or curved with a radius above
+        ``2 · point_max_radius_m``; the longest (straight first)."""
+        g = self.geometry
+        lmin = (self.min_edge_length_taxels - 1.0) * g.pitch - 1e-9  # cells span one pitch more
+        cands = [e for e in edges if not e.closed and e.length_m >= lmin
+                 and (e.straight or e.radius_m > 2.0 * self.point_max_radius_m)]
+        if not cands:
+            return None
+        return max(cands, key=lambda e: (e.straight, e.length_m, e.n_taxels))
+
+    def _find_corner(self, edges: list[BoundaryEdge]) -> tuple[tuple[float, float], BoundaryEdge] | None:
+        """Vertex of two straight, non-parallel boundary edges meeting on the pad (seed 000).
+
+        The two edges must intersect within ``tol`` taxels of the active area and of both
+        edges' extents, and the corner must be convex (each edge lies on the surface side of
+        the other): "concave corners will not produce corner features because of the planar
+        surface of the sensor" (seed 000). Of several candidates, the pair with the most
+        boundary taxels wins; the returned edge is the longer of the pair.
+        """
+        g = self.geometry
+        lmin = (self.min_edge_length_taxels - 1.0) * g.pitch - 1e-9  # cells span one pitch more
+        straight = [e for e in edges if e.straight and not e.closed and e.length_m >= lmin]
+        if len(straight) < 2:
+            return None
+        R, C = g.shape
+        tol = 1.5 * g.pitch
+        sin_min = math.sin(self.corner_min_angle_rad)
+        best = None
+        # plain floats: (start, direction, point, surface normal) per edge
+        geo = [(*e.start_m.tolist(), *e.direction.tolist(), *e.point_m.tolist(), *e.surface_normal.tolist())
+               for e in straight]
+        hx, hy = C * g.pitch / 2.0 + tol, R * g.pitch / 2.0 + tol
+        for ia in range(len(straight)):
+            ea = straight[ia]
+            sax, say, dax, day, pax, pay, nax, nay = geo[ia]
+            for ib in range(ia + 1, len(straight)):
+                eb = straight[ib]
+                sbx, sby, dbx, dby, pbx, pby, nbx, nby = geo[ib]
+                cross = dax * dby - day * dbx
+                if abs(cross) < sin_min:
+                    continue
+                wx, wy = sbx - sax, sby - say  # ea.start + s·da = eb.start + r·db
+                s = (wx * dby - wy * dbx) / cross
+                r = (wx * day - wy * dax) / cross
+                # near the vertex of a wedge of angle α the region is too thin to show both
+                # edges for about 1/tan(α/2) taxels: allow for that beyond the edges' extents
+                alpha = math.asin(min(abs(cross), 1.0))
+                reach = tol + g.pitch / math.tan(alpha / 2.0)
+                if not (-reach <= s <= ea.length_m + reach and -reach <= r <= eb.length_m + reach):
+                    continue
+                vx, vy = sax + s * dax, say + s * day
+                if abs(vx - g.offset[0]) > hx or abs(vy - g.offset[1]) > hy:
+                    continue
+                if (pbx - vx) * nax + (pby - vy) * nay <= 0.0:
+                    continue
+                if (pax - vx) * nbx + (pay - vy) * nby <= 0.0:
+                    continue
+                score = ea.n_taxels + eb.n_taxels
+                if best is None or score > best[0]:
+                    main = ea if ea.length_m >= eb.length_m else eb
+                    best = (score, (vx, vy), main)
+        if best is None:
+            return None
+        return best[1], best[2]
+
+
+def _canonical(du: float, dv: float) -> tuple[float, float]:
+    """Direction with angle in (−π/2, π/2]."""
+    if du < 0.0 or (du == 0.0 and dv < 0.0):
+        return (-du, -dv)
+    return (du, dv)
+
+
+
+
+def _line_fit(s: list[float]) -> tuple[float, ...]:
+    """(n, mean u, mean v, var u, cov uv, var v, direction u, direction v, residual
+    variance) of power sums [n, Σu, Σv, Σuu, Σuv, Σvv, ...]; direction canonical."""
+    n = s[0]
+    cu, cv = s[1] / n, s[2] / n
+    suu = s[3] / n - cu * cu
+    suv = s[4] / n - cu * cv
+    svv = s[5] / n - cv * cv
+    phi = 0.5 * math.atan2(2.0 * suv, suu - svv)
+    du, dv = _canonical(math.cos(phi), math.sin(phi))
+    rad = math.sqrt(0.25 * (suu - svv) ** 2 + suv * suv)
+    lmin = max(0.5 * (suu + svv) - rad, 0.0)
+    return (n, cu, cv, suu, suv, svv, du, dv, lmin)
+
+
+def _line_stats(S: NDArray) -> tuple[NDArray, NDArray]:
+    """Per row of power sums [n, Σu, Σv, Σuu, Σuv, Σvv]: (residual variance about the best
+    line = smaller covariance eigenvalue, (m, 2) unit direction of the line)."""
+    M = S[:, 1:6] / S[:, :1]  # means of u, v, uu, uv, vv
+    a = M[:, 2] - M[:, 0] * M[:, 0]
+    b = M[:, 3] - M[:, 0] * M[:, 1]
+    c = M[:, 4] - M[:, 1] * M[:, 1]
+    h = 0.5 * (a - c)
+    lmin = np.maximum(0.5 * (a + c) - np.sqrt(h * h + b * b), 0.0)
+    phi = 0.5 * np.arctan2(b, h)
+    return lmin, np.stack([np.cos(phi), np.sin(phi)], axis=1)
+
+
+def _kasa(s: NDArray, cu: float, cv: float, suu: float, suv: float, svv: float) -> tuple[float, float, float]:
+    """Algebraic (Kasa) circle fit from raw power sums; (radius, centre u, centre v), taxels.
+
+    Minimises Σ (u² + v² + D u + E v + F)² in coordinates centred on the taxels' mean, which
+    needs the centred moments up to third order, derived from the raw sums.
+    """
+    n = s[0]
+    ex3 = s[6] / n
+    ex2y = s[7] / n
+    exy2 = s[8] / n
+    ey3 = s[9] / n
+    exx, exy, eyy = s[3] / n, s[4] / n, s[5] / n
+    a, b = cu, cv
+    u3 = ex3 - 3 * a * exx + 2 * a ** 3
+    v3 = ey3 - 3 * b * eyy + 2 * b ** 3
+    u2v = ex2y - b * exx - 2 * a * exy + 2 * a * a * b
+    uv2 = exy2 - a * eyy - 2 * b * exy + 2 * a * b * b
+    tu = u3 + uv2
+    tv = u2v + v3
+    det = suu * svv - suv * suv
+    if det <= 1e-12 * max(suu * svv, 1e-30):
+        return math.inf, 0.0, 0.0
+    D = -(svv * tu - suv * tv) / det
+    E = -(suu * tv - suv * tu) / det
+    F = -(suu + svv)
+    uc, vc = -D / 2.0, -E / 2.0
+    r2 = uc * uc + vc * vc - F
+    if r2 <= 0.0:
+        return math.inf, 0.0, 0.0
+    return math.sqrt(r2), cu + uc, cv + vc
+
+
+# --------------------------------------------------------------------------------------
+# Module-level API (cached perception per spec)
+# --------------------------------------------------------------------------------------
+
+_GEOMETRY_CACHE: dict[tuple[TactileSensorSpec, int | None], _Geometry] = {}
+_PERCEPTION_BY_ID: dict[int, tuple[TactileSensorSpec, TactilePerception]] = {}
+_CACHE_MAX = 32
+
+
+def _geometry_for(spec: TactileSensorSpec, border_taxels: int | None) -> _Geometry:
+    key = (spec, border_taxels)
+    geo = _GEOMETRY_CACHE.get(key)
+    if geo is None:
+        if len(_GEOMETRY_CACHE) >= _CACHE_MAX:
+            _GEOMETRY_CACHE.pop(next(iter(_GEOMETRY_CACHE)))
+        geo = _Geometry(spec, border_taxels)
+        _GEOMETRY_CACHE[key] = geo
+    return geo
+
+
+def perception_for(spec: TactileSensorSpec) -> TactilePerception:
+    """The default :class:`TactilePerception` of a spec (cached; identity lookup first)."""
+    hit = _PERCEPTION_BY_ID.get(id(spec))
+    if hit is not None and hit[0] is spec:
+        return hit[1]
+    if len(_PERCEPTION_BY_ID) >= _CACHE_MAX:
+        _PERCEPTION_BY_ID.pop(next(iter(_PERCEPTION_BY_ID)))
+    tp = TactilePerception(spec)
+    _PERCEPTION_BY_ID[id(spec)] = (spec, tp)  # holding spec keeps its id from being reused
+    return tp
+
+
+def calibrate(frame: TactileFrame, *, nan_policy: Literal["raise", "zero"] = "raise") -> FloatArray:
+    """Pressure image (rows, cols) in Pa of a raw frame: characteristic curve + threshold.
+
+    ``spec.counts_to_pressure`` inverts the sensor's characteristic curve (seed 003, 3.1.1);
+    taxels below ``spec.threshold_counts`` read 0 Pa; counts beyond the ADC range are clipped
+    (negative → 0, above the maximum → saturation pressure). A wrong shape raises
+    :class:`~explore.errors.SensorError`; non-finite taxels raise it too unless
+    ``nan_policy="zero"``, which reads them as 0 Pa.
+    """
+    return perception_for(frame.spec).calibrate(frame.counts, nan_policy=nan_policy)
+
+
+def is_intentional(pressure: NDArray, spec: TactileSensorSpec, max_threshold_pa: float,
+                   sum_threshold_pa: float) -> bool:
+    """Seed 004's preprocessing: a frame whose maximum *or* sum of pressure is below the
+    thresholds "is considered to be collected unintentionally" (False). Non-finite taxels
+    count as 0 Pa; a wrong shape raises :class:`~explore.errors.SensorError`."""
+    p = np.asarray(pressure, dtype=float)
+    if p.shape != (spec.rows, spec.cols):
+        raise SensorError(f"pressure image shape {p.shape} does not match sensor '{spec.name}' "
+                          f"({spec.rows}, {spec.cols})")
+    p = np.where(np.isfinite(p), p, 0.0)
+    if not p.any():
+        return False
+    return bool(p.max() >= max_threshold_pa and p.sum() >= sum_threshold_pa)
+
+
+def extract_features(frame: TactileFrame) -> TactileFeatures:
+    """Features of one raw frame with the spec's default :class:`TactilePerception`."""
+    return perception_for(frame.spec).process(frame)
+
+
+def features_from_pressure(pressure: NDArray, spec: TactileSensorSpec) -> TactileFeatures:
+    """Features of a calibrated pressure image (Pa) with the spec's default perception."""
+    return perception_for(spec).features(pressure)
+
+
+def boundary_edges(mask: NDArray, spec: TactileSensorSpec) -> list[BoundaryEdge]:
+    """Seed-000 boundary edges of a binary contact mask (rows, cols)."""
+    return perception_for(spec).boundary_edges(mask)
+
+
+def to_world(features: TactileFeatures, tool_pose: Pose, depth_m: float = 0.0) -> WorldContact:
+    """The contact of ``features`` in the world, given ``tool_pose`` = T_world_tool.
+
+    - position: the CoP ``(x, y, −depth_m)`` of the pad surface frame mapped to the world.
+      ``depth_m`` is how far the object is pressed into the foam (0: on the undeformed
+      surface; the foam indentation biases the point along the normal by at most the foam
+      thickness);
+    - normal: the object's surface normal at the contact, pointing **from the object towards
+      the pad**: the pad surface frame's z points from the arm to the object, so a flush
+      contact has the object normal ``−z_tool`` in the world, ``R_world_tool · (0, 0, −1)``.
+      (A tactile image cannot tell the surface's tilt relative to the pad; below the critical
+      angle the two are close, which is why the pad normal is the estimate.)
+    - the edge line (if any) mapped likewise (point and unit direction).
+    """
+    R = tool_pose.R
+    p = np.array([features.contact_position_m[0], features.contact_position_m[1], -float(depth_m)])
+    position = tool_pose.transform_point(p)
+    normal = -R[:, 2]
+    ep = ed = None
+    if features.edge_point_m is not None and features.edge_direction is not None:
+        ep = tool_pose.transform_point(np.array([features.edge_point_m[0], features.edge_point_m[1], -float(depth_m)]))
+        ed = R @ np.array([features.edge_direction[0], features.edge_direction[1], 0.0])
+    return WorldContact(position=position, normal=normal, sigma_m=float(features.position_sigma_m),
+                        edge_point=ep, edge_direction=ed)
