@@ -124,6 +124,8 @@ def load_yaml_text(text: str, file: str = "<string>") -> YamlDocument:
         line = mark.line + 1 if mark else None
         col = mark.column + 1 if mark else None
         problem = exc.problem or "malformed YAML"
+        if exc.context and exc.context_mark is not None and exc.context_mark is not mark:
+            problem += f" ({exc.context} started at line {exc.context_mark.line + 1})"
         raise ConfigError(f"YAML syntax error: {problem}", Location(file, line, col)) from None
     except yaml.YAMLError as exc:  # e.g. reader errors on binary input
         raise ConfigError(f"YAML error: {exc}", Location(file)) from None
@@ -248,6 +250,13 @@ def format_validation_error(
         what = f"'{name}' is not a known key" + (f" of {_owner_name(owner)}" if owner else "")
         _ = where
         return ConfigError(what + did_you_mean(name, choices), doc.location(full, key))
+    if etype == "missing" and loc and isinstance(loc[-1], int):
+        # a fixed-length list (tuple) that is too short
+        seq_path = full[:-1] if full and full[-1] == loc[-1] else full
+        value = doc.sub(seq_path).data if seq_path in doc.marks else None
+        got = len(value) if isinstance(value, list) else "fewer"
+        return ConfigError(f"expected at least {loc[-1] + 1} values, got {got}",
+                           doc.location(seq_path, _dotted(seq_path) or None))
     if etype == "missing":
         parent = full[:-1]
         return ConfigError("required key is missing", doc.location(parent, key))
