@@ -1,0 +1,357 @@
+"""What a run leaves behind besides its ``.rrd``: ``result.json``, written atomically.
+
+:func:`write_result_json` writes to a temporary file in the target's folder, flushes and
+fsyncs it, then ``os.replace`` s it over the target (and fsyncs the folder): a reader sees
+the old file or the new one, never a half-written one; on any error the temporary file is
+removed and the old file stays as it was. :func:`to_jsonable` turns run data into plain
+JSON (numpy arrays and scalars, dataclasses, Enums, ``Path``; NaN and ±inf become ``null``).
+
+``result.json`` schema (``schema_version`` 1; :class:`RunResult`)
+----------------------------------------------------------------
+=====================  ==========================================================================
+key                    meaning
+=====================  ==========================================================================
+``schema_version``     1
+``status``             ``"success"`` the plan's root returned SUCCESS; ``"failure"`` it returned
+                       FAILURE (the plan ran to its end and did not reach its goal);
+                       ``"interrupted"`` stopped from outside (Ctrl-C, time or step limit);
+                       ``"failed"`` the run itself broke (an exception, a simulator error)
+``reason``             why it did not succeed (string) or ``null``
+``seed``               the run's seed (int) or ``null``
+``plan``               the plan's name (string) or ``null``
+``file_versions``      ``{path: sha256 hex}`` of every plan / skill / scene file the run used
+``contacts``           list of :meth:`explore.haptic.fusion.Contact.to_dict` (time order)
+``estimates``          ``{"edges": [{"start": [x,y,z], "end": [x,y,z], "source": skill}],
+                       "corners": [[x,y,z]], "values": {name: value}}`` (world frame, m)
+``alignment``          latest alignment scores, ``{name: float 0..10 | null}``
+                       (``xy_2point``, ``z_2point``, ``xy_local``, ``z_local``, ...)
+``recognition``        recognition output (``{}`` when none ran)
+``timings``            ``{"sim_time_s", "wall_time_s", "real_time_factor"}``
+                       (``real_time_factor = sim / wall``; ``null`` when wall time is 0)
+``max_force_n``        largest contact force magnitude seen in the run, N
+``counts``             ``{"ts": n, "fts": n}`` contacts per kind (derived from ``contacts``
+                       unless given)
+``extra``              free-form JSON-safe extras (``{}``)
+=====================  ==========================================================================
+"""
+from __future__ import annotations
+
+import dataclasses
+import enum
+import hashlib
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass, field
+from datetime import date, datetime
+from pathlib import Path, PurePath
+from typing import Any, Literal
+
+import numpy as np
+
+__all__ = [
+    "RunStatus",
+    "RUN_STATUSES",
+    "RunResult",
+    "to_jsonable",
+    "write_result_json",
+    "read_result_json",
+    "file_sha256",
+    "file_versions",
+    "SCHEMA_VERSION",
+]
+
+SCHEMA_VERSION = 1
+RunStatus = Literal["success", "failure", "interrupted", "failed"]
+RUN_STATUSES: tuple[str, ...] = ("success", "failure", "interrupted", "failed")
+
+
+def to_jsonable(obj: Any, *, strict: bool = False) -> Any:
+    """Plain JSON data from run data.
+
+    numpy arrays → lists, numpy scalars → Python numbers, NaN/±inf → ``None``, Enums → their
+    value, ``Path`` → string, objects with ``to_dict()`` (``Contact``, ``Pose``,
+    ``ShapeEstimate``, :class:`RunResult`) → that, other dataclasses → their fields, mappings
+    → dicts with string keys, sequences and sets → lists (sets sorted when possible),
+    ``datetime``/``date`` → ISO strings, bytes → hex. Anything else: ``TypeError`` when
+    ``strict``, else its ``repr`` (so a result is never lost over an odd value).
+    """
+    if isinstance(obj, enum.Enum):
+        return to_jsonable(obj.value, strict=strict)
+    if obj is None or isinstance(obj, bool):
+        return obj
+    if isinstance(obj, str):
+        return str(obj)
+    if isinstance(obj, int):
+        return int(obj)
+    if isinstance(obj, float):
+        return float(obj) if math.isfinite(obj) else None
+    if isinstance(obj, np.generic):
+        if isinstance(obj, np.bool_):
+            return bool(obj)
+        return to_jsonable(obj.item(), strict=strict)
+    if isinstance(obj, np.ndarray):
+        if obj.dtype.kind in "fc" or obj.dtype == object:
+            return to_jsonable(obj.tolist(), strict=strict)
+        return obj.tolist()
+    if isinstance(obj, PurePath):
+        return str(obj)
+    if isinstance(obj, (datetime, date)):
+        return obj.isoformat()
+    if isinstance(obj, (bytes, bytearray)):
+        return bytes(obj).hex()
+    to_dict = getattr(obj, "to_dict", None)
+    if callable(to_dict) and not isinstance(obj, type):
+        return to_jsonable(to_dict(), strict=strict)
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_jsonable(getattr(obj, f.name), strict=strict)
+                for f in dataclasses.fields(obj)}
+    if isinstance(obj, Mapping):
+        return {str(to_jsonable(k, strict=strict)) if not isinstance(k, str) else k:
+                to_jsonable(v, strict=strict) for k, v in obj.items()}
+    if isinstance(obj, (set, frozenset)):
+        items = [to_jsonable(v, strict=strict) for v in obj]
+        try:
+            return sorted(items)
+        except TypeError:
+            return items
+    if isinstance(obj, Iterable):
+        return [to_jsonable(v, strict=strict) for v in obj]
+    if strict:
+        raise TypeError(f"cannot convert {type(obj).__name__} to JSON: {obj!r}")
+    return repr(obj)
+
+
+def _fsync_dir(folder: Path) -> None:
+    try:
+        fd = os.open(folder, os.O_RDONLY)
+    except OSError:  # pragma: no cover - platforms without directory fds
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover
+        pass
+    finally:
+        os.close(fd)
+
+
+def write_result_json(path: str | Path, result: Any, *, indent: int | None = 2) -> Path:
+    """Write ``result`` (a dict or :class:`RunResult`) as JSON to ``path``, atomically.
+
+    The data goes to a temporary file in the same folder (``.<name>.*.tmp``), is flushed and
+    fsynced, then replaces ``path`` in one ``os.replace``. Any error (conversion, disk, a
+    crash of ``json.dump``) removes the temporary file and leaves an existing ``path``
+    untouched. Returns ``path``.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data = to_jsonable(result)
+    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    tmp = Path(tmp_name)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            json.dump(data, f, indent=indent, allow_nan=False, ensure_ascii=False)
+            f.write("\n")
+            f.flush()
+            os.fsync(f.fileno())
+        os.chmod(tmp, 0o644)
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            tmp.unlink()
+        except FileNotFoundError:
+            pass
+        raise
+    _fsync_dir(path.parent)
+    return path
+
+
+def read_result_json(path: str | Path) -> "RunResult":
+    """Load a ``result.json`` written by :func:`write_result_json` as a :class:`RunResult`."""
+    with open(path, encoding="utf-8") as f:
+        return RunResult.from_dict(json.load(f))
+
+
+def file_sha256(path: str | Path) -> str:
+    """Hex SHA-256 of a file's bytes."""
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 16), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def file_versions(paths: Iterable[str | Path], relative_to: str | Path | None = None) -> dict[str, str]:
+    """``{path: sha256}`` for the files a run used (paths relative to ``relative_to`` when
+    they lie below it), sorted by path."""
+    out: dict[str, str] = {}
+    base = Path(relative_to).resolve() if relative_to is not None else None
+    for p in paths:
+        p = Path(p)
+        key = str(p)
+        if base is not None:
+            try:
+                key = str(p.resolve().relative_to(base))
+            except ValueError:
+                pass
+        out[key] = file_sha256(p)
+    return dict(sorted(out.items()))
+
+
+def _contact_dict(c: Any) -> dict[str, Any]:
+    if isinstance(c, Mapping):
+        return to_jsonable(dict(c))
+    return to_jsonable(c.to_dict())
+
+
+@dataclass
+class RunResult:
+    """The outcome of one run; :meth:`to_dict` is the ``result.json`` content (see module doc).
+
+    ``contacts`` may be given as ``Contact`` objects or their dicts (kept as dicts);
+    ``counts`` is derived from them when left empty. :meth:`from_dict` inverts :meth:`to_dict`.
+    """
+
+    status: RunStatus
+    seed: int | None = None
+    plan: str | None = None
+    file_versions: dict[str, str] = field(default_factory=dict)
+    contacts: list[dict[str, Any]] = field(default_factory=list)
+    estimates: dict[str, Any] = field(default_factory=dict)
+    alignment: dict[str, float | None] = field(default_factory=dict)
+    recognition: dict[str, Any] = field(default_factory=dict)
+    sim_time_s: float = 0.0
+    wall_time_s: float = 0.0
+    max_force_n: float = 0.0
+    counts: dict[str, int] = field(default_factory=dict)
+    reason: str | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+    schema_version: int = SCHEMA_VERSION
+
+    def __post_init__(self) -> None:
+        if self.status not in RUN_STATUSES:
+            raise ValueError(f"status must be one of {RUN_STATUSES}, got {self.status!r}")
+        self.contacts = [_contact_dict(c) for c in self.contacts]
+        if not self.counts:
+            kinds = [str(c.get("kind", "")).upper() for c in self.contacts]
+            self.counts = {"ts": kinds.count("TS"), "fts": kinds.count("FTS")}
+
+    # -- convenience ----------------------------------------------------------------------
+    @classmethod
+    def from_run(
+        cls,
+        status: RunStatus,
+        *,
+        estimate: Any = None,
+        seed: int | None = None,
+        plan: str | None = None,
+        files: Iterable[str | Path] = (),
+        files_relative_to: str | Path | None = None,
+        sim_time_s: float = 0.0,
+        wall_time_s: float = 0.0,
+        max_force_n: float | None = None,
+        recognition: Mapping[str, Any] | None = None,
+        reason: str | None = None,
+        extra: Mapping[str, Any] | None = None,
+    ) -> "RunResult":
+        """A result from the planner's ``ShapeEstimate`` and the run's bookkeeping.
+
+        ``max_force_n`` defaults to the largest ``force_n`` among the estimate's contacts.
+        """
+        contacts = list(getattr(estimate, "contacts", []) or [])
+        if max_force_n is None:
+            forces = [float(c.force_n) for c in contacts if math.isfinite(float(c.force_n))]
+            max_force_n = max(forces, default=0.0)
+        estimates = {
+            "edges": list(getattr(estimate, "edges", []) or []),
+            "corners": list(getattr(estimate, "corners", []) or []),
+            "values": dict(getattr(estimate, "values", {}) or {}),
+        }
+        return cls(
+            status=status,
+            seed=seed,
+            plan=plan,
+            file_versions=file_versions(files, files_relative_to),
+            contacts=contacts,
+            estimates=to_jsonable(estimates),
+            alignment=to_jsonable(dict(getattr(estimate, "scores", {}) or {})),
+            recognition=to_jsonable(dict(recognition or {})),
+            sim_time_s=float(sim_time_s),
+            wall_time_s=float(wall_time_s),
+            max_force_n=float(max_force_n),
+            reason=reason,
+            extra=to_jsonable(dict(extra or {})),
+        )
+
+    @property
+    def real_time_factor(self) -> float | None:
+        """Simulated seconds per wall second (``None`` without a wall time)."""
+        if not self.wall_time_s > 0:
+            return None
+        return self.sim_time_s / self.wall_time_s
+
+    @property
+    def timings(self) -> dict[str, float | None]:
+        return {
+            "sim_time_s": self.sim_time_s,
+            "wall_time_s": self.wall_time_s,
+            "real_time_factor": self.real_time_factor,
+        }
+
+    def contact_objects(self) -> list[Any]:
+        """The contacts as :class:`~explore.haptic.fusion.Contact` objects."""
+        from explore.haptic.fusion import Contact
+
+        return [Contact.from_dict(c) for c in self.contacts]
+
+    # -- (de)serialisation ----------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The ``result.json`` content: plain JSON, NaN → ``null``."""
+        return to_jsonable({
+            "schema_version": self.schema_version,
+            "status": self.status,
+            "reason": self.reason,
+            "seed": self.seed,
+            "plan": self.plan,
+            "file_versions": dict(self.file_versions),
+            "contacts": self.contacts,
+            "estimates": self.estimates,
+            "alignment": self.alignment,
+            "recognition": self.recognition,
+            "timings": self.timings,
+            "max_force_n": self.max_force_n,
+            "counts": dict(self.counts),
+            "extra": self.extra,
+        })
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "RunResult":
+        timings = data.get("timings") or {}
+        version = int(data.get("schema_version", SCHEMA_VERSION))
+        if version > SCHEMA_VERSION:
+            raise ValueError(f"result schema version {version} is newer than this code's "
+                             f"({SCHEMA_VERSION})")
+        mf = data.get("max_force_n")
+        return cls(
+            status=data["status"],
+            seed=data.get("seed"),
+            plan=data.get("plan"),
+            file_versions=dict(data.get("file_versions") or {}),
+            contacts=list(data.get("contacts") or []),
+            estimates=dict(data.get("estimates") or {}),
+            alignment=dict(data.get("alignment") or {}),
+            recognition=dict(data.get("recognition") or {}),
+            sim_time_s=float(timings.get("sim_time_s") or 0.0),
+            wall_time_s=float(timings.get("wall_time_s") or 0.0),
+            max_force_n=math.nan if mf is None else float(mf),
+            counts=dict(data.get("counts") or {}),
+            reason=data.get("reason"),
+            extra=dict(data.get("extra") or {}),
+            schema_version=version,
+        )
+
+    def write(self, path: str | Path) -> Path:
+        """:func:`write_result_json` of this result."""
+        return write_result_json(path, self)
