@@ -16,6 +16,7 @@ import pybullet as p
 from explore.haptic.motion import ArmModel, CartesianController
 from explore.types import Pose
 from sim.robot import SimRobot
+from sim.tactile_array import ray_grid
 from sim.world import WORLD_GROUP, WORLD_MASK, World
 
 __all__ = ["bench_sim"]
@@ -29,13 +30,16 @@ def _add_box(world: World) -> None:
 
 
 def _raw_loop(sim_ms: int, tactile_every: int) -> float:
-    """Bare PyBullet: step + F/T read + one batched ray frame every ``tactile_every`` steps."""
+    """Bare PyBullet: step + F/T read + one batched ray frame (the model's rays) every
+    ``tactile_every`` steps."""
     with World(seed=0) as world:
         robot = SimRobot(world, "iiwa")  # same bodies; the loop below bypasses the framework
         _add_box(world)
         c, body, joint, link = world.client, robot.body, robot.ft_joint, robot.pad_link
         spec = robot.tactile_spec
-        xy = spec.taxel_centres_m().reshape(-1, 2)
+        # the same ray set as the tactile model casts (taxel cells + the blind border cells,
+        # 128 rays for the WTS 0614), not only the 84 taxel centres: the same simulated work
+        xy, _, _ = ray_grid(spec, robot.tactile.subsamples)
         z0 = robot.arm.pad_thickness_m / 2
         start = np.column_stack([xy, np.full(len(xy), z0 - spec.foam_thickness_m)]).tolist()
         end = np.column_stack([xy, np.full(len(xy), z0)]).tolist()

@@ -132,6 +132,17 @@ class Wrench:
         object.__setattr__(self, "torque", _vec(self.torque, 3, "torque"))
 
     @classmethod
+    def _trusted(cls, force: FloatArray, torque: FloatArray, time_s: float, frame: str) -> "Wrench":
+        """Internal fast path for sensor models: ``force`` and ``torque`` must already be
+        float64 arrays of shape (3,) (no copy, no validation: ~0.3 µs instead of ~1.6 µs
+        for the checked constructor)."""
+        w = object.__new__(cls)
+        # the fields go straight into the instance dict (a frozen dataclass's __setattr__
+        # raises; this is what object.__setattr__ does, in one call)
+        w.__dict__.update(force=force, torque=torque, time_s=time_s, frame=frame)
+        return w
+
+    @classmethod
     def from_array(cls, w: NDArray, time_s: float = 0.0, frame: str = "ft") -> "Wrench":
         w = np.asarray(w, dtype=float).reshape(6)
         return cls(w[:3].copy(), w[3:].copy(), time_s, frame)
@@ -193,6 +204,15 @@ class TactileFrame:
                 f"'{self.spec.name}' ({self.spec.rows}, {self.spec.cols})"
             )
         object.__setattr__(self, "counts", c)
+
+    @classmethod
+    def _trusted(cls, counts: NDArray[np.integer], time_s: float, spec: "TactileSensorSpec",
+                 sequence: int) -> "TactileFrame":
+        """Internal fast path for the tactile model: ``counts`` must already be an array of
+        shape ``(spec.rows, spec.cols)`` (no validation)."""
+        f = object.__new__(cls)
+        f.__dict__.update(counts=counts, time_s=time_s, spec=spec, sequence=sequence)
+        return f
 
     __hash__ = None  # type: ignore[assignment]
 

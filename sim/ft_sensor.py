@@ -18,6 +18,8 @@ from explore.types import Wrench
 
 __all__ = ["ForceTorqueSensor"]
 
+_NOISE_BLOCK = 1024  # readings per block of pre-drawn noise (~1 s at 1 kHz)
+
 
 class ForceTorqueSensor:
     """Reads, corrupts and saturates the joint wrench like a 6-axis strain-gauge sensor."""
@@ -32,6 +34,13 @@ class ForceTorqueSensor:
         self._range = spec.range
         self._bias = np.asarray(spec.bias, dtype=float)
         self._sigma = np.array([spec.noise_force_n] * 3 + [spec.noise_torque_nm] * 3)
+        self._lo, self._hi = -self._range, self._range
+        # Noise is drawn from ``rng`` in blocks of _NOISE_BLOCK readings (one generator call
+        # instead of one per reading, ~0.6 µs each). The generator fills a block in the same
+        # order as successive ``rng.normal(0, 1, 6)`` calls, so the stream is bit-identical;
+        # only the generator's internal state runs ahead of the readings served.
+        self._noise = np.empty((0, 6))
+        self._noise_next = 0
         p.enableJointForceTorqueSensor(body, joint, True, physicsClientId=client)
 
     def true_wrench(self) -> np.ndarray:
@@ -40,9 +49,19 @@ class ForceTorqueSensor:
         return -np.asarray(w, dtype=float)
 
     def read(self, time_s: float) -> Wrench:
-        w = self.true_wrench() + self._bias + self.rng.normal(0.0, 1.0, 6) * self._sigma
-        w = np.clip(w, -self._range, self._range)
-        return Wrench(w[:3], w[3:], time_s, "ft")
+        k = self._noise_next
+        if k == len(self._noise):
+            self._noise = self.rng.normal(0.0, 1.0, (_NOISE_BLOCK, 6)) * self._sigma
+            k = 0
+        self._noise_next = k + 1
+        # (-raw + bias) + noise * sigma, clipped, with in-place ufuncs on one array;
+        # bias - raw is the same IEEE operation as -raw + bias (bit-identical, one call less)
+        raw = p.getJointState(self.body, self.joint, physicsClientId=self.client)[2]
+        w = np.subtract(self._bias, raw)
+        w += self._noise[k]
+        np.maximum(w, self._lo, out=w)
+        np.minimum(w, self._hi, out=w)
+        return Wrench._trusted(w[:3], w[3:], time_s, "ft")
 
     def saturated(self, w: Wrench) -> np.ndarray:
         """Which of the 6 axes sit at the sensor's range."""

@@ -8,6 +8,7 @@ Commands are joint positions (PyBullet's position servo) or joint torques.
 from __future__ import annotations
 
 import logging
+import math
 from pathlib import Path
 from typing import Literal
 
@@ -100,6 +101,11 @@ class SimRobot:
         self._movable = movable
         self.joint_names = tuple(p.getJointInfo(self.body, j, physicsClientId=c)[1].decode() for j in movable)
         self._limits = JointLimits(np.array(lower), np.array(upper), np.array(vel), np.array(effort))
+        # effort and servo gains are fixed: their lists for setJointMotorControlArray are built
+        # once here, not per command
+        n_mov, rf = len(movable), self.robot_file
+        self._motor_lists = (self._limits.effort.tolist(), [rf.position_gain] * n_mov,
+                             [rf.velocity_gain] * n_mov)
         self.pad_link = self._link_index[PAD_LINK]
         self.surface_link = self._link_index[PAD_SURFACE_LINK]
         self.ft_joint = self._joint_index[FT_JOINT]
@@ -213,21 +219,24 @@ class SimRobot:
 
     def command_joint_positions(self, q: NDArray, dq: NDArray | None = None) -> None:
         q = np.asarray(q, dtype=float)
-        if q.shape != (self.n_joints,) or not np.all(np.isfinite(q)):
-            raise SimulationError(f"joint position command must be {self.n_joints} finite values, got {q}")
         n = self.n_joints
-        rf = self.robot_file
-        kwargs = dict(
-            targetPositions=q.tolist(),
-            forces=self._limits.effort.tolist(),
-            positionGains=[rf.position_gain] * n,
-            velocityGains=[rf.velocity_gain] * n,
-        )
-        if dq is not None:
-            kwargs["targetVelocities"] = np.asarray(dq, dtype=float).tolist()
+        q_list = q.tolist()
+        # finite check on the list's sum: any inf/nan makes the sum non-finite, so the exact
+        # per-element test only runs then (~1.5 µs less than np.all(np.isfinite(q)) per tick)
+        if q.shape != (n,) or (not math.isfinite(sum(q_list)) and not np.all(np.isfinite(q))):
+            raise SimulationError(f"joint position command must be {n} finite values, got {q}")
+        forces, kp, kd = self._motor_lists
         self._mode = "position"
-        p.setJointMotorControlArray(self.body, self._movable, p.POSITION_CONTROL,
-                                    physicsClientId=self.client, **kwargs)
+        if dq is None:
+            p.setJointMotorControlArray(self.body, self._movable, p.POSITION_CONTROL,
+                                        targetPositions=q_list, forces=forces, positionGains=kp,
+                                        velocityGains=kd, physicsClientId=self.client)
+        else:
+            p.setJointMotorControlArray(self.body, self._movable, p.POSITION_CONTROL,
+                                        targetPositions=q_list,
+                                        targetVelocities=np.asarray(dq, dtype=float).tolist(),
+                                        forces=forces, positionGains=kp, velocityGains=kd,
+                                        physicsClientId=self.client)
 
     def command_joint_torques(self, tau: NDArray) -> None:
         tau = np.asarray(tau, dtype=float)
@@ -244,12 +253,13 @@ class SimRobot:
 
     def step(self, n: int = 1) -> None:
         w = self.world
+        ft_every, tactile_every = self._ft_period_steps, self._tactile_period_steps
         for _ in range(n * self._substeps):
             w.step()
             k = w.steps
-            if k % self._ft_period_steps == 0:
+            if k % ft_every == 0:
                 self._wrench = self.ft.read(w.time_s)
-            if k % self._tactile_period_steps == 0:
+            if k % tactile_every == 0:
                 self._frame_seq += 1
                 self._frame = self.tactile.sample(w.time_s)
 

@@ -43,12 +43,14 @@ Cost: one ``rayTestBatch`` of ``n_rays`` (128 for the WTS 0614) dominates. PyBul
 carry the fixed collision group 0x1 and run the narrow phase against every body whose
 *mask* has that bit before ``collisionFilterMask`` drops the hit, so the arm's links must
 not have 0x1 in their mask (``sim.world`` sets the groups so: ~1 ms per frame on the iiwa
-otherwise, ~0.09 ms with).
+otherwise, ~0.09 ms with). When no ray hits or no force is shared out (free motion), the
+array stages are skipped: their result is exactly zero, so the frame is the same.
 Everything is deterministic for a given generator state.
 """
 from __future__ import annotations
 
 import math
+from operator import itemgetter
 
 import numpy as np
 import pybullet as p
@@ -63,6 +65,9 @@ __all__ = ["TactileArray", "WORLD_GROUP", "ROBOT_GROUP", "psf_matrix", "ray_grid
 
 
 _KEY_LINKS = 1 << 16  # (object, link) → one integer key
+# fields of a rayTestBatch result: (object id, link index, hit fraction, position, normal)
+_OBJECT, _LINK, _FRACTION = itemgetter(0), itemgetter(1), itemgetter(2)
+_NOISE_BLOCK = 256  # frames of read-out noise drawn per generator call (~1 s at 250 Hz)
 
 
 def _axis_cells(n: int, pitch: float, offset: float, half_pad: float, s: int
@@ -170,6 +175,11 @@ class TactileArray:
         self.last_depth_m = np.zeros(self.n_rays)
         self.last_taxel_force_n = np.zeros((spec.rows, spec.cols))
         self.last_normal_force_n = 0.0
+        self._no_hit_key = np.full(self.n_rays, -1, dtype=np.int64)  # read-only, shared
+        # read-out noise, drawn in blocks: one generator call per _NOISE_BLOCK frames fills
+        # the same values in the same order as one standard_normal((rows, cols)) per frame
+        self._noise = np.empty((0, spec.rows, spec.cols))
+        self._noise_next = 0
 
     # --- per frame ---------------------------------------------------------------------
 
@@ -178,9 +188,14 @@ class TactileArray:
         res = p.rayTestBatch(self._from, self._to, parentObjectUniqueId=self.body,
                              parentLinkIndex=self.pad_link, collisionFilterMask=self.ray_mask,
                              physicsClientId=self.client)
-        frac = np.array([r[2] for r in res])
-        obj = np.array([r[0] for r in res], dtype=np.int64)
-        link = np.array([r[1] for r in res], dtype=np.int64)
+        # C-level iteration over the result tuples (map + itemgetter) instead of list
+        # comprehensions: ~2 µs per column instead of ~6
+        n = self.n_rays
+        if max(map(_OBJECT, res)) < 0:  # nothing within the foam (free motion): no array work
+            return np.zeros(n), self._no_hit_key
+        frac = np.fromiter(map(_FRACTION, res), float, n)
+        obj = np.fromiter(map(_OBJECT, res), np.int64, n)
+        link = np.fromiter(map(_LINK, res), np.int64, n)
         hit = obj >= 0
         key = np.where(hit, obj * _KEY_LINKS + link + 1, -1)
         depth = np.where(hit, self.spec.foam_thickness_m * (1.0 - frac), 0.0)
@@ -214,10 +229,14 @@ class TactileArray:
 
     def taxel_forces(self) -> NDArray:
         """(rows, cols) taxel forces in N after the point spread (no noise, no curve)."""
+        return self._taxel_forces()[0]
+
+    def _taxel_forces(self) -> tuple[NDArray, bool]:
+        """:meth:`taxel_forces` and whether the frame is all zero (no force shared out)."""
         depth, key = self._cast()
         self.last_depth_m = depth
         forces = self._normal_forces()
-        share = np.zeros(self.n_rays)
+        share = None
         total = 0.0
         for k, fn in forces.items():
             if fn <= 0.0:
@@ -227,24 +246,49 @@ class TactileArray:
             w = depth[hit] * self._area[hit]
             wsum = float(w.sum())
             if wsum > 0.0:
+                if share is None:
+                    share = np.zeros(self.n_rays)
                 share[hit] = fn * w / wsum
         self.last_normal_force_n = total
+        if share is None:
+            # nothing shared out (no contact, or no ray on a touching object): the bincount
+            # and the PSF of zeros are exactly zero, so skip them
+            out = np.zeros((self.spec.rows, self.spec.cols))
+            self.last_taxel_force_n = out
+            return out, True
         a = self._active
         taxel = np.bincount(self._active_taxel, share[a], minlength=self._n_taxels)
         if not self._psf_is_identity:
             taxel = self._psf @ taxel
         out = taxel.reshape(self.spec.rows, self.spec.cols)
         self.last_taxel_force_n = out
-        return out
+        return out, False
+
+    def _next_noise(self) -> NDArray:
+        k = self._noise_next
+        if k == len(self._noise):
+            spec = self.spec
+            self._noise = self._rng.standard_normal((_NOISE_BLOCK, spec.rows, spec.cols))
+            k = 0
+        self._noise_next = k + 1
+        return self._noise[k]
 
     def sample(self, time_s: float) -> TactileFrame:
         """A full frame now: depth → pressure → spread → curve → noise → integer counts."""
         spec = self.spec
-        pressure = self.taxel_forces() / spec.taxel_area_m2
-        counts = spec.pressure_to_counts(pressure)
-        if spec.noise_counts > 0.0:
-            counts = counts + spec.noise_counts * self._rng.standard_normal(counts.shape)
-        counts = np.clip(np.rint(counts), 0, spec.max_counts).astype(np.int32)
-        frame = TactileFrame(counts, float(time_s), spec, self._sequence)
+        taxel, empty = self._taxel_forces()
+        if empty:
+            # the curve maps zero pressure to exactly 0 counts, and 0 + x == x: only noise
+            counts = (spec.noise_counts * self._next_noise() if spec.noise_counts > 0.0
+                      else np.zeros(taxel.shape))
+        else:
+            counts = spec.pressure_to_counts(taxel / spec.taxel_area_m2)
+            if spec.noise_counts > 0.0:
+                counts = counts + spec.noise_counts * self._next_noise()
+        # round and clip in place (np.clip's Python wrapper is slower than two ufuncs)
+        np.rint(counts, out=counts)
+        np.maximum(counts, 0.0, out=counts)
+        np.minimum(counts, spec.max_counts, out=counts)
+        frame = TactileFrame._trusted(counts.astype(np.int32), float(time_s), spec, self._sequence)
         self._sequence += 1
         return frame

@@ -20,6 +20,7 @@ from typing import Literal, Sequence
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
+from scipy.linalg.lapack import dposv
 
 from explore.errors import ConfigError, UnreachablePoseError, did_you_mean
 from explore.robot import Robot
@@ -47,6 +48,17 @@ def _jacobian_and_placement(model: pin.Model, data: pin.Data, q: NDArray, fid: i
     pin.computeJointJacobians(model, data, q)
     M = pin.updateFramePlacement(model, data, fid)
     return pin.getFrameJacobian(model, data, fid, rf), M
+
+
+def _spd_solve(A: NDArray, b: NDArray) -> NDArray:
+    """``A⁻¹ b`` for a small symmetric positive-definite ``A`` (the damped ``J Jᵀ + λ²I``).
+
+    LAPACK's Cholesky solve called directly: ~1 µs for 6×6, where ``np.linalg.solve`` spends
+    ~6 µs in Python-level argument checks. Falls back to LU if ``A`` is not positive
+    definite (zero damping at a singularity).
+    """
+    _, x, info = dposv(A, b)
+    return x if info == 0 else np.linalg.solve(A, b)
 
 
 def _fmt_pose(pose: Pose) -> str:
@@ -356,7 +368,9 @@ class CartesianController:
     def set_target_pose(self, pose: Pose) -> None:
         """Move (speed-limited) to ``pose`` of the tool frame in the world."""
         self._p_tgt = np.asarray(pose.position, dtype=float).copy()
-        self._R_tgt = pose.R
+        # quaternion → matrix in Eigen (~1 µs) instead of pose.R through scipy (~12 µs);
+        # Pose keeps its quaternion normalised, equal to pose.R to ~1e-16
+        self._R_tgt = pin.Quaternion(pose.quat_xyzw).toRotationMatrix()
         self._twist = None
         self._arrived_lin = self._arrived_ang = False
 
@@ -505,24 +519,30 @@ class CartesianController:
         q_prev = self._q_cmd
         q = q_prev.copy()
         e = self._e
+        lower, upper = self._lower, self._upper
         for it in range(self.ik_iterations):
-            J, M = _jacobian_and_placement(model, data, q, fid, _LWA)
-            R = M.rotation
+            # one binding call: Jacobians along the tool's support only, and data.oMf[fid]
+            # (instead of computeJointJacobians + updateFramePlacement + getFrameJacobian)
+            J = pin.computeFrameJacobian(model, data, q, fid, _LWA)
+            M = data.oMf[fid]
             e[:3] = self._p_cmd - M.translation
-            e[3:] = R @ pin.log3(R.T @ self._R_cmd)
+            # rotation error in world axes: R log3(Rᵀ R_cmd) = log3(R_cmd Rᵀ), one product less
+            e[3:] = pin.log3(self._R_cmd @ M.rotation.T)
             A = J @ J.T
             A += self._lam2I
             if it == 0 and self.posture_gain > 0.0:
                 z = (self.posture_gain * dt) * (self._posture - q)
-                dq = z + J.T @ np.linalg.solve(A, e - J @ z)
+                dq = z + J.T @ _spd_solve(A, e - J @ z)
             else:
-                dq = J.T @ np.linalg.solve(A, e)
+                dq = J.T @ _spd_solve(A, e)
             q += dq
-            np.clip(q, self._lower, self._upper, out=q)
-            if float(np.max(np.abs(dq))) < self.ik_step_tol_rad:
+            # clamp with two in-place ufuncs (np.clip's Python wrapper costs ~1.5 µs)
+            np.maximum(q, lower, out=q)
+            np.minimum(q, upper, out=q)
+            if abs(dq).max() < self.ik_step_tol_rad:
                 break  # the linearisation error of such a step is negligible
         step = q - q_prev
-        ratio = float(np.max(np.abs(step) * self._inv_vel_step))
+        ratio = float((abs(step) * self._inv_vel_step).max())
         if ratio > 1.0:  # joint speed limit: slow down uniformly, catch up next ticks
             step /= ratio
             q = q_prev + step
