@@ -1,0 +1,24 @@
+kind: plan
+name: bent_bar
+description: >
+  Continuous edge following along the top edge of the bar bent by 45 deg (radius 0.25 m):
+  approach, zero-force align, follow the curving edge in both directions.
+robot: iiwa
+scene: bent_bar
+seed: 0
+limits: {max_sim_time_s: 300, force_limit_n: 20}
+tree:
+  sequence:
+    memory: true
+    children:
+      - skill: approach
+        params: {direction: [0, 0, -1], max_travel_m: 0.15, force_n: 2.0}
+      - skill: zero_force_align
+        params: {force_n: 6.0, max_time_s: 5.0}
+      - timeout:
+          sim_time_s: 240
+          child:
+            skill: continuous_edge_follow
+            params: {force_n: 6.0, force_tol_n: 1.5, speed_m_s: 0.01, max_length_m: 0.8,
+                     both_directions: true}
+      - condition: "n_contacts >= 2"

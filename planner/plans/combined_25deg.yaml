@@ -1,0 +1,43 @@
+kind: plan
+name: combined_25deg
+description: >
+  Sec. 4.2.3: the pad starts tilted 25 deg, above the critical angle (about 18 deg), so
+  the tactile sensor sees nothing and the first contacts are FTS-contacts. The planner
+  aligns from two FTS-contacts, then lets discrete edge tracking with both sensors take
+  over (TS-contacts). After each tracking run it evaluates the alignment; if the local Z
+  score fell below the threshold it realigns and tracks again (up to three rounds).
+robot: iiwa
+scene: box_edge_tilted
+sensors: {tactile: wts0614, force_torque: ftc50_40}
+seed: 0
+limits: {max_sim_time_s: 500, force_limit_n: 20}
+blackboard:
+  z_threshold: 8.0      # local Z score (0-10) that lets the tactile sensor track
+  min_ts_contacts: 2    # TS-contacts that show the tactile sensor took over
+tree:
+  sequence:
+    name: combined edge exploration
+    memory: true
+    children:
+      - skill: approach
+        name: approach tilted 25 deg
+        params: {direction: [0, 0, -1], max_travel_m: 0.15, force_n: 2.0, tilt_deg: 25.0}
+      - retry:
+          name: realign and track
+          attempts: 3
+          child:
+            sequence:
+              memory: true
+              children:
+                - include: align_fts
+                - timeout:
+                    sim_time_s: 300
+                    child:
+                      skill: discrete_edge_track
+                      name: track with TS + FTS
+                      params: {sensors: combined, step_m: 0.01, force_n: 8.0, max_contacts: 40,
+                               both_directions: true}
+                - condition: >-
+                    n_ts >= min_ts_contacts and scores.z_local is not None
+                    and scores.z_local >= z_threshold
+                  name: TS took over and stayed aligned?

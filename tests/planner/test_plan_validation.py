@@ -1,0 +1,375 @@
+"""Plan files are checked before the first tick; each problem is one located line."""
+from __future__ import annotations
+
+import re
+import textwrap
+from pathlib import Path
+
+import pytest
+
+from explore.errors import ConfigError
+from planner import load_plan, load_subtree
+from planner.plan import ConditionNode, IncludeNode, SequenceNode, SkillNode
+from planner.testing import ScriptedLibrary
+from tests.planner import clean_blackboard  # noqa: F401  (autouse fixture)
+
+HEADER = """\
+kind: plan
+name: t
+scene: box_edge_tilted
+"""
+
+
+def write(tmp_path: Path, body: str, name: str = "plan.yaml", header: str = HEADER) -> Path:
+    p = tmp_path / name
+    p.write_text(header + textwrap.dedent(body), encoding="utf-8")
+    return p
+
+
+def error_of(path: Path, library: ScriptedLibrary | None = None) -> str:
+    with pytest.raises(ConfigError) as info:
+        load_plan(path, library)
+    msg = str(info.value)
+    assert "\n" not in msg
+    return msg
+
+
+def assert_located(msg: str, path: Path, line: int, key: str) -> None:
+    m = re.match(r"^(.+?):(\d+): '([^']+)': ", msg)
+    assert m, msg
+    assert m.group(1).endswith(path.name), msg
+    assert int(m.group(2)) == line, msg
+    assert m.group(3) == key, msg
+
+
+def test_a_valid_plan_loads_into_nodes(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          sequence:
+            memory: true
+            children:
+              - skill: approach
+                params: {max_travel_m: 0.1}
+              - condition: "n_contacts >= 1"
+        """)
+    plan = load_plan(p, ScriptedLibrary())
+    assert isinstance(plan.tree, SequenceNode) and plan.tree.memory is True
+    skill, cond = plan.tree.children
+    assert isinstance(skill, SkillNode) and skill.skill == "approach"
+    assert skill.params == {"max_travel_m": 0.1}
+    assert skill.location.line == 8
+    assert isinstance(cond, ConditionNode) and cond.expression.source == "n_contacts >= 1"
+    assert plan.name == "t" and plan.robot == "iiwa" and plan.limits.max_sim_time_s == 300
+
+
+def test_unknown_node_type_suggests_the_closest(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          sequnce:
+            memory: true
+            children: [{condition: "True"}]
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 5, "sequnce")
+    assert "'sequnce' is not a node type (did you mean 'sequence'?)" in msg
+
+
+def test_unknown_skill_suggests_the_closest(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          sequence:
+            memory: true
+            children:
+              - skill: aproach
+        """)
+    msg = error_of(p, ScriptedLibrary())
+    assert_located(msg, p, 8, "skill")
+    assert "unknown skill 'aproach' (did you mean 'approach'?)" in msg
+
+
+def test_unknown_parameter_points_at_its_line(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          skill: approach
+          params:
+            direction: [0, 0, -1]
+            max_travle_m: 0.1
+        """)
+    msg = error_of(p, ScriptedLibrary())
+    assert_located(msg, p, 8, "params.max_travle_m")
+    assert "'max_travle_m' is not a parameter of 'approach' (did you mean 'max_travel_m'?)" in msg
+
+
+def test_parameter_out_of_range_names_both_values(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          skill: approach
+          params: {max_travel_m: 5.0}
+        """)
+    msg = error_of(p, ScriptedLibrary())
+    assert_located(msg, p, 6, "params.max_travel_m")
+    assert "5 m is above the maximum 1 m" in msg
+
+
+def test_parameter_of_the_wrong_type(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          skill: discrete_edge_track
+          params:
+            sensors: tactile
+        """)
+    msg = error_of(p, ScriptedLibrary())
+    assert_located(msg, p, 7, "params.sensors")
+    assert "'tactile' is not a valid choice" in msg
+
+
+def test_skill_force_limit_may_not_exceed_the_plans(tmp_path):
+    p = write(tmp_path, """\
+        limits: {force_limit_n: 15}
+        tree:
+          skill: approach
+          params: {force_limit_n: 30}
+        """)
+    msg = error_of(p, ScriptedLibrary())
+    assert_located(msg, p, 7, "params.force_limit_n")
+    assert "force_limit_n 30 N exceeds the plan's limits.force_limit_n 15 N" in msg
+
+
+def test_plan_force_limit_is_the_skills_default(tmp_path):
+    from planner import bind_skills
+
+    p = write(tmp_path, """\
+        limits: {force_limit_n: 15}
+        tree: {skill: approach}
+        """)
+    lib = ScriptedLibrary()
+    bound = bind_skills(load_plan(p), lib)
+    (params,) = bound.values()
+    assert params["force_limit_n"] == 15
+    assert params["max_travel_m"] == 0.15  # default filled in by the library
+
+
+def test_expression_syntax_error(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          condition: "scores.z_local >="
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 5, "condition")
+    assert "invalid condition 'scores.z_local >='" in msg
+
+
+def test_expression_unknown_name(tmp_path):
+    p = write(tmp_path, """\
+        blackboard: {z_threshold: 8}
+        tree:
+          condition: "n_contact >= 2 and scores.z_local >= z_treshold"
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 6, "condition")
+    assert "unknown name 'n_contact'" in msg and "(did you mean 'n_contacts'?)" in msg
+
+
+def test_expression_unknown_score_field(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          condition: "scores.z_locl >= 8"
+        """)
+    msg = error_of(p)
+    assert "'scores' has no field 'z_locl'" in msg and "(did you mean 'z_local'?)" in msg
+
+
+def test_expression_disallowed_syntax(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          condition: "__import__('os').system('true')"
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 5, "condition")
+    assert "cannot call '__import__('os').system'" in msg and "(expected one of: abs, len, max, min)" in msg
+
+
+def test_set_keys_are_expression_names(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          sequence:
+            memory: true
+            children:
+              - set: {rounds: 0}
+              - set: {rounds: "rounds + 1"}
+              - condition: "rounds >= 1"
+        """)
+    plan = load_plan(p)
+    assert "rounds" in plan.variables
+
+
+def test_set_cannot_overwrite_a_builtin(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          set: {n_contacts: 3}
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 5, "set.n_contacts")
+    assert "built-in name" in msg
+
+
+def test_missing_memory_on_a_composite(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          selector:
+            children:
+              - condition: "True"
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 5, "selector.memory")
+    assert "required key is missing: write 'memory: true'" in msg
+
+
+def test_memory_must_be_a_boolean(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          sequence:
+            memory: 1
+            children: [{condition: "True"}]
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 6, "sequence.memory")
+
+
+def test_bad_decorator_argument(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          retry:
+            attempts: 0
+            child: {condition: "True"}
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 6, "retry.attempts")
+    assert "greater than or equal to 1" in msg
+
+
+def test_decorator_child_must_be_under_child(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          inverter:
+            condition: "True"
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 6, "inverter.condition")
+    assert "takes its node under 'child:'" in msg
+
+
+def test_misspelt_sibling_key(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          skill: approach
+          parms: {max_travel_m: 0.1}
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 6, "parms")
+    assert "(did you mean 'params'?)" in msg
+
+
+def test_body_key_written_beside_the_type_gets_an_indent_hint(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          sequence:
+          memory: true
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 6, "memory")
+    assert "indent it under 'sequence:'" in msg
+
+
+def test_two_node_types_in_one_mapping(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          skill: approach
+          condition: "True"
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 6, "condition")
+    assert "exactly one type" in msg
+
+
+def test_unknown_header_key(tmp_path):
+    p = write(tmp_path, """\
+        limts: {max_sim_time_s: 10}
+        tree: {condition: "True"}
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 4, "limts")
+    assert "(did you mean 'limits'?)" in msg
+
+
+def test_include_cycle(tmp_path):
+    sub = "kind: subtree\n"
+    (tmp_path / "a.yaml").write_text(sub + "tree:\n  include: b.yaml\n", encoding="utf-8")
+    (tmp_path / "b.yaml").write_text(sub + "tree:\n  sequence:\n    memory: false\n"
+                                     "    children:\n      - include: a\n", encoding="utf-8")
+    p = write(tmp_path, """\
+        tree:
+          include: a.yaml
+        """)
+    msg = error_of(p)
+    assert re.match(r"^.*b\.yaml:6: 'include': include cycle: a\.yaml -> b\.yaml -> a\.yaml$", msg), msg
+
+
+def test_include_self_cycle(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          include: plan.yaml
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 5, "include")
+    assert "include cycle: plan.yaml -> plan.yaml" in msg
+
+
+def test_include_unknown_subtree(tmp_path):
+    p = write(tmp_path, """\
+        tree:
+          include: align_ft
+        """)
+    msg = error_of(p)
+    assert_located(msg, p, 5, "include")
+    assert "unknown subtree 'align_ft' (did you mean 'align_fts'?)" in msg
+
+
+def test_error_inside_an_included_file_names_that_file(tmp_path):
+    (tmp_path / "sub.yaml").write_text("kind: subtree\ntree:\n  condition: \"n_tss > 1\"\n",
+                                       encoding="utf-8")
+    p = write(tmp_path, """\
+        tree:
+          include: sub
+        """)
+    msg = error_of(p)
+    assert_located(msg, tmp_path / "sub.yaml", 3, "condition")
+    assert "unknown name 'n_tss' in expression 'n_tss > 1' (did you mean 'n_ts'?)" in msg
+
+
+def test_subtree_blackboard_defaults_reach_the_plan(tmp_path):
+    (tmp_path / "sub.yaml").write_text(
+        "kind: subtree\nblackboard: {thr: 5, other: 1}\ntree:\n  condition: \"scores.z_local >= thr\"\n",
+        encoding="utf-8")
+    p = write(tmp_path, """\
+        blackboard: {thr: 7}
+        tree:
+          include: sub
+        """)
+    plan = load_plan(p)
+    assert plan.blackboard == {"thr": 7, "other": 1}  # the plan's own value wins
+    assert isinstance(plan.tree, IncludeNode) and plan.includes == (tmp_path / "sub.yaml",)
+    assert load_subtree(tmp_path / "sub.yaml").variables == {"thr", "other"}
+
+
+def test_a_subtree_is_not_a_plan(tmp_path):
+    p = tmp_path / "sub.yaml"
+    p.write_text("kind: subtree\ntree: {condition: \"True\"}\n", encoding="utf-8")
+    msg = error_of(p)
+    assert_located(msg, p, 1, "kind")
+    assert "this file is a subtree" in msg
+
+
+def test_unknown_shipped_plan_name():
+    with pytest.raises(ConfigError, match=r"unknown plan 'edge_discrte' \(did you mean 'edge_discrete'\?\)"):
+        load_plan("edge_discrte")

@@ -1,0 +1,147 @@
+"""Every shipped plan loads, builds and runs on scripted skills; the combined scenario of 4.2.3."""
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from py_trees.common import Status
+
+from planner import (
+    PLANS,
+    build_tree,
+    load_plan,
+    load_subtree,
+    plan_names,
+    read_blackboard,
+    render_dot,
+    render_unicode,
+)
+from planner.testing import FakeClock, ScriptedLibrary, ScriptedRun, make_contact, make_context
+from tests.planner import clean_blackboard  # noqa: F401  (autouse fixture)
+
+EXPECTED = {"default", "edge_discrete", "edge_continuous", "combined_25deg", "bent_bar", "region_probe"}
+GOOD = {"xy_2point": 9.0, "z_2point": 9.0, "xy_local": 9.5, "z_local": 9.5}
+
+
+def good_run() -> ScriptedRun:
+    return ScriptedRun(("RUNNING", "SUCCESS"),
+                       contacts=[make_contact("TS", (0.5, 0.0, 0.3)), make_contact("TS", (0.5, 0.01, 0.3))],
+                       scores=GOOD)
+
+
+def run_to_end(tree, clock: FakeClock, max_ticks: int = 200) -> Status:
+    for _ in range(max_ticks):
+        tree.tick()
+        clock.advance()
+        if tree.root.status != Status.RUNNING:
+            return tree.root.status
+    raise AssertionError(f"still running after {max_ticks} ticks")
+
+
+def test_the_shipped_plans_are_there():
+    assert EXPECTED <= set(plan_names())
+    assert "align_fts" not in plan_names()      # a subtree, not a plan
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_shipped_plan_builds_and_succeeds_with_skills_that_work(name):
+    lib = ScriptedLibrary()
+    for skill in lib.names():
+        lib.script(skill, good_run())
+    plan = load_plan(name, lib)
+    assert plan.name == name and plan.scene
+    clock = FakeClock(step_s=0.01)
+    ctx = make_context(clock)
+    tree = build_tree(plan, lib, lambda: ctx, clock)
+    assert run_to_end(tree, clock) == Status.SUCCESS
+    assert lib.created and all(s.halts == 0 for s in lib.created)
+
+
+@pytest.mark.parametrize("name", sorted(EXPECTED))
+def test_render_shows_the_skills(name):
+    plan = load_plan(name)
+    text, dot = render_unicode(plan), render_dot(plan)
+    for node in plan.skill_nodes():
+        assert node.skill in text and node.skill in dot
+    assert text.splitlines()[0].startswith(f"plan {name} ")
+    assert dot.startswith(f'digraph "{name}" {{') and dot.rstrip().endswith("}")
+
+
+def test_render_unicode_of_the_default_plan():
+    assert render_unicode("default").splitlines()[3:] == [
+        '{-} sequence "explore edge" (memory: true)',
+        "├── -^- retry x2",
+        "│   └── --> skill approach  direction=[0, 0, -1] max_travel_m=0.15 force_n=2",
+        "├── --> skill discrete_edge_track  sensors=combined step_m=0.01 force_n=8 both_directions=true",
+        '└── -?- condition "edge found?": n_contacts >= 2',
+    ]
+
+
+def test_shipped_subtrees_load():
+    subtrees = [p for p in PLANS.paths() if p.stem not in plan_names()]
+    assert [p.stem for p in subtrees] == ["align_fts"]
+    for p in subtrees:
+        assert load_subtree(p).tree is not None
+
+
+def combined_library(*tracking_scores: float) -> ScriptedLibrary:
+    """Approach finds an FTS-contact; each FTS alignment adds two FTS-contacts and aligns
+    (z_local 8.5); each combined tracking run adds TS-contacts with the given z_local."""
+    lib = ScriptedLibrary()
+    lib.script("approach", ScriptedRun(("RUNNING", "SUCCESS"), contacts=[make_contact("FTS")]))
+    runs = []
+    for z in tracking_scores:
+        runs.append(ScriptedRun(("RUNNING", "RUNNING", "SUCCESS"),
+                                contacts=[make_contact("FTS"), make_contact("FTS")],
+                                scores={**GOOD, "z_local": 8.5}))
+        runs.append(ScriptedRun(("RUNNING", "RUNNING", "RUNNING", "SUCCESS"),
+                                contacts=[make_contact("TS"), make_contact("TS"), make_contact("TS")],
+                                scores={**GOOD, "z_local": z}))
+    lib.script("discrete_edge_track", *runs)
+    return lib
+
+
+def run_combined(lib: ScriptedLibrary) -> Status:
+    clock = FakeClock(step_s=0.01)
+    ctx = make_context(clock)
+    tree = build_tree(load_plan("combined_25deg", lib), lib, lambda: ctx, clock)
+    return run_to_end(tree, clock)
+
+
+def test_combined_aligns_from_two_fts_contacts_then_ts_takes_over():
+    lib = combined_library(9.5)
+    assert run_combined(lib) == Status.SUCCESS
+    assert [(s.name, s.params.get("sensors")) for s in lib.created] == [
+        ("approach", None),
+        ("discrete_edge_track", "fts"),        # align from two FTS-contacts
+        ("discrete_edge_track", "combined"),   # the tactile sensor takes over
+    ]
+    assert lib.created[0].params["tilt_deg"] == 25.0
+    assert lib.created[1].params["max_contacts"] == 2
+    bb = read_blackboard()
+    assert bb["scores"]["z_local"] == 9.5
+    kinds = [c.kind.value for c in bb["estimate"].contacts]
+    assert kinds == ["FTS", "FTS", "FTS", "TS", "TS", "TS"]
+
+
+def test_combined_realigns_when_the_alignment_is_lost():
+    lib = combined_library(5.0, 9.5)   # the first tracking run ends misaligned
+    assert run_combined(lib) == Status.SUCCESS
+    assert [s.params.get("sensors") for s in lib.created[1:]] == ["fts", "combined", "fts", "combined"]
+
+
+def test_combined_gives_up_after_three_rounds():
+    lib = combined_library(5.0, 5.0, 5.0)
+    assert run_combined(lib) == Status.FAILURE
+    assert len(lib.created) == 1 + 3 * 2
+
+
+def test_the_planner_imports_neither_pybullet_nor_sim():
+    code = ("import sys, planner, planner.testing, planner.display; "
+            "bad = [m for m in sys.modules if m.split('.')[0] in ('pybullet', 'sim')]; "
+            "print(bad); sys.exit(1 if bad else 0)")
+    root = Path(__file__).resolve().parents[2]
+    proc = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stdout + proc.stderr
