@@ -21,6 +21,21 @@ same read-out as ``sim.tactile_array``, without PyBullet. Each frame goes throug
   reading :attr:`TactileFeatures.boundary_edges` on every frame pays);
 - ``contact_types_*``: how the edge images were classified (a sanity check of the set).
 
+The figure that matters is the worst case: the full feature set, boundary edges included
+(:attr:`TactileFeatures.boundary_edges` read on every frame), on each of the realistic frame
+families a pad meets while exploring:
+
+- ``edge``: the edge images above (line imprints);
+- ``half_plane``: the pad flush on a face overhanging its straight edge (:func:`half_plane_frames`);
+- ``corner``: the pad on an object vertex, wedges of 60-120° (:func:`corner_frames`);
+- ``blob``: round and oval dome imprints 1-7 mm across the semi-axes, some cut by the pad border
+  (:func:`blob_frames`: a fingertip, a rounded vertex, a sphere).
+
+``us_per_frame_<sensor>_full_<family>`` is the best of ``repeats`` passes over ``frames // 3``
+images of the family; ``us_per_frame_<sensor>_worst`` the largest of them,
+``worst_family_<sensor>`` which family it is, and ``speed_over_rate_<sensor>_worst`` = frames/s
+of that worst case over the sensor's frame rate (target: ≥ 100, i.e. ≤ 40 µs at 250 Hz).
+
 Every figure is measured when the function runs (``time.perf_counter``).
 """
 from __future__ import annotations
@@ -38,7 +53,8 @@ from explore.haptic.tactile import TactilePerception
 from explore.specs import TactileSensorSpec
 from explore.types import TactileFrame
 
-__all__ = ["bench_features", "edge_frames", "boundary_frames", "SPEC_16X16"]
+__all__ = ["bench_features", "edge_frames", "boundary_frames", "half_plane_frames", "corner_frames",
+           "blob_frames", "FAMILIES", "SPEC_16X16"]
 
 MAX_RATE_HZ = 270.0  # WTS 0614: "the maximum scanning rate is 270 frame/s" (seed 004)
 SPEC_16X16 = TactileSensorSpec(name="array16x16", rows=16, cols=16, pitch_m=0.0254 / 16)
@@ -108,6 +124,84 @@ def boundary_frames(spec: TactileSensorSpec, n: int, seed: int = 1) -> list[Tact
     return frames
 
 
+def half_plane_frames(spec: TactileSensorSpec, n: int, seed: int = 3) -> list[TactileFrame]:
+    """``n`` images of the pad flush on a face overhanging its straight edge: the edge at a
+    random angle crossing the active area, 20-60 kPa, a third loaded unevenly (the pad
+    slightly tilted about the edge)."""
+    rng = np.random.default_rng(seed)
+    lx, ly = spec.active_size_m
+    frames = []
+    for k in range(n):
+        a = rng.uniform(-math.pi, math.pi)
+        px, py = rng.uniform(-lx / 3, lx / 3), rng.uniform(-ly / 4, ly / 4)
+        p0 = rng.uniform(20_000.0, 60_000.0)
+        slope = rng.uniform(0.0, 1e6) if k % 3 == 0 else 0.0  # Pa/m away from the edge
+        na = (math.cos(a), math.sin(a))
+
+        def field(X, Y, na=na, px=px, py=py, p0=p0, slope=slope):
+            s = (X - px) * na[0] + (Y - py) * na[1]
+            return np.where(s >= 0, p0 + slope * s, 0.0)
+
+        frames.append(_render(spec, field, rng))
+    return frames
+
+
+def corner_frames(spec: TactileSensorSpec, n: int, seed: int = 4) -> list[TactileFrame]:
+    """``n`` images of the pad on an object vertex: wedges of 60-120° at a random
+    orientation with the vertex on the active area, 20-60 kPa."""
+    rng = np.random.default_rng(seed)
+    lx, ly = spec.active_size_m
+    frames = []
+    for _ in range(n):
+        a = rng.uniform(-math.pi, math.pi)
+        opening = math.radians(rng.uniform(60.0, 120.0))
+        px, py = rng.uniform(-lx / 3, lx / 3), rng.uniform(-ly / 4, ly / 4)
+        p0 = rng.uniform(20_000.0, 60_000.0)
+        # inward normals of the two faces' edges: the wedge is {s_a >= 0} ∩ {s_b >= 0}
+        b = a + math.pi - opening
+        na, nb = (math.cos(a), math.sin(a)), (math.cos(b), math.sin(b))
+
+        def field(X, Y, na=na, nb=nb, px=px, py=py, p0=p0):
+            inside = ((X - px) * na[0] + (Y - py) * na[1] >= 0) & ((X - px) * nb[0] + (Y - py) * nb[1] >= 0)
+            return np.where(inside, p0, 0.0)
+
+        frames.append(_render(spec, field, rng))
+    return frames
+
+
+def blob_frames(spec: TactileSensorSpec, n: int, seed: int = 5) -> list[TactileFrame]:
+    """``n`` dome-shaped imprints (a fingertip, a rounded vertex, a sphere): ellipses with
+    semi-axes of 1-7 mm at a random orientation, centred anywhere on the active area (so some
+    are cut by its border), peak 20-60 kPa with the profile ``p0·sqrt(1 − r²)``."""
+    rng = np.random.default_rng(seed)
+    lx, ly = spec.active_size_m
+    frames = []
+    for _ in range(n):
+        cx, cy = rng.uniform(-lx / 2, lx / 2), rng.uniform(-ly / 2, ly / 2)
+        ra = rng.uniform(0.001, 0.007)
+        rb = ra * rng.uniform(0.6, 1.0)
+        a = rng.uniform(0.0, math.pi)
+        p0 = rng.uniform(20_000.0, 60_000.0)
+        c, s = math.cos(a), math.sin(a)
+
+        def field(X, Y, cx=cx, cy=cy, ra=ra, rb=rb, c=c, s=s, p0=p0):
+            u, v = X - cx, Y - cy
+            r2 = ((u * c + v * s) / ra) ** 2 + ((-u * s + v * c) / rb) ** 2
+            return p0 * np.sqrt(np.maximum(1.0 - r2, 0.0))
+
+        frames.append(_render(spec, field, rng))
+    return frames
+
+
+# The realistic frame families of the worst-case figure (see the module docstring).
+FAMILIES: dict[str, Callable[[TactileSensorSpec, int], list[TactileFrame]]] = {
+    "edge": edge_frames,
+    "half_plane": half_plane_frames,
+    "corner": corner_frames,
+    "blob": blob_frames,
+}
+
+
 def _time_us(fn: Callable[[TactileFrame], object], frames: list[TactileFrame], repeats: int) -> tuple[float, float]:
     """(best, median) mean µs per frame over ``repeats`` passes."""
     for f in frames[: min(50, len(frames))]:  # warm caches
@@ -138,6 +232,17 @@ def bench_features(frames: int = 3000, repeats: int = 5) -> dict:
         best_e, _ = _time_us(lambda f: tp.process(f).boundary_edges, edges[:nb], max(repeats // 2, 1))
         out[f"us_per_frame_{tag}_with_boundary_edges"] = round(best_e, 2)
         out[f"contact_types_{tag}"] = dict(Counter(tp.process(f).contact_type.value for f in edges))
+        # the figure that matters: the full feature set with the boundary edges, worst family
+        worst = None
+        for fam, make in FAMILIES.items():
+            fr = edges[:nb] if fam == "edge" else make(spec, nb)
+            us, _ = _time_us(lambda f: tp.process(f).boundary_edges, fr, repeats)
+            out[f"us_per_frame_{tag}_full_{fam}"] = round(us, 2)
+            if worst is None or us > worst[1]:
+                worst = (fam, us)
+        out[f"us_per_frame_{tag}_worst"] = round(worst[1], 2)
+        out[f"worst_family_{tag}"] = worst[0]
+        out[f"speed_over_rate_{tag}_worst"] = round(1e6 / worst[1] / rate, 1)
     out["sensor_rate_hz"] = rate
     out["speed_over_max_rate_6x14"] = round(1e6 / out["us_per_frame_6x14"] / MAX_RATE_HZ, 1)
     out["frames"] = frames

@@ -1,6 +1,6 @@
 """Tactile perception: from one raw tactile frame to contact features in the pad frame.
 
-Pipeline (one frame, vectorised numpy, no Python loop over taxels):
+Pipeline (one frame, vectorised numpy, no Python loop over the image's taxels):
 
 1. **Calibration** (seed 003, 3.1.1: "the voltage image has to be transferred to a pressure
    image ... characteristic curve"): counts → pressure (Pa) through
@@ -27,7 +27,11 @@ Pipeline (one frame, vectorised numpy, no Python loop over taxels):
    their outward normal into edges, each fitted with a line (and a circle for the
    curvature class of Table III), with the side of the edge the pressed surface lies on.
    Computed when the contact type needs it (thick regions touching the pad border) and
-   otherwise on first access of :attr:`TactileFeatures.boundary_edges`.
+   otherwise on first access of :attr:`TactileFeatures.boundary_edges`. Each taxel's 3×3
+   neighbourhood is a 9-bit code looked up in per-spec tables (boundary taxel? outward
+   normal, its angle); the few tens of boundary taxels are then handled with small numpy
+   calls or Python scalars, whichever costs less at that size (a numpy call costs about a
+   microsecond whatever its size), with the same results to the bit.
 
 Coordinates: metres in the pad surface frame (``docs/conventions.md``): taxel ``(i, j)``
 (row i along y, column j along x) sits at :meth:`TactileSensorSpec.taxel_centres_m`.
@@ -302,14 +306,17 @@ class TactileFeatures:
             if self._perception is None or self.pressure_pa is None or not self.in_contact:
                 self._edges = []
             else:
-                self._edges = self._perception.boundary_edges(self.pressure_pa > 0.0, self.max_pressure_pa)
+                tp = self._perception
+                self._edges = tp._boundary_edges(self.pressure_pa.reshape(-1) > 0.0,
+                                                 tp.edge_overshoot_m(self.max_pressure_pa))
         return self._edges
 
     def as_dict(self, *, include_edges: bool = False, include_image: bool = False) -> dict[str, Any]:
         """JSON-safe dict (lists, floats, bools, strings, ``None``; no NaN or infinity).
 
-        ``include_edges`` adds the seed-000 boundary edges (computing them if need be: ~0.1 ms,
-        so off by default for per-frame logging); ``include_image`` the pressure image."""
+        ``include_edges`` adds the seed-000 boundary edges (computing them if need be: some
+        30-70 µs, so off by default for per-frame logging); ``include_image`` the pressure
+        image."""
         d: dict[str, Any] = {
             "in_contact": bool(self.in_contact),
             "contact_type": self.contact_type.value,
@@ -457,9 +464,23 @@ class _Geometry:
         self.rc = np.stack([ii, jj], axis=1).astype(np.int64)
         self.poly = np.stack([np.ones(self.n), u, v, u * u, u * v, v * v,
                               u * u * u, u * u * v, u * v * v, v * v * v], axis=1)
-
-    def uv_to_m(self, u: float, v: float) -> tuple[float, float]:
-        return (self.offset[0] + u * self.pitch, self.offset[1] + v * self.pitch)
+        self.u_list = self.uv[:, 0].tolist()
+        self.v_list = self.uv[:, 1].tolist()
+        # Per-neighbourhood tables: a taxel's code has bit k set when its neighbour _NB[k] is
+        # in the mask (k < 8) and bit 8 when the taxel itself is; nb9 gathers those 9 taxels.
+        self.nb9 = np.ascontiguousarray(np.vstack([nb, np.arange(self.n)[None, :]]))
+        self.code_w = (1 << np.arange(9)).astype(np.uint16)
+        bits = (np.arange(512)[None, :] >> np.arange(9)[:, None]) & 1  # (9, 512)
+        free_c = bits[:8] == 0
+        n_c = self.normal_w @ free_c  # (2, 512) outward normals (Sobel weights)
+        # a boundary taxel: in the mask, a free 4-neighbour, and an outward normal (a
+        # 1-taxel-wide line has none)
+        self.code_sel = (bits[8] == 1) & free_c[:4].any(axis=0) & (np.abs(n_c).sum(axis=0) > 0.5)
+        self.code_ang = np.arctan2(n_c[1], n_c[0])
+        # rows of power sums per boundary taxel: the taxel's polynomial terms (poly12) plus its
+        # code's outward normal (code_N12) in the last two columns
+        self.poly12 = np.hstack([self.poly, np.zeros((self.n, 2))])
+        self.code_N12 = np.hstack([np.zeros((512, 10)), n_c.T])
 
 
 # --------------------------------------------------------------------------------------
@@ -572,6 +593,7 @@ class TactilePerception:
         self._psf_var = spec.psf_sigma_m ** 2
         self._min_length_m = self.min_edge_length_taxels * g.pitch
         self._sigma_single = g.pitch / math.sqrt(12.0)
+        self._split_w: dict[int, NDArray] = {}  # _split_weights, per edge size
 
     # --- calibration -------------------------------------------------------------------
 
@@ -644,13 +666,15 @@ class TactilePerception:
 
     def _features(self, V: NDArray, fault: str | None, time_s: float, sequence: int) -> TactileFeatures:
         g = self.geometry
-        S = (V.T @ g.B).tolist()  # [pressure row, mask row, saturated row]
+        Sa = V.T @ g.B
+        S = Sa.tolist()  # [pressure row, mask row, saturated row]
         sp, sm = S[0], S[1]
         n_sat = int(round(S[2][_C1]))
-        pressure = V[:, 0].reshape(g.shape)
+        p = V[:, 0]
+        pressure = p.reshape(g.shape)
         m00 = sp[_C1]
         n_act = int(round(sm[_C1]))
-        pmax = float(V[:, 0].max()) if m00 > 0.0 else 0.0
+        pmax = float(p[p.argmax()]) if m00 > 0.0 else 0.0
         total_force = m00 * g.area
         intentional = pmax >= self.max_threshold_pa and m00 >= self.sum_threshold_pa
         if n_act < self.min_active_taxels or m00 <= 0.0 or not intentional:
@@ -694,7 +718,7 @@ class TactilePerception:
         lam2 = max(half_tr - rad, 0.0)
         dzx, dzy = xc - cx, yc - cy
 
-        regions = np.array(sm[_CREG:_CREG + 9]) > 0.5
+        regions = Sa[1, _CREG:_CREG + 9] > 0.5
         sides = (sm[_CSIDE] > 0.5, sm[_CSIDE + 1] > 0.5, sm[_CSIDE + 2] > 0.5, sm[_CSIDE + 3] > 0.5)
         n_sides = sides[0] + sides[1] + sides[2] + sides[3]
         frac = n_act / g.n
@@ -731,13 +755,15 @@ class TactilePerception:
             else:
                 ctype = ContactType.POINT
         else:
-            edges = self.boundary_edges(pressure > 0.0, pmax)
+            overshoot = self.edge_overshoot_m(pmax)
+            geo: list[tuple[float, ...]] = []
+            edges = self._boundary_edges(p > 0.0, overshoot, geo)
             # equivalent radius of the region, less the overshoot of the binary outline
-            r_eq = math.sqrt(n_act * g.area / math.pi) - self.edge_overshoot_m(pmax) + 0.5 * g.pitch
+            r_eq = math.sqrt(n_act * g.area / math.pi) - overshoot + 0.5 * g.pitch
             small = r_eq <= self.point_max_radius_m and not elongated
             corner_info = e = None
-            if not self._round_outline(edges):
-                corner_info = self._find_corner(edges)
+            if not self._round_outline(edges, geo):
+                corner_info = self._find_corner(edges, geo)
                 if corner_info is None and not small:
                     e = self._edge_of(edges)
             if corner_info is None and (small or (e is None and not elongated)):
@@ -856,87 +882,152 @@ class TactilePerception:
 
     # --- boundary edges (seed 000) -------------------------------------------------------
 
-    def _split_bent(self, idx_o: NDArray, N_o: NDArray, starts: NDArray, sizes: NDArray,
-                    bent: NDArray) -> tuple[NDArray, NDArray]:
+    def _split_bent(self, idx_o: NDArray, rows: NDArray, starts: list[int], sizes: list[int],
+                    Pl: list[list[float]], fits: list[tuple[float, ...]]
+                    ) -> tuple[list[int], list[int], list[list[float]], list[tuple[float, ...]]] | None:
         """Split bent edges that are two straight edges meeting at a corner whose corner
         taxels bridged the normal-angle gap.
 
-        Along a convex outline the taxels' normal-angle order is the contour order, up to
-        staircase noise; their order of projection on the edge's principal axis is too, for a
-        bend below 90°. In either order (the first that works; ``idx_o`` and ``N_o`` are
-        reordered in place) a corner is a split point of the sequence: the split minimising
-        the summed squared line residuals (all split points at once from prefix sums) is
-        taken when both parts are straight, at least ``corner_min_angle_deg`` apart, and a
-        circle does not fit the taxels about as well: an arc's two halves are straight too at
-        this resolution, so the split needs the circle's rms residual to exceed
-        ``arc_ratio`` × the two lines' rms residual. One split per edge: an edge bent twice
-        stays one (curved) edge.
+        An edge is bent when it has at least ``2 · min_edge_taxels`` taxels and is not
+        straight. Along a convex outline the taxels' normal-angle order is the contour order,
+        up to staircase noise; their order of projection on the edge's principal axis is too,
+        for a bend below 90°. In either order (the first that works; ``idx_o`` and ``rows``,
+        the taxels and their power-sum rows, are reordered in place) a corner is a split point
+        of the sequence: the split minimising the summed squared line residuals (all split
+        points at once) is taken when both parts are straight, at least
+        ``corner_min_angle_deg`` apart, and a circle does not fit the taxels about as well: an
+        arc's two halves are straight too at this resolution, so the split needs the circle's
+        rms residual to exceed ``arc_ratio`` × the two lines' rms residual. One split per
+        edge: an edge bent twice stays one (curved) edge.
+
+        Returns the new (starts, sizes, power sums, line fits) of the edges, or ``None`` when
+        no edge was split. The power sums are exact (taxel coordinates are multiples of ½,
+        normals small integers), so the sums of all split parts at once, one product with a
+        0/1 matrix (:meth:`_split_weights`), equal direct sums.
         """
         g = self.geometry
         tol2 = self.straight_tol_taxels ** 2
         mn = self.min_edge_taxels
         cos_max = math.cos(self.corner_min_angle_rad)
-        out: list[tuple[int, int]] = []
-        for s0, sz, is_bent in zip(starts.tolist(), sizes.tolist(), bent.tolist()):
-            if not is_bent or sz < 2 * mn:
-                out.append((s0, sz))
+        arc2 = self.arc_ratio ** 2
+        out_st: list[int] = []
+        out_sz: list[int] = []
+        out_P: list[list[float]] = []
+        out_f: list[tuple[float, ...]] = []
+        split_any = False
+        for s0, sz, P, f in zip(starts, sizes, Pl, fits):
+            if sz < 2 * mn or not f[8] > tol2:
+                out_st.append(s0)
+                out_sz.append(sz)
+                out_P.append(P)
+                out_f.append(f)
                 continue
             seg0 = idx_o[s0:s0 + sz]
-            t = np.arange(mn, sz - mn + 1)
             found = None
             for attempt in range(2):
                 if attempt == 0:
                     perm = None
-                    seg = seg0
+                    R = rows[s0:s0 + sz]
                 else:
-                    d = g.uv[seg0] - g.uv[seg0].mean(axis=0)
+                    d = g.uv.take(seg0, axis=0) - (P[1] / sz, P[2] / sz)  # about the mean
                     _, V = np.linalg.eigh(d.T @ d)
                     perm = np.argsort(d @ V[:, 1], kind="stable")
-                    seg = seg0[perm]
-                C = np.cumsum(g.poly[seg, :6], axis=0)
-                A = C[t - 1]
-                B = C[-1] - A
-                la, da = _line_stats(A)
-                lb, db = _line_stats(B)
-                cost = A[:, 0] * la + B[:, 0] * lb
-                j = int(np.argmin(cost))
-                if la[j] <= tol2 and lb[j] <= tol2 and abs(float(da[j] @ db[j])) <= cos_max:
-                    found = (int(t[j]), perm, float(cost[j]))
-                    break
-            if found is None or self._circle_rms2(seg0) * sz <= (self.arc_ratio ** 2) * found[2]:
-                out.append((s0, sz))
+                    R = rows[s0:s0 + sz].take(perm, axis=0)
+                Z = self._split_weights(sz) @ R  # power sums of the first t taxels, then the rest
+                j, la, lb, cost = _best_split(Z, sz - 2 * mn + 1)
+                if la <= tol2 and lb <= tol2:
+                    PA, PB = Z[j].tolist(), Z[sz - 2 * mn + 1 + j].tolist()
+                    if _directions_cos(PA, PB, cos_max) <= cos_max:
+                        found = (j + mn, perm, cost, PA, PB)
+                        break
+            if found is not None:
+                fit_c = _line_fit(P)
+                circle = _kasa(P, fit_c[1], fit_c[2], fit_c[3], fit_c[4], fit_c[5])
+                # no split when a circle fits about as well (an arc); never for r = inf
+                if math.isfinite(circle[0]) and self._circle_sq_le(seg0, circle, arc2 * found[2], True):
+                    found = None
+            if found is None:
+                out_st.append(s0)
+                out_sz.append(sz)
+                out_P.append(P)
+                out_f.append(f)
                 continue
-            tj, perm, _ = found
+            tj, perm, _, PA, PB = found
             if perm is not None:
-                idx_o[s0:s0 + sz] = seg0[perm]
-                N_o[:, s0:s0 + sz] = N_o[:, s0:s0 + sz][:, perm]
-            out.extend(((s0, tj), (s0 + tj, sz - tj)))  # both parts are straight
-        st = np.array([o[0] for o in out], dtype=np.int64)
-        sz_ = np.array([o[1] for o in out], dtype=np.int64)
-        return st, sz_
+                idx_o[s0:s0 + sz] = seg0.take(perm)
+                rows[s0:s0 + sz] = rows[s0:s0 + sz].take(perm, axis=0)
+            out_st.extend((s0, s0 + tj))  # both parts are straight
+            out_sz.extend((tj, sz - tj))
+            out_P.extend((PA, PB))
+            out_f.extend((_line_fit(PA), _line_fit(PB)))
+            split_any = True
+        if not split_any:
+            return None
+        return out_st, out_sz, out_P, out_f
 
-    def _circle_rms2(self, pix: NDArray) -> float:
-        """Mean squared distance of the taxels from their (Kasa) circle, taxels²."""
+    def _split_weights(self, sz: int) -> NDArray:
+        """(2m, sz) 0/1 matrix for an edge of ``sz`` taxels and its m = sz − 2·min_edge_taxels
+        + 1 split points t: row i selects the first t = min_edge_taxels + i taxels, row m + i
+        the rest (cached per size)."""
+        W = self._split_w.get(sz)
+        if W is None:
+            mn = self.min_edge_taxels
+            t = np.arange(mn, sz - mn + 1)[:, None]
+            first = (np.arange(sz)[None, :] < t).astype(float)
+            W = np.ascontiguousarray(np.vstack([first, 1.0 - first]))
+            self._split_w[sz] = W
+        return W
+
+    def _circle_sq_le(self, pix: NDArray, circle: tuple[float, float, float], bound: float,
+                      mean_form: bool = False) -> bool:
+        """Σ (|taxel − centre| − r)² over the taxels ``pix`` of the circle (r, centre u, v)
+        (finite r) is at most ``bound``; with ``mean_form`` the sum is read as (Σ/k)·k.
+
+        Up to 24 taxels the sum is taken in Python scalars (numpy's per-call overhead
+        dominates there); within a bound of that sum's possible difference from numpy's
+        (hypot and summation order: a few ulp of the coordinates per taxel) the decision is
+        left to the vectorised sum, so the answer is always numpy's."""
+        r, uc, vc = circle
+        k = pix.size
+        if k <= 24:
+            g = self.geometry
+            ul, vl = g.u_list, g.v_list
+            acc = 0.0
+            for i in pix.tolist():
+                d = math.hypot(ul[i] - uc, vl[i] - vc) - r
+                acc += d * d
+            delta = 1e-15 * (r + abs(uc) + abs(vc) + g.n)  # per-taxel error of d, generous
+            margin = 2.0 * delta * math.sqrt(k * acc) + k * delta * delta + 1e-9 * max(acc, abs(bound))
+            if abs(acc - bound) > margin:
+                return acc <= bound
+        d = np.hypot.reduce(self.geometry.uv.take(pix, axis=0) - (uc, vc), axis=1) - r
+        sq = float(d @ d)
+        return (sq / k) * k <= bound if mean_form else sq <= bound
+
+    def _circle_rms2(self, pix: NDArray, s: list[float] | None = None) -> float:
+        """Mean squared distance of the taxels from their (Kasa) circle, taxels²; ``s`` their
+        power sums if known."""
         g = self.geometry
-        fit = _line_fit(s := g.poly[pix].sum(axis=0).tolist())
+        if s is None:
+            s = g.poly.take(pix, axis=0).sum(axis=0).tolist()
+        fit = _line_fit(s)
         r, uc, vc = _kasa(s, fit[1], fit[2], fit[3], fit[4], fit[5])
         if not math.isfinite(r):
             return math.inf
-        uv = g.uv[pix]
-        d = np.hypot(uv[:, 0] - uc, uv[:, 1] - vc) - r
+        d = np.hypot.reduce(g.uv.take(pix, axis=0) - (uc, vc), axis=1) - r
         return float(d @ d) / d.size
 
-    def _on_circle(self, pix: NDArray) -> bool:
+    def _on_circle(self, pix: NDArray, s: list[float] | None = None) -> bool:
         """The taxels lie on a circle no larger than ``2 · point_max_radius_m`` (rms within
-        ``round_tol_taxels``)."""
+        ``round_tol_taxels``); ``s`` their power sums if known."""
         g = self.geometry
-        fit = _line_fit(s := g.poly[pix].sum(axis=0).tolist())
-        r, uc, vc = _kasa(s, fit[1], fit[2], fit[3], fit[4], fit[5])
-        if not (r * g.pitch <= 2.0 * self.point_max_radius_m):  # also inf: a straight line
+        if s is None:
+            s = g.poly.take(pix, axis=0).sum(axis=0).tolist()
+        fit = _line_fit(s)
+        circle = _kasa(s, fit[1], fit[2], fit[3], fit[4], fit[5])
+        if not (circle[0] * g.pitch <= 2.0 * self.point_max_radius_m):  # also inf: a straight line
             return False
-        uv = g.uv[pix]
-        d = np.hypot(uv[:, 0] - uc, uv[:, 1] - vc) - r
-        return float(d @ d) <= self.round_tol_taxels ** 2 * d.size
+        return self._circle_sq_le(pix, circle, self.round_tol_taxels ** 2 * pix.size)
 
     def edge_overshoot_m(self, plateau_pa: float | None) -> float:
         """How far the binary region overshoots a pressure step of ``plateau_pa`` (see
@@ -956,86 +1047,90 @@ class TactilePerception:
         ``plateau_pa`` (the pressure inside the region, e.g. the frame's maximum) lets the
         edge lines be corrected for the overshoot of the binary region (:class:`BoundaryEdge`).
         """
-        g = self.geometry
-        e_t = self.edge_overshoot_m(plateau_pa) / g.pitch
-        shift = min(max(0.5 - e_t, -1.0), 0.5)  # taxels, along the outward normal
         m = np.asarray(mask, dtype=bool)
         self._check_shape(m, "mask")
-        m = m.reshape(-1)
-        free = ~m[g.nb]  # (8, n): neighbour k of each taxel is free (image border: never)
-        idx = np.flatnonzero(m & free[:4].any(axis=0))
-        if idx.size < self.min_edge_taxels:
-            return []
-        N = g.normal_w @ free[:, idx]  # (2, k) outward normals (Sobel weights), taxel units
-        good = np.abs(N).sum(axis=0) > 0.5  # a 1-taxel-wide line has no outward normal
-        idx, N = idx[good], N[:, good]
+        return self._boundary_edges(m.reshape(-1), self.edge_overshoot_m(plateau_pa))
+
+    def _boundary_edges(self, m: NDArray, overshoot_m: float,
+                        geo: list[tuple[float, ...]] | None = None) -> list[BoundaryEdge]:
+        """:meth:`boundary_edges` of a flat bool mask (n,), the overshoot known; ``geo``, if
+        given, receives per edge the plain floats (start, direction, point, surface normal),
+        its power sums and its taxels' flat indices.
+
+        Each taxel's 3×3 neighbourhood is coded in 9 bits (one gather, one small integer
+        product); per-code tables tell whether it is a boundary taxel with an outward normal,
+        and give the normal (Sobel weights) and its angle, so no neighbour arithmetic is left
+        per frame. The k boundary taxels get one row each of power sums (1, u, v, …, v³, and
+        the normal), summed per edge in one call; fits and extents use Python scalars, where a
+        handful of values does not pay numpy's per-call overhead.
+        """
+        g = self.geometry
+        e_t = overshoot_m / g.pitch
+        shift = min(max(0.5 - e_t, -1.0), 0.5)  # taxels, along the outward normal
+        code = g.code_w @ m.view(np.uint8).take(g.nb9)  # (n,) 3x3 neighbourhood codes
+        idx = g.code_sel.take(code).nonzero()[0]  # boundary taxels with an outward normal
         k = idx.size
         if k < self.min_edge_taxels:
             return []
-        ang = np.arctan2(N[1], N[0])
-        order = np.argsort(ang, kind="stable")
-        a = ang[order]
-        gaps = np.empty(k)
-        gaps[:-1] = a[1:] - a[:-1]
-        gaps[-1] = a[0] + TWO_PI - a[-1]
-        big = int(np.argmax(gaps))
-        closed = bool(gaps[big] <= self.normal_gap_rad)
-        start = (big + 1) % k
-        if start:  # begin after the largest gap so no edge wraps round ±π
+        c = code.take(idx)
+        ang = g.code_ang.take(c)
+        order = ang.argsort(kind="stable")
+        al = ang.take(order).tolist()
+        gaps = [y - x for x, y in zip(al, al[1:])]  # gap t: sorted taxel t → t + 1 (Python:
+        gaps.append(al[0] + TWO_PI - al[-1])  # k is tens; the last: round to the first)
+        gmax = max(gaps)
+        big = gaps.index(gmax)  # the largest gap (first of equals)
+        thr = self.normal_gap_rad
+        closed = gmax <= thr
+        start = (big + 1) % k  # begin after the largest gap so no edge wraps round ±π
+        if closed:
+            starts = [0]
+        else:  # a gap above the threshold starts an edge, counted from ``start``
+            starts = sorted([(t + 1 - start) % k for t, gap in enumerate(gaps) if gap > thr])
+        if start:
             order = np.concatenate((order[start:], order[:start]))
-            gaps = np.concatenate((gaps[start:], gaps[:start]))
-        starts = np.flatnonzero(gaps[:-1] > self.normal_gap_rad) + 1  # gaps[t]: t → t+1
-        starts = np.concatenate(([0], starts))
-        sizes = np.diff(np.append(starts, k))
-        idx_o = idx[order]
-        N_o = N[:, order]
-        Pl = np.add.reduceat(g.poly[idx_o], starts, axis=0).tolist()  # power sums per edge
+        idx_o = idx.take(order)
+        # per taxel: [1, u, v, uu, uv, vv, uuu, uuv, uvv, vvv, normal u, normal v]
+        rows = g.poly12.take(idx_o, axis=0)
+        rows += g.code_N12.take(c.take(order), axis=0)
+        sizes = [b - s for s, b in zip(starts, starts[1:] + [k])]
+        Pl = np.add.reduceat(rows, starts, axis=0).tolist()  # power sums per edge
         fits = [_line_fit(s) for s in Pl]  # closed form, scalars; canonical direction
+        mn = self.min_edge_taxels
         if not closed:
-            tol2 = self.straight_tol_taxels ** 2
-            mn2 = 2 * self.min_edge_taxels
-            bent = [sz >= mn2 and f[8] > tol2 for sz, f in zip(sizes.tolist(), fits)]
-            if any(bent):
-                starts, sizes = self._split_bent(idx_o, N_o, starts, sizes, np.array(bent))
-                Pl = np.add.reduceat(g.poly[idx_o], starts, axis=0).tolist()
-                fits = [_line_fit(s) for s in Pl]
-        keep = sizes >= self.min_edge_taxels
-        if not keep.any():
+            mn2, tol2 = 2 * mn, self.straight_tol_taxels ** 2
+            for sz, f in zip(sizes, fits):
+                if sz >= mn2 and f[8] > tol2:  # a bent edge: maybe two meeting at a corner
+                    split = self._split_bent(idx_o, rows, starts, sizes, Pl, fits)
+                    if split is not None:
+                        starts, sizes, Pl, fits = split
+                    break
+        if max(sizes) < mn:
             return []
-        Ns = np.add.reduceat(N_o, starts, axis=1)  # (2, L) summed outward normals
-        L_all = sizes.size
-        F = np.array([(f[1], f[2], f[6], f[7]) for f in fits])  # centre u, v, direction u, v
-        lab = np.repeat(np.arange(L_all), sizes)
-        Fl = F[lab]
-        uv = g.uv[idx_o]
-        t = (uv[:, 0] - Fl[:, 0]) * Fl[:, 2] + (uv[:, 1] - Fl[:, 1]) * Fl[:, 3]
-        tmin = np.minimum.reduceat(t, starts).tolist()
-        tmax = np.maximum.reduceat(t, starts).tolist()
-        Nsl = Ns.T.tolist()
-        keep_l = keep.tolist()
-        seg_l = starts.tolist()
-        sizes_l = sizes.tolist()
-
-        out: list[BoundaryEdge] = []
+        io = idx_o.tolist()
+        ul, vl = g.u_list, g.v_list
+        x0, y0 = g.offset
         pitch = g.pitch
-        for e in range(L_all):
-            if not keep_l[e]:
+        tol = self.straight_tol_taxels
+        out: list[BoundaryEdge] = []
+        for s0, sz, P, fit in zip(starts, sizes, Pl, fits):
+            if sz < mn:
                 continue
-            n, cu, cv, suu, suv, svv, du, dv, lmin = fits[e]
-            nu, nv = Nsl[e]  # summed outward normal of the taxels
-            t0, t1 = tmin[e], tmax[e]
+            n, cu, cv, suu, suv, svv, du, dv, lmin = fit
+            seg = io[s0:s0 + sz]
+            ts = [(ul[i] - cu) * du + (vl[i] - cv) * dv for i in seg]
+            t0, t1 = min(ts), max(ts)
             pu, pv = -dv, du  # left of the direction
-            s_left = nu * pu + nv * pv
+            s_left = P[10] * pu + P[11] * pv  # the summed outward normal of the taxels
             out_u, out_v = (pu, pv) if s_left > 0 else (-pu, -pv)  # outward, ⟂ to the edge
-            surface_side: Literal["left", "right"] = "right" if s_left > 0 else "left"
             # the true edge: pitch/2 − e beyond the boundary taxel centres (see BoundaryEdge)
             ou, ov = cu + shift * out_u, cv + shift * out_v
             rms = math.sqrt(lmin)
-            straight = (rms <= self.straight_tol_taxels) and not closed
+            straight = (rms <= tol) and not closed
             radius = math.inf
             curv = 0.0
             if not straight:
-                r_t, ccu, ccv = _kasa(Pl[e], cu, cv, suu, suv, svv)
+                r_t, ccu, ccv = _kasa(P, cu, cv, suu, suv, svv)
                 if math.isfinite(r_t) and r_t > 0.0:
                     radius = r_t * pitch
                     # convex when the circle centre lies on the surface side of the edge
@@ -1043,36 +1138,42 @@ class TactilePerception:
                     curv = (1.0 if side > 0 or closed else -1.0) / radius
                 elif not closed:
                     straight = True
-            pt = g.uv_to_m(ou, ov)
-            st = g.uv_to_m(ou + t0 * du, ov + t0 * dv)
-            en = g.uv_to_m(ou + t1 * du, ov + t1 * dv)
-            tax = g.rc[idx_o[seg_l[e]:seg_l[e] + sizes_l[e]]]
+            px, py = x0 + ou * pitch, y0 + ov * pitch
+            sx, sy = x0 + (ou + t0 * du) * pitch, y0 + (ov + t0 * dv) * pitch
+            if geo is not None:
+                geo.append((sx, sy, du, dv, px, py, -out_u, -out_v, P, idx_o[s0:s0 + sz]))
             out.append(BoundaryEdge(
-                point_m=np.array(pt),
-                direction=np.array((du, dv)),
-                angle_rad=math.atan2(dv, du),
-                start_m=np.array(st),
-                end_m=np.array(en),
-                length_m=(t1 - t0) * pitch,
-                surface_normal=np.array((-out_u, -out_v)),
-                surface_side=surface_side,
-                straight=bool(straight),
-                radius_m=radius,
-                curvature_per_m=curv,
-                curvature_classes=(0,) if straight else curvature_classes(radius, self.curvature_unit_m),
-                rms_residual_m=rms * pitch,
-                n_taxels=int(n),
-                closed=closed,
-                taxels=tax,
+                np.array((px, py)),  # point_m
+                np.array((du, dv)),  # direction
+                math.atan2(dv, du),  # angle_rad
+                np.array((sx, sy)),  # start_m
+                np.array((x0 + (ou + t1 * du) * pitch, y0 + (ov + t1 * dv) * pitch)),  # end_m
+                (t1 - t0) * pitch,  # length_m
+                np.array((-out_u, -out_v)),  # surface_normal
+                "right" if s_left > 0 else "left",  # surface_side
+                straight,
+                radius,
+                curv,
+                (0,) if straight else curvature_classes(radius, self.curvature_unit_m),
+                rms * pitch,  # rms_residual_m
+                int(n),  # n_taxels
+                closed,
+                g.rc.take(idx_o[s0:s0 + sz], axis=0),  # taxels
             ))
         return out
 
-    def _round_outline(self, edges: list[BoundaryEdge]) -> bool:
+    def _round_outline(self, edges: list[BoundaryEdge], geo: list[tuple] | None = None) -> bool:
         """Three or more boundary edges whose taxels (image borders excluded) lie on one
         circle of a radius below ``2 · point_max_radius_m``: the facets of a round contact's
-        digitised outline (maybe cut by the pad border), not a polygon's edges."""
+        digitised outline (maybe cut by the pad border), not a polygon's edges. ``geo``: the
+        edges' entries from :meth:`_boundary_edges` (taxel indices, power sums), if known."""
         if len(edges) < 3 and not (len(edges) == 1 and edges[0].closed):
             return False
+        if geo is not None:
+            if sum(e.n_taxels for e in edges) < 5:
+                return False
+            # the power sums are exact, so summing the edges' equals summing their taxels'
+            return self._on_circle(np.concatenate([x[9] for x in geo]), list(map(sum, zip(*[x[8] for x in geo]))))
         g = self.geometry
         rc = np.concatenate([e.taxels for e in edges])
         if rc.shape[0] < 5:
@@ -1091,27 +1192,33 @@ class TactilePerception:
             return None
         return max(cands, key=lambda e: (e.straight, e.length_m, e.n_taxels))
 
-    def _find_corner(self, edges: list[BoundaryEdge]) -> tuple[tuple[float, float], BoundaryEdge] | None:
+    def _find_corner(self, edges: list[BoundaryEdge], geo: list[tuple[float, ...]] | None = None
+                     ) -> tuple[tuple[float, float], BoundaryEdge] | None:
         """Vertex of two straight, non-parallel boundary edges meeting on the pad (seed 000).
 
         The two edges must intersect within ``tol`` taxels of the active area and of both
         edges' extents, and the corner must be convex (each edge lies on the surface side of
         the other): "concave corners will not produce corner features because of the planar
         surface of the sensor" (seed 000). Of several candidates, the pair with the most
-        boundary taxels wins; the returned edge is the longer of the pair.
+        boundary taxels wins; the returned edge is the longer of the pair. ``geo``: the
+        edges' (start, direction, point, surface normal) as plain floats, if known.
         """
         g = self.geometry
         lmin = (self.min_edge_length_taxels - 1.0) * g.pitch - 1e-9  # cells span one pitch more
-        straight = [e for e in edges if e.straight and not e.closed and e.length_m >= lmin]
-        if len(straight) < 2:
+        sel = [i for i, e in enumerate(edges) if e.straight and not e.closed and e.length_m >= lmin]
+        if len(sel) < 2:
             return None
+        straight = [edges[i] for i in sel]
         R, C = g.shape
         tol = 1.5 * g.pitch
         sin_min = math.sin(self.corner_min_angle_rad)
         best = None
         # plain floats: (start, direction, point, surface normal) per edge
-        geo = [(*e.start_m.tolist(), *e.direction.tolist(), *e.point_m.tolist(), *e.surface_normal.tolist())
-               for e in straight]
+        if geo is None:
+            geo = [(*e.start_m.tolist(), *e.direction.tolist(), *e.point_m.tolist(), *e.surface_normal.tolist())
+                   for e in straight]
+        else:
+            geo = [geo[i][:8] for i in sel]
         hx, hy = C * g.pitch / 2.0 + tol, R * g.pitch / 2.0 + tol
         for ia in range(len(straight)):
             ea = straight[ia]
@@ -1171,17 +1278,78 @@ def _line_fit(s: list[float]) -> tuple[float, ...]:
     return (n, cu, cv, suu, suv, svv, du, dv, lmin)
 
 
-def _line_stats(S: NDArray) -> tuple[NDArray, NDArray]:
-    """Per row of power sums [n, Σu, Σv, Σuu, Σuv, Σvv]: (residual variance about the best
-    line = smaller covariance eigenvalue, (m, 2) unit direction of the line)."""
-    M = S[:, 1:6] / S[:, :1]  # means of u, v, uu, uv, vv
+# _best_split, vectorised: the second moments (a, b, c) = (Σuu/n − ū², Σuv/n − ū·v̄, Σvv/n − v̄²)
+# from the means (ū, v̄, Σuu/n, Σuv/n, Σvv/n), then (h, b, t) = ((a − c)/2, b, (a + c)/2) in one
+# product: its weights are 0 and ±½, so each entry takes one rounding, as the scalar expressions.
+_MEAN_I0 = np.array([0, 0, 1])
+_MEAN_I1 = np.array([0, 1, 1])
+_HBT = np.array([[0.5, 0.0, 0.5], [0.0, 1.0, 0.0], [-0.5, 0.0, 0.5]])
+
+
+def _lmin_1(s: list[float]) -> float:
+    """Residual variance about the best line (the smaller covariance eigenvalue) of power sums
+    [n, Σu, Σv, Σuu, Σuv, Σvv, ...], in Python scalars; the same operations, so the same
+    value to the bit, as the vectorised branch of :func:`_best_split`."""
+    n = s[0]
+    mu, mv = s[1] / n, s[2] / n
+    a = s[3] / n - mu * mu
+    b = s[4] / n - mu * mv
+    c = s[5] / n - mv * mv
+    h = 0.5 * (a - c)
+    return max(0.5 * (a + c) - math.sqrt(h * h + b * b), 0.0)
+
+
+def _best_split(Z: NDArray, nsp: int) -> tuple[int, float, float, float]:
+    """The split point j minimising ``t·l_a + (n − t)·l_b`` over rows j (the first t taxels)
+    and nsp + j (the rest) of the power sums Z, first of equals: (j, l_a, l_b, cost), with l
+    the residual variance about the best line. A few split points take Python scalars (numpy's
+    per-call overhead dominates there), more are vectorised; both give the same values."""
+    if nsp <= 4:
+        Zl = Z.tolist()
+        best = None
+        for j in range(nsp):
+            za, zb = Zl[j], Zl[nsp + j]
+            la, lb = _lmin_1(za), _lmin_1(zb)
+            cost = za[0] * la + zb[0] * lb
+            if best is None or cost < best[3]:
+                best = (j, la, lb, cost)
+        return best
+    cnt = Z[:, :1]  # the taxel counts t and n − t
+    M = Z[:, 1:6] / cnt  # means of u, v, uu, uv, vv
+    H = (M[:, 2:] - M.take(_MEAN_I0, axis=1) * M.take(_MEAN_I1, axis=1)) @ _HBT
+    hb = H[:, :2]
+    lab = np.maximum(H[:, 2] - np.sqrt((hb * hb).sum(axis=1)), 0.0)
+    cost = (cnt[:, 0] * lab).reshape(2, nsp).sum(axis=0)  # t·l_a + (n − t)·l_b, one rounding each
+    j = int(cost.argmin())
+    return j, float(lab[j]), float(lab[nsp + j]), float(cost[j])
+
+
+def _directions_cos(sa: list[float], sb: list[float], near: float) -> float:
+    """|cos| of the angle between the best lines through two sets of power sums
+    [n, Σu, Σv, Σuu, Σuv, Σvv, ...]. In Python scalars; within 1e-12 of ``near`` (the
+    threshold it is compared with) numpy's vectorised formula decides, whose last bit may
+    differ (its arctan2 is not libm's)."""
+    out = []
+    for s in (sa, sb):
+        n = s[0]
+        mu, mv = s[1] / n, s[2] / n
+        a = s[3] / n - mu * mu
+        b = s[4] / n - mu * mv
+        c = s[5] / n - mv * mv
+        phi = 0.5 * math.atan2(b, 0.5 * (a - c))
+        out.append((math.cos(phi), math.sin(phi)))
+    (xa, ya), (xb, yb) = out
+    cos_ab = abs(xa * xb + ya * yb)
+    if abs(cos_ab - near) > 1e-12:
+        return cos_ab
+    S = np.array([sa[:6], sb[:6]])
+    M = S[:, 1:6] / S[:, :1]
     a = M[:, 2] - M[:, 0] * M[:, 0]
     b = M[:, 3] - M[:, 0] * M[:, 1]
     c = M[:, 4] - M[:, 1] * M[:, 1]
-    h = 0.5 * (a - c)
-    lmin = np.maximum(0.5 * (a + c) - np.sqrt(h * h + b * b), 0.0)
-    phi = 0.5 * np.arctan2(b, h)
-    return lmin, np.stack([np.cos(phi), np.sin(phi)], axis=1)
+    phi = 0.5 * np.arctan2(b, 0.5 * (a - c))
+    D = np.stack([np.cos(phi), np.sin(phi)], axis=1)
+    return abs(float(D[0] @ D[1]))
 
 
 def _kasa(s: NDArray, cu: float, cv: float, suu: float, suv: float, svv: float) -> tuple[float, float, float]:
