@@ -12,6 +12,8 @@ import sys
 from pathlib import Path
 from typing import Callable, Sequence
 
+import numpy as np
+
 from explore.config import load_yaml
 from explore.errors import ConfigError, ExploreError, Location, did_you_mean
 
@@ -48,19 +50,43 @@ def _load_object(path: Path) -> object:
     return load_model(path, ObjectModel)
 
 
+def _load_skill(path: Path) -> object:
+    from skills.library import validate_skill_file
+
+    return validate_skill_file(path)
+
+
+def _load_plan(path: Path) -> object:
+    from planner import load_plan
+    from skills.library import SkillLibrary
+
+    return load_plan(path, SkillLibrary.default())
+
+
+def _load_subtree(path: Path) -> object:
+    from planner.plan import load_subtree
+
+    return load_subtree(path)
+
+
 # kind → (loader, shipped folder)
 FILE_KINDS: dict[str, tuple[Callable[[Path], object], Path]] = {
     "sensor": (_load_sensor, _ROOT / "sim" / "sensors"),
     "robot": (_load_robot, _ROOT / "sim" / "robots"),
     "scene": (_load_scene, _ROOT / "sim" / "scenes"),
     "object": (_load_object, _ROOT / "sim" / "objects"),
+    "skill": (_load_skill, _ROOT / "skills" / "library"),
+    "plan": (_load_plan, _ROOT / "planner" / "plans"),
+    "subtree": (_load_subtree, _ROOT / "planner" / "plans"),
 }
 
 
 def shipped_files() -> list[Path]:
     out: list[Path] = []
     for _, folder in FILE_KINDS.values():
-        out.extend(sorted(folder.glob("*.yaml")))
+        for path in sorted(folder.glob("*.yaml")):
+            if path not in out:
+                out.append(path)
     return out
 
 
@@ -98,6 +124,67 @@ def _cmd_validate(args: argparse.Namespace) -> int:
     return 1 if bad else 0
 
 
+def _cmd_run(args: argparse.Namespace) -> int:
+    from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from explore.run import RunOptions, run_plan
+
+    if args.rrd and args.spawn:
+        raise ConfigError("give either --rrd FILE or --spawn, not both")
+    opts = RunOptions(seed=args.seed, out_dir=Path(args.out), rrd=Path(args.rrd) if args.rrd else None,
+                      spawn=args.spawn, gui=args.gui, record=not args.no_record,
+                      max_sim_time_s=args.max_sim_time)
+    console = Console(stderr=True)
+    show = console.is_terminal and not args.quiet
+    with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
+                  TextColumn("{task.completed:.1f}/{task.total:.0f} s sim"), TimeElapsedColumn(),
+                  console=console, disable=not show, transient=True) as progress:
+        task = progress.add_task(f"run {args.plan}", total=1.0)
+
+        def on_progress(t: float, total: float) -> None:
+            progress.update(task, completed=t, total=total)
+
+        result = run_plan(args.plan, opts, on_progress=on_progress)
+    d = result.to_dict()
+    timings = d["timings"]
+    edges = d["estimates"]["edges"]
+    print(f"status      {d['status']}" + (f" ({d['reason']})" if d.get("reason") else ""))
+    print(f"contacts    {len(d['contacts'])} (TS {d['counts']['ts']}, FTS {d['counts']['fts']})")
+    print(f"edges       {len(edges)}" + "".join(
+        f"\n            {e.get('source', '')}: {np.round(e['start'], 4).tolist()} -> {np.round(e['end'], 4).tolist()}"
+        for e in edges if 'start' in e and 'end' in e))
+    print(f"corners     {len(d['estimates']['corners'])}")
+    rtf = timings.get("real_time_factor")
+    print(f"time        {timings['sim_time_s']:.2f} s sim, {timings['wall_time_s']:.2f} s wall"
+          + (f" ({rtf:.1f}x real time)" if rtf else ""))
+    print(f"max force   {d['max_force_n']:.2f} N")
+    print(f"written     {Path(args.out) / 'result.json'}" + (f", {d['extra'].get('rrd')}" if d['extra'].get('rrd') else ""))
+    return 0 if d["status"] == "success" else 1
+
+
+def _cmd_plan_show(args: argparse.Namespace) -> int:
+    from planner import load_plan
+    from planner.display import render_dot, render_unicode
+    from skills.library import SkillLibrary
+
+    plan = load_plan(args.plan, SkillLibrary.default())
+    print(render_dot(plan) if args.dot else render_unicode(plan))
+    return 0
+
+
+def _cmd_skills(args: argparse.Namespace) -> int:
+    from skills.library import list_skills, show_skill
+
+    if args.action == "list":
+        print(list_skills())
+    else:
+        if not args.name:
+            raise ConfigError("'explore skills show' needs a skill name")
+        print(show_skill(args.name, as_json=args.json))
+    return 0
+
+
 def _bench_registry() -> dict[str, Callable[[], dict]]:
     def sim() -> dict:
         from bench.sim import bench_sim
@@ -119,7 +206,18 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
 
         return bench_contacts()
 
-    return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts}
+    def edge() -> dict:
+        from bench.edge import bench_edge
+
+        return bench_edge()
+
+    def run() -> dict:
+        from bench.run import bench_run
+
+        return bench_run()
+
+    return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts,
+            "edge": edge, "run": run}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -135,23 +233,6 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     return 0
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="explore", description=__doc__.splitlines()[0])
-    parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-
-    v = sub.add_parser("validate", help="check declarative YAML files (robot, sensor, scene, object)")
-    v.add_argument("paths", nargs="*", help="files to check")
-    v.add_argument("--all", action="store_true", help="also check every shipped file")
-    v.set_defaults(func=_cmd_validate)
-
-    b = sub.add_parser("bench", help="benchmarks that print measured figures")
-    b.add_argument("name", help="sim | sensor | features | contacts")
-    b.add_argument("--json", action="store_true", help="print one JSON object")
-    b.set_defaults(func=_cmd_bench)
-    return parser
-
-
 class _ArgumentError(Exception):
     pass
 
@@ -161,12 +242,51 @@ class _Parser(argparse.ArgumentParser):
         raise _ArgumentError(message)
 
 
+def build_parser() -> argparse.ArgumentParser:
+    # sub-parsers inherit the class: every usage error is one line
+    parser = _Parser(prog="explore", description="Autonomous haptic exploration with a robot arm.")
+    parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    v = sub.add_parser("validate", help="check YAML files (robot, sensor, scene, object, skill, plan)")
+    v.add_argument("paths", nargs="*", help="files to check")
+    v.add_argument("--all", action="store_true", help="also check every shipped file")
+    v.set_defaults(func=_cmd_validate)
+
+    r = sub.add_parser("run", help="run an exploration plan (headless by default)")
+    r.add_argument("plan", help="shipped plan name (see planner/plans) or a plan file")
+    r.add_argument("--seed", type=int, default=None, help="override the plan's seed")
+    r.add_argument("--out", default="results", help="output folder for result.json (default: results)")
+    r.add_argument("--rrd", default=None, help="Rerun recording file (default: OUT/run.rrd)")
+    r.add_argument("--spawn", action="store_true", help="stream to a spawned Rerun viewer instead of a file")
+    r.add_argument("--no-record", action="store_true", help="write no .rrd")
+    r.add_argument("--gui", action="store_true", help="open the PyBullet GUI (needs a display)")
+    r.add_argument("--max-sim-time", type=float, default=None, help="override the plan's sim-time limit, s")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=_cmd_run)
+
+    pl = sub.add_parser("plan", help="inspect plans")
+    plsub = pl.add_subparsers(dest="plan_command", metavar="ACTION")
+    ps = plsub.add_parser("show", help="print a plan's tree")
+    ps.add_argument("plan")
+    ps.add_argument("--dot", action="store_true", help="Graphviz dot instead of unicode")
+    ps.set_defaults(func=_cmd_plan_show)
+
+    sk = sub.add_parser("skills", help="the skill library")
+    sk.add_argument("action", choices=["list", "show"])
+    sk.add_argument("name", nargs="?")
+    sk.add_argument("--json", action="store_true")
+    sk.set_defaults(func=_cmd_skills)
+
+    b = sub.add_parser("bench", help="benchmarks that print measured figures")
+    b.add_argument("name", help="sim | sensor | features | contacts")
+    b.add_argument("--json", action="store_true", help="print one JSON object")
+    b.set_defaults(func=_cmd_bench)
+    return parser
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
-    parser.__class__ = _Parser
-    for action in parser._subparsers._group_actions if parser._subparsers else []:
-        for sp in getattr(action, "choices", {}).values():
-            sp.__class__ = _Parser
     try:
         args = parser.parse_args(argv)
     except _ArgumentError as exc:

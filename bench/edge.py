@@ -1,0 +1,190 @@
+"""``explore bench edge``: seed 003, sections 4.2-4.4, on one straight edge in space.
+
+The edge is the highest long edge of the box of scene ``box_edge_tilted`` (rolled 20°,
+pitched 10°, turned 30°); its true end points come from the scene file. Each configuration
+runs ``reps`` times with different seeds (sensor noise) and start points (uniform over the
+middle 30 % of the edge):
+
+- ``discrete_ts``: discrete_edge_track, tactile sensor only, 10° initial misalignment;
+- ``discrete_fts``: the same with the F/T sensor only;
+- ``discrete_combined``: both sensors, 25° initial misalignment (above the critical angle);
+- ``continuous``: continuous_edge_follow from a 10° misalignment (feed 1 cm/s, the
+  default); ``continuous_fast`` the same at 3 cm/s.
+
+The pad normal is rolled 10° about the edge from the faces' bisector towards the world's −z
+(see ``ROLL_DEG``). Misalignment φ: the pad's long axis is pitched by φ out of the edge direction (about the
+pad's y axis — the angle the tactile sensor's critical angle limits, seed 003 4.1) and
+turned by φ/2 in the pad plane. Per configuration: runs, successes and, over the successful
+runs, the mean alignment scores of the contacts (XY and Z for the 2-Point and the Local
+estimate, 0-10, seed 003 4.2.2), the error of the fitted edge direction and end points
+against the truth, sim time and the largest F/T force. ``continuous_bent_bar`` follows the
+bar of scene ``bent_bar`` and fits the radius of its bend (seed 001, 4.3.6).
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from skills.geometry import fit_circle
+from skills.testing import SceneSession, SceneTruth, distance_to_segment, pose_over_edge
+
+__all__ = ["bench_edge", "CONFIGS"]
+
+CONFIGS: dict[str, dict[str, Any]] = {
+    "discrete_ts": {"skill": "discrete_edge_track", "params": {"sensors": "ts"}, "misalign_deg": 10.0},
+    "discrete_fts": {"skill": "discrete_edge_track", "params": {"sensors": "fts"}, "misalign_deg": 10.0},
+    "discrete_combined": {"skill": "discrete_edge_track", "params": {"sensors": "combined"}, "misalign_deg": 25.0},
+    "continuous": {"skill": "continuous_edge_follow", "params": {}, "misalign_deg": 10.0},
+    "continuous_fast": {"skill": "continuous_edge_follow", "params": {"speed_m_s": 0.03}, "misalign_deg": 10.0},
+}
+SCORES = ("xy_2point", "z_2point", "xy_local", "z_local")
+#: The pad normal is rolled this far about the edge from the faces' bisector towards the
+#: world's −z (still a pure edge contact: within 45° of the bisector of a 90° edge): with the
+#: bisector itself the iiwa's elbow (joint 4) is within 3° of its limit at the edge's upper
+#: end (with 10°, 9°). More roll raises the tactile sensor's critical angle on this edge
+#: (a shallower face beside the edge widens the imprint): 20-25° unrolled and at 10°,
+#: 25-30° at 25° (8 N).
+ROLL_DEG = 10.0
+
+
+def _mean(xs: list[float]) -> float | None:
+    xs = [x for x in xs if x is not None and math.isfinite(x)]
+    return float(np.mean(xs)) if xs else None
+
+
+def _edge_errors(edge: dict[str, Any], a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
+    s, t = np.array(edge["start"]), np.array(edge["end"])
+    if np.linalg.norm(s - a) + np.linalg.norm(t - b) > np.linalg.norm(s - b) + np.linalg.norm(t - a):
+        s, t = t, s
+    d = (b - a) / np.linalg.norm(b - a)
+    ang = math.degrees(math.acos(min(1.0, abs(float(np.dot(edge["direction"], d))))))
+    return ang, 0.5 * (float(np.linalg.norm(s - a)) + float(np.linalg.norm(t - b))) * 1e3
+
+
+def _one_run(name: str, cfg: dict[str, Any], seed: int, step_m: float) -> dict[str, Any]:
+    rng = np.random.default_rng(seed)
+    with SceneSession("box_edge_tilted", seed=seed) as s:
+        a, b, out = s.truth.highest_long_edge()
+        phi = cfg["misalign_deg"]
+        start = pose_over_edge(a, b, out, at=float(rng.uniform(0.35, 0.65)), pitch_deg=phi, yaw_deg=phi / 2,
+                               roll_deg=ROLL_DEG)
+        s.place_pad(start)
+        params = dict(cfg["params"])
+        if cfg["skill"] == "discrete_edge_track":
+            params["step_m"] = step_m
+        tr = s.run(cfg["skill"], params, timeout_s=900.0)
+    run: dict[str, Any] = {"seed": seed, "success": tr.status.value == "SUCCESS", "failure": tr.failure,
+                           "sim_time_s": tr.sim_time_s, "wall_time_s": tr.wall_time_s,
+                           "max_force_n": tr.max_force_n, "contacts": len(tr.contacts),
+                           "kinds": "".join("T" if k == "TS" else "F" for k in tr.contact_kinds)}
+    scores = [x for x in tr.values.get("scores", []) if x.get("z_2point") is not None]
+    for k in SCORES:
+        run[k] = _mean([x[k] for x in scores])
+    if tr.outputs.edges:
+        run["direction_error_deg"], run["endpoint_error_mm"] = _edge_errors(tr.outputs.edges[-1], a, b)
+    run["contact_error_mm"] = _mean([1e3 * distance_to_segment(c.position_w, a, b) for c in tr.contacts])
+    kinds = tr.contact_kinds
+    if "TS" in kinds:
+        first = kinds.index("TS")
+        run["fts_contacts_before_ts"] = kinds[:first].count("FTS")
+        run["ts_lost"] = int("FTS" in kinds[first:])
+    else:
+        run["fts_contacts_before_ts"] = kinds.count("FTS")
+        run["ts_lost"] = 0
+    if cfg["skill"] == "continuous_edge_follow":
+        run["phases"] = [p["name"] for p in tr.values.get("phases", [])]
+    return run
+
+
+def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
+    ok = [r for r in runs if r["success"]]
+    out: dict[str, Any] = {"runs": len(runs), "successes": len(ok)}
+    for k in SCORES + ("direction_error_deg", "endpoint_error_mm", "contact_error_mm", "sim_time_s"):
+        out[k] = _mean([r.get(k) for r in ok])
+    out["max_force_n"] = max((r["max_force_n"] for r in runs), default=None)
+    out["per_run"] = runs
+    return out
+
+
+def _bend_radius(points: np.ndarray, window_m: float = 0.03) -> float | None:
+    """Radius of the bend of a followed bar: the contacts where the heading turns fastest
+    (local curvature above half its peak, over chords of ``window_m``) fitted with a circle."""
+    if len(points) < 8:
+        return None
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    kappa = np.zeros(len(points))
+    for i in range(len(points)):
+        j0 = np.searchsorted(s, s[i] - window_m)
+        j1 = min(np.searchsorted(s, s[i] + window_m), len(points) - 1)
+        if j0 >= i or j1 <= i:
+            continue
+        u, v = points[i] - points[j0], points[j1] - points[i]
+        cosang = float(u @ v / (np.linalg.norm(u) * np.linalg.norm(v)))
+        kappa[i] = math.acos(max(-1.0, min(1.0, cosang))) / (0.5 * (s[j1] - s[j0]))
+    sel = kappa > 0.5 * kappa.max()
+    if kappa.max() <= 0 or sel.sum() < 3:
+        return None
+    fit = fit_circle(points[sel])
+    return None if fit is None else float(fit[1])
+
+
+def _bent_bar(seed: int) -> dict[str, Any]:
+    from scipy.spatial.transform import Rotation
+
+    from explore.types import Pose
+
+    truth = SceneTruth.load("bent_bar")
+    top = truth.bar_top_edge()
+    bends = [pc for pc in truth.object().model.shape.pieces if getattr(pc, "type", "") == "bend"]
+    d0 = (top[1] - top[0]) / np.linalg.norm(top[1] - top[0])
+    z = np.array([0.0, 0.0, -1.0])
+    R = np.column_stack([d0, np.cross(z, d0), z])
+    start = Pose(top[0] + 0.03 * d0 + np.array([0.0, 0.0, 0.015]), Rotation.from_matrix(R).as_quat())
+    with SceneSession("bent_bar", seed=seed) as s:
+        s.place_pad(start)
+        tr = s.run("continuous_edge_follow", {"both_directions": False, "max_length_m": 0.6}, timeout_s=600.0)
+    pts = np.array([c.position_w for c in tr.contacts]) if tr.contacts else np.zeros((0, 3))
+    dists = [min(distance_to_segment(p, top[i], top[i + 1]) for i in range(len(top) - 1)) for p in pts]
+    return {
+        "success": tr.status.value == "SUCCESS", "failure": tr.failure,
+        "phases": [(p["name"], p["end"]) for p in tr.values.get("phases", [])],
+        "radius_true_m": float(bends[0].radius) if bends else None,
+        "radius_fit_m": _bend_radius(pts),
+        "path_m": float(sum(p.get("travel_m", 0.0) for p in tr.values.get("phases", []))),
+        "contacts": len(pts), "contact_error_mm": _mean([1e3 * x for x in dists]),
+        "sim_time_s": tr.sim_time_s, "wall_time_s": tr.wall_time_s, "max_force_n": tr.max_force_n,
+    }
+
+
+def bench_edge(reps: int = 5, step_m: float = 0.01, configs: list[str] | None = None,
+               bent_bar: bool = True, seed: int = 0) -> dict[str, Any]:
+    """Run the edge experiments; a plain dict of measured figures (JSON-safe)."""
+    out: dict[str, Any] = {"scene": "box_edge_tilted", "reps": reps, "step_m": step_m,
+                           "misalignment": "pitch phi about the pad y axis, then phi/2 about its normal",
+                           "roll_deg": ROLL_DEG}
+    names = configs or list(CONFIGS)
+    limit = 20.0
+    for k, name in enumerate(names):
+        cfg = CONFIGS[name]
+        runs = [_one_run(name, cfg, seed + 1000 * (k + 1) + r, step_m) for r in range(reps)]
+        out[name] = _summary(runs)
+        if name == "discrete_combined":
+            out[name]["fts_contacts_before_ts"] = max(r["fts_contacts_before_ts"] for r in runs)
+            out[name]["ts_lost"] = sum(r["ts_lost"] for r in runs)
+        if name.startswith("continuous"):
+            out[name]["phases_completed"] = sum(
+                1 for r in runs if r.get("phases") == ["approach", "align", "follow", "return", "follow_back", "finish"])
+    if bent_bar:
+        out["continuous_bent_bar"] = _bent_bar(seed + 7)
+    out["force_limit_n"] = limit
+    forces = [v["max_force_n"] for v in out.values() if isinstance(v, dict) and v.get("max_force_n") is not None]
+    out["max_force_n"] = max(forces) if forces else None
+    cont = out.get("continuous", {}).get("sim_time_s")
+    disc = out.get("discrete_ts", {}).get("sim_time_s")
+    out["time_ratio_continuous_over_discrete"] = (cont / disc) if cont and disc else None
+    fast = out.get("continuous_fast", {}).get("sim_time_s")
+    if fast and disc:
+        out["time_ratio_continuous_fast_over_discrete"] = fast / disc
+    return out

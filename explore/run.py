@@ -1,0 +1,216 @@
+"""``explore run``: one exploration run from a plan file, start to ``result.json``.
+
+Wires the layers together — the only module (with the CLI) that knows them all:
+plan (``planner``) + skill library (``skills``) + scene, robot and sensors (``sim``) + the
+control loop (``skills.runtime``) + the recorder (``explore.viz``) → ``result.json``
+(``explore.results``). The loop ticks at the control rate in simulation time: haptic layer →
+behaviour tree (which ticks the running skill) → Cartesian controller → robot step →
+recorder. It stops when the tree's root is no longer RUNNING or the plan's sim-time limit
+is reached. ``result.json`` is written atomically in every case — success, failure, an
+error mid-run or Ctrl-C (status ``interrupted``) — with the contacts gathered so far.
+"""
+from __future__ import annotations
+
+import logging
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import py_trees
+import pybullet as p
+
+from explore.errors import ExploreError
+from explore.results import RunResult, write_result_json
+from explore.types import Pose
+from explore.viz import Recorder
+from planner import build_tree, halt_tree, load_plan, reset_blackboard
+from planner.plan import PlanFile
+from sim.arm import load_robot_file
+from sim.robot import SimRobot
+from sim.scene import SCENE_FILES, build_scene, load_scene
+from sim.world import World
+from skills.library import SkillLibrary
+from skills.runtime import Runtime
+
+__all__ = ["RunOptions", "run_plan"]
+
+log = logging.getLogger(__name__)
+
+_GEOM_BOX, _GEOM_SPHERE, _GEOM_CYLINDER, _GEOM_MESH = p.GEOM_BOX, p.GEOM_SPHERE, p.GEOM_CYLINDER, p.GEOM_MESH
+
+
+@dataclass
+class RunOptions:
+    """How to run a plan; ``None`` fields take the plan's values."""
+
+    seed: int | None = None
+    out_dir: Path = Path("results")
+    rrd: Path | None = None          # default: out_dir / "run.rrd"; record=False for none
+    record: bool = True
+    spawn: bool = False
+    gui: bool = False
+    progress: bool = False
+    max_sim_time_s: float | None = None
+
+
+def _scene_for_recorder(client: int, objects: list[Any]) -> list[dict]:
+    """Recorder descriptions of the scene bodies, from their PyBullet collision shapes."""
+    out: list[dict] = []
+    for obj in objects:
+        pos, quat = p.getBasePositionAndOrientation(obj.body_id, physicsClientId=client)
+        base = Pose(np.asarray(pos), np.asarray(quat))
+        shapes = p.getCollisionShapeData(obj.body_id, -1, physicsClientId=client)
+        for k, s in enumerate(shapes):
+            kind, dims, fname = s[2], s[3], s[4]
+            local = Pose(np.asarray(s[5]), np.asarray(s[6]))
+            name = obj.name if len(shapes) == 1 else f"{obj.name}/{k}"
+            entry: dict[str, Any] = {"name": name, "pose": base @ local}
+            if kind == _GEOM_BOX:
+                entry.update(kind="box", size=list(dims))
+            elif kind == _GEOM_SPHERE:
+                entry.update(kind="sphere", radius=float(dims[0]))
+            elif kind == _GEOM_CYLINDER:
+                entry.update(kind="cylinder", height=float(dims[0]), radius=float(dims[1]))
+            elif kind == _GEOM_MESH and fname:
+                entry.update(kind="mesh", path=fname.decode() if isinstance(fname, bytes) else str(fname),
+                             scale=list(dims))
+            else:
+                continue
+            out.append(entry)
+    return out
+
+
+def _used_files(plan: PlanFile, library: SkillLibrary, scene_path: Path, robot_path: Path) -> list[Path]:
+    files = [plan.path, *plan.includes, scene_path, robot_path]
+    for node in plan.skill_nodes():
+        try:
+            files.append(Path(library.get(node.skill).file))
+        except (AttributeError, ExploreError):
+            pass
+    seen: list[Path] = []
+    for f in files:
+        f = Path(f).resolve()
+        if f not in seen and f.exists():
+            seen.append(f)
+    return seen
+
+
+def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
+             library: SkillLibrary | None = None,
+             on_progress: Callable[[float, float], None] | None = None) -> RunResult:
+    """Run ``plan_ref`` (a shipped plan name or a path); returns the written :class:`RunResult`."""
+    opts = options or RunOptions()
+    library = library or SkillLibrary.default()
+    plan = load_plan(plan_ref, library)  # validated before anything moves
+    seed = plan.seed if opts.seed is None else int(opts.seed)
+    out_dir = Path(opts.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    rrd = (opts.rrd or out_dir / "run.rrd") if opts.record else None
+    result_path = out_dir / "result.json"
+    limit_s = opts.max_sim_time_s or plan.limits.max_sim_time_s
+
+    scene = load_scene(plan.scene)
+    scene_path = SCENE_FILES.resolve(plan.scene)
+    robot_file, robot_folder = load_robot_file(plan.robot)
+    from sim.arm import ROBOT_FILES
+
+    robot_path = ROBOT_FILES.resolve(plan.robot)
+    from explore.specs import load_sensor_file
+
+    tactile = load_sensor_file(plan.sensors.tactile).tactile if plan.sensors.tactile else None
+    ft = load_sensor_file(plan.sensors.force_torque).force_torque if plan.sensors.force_torque else None
+
+    wall0 = time.perf_counter()
+    status, reason = "failed", None
+    runtime: Runtime | None = None
+    recorder: Recorder | None = None
+    tree = None
+    world = World(seed=seed, gui=opts.gui)
+    try:
+        objects = build_scene(world.client, scene)
+        robot = SimRobot(world, robot_file, folder=robot_folder, tactile_spec=tactile, ft_spec=ft)
+        runtime = Runtime(robot, rng=world.spawn_rng(), force_limit_n=plan.limits.force_limit_n)
+        runtime.ctx.estimate.values["scene"] = plan.scene
+        reset_blackboard()
+        tree = build_tree(plan, library, lambda: runtime.ctx, robot.time_s)
+        recorder = Recorder(rrd, spawn=opts.spawn) if (rrd or opts.spawn) else None
+        if recorder is not None:
+            recorder.start(robot, _scene_for_recorder(world.client, objects))
+            recorder.log_event(robot.time_s(), f"plan '{plan.name}' seed {seed}")
+        last_tip: str | None = None
+
+        def on_tick() -> None:
+            nonlocal last_tip
+            tree.tick()
+            tip = tree.root.tip()
+            label = f"{tip.name} [{tip.status.value}]" if tip is not None else None
+            if label != last_tip and recorder is not None:
+                recorder.log_event(robot.time_s(), f"{label}")
+            last_tip = label
+
+        t_end = robot.time_s() + limit_s
+        report_every = max(1, int(round(0.1 / robot.dt_s)))
+        state = None
+        while True:
+            runtime.tick(on_tick)
+            if recorder is not None:
+                state = runtime.haptic.state
+                recorder.observe(robot, state, runtime.ctx.estimate)
+            if on_progress is not None and runtime.ticks % report_every == 0:
+                on_progress(robot.time_s(), limit_s)
+            root = tree.root.status
+            if root == py_trees.common.Status.SUCCESS:
+                status = "success"
+                break
+            if root == py_trees.common.Status.FAILURE:
+                status, reason = "failure", _failure_reason(runtime)
+                break
+            if robot.time_s() >= t_end:
+                status, reason = "interrupted", f"sim-time limit of {limit_s:g} s reached"
+                break
+    except KeyboardInterrupt:
+        status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
+    except ExploreError as exc:
+        status, reason = "failed", str(exc)
+    except Exception as exc:  # a run that breaks still writes what it measured
+        log.exception("run failed")
+        status, reason = "failed", f"{type(exc).__name__}: {exc}"
+    finally:
+        if tree is not None:
+            try:
+                halt_tree(tree)
+            except Exception:  # pragma: no cover - best effort on the way out
+                log.exception("halting the tree failed")
+        sim_time = world.time_s
+        wall = time.perf_counter() - wall0
+        estimate = runtime.ctx.estimate if runtime is not None else None
+        files = _used_files(plan, library, scene_path, robot_path)
+        result = RunResult.from_run(
+            status, estimate=estimate, seed=seed, plan=plan.name, files=files,
+            files_relative_to=Path.cwd(), sim_time_s=sim_time, wall_time_s=wall,
+            max_force_n=runtime.max_force_n if runtime is not None else 0.0, reason=reason,
+            extra={"max_normal_force_n": runtime.max_normal_force_n if runtime is not None else 0.0,
+                   "force_limit_n": plan.limits.force_limit_n,
+                   "rrd": str(rrd) if rrd else None},
+        )
+        write_result_json(result_path, result.to_dict())
+        if recorder is not None:
+            try:
+                if status in ("success", "failure", "interrupted"):
+                    recorder.log_event(sim_time, f"run {status}" + (f": {reason}" if reason else ""))
+                recorder.close()
+            except Exception:  # pragma: no cover
+                log.exception("closing the recorder failed")
+        world.close()
+    return result
+
+
+def _failure_reason(runtime: Runtime) -> str:
+    from planner.behaviours import read_blackboard
+
+    last = read_blackboard().get("last_skill") or {}
+    if isinstance(last, dict) and last.get("failure"):
+        return f"{last.get('name')}: {last['failure']}"
+    return "the plan's tree returned FAILURE"

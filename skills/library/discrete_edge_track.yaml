@@ -1,0 +1,89 @@
+kind: skill
+name: discrete_edge_track
+description: >
+  Track an edge point by point (seed 003, 4.2, Fig. 7), four main states: (1) first contact
+  and contact side — move along the pad normal until contact, press, record, depart;
+  (2) align the pad's long side with the edge (the tactile imprint's angle; with two
+  contacts, the line through them); (3) repeat collect / depart / evaluate / correct — step
+  along the edge estimate (the correction), approach, press, collect the contact with its
+  alignment scores (XY, Z; 2-Point and Local), depart — until the tactile sensor sees the
+  edge end on the pad (a corner) or no contact is found within the travel (the only corner
+  the F/T sensor can see); (4) at the first corner reverse and jump to the other end, at the
+  second stop; the edge segment is fitted through the contacts. sensors selects the haptic
+  mode: ts (tactile only), fts (F/T only: the pad stays pitched by fts_tilt_deg so the edge
+  touches its trailing border, where an F/T contact is localised) or combined (F/T contacts
+  while the tactile sensor is blind above the critical angle, TS once the pad is aligned).
+type: discrete
+params:
+  sensors: {type: str, choices: [combined, ts, fts], default: combined, description: "which sensors make contacts (seed 003, 4.2.2-4.2.3)"}
+  step_m: {type: float, unit: m, default: 0.01, min: 0.002, max: 0.1, description: "step along the edge between contacts"}
+  force_n: {type: float, unit: N, default: 8.0, min: 0.5, max: 40.0, description: "press force at each contact"}
+  depart_m: {type: float, unit: m, default: 0.01, min: 0.002, max: 0.05, description: "back-off from the edge between contacts"}
+  max_contacts: {type: int, default: 40, min: 2, max: 1000, description: "stop after this many contacts"}
+  both_directions: {type: bool, default: true, description: "reverse at the first corner and track to the second"}
+  max_travel_m: {type: float, unit: m, default: 0.05, min: 0.005, max: 0.5, description: "travel of the first approach"}
+  speed_m_s: {type: float, unit: m/s, default: 0.02, min: 0.002, max: 0.1, description: "approach speed"}
+  move_speed_m_s: {type: float, unit: m/s, default: 0.05, min: 0.005, max: 0.3, description: "speed of the steps between contacts"}
+  fts_tilt_deg: {type: float, unit: deg, default: 10.0, min: 0.0, max: 30.0, description: "with sensors: fts, pitch of the pad against the edge"}
+  window: {type: int, default: 0, min: 0, max: 1000, description: "local edge estimate over the last n contacts (0: all)"}
+vars:
+  tilt: 0.0
+outputs: [contacts, edges, corners, scores]
+states:
+  first_contact:
+    do:
+      - set_sensors: {mode: $sensors}
+      - guarded_move: {max_travel_m: $max_travel_m, speed_m_s: $speed_m_s}
+      - {press_to_force: {force_n: $force_n}, if: found}
+      - {record_contact: {}, if: found}
+      - {depart: {distance_m: $depart_m}, if: found}
+    set:
+      tilt: "fts_tilt_deg if sensors == 'fts' else 0.0"
+    transitions:
+      - {when: failed, goto: failure}
+      - {when: "not found", goto: failure, reason: "no contact within max_travel_m"}
+      - {when: "n_contacts == 0", goto: failure, reason: "the object was felt but no sensor localised the contact"}
+      - {goto: align}
+  align:
+    do:
+      - align_to_edge_estimate: {tilt_deg: $tilt, window: $window}
+    transitions:
+      - {when: failed, goto: failure}
+      - {goto: collect}
+  collect:
+    do:
+      - step_along_edge: {step_m: $step_m, clearance_m: $depart_m, tilt_deg: $tilt, window: $window, speed_m_s: $move_speed_m_s}
+      - guarded_move: {max_travel_m: "$3 * depart_m", speed_m_s: $speed_m_s}
+      - {press_to_force: {force_n: $force_n}, if: found}
+      - {record_contact: {}, if: "found and 'oblique' not in events"}
+      - {detect_corner: {}, if: "found and sensors != 'fts'"}
+      - depart: {distance_m: $depart_m}
+    transitions:
+      - {when: failed, goto: failure}
+      - {when: "'stalled' in events", goto: failure, reason: "no progress along the edge"}
+      - {when: "not found or 'oblique' in events", goto: end_of_edge}
+      - {when: "'recorded' not in events", goto: failure, reason: "the edge was felt but no sensor localised the contact (tactile sensor above its critical angle?)"}
+      - {when: corner, goto: corner}
+      - {when: "n_contacts >= max_contacts", goto: finish}
+      - {goto: collect}
+  end_of_edge:
+    do:
+      - mark_corner: {source: no_contact, extend_m: "$step_m / 2"}
+    transitions:
+      - {goto: corner}
+  corner:
+    transitions:
+      - {when: "n_corners >= 2 or not both_directions", goto: finish}
+      - {goto: reverse}
+  reverse:
+    do:
+      - reverse_direction: {}
+      - depart: {distance_m: $depart_m}
+    transitions:
+      - {goto: collect}
+  finish:
+    do:
+      - fit_edge: {}
+    transitions:
+      - {when: "event == 'edge'", goto: success}
+      - {goto: failure, reason: "too few contacts for an edge"}

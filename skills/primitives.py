@@ -1,0 +1,1136 @@
+"""Primitives: the registered, typed, non-blocking building blocks of skills.
+
+A primitive is a class registered by name with a typed parameter model::
+
+    @primitive("guarded_move", GuardedMoveParams, kind="movement", events=("contact", "no_contact"))
+    class GuardedMove(Primitive):
+        def start(self, ctx, run): ...
+        def tick(self, ctx, run) -> PrimitiveStatus: ...
+
+A skill file calls it by name with arguments (``{guarded_move: {max_travel_m: 0.05}}``);
+the arguments are validated against the model when the file is loaded (unknown or
+misspelt keys are errors with "did you mean") and again, once ``$`` expressions are
+evaluated, when the call starts. One instance serves one call: ``start`` once, then ``tick``
+every control tick until it returns ``DONE`` or ``FAILED``; it may raise events
+(``run.raise_event``) that the skill's transitions read. A primitive commands
+``ctx.controller`` and never steps the robot. :func:`primitive_schema` exports the registry
+(names, parameters with types, defaults and units) for ``explore skills show``.
+
+Kinds: **movement** primitives move in the tool or world frame (move_relative, move_to,
+move_above, save_pose, guarded_move, depart); **control** primitives close a loop on the
+sensors or set them up (press_to_force, hold, zero_force_align, rotate_about_contact,
+set_sensors); **domain** primitives build the skill's estimates (record_contact,
+detect_corner, mark_corner, align_to_edge_estimate, step_along_edge, reverse_direction,
+fit_edge, classify_region).
+
+Units: metres, seconds of sim time, newtons; angles in parameters are degrees (``_deg``).
+Motion primitives lower or raise the controller's speed limits for their own motion and
+restore them in :meth:`Primitive.end`.
+"""
+from __future__ import annotations
+
+import enum
+import logging
+import math
+import types
+import typing
+from dataclasses import dataclass, field
+from typing import Any, Callable, ClassVar, Literal, Sequence
+
+import numpy as np
+from pydantic import Field
+from scipy.spatial.transform import Rotation
+
+from explore.config import StrictModel
+from explore.errors import ConfigError, Location, did_you_mean
+from explore.haptic.fusion import AlignmentTracker, Contact, ContactKind
+from explore.haptic.tactile import ContactType, TactileFeatures
+from explore.types import Pose
+from skills.base import SkillContext, SkillOutputs
+from skills.expr import SkillRuntimeError
+from skills.geometry import (aligned_rotation, fit_line, imprint_end, pad_pose_touching, segment_on_line,
+                             tilt_about_y, unit)
+
+__all__ = [
+    "PrimitiveStatus",
+    "Primitive",
+    "PrimitiveInfo",
+    "SkillRun",
+    "PRIMITIVES",
+    "primitive",
+    "get_primitive",
+    "primitive_schema",
+    "contact_view",
+    "param",
+]
+
+log = logging.getLogger(__name__)
+
+Vec3 = tuple[float, float, float]
+
+
+class PrimitiveStatus(str, enum.Enum):
+    RUNNING = "RUNNING"
+    DONE = "DONE"
+    FAILED = "FAILED"
+
+
+def param(default: Any = ..., unit: str | None = None, description: str = "", **kw: Any) -> Any:
+    """A parameter field with a unit (exported by :func:`primitive_schema`)."""
+    extra = {"unit": unit} if unit else None
+    return Field(default, description=description, json_schema_extra=extra, **kw)
+
+
+# ------------------------------------------------------------------------- the run state
+@dataclass
+class SkillRun:
+    """The scratch state of one skill execution, shared by its primitives and its engine.
+
+    - ``params`` (bound), ``vars`` (the skill's variables), ``outputs`` (what it produced);
+    - ``events``: events raised in the current state or phase (cleared on entry);
+      ``contact``: the last contact seen in it (guarded stop or record);
+    - ``edge_contacts``: contacts recorded for the edge estimate (``record_contact``),
+      ``tracker``: the alignment scores over them, ``direction``: travel sign (+1/−1) along
+      the edge estimate, ``approach_w``: the pad normal (world) the edge is approached along;
+    - ``poses``: named poses (``save_pose``), ``last_travel_m`` / ``last_found``: outcome of
+      the last guarded move, ``last_tactile`` / ``last_tool_pose``: the tactile features and
+      pad pose when the last contact was recorded.
+    """
+
+    name: str
+    params: dict[str, Any]
+    outputs: SkillOutputs
+    tracker: AlignmentTracker
+    pad_size_m: tuple[float, float]
+    start_time_s: float
+    vars: dict[str, Any] = field(default_factory=dict)
+    events: list[str] = field(default_factory=list)
+    contact: Contact | None = None
+    edge_contacts: list[Contact] = field(default_factory=list)
+    direction: int = 1
+    approach_w: np.ndarray | None = None
+    edge_axis_w: np.ndarray | None = None   # the sign convention of the edge direction
+    poses: dict[str, Pose] = field(default_factory=dict)
+    last_travel_m: float = 0.0
+    last_found: bool = False
+    last_tactile: TactileFeatures | None = None
+    last_tool_pose: Pose | None = None
+    corner_found: bool = False
+    state_name: str = ""
+    ctx: SkillContext | None = None
+    scratch: dict[str, Any] = field(default_factory=dict)  # primitives' private memory
+
+    def raise_event(self, name: str) -> None:
+        self.events.append(name)
+
+    @property
+    def values(self) -> dict[str, Any]:
+        return self.outputs.values
+
+    def add_contact(self, ctx: SkillContext, c: Contact, for_edge: bool = True) -> None:
+        self.outputs.contacts.append(c)
+        ctx.estimate.contacts.append(c)
+        self.contact = c
+        if for_edge:
+            self.edge_contacts.append(c)
+            self.tracker.add(c)
+            scores = self.tracker.scores(c.tool_pose)
+            ctx.estimate.scores = dict(scores)
+            self.values.setdefault("scores", []).append({"kind": c.kind.value, **scores})
+
+    def add_corner(self, ctx: SkillContext, point: np.ndarray, source: str) -> None:
+        pt = [float(v) for v in point]
+        self.outputs.corners.append(pt)
+        ctx.estimate.corners.append(pt)
+        self.values.setdefault("corner_sources", []).append(source)
+
+    def edge_line(self, window: int | None = None, kind: str = "local") -> tuple[np.ndarray, np.ndarray] | None:
+        """The edge estimate ``(point, unit direction)`` from the recorded contacts, with
+        the direction's sign fixed once (along the pad x when the first estimate is made)."""
+        cs = self.edge_contacts
+        if len(cs) < 2:
+            return None
+        if kind == "2point":
+            p1, p2 = cs[-2].position_w, cs[-1].position_w
+            if float(np.linalg.norm(p2 - p1)) < 1e-3:
+                return None
+            line = (p2.copy(), (p2 - p1) / float(np.linalg.norm(p2 - p1)))
+        else:
+            use = cs if window is None or window <= 0 else cs[-window:]
+            s = np.array([c.sigma_m for c in use], dtype=float)
+            s = np.where(np.isfinite(s) & (s > 0), s, 0.003)
+            line = fit_line([c.position_w for c in use], 1.0 / s ** 2)
+            if line is None:
+                return None
+        c, d = line
+        if self.edge_axis_w is None:
+            ref = self.last_tool_pose.R[:, 0] if self.last_tool_pose is not None else d
+            self.edge_axis_w = d if float(d @ ref) >= 0 else -d
+        if float(d @ self.edge_axis_w) < 0:
+            d = -d
+        return c, d
+
+
+def contact_view(c: Contact | None) -> Any:
+    """What expressions see as ``contact``: kind, side, safe, force_n, x, y, position, type."""
+    if c is None:
+        return None
+    side = c.features.get("side") if c.kind is ContactKind.FTS else "inside"
+    tac = c.features.get("tactile") or {}
+    return types.SimpleNamespace(
+        kind=c.kind.value, side=side, safe=c.safe, force_n=c.force_n,
+        x=float(c.position_pad_m[0]), y=float(c.position_pad_m[1]),
+        position=[float(v) for v in c.position_w], normal=[float(v) for v in c.normal_w],
+        type=tac.get("contact_type", "none") if c.kind is ContactKind.TS else "border",
+        time_s=c.time_s,
+    )
+
+
+# ------------------------------------------------------------------------- the registry
+class Primitive:
+    """Base of every primitive: holds the validated parameters; non-blocking.
+
+    Subclasses implement :meth:`start` and :meth:`tick`; :meth:`stop` holds the arm (the
+    engine calls it on pre-emption, timeouts and the force limit); :meth:`end` runs after the
+    primitive finished or was stopped and restores what it changed (speed limits).
+    """
+
+    name: ClassVar[str] = ""
+    Params: ClassVar[type[StrictModel]]
+
+    def __init__(self, params: StrictModel) -> None:
+        self.p: Any = params
+        self.failure: str | None = None
+        self._speeds: tuple[float, float] | None = None
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        pass
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        return PrimitiveStatus.DONE
+
+    def stop(self, ctx: SkillContext, run: SkillRun) -> None:
+        ctx.controller.hold()
+
+    def end(self, ctx: SkillContext, run: SkillRun) -> None:
+        if self._speeds is not None:
+            ctx.controller.max_linear_speed_m_s, ctx.controller.max_angular_speed_rad_s = self._speeds
+            self._speeds = None
+
+    def fail(self, reason: str) -> PrimitiveStatus:
+        self.failure = f"{self.name}: {reason}"
+        return PrimitiveStatus.FAILED
+
+    def set_speeds(self, ctx: SkillContext, linear_m_s: float | None, angular_rad_s: float | None = None) -> None:
+        """Temporarily lower or raise the controller's speed limits (restored by :meth:`end`)."""
+        c = ctx.controller
+        if self._speeds is None:
+            self._speeds = (c.max_linear_speed_m_s, c.max_angular_speed_rad_s)
+        if linear_m_s is not None:
+            c.max_linear_speed_m_s = float(linear_m_s)
+        if angular_rad_s is not None:
+            c.max_angular_speed_rad_s = float(angular_rad_s)
+
+
+@dataclass(frozen=True)
+class PrimitiveInfo:
+    name: str
+    params: type[StrictModel]
+    factory: type[Primitive]
+    kind: str
+    events: tuple[str, ...]
+    description: str
+
+    def validate(self, args: dict[str, Any]) -> StrictModel:
+        return self.params.model_validate(args)
+
+
+PRIMITIVES: dict[str, PrimitiveInfo] = {}
+
+
+def primitive(name: str, params: type[StrictModel], *, kind: str = "domain",
+              events: Sequence[str] = ()) -> Callable[[type[Primitive]], type[Primitive]]:
+    """Register a :class:`Primitive` subclass under ``name`` with its parameter model."""
+    if kind not in ("movement", "control", "domain"):
+        raise ValueError(f"primitive kind must be movement, control or domain, got {kind!r}")
+
+    def deco(cls: type[Primitive]) -> type[Primitive]:
+        if name in PRIMITIVES and PRIMITIVES[name].factory is not cls:
+            raise ValueError(f"primitive '{name}' is already registered by {PRIMITIVES[name].factory.__name__}")
+        cls.name = name
+        cls.Params = params
+        doc = (cls.__doc__ or "").strip().split("\n\n")[0].replace("\n", " ")
+        PRIMITIVES[name] = PrimitiveInfo(name, params, cls, kind, tuple(events), doc)
+        return cls
+
+    return deco
+
+
+def get_primitive(name: str, location: Location | None = None) -> PrimitiveInfo:
+    if name not in PRIMITIVES:
+        raise ConfigError(f"unknown primitive '{name}'" + did_you_mean(name, PRIMITIVES), location)
+    return PRIMITIVES[name]
+
+
+def _type_name(annotation: Any) -> str:
+    origin = typing.get_origin(annotation)
+    if annotation is float:
+        return "float"
+    if annotation is int:
+        return "int"
+    if annotation is bool:
+        return "bool"
+    if annotation is str:
+        return "str"
+    if origin is Literal:
+        return "str(" + "|".join(str(a) for a in typing.get_args(annotation)) + ")"
+    if origin is tuple:
+        args = typing.get_args(annotation)
+        if len(args) == 3 and all(a is float for a in args):
+            return "vec3"
+        return "list"
+    if origin in (list, Sequence):
+        return "list"
+    if origin in (typing.Union, types.UnionType):
+        parts = [_type_name(a) for a in typing.get_args(annotation) if a is not type(None)]
+        opt = type(None) in typing.get_args(annotation)
+        return " | ".join(parts) + (" | null" if opt else "")
+    if isinstance(annotation, type) and issubclass(annotation, StrictModel):
+        return "dict"
+    return getattr(annotation, "__name__", str(annotation))
+
+
+def primitive_schema() -> dict[str, Any]:
+    """The registry as plain data: per primitive its kind, events, description and
+    parameters (type, default, unit, description)."""
+    out: dict[str, Any] = {}
+    for name in sorted(PRIMITIVES):
+        info = PRIMITIVES[name]
+        ps: dict[str, Any] = {}
+        for fname, f in info.params.model_fields.items():
+            extra = f.json_schema_extra if isinstance(f.json_schema_extra, dict) else {}
+            ps[fname] = {
+                "type": _type_name(f.annotation),
+                "default": None if f.is_required() else _plain(f.default),
+                "required": f.is_required(),
+                "unit": extra.get("unit"),
+                "description": f.description or "",
+            }
+        out[name] = {"kind": info.kind, "events": list(info.events), "description": info.description,
+                     "params": ps}
+    return out
+
+
+def _plain(v: Any) -> Any:
+    if isinstance(v, tuple):
+        return list(v)
+    if isinstance(v, StrictModel):
+        return v.model_dump()
+    return v
+
+
+# ------------------------------------------------------------------------- helpers
+def _pose_with(pose: Pose, position: np.ndarray | None = None, R: np.ndarray | None = None) -> Pose:
+    pos = pose.position if position is None else position
+    quat = pose.quat_xyzw if R is None else Rotation.from_matrix(R).as_quat()
+    return Pose(np.asarray(pos, dtype=float), quat)
+
+
+def _force_n(ctx: SkillContext) -> float:
+    return float(ctx.haptic.state.kinesthetic.force_n)
+
+
+def _normal_force_n(ctx: SkillContext) -> float:
+    return float(ctx.haptic.state.normal_force_n)
+
+
+def _touching(ctx: SkillContext, force_n: float, tactile: bool = True) -> bool:
+    s = ctx.haptic.state
+    if s.kinesthetic.force_n >= force_n:
+        return True
+    return bool(tactile and ctx.haptic.sensors != "fts" and s.tactile.in_contact)
+
+
+class _MoveTo(Primitive):
+    """Shared logic of the pose moves: go to ``self.target`` at the speed limits, done when
+    the measured pose is within tolerance; fails when the arm cannot follow."""
+
+    target: Pose
+    tol_m: float = 5e-4
+    tol_deg: float = 0.5
+    timeout_s: float = 20.0
+
+    def begin(self, ctx: SkillContext, target: Pose, speed_m_s: float, angular_speed_deg_s: float) -> None:
+        self.target = target
+        self.set_speeds(ctx, speed_m_s, math.radians(angular_speed_deg_s))
+        ctx.controller.set_target_pose(target)
+        self._t0 = ctx.time_s()
+        self._stuck_since: float | None = None
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        c = ctx.controller
+        if c.at_target(self.tol_m, math.radians(self.tol_deg)):
+            return PrimitiveStatus.DONE
+        t = ctx.time_s()
+        res_m, res_rad = c.ik_residual()
+        far = res_m > 5e-3 or res_rad > math.radians(3.0)
+        if far or res_m > 1e-3 or res_rad > math.radians(1.0):
+            self._stuck_since = t if self._stuck_since is None else self._stuck_since
+            if t - self._stuck_since > (0.5 if far else 2.0):
+                c.hold()
+                return self.fail(f"the arm cannot follow (IK residual {res_m * 1e3:.1f} mm, "
+                                 f"{math.degrees(res_rad):.1f} deg): target out of reach?")
+        else:
+            self._stuck_since = None
+        if t - self._t0 > self.timeout_s:
+            e_m, e_rad = c.error()
+            c.hold()
+            if e_m < 4 * self.tol_m and e_rad < math.radians(4 * self.tol_deg):
+                return PrimitiveStatus.DONE
+            return self.fail(f"target not reached after {self.timeout_s:.0f} s "
+                             f"({e_m * 1e3:.1f} mm, {math.degrees(e_rad):.1f} deg away)")
+        return PrimitiveStatus.RUNNING
+
+
+# ------------------------------------------------------------------------- movement
+class PoseArg(StrictModel):
+    """A world pose: ``xyz`` (m) and either ``rpy_deg`` (fixed-axis roll, pitch, yaw) or
+    ``quat_xyzw``; without an orientation the current one is kept."""
+
+    model_config = {"title": "pose"}
+    xyz: Vec3
+    rpy_deg: Vec3 | None = None
+    quat_xyzw: tuple[float, float, float, float] | None = None
+
+    def to_pose(self, current: Pose) -> Pose:
+        if self.quat_xyzw is not None:
+            return Pose(np.array(self.xyz), np.array(self.quat_xyzw))
+        if self.rpy_deg is not None:
+            return Pose.from_xyz_rpy(self.xyz, np.radians(self.rpy_deg))
+        return Pose(np.array(self.xyz), current.quat_xyzw)
+
+
+class MoveRelativeParams(StrictModel):
+    model_config = {"title": "move_relative"}
+    translation_m: Vec3 = param((0.0, 0.0, 0.0), "m", "translation of the pad")
+    rotation_deg: Vec3 = param((0.0, 0.0, 0.0), "deg", "rotation vector of the pad (about its origin)")
+    frame: Literal["tool", "world"] = param("tool", description="axes of translation and rotation")
+    speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
+    angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
+
+
+@primitive("move_relative", MoveRelativeParams, kind="movement")
+class MoveRelative(_MoveTo):
+    """Move the pad by a translation and rotation in the tool or world frame."""
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        now = ctx.controller.commanded_pose
+        dR = Rotation.from_rotvec(np.radians(p.rotation_deg))
+        if p.frame == "tool":
+            target = now @ Pose(np.array(p.translation_m), dR.as_quat())
+        else:
+            target = Pose(now.position + np.array(p.translation_m), (dR * now.rotation).as_quat())
+        self.begin(ctx, target, p.speed_m_s, p.angular_speed_deg_s)
+
+
+class MoveToParams(StrictModel):
+    model_config = {"title": "move_to"}
+    pose: str | PoseArg | None = param(None, description="a pose saved by save_pose, or {xyz, rpy_deg}")
+    speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
+    angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
+    offset_tool_m: Vec3 = param((0.0, 0.0, 0.0), "m", "offset of the target in its own tool axes")
+
+
+@primitive("move_to", MoveToParams, kind="movement")
+class MoveTo(_MoveTo):
+    """Move the pad to a world pose or a pose saved earlier in the run (``null``: stay)."""
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        now = ctx.controller.commanded_pose
+        if p.pose is None:
+            target = now
+        elif isinstance(p.pose, str):
+            if p.pose not in run.poses:
+                raise SkillRuntimeError(f"move_to: no pose named '{p.pose}' was saved"
+                                        + did_you_mean(p.pose, run.poses))
+            target = run.poses[p.pose]
+        else:
+            target = p.pose.to_pose(now)
+        target = target @ Pose(np.array(p.offset_tool_m))
+        self.begin(ctx, target, p.speed_m_s, p.angular_speed_deg_s)
+
+
+class MoveAboveParams(StrictModel):
+    model_config = {"title": "move_above"}
+    point: Vec3 | None = param(None, "m", "world point to approach (null: the pad centre now)")
+    direction: Vec3 = param((0.0, 0.0, -1.0), description="approach direction (world): the pad normal")
+    offset_m: float = param(0.03, "m", "stand-off before the point along the direction", ge=0.0, le=0.5)
+    tilt_deg: float = param(0.0, "deg", "pad tilt about its y axis", ge=-60, le=60)
+    lift_m: float = param(0.0, "m", "transit: first back off to this much above the higher of start and "
+                                    "target (along the direction), move across, then in (0: straight)", ge=0.0, le=0.5)
+    speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
+    angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
+
+
+@primitive("move_above", MoveAboveParams, kind="movement")
+class MoveAbove(_MoveTo):
+    """Put the pad ``offset_m`` before a world point (or where it is), its normal along
+    ``direction``; the pad's x axis stays as close as possible to the current one. With
+    ``lift_m`` the move goes up, across and down instead of straight (over obstacles)."""
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        now = ctx.controller.commanded_pose
+        z = unit(p.direction, "direction")
+        x = now.R[:, 0] - float(now.R[:, 0] @ z) * z
+        if float(np.linalg.norm(x)) < 1e-6:
+            x = now.R[:, 1] - float(now.R[:, 1] @ z) * z
+        x = x / float(np.linalg.norm(x))
+        R = tilt_about_y(np.column_stack([x, np.cross(z, x), z]), math.radians(p.tilt_deg))
+        point = now.position if p.point is None else np.asarray(p.point, dtype=float)
+        target = _pose_with(now, point - p.offset_m * z, R)
+        self.waypoints: list[Pose] = []
+        if p.lift_m > 0:
+            level = min(float(now.position @ z), float(target.position @ z)) - p.lift_m
+            up = now.position + (level - float(now.position @ z)) * z
+            over = target.position + (level - float(target.position @ z)) * z
+            self.waypoints = [_pose_with(now, up, None), _pose_with(now, over, R)]
+        self.waypoints.append(target)
+        self.begin(ctx, self.waypoints.pop(0), p.speed_m_s, p.angular_speed_deg_s)
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        st = super().tick(ctx, run)
+        if st is PrimitiveStatus.DONE and self.waypoints:
+            self.begin(ctx, self.waypoints.pop(0), self.p.speed_m_s, self.p.angular_speed_deg_s)
+            return PrimitiveStatus.RUNNING
+        return st
+
+
+class SavePoseParams(StrictModel):
+    model_config = {"title": "save_pose"}
+    name: str = param(..., description="name to save the current (commanded) pad pose under")
+
+
+@primitive("save_pose", SavePoseParams, kind="movement")
+class SavePose(Primitive):
+    """Remember the current commanded pad pose under a name (for ``move_to``)."""
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        run.poses[self.p.name] = ctx.controller.commanded_pose
+        return PrimitiveStatus.DONE
+
+
+class GuardedMoveParams(StrictModel):
+    model_config = {"title": "guarded_move"}
+    direction_tool: Vec3 | None = param((0.0, 0.0, 1.0), description="direction in tool axes (default: the pad normal)")
+    direction_world: Vec3 | None = param(None, description="direction in world axes (overrides direction_tool)")
+    max_travel_m: float = param(0.05, "m", "give up after this travel", gt=0.0, le=1.0)
+    speed_m_s: float = param(0.02, "m/s", "approach speed", gt=0.0, le=0.1)
+    stop_force_n: float = param(1.0, "N", "stop when the F/T force reaches this", gt=0.0, le=50.0)
+    stop_on_tactile: bool = param(True, description="also stop on any tactile contact")
+
+
+@primitive("guarded_move", GuardedMoveParams, kind="movement", events=("contact", "no_contact"))
+class GuardedMove(Primitive):
+    """Move along a direction until contact (F/T force or tactile) or a maximum travel.
+
+    Sets ``travel_m`` and ``found``; raises ``contact`` (and ``contact`` holds the fused
+    contact at the stop, if the sensors localise one) or ``no_contact``.
+    """
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        pose = ctx.robot.tool_pose()
+        if p.direction_world is not None:
+            self.dir_w = unit(p.direction_world, "direction_world")
+        else:
+            self.dir_w = pose.R @ unit(p.direction_tool, "direction_tool")
+        self.p0 = pose.position.copy()
+        ctx.controller.set_twist(self.dir_w * p.speed_m_s, frame="world")
+        self._t0 = ctx.time_s()
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        p = self.p
+        travel = float((ctx.robot.tool_pose().position - self.p0) @ self.dir_w)
+        run.last_travel_m = travel
+        if _touching(ctx, p.stop_force_n, p.stop_on_tactile):
+            ctx.controller.hold()
+            run.last_found = True
+            run.contact = ctx.haptic.state.contact
+            run.raise_event("contact")
+            return PrimitiveStatus.DONE
+        if travel >= p.max_travel_m:
+            ctx.controller.hold()
+            run.last_found = False
+            run.raise_event("no_contact")
+            return PrimitiveStatus.DONE
+        if ctx.time_s() - self._t0 > 3.0 * p.max_travel_m / p.speed_m_s + 2.0:
+            ctx.controller.hold()
+            return self.fail(f"moved only {travel * 1e3:.1f} mm of {p.max_travel_m * 1e3:.0f} mm: blocked?")
+        return PrimitiveStatus.RUNNING
+
+
+class DepartParams(StrictModel):
+    model_config = {"title": "depart"}
+    distance_m: float = param(0.01, "m", "how far to back off along the pad normal", ge=0.0, le=0.5)
+    speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
+
+
+@primitive("depart", DepartParams, kind="movement")
+class Depart(_MoveTo):
+    """Back off from the object along −z of the pad (its normal) by a distance."""
+
+    tol_m = 1e-3
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        now = ctx.controller.commanded_pose
+        target = now @ Pose(np.array([0.0, 0.0, -self.p.distance_m]))
+        self.begin(ctx, target, self.p.speed_m_s, 30.0)
+
+
+# ------------------------------------------------------------------------- control
+class PressParams(StrictModel):
+    model_config = {"title": "press_to_force"}
+    force_n: float = param(8.0, "N", "normal force to build up", gt=0.0, le=100.0)
+    tolerance_n: float = param(0.4, "N", "done within this of the force", gt=0.0)
+    settle_s: float = param(0.05, "s", "for this long", ge=0.0)
+    gain_m_s_per_n: float = param(0.004, "m/(s N)", "admittance gain along the pad normal", gt=0.0)
+    max_speed_m_s: float = param(0.01, "m/s", "speed limit along the normal", gt=0.0, le=0.1)
+    max_travel_m: float = param(0.02, "m", "give up (no contact) after this travel", gt=0.0)
+    timeout_s: float = param(3.0, "s", "fail after this long", gt=0.0)
+    measure: Literal["magnitude", "normal"] = param(
+        "magnitude", description="regulate the F/T force magnitude (safe for oblique contacts) or its normal part")
+    max_tangential_ratio: float = param(
+        0.6, description="stop ('oblique') when the force along the pad exceeds this share of the force", gt=0.0)
+
+
+def force_rate(f_err: float, gain: float, vmax: float) -> float:
+    return float(np.clip(gain * f_err, -vmax, vmax))
+
+
+@primitive("press_to_force", PressParams, kind="control", events=("no_contact", "oblique"))
+class PressToForce(Primitive):
+    """Build up a force along the pad normal with an admittance loop on the F/T sensor.
+
+    ``v_z = clip(gain · (F_set − F), ±v_max)`` in tool axes. When the object pushes the pad
+    mostly sideways (its side or corner against an object's corner: the pressing direction
+    is blocked) the press stops and raises ``oblique``.
+    """
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        self._t0 = ctx.time_s()
+        self._ok_since: float | None = None
+        self._oblique_since: float | None = None
+        self.p0 = ctx.robot.tool_pose().position.copy()
+        self.z = ctx.robot.tool_pose().R[:, 2]
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        p = self.p
+        t = ctx.time_s()
+        fv = ctx.haptic.state.kinesthetic.contact_wrench.force
+        fmag = float(np.linalg.norm(fv))
+        tangential = float(np.hypot(fv[0], fv[1]))
+        if fmag > 1.0 and tangential > max(2.0, p.max_tangential_ratio * fmag):
+            self._oblique_since = t if self._oblique_since is None else self._oblique_since
+            if t - self._oblique_since >= 0.01:
+                ctx.controller.hold()
+                run.raise_event("oblique")
+                return PrimitiveStatus.DONE
+        else:
+            self._oblique_since = None
+        f = fmag if p.measure == "magnitude" else _normal_force_n(ctx)
+        err = p.force_n - f
+        ctx.controller.set_twist([0.0, 0.0, force_rate(err, p.gain_m_s_per_n, p.max_speed_m_s)], frame="tool")
+        if abs(err) <= p.tolerance_n:
+            self._ok_since = t if self._ok_since is None else self._ok_since
+            if t - self._ok_since >= p.settle_s:
+                ctx.controller.hold()
+                return PrimitiveStatus.DONE
+        else:
+            self._ok_since = None
+        travel = float((ctx.robot.tool_pose().position - self.p0) @ self.z)
+        if travel > p.max_travel_m and f < 0.5 * p.force_n:
+            ctx.controller.hold()
+            run.last_found = False
+            run.raise_event("no_contact")
+            return PrimitiveStatus.DONE
+        if t - self._t0 > p.timeout_s:
+            ctx.controller.hold()
+            return self.fail(f"force {f:.1f} N after {p.timeout_s:.1f} s, wanted {p.force_n:.1f} N")
+        return PrimitiveStatus.RUNNING
+
+
+class HoldParams(StrictModel):
+    model_config = {"title": "hold"}
+    duration_s: float = param(0.1, "s", "hold the pose this long", ge=0.0, le=600.0)
+
+
+@primitive("hold", HoldParams, kind="control")
+class Hold(Primitive):
+    """Hold the current pose for a while."""
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        ctx.controller.hold()
+        self._t0 = ctx.time_s()
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        return PrimitiveStatus.DONE if ctx.time_s() - self._t0 >= self.p.duration_s else PrimitiveStatus.RUNNING
+
+
+class ZeroForceAlignParams(StrictModel):
+    model_config = {"title": "zero_force_align"}
+    force_n: float = param(6.0, "N", "normal force held while aligning", gt=0.0, le=100.0)
+    max_time_s: float = param(5.0, "s", "stop trying after this long", gt=0.0)
+    torque_tol_nm: float = param(0.01, "N m", "aligned when |m_x|, |m_y| about the pad centre are below", gt=0.0)
+    settle_s: float = param(0.1, "s", "aligned for this long", ge=0.0)
+    gain_rad_s_per_m: float = param(8.0, "rad/(s m)", "rotation rate per metre of centre-of-pressure offset", gt=0.0)
+    max_rate_deg_s: float = param(15.0, "deg/s", "rotation speed limit", gt=0.0)
+    axes: list[Literal["x", "y"]] = param(["x", "y"], description="pad axes to rotate about")
+    force_gain_m_s_per_n: float = param(0.004, "m/(s N)", "admittance gain along the normal", gt=0.0)
+    max_speed_m_s: float = param(0.01, "m/s", "speed limit along the normal", gt=0.0)
+
+
+@primitive("zero_force_align", ZeroForceAlignParams, kind="control", events=("aligned", "not_aligned"))
+class ZeroForceAlign(Primitive):
+    """Rotate the pad, pressing at a force, until the F/T torques about its centre vanish.
+
+    Zero-force (zero-torque) control: the centre of pressure (x, y) measured by the F/T sensor
+    drives the rotation ``ω_y = k·x``, ``ω_x = −k·y`` that lifts the pressed side, so the pad
+    settles flush on a surface (or level along an edge with ``axes: [y]``).
+    """
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        self._t0 = ctx.time_s()
+        self._ok_since: float | None = None
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        p = self.p
+        t = ctx.time_s()
+        s = ctx.haptic.state
+        f = s.normal_force_n
+        v = force_rate(p.force_n - f, p.force_gain_m_s_per_n, p.max_speed_m_s)
+        w = np.zeros(3)
+        m = s.kinesthetic.contact_wrench.torque
+        cop = s.kinesthetic.cop_m
+        if s.kinesthetic.in_contact and cop is not None and f > 0.3 * p.force_n:
+            lim = math.radians(p.max_rate_deg_s)
+            if "y" in p.axes:
+                w[1] = float(np.clip(p.gain_rad_s_per_m * cop[0], -lim, lim))
+            if "x" in p.axes:
+                w[0] = float(np.clip(-p.gain_rad_s_per_m * cop[1], -lim, lim))
+        ctx.controller.set_twist([0.0, 0.0, v], w, frame="tool")
+        ok = abs(p.force_n - f) < 0.25 * p.force_n and all(
+            abs(float(m[i])) < p.torque_tol_nm for i, a in ((0, "x"), (1, "y")) if a in p.axes)
+        if ok:
+            self._ok_since = t if self._ok_since is None else self._ok_since
+            if t - self._ok_since >= p.settle_s:
+                ctx.controller.hold()
+                run.raise_event("aligned")
+                return PrimitiveStatus.DONE
+        else:
+            self._ok_since = None
+        if t - self._t0 >= p.max_time_s:
+            ctx.controller.hold()
+            run.raise_event("not_aligned")
+            return PrimitiveStatus.DONE
+        return PrimitiveStatus.RUNNING
+
+
+class RotateAboutContactParams(StrictModel):
+    model_config = {"title": "rotate_about_contact"}
+    angle_deg: float = param(..., "deg", "rotation angle", ge=-180, le=180)
+    axis_tool: Vec3 = param((0.0, 1.0, 0.0), description="rotation axis in tool axes")
+    axis_world: Vec3 | None = param(None, description="rotation axis in world axes (overrides axis_tool)")
+    about: Literal["contact", "corner", "tool"] = param(
+        "contact", description="axis through the last contact, the last corner found, or the pad centre")
+    angular_speed_deg_s: float = param(20.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
+
+
+@primitive("rotate_about_contact", RotateAboutContactParams, kind="control")
+class RotateAboutContact(_MoveTo):
+    """Rotate the pad about an axis through the last contact point, the last corner found
+    (turning round an object's corner) or the pad centre."""
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        now = ctx.controller.commanded_pose
+        axis_w = unit(p.axis_world, "axis_world") if p.axis_world is not None else now.R @ unit(p.axis_tool, "axis_tool")
+        if p.about == "corner" and run.outputs.corners:
+            c = np.asarray(run.outputs.corners[-1], dtype=float)
+        elif p.about == "contact" and run.contact is not None:
+            c = run.contact.position_w
+        elif p.about == "contact" and run.edge_contacts:
+            c = run.edge_contacts[-1].position_w
+        else:
+            c = now.position
+        dR = Rotation.from_rotvec(axis_w * math.radians(p.angle_deg))
+        pos = c + dR.apply(now.position - c)
+        target = Pose(pos, (dR * now.rotation).as_quat())
+        self.begin(ctx, target, 0.05, p.angular_speed_deg_s)
+
+
+class SetSensorsParams(StrictModel):
+    model_config = {"title": "set_sensors"}
+    mode: Literal["combined", "ts", "fts"] = param("combined", description="haptic mode for the rest of the skill")
+
+
+@primitive("set_sensors", SetSensorsParams, kind="control")
+class SetSensors(Primitive):
+    """Choose which sensors make contacts (seed 003, 4.2.2): both, tactile only, F/T only;
+    the skill restores the mode it found when it ends."""
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        ctx.haptic.sensors = self.p.mode
+        ctx.haptic.update()
+        return PrimitiveStatus.DONE
+
+
+# ------------------------------------------------------------------------- domain
+class RecordContactParams(StrictModel):
+    model_config = {"title": "record_contact"}
+    settle_frames: int = param(2, description="fresh tactile frames to wait for before reading", ge=0, le=100)
+    edge: bool = param(True, description="use the contact for the edge estimate and alignment scores")
+    require: Literal["any", "ts", "fts"] = param("any", description="only this kind counts as a contact")
+
+
+@primitive("record_contact", RecordContactParams, kind="domain", events=("recorded", "not_localised"))
+class RecordContact(Primitive):
+    """Take the fused contact now (TS, else FTS) and keep it: outputs, estimate, scores.
+
+    Raises ``recorded``, or ``not_localised`` when the sensors give no contact (of the
+    required kind) to record.
+    """
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        self._seq0 = ctx.robot.raw_tactile().sequence
+        self._t0 = ctx.time_s()
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        frames = ctx.robot.raw_tactile().sequence - self._seq0
+        if frames < self.p.settle_frames and ctx.time_s() - self._t0 < 0.2:
+            return PrimitiveStatus.RUNNING
+        s = ctx.haptic.state
+        c = s.contact
+        if c is not None and self.p.require != "any" and c.kind.value.lower() != self.p.require:
+            c = None
+        if c is None:
+            run.raise_event("not_localised")
+            return PrimitiveStatus.DONE
+        run.last_tactile = s.tactile
+        run.last_tool_pose = s.tool_pose
+        if run.approach_w is None:
+            run.approach_w = s.tool_pose.R[:, 2].copy()
+        run.add_contact(ctx, c, self.p.edge)
+        run.raise_event("recorded")
+        return PrimitiveStatus.DONE
+
+
+class DetectCornerParams(StrictModel):
+    model_config = {"title": "detect_corner"}
+    min_columns: int = param(3, description="the imprint must cover at least this many taxel columns", ge=1)
+    margin_taxels: float = param(1.0, description="its end must lie this far inside the leading side", ge=0.0)
+    zmp_tol_m: float = param(0.0025, "m", "|CoP − CoC| along x below this (pressure even along the imprint)", ge=0.0)
+    min_contacts: int = param(2, description="only once this many edge contacts were recorded", ge=0)
+
+
+def tactile_corner(features: TactileFeatures, pose: Pose, spec: Any, lead_sign: float,
+                   min_columns: int, margin_taxels: float, zmp_tol_m: float) -> np.ndarray | None:
+    """World point where a line imprint along the pad's x axis ends on the pad (the edge's
+    end, a corner of the object), or ``None``: the imprint must start at the trailing side,
+    stop ``margin_taxels`` before the leading side, span ``min_columns`` and press evenly
+    (``|ZMP_x| ≤ zmp_tol_m``: a pad pitched against the edge presses unevenly)."""
+    if not features.in_contact or features.pressure_pa is None:
+        return None
+    if features.contact_type not in (ContactType.EDGE, ContactType.CORNER, ContactType.POINT):
+        return None
+    end = imprint_end(features.pressure_pa, spec, lead_sign, float(features.cop_m[1]))
+    if end is None or not end.reaches_trailing or end.reaches_leading or end.columns < min_columns:
+        return None
+    active_len = spec.cols * spec.pitch_m
+    if end.length_m > active_len - margin_taxels * spec.pitch_m:
+        return None
+    if abs(float(features.zmp[0])) > zmp_tol_m:
+        return None
+    return pose.transform_point(np.array([end.end_x_m, end.y_m, 0.0]))
+
+
+@primitive("detect_corner", DetectCornerParams, kind="domain", events=("corner",))
+class DetectCorner(Primitive):
+    """Did the tactile image of the last recorded contact show the edge ending on the pad?
+
+    The travel direction (``run.direction`` along the edge estimate, else +x) says which
+    side of the pad leads; a corner adds its point to the outputs and raises ``corner``.
+    """
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        run.corner_found = False
+        f, pose = run.last_tactile, run.last_tool_pose
+        if f is None or pose is None or len(run.edge_contacts) < self.p.min_contacts:
+            return PrimitiveStatus.DONE
+        if run.contact is None or run.contact.kind is not ContactKind.TS:
+            return PrimitiveStatus.DONE
+        line = run.edge_line()
+        travel = run.direction * (line[1] if line is not None else pose.R[:, 0])
+        lead = 1.0 if float(travel @ pose.R[:, 0]) >= 0 else -1.0
+        pt = tactile_corner(f, pose, ctx.robot.tactile_spec, lead, self.p.min_columns, self.p.margin_taxels,
+                            self.p.zmp_tol_m)
+        if pt is not None:
+            run.corner_found = True
+            run.add_corner(ctx, pt, "ts")
+            run.raise_event("corner")
+        return PrimitiveStatus.DONE
+
+
+class MarkCornerParams(StrictModel):
+    model_config = {"title": "mark_corner"}
+    source: str = param("fts", description="what found it (kept with the corner)")
+    extend_m: float = param(0.0, "m", "put the end this far beyond the front-most contact", ge=0.0, le=0.1)
+
+
+@primitive("mark_corner", MarkCornerParams, kind="domain", events=("corner",))
+class MarkCorner(Primitive):
+    """Take the front-most edge contact (moved ``extend_m`` on along the edge) as the end of
+    the edge: an FTS "corner", the next step found nothing within its travel, so the end
+    lies between the last contact and one step beyond (``extend_m`` = half a step is the
+    unbiased guess)."""
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        if not run.edge_contacts:
+            return PrimitiveStatus.DONE
+        line = run.edge_line()
+        if line is None:
+            pt = run.edge_contacts[-1].position_w
+        else:
+            c, d = line
+            travel = run.direction * d
+            front = max(run.edge_contacts, key=lambda k: float(k.position_w @ travel))
+            pt = c + (float((front.position_w - c) @ d) + run.direction * self.p.extend_m) * d
+        run.add_corner(ctx, pt, self.p.source)
+        run.raise_event("corner")
+        return PrimitiveStatus.DONE
+
+
+class AlignParams(StrictModel):
+    model_config = {"title": "align_to_edge_estimate"}
+    estimate: Literal["local", "2point"] = param("local", description="edge estimate to align with")
+    window: int = param(0, description="local estimate over the last n contacts (0: all)", ge=0)
+    tilt_deg: float = param(0.0, "deg", "pitch the pad so its trailing end touches first (FTS tracking)", ge=0, le=45)
+    use_tactile: bool = param(True, description="with one contact, turn in-plane by a tactile edge imprint")
+    angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
+
+
+def _edge_frame(ctx: SkillContext, run: SkillRun, d: np.ndarray, tilt_deg: float, now: Pose) -> tuple[np.ndarray, np.ndarray]:
+    """(rotation, pad point that touches first) for a pad along ``d``, optionally pitched."""
+    approach = run.approach_w if run.approach_w is not None else now.R[:, 2]
+    R = aligned_rotation(d, approach, now.R[:, 0])
+    lead = 1.0 if float((run.direction * d) @ R[:, 0]) >= 0 else -1.0
+    point = np.zeros(2)
+    if tilt_deg > 0:
+        R = tilt_about_y(R, lead * math.radians(tilt_deg))
+        point[0] = -lead * (0.5 * run.pad_size_m[0] - 0.002)
+    return R, point
+
+
+@primitive("align_to_edge_estimate", AlignParams, kind="domain", events=("aligned", "no_estimate"))
+class AlignToEdgeEstimate(_MoveTo):
+    """Turn the pad (about its centre) so its long side lies along the edge estimate.
+
+    With two or more contacts the estimate is the line through them (3-D: it also levels
+    the pad along the edge); with one TS contact whose imprint is an edge, the imprint's
+    angle turns the pad in its plane; else nothing is done (``no_estimate``).
+    """
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        now = ctx.controller.commanded_pose
+        line = run.edge_line(p.window or None, p.estimate)
+        d = None
+        if line is not None:
+            d = line[1]
+        elif p.use_tactile and run.last_tactile is not None and run.last_tactile.in_contact \
+                and run.last_tactile.contact_type is ContactType.EDGE and run.last_tactile.edge_direction is not None \
+                and run.last_tool_pose is not None:
+            e = run.last_tactile.edge_direction
+            d = run.last_tool_pose.R @ np.array([e[0], e[1], 0.0])
+        if d is None and p.tilt_deg == 0:
+            self.target = now
+            self.skip = True
+            run.raise_event("no_estimate")
+            return
+        self.skip = False
+        if d is None:
+            d = now.R[:, 0]
+        R, _ = _edge_frame(ctx, run, d, p.tilt_deg, now)
+        self.begin(ctx, _pose_with(now, None, R), 0.05, p.angular_speed_deg_s)
+        run.raise_event("aligned")
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        if self.skip:
+            return PrimitiveStatus.DONE
+        return super().tick(ctx, run)
+
+
+class StepParams(StrictModel):
+    model_config = {"title": "step_along_edge"}
+    step_m: float = param(0.01, "m", "step along the edge estimate", gt=0.0, le=0.2)
+    clearance_m: float = param(0.01, "m", "stand-off from the edge before the next approach", ge=0.0, le=0.1)
+    estimate: Literal["local", "2point"] = param("local", description="edge estimate to follow")
+    window: int = param(0, description="local estimate over the last n contacts (0: all)", ge=0)
+    tilt_deg: float = param(0.0, "deg", "pitch so the trailing end touches first (FTS tracking)", ge=0, le=45)
+    lift_m: float = param(0.02, "m", "for moves that turn the pad (> 5 deg), go up this much more first", ge=0.0, le=0.2)
+    stall_steps: int = param(3, description="raise 'stalled' when the front has not advanced for this many steps", ge=1)
+    speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
+    angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
+
+
+@primitive("step_along_edge", StepParams, kind="domain", events=("stepped", "stalled"))
+class StepAlongEdge(_MoveTo):
+    """Move the pad, aligned with the edge estimate (the correction), one step beyond the
+    front-most contact in the travel direction and ``clearance_m`` off the edge.
+
+    The step is measured from where the pad's first-touching point (its centre; the
+    trailing end when pitched by ``tilt_deg``) was at the front-most contact, projected on
+    the estimate, so an imprint off the pad's centre does not hold the pad back. Without an
+    estimate yet (one contact) the pad just moves ``step_m`` along its own x axis. After
+    ``reverse_direction`` the front-most contact is the one at the other end, so the same
+    call jumps back there; moves that turn the pad by more than 5° go up by ``lift_m``
+    first (the pad's ends swing when its pitch flips). Raises ``stalled`` when the front has not advanced by a
+    quarter step for ``stall_steps`` steps.
+    """
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        now = ctx.controller.commanded_pose
+        if not run.edge_contacts:
+            raise SkillRuntimeError("step_along_edge needs a recorded contact first (record_contact)")
+        line = run.edge_line(p.window or None, p.estimate)
+        if line is None:
+            x = now.R[:, 0]
+            if run.edge_axis_w is None:
+                run.edge_axis_w = x.copy()
+            sign = 1.0 if float(x @ run.edge_axis_w) >= 0 else -1.0
+            target = now @ Pose(np.array([run.direction * sign * p.step_m, 0.0, 0.0]))
+            self._go(ctx, [target])
+            run.raise_event("stepped")
+            return
+        c, d = line
+        travel = run.direction * d
+        R, point = _edge_frame(ctx, run, d, p.tilt_deg, now)
+        pad_pt = np.array([point[0], point[1], 0.0])
+
+        def ahead(k: Contact) -> float:
+            return float(k.tool_pose.transform_point(pad_pt) @ travel) if p.tilt_deg == 0 else float(k.position_w @ travel)
+
+        front = max(run.edge_contacts, key=ahead)
+        ref = front.tool_pose.transform_point(pad_pt) if p.tilt_deg == 0 else front.position_w
+        anchor = c + float((ref - c) @ d) * d
+        q = anchor + p.step_m * travel
+        target = pad_pose_touching(R, point, q, p.clearance_m)
+        # progress check: the front along the travel direction, per step, in this direction
+        hist = run.scratch.setdefault("front_history", [])
+        if hist and hist[-1][0] != run.direction:
+            hist.clear()
+        hist.append((run.direction, ref))
+        if len(hist) > p.stall_steps and float((ref - hist[-1 - p.stall_steps][1]) @ travel) < 0.25 * p.step_m:
+            run.raise_event("stalled")
+        turn = now.distance_to(target)[1] > math.radians(5.0)
+        if turn and p.lift_m > 0:
+            up = now @ Pose(np.array([0.0, 0.0, -p.lift_m]))
+            over = target @ Pose(np.array([0.0, 0.0, -p.lift_m]))
+            self._go(ctx, [up, over, target])
+        else:
+            self._go(ctx, [target])
+        run.raise_event("stepped")
+
+    def _go(self, ctx: SkillContext, poses: list[Pose]) -> None:
+        self.waypoints = list(poses[1:])
+        self.begin(ctx, poses[0], self.p.speed_m_s, self.p.angular_speed_deg_s)
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        st = super().tick(ctx, run)
+        if st is PrimitiveStatus.DONE and self.waypoints:
+            self.begin(ctx, self.waypoints.pop(0), self.p.speed_m_s, self.p.angular_speed_deg_s)
+            return PrimitiveStatus.RUNNING
+        return st
+
+
+class ReverseParams(StrictModel):
+    model_config = {"title": "reverse_direction"}
+
+
+@primitive("reverse_direction", ReverseParams, kind="domain", events=("reversed",))
+class ReverseDirection(Primitive):
+    """Turn the travel direction along the edge round (after the first corner)."""
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        run.direction = -run.direction
+        run.raise_event("reversed")
+        return PrimitiveStatus.DONE
+
+
+class FitEdgeParams(StrictModel):
+    model_config = {"title": "fit_edge"}
+    min_contacts: int = param(2, description="fewer contacts: no edge", ge=2)
+    use_corners: bool = param(True, description="extend the segment to the corners found")
+
+
+@primitive("fit_edge", FitEdgeParams, kind="domain", events=("edge", "no_edge"))
+class FitEdge(Primitive):
+    """Fit the line through the edge contacts (weighted by 1/σ²) and publish the segment
+    between the extreme contacts (or the corners) projected onto it."""
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        cs = run.edge_contacts
+        if len(cs) < self.p.min_contacts:
+            run.raise_event("no_edge")
+            return PrimitiveStatus.DONE
+        line = run.edge_line()
+        if line is None:
+            run.raise_event("no_edge")
+            return PrimitiveStatus.DONE
+        c, d = line
+        pts = [k.position_w for k in cs]
+        if self.p.use_corners and run.outputs.corners:
+            pts = pts + [np.asarray(k) for k in run.outputs.corners]
+        a, b = segment_on_line(c, d, pts)
+        P = np.array([k.position_w for k in cs])
+        dev = (P - c) - np.outer((P - c) @ d, d)
+        rms = float(np.sqrt(np.mean(np.sum(dev * dev, axis=1))))
+        edge = {"start": a.tolist(), "end": b.tolist(), "direction": d.tolist(),
+                "length_m": float(np.linalg.norm(b - a)), "n_contacts": len(cs),
+                "rms_m": rms, "corners": len(run.outputs.corners), "source": run.name}
+        run.outputs.edges.append(edge)
+        ctx.estimate.edges.append(edge)
+        run.values["edge_length_m"] = edge["length_m"]
+        run.raise_event("edge")
+        return PrimitiveStatus.DONE
+
+
+class ClassifyRegionParams(StrictModel):
+    model_config = {"title": "classify_region"}
+    plane_offset_m: float = param(0.0, "m", "travel of the last guarded move before it reached the region's plane", ge=0.0)
+    cavity_travel_m: float = param(0.02, "m", "contact deeper than this past the plane: a cavity", gt=0.0)
+    point: Vec3 | None = param(None, "m", "the probed point (kept with the result)")
+
+
+@primitive("classify_region", ClassifyRegionParams, kind="domain", events=("surface", "hole", "cavity"))
+class ClassifyRegion(Primitive):
+    """Seed 002: contact within ``cavity_travel_m`` past the region's plane → surface; deeper
+    → cavity; the full travel without contact → hole."""
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        depth = run.last_travel_m - self.p.plane_offset_m
+        if not run.last_found:
+            cls = "hole"
+        elif depth > self.p.cavity_travel_m:
+            cls = "cavity"
+        else:
+            cls = "surface"
+        rec = {"class": cls, "depth_m": float(depth) if run.last_found else None,
+               "point": list(self.p.point) if self.p.point is not None else None}
+        run.values.setdefault("regions", []).append(rec)
+        ctx.estimate.values.setdefault("regions", []).append(dict(rec))
+        run.raise_event(cls)
+        return PrimitiveStatus.DONE

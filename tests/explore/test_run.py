@@ -1,0 +1,96 @@
+"""End to end: a small plan from YAML to result.json and a .rrd, through every layer."""
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from explore.cli import main
+from explore.run import RunOptions, run_plan
+from sim.scene import load_scene
+
+PLAN = """\
+kind: plan
+name: touch_box_top
+description: approach the box on the default scene from above and touch its top face
+robot: iiwa
+scene: default
+seed: 3
+limits: {max_sim_time_s: 20, force_limit_n: 20}
+tree:
+  sequence:
+    memory: true
+    children:
+      - skill: approach
+        params: {start_pose: {xyz: [0.55, 0.0, 0.29], rpy_deg: [180, 0, 90]}, direction: [0, 0, -1],
+                 max_travel_m: 0.15, force_n: 3.0}
+      - condition: "n_contacts >= 1"
+"""
+
+
+def _box_top_z() -> float:
+    scene = load_scene("default")
+    table_top = scene.table.height
+    box = [o for o in scene.objects][0]
+    from sim.scene import load_object
+
+    model = load_object(box.model)
+    return table_top + model.shape.size[2]
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
+    out = tmp_path_factory.mktemp("run")
+    plan = out / "touch.yaml"
+    plan.write_text(PLAN)
+    result = run_plan(plan, RunOptions(out_dir=out))
+    return result.to_dict(), out
+
+
+def test_result_json_holds_the_touch(run: tuple[dict, Path]) -> None:
+    result, out = run
+    on_disk = json.loads((out / "result.json").read_text())
+    assert on_disk["status"] == "success" == result["status"]
+    assert on_disk["seed"] == 3 and on_disk["plan"] == "touch_box_top"
+    assert len(on_disk["contacts"]) >= 1
+    c = on_disk["contacts"][0]
+    assert c["kind"] == "TS"  # a flat face fully under the pad: the tactile matrix sees it
+    assert c["position_w"][2] == pytest.approx(_box_top_z(), abs=2e-3)
+    assert on_disk["max_force_n"] <= 20.0
+    assert on_disk["timings"]["sim_time_s"] > 0
+    assert any(p.endswith("touch.yaml") for p in on_disk["file_versions"])
+    assert any(p.endswith("approach.yaml") for p in on_disk["file_versions"])
+
+
+def test_rrd_holds_the_expected_entities(run: tuple[dict, Path]) -> None:
+    from rerun.chunk import RrdReader
+
+    _, out = run
+    paths = {str(ch.entity_path) for ch in RrdReader(out / "run.rrd").stream().to_chunks()}
+    for expected in ("/world/pad", "/world/pad/tactile", "/plots/force/z", "/world/contacts/ts", "/log"):
+        assert any(p == expected or p.startswith(expected + "/") for p in paths), expected
+    assert any(p.startswith("/world/robot") for p in paths)
+
+
+def test_same_seed_same_contacts(tmp_path: Path, run: tuple[dict, Path]) -> None:
+    first, out = run
+    again = run_plan(out / "touch.yaml", RunOptions(out_dir=tmp_path, record=False)).to_dict()
+    assert again["contacts"] == first["contacts"]
+
+
+def test_cli_run_prints_a_summary(tmp_path: Path, run: tuple[dict, Path], capsys: pytest.CaptureFixture[str]) -> None:
+    _, out = run
+    assert main(["run", str(out / "touch.yaml"), "--out", str(tmp_path), "--no-record", "-q"]) == 0
+    text = capsys.readouterr().out
+    assert "status      success" in text and "TS 1" in text or "TS " in text
+    assert (tmp_path / "result.json").exists() and not (tmp_path / "run.rrd").exists()
+
+
+def test_bad_plan_is_one_line_and_writes_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(PLAN.replace("skill: approach", "skill: aproach"))
+    assert main(["run", str(bad), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "bad.yaml:" in err and "did you mean 'approach'" in err
+    assert not (tmp_path / "out" / "result.json").exists()
