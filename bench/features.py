@@ -37,6 +37,16 @@ images of the family; ``us_per_frame_<sensor>_worst`` the largest of them,
 of that worst case over the sensor's frame rate (target: ≥ 100, i.e. ≤ 40 µs at 250 Hz).
 
 Every figure is measured when the function runs (``time.perf_counter``).
+
+The features run in numba kernels (:mod:`explore.haptic._tactile_kernels`), compiled on the
+first call and cached. Each timing warms up on up to 50 of its frames first, so the one-off
+compile (or cache load) is not in the per-frame figures, but it is measured and reported:
+``jit_first_call_s`` (the first frame's seconds, including compile or cache load),
+``jit`` (``"numba"``, or ``"python"`` when the reference path runs) and ``jit_counts_kernel``
+(integer frames calibrated in the kernel, i.e. the kernel's statistics matched numpy's BLAS
+here). Nothing else is deferred: a result's array fields are built with it, and its boundary
+edges, computed in the kernel, become objects when ``boundary_edges`` is read, which the
+``full`` figures do on every frame.
 """
 from __future__ import annotations
 
@@ -217,11 +227,19 @@ def _time_us(fn: Callable[[TactileFrame], object], frames: list[TactileFrame], r
 
 def bench_features(frames: int = 3000, repeats: int = 5) -> dict:
     """Measured µs per frame of the tactile features (see the module docstring)."""
+    from explore.haptic import tactile
+
     out: dict = {}
     rate = float(TactileSensorSpec().frame_rate_hz)
     for tag, spec in (("6x14", TactileSensorSpec()), ("16x16", SPEC_16X16)):
         tp = TactilePerception(spec)
         edges = edge_frames(spec, frames)
+        if tag == "6x14":  # the one-off cost of the first frame: compile or cache load
+            t0 = time.perf_counter()
+            tp.process(edges[0]).boundary_edges
+            out["jit_first_call_s"] = round(time.perf_counter() - t0, 3)
+            out["jit"] = "numba" if tactile._kernels() is not None else "python"
+            out["jit_counts_kernel"] = bool(tactile._kernels() is not None and tp.geometry._k_counts_ok)
         best, med = _time_us(tp.process, edges, repeats)
         out[f"us_per_frame_{tag}"] = round(best, 2)
         out[f"us_per_frame_{tag}_median"] = round(med, 2)

@@ -1,6 +1,8 @@
 """Tactile perception: from one raw tactile frame to contact features in the pad frame.
 
-Pipeline (one frame, vectorised numpy, no Python loop over the image's taxels):
+Pipeline (one frame; what it computes and in which order is written out below in numpy and
+Python scalars, the *reference*; the same computation runs as one compiled numba kernel call
+per frame, see "Speed" at the end):
 
 1. **Calibration** (seed 003, 3.1.1: "the voltage image has to be transferred to a pressure
    image ... characteristic curve"): counts → pressure (Pa) through
@@ -32,6 +34,21 @@ Pipeline (one frame, vectorised numpy, no Python loop over the image's taxels):
    normal, its angle); the few tens of boundary taxels are then handled with small numpy
    calls or Python scalars, whichever costs less at that size (a numpy call costs about a
    microsecond whatever its size), with the same results to the bit.
+
+Speed: the reference costs some 20 numpy calls per frame and as many again per boundary-edge
+analysis, tens of microseconds of per-call overhead. :mod:`explore.haptic._tactile_kernels`
+ports it line by line to numba (``njit(cache=True)``, no object mode): one call per integer
+frame does calibration, moments, features, contact type and the boundary edges, and returns
+one float array (plus the edge taxels) from which the result is built, its array fields being
+views of that array, each its own slice; the :class:`BoundaryEdge` objects are built when
+:attr:`TactileFeatures.boundary_edges` is first read. The results are the reference's to the
+bit (same IEEE operations in the same order; where the reference's value comes from numpy's
+BLAS or LAPACK the kernel reproduces their order and is checked against them, and the rare
+decisions that hinge on numpy's own summation order within 1e-12 go back to the reference).
+Float frames, pressure images and other integer dtypes take numpy's ``V.T @ B`` and then the
+kernel. The first call compiles the kernels (some 12 s; cached in ``__pycache__``, later
+processes load them in a fraction of a second); without numba, or with
+``EXPLORE_TACTILE_JIT=0``, the reference runs.
 
 Coordinates: metres in the pad surface frame (``docs/conventions.md``): taxel ``(i, j)``
 (row i along y, column j along x) sits at :meth:`TactileSensorSpec.taxel_centres_m`.
@@ -256,6 +273,9 @@ class TactileFeatures:
       vector from it into the pressed surface (seed 000: which side the surface lies on);
     - ``fault``: ``None``, or why the frame is suspect (non-finite taxels were read as 0 Pa).
       Features are always finite.
+
+    Array fields may be views of one buffer (the kernel's output), each its own slice: writing
+    into one never changes another.
     """
 
     in_contact: bool
@@ -293,6 +313,8 @@ class TactileFeatures:
     pressure_pa: FloatArray | None = None  # (rows, cols) calibrated image, for inspection
     _perception: "TactilePerception | None" = field(default=None, repr=False, compare=False)
     _edges: "list[BoundaryEdge] | None" = field(default=None, repr=False, compare=False)
+    # the kernel's output (array, its list, taxels) the boundary edges are built from on access
+    _packed: "tuple[Any, list[float], Any] | None" = field(default=None, repr=False, compare=False)
 
     @property
     def q1(self) -> float:
@@ -301,9 +323,15 @@ class TactileFeatures:
 
     @property
     def boundary_edges(self) -> list[BoundaryEdge]:
-        """Boundary edges of the contact region (seed 000), computed on first access."""
+        """Boundary edges of the contact region (seed 000). The kernel computes them with the
+        features; the objects are built on first access (the reference path computes them
+        then)."""
         if self._edges is None:
-            if self._perception is None or self.pressure_pa is None or not self.in_contact:
+            if self._packed is not None:  # computed with the features; only the objects are left
+                out, o, rc = self._packed
+                self._edges = _edges_from_packed(out, o, rc, self._perception.curvature_unit_m)
+                self._packed = None
+            elif self._perception is None or self.pressure_pa is None or not self.in_contact:
                 self._edges = []
             else:
                 tp = self._perception
@@ -314,9 +342,8 @@ class TactileFeatures:
     def as_dict(self, *, include_edges: bool = False, include_image: bool = False) -> dict[str, Any]:
         """JSON-safe dict (lists, floats, bools, strings, ``None``; no NaN or infinity).
 
-        ``include_edges`` adds the seed-000 boundary edges (computing them if need be: some
-        30-70 µs, so off by default for per-frame logging); ``include_image`` the pressure
-        image."""
+        ``include_edges`` adds the seed-000 boundary edges; ``include_image`` the pressure
+        image. (The conversion to JSON-safe lists costs some 20-50 µs, more than the features.)"""
         d: dict[str, Any] = {
             "in_contact": bool(self.in_contact),
             "contact_type": self.contact_type.value,
@@ -481,6 +508,53 @@ class _Geometry:
         # code's outward normal (code_N12) in the last two columns
         self.poly12 = np.hstack([self.poly, np.zeros((self.n, 2))])
         self.code_N12 = np.hstack([np.zeros((512, 10)), n_c.T])
+        self._ktabs: NDArray | None = None
+        self._k_layout: tuple[int, int, int, int, int] = (0, 0, 0, 0, 0)
+        self._k_counts_ok: bool | None = None
+
+    def kernel_tables(self, tp: "TactilePerception") -> NDArray:
+        """The kernels' tables (layout ``_tactile_kernels.T_*``): per neighbourhood code the
+        boundary flag, normal angle and normal; then the distinct pressures of the look-up
+        table, sorted, and the edge overshoot of each (:meth:`TactilePerception.edge_overshoot_m`,
+        which depends on the spec only), so an integer frame's overshoot is a look-up."""
+        t = self._ktabs
+        if t is None:
+            pu = np.unique(self.lut[:, 0])
+            ov = np.array([tp.edge_overshoot_m(x) for x in pu.tolist()])
+            parts = [self.code_sel.astype(float), self.code_ang, self.code_N12[:, 10], self.code_N12[:, 11], pu, ov]
+            tl3 = sum(a.size for a in parts)
+            parts.append(self.lut.reshape(-1))  # the calibration table, (pressure, active, saturated) rows
+            tb = tl3 + self.lut.size
+            parts.append(np.ascontiguousarray(self.B[:, _CX:_CYY + 1]).reshape(-1))  # x, y, xx, xy, yy
+            treg = tb + 5 * self.n
+            parts.append(self.region_of_taxel.reshape(-1).astype(float))
+            t = np.concatenate(parts)
+            # P_NLUT, P_TL3, P_NCNT, P_TB, P_TREG of the kernels' parameter vector
+            self._k_layout = (pu.size, tl3, self.lut.shape[0], tb, treg)
+            self._ktabs = t
+        return t
+
+    def counts_kernel_ok(self, K: Any, tabs: NDArray, prm: NDArray) -> bool:
+        """Whether the counts kernel's statistics equal numpy's ``V.T @ B`` to the bit here (its
+        fused multiply-add chains are OpenBLAS's dgemm order for these shapes; a BLAS summing
+        otherwise fails this and integer frames take numpy's product). The order depends on
+        the shapes only, so random dense frames decide; checked once per spec."""
+        ok = self._k_counts_ok
+        if ok is None:
+            rng = np.random.default_rng(20261213)
+            ok = True
+            for trial in range(8):
+                c = rng.integers(-5, self.lut.shape[0] + 5, size=self.n)
+                if trial % 2:
+                    c[rng.uniform(size=self.n) < 0.5] = 0
+                V = self.lut.take(c, axis=0, mode="clip")
+                Vk, Sk = K.counts_stats(c, tabs, prm)
+                used = tuple(np.array(K.SA_USED).T)  # the entries the features read
+                if (V.T @ self.B)[used].tobytes() != Sk[used].tobytes() or V.tobytes() != Vk.tobytes():
+                    ok = False
+                    break
+            self._k_counts_ok = ok
+        return ok
 
 
 # --------------------------------------------------------------------------------------
@@ -594,6 +668,13 @@ class TactilePerception:
         self._min_length_m = self.min_edge_length_taxels * g.pitch
         self._sigma_single = g.pitch / math.sqrt(12.0)
         self._split_w: dict[int, NDArray] = {}  # _split_weights, per edge size
+        self._kprm: NDArray | None = None  # the kernels' parameter vector (built on first use)
+
+    def __setattr__(self, name: str, value: Any) -> None:
+        # a changed parameter must reach the kernels: drop their packed parameter vector
+        object.__setattr__(self, name, value)
+        if name != "_kprm":
+            object.__setattr__(self, "_kprm", None)
 
     # --- calibration -------------------------------------------------------------------
 
@@ -643,8 +724,26 @@ class TactilePerception:
         if spec is not self.spec and spec != self.spec:
             raise SensorError(
                 f"frame from sensor '{spec.name}' given to the perception of '{self.spec.name}'")
-        V, fault = self._calibrated(frame.counts)
-        return self._features(V, fault, frame.time_s, frame.sequence)
+        c = frame.counts
+        if isinstance(c, np.ndarray) and c.dtype.kind in "iu":  # the common case, inline
+            self._check_shape(c, "frame")
+            g = self.geometry
+            K = _KERNELS if _KERNELS is not None else _kernels()
+            if K and (c.dtype is _INT64 or c.dtype == _INT64):
+                prm = self._kprm
+                if prm is None:
+                    prm = self._kernel_params()
+                if g._k_counts_ok:  # calibration and statistics in the kernel too: one call
+                    cf = c.reshape(-1)
+                    fl = cf.flags
+                    if not (fl.c_contiguous and fl.writeable):  # one kernel specialisation
+                        cf = cf.copy()
+                    out, rc = K.frame_features_counts(cf, g._ktabs, prm)
+                    return self._from_kernel(out, rc, None, None, frame.time_s, frame.sequence, c)
+            V = g.lut.take(c.reshape(-1), axis=0, mode="clip")
+            return self._features(V, None, frame.time_s, frame.sequence)
+        V, fault = self._calibrated(c)
+        return self._features(V, fault, frame.time_s, frame.sequence, self._overshoot_of_image(V))
 
     def features(self, pressure: NDArray) -> TactileFeatures:
         """Features of a calibrated pressure image (Pa); non-finite taxels → 0 Pa + fault;
@@ -662,9 +761,105 @@ class TactilePerception:
         active = p > 0.0
         sat = p >= self.spec.saturation_pressure_pa
         V = np.stack([p, active, sat], axis=1).astype(float)
-        return self._features(V, fault, 0.0, 0)
+        return self._features(V, fault, 0.0, 0, self._overshoot_of_image(V))
 
-    def _features(self, V: NDArray, fault: str | None, time_s: float, sequence: int) -> TactileFeatures:
+    def _overshoot_of_image(self, V: NDArray) -> float:
+        """Edge overshoot for the maximum pressure of calibrated rows ``V`` that need not come
+        from the look-up table (float frames and pressure images)."""
+        return self.edge_overshoot_m(float(V[:, 0].max()))
+
+    def _features(self, V: NDArray, fault: str | None, time_s: float, sequence: int,
+                  overshoot: float = math.nan) -> TactileFeatures:
+        """Features of calibrated rows ``V`` (n, 3): one numba kernel call
+        (:func:`~explore.haptic._tactile_kernels.frame_features`) after the one product with
+        the design matrix, or the Python reference :meth:`_features_py` (no numba, or a
+        decision the kernel leaves to numpy). ``overshoot``: the edge overshoot for the
+        frame's maximum pressure; NaN: look it up (the maximum is a table pressure)."""
+        K = _kernels()
+        if K is None:
+            return self._features_py(V, fault, time_s, sequence)
+        g = self.geometry
+        Sa = V.T @ g.B
+        prm = self._kprm
+        if prm is None:
+            prm = self._kernel_params()
+        out, rc = K.frame_features(V, Sa, g.kernel_tables(self), prm, overshoot)
+        return self._from_kernel(out, rc, V, fault, time_s, sequence, None)
+
+    def _from_kernel(self, out: NDArray, rc: NDArray, V: NDArray | None, fault: str | None, time_s: float,
+                     sequence: int, counts: NDArray | None) -> TactileFeatures:
+        """The result of a kernel's output (layout ``_tactile_kernels.F_*``): array fields are
+        views of ``out``, each its own slice; the boundary edges are built on first access.
+        ``V``: the calibrated rows, or ``None`` when the kernel calibrated ``counts`` itself
+        (the pressure image is then in ``out``)."""
+        g = self.geometry
+        if V is None:  # the pressure image closes the output
+            img = out.size - g.n
+            o = out[:img].tolist()
+            pressure = out[img:].reshape(g.shape)
+        else:
+            o = out.tolist()
+            pressure = V[:, 0].reshape(g.shape)
+        status = o[0]
+        if status == 2.0:  # a decision for numpy: the Python reference
+            if V is None:
+                V = g.lut.take(counts.reshape(-1), axis=0, mode="clip")
+            return self._features_py(V, fault, time_s, sequence)
+        if status == 0.0:
+            return self._no_contact(pressure, fault, time_s, sequence, o[1], o[2], int(o[3]), int(o[4]))
+        if o[39] != 0.0:  # an edge line
+            ept, edir, eang = out[17:19], out[19:21], o[35]
+        else:
+            ept = edir = eang = None
+        # positional, in field order (checked where the kernels are imported)
+        return TactileFeatures(
+            True, _CONTACT_TYPES[int(o[38])], out[5:7], o[27], o[1], o[28], o[29], o[30],
+            out[48:57] != 0.0, out[9:11], out[7:9], out[11:13], out[13:15], ept, edir, fault,
+            o[31], out[25:27], (o[32], o[33], o[34]), out[15:17], eang, o[36] != 0.0,
+            out[21:23] if o[40] != 0.0 else None, out[23:25] if o[41] != 0.0 else None,
+            int(o[3]), o[37], o[2], int(o[4]), (o[42] != 0.0, o[43] != 0.0, o[44] != 0.0, o[45] != 0.0),
+            float(time_s), int(sequence), pressure, self, *((None, (out, o, rc)) if o[46] else ([], None)))
+
+    def _kernel_params(self) -> NDArray:
+        """The kernels' parameter vector (layout ``_tactile_kernels.P_*``)."""
+        K = _kernels()
+        g = self.geometry
+        prm = np.zeros(K.N_PRM)
+        prm[K.P_R], prm[K.P_C] = g.shape
+        prm[K.P_PITCH] = g.pitch
+        prm[K.P_AREA] = g.area
+        prm[K.P_X0], prm[K.P_Y0] = g.offset
+        prm[K.P_MAXTH] = self.max_threshold_pa
+        prm[K.P_SUMTH] = self.sum_threshold_pa
+        prm[K.P_MINACT] = min(self.min_active_taxels, g.n + 1)  # beyond n: the same decisions
+        prm[K.P_SURF] = self.surface_fraction
+        prm[K.P_ERATIO] = self.edge_ratio
+        prm[K.P_EMAXW] = self._edge_max_width_m
+        prm[K.P_PMAXR] = self.point_max_radius_m
+        prm[K.P_SIGFLOOR] = self.sigma_floor_m
+        prm[K.P_PSFVAR] = self._psf_var
+        prm[K.P_MINLEN] = self._min_length_m
+        prm[K.P_SIGSINGLE] = self._sigma_single
+        prm[K.P_HALFW] = self.pad_half_width_m
+        prm[K.P_GAP] = self.normal_gap_rad
+        prm[K.P_MINEDGE] = min(self.min_edge_taxels, g.n + 1)
+        prm[K.P_TOL] = self.straight_tol_taxels
+        prm[K.P_TOL2] = self.straight_tol_taxels ** 2
+        prm[K.P_MINEDGELEN] = self.min_edge_length_taxels
+        prm[K.P_COSMAX] = math.cos(self.corner_min_angle_rad)
+        prm[K.P_SINMIN] = math.sin(self.corner_min_angle_rad)
+        prm[K.P_ARC2] = self.arc_ratio ** 2
+        prm[K.P_ROUND2] = self.round_tol_taxels ** 2
+        prm[K.P_TWO] = 2.0  # exponents read at run time (libm pow, as CPython's x ** 2)
+        prm[K.P_THREE] = 3.0
+        tabs = g.kernel_tables(self)
+        prm[K.P_NLUT], prm[K.P_TL3], prm[K.P_NCNT], prm[K.P_TB], prm[K.P_TREG] = g._k_layout
+        g.counts_kernel_ok(K, tabs, prm)
+        self._kprm = prm
+        return prm
+
+    def _features_py(self, V: NDArray, fault: str | None, time_s: float, sequence: int) -> TactileFeatures:
+        """The Python reference of :meth:`_features` (numpy and scalars)."""
         g = self.geometry
         Sa = V.T @ g.B
         S = Sa.tolist()  # [pressure row, mask row, saturated row]
@@ -1049,7 +1244,19 @@ class TactilePerception:
         """
         m = np.asarray(mask, dtype=bool)
         self._check_shape(m, "mask")
-        return self._boundary_edges(m.reshape(-1), self.edge_overshoot_m(plateau_pa))
+        overshoot = self.edge_overshoot_m(plateau_pa)
+        m = np.ascontiguousarray(m.reshape(-1))
+        if not m.flags.writeable:  # one kernel specialisation
+            m = m.copy()
+        K = _kernels()
+        if K is not None:
+            prm = self._kprm
+            if prm is None:
+                prm = self._kernel_params()
+            out, rc = K.mask_edges(m.view(np.uint8), self.geometry.kernel_tables(self), prm, overshoot)
+            if out[0] != K.FALLBACK:
+                return _edges_from_packed(out, out.tolist(), rc, self.curvature_unit_m)
+        return self._boundary_edges(m, overshoot)
 
     def _boundary_edges(self, m: NDArray, overshoot_m: float,
                         geo: list[tuple[float, ...]] | None = None) -> list[BoundaryEdge]:
@@ -1252,6 +1459,72 @@ class TactilePerception:
         if best is None:
             return None
         return best[1], best[2]
+
+
+_FEATURE_FIELDS = (
+    "in_contact", "contact_type", "contact_position_m", "position_sigma_m", "total_force_n", "theta_rad",
+    "eccentricity", "q2", "regions", "coc_m", "cop_m", "zmp", "eigenvalues", "edge_point_m", "edge_direction",
+    "fault", "q2_norm", "zmp_moment_nm", "central_moments", "pressure_eigenvalues", "edge_angle_rad",
+    "edge_partial", "corner_m", "edge_surface_normal", "n_active", "active_fraction", "max_pressure_pa",
+    "saturated_taxels", "sides", "time_s", "sequence", "pressure_pa", "_perception", "_edges", "_packed")
+_CONTACT_TYPES = (ContactType.NONE, ContactType.POINT, ContactType.EDGE, ContactType.CORNER, ContactType.SURFACE)
+_KERNELS: Any = None  # the kernel module once imported; False: not available or disabled
+_INT64 = np.dtype(np.int64)
+
+
+def _kernels() -> Any:
+    """The numba kernels (:mod:`explore.haptic._tactile_kernels`), imported on first use, or
+    ``None`` without numba or with ``EXPLORE_TACTILE_JIT=0`` (then the Python reference runs)."""
+    global _KERNELS
+    if _KERNELS is None:
+        import os
+
+        if os.environ.get("EXPLORE_TACTILE_JIT", "1").strip().lower() in ("0", "false", "no", "off"):
+            _KERNELS = False
+        else:
+            try:
+                from explore.haptic import _tactile_kernels
+            except ImportError:  # numba missing: the Python path
+                _KERNELS = False
+            else:
+                _check_kernel_layout(_tactile_kernels)
+                _KERNELS = _tactile_kernels
+    return _KERNELS or None
+
+
+def _check_kernel_layout(K: Any) -> None:
+    """The output layout the result builders read by number, and the result's field order
+    (:meth:`TactilePerception._from_kernel` passes the fields by position)."""
+    frame = (K.F_FORCE, K.F_PMAX, K.F_NACT, K.F_NSAT, K.F_COP, K.F_COP2, K.F_COC, K.F_ZMP, K.F_EIG, K.F_PEIG,
+             K.F_EPT, K.F_EDIR, K.F_CORNER, K.F_SURFN, K.F_ZMPM, K.F_SIGMA, K.F_THETA, K.F_ECC, K.F_Q2, K.F_Q2N,
+             K.F_CM, K.F_EANG, K.F_EPART, K.F_FRAC, K.F_CTYPE, K.F_HAS_EDGE, K.F_HAS_CORNER, K.F_HAS_SURFN,
+             K.F_SIDES, K.F_NEDGES, K.F_IMG, K.F_REG, K.F_EDGES)
+    edge = (K.E_PT, K.E_DIR, K.E_START, K.E_END, K.E_SURFN, K.E_ANG, K.E_LEN, K.E_RIGHT, K.E_STRAIGHT,
+            K.E_RADIUS, K.E_CURV, K.E_RMS, K.E_N, K.E_CLOSED, K.E_S0, K.E_SZ, K.EW)
+    if (frame != (1, 2, 3, 4, 5, 7, 9, 11, 13, 15, 17, 19, 21, 23, 25, 27, 28, 29, 30, 31, 32, 35, 36, 37, 38,
+                  39, 40, 41, 42, 46, 47, 48, 57)
+            or edge != (0, 2, 4, 6, 8, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21)
+            or (K.NO_CONTACT, K.CONTACT, K.FALLBACK) != (0, 1, 2)
+            or tuple(TactileFeatures.__dataclass_fields__) != _FEATURE_FIELDS):
+        raise RuntimeError("explore.haptic._tactile_kernels: output layout out of step with tactile.py")
+
+
+def _edges_from_packed(out: NDArray, o: list[float], rc: NDArray, unit_m: float) -> list[BoundaryEdge]:
+    """The :class:`BoundaryEdge` objects of a kernel's output (``o`` = ``out.tolist()``):
+    array fields are views of ``out`` (each its own slice), ``taxels`` of ``rc``."""
+    b = 57  # _tactile_kernels.F_EDGES; EW = 21 values per edge
+    edges = []
+    for _ in range(int(o[46])):
+        straight = o[b + 13] != 0.0
+        radius = o[b + 14]
+        s0 = int(o[b + 19])
+        edges.append(BoundaryEdge(
+            out[b:b + 2], out[b + 2:b + 4], o[b + 10], out[b + 4:b + 6], out[b + 6:b + 8], o[b + 11],
+            out[b + 8:b + 10], "right" if o[b + 12] != 0.0 else "left", straight, radius, o[b + 15],
+            (0,) if straight else curvature_classes(radius, unit_m), o[b + 16], int(o[b + 17]),
+            o[b + 18] != 0.0, rc[s0:s0 + int(o[b + 20])]))
+        b += 21
+    return edges
 
 
 def _canonical(du: float, dv: float) -> tuple[float, float]:
