@@ -40,7 +40,7 @@ __all__ = [
     "make_contact",
 ]
 
-ParamType = Literal["float", "int", "bool", "choice", "vec3", "vec3_list", "points_or_grid"]
+ParamType = Literal["float", "int", "bool", "choice", "vec3", "vec3_list", "points_or_grid", "pose"]
 
 
 @dataclass(frozen=True)
@@ -78,6 +78,7 @@ _V = ParamSpec  # brevity below
 EXAMPLE_SKILLS: dict[str, SkillSpec] = {
     "approach": SkillSpec("discrete", "guarded move until first contact, then depart", {
         "direction": _V("vec3", [0.0, 0.0, -1.0], "", description="motion direction, world"),
+        "start_pose": _V("pose", None, "", description="pad pose to start from {xyz, rpy_deg}; null: current"),
         "start_offset_m": _V("vec3", [0.0, 0.0, 0.0], "m", description="offset of the start pose"),
         "max_travel_m": _V("float", 0.15, "m", 0.001, 1.0),
         "speed_m_s": _V("float", 0.02, "m/s", 0.001, 0.2),
@@ -446,4 +447,13 @@ def _check(skill: str, pname: str, p: ParamSpec, value: Any, where: Location) ->
             return dict(value)
         what = "a list of [x, y, z]" + (" or a grid {origin, size_m, n}" if p.type == "points_or_grid" else "")
         raise ConfigError(f"expected {what}, got {value!r}", where)
+    if p.type == "pose":
+        if value is None:
+            return None
+        if not isinstance(value, Mapping) or set(value) - {"xyz", "rpy_deg"} or not _is_vec3(value.get("xyz")):
+            raise ConfigError(f"expected a pose {{xyz: [x, y, z], rpy_deg: [r, p, y]}}, got {value!r}", where)
+        rpy = value.get("rpy_deg", [0.0, 0.0, 0.0])
+        if not _is_vec3(rpy):
+            raise ConfigError(f"expected rpy_deg: [r, p, y], got {rpy!r}", where)
+        return {"xyz": [float(x) for x in value["xyz"]], "rpy_deg": [float(x) for x in rpy]}
     raise ConfigError(f"parameter type {p.type!r} is not known", where)

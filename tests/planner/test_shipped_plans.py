@@ -73,8 +73,9 @@ def test_render_unicode_of_the_default_plan():
     assert render_unicode("default").splitlines()[3:] == [
         '{-} sequence "explore edge" (memory: true)',
         "├── -^- retry x2",
-        "│   └── --> skill approach  direction=[0, 0, -1] max_travel_m=0.15 force_n=2",
-        "├── --> skill discrete_edge_track  sensors=combined step_m=0.01 force_n=8 both_directions=true",
+        "│   └── --> skill approach  start_pose={xyz: [0.5176, 0.0452, 0.347], rpy_deg: [155.38, -30.85, 115.95]}"
+        " direction=[0.1707, 0.6014, -0.7805] max_travel_m=0.1 force_n=2",
+        "├── --> skill discrete_edge_track  sensors=combined step_m=0.02 force_n=8 both_directions=true",
         '└── -?- condition "edge found?": n_contacts >= 2',
     ]
 
