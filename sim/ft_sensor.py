@@ -7,9 +7,14 @@ PyBullet's: a pad hanging in free space reads ``m * R_world_ft.T @ g`` (pointing
 the world), and a contact adds the contact wrench acting on the pad. The pad's weight is
 left in (compensation is the haptic layer's job); bias, white noise and saturation at the
 sensor's range follow the :class:`~explore.specs.ForceTorqueSensorSpec`.
+
+A reading is one PyBullet query and one compiled call (:func:`_reading`: negate, bias,
+noise, clip) writing into a preallocated block of readings; the wrench's force and torque
+are views of its row.
 """
 from __future__ import annotations
 
+import numba
 import numpy as np
 import pybullet as p
 
@@ -19,6 +24,25 @@ from explore.types import Wrench
 __all__ = ["ForceTorqueSensor"]
 
 _NOISE_BLOCK = 1024  # readings per block of pre-drawn noise (~1 s at 1 kHz)
+
+
+@numba.njit(cache=True, fastmath=False, nogil=True)
+def _reading(raw: tuple, bias_lo_hi: np.ndarray, noise: np.ndarray, out: np.ndarray,
+             k: int) -> None:
+    """``out[k] = clip((bias - raw) + noise[k], lo, hi)``, element by element, with
+    ``bias, lo, hi = bias_lo_hi`` (3, 6).
+
+    ``bias - raw`` is the same IEEE operation as ``-raw + bias``, and the clip compares like
+    ``np.maximum``/``np.minimum`` (a NaN passes through), so the reading is bit-identical to
+    the numpy expression ``np.minimum(np.maximum(np.subtract(bias, raw) + noise[k], lo), hi)``.
+    """
+    for i in range(6):
+        w = (bias_lo_hi[0, i] - raw[i]) + noise[k, i]
+        if w < bias_lo_hi[1, i]:
+            w = bias_lo_hi[1, i]
+        if w > bias_lo_hi[2, i]:
+            w = bias_lo_hi[2, i]
+        out[k, i] = w
 
 
 class ForceTorqueSensor:
@@ -35,12 +59,16 @@ class ForceTorqueSensor:
         self._bias = np.asarray(spec.bias, dtype=float)
         self._sigma = np.array([spec.noise_force_n] * 3 + [spec.noise_torque_nm] * 3)
         self._lo, self._hi = -self._range, self._range
+        self._bias_lo_hi = np.array([self._bias, self._lo, self._hi], dtype=float)
         # Noise is drawn from ``rng`` in blocks of _NOISE_BLOCK readings (one generator call
         # instead of one per reading, ~0.6 µs each). The generator fills a block in the same
         # order as successive ``rng.normal(0, 1, 6)`` calls, so the stream is bit-identical;
-        # only the generator's internal state runs ahead of the readings served.
+        # only the generator's internal state runs ahead of the readings served. The
+        # readings of a block go into one (_NOISE_BLOCK, 6) array allocated with it.
         self._noise = np.empty((0, 6))
         self._noise_next = 0
+        self._block_len = 0
+        self._out = self._force = self._torque = np.empty((0, 6))
         p.enableJointForceTorqueSensor(body, joint, True, physicsClientId=client)
 
     def true_wrench(self) -> np.ndarray:
@@ -50,18 +78,17 @@ class ForceTorqueSensor:
 
     def read(self, time_s: float) -> Wrench:
         k = self._noise_next
-        if k == len(self._noise):
+        if k == self._block_len:
             self._noise = self.rng.normal(0.0, 1.0, (_NOISE_BLOCK, 6)) * self._sigma
+            self._block_len = len(self._noise)
+            # a fresh block for the readings: wrenches already served keep theirs
+            self._out = np.empty((self._block_len, 6))
+            self._force, self._torque = self._out[:, :3], self._out[:, 3:]
             k = 0
         self._noise_next = k + 1
-        # (-raw + bias) + noise * sigma, clipped, with in-place ufuncs on one array;
-        # bias - raw is the same IEEE operation as -raw + bias (bit-identical, one call less)
-        raw = p.getJointState(self.body, self.joint, physicsClientId=self.client)[2]
-        w = np.subtract(self._bias, raw)
-        w += self._noise[k]
-        np.maximum(w, self._lo, out=w)
-        np.minimum(w, self._hi, out=w)
-        return Wrench._trusted(w[:3], w[3:], time_s, "ft")
+        raw = p.getJointState(self.body, self.joint, self.client)[2]  # (client positional: faster)
+        _reading(raw, self._bias_lo_hi, self._noise, self._out, k)
+        return Wrench._trusted(self._force[k], self._torque[k], time_s, "ft")
 
     def saturated(self, w: Wrench) -> np.ndarray:
         """Which of the 6 axes sit at the sensor's range."""

@@ -106,6 +106,7 @@ class SimRobot:
         n_mov, rf = len(movable), self.robot_file
         self._motor_lists = (self._limits.effort.tolist(), [rf.position_gain] * n_mov,
                              [rf.velocity_gain] * n_mov)
+        self._q_shape = (n_mov,)
         self.pad_link = self._link_index[PAD_LINK]
         self.surface_link = self._link_index[PAD_SURFACE_LINK]
         self.ft_joint = self._joint_index[FT_JOINT]
@@ -219,12 +220,11 @@ class SimRobot:
 
     def command_joint_positions(self, q: NDArray, dq: NDArray | None = None) -> None:
         q = np.asarray(q, dtype=float)
-        n = self.n_joints
         q_list = q.tolist()
         # finite check on the list's sum: any inf/nan makes the sum non-finite, so the exact
         # per-element test only runs then (~1.5 µs less than np.all(np.isfinite(q)) per tick)
-        if q.shape != (n,) or (not math.isfinite(sum(q_list)) and not np.all(np.isfinite(q))):
-            raise SimulationError(f"joint position command must be {n} finite values, got {q}")
+        if q.shape != self._q_shape or (not math.isfinite(sum(q_list)) and not np.all(np.isfinite(q))):
+            raise SimulationError(f"joint position command must be {self.n_joints} finite values, got {q}")
         forces, kp, kd = self._motor_lists
         self._mode = "position"
         if dq is None:
@@ -232,11 +232,11 @@ class SimRobot:
                                         targetPositions=q_list, forces=forces, positionGains=kp,
                                         velocityGains=kd, physicsClientId=self.client)
         else:
-            p.setJointMotorControlArray(self.body, self._movable, p.POSITION_CONTROL,
-                                        targetPositions=q_list,
-                                        targetVelocities=np.asarray(dq, dtype=float).tolist(),
-                                        forces=forces, positionGains=kp, velocityGains=kd,
-                                        physicsClientId=self.client)
+            # positional arguments (targetPositions, targetVelocities, forces, positionGains,
+            # velocityGains, physicsClientId): keyword parsing costs ~0.5 µs of the ~1.3
+            p.setJointMotorControlArray(self.body, self._movable, p.POSITION_CONTROL, q_list,
+                                        np.asarray(dq, dtype=float).tolist(), forces, kp, kd,
+                                        self.client)
 
     def command_joint_torques(self, tau: NDArray) -> None:
         tau = np.asarray(tau, dtype=float)

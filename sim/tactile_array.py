@@ -43,8 +43,10 @@ Cost: one ``rayTestBatch`` of ``n_rays`` (128 for the WTS 0614) dominates. PyBul
 carry the fixed collision group 0x1 and run the narrow phase against every body whose
 *mask* has that bit before ``collisionFilterMask`` drops the hit, so the arm's links must
 not have 0x1 in their mask (``sim.world`` sets the groups so: ~1 ms per frame on the iiwa
-otherwise, ~0.09 ms with). When no ray hits or no force is shared out (free motion), the
-array stages are skipped: their result is exactly zero, so the frame is the same.
+otherwise, ~0.09 ms with). When no force is shared out (free motion), the array stages are
+skipped: their result is exactly zero, so the frame is the same; the ray results are then
+only turned into ``last_depth_m`` when that is read. The read-out (noise, rounding,
+clipping, integer counts) is one compiled call (:func:`_readout`).
 Everything is deterministic for a given generator state.
 """
 from __future__ import annotations
@@ -52,6 +54,7 @@ from __future__ import annotations
 import math
 from operator import itemgetter
 
+import numba
 import numpy as np
 import pybullet as p
 from numpy.typing import NDArray
@@ -68,6 +71,28 @@ _KEY_LINKS = 1 << 16  # (object, link) → one integer key
 # fields of a rayTestBatch result: (object id, link index, hit fraction, position, normal)
 _OBJECT, _LINK, _FRACTION = itemgetter(0), itemgetter(1), itemgetter(2)
 _NOISE_BLOCK = 256  # frames of read-out noise drawn per generator call (~1 s at 250 Hz)
+
+
+@numba.njit(cache=True, fastmath=False, nogil=True)
+def _readout(counts: NDArray, noise: NDArray, k: int, noise_counts: float,
+             max_counts: float, out: NDArray) -> None:
+    """Integer counts ``out = clip(rint(counts + noise_counts * noise[k]), 0, max_counts)``.
+
+    Element by element what ``np.rint``, ``np.maximum``, ``np.minimum`` and
+    ``astype(np.int32)`` did on the float array (bit-identical counts). ``counts`` is the
+    curve's output, or zeros for a frame without force (``0 + x == x``; only the sign of a
+    zero could differ, and it does not survive the clip). ``out`` is an int32 array of the
+    same shape, allocated by the caller (returning a new array from compiled code costs more).
+    """
+    rows, cols = counts.shape
+    for i in range(rows):
+        for j in range(cols):
+            c = np.rint(counts[i, j] + noise_counts * noise[k, i, j])
+            if c < 0.0:
+                c = 0.0
+            if c > max_counts:
+                c = max_counts
+            out[i, j] = np.int32(c)
 
 
 def _axis_cells(n: int, pitch: float, offset: float, half_pad: float, s: int
@@ -172,7 +197,8 @@ class TactileArray:
         self._area_per_taxel = np.bincount(self._active_taxel, area[self._active], minlength=self._n_taxels)
         self._psf = psf_matrix(spec)
         self._psf_is_identity = spec.psf_sigma_m <= 0.0
-        self.last_depth_m = np.zeros(self.n_rays)
+        self._last_depth: NDArray | None = np.zeros(self.n_rays)
+        self._last_rays: tuple | None = None  # ray results of the last frame (for last_depth_m)
         self.last_taxel_force_n = np.zeros((spec.rows, spec.cols))
         self.last_normal_force_n = 0.0
         self._no_hit_key = np.full(self.n_rays, -1, dtype=np.int64)  # read-only, shared
@@ -180,14 +206,36 @@ class TactileArray:
         # the same values in the same order as one standard_normal((rows, cols)) per frame
         self._noise = np.empty((0, spec.rows, spec.cols))
         self._noise_next = 0
+        # the kernel only reads these (not flagged read-only: that would be another numba type)
+        self._zero_counts = np.zeros((spec.rows, spec.cols))  # the curve's output for no force
+        self._no_noise = np.zeros((1, spec.rows, spec.cols))  # stands in when noise_counts == 0
+
+    @property
+    def last_depth_m(self) -> NDArray:
+        """Foam depth per ray (m) of the last frame (converted from its ray results on the
+        first read)."""
+        if self._last_depth is None:
+            self._last_depth = self._depth_and_key(self._last_rays)[0]  # type: ignore[arg-type]
+        return self._last_depth
+
+    @last_depth_m.setter
+    def last_depth_m(self, depth: NDArray) -> None:
+        self._last_depth = depth
 
     # --- per frame ---------------------------------------------------------------------
 
+    def _ray_cast(self) -> tuple:
+        """One rayTestBatch over the pad face (the raw PyBullet results)."""
+        return p.rayTestBatch(self._from, self._to, parentObjectUniqueId=self.body,
+                              parentLinkIndex=self.pad_link, collisionFilterMask=self.ray_mask,
+                              physicsClientId=self.client)
+
     def _cast(self) -> tuple[NDArray, NDArray]:
         """One rayTestBatch: (depth per ray in m, (object, link) key per ray, -1 if no hit)."""
-        res = p.rayTestBatch(self._from, self._to, parentObjectUniqueId=self.body,
-                             parentLinkIndex=self.pad_link, collisionFilterMask=self.ray_mask,
-                             physicsClientId=self.client)
+        return self._depth_and_key(self._ray_cast())
+
+    def _depth_and_key(self, res: tuple) -> tuple[NDArray, NDArray]:
+        """Ray results → (depth per ray in m, (object, link) key per ray, -1 if no hit)."""
         # C-level iteration over the result tuples (map + itemgetter) instead of list
         # comprehensions: ~2 µs per column instead of ~6
         n = self.n_rays
@@ -233,15 +281,20 @@ class TactileArray:
 
     def _taxel_forces(self) -> tuple[NDArray, bool]:
         """:meth:`taxel_forces` and whether the frame is all zero (no force shared out)."""
-        depth, key = self._cast()
-        self.last_depth_m = depth
+        res = self._ray_cast()
         forces = self._normal_forces()
+        # the rays become arrays only if some force is to be shared out over them
+        self._last_rays, self._last_depth = res, None
+        depth = key = None
         share = None
         total = 0.0
         for k, fn in forces.items():
             if fn <= 0.0:
                 continue
             total += fn
+            if depth is None:
+                depth, key = self._depth_and_key(res)
+                self._last_depth = depth
             hit = key == k
             w = depth[hit] * self._area[hit]
             wsum = float(w.sum())
@@ -264,31 +317,29 @@ class TactileArray:
         self.last_taxel_force_n = out
         return out, False
 
-    def _next_noise(self) -> NDArray:
+    def _next_noise(self) -> int:
+        """Index of this frame's read-out noise in ``self._noise`` (drawn in blocks)."""
         k = self._noise_next
         if k == len(self._noise):
             spec = self.spec
             self._noise = self._rng.standard_normal((_NOISE_BLOCK, spec.rows, spec.cols))
             k = 0
         self._noise_next = k + 1
-        return self._noise[k]
+        return k
 
     def sample(self, time_s: float) -> TactileFrame:
         """A full frame now: depth → pressure → spread → curve → noise → integer counts."""
         spec = self.spec
         taxel, empty = self._taxel_forces()
-        if empty:
-            # the curve maps zero pressure to exactly 0 counts, and 0 + x == x: only noise
-            counts = (spec.noise_counts * self._next_noise() if spec.noise_counts > 0.0
-                      else np.zeros(taxel.shape))
+        # the curve maps zero pressure to exactly 0 counts: a frame without force is noise only
+        base = self._zero_counts if empty else spec.pressure_to_counts(taxel / spec.taxel_area_m2)
+        nc = spec.noise_counts
+        counts = np.empty(self._zero_counts.shape, dtype=np.int32)
+        if nc > 0.0:
+            k = self._next_noise()  # before reading self._noise: it may draw a new block
+            _readout(base, self._noise, k, nc, spec.max_counts, counts)
         else:
-            counts = spec.pressure_to_counts(taxel / spec.taxel_area_m2)
-            if spec.noise_counts > 0.0:
-                counts = counts + spec.noise_counts * self._next_noise()
-        # round and clip in place (np.clip's Python wrapper is slower than two ufuncs)
-        np.rint(counts, out=counts)
-        np.maximum(counts, 0.0, out=counts)
-        np.minimum(counts, spec.max_counts, out=counts)
-        frame = TactileFrame._trusted(counts.astype(np.int32), float(time_s), spec, self._sequence)
+            _readout(base, self._no_noise, 0, 0.0, spec.max_counts, counts)
+        frame = TactileFrame._trusted(counts, float(time_s), spec, self._sequence)
         self._sequence += 1
         return frame

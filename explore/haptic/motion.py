@@ -5,7 +5,10 @@
   gravity torques, the mass matrix and a damped-least-squares inverse kinematics.
 - :class:`CartesianController` moves the tool (pad surface) frame towards a target pose or
   along a twist. Call :meth:`CartesianController.update` once per control tick; it sends one
-  command to the :class:`~explore.robot.Robot` and never steps it.
+  command to the :class:`~explore.robot.Robot` and never steps it. The arithmetic of a tick
+  (commanded-pose profile, the tool's kinematics from the Pinocchio model's joint
+  placements, DLS, limits) is compiled with numba in :mod:`explore.haptic._kernels`, whose
+  functions are also the readable pure-Python reference (``NUMBA_DISABLE_JIT=1``).
 
 Joint vectors are in the URDF order of the non-fixed joints, which is PyBullet's order and
 ``Robot.joint_names``. This module talks to an arm only through the ``Robot`` protocol and
@@ -20,9 +23,9 @@ from typing import Literal, Sequence
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
-from scipy.linalg.lapack import dposv
 
 from explore.errors import ConfigError, UnreachablePoseError, did_you_mean
+from explore.haptic import _kernels as _k
 from explore.robot import Robot
 from explore.types import Pose
 
@@ -30,8 +33,7 @@ __all__ = ["ArmModel", "CartesianController", "move_to", "pose_to_se3", "se3_to_
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _LOCAL = pin.ReferenceFrame.LOCAL
-_EPS_M = 1e-12
-_EPS_RAD = 1e-12
+_warm = False  # the kernels have been called once in this process (see _warm_up)
 
 
 def pose_to_se3(pose: Pose) -> pin.SE3:
@@ -50,15 +52,44 @@ def _jacobian_and_placement(model: pin.Model, data: pin.Data, q: NDArray, fid: i
     return pin.getFrameJacobian(model, data, fid, rf), M
 
 
-def _spd_solve(A: NDArray, b: NDArray) -> NDArray:
-    """``A⁻¹ b`` for a small symmetric positive-definite ``A`` (the damped ``J Jᵀ + λ²I``).
+_JOINT_KINDS = {
+    "JointModelRX": (_k.KIND_RX, (1.0, 0.0, 0.0)),
+    "JointModelRY": (_k.KIND_RY, (0.0, 1.0, 0.0)),
+    "JointModelRZ": (_k.KIND_RZ, (0.0, 0.0, 1.0)),
+    "JointModelRevoluteUnaligned": (_k.KIND_REVOLUTE, None),
+    "JointModelPX": (_k.KIND_PRISMATIC, (1.0, 0.0, 0.0)),
+    "JointModelPY": (_k.KIND_PRISMATIC, (0.0, 1.0, 0.0)),
+    "JointModelPZ": (_k.KIND_PRISMATIC, (0.0, 0.0, 1.0)),
+    "JointModelPrismaticUnaligned": (_k.KIND_PRISMATIC, None),
+}
 
-    LAPACK's Cholesky solve called directly: ~1 µs for 6×6, where ``np.linalg.solve`` spends
-    ~6 µs in Python-level argument checks. Falls back to LU if ``A`` is not positive
-    definite (zero damping at a singularity).
-    """
-    _, x, info = dposv(A, b)
-    return x if info == 0 else np.linalg.solve(A, b)
+
+def _kinematic_chain(arm: "ArmModel", fid: int) -> tuple[NDArray, NDArray]:
+    """The ``(kin, kin_idx)`` description of ``arm``'s joints and frame ``fid`` for the
+    compiled kinematics (layout in :mod:`explore.haptic._kernels`)."""
+    model = arm.model
+    n = model.njoints - 1
+    kin = np.zeros((n + 1, 5, 3))
+    kin_idx = np.zeros((n + 1, 2), dtype=np.int64)
+    for j in range(1, model.njoints):
+        jm = model.joints[j]
+        kind_axis = _JOINT_KINDS.get(jm.shortname())
+        if kind_axis is None or jm.nq != 1 or jm.idx_q != j - 1:
+            raise ConfigError(
+                f"{arm.urdf_path}: joint '{model.names[j]}' ({jm.shortname()}) is not a 1-DoF "
+                "revolute or prismatic joint"
+            )
+        kind, axis = kind_axis
+        M = model.jointPlacements[j]
+        kin[j - 1, 0:3] = M.rotation
+        kin[j - 1, 3] = M.translation
+        kin[j - 1, 4] = axis if axis is not None else jm.extract().axis
+        kin_idx[j - 1] = (model.parents[j] - 1, kind)
+    frame = model.frames[fid]
+    kin[n, 0:3] = frame.placement.rotation
+    kin[n, 3] = frame.placement.translation
+    kin_idx[n] = (frame.parentJoint - 1, 0)
+    return kin, kin_idx
 
 
 def _fmt_pose(pose: Pose) -> str:
@@ -250,6 +281,26 @@ class ArmModel:
         )
 
 
+class _Param:
+    """A controller tunable kept in ``CartesianController._params`` (read by the compiled
+    tick, so always stored as a float64; ``as_int`` reads it back as an int)."""
+
+    def __init__(self, index: int, as_int: bool = False) -> None:
+        self.index, self.as_int = index, as_int
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, obj: "CartesianController | None", owner: type | None = None):  # noqa: ANN204
+        if obj is None:
+            return self
+        v = float(obj._params[self.index])
+        return int(v) if self.as_int else v
+
+    def __set__(self, obj: "CartesianController", value: float) -> None:
+        obj._params[self.index] = max(1, int(value)) if self.as_int else float(value)
+
+
 class CartesianController:
     """Moves the tool frame of ``robot`` towards a target pose or along a twist.
 
@@ -278,6 +329,14 @@ class CartesianController:
     ``sqrt(K / I)`` must stay well below the control rate: with the iiwa's last link
     (``I ≈ 1e-3 kg·m²``) 50 N·m/rad gives 220 rad/s at 1 kHz.
     """
+
+    max_linear_speed_m_s = _Param(_k.PAR_VMAX_LIN)
+    max_linear_accel_m_s2 = _Param(_k.PAR_AMAX_LIN)
+    max_angular_speed_rad_s = _Param(_k.PAR_VMAX_ANG)
+    max_angular_accel_rad_s2 = _Param(_k.PAR_AMAX_ANG)
+    posture_gain = _Param(_k.PAR_POSTURE_GAIN)
+    ik_step_tol_rad = _Param(_k.PAR_STEP_TOL)
+    ik_iterations = _Param(_k.PAR_N_ITER, as_int=True)
 
     def __init__(
         self,
@@ -313,46 +372,69 @@ class CartesianController:
             )
         self.model.set_gravity(robot.gravity)
         self.mode: str = mode
-        self.max_linear_speed_m_s = float(max_linear_speed_m_s)
-        self.max_angular_speed_rad_s = float(max_angular_speed_rad_s)
-        self.max_linear_accel_m_s2 = float(max_linear_accel_m_s2)
-        self.max_angular_accel_rad_s2 = float(max_angular_accel_rad_s2)
+        self._params = np.zeros(_k.N_PARAMS)  # the tunables the kernels read (see _Param)
+        self.max_linear_speed_m_s = max_linear_speed_m_s
+        self.max_angular_speed_rad_s = max_angular_speed_rad_s
+        self.max_linear_accel_m_s2 = max_linear_accel_m_s2
+        self.max_angular_accel_rad_s2 = max_angular_accel_rad_s2
         self.K = np.repeat(np.asarray(stiffness, dtype=float), 3)
         self.damping_ratio = float(damping_ratio)
         self.nullspace_stiffness = float(nullspace_stiffness)
-        self.posture_gain = float(posture_gain)
-        self.ik_iterations = max(1, int(ik_iterations))
-        self.ik_step_tol_rad = float(ik_step_tol_rad)
+        self.posture_gain = posture_gain
+        self.ik_iterations = ik_iterations
+        self.ik_step_tol_rad = ik_step_tol_rad
         self._lam2 = float(ik_damping) ** 2
+        self._params[_k.PAR_LAM2] = self._lam2
         self._lam2I = self._lam2 * np.eye(6)
-        self._e = np.zeros(6)
+        # The tick's state lives in three arrays that the compiled kernels update in place
+        # (layout in explore.haptic._kernels); the attributes below are views into them.
+        n = self.model.n_joints
+        self._cart = cart = np.zeros((_k.N_CART, 3))
+        self._joints = joints = np.zeros((_k.N_JOINT_ROWS, n))
+        self._arrived = cart[_k.ARRIVED, :2]  # commanded pose at the target: (linear, angular)
+        self._p_cmd, self._R_cmd = cart[_k.P_CMD], cart[_k.R_CMD:_k.R_CMD + 3]
+        self._p_tgt, self._R_tgt = cart[_k.P_TGT], cart[_k.R_TGT:_k.R_TGT + 3]
+        self._vel = cart[_k.VEL_LIN:_k.VEL_ANG + 1].reshape(6)  # commanded twist, world axes, [v; ω]
+        self._e = cart[_k.ERR_LIN:_k.ERR_ANG + 1].reshape(6)  # last IK step's pose error
+        self._q_cmd, self._dq_cmd = joints[_k.Q_CMD], joints[_k.DQ_CMD]
+        self._lower, self._upper = joints[_k.LOWER], joints[_k.UPPER]
+        self._posture = joints[_k.POSTURE]
         limits = robot.joint_limits
-        self._lower = np.maximum(limits.lower, self.model.lower)
-        self._upper = np.minimum(limits.upper, self.model.upper)
+        self._lower[:] = np.maximum(limits.lower, self.model.lower)
+        self._upper[:] = np.minimum(limits.upper, self.model.upper)
         vel = np.asarray(limits.velocity, dtype=float)
         self._vel_limit = np.where(vel > 0, vel, np.inf)
-        self._inv_vel_step = 1.0 / (self._vel_limit * float(robot.dt_s))
+        joints[_k.INV_VEL_STEP] = 1.0 / (self._vel_limit * float(robot.dt_s))
+        self._inv_vel_step = joints[_k.INV_VEL_STEP]
         self._effort = np.where(limits.effort > 0, limits.effort, np.inf)
         self._fid = self.model.tool_frame_id
-        self._posture = None if posture is None else np.asarray(posture, dtype=float).copy()
+        # the kinematic chain to the tool, taken from the Pinocchio model once, for the
+        # compiled position tick (the impedance tick calls Pinocchio)
+        self._kin, self._kin_idx = _kinematic_chain(self.model, self._fid)
+        self._has_posture = posture is not None
+        if posture is not None:
+            self._posture[:] = np.asarray(posture, dtype=float)
+        self._twist: tuple[NDArray, NDArray, str] | None = None
         self.reset()
+        self._warm_up()
 
     # -- state ---------------------------------------------------------------------------
     def reset(self) -> None:
         """Synchronise with the measured arm state and hold the current pose."""
         q = self.model.clamp(np.asarray(self.robot.joint_state().q, dtype=float))
-        self._q_cmd = q.copy()
-        self._dq_cmd = np.zeros_like(q)
-        if self._posture is None:
-            self._posture = q.copy()
+        self._q_cmd[:] = q
+        self._dq_cmd[:] = 0.0
+        if not self._has_posture:
+            self._posture[:] = q
+            self._has_posture = True
         M = self.model.placement(q)
-        self._p_cmd = M.translation.copy()
-        self._R_cmd = M.rotation.copy()
-        self._vel = np.zeros(6)  # commanded twist, world axes, [v; ω]
-        self._p_tgt = self._p_cmd.copy()
-        self._R_tgt = self._R_cmd.copy()
-        self._twist: tuple[NDArray, NDArray, str] | None = None
-        self._arrived_lin = self._arrived_ang = True
+        self._p_cmd[:] = M.translation
+        self._R_cmd[:] = M.rotation
+        self._vel[:] = 0.0
+        self._p_tgt[:] = self._p_cmd
+        self._R_tgt[:] = self._R_cmd
+        self._twist = None
+        self._arrived[:] = True
 
     def set_mode(self, mode: Literal["position", "impedance"]) -> None:
         if mode not in ("position", "impedance"):
@@ -363,16 +445,16 @@ class CartesianController:
 
     def set_posture(self, q: NDArray) -> None:
         """Null-space posture the arm is pulled towards (default: q at construction)."""
-        self._posture = np.asarray(q, dtype=float).copy()
+        self._posture[:] = np.asarray(q, dtype=float)
 
     def set_target_pose(self, pose: Pose) -> None:
         """Move (speed-limited) to ``pose`` of the tool frame in the world."""
-        self._p_tgt = np.asarray(pose.position, dtype=float).copy()
+        self._p_tgt[:] = pose.position
         # quaternion → matrix in Eigen (~1 µs) instead of pose.R through scipy (~12 µs);
         # Pose keeps its quaternion normalised, equal to pose.R to ~1e-16
-        self._R_tgt = pin.Quaternion(pose.quat_xyzw).toRotationMatrix()
+        self._R_tgt[:] = pin.Quaternion(pose.quat_xyzw).toRotationMatrix()
         self._twist = None
-        self._arrived_lin = self._arrived_ang = False
+        self._arrived[:] = False
 
     def set_twist(self, linear: NDArray | Sequence[float], angular: NDArray | Sequence[float] = (0.0, 0.0, 0.0),
                   frame: Literal["world", "tool"] = "world") -> None:
@@ -393,15 +475,17 @@ class CartesianController:
         if nw > self.max_angular_speed_rad_s:
             w *= self.max_angular_speed_rad_s / nw
         self._twist = (v, w, frame)
-        self._arrived_lin = self._arrived_ang = False
+        self._cart[_k.TWIST_LIN] = v
+        self._cart[_k.TWIST_ANG] = w
+        self._arrived[:] = False
 
     def hold(self) -> None:
         """Stop where the commanded pose is now, at once (``set_twist(0)`` ramps down)."""
-        self._p_tgt = self._p_cmd.copy()
-        self._R_tgt = self._R_cmd.copy()
+        self._p_tgt[:] = self._p_cmd
+        self._R_tgt[:] = self._R_cmd
         self._twist = None
         self._vel[:] = 0.0
-        self._arrived_lin = self._arrived_ang = True
+        self._arrived[:] = True
 
     @property
     def target_pose(self) -> Pose:
@@ -435,120 +519,47 @@ class CartesianController:
 
     def at_target(self, tol_m: float = 5e-4, tol_rad: float = float(np.deg2rad(0.5))) -> bool:
         """The commanded pose has arrived and the measured tool pose is within tolerance."""
-        if self._twist is not None or not (self._arrived_lin and self._arrived_ang):
+        if self._twist is not None or not self._arrived.all():
             return False
         e_m, e_rad = self.error()
         return e_m <= tol_m and e_rad <= tol_rad
 
     # -- the control tick ----------------------------------------------------------------
+    # The arithmetic of a tick runs in compiled kernels (explore.haptic._kernels: readable
+    # Python that doubles as the reference, NUMBA_DISABLE_JIT=1 runs it as such). A
+    # position-mode tick is one kernel call (commanded-pose step, then per IK iteration the
+    # tool placement and Jacobian, pose error, DLS step and clamp; the speed limit) and the
+    # command.
+
+    def _pose_mode(self) -> int:
+        twist = self._twist
+        if twist is None:
+            return _k.MODE_TARGET
+        return _k.MODE_TWIST_TOOL if twist[2] == "tool" else _k.MODE_TWIST_WORLD
+
     def update(self) -> None:
         """One control tick: advance the commanded pose and send one command."""
-        dt = float(self.robot.dt_s)
-        if self._twist is not None:
-            self._step_twist(dt)
-        else:
-            self._step_to_target(dt)
+        mode = _k.MODE_TARGET if self._twist is None else self._pose_mode()
         if self.mode == "position":
-            self._update_position(dt)
+            _k.position_tick(self._cart, self._joints, self._kin, self._kin_idx, self._params,
+                             mode, float(self.robot.dt_s))
+            # fresh arrays to the robot: it may keep them, and the buffers change next tick
+            self.robot.command_joint_positions(self._q_cmd.copy(), self._dq_cmd.copy())
         else:
+            _k.advance(self._cart, self._params, mode, float(self.robot.dt_s))
             self._update_impedance()
 
-    def _step_twist(self, dt: float) -> None:
-        v, w, frame = self._twist  # type: ignore[misc]
-        if frame == "tool":
-            v = self._R_cmd @ v
-            w = self._R_cmd @ w
-        dv = v - self._vel[:3]
-        dw = w - self._vel[3:]
-        n = np.linalg.norm(dv)
-        if n > self.max_linear_accel_m_s2 * dt:
-            dv *= self.max_linear_accel_m_s2 * dt / n
-        n = np.linalg.norm(dw)
-        if n > self.max_angular_accel_rad_s2 * dt:
-            dw *= self.max_angular_accel_rad_s2 * dt / n
-        self._vel[:3] += dv
-        self._vel[3:] += dw
-        self._p_cmd = self._p_cmd + self._vel[:3] * dt
-        self._R_cmd = pin.exp3(self._vel[3:] * dt) @ self._R_cmd
-        self._p_tgt = self._p_cmd.copy()
-        self._R_tgt = self._R_cmd.copy()
-
-    @staticmethod
-    def _trapezoid(dist: float, speed: float, vmax: float, amax: float, dt: float) -> float:
-        """Step length this tick along a remaining distance, speed- and accel-limited."""
-        v = min(vmax, speed + amax * dt, math.sqrt(2.0 * amax * dist))
-        return min(v * dt, dist)
-
-    def _step_to_target(self, dt: float) -> None:
-        vel = self._vel
-        if not self._arrived_lin:
-            d = self._p_tgt - self._p_cmd
-            dist = math.sqrt(float(d @ d))
-            v = vel[:3]
-            s = self._trapezoid(dist, math.sqrt(float(v @ v)), self.max_linear_speed_m_s,
-                                self.max_linear_accel_m_s2, dt)
-            if s >= dist or dist < _EPS_M:
-                vel[:3] = d / dt
-                self._p_cmd = self._p_tgt.copy()
-                self._arrived_lin = True
-            else:
-                step = d * (s / dist)
-                vel[:3] = step / dt
-                self._p_cmd = self._p_cmd + step
-        else:
-            vel[:3] = 0.0
-        if not self._arrived_ang:
-            r = pin.log3(self._R_cmd.T @ self._R_tgt)  # in commanded axes
-            ang = math.sqrt(float(r @ r))
-            w = vel[3:]
-            s = self._trapezoid(ang, math.sqrt(float(w @ w)), self.max_angular_speed_rad_s,
-                                self.max_angular_accel_rad_s2, dt)
-            if s >= ang or ang < _EPS_RAD:
-                vel[3:] = self._R_cmd @ r / dt
-                self._R_cmd = self._R_tgt.copy()
-                self._arrived_ang = True
-            else:
-                step = r * (s / ang)
-                vel[3:] = self._R_cmd @ step / dt
-                self._R_cmd = self._R_cmd @ pin.exp3(step)
-        else:
-            vel[3:] = 0.0
-
-    def _update_position(self, dt: float) -> None:
-        model, data, fid = self.model.model, self.model.data, self._fid
-        q_prev = self._q_cmd
-        q = q_prev.copy()
-        e = self._e
-        lower, upper = self._lower, self._upper
-        for it in range(self.ik_iterations):
-            # one binding call: Jacobians along the tool's support only, and data.oMf[fid]
-            # (instead of computeJointJacobians + updateFramePlacement + getFrameJacobian)
-            J = pin.computeFrameJacobian(model, data, q, fid, _LWA)
-            M = data.oMf[fid]
-            e[:3] = self._p_cmd - M.translation
-            # rotation error in world axes: R log3(Rᵀ R_cmd) = log3(R_cmd Rᵀ), one product less
-            e[3:] = pin.log3(self._R_cmd @ M.rotation.T)
-            A = J @ J.T
-            A += self._lam2I
-            if it == 0 and self.posture_gain > 0.0:
-                z = (self.posture_gain * dt) * (self._posture - q)
-                dq = z + J.T @ _spd_solve(A, e - J @ z)
-            else:
-                dq = J.T @ _spd_solve(A, e)
-            q += dq
-            # clamp with two in-place ufuncs (np.clip's Python wrapper costs ~1.5 µs)
-            np.maximum(q, lower, out=q)
-            np.minimum(q, upper, out=q)
-            if abs(dq).max() < self.ik_step_tol_rad:
-                break  # the linearisation error of such a step is negligible
-        step = q - q_prev
-        ratio = float((abs(step) * self._inv_vel_step).max())
-        if ratio > 1.0:  # joint speed limit: slow down uniformly, catch up next ticks
-            step /= ratio
-            q = q_prev + step
-        self._q_cmd = q
-        self._dq_cmd = step / dt
-        self.robot.command_joint_positions(q, self._dq_cmd)
+    def _warm_up(self) -> None:
+        """Compile (or load from numba's cache) the kernels for this controller's array
+        types now, on copies of the state, so that no tick pays for it."""
+        global _warm
+        if _warm:
+            return
+        for mode in (_k.MODE_TARGET, _k.MODE_TWIST_WORLD):
+            cart, joints = self._cart.copy(), self._joints.copy()
+            _k.position_tick(cart, joints, self._kin, self._kin_idx, self._params, mode, 1e-3)
+            _k.advance(cart, self._params, mode, 1e-3)
+        _warm = True
 
     def _update_impedance(self) -> None:
         model, data, fid = self.model.model, self.model.data, self._fid
@@ -581,7 +592,7 @@ class CartesianController:
         tau -= Dq @ (dq - dq_ref)
         tau += pin.computeGeneralizedGravity(model, data, q)
         np.clip(tau, -self._effort, self._effort, out=tau)
-        self._q_cmd = q.copy()
+        self._q_cmd[:] = q
         self.robot.command_joint_torques(tau)
 
 
