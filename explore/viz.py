@@ -85,6 +85,7 @@ import rerun as rr
 import rerun.blueprint as rrb
 
 from explore.types import Pose
+from explore.results import _fsync_dir  # one implementation of the atomic-write fsync
 
 if TYPE_CHECKING:  # pragma: no cover
     from explore.haptic.perception import HapticState
@@ -807,15 +808,3 @@ class Recorder:
             except FileNotFoundError:
                 pass
 
-
-def _fsync_dir(folder: Path) -> None:
-    try:
-        fd = os.open(folder, os.O_RDONLY)
-    except OSError:  # pragma: no cover - platforms without directory fds
-        return
-    try:
-        os.fsync(fd)
-    except OSError:  # pragma: no cover
-        pass
-    finally:
-        os.close(fd)
