@@ -132,9 +132,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     if args.rrd and args.spawn:
         raise ConfigError("give either --rrd FILE or --spawn, not both")
+    faults = None
+    if args.fault:
+        from sim.faults import parse_fault_args
+
+        faults = parse_fault_args(args.fault)
     opts = RunOptions(seed=args.seed, out_dir=Path(args.out), rrd=Path(args.rrd) if args.rrd else None,
                       spawn=args.spawn, gui=args.gui, record=not args.no_record,
-                      max_sim_time_s=args.max_sim_time)
+                      max_sim_time_s=args.max_sim_time, faults=faults)
     console = Console(stderr=True)
     show = console.is_terminal and not args.quiet
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
@@ -159,6 +164,12 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"time        {timings['sim_time_s']:.2f} s sim, {timings['wall_time_s']:.2f} s wall"
           + (f" ({rtf:.1f}x real time)" if rtf else ""))
     print(f"max force   {d['max_force_n']:.2f} N")
+    safety = d["extra"].get("safety") or {}
+    if safety.get("trips"):
+        print(f"safety      {safety['trips']} trip(s): {safety['violations'][0]['reason']}")
+    detected = (d["extra"].get("sensor_health") or {}).get("detected")
+    if detected:
+        print(f"sensor faults detected: {', '.join(sorted(detected))}")
     print(f"written     {Path(args.out) / 'result.json'}" + (f", {d['extra'].get('rrd')}" if d['extra'].get('rrd') else ""))
     return 0 if d["status"] == "success" else 1
 
@@ -216,8 +227,13 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
 
         return bench_run()
 
+    def safety() -> dict:
+        from bench.safety import bench_safety
+
+        return bench_safety()
+
     return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts,
-            "edge": edge, "run": run}
+            "edge": edge, "run": run, "safety": safety}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -263,6 +279,8 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--gui", action="store_true", help="open the PyBullet GUI (needs a display)")
     r.add_argument("--max-sim-time", type=float, default=None, help="override the plan's sim-time limit, s")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--fault", action="append", default=[], metavar="NAME=VALUE",
+                   help="inject a fault (repeatable), e.g. tactile_dropout=0.3; see docs/safety.md")
     r.set_defaults(func=_cmd_run)
 
     pl = sub.add_parser("plan", help="inspect plans")
@@ -279,7 +297,7 @@ def build_parser() -> argparse.ArgumentParser:
     sk.set_defaults(func=_cmd_skills)
 
     b = sub.add_parser("bench", help="benchmarks that print measured figures")
-    b.add_argument("name", help="sim | sensor | features | contacts")
+    b.add_argument("name", help="sim | sensor | features | contacts | edge | run | safety")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=_cmd_bench)
     return parser

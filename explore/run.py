@@ -53,6 +53,7 @@ class RunOptions:
     gui: bool = False
     progress: bool = False
     max_sim_time_s: float | None = None
+    faults: Any = None                # explore.specs.FaultSpec laid over the sensor files' faults
 
 
 def _scene_for_recorder(client: int, objects: list[Any]) -> list[dict]:
@@ -121,20 +122,32 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
 
     tactile = load_sensor_file(plan.sensors.tactile).tactile if plan.sensors.tactile else None
     ft = load_sensor_file(plan.sensors.force_torque).force_torque if plan.sensors.force_torque else None
+    from sim.faults import FaultyRobot, faults_from_sensor_refs, robot_sensor_refs
+
+    robot_refs = robot_sensor_refs(robot_path)
+    faults = faults_from_sensor_refs(
+        [plan.sensors.tactile or robot_refs[0], plan.sensors.force_torque or robot_refs[1]])
+    if opts.faults is not None:
+        faults = faults.merged(opts.faults)
 
     wall0 = time.perf_counter()
     status, reason = "failed", None
     runtime: Runtime | None = None
     recorder: Recorder | None = None
     tree = None
+    robot = None
     world = World(seed=seed, gui=opts.gui)
     try:
         objects = build_scene(world.client, scene)
         robot = SimRobot(world, robot_file, folder=robot_folder, tactile_spec=tactile, ft_spec=ft)
-        runtime = Runtime(robot, rng=world.spawn_rng(), force_limit_n=plan.limits.force_limit_n)
+        if faults.active:  # the fault generator comes after the sensors': their streams stay
+            robot = FaultyRobot(robot, faults, world.spawn_rng(), objects)
+        runtime = Runtime(robot, rng=world.spawn_rng(), force_limit_n=plan.limits.force_limit_n,
+                          workspace_m=(robot_file.workspace.min_m, robot_file.workspace.max_m),
+                          base=robot_file.base.to_pose())
         runtime.ctx.estimate.values["scene"] = plan.scene
         reset_blackboard()
-        tree = build_tree(plan, library, lambda: runtime.ctx, robot.time_s)
+        tree = build_tree(plan, runtime.guard(library), lambda: runtime.ctx, robot.time_s)
         recorder = Recorder(rrd, spawn=opts.spawn) if (rrd or opts.spawn) else None
         if recorder is not None:
             recorder.start(robot, _scene_for_recorder(world.client, objects))
@@ -193,7 +206,10 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
             max_force_n=runtime.max_force_n if runtime is not None else 0.0, reason=reason,
             extra={"max_normal_force_n": runtime.max_normal_force_n if runtime is not None else 0.0,
                    "force_limit_n": plan.limits.force_limit_n,
-                   "rrd": str(rrd) if rrd else None},
+                   "rrd": str(rrd) if rrd else None,
+                   "safety": runtime.safety.summary() if runtime is not None else None,
+                   "sensor_health": runtime.haptic.health.summary() if runtime is not None else None,
+                   "faults": robot.summary() if isinstance(robot, FaultyRobot) else None},
         )
         write_result_json(result_path, result.to_dict())
         if recorder is not None:

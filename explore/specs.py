@@ -18,6 +18,8 @@ from explore.config import ShippedFiles, StrictModel, load_model
 __all__ = [
     "TactileSensorSpec",
     "ForceTorqueSensorSpec",
+    "FaultSpec",
+    "FAULT_NAMES",
     "SensorFile",
     "SENSOR_FILES",
     "load_sensor_file",
@@ -149,8 +151,49 @@ class ForceTorqueSensorSpec(StrictModel):
         return np.array(self.force_range_n + self.torque_range_nm)
 
 
+class FaultSpec(StrictModel):
+    """Sensor and world faults the simulator injects (``sim/faults.py``); all off by default.
+
+    The same names are the keys of a sensor file's ``faults:`` section and of
+    ``explore run --fault NAME=VALUE``. Probabilities are per sample (F/T) or per frame
+    (tactile), drawn from the run's generator; times are simulation time.
+    """
+
+    model_config = {"title": "faults"}
+
+    tactile_dropout: float = Field(0.0, ge=0.0, lt=1.0, description="probability a tactile frame is lost (the last one is held)")
+    tactile_nan: float = Field(0.0, ge=0.0, le=1.0, description="probability a tactile frame reads NaN on every taxel")
+    stuck_taxels: int = Field(0, ge=0, le=65536, description="taxels stuck at a random reading")
+    dead_taxels: int = Field(0, ge=0, le=65536, description="taxels that read 0")
+    ft_saturation_n: float | None = Field(None, gt=0.0, description="F/T force axes clip at +-this (torques scaled alike)")
+    ft_bias_drift_n_per_s: float = Field(0.0, ge=0.0, le=100.0, description="F/T force bias drifts at this rate, random direction")
+    ft_nan: float = Field(0.0, ge=0.0, le=1.0, description="probability an F/T sample reads NaN")
+    latency_s: float = Field(0.0, ge=0.0, le=1.0, description="F/T samples and tactile frames arrive this late")
+    object_push_m: float = Field(0.0, ge=0.0, le=0.2, description="the touched object is pushed this far sideways")
+    object_rotate_deg: float = Field(0.0, ge=-180.0, le=180.0, description="the touched object is turned about the vertical")
+    disturb_delay_s: float = Field(1.0, ge=0.0, description="the push starts this long after the pad first touches the object")
+    disturb_speed_m_s: float = Field(0.01, gt=0.0, le=1.0, description="speed of the push (and of the turn at the object's rim)")
+    onset_s: float = Field(0.0, ge=0.0, description="sensor faults start at this simulation time")
+
+    @property
+    def active(self) -> list[str]:
+        """Names of the faults that are switched on."""
+        default = FaultSpec()
+        timing = {"disturb_delay_s", "disturb_speed_m_s", "onset_s"}
+        return [k for k in type(self).model_fields
+                if k not in timing and getattr(self, k) != getattr(default, k)]
+
+    def merged(self, other: "FaultSpec") -> "FaultSpec":
+        """``self`` with every field ``other`` sets explicitly laid over it."""
+        return self.model_copy(update={k: getattr(other, k) for k in other.model_fields_set})
+
+
+#: every name ``--fault NAME=VALUE`` and a ``faults:`` section accept
+FAULT_NAMES: tuple[str, ...] = tuple(FaultSpec.model_fields)
+
+
 class SensorFile(StrictModel):
-    """A sensor YAML file: a tactile matrix, an F/T sensor, or both."""
+    """A sensor YAML file: a tactile matrix, an F/T sensor, or both, and optional faults."""
 
     model_config = {"title": "sensor file"}
 
@@ -158,6 +201,7 @@ class SensorFile(StrictModel):
     description: str = ""
     tactile: TactileSensorSpec | None = None
     force_torque: ForceTorqueSensorSpec | None = None
+    faults: FaultSpec | None = None
 
     @model_validator(mode="after")
     def _need_one(self) -> "SensorFile":

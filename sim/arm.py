@@ -21,7 +21,7 @@ from typing import Literal
 
 import numpy as np
 import pybullet_data
-from pydantic import Field, field_validator
+from pydantic import Field, field_validator, model_validator
 
 from explore.config import ShippedFiles, StrictModel, load_model
 from explore.errors import ConfigError, SimulationError, did_you_mean
@@ -67,8 +67,25 @@ class PadMount(StrictModel):
     ft_body_radius_m: float = Field(0.025, gt=0.0, le=0.2)
 
 
+class WorkspaceSpec(StrictModel):
+    """The box (robot base frame) the pad surface must stay in; the safety monitor stops the
+    arm outside it. Default: beyond the reach of an iiwa/Panda-class arm, above the base."""
+
+    model_config = {"title": "workspace"}
+
+    min_m: tuple[float, float, float] = (-1.3, -1.3, 0.0)
+    max_m: tuple[float, float, float] = (1.3, 1.3, 1.6)
+
+    @model_validator(mode="after")
+    def _ordered(self) -> "WorkspaceSpec":
+        for k in range(3):
+            if self.min_m[k] >= self.max_m[k]:
+                raise ValueError(f"min_m {list(self.min_m)} must be below max_m {list(self.max_m)} on every axis")
+        return self
+
+
 class RobotFile(StrictModel):
-    """A robot YAML file: URDF, flange, base pose, home posture, pad and sensors."""
+    """A robot YAML file: URDF, flange, base pose, home posture, pad, sensors, workspace."""
 
     model_config = {"title": "robot"}
 
@@ -85,6 +102,7 @@ class RobotFile(StrictModel):
     force_torque: ForceTorqueSensorSpec | str = Field("ftc50_40", validate_default=True)
     position_gain: float = Field(0.3, gt=0.0, le=1.0)
     velocity_gain: float = Field(1.0, gt=0.0, le=10.0)
+    workspace: WorkspaceSpec = WorkspaceSpec()
 
     @field_validator("urdf")
     @classmethod

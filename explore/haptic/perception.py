@@ -5,6 +5,11 @@ frame, poses), runs kinesthetic perception on every new F/T sample and tactile p
 every new tactile frame, and applies the decision rule of seed 003 sec. 3 (TS-contact, else
 FTS-contact). ``sensors`` restricts the rule for the paper's single-sensor experiments:
 ``"ts"`` keeps TS-contacts only, ``"fts"`` ignores the tactile matrix.
+
+Every reading also passes the sensor-health detectors (:mod:`explore.haptic.health`): a
+faulty tactile frame (NaN, dropout, stuck or dead taxels) reads as blind, so fusion falls
+back to FTS-contacts; a faulty F/T sample (saturated, frozen, NaN) gets ``fault`` set and
+yields no FTS-contact. ``health`` holds what was detected.
 """
 from __future__ import annotations
 
@@ -12,6 +17,7 @@ from dataclasses import dataclass
 from typing import Literal
 
 from explore.haptic.fusion import Contact, ContactKind, fuse
+from explore.haptic.health import SensorHealth
 from explore.haptic.kinesthetic import KinestheticEstimate, KinestheticPerception
 from explore.haptic.tactile import TactileFeatures, TactilePerception
 from explore.robot import Robot
@@ -59,6 +65,7 @@ class HapticLayer:
         self.kinesthetic = kinesthetic or KinestheticPerception(
             robot.pad, robot.ft_spec, robot.gravity, contact_threshold_n=contact_threshold_n)
         self.tactile = tactile or TactilePerception(robot.tactile_spec)
+        self.health = SensorHealth(robot.tactile_spec, robot.ft_spec, self.tactile)
         self._last_wrench_t: float | None = None
         self._last_frame: tuple[float, int] | None = None
         self._kin: KinestheticEstimate | None = None
@@ -76,22 +83,26 @@ class HapticLayer:
         self._last_wrench_t = None
         self._last_frame = None
         self._state = None
+        self.health.reset()
 
     def update(self) -> HapticState:
         robot = self.robot
         tool = robot.tool_pose()
         raw = robot.raw_wrench()
         if self._kin is None or raw.time_s != self._last_wrench_t:
-            self._kin = self.kinesthetic.process(raw, robot.ft_pose(), tool)
+            self._kin = self.health.wrench(raw, self.kinesthetic.process(raw, robot.ft_pose(), tool),
+                                           robot.time_s())
             self._last_wrench_t = raw.time_s
         frame = robot.raw_tactile()
         key = (frame.time_s, frame.sequence)
         if self._tac is None or key != self._last_frame:
             self._tac = self.tactile.process(frame)
             self._last_frame = key
-        tactile = None if self.sensors == "fts" else self._tac
-        contact = fuse(tactile, self._kin, tool)
+        now = robot.time_s()
+        tac = self.health.tactile(frame, self._tac, now)
+        tactile = None if self.sensors == "fts" else tac
+        contact = self.health.contact(fuse(tactile, self._kin, tool))
         if self.sensors == "ts" and contact is not None and contact.kind is ContactKind.FTS:
             contact = None
-        self._state = HapticState(robot.time_s(), tool, self._kin, self._tac, contact)
+        self._state = HapticState(now, tool, self._kin, tac, contact)
         return self._state

@@ -15,3 +15,6 @@ pad:
   mass_kg: 0.05
 tactile: wts0614
 force_torque: ftc50_40
+# where the pad may go (robot base frame, m): the safety monitor stops the arm outside;
+# the iiwa reaches ~1.2 m from its shoulder
+workspace: {min_m: [-1.2, -1.2, 0.0], max_m: [1.2, 1.2, 1.5]}

@@ -13,3 +13,5 @@ pad:
   mass_kg: 0.05
 tactile: wts0614
 force_torque: ftc50_40
+# where the pad may go (robot base frame, m): the Panda reaches ~0.86 m
+workspace: {min_m: [-0.9, -0.9, 0.0], max_m: [0.9, 0.9, 1.2]}

@@ -115,7 +115,8 @@ def test_force_limit_fails_the_skill_and_retracts(tmp_path: Path) -> None:
     lib = library(tmp_path, POKE)
     status, out, rt, robot, plane = run(lib, "poke", {"press_n": 10.0, "force_limit_n": 5.0})
     assert status is SkillStatus.FAILURE
-    assert "above the limit 5 N" in out.failure and "press" in out.failure
+    # the safety monitor below the skill trips first, at 90 % of the limit
+    assert "limit 5 N" in out.failure and "press" in out.failure
     assert out.max_force_n <= 5.3 and rt.max_force_n <= 5.3
     assert plane.depth(robot.tool_pose()) == 0.0  # backed off the plane
     assert not out.contacts
@@ -153,4 +154,4 @@ def test_the_context_force_limit_applies_too(tmp_path: Path) -> None:
     robot, plane = plane_robot(gap_m=0.01)
     rt = Runtime(robot, force_limit_n=3.0)  # the run's limit is below the skill's 20 N
     status, out = rt.run_skill(lib.create("poke", lib.bind("poke", {})), timeout_s=30.0)
-    assert status is SkillStatus.FAILURE and "above the limit 3 N" in out.failure
+    assert status is SkillStatus.FAILURE and "limit 3 N" in out.failure

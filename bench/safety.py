@@ -1,0 +1,165 @@
+"""``explore bench safety``: every shipped plan under each injected fault, for 3 seeds.
+
+Each run is ``explore run PLAN --seed S --fault ...`` with a short simulation-time cap
+(``MAX_SIM_TIME_S``, stated in the output: long enough for the first contacts, not for a
+whole exploration), no recording, in a pool of 2 worker processes. Reports:
+
+- ``runs``; ``crashes``: runs that raised or ended ``failed`` (an exception inside the run);
+  ``results_written``: runs whose ``result.json`` exists and parses with a status;
+- ``max_force_over_limit``: the largest measured F/T force of any run divided by that run's
+  ``limits.force_limit_n`` (target ≤ 1.0);
+- ``faults``: for each fault, what the runs did: statuses, safety trips and their kinds, what
+  the haptic layer detected, TS/FTS contacts, the largest force ratio.
+"""
+from __future__ import annotations
+
+import json
+import multiprocessing
+import os
+import tempfile
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from pathlib import Path
+from typing import Any
+
+#: simulation seconds per run (the plans' own limits are 300-500 s)
+MAX_SIM_TIME_S = 6.0
+SEEDS = (0, 1, 2)
+WORKERS = 2
+
+#: fault name → the --fault settings of that run ("none" is the fault-free baseline)
+FAULTS: dict[str, dict[str, Any]] = {
+    "none": {},
+    "tactile_dropout": {"tactile_dropout": 0.6},
+    "tactile_nan": {"tactile_nan": 0.3},
+    "stuck_taxels": {"stuck_taxels": 4},
+    "dead_taxels": {"dead_taxels": 12},
+    "ft_saturation": {"ft_saturation_n": 6.0},
+    "ft_bias_drift": {"ft_bias_drift_n_per_s": 0.5},
+    "ft_nan": {"ft_nan": 0.05},
+    "latency": {"latency_s": 0.02},
+    "object_push": {"object_push_m": 0.01, "disturb_delay_s": 0.5},
+    "object_rotate": {"object_rotate_deg": 10.0, "disturb_delay_s": 0.5},
+}
+
+
+def shipped_plans() -> list[str]:
+    from explore.config import load_yaml
+
+    folder = Path(__file__).resolve().parent.parent / "planner" / "plans"
+    out = []
+    for path in sorted(folder.glob("*.yaml")):
+        data = load_yaml(path).data
+        if isinstance(data, dict) and data.get("kind") == "plan":
+            out.append(path.stem)
+    return out
+
+
+def _one(plan: str, fault: str, seed: int, out_dir: str, max_sim_time_s: float) -> dict[str, Any]:
+    """One run in a worker process; never raises (a crash is reported as such)."""
+    import logging
+
+    logging.disable(logging.WARNING)
+    from explore.run import RunOptions, run_plan
+    from explore.specs import FaultSpec
+
+    out = Path(out_dir)
+    row: dict[str, Any] = {"plan": plan, "fault": fault, "seed": seed}
+    t0 = time.perf_counter()
+    try:
+        spec = FaultSpec(**FAULTS[fault])
+        run_plan(plan, RunOptions(seed=seed, out_dir=out, record=False, max_sim_time_s=max_sim_time_s,
+                                  faults=spec))
+        row["raised"] = None
+    except BaseException as exc:  # noqa: BLE001 - a crash is what this bench counts
+        row["raised"] = f"{type(exc).__name__}: {exc}"
+    row["wall_s"] = time.perf_counter() - t0
+    try:
+        d = json.loads((out / "result.json").read_text())
+        row.update(written=True, status=d.get("status"), reason=d.get("reason"),
+                   max_force_n=d.get("max_force_n", 0.0),
+                   force_limit_n=d.get("extra", {}).get("force_limit_n"),
+                   ts=d.get("counts", {}).get("ts", 0), fts=d.get("counts", {}).get("fts", 0),
+                   safety=d.get("extra", {}).get("safety") or {},
+                   detected=(d.get("extra", {}).get("sensor_health") or {}).get("detected") or {},
+                   injected=(d.get("extra", {}).get("faults") or {}))
+    except (OSError, ValueError) as exc:
+        row.update(written=False, status=None, error=f"{type(exc).__name__}: {exc}")
+    return row
+
+
+def bench_safety(max_sim_time_s: float = MAX_SIM_TIME_S, plans: list[str] | None = None,
+                 faults: list[str] | None = None, seeds: tuple[int, ...] = SEEDS,
+                 workers: int = WORKERS, progress: bool = True) -> dict[str, Any]:
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    plans = plans or shipped_plans()
+    faults = faults or list(FAULTS)
+    jobs = [(p, f, s) for f in faults for p in plans for s in seeds]
+    rows: list[dict[str, Any]] = []
+    wall0 = time.perf_counter()
+    console = Console(stderr=True)
+    with tempfile.TemporaryDirectory(prefix="bench_safety_") as tmp, \
+            ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool, \
+            Progress(TextColumn("[bold]bench safety"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                     console=console, disable=not (progress and console.is_terminal), transient=True) as bar:
+        task = bar.add_task("runs", total=len(jobs))
+        futs = {pool.submit(_one, p, f, s, os.path.join(tmp, f"{p}-{f}-{s}"), max_sim_time_s): (p, f, s)
+                for p, f, s in jobs}
+        for fut in as_completed(futs):
+            p, f, s = futs[fut]
+            try:
+                rows.append(fut.result())
+            except BaseException as exc:  # noqa: BLE001 - the worker process died
+                rows.append({"plan": p, "fault": f, "seed": s, "raised": f"{type(exc).__name__}: {exc}",
+                             "written": False, "status": None})
+            bar.advance(task)
+    wall = time.perf_counter() - wall0
+
+    def ratio(r: dict[str, Any]) -> float:
+        lim = r.get("force_limit_n") or 0.0
+        return float(r.get("max_force_n") or 0.0) / lim if lim else 0.0
+
+    crashed = [r for r in rows if r.get("raised") or r.get("status") == "failed"]
+    per_fault: dict[str, Any] = {}
+    for f in faults:
+        rs = [r for r in rows if r["fault"] == f]
+        statuses: dict[str, int] = {}
+        trip_kinds: dict[str, int] = {}
+        detected: dict[str, int] = {}
+        for r in rs:
+            statuses[str(r.get("status"))] = statuses.get(str(r.get("status")), 0) + 1
+            for k, n in (r.get("safety") or {}).get("trip_kinds", {}).items():
+                trip_kinds[k] = trip_kinds.get(k, 0) + n
+            for k in r.get("detected") or {}:
+                detected[k] = detected.get(k, 0) + 1
+        reasons = sorted({str(r.get("reason")) for r in rs if r.get("status") in ("failure", "failed")})
+        events = [e["event"] for r in rs for e in (r.get("injected") or {}).get("events", [])]
+        per_fault[f] = {
+            "settings": FAULTS[f],
+            "runs": len(rs),
+            "statuses": statuses,
+            "safety_trips": sum((r.get("safety") or {}).get("trips", 0) for r in rs),
+            "trip_kinds": trip_kinds,
+            "runs_detecting": detected,
+            "ts_contacts": sum(r.get("ts", 0) for r in rs),
+            "fts_contacts": sum(r.get("fts", 0) for r in rs),
+            "max_force_over_limit": round(max((ratio(r) for r in rs), default=0.0), 4),
+            "failure_reasons": reasons[:5],
+            "object_events": events[:3],
+        }
+    return {
+        "runs": len(rows),
+        "plans": plans,
+        "seeds": list(seeds),
+        "max_sim_time_s_per_run": max_sim_time_s,
+        "max_force_over_limit": round(max((ratio(r) for r in rows), default=0.0), 4),
+        "crashes": len(crashed),
+        "crash_details": [f"{r['plan']}/{r['fault']}/{r['seed']}: {r.get('raised') or r.get('reason')}"
+                          for r in crashed][:10],
+        "results_written": sum(1 for r in rows if r.get("written") and r.get("status")),
+        "faults": per_fault,
+        "wall_time_s": round(wall, 1),
+        "workers": workers,
+    }

@@ -1,0 +1,348 @@
+"""The safety monitor: limits checked below every skill, at the control rate.
+
+:class:`SafetyMonitor` is owned by the control loop (``skills.runtime.Runtime``), which calls
+:meth:`SafetyMonitor.check` after the haptic layer's update and before any skill ticks, and
+:meth:`SafetyMonitor.enforce` after the skills commanded the controller and before the
+controller sends its command. Skills never see it and cannot switch it off: its limits
+(:class:`SafetyLimits`, frozen) only get tighter while a skill with a lower
+``force_limit_n`` runs.
+
+Checked every tick, against the measured state:
+
+- **force**: the F/T contact force (filtered, compensated: what the haptic layer reports)
+  against ``trip_fraction`` (default 90 %) of the tightest of the sensor's force range, the
+  run's limit and the running skill's ``force_limit_n`` — tripping *below* the limit leaves
+  room for the few milliseconds the filter and the retract need, so the force stays under it;
+- **torque**: the F/T torques against ``trip_fraction`` of the sensor's torque range;
+- **F/T health**: a saturated or frozen F/T axis, or ``ft_invalid_samples`` consecutive
+  non-finite samples (``explore.haptic.health``): the force is then unknown;
+- **joints**: position outside the URDF range (by more than ``joint_tolerance_rad``),
+  ``|dq|`` above the velocity limit, ``|tau|`` at ``effort_fraction`` of the effort limit;
+- **workspace**: the pad surface origin outside the robot file's box (robot base frame).
+
+On a violation it stops the motion (the controller holds), retracts ``retract_m`` along the
+last contact normal (the object's outward normal; the pad's own −z when there is none) at
+``retract_speed_m_s`` if the pad is in contact, then holds for ``hold_s``. Every skill
+running at the trip fails with the reason (the runtime's skill wrapper does that), and a
+skill started meanwhile waits until the monitor is armed again. A violation that persists
+trips again as soon as the monitor re-arms.
+"""
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Any, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from explore.haptic.health import SensorHealth
+from explore.haptic.motion import CartesianController
+from explore.haptic.perception import HapticState
+from explore.robot import Robot
+from explore.types import Pose
+
+__all__ = ["SafetyLimits", "SafetyMonitor", "Violation", "DEFAULT_WORKSPACE_M"]
+
+log = logging.getLogger(__name__)
+
+#: workspace box (min xyz, max xyz) in the robot base frame when the robot file gives none:
+#: beyond the reach of a 7-dof arm of the iiwa/Panda class, above the base plane
+DEFAULT_WORKSPACE_M: tuple[tuple[float, float, float], tuple[float, float, float]] = (
+    (-1.3, -1.3, 0.0), (1.3, 1.3, 1.6))
+_MAX_TRIPS_KEPT = 100
+
+
+@dataclass(frozen=True)
+class Violation:
+    """One trip of the monitor."""
+
+    time_s: float
+    kind: str      # force | torque | ft_fault | joint_position | joint_velocity | joint_torque | workspace
+    reason: str
+    value: float
+    limit: float
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"time_s": self.time_s, "kind": self.kind, "reason": self.reason,
+                "value": _finite(self.value), "limit": _finite(self.limit)}
+
+
+def _finite(x: float) -> float | None:
+    return float(x) if math.isfinite(x) else None
+
+
+def _arr(x: Sequence[float] | NDArray) -> NDArray:
+    a = np.array(x, dtype=float, copy=True)
+    a.setflags(write=False)
+    return a
+
+
+@dataclass(frozen=True)
+class SafetyLimits:
+    """The limits of one run (read-only)."""
+
+    force_n: float
+    torque_nm: NDArray
+    joint_lower: NDArray
+    joint_upper: NDArray
+    joint_velocity: NDArray
+    joint_effort: NDArray
+    workspace_min_m: NDArray
+    workspace_max_m: NDArray
+    base: Pose = field(default_factory=Pose.identity)
+    trip_fraction: float = 0.9
+    joint_tolerance_rad: float = 0.005
+    velocity_fraction: float = 1.0
+    effort_fraction: float = 0.99
+    ft_invalid_samples: int = 20
+
+    def __post_init__(self) -> None:
+        if not (self.force_n > 0 and math.isfinite(self.force_n)):
+            raise ValueError(f"force limit must be positive and finite, got {self.force_n}")
+        if not 0 < self.trip_fraction <= 1:
+            raise ValueError(f"trip_fraction must be in (0, 1], got {self.trip_fraction}")
+        for name in ("torque_nm", "joint_lower", "joint_upper", "joint_velocity", "joint_effort",
+                     "workspace_min_m", "workspace_max_m"):
+            object.__setattr__(self, name, _arr(getattr(self, name)))
+        if np.any(self.workspace_min_m >= self.workspace_max_m):
+            raise ValueError(f"workspace min {self.workspace_min_m.tolist()} must be below max "
+                             f"{self.workspace_max_m.tolist()} on every axis")
+
+    @classmethod
+    def for_robot(cls, robot: Robot, force_limit_n: float,
+                  workspace_m: tuple[Sequence[float], Sequence[float]] | None = None,
+                  base: Pose | None = None, **kw: Any) -> "SafetyLimits":
+        """Limits from the robot: joint limits of its URDF, the F/T range of its sensor spec,
+        ``force_limit_n`` (the tighter of it and the sensor's force range wins) and the
+        workspace box (robot base frame; default :data:`DEFAULT_WORKSPACE_M`)."""
+        ft = robot.ft_spec
+        jl = robot.joint_limits
+        ws = workspace_m if workspace_m is not None else DEFAULT_WORKSPACE_M
+        return cls(force_n=min(float(force_limit_n), float(min(ft.force_range_n))),
+                   torque_nm=np.asarray(ft.torque_range_nm, dtype=float),
+                   joint_lower=jl.lower, joint_upper=jl.upper, joint_velocity=jl.velocity,
+                   joint_effort=jl.effort, workspace_min_m=ws[0], workspace_max_m=ws[1],
+                   base=base if base is not None else Pose.identity(), **kw)
+
+
+class SafetyMonitor:
+    """Checks :class:`SafetyLimits` every tick and takes over the arm on a violation."""
+
+    ARMED, RETRACTING, HOLDING = "armed", "retracting", "holding"
+
+    def __init__(self, robot: Robot, controller: CartesianController, limits: SafetyLimits,
+                 health: SensorHealth | None = None, *, retract_m: float = 0.005,
+                 retract_speed_m_s: float = 0.05, retract_timeout_s: float = 1.0,
+                 hold_s: float = 0.1, normal_memory_s: float = 1.0) -> None:
+        self._robot = robot
+        self._controller = controller
+        self._limits = limits
+        self._health = health
+        self.retract_m = float(retract_m)
+        self.retract_speed_m_s = float(retract_speed_m_s)
+        self.retract_timeout_s = float(retract_timeout_s)
+        self.hold_s = float(hold_s)
+        self.normal_memory_s = float(normal_memory_s)
+        L = limits
+        # joints with a real range (continuous joints have lower >= upper in a URDF)
+        self._ranged = L.joint_upper > L.joint_lower
+        self._vel = np.where(L.joint_velocity > 0, L.joint_velocity * L.velocity_fraction, np.inf)
+        self._eff = np.where(L.joint_effort > 0, L.joint_effort * L.effort_fraction, np.inf)
+        self._Rt = L.base.R.T.copy()
+        self._t = np.asarray(L.base.position, dtype=float).copy()
+        self._skill_limits: dict[int, float] = {}
+        self._state = self.ARMED
+        self._t_state = 0.0
+        self._dir = np.zeros(3)
+        self._p0 = np.zeros(3)
+        self._p_now = np.zeros(3)
+        self._last_normal: tuple[float, NDArray] | None = None
+        self.trip_count = 0
+        self.trips: list[Violation] = []
+        self.peaks: dict[str, float] = {"force": 0.0, "torque": 0.0, "joint_velocity": 0.0,
+                                        "joint_torque": 0.0}
+
+    # ------------------------------------------------------------------ read-only views
+    @property
+    def limits(self) -> SafetyLimits:
+        return self._limits
+
+    @property
+    def state(self) -> str:
+        return self._state
+
+    @property
+    def armed(self) -> bool:
+        return self._state == self.ARMED
+
+    @property
+    def last_violation(self) -> Violation | None:
+        return self.trips[-1] if self.trips else None
+
+    @property
+    def force_limit_n(self) -> float:
+        """The force limit now: the run's, or a running skill's when that is lower."""
+        lim = self._limits.force_n
+        for v in self._skill_limits.values():
+            if v < lim:
+                lim = v
+        return lim
+
+    def set_skill_limit(self, key: int, force_limit_n: float | None) -> None:
+        """A running skill's ``force_limit_n`` (it can only tighten the run's limit)."""
+        if force_limit_n is not None and math.isfinite(float(force_limit_n)) and force_limit_n > 0:
+            self._skill_limits[key] = float(force_limit_n)
+
+    def clear_skill_limit(self, key: int) -> None:
+        self._skill_limits.pop(key, None)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-safe report: trips, their kinds, and the peak ratios to each limit."""
+        kinds: dict[str, int] = {}
+        for v in self.trips:
+            kinds[v.kind] = kinds.get(v.kind, 0) + 1
+        return {"trips": self.trip_count, "trip_kinds": kinds,
+                "violations": [v.to_dict() for v in self.trips[:20]],
+                "peak_ratio": {k: round(v, 4) for k, v in self.peaks.items()},
+                "force_limit_n": self._limits.force_n, "trip_fraction": self._limits.trip_fraction}
+
+    # ------------------------------------------------------------------ the tick
+    def check(self, state: HapticState) -> Violation | None:
+        """Check every limit on this tick's readings; trips (and returns the violation)
+        when one is broken while armed."""
+        now = state.time_s
+        L = self._limits
+        kin = state.kinesthetic
+        self._p_now = np.asarray(state.tool_pose.position, dtype=float)
+        if state.contact is not None:
+            self._last_normal = (now, state.contact.normal_w)
+        limit = self.force_limit_n
+        f = float(kin.force_n)
+        peaks = self.peaks
+        if f / limit > peaks["force"]:
+            peaks["force"] = f / limit
+        tq = np.abs(kin.wrench_ft.torque) / L.torque_nm
+        t_ratio = float(tq.max())
+        if t_ratio > peaks["torque"]:
+            peaks["torque"] = t_ratio
+        js = self._robot.joint_state()
+        dq_ratio = float(np.max(np.abs(js.dq) / self._vel))
+        tau_ratio = float(np.max(np.abs(js.tau) / self._eff))
+        if dq_ratio > peaks["joint_velocity"]:
+            peaks["joint_velocity"] = dq_ratio
+        if tau_ratio > peaks["joint_torque"]:
+            peaks["joint_torque"] = tau_ratio
+
+        v: Violation | None = None
+        frac = L.trip_fraction
+        if f >= frac * limit:
+            v = Violation(now, "force", f"F/T force {f:.1f} N reached {frac:.0%} of the limit {limit:g} N",
+                          f, limit)
+        elif t_ratio >= frac:
+            k = int(np.argmax(tq))
+            v = Violation(now, "torque", f"F/T torque {'xyz'[k]} {kin.wrench_ft.torque[k]:.2f} N·m reached "
+                          f"{frac:.0%} of the range {L.torque_nm[k]:g} N·m", float(abs(kin.wrench_ft.torque[k])),
+                          float(L.torque_nm[k]))
+        else:
+            v = self._ft_health(now) or self._joints(js, now, dq_ratio, tau_ratio) or self._workspace(now)
+        if self._state == self.ARMED:
+            if v is not None:
+                self._trip(v, state)
+                return v
+        elif self._state == self.RETRACTING and v is not None and v.kind in ("workspace", "joint_position"):
+            self._enter_hold(now)  # the retract itself must not make things worse
+        return None
+
+    def _ft_health(self, now: float) -> Violation | None:
+        h = self._health
+        if h is None:
+            return None
+        if h.ft_invalid_samples >= self._limits.ft_invalid_samples:
+            return Violation(now, "ft_fault", f"F/T readings invalid for {h.ft_invalid_samples} samples: "
+                             "force unknown", float(h.ft_invalid_samples), float(self._limits.ft_invalid_samples))
+        fault = h.ft_fault
+        if fault is not None and ("saturated" in fault or "frozen" in fault):
+            return Violation(now, "ft_fault", f"{fault}: force unknown", math.nan, math.nan)
+        return None
+
+    def _joints(self, js: Any, now: float, dq_ratio: float, tau_ratio: float) -> Violation | None:
+        L = self._limits
+        q = js.q
+        tol = L.joint_tolerance_rad
+        out = self._ranged & ((q < L.joint_lower - tol) | (q > L.joint_upper + tol))
+        if out.any():
+            j = int(np.flatnonzero(out)[0])
+            return Violation(now, "joint_position", f"joint {j} at {q[j]:.3f} rad outside "
+                             f"[{L.joint_lower[j]:.3f}, {L.joint_upper[j]:.3f}]", float(q[j]),
+                             float(L.joint_upper[j] if q[j] > L.joint_upper[j] else L.joint_lower[j]))
+        if dq_ratio > 1.0:
+            j = int(np.argmax(np.abs(js.dq) / self._vel))
+            return Violation(now, "joint_velocity", f"joint {j} velocity {js.dq[j]:.2f} rad/s above "
+                             f"{self._vel[j]:.2f} rad/s", float(abs(js.dq[j])), float(self._vel[j]))
+        if tau_ratio >= 1.0:
+            j = int(np.argmax(np.abs(js.tau) / self._eff))
+            return Violation(now, "joint_torque", f"joint {j} torque {js.tau[j]:.1f} N·m at "
+                             f"{L.effort_fraction:.0%} of its limit", float(abs(js.tau[j])), float(self._eff[j]))
+        return None
+
+    def _workspace(self, now: float) -> Violation | None:
+        L = self._limits
+        pb = self._Rt @ (self._p_now - self._t)
+        lo, hi = L.workspace_min_m, L.workspace_max_m
+        if np.any(pb < lo) or np.any(pb > hi):
+            k = int(np.argmax(np.maximum(lo - pb, pb - hi)))
+            return Violation(now, "workspace", f"pad at {np.round(pb, 3).tolist()} m (robot base frame) "
+                             f"outside the workspace {'xyz'[k]} in [{lo[k]:g}, {hi[k]:g}] m",
+                             float(pb[k]), float(hi[k] if pb[k] > hi[k] else lo[k]))
+        return None
+
+    def _trip(self, v: Violation, state: HapticState) -> None:
+        self.trip_count += 1
+        if len(self.trips) < _MAX_TRIPS_KEPT:
+            self.trips.append(v)
+        else:
+            self.trips[-1] = v
+        log.warning("safety monitor tripped at t = %.3f s: %s", v.time_s, v.reason)
+        ctrl = self._controller
+        ctrl.hold()
+        now = state.time_s
+        in_contact = state.in_contact or v.kind in ("force", "torque", "ft_fault")
+        if not in_contact:
+            self._enter_hold(now)
+            return
+        normal = None
+        if self._last_normal is not None and now - self._last_normal[0] <= self.normal_memory_s:
+            normal = self._last_normal[1]
+        elif state.kinesthetic.in_contact and state.kinesthetic.normal_w is not None \
+                and np.all(np.isfinite(state.kinesthetic.normal_w)):
+            normal = state.kinesthetic.normal_w
+        if normal is None:
+            normal = -state.tool_pose.R[:, 2]  # back off against the pad's outward normal
+        n = np.asarray(normal, dtype=float)
+        self._dir = n / max(float(np.linalg.norm(n)), 1e-12)
+        self._p0 = self._p_now.copy()
+        self._state, self._t_state = self.RETRACTING, now
+
+    def _enter_hold(self, now: float) -> None:
+        self._controller.hold()
+        self._state, self._t_state = self.HOLDING, now
+
+    def enforce(self) -> None:
+        """After the skills' tick: while retracting or holding, the monitor commands the arm."""
+        st = self._state
+        if st == self.ARMED:
+            return
+        now = self._robot.time_s()
+        if st == self.RETRACTING:
+            moved = float((self._p_now - self._p0) @ self._dir)
+            if moved >= self.retract_m or now - self._t_state >= self.retract_timeout_s:
+                self._enter_hold(now)
+            else:
+                self._controller.set_twist(self._dir * self.retract_speed_m_s)
+            return
+        if now - self._t_state >= self.hold_s:
+            self._state = self.ARMED
+        else:
+            self._controller.hold()
