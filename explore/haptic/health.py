@@ -7,7 +7,7 @@ simulator injected anything. What they find:
 - **tactile NaN**: non-finite taxels (the tactile perception already reads them as 0 Pa and
   sets ``fault``);
 - **tactile dropout**: no new frame (sequence number) for more than ``stale_periods`` frame
-  periods of robot time;
+  periods of robot time, once the stream has started;
 - **stuck / dead taxels**: a taxel whose count has not changed for ``stuck_frames``
   frames in which the idle taxels show read-out noise (at least a quarter of them changed:
   a live taxel's noise changes its count every few frames, even at rest). "dead" when the value is
@@ -80,7 +80,8 @@ class SensorHealth:
         self._prev_counts: np.ndarray | None = None
         self._same = np.zeros(n, dtype=np.int64)
         self._last_seq: int | None = None
-        self._last_arrival: float | None = None
+        self._last_arrival = 0.0
+        self._arrivals = 0
         self._ts_fault: str | None = None
         self._ts_fault_until = -math.inf
         self._prev_raw: np.ndarray | None = None
@@ -128,8 +129,9 @@ class SensorHealth:
         if seq != self._last_seq:
             self._last_seq = seq
             self._last_arrival = now
+            self._arrivals += 1
             fault = self._new_frame(frame, features, now)
-        elif self._last_arrival is not None and now - self._last_arrival > self.stale_s:
+        elif self._arrivals >= 2 and now - self._last_arrival > self.stale_s:  # stream running
             fault = f"no tactile frame for {1000 * (now - self._last_arrival):.0f} ms (dropout)"
             self._note("tactile_dropout", "tactile", now, fault)
         else:
