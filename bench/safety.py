@@ -74,8 +74,15 @@ def _one(plan: str, fault: str, seed: int, out_dir: str, max_sim_time_s: float) 
     except BaseException as exc:  # noqa: BLE001 - a crash is what this bench counts
         row["raised"] = f"{type(exc).__name__}: {exc}"
     row["wall_s"] = time.perf_counter() - t0
+    row.update(read_result(out))
+    return row
+
+
+def read_result(out: Path) -> dict[str, Any]:
+    """The figures of one run's ``result.json`` (``written=False`` when it is missing/bad)."""
+    row: dict[str, Any] = {}
     try:
-        d = json.loads((out / "result.json").read_text())
+        d = json.loads((Path(out) / "result.json").read_text())
         row.update(written=True, status=d.get("status"), reason=d.get("reason"),
                    max_force_n=d.get("max_force_n", 0.0),
                    force_limit_n=d.get("extra", {}).get("force_limit_n"),
@@ -116,6 +123,12 @@ def bench_safety(max_sim_time_s: float = MAX_SIM_TIME_S, plans: list[str] | None
                              "written": False, "status": None})
             bar.advance(task)
     wall = time.perf_counter() - wall0
+    return summarise(rows, plans, faults, seeds, max_sim_time_s, wall, workers)
+
+
+def summarise(rows: list[dict[str, Any]], plans: list[str], faults: list[str], seeds: tuple[int, ...],
+              max_sim_time_s: float, wall: float, workers: int) -> dict[str, Any]:
+    """The bench's report from its rows (one per run)."""
 
     def ratio(r: dict[str, Any]) -> float:
         lim = r.get("force_limit_n") or 0.0
