@@ -34,6 +34,7 @@ import math
 from dataclasses import dataclass, field
 from typing import Any, Sequence
 
+import numba
 import numpy as np
 from numpy.typing import NDArray
 
@@ -52,6 +53,38 @@ log = logging.getLogger(__name__)
 DEFAULT_WORKSPACE_M: tuple[tuple[float, float, float], tuple[float, float, float]] = (
     (-1.3, -1.3, 0.0), (1.3, 1.3, 1.6))
 _MAX_TRIPS_KEPT = 100
+
+
+@numba.njit(cache=True, nogil=True)
+def _ratios(torque: NDArray, torque_range: NDArray, q: NDArray, dq: NDArray, tau: NDArray,
+            lower: NDArray, upper: NDArray, ranged: NDArray, tol: float, vel: NDArray, eff: NDArray,
+            p: NDArray, Rt: NDArray, t: NDArray, lo: NDArray, hi: NDArray) -> tuple:
+    """One pass over the tick's readings (one compiled call instead of ~15 numpy calls):
+    (torque ratio, its axis, dq ratio, its joint, tau ratio, its joint, first joint out of
+    range or -1, workspace axis out or -1, pad position in the base frame)."""
+    tr, ti = 0.0, 0
+    for i in range(3):
+        r = abs(torque[i]) / torque_range[i]
+        if r > tr:
+            tr, ti = r, i
+    vr, vi, er, ei, jo = 0.0, 0, 0.0, 0, -1
+    for j in range(q.shape[0]):
+        r = abs(dq[j]) / vel[j]
+        if r > vr:
+            vr, vi = r, j
+        r = abs(tau[j]) / eff[j]
+        if r > er:
+            er, ei = r, j
+        if jo < 0 and ranged[j] and (q[j] < lower[j] - tol or q[j] > upper[j] + tol):
+            jo = j
+    pb = np.empty(3)
+    wo, worst = -1, 0.0
+    for i in range(3):
+        pb[i] = Rt[i, 0] * (p[0] - t[0]) + Rt[i, 1] * (p[1] - t[1]) + Rt[i, 2] * (p[2] - t[2])
+        d = max(lo[i] - pb[i], pb[i] - hi[i])
+        if d > worst:
+            wo, worst = i, d
+    return tr, ti, vr, vi, er, ei, jo, wo, pb
 
 
 @dataclass(frozen=True)
@@ -147,10 +180,10 @@ class SafetyMonitor:
         self.normal_memory_s = float(normal_memory_s)
         L = limits
         # joints with a real range (continuous joints have lower >= upper in a URDF)
-        self._ranged = L.joint_upper > L.joint_lower
+        self._ranged = np.ascontiguousarray(L.joint_upper > L.joint_lower)
         self._vel = np.where(L.joint_velocity > 0, L.joint_velocity * L.velocity_fraction, np.inf)
         self._eff = np.where(L.joint_effort > 0, L.joint_effort * L.effort_fraction, np.inf)
-        self._Rt = L.base.R.T.copy()
+        self._Rt = np.ascontiguousarray(L.base.R.T)
         self._t = np.asarray(L.base.position, dtype=float).copy()
         self._skill_limits: dict[int, float] = {}
         self._state = self.ARMED
@@ -215,7 +248,7 @@ class SafetyMonitor:
         now = state.time_s
         L = self._limits
         kin = state.kinesthetic
-        self._p_now = np.asarray(state.tool_pose.position, dtype=float)
+        self._p_now = state.tool_pose.position
         if state.contact is not None:
             self._last_normal = (now, state.contact.normal_w)
         limit = self.force_limit_n
@@ -223,30 +256,46 @@ class SafetyMonitor:
         peaks = self.peaks
         if f / limit > peaks["force"]:
             peaks["force"] = f / limit
-        tq = np.abs(kin.wrench_ft.torque) / L.torque_nm
-        t_ratio = float(tq.max())
-        if t_ratio > peaks["torque"]:
-            peaks["torque"] = t_ratio
         js = self._robot.joint_state()
-        dq_ratio = float(np.max(np.abs(js.dq) / self._vel))
-        tau_ratio = float(np.max(np.abs(js.tau) / self._eff))
-        if dq_ratio > peaks["joint_velocity"]:
-            peaks["joint_velocity"] = dq_ratio
-        if tau_ratio > peaks["joint_torque"]:
-            peaks["joint_torque"] = tau_ratio
+        torque = kin.wrench_ft.torque
+        tr, ti, vr, vi, er, ei, jo, wo, pb = _ratios(
+            torque, L.torque_nm, js.q, js.dq, js.tau, L.joint_lower, L.joint_upper, self._ranged,
+            L.joint_tolerance_rad, self._vel, self._eff, self._p_now, self._Rt, self._t,
+            L.workspace_min_m, L.workspace_max_m)
+        if tr > peaks["torque"]:
+            peaks["torque"] = tr
+        if vr > peaks["joint_velocity"]:
+            peaks["joint_velocity"] = vr
+        if er > peaks["joint_torque"]:
+            peaks["joint_torque"] = er
 
         v: Violation | None = None
         frac = L.trip_fraction
         if f >= frac * limit:
             v = Violation(now, "force", f"F/T force {f:.1f} N reached {frac:.0%} of the limit {limit:g} N",
                           f, limit)
-        elif t_ratio >= frac:
-            k = int(np.argmax(tq))
-            v = Violation(now, "torque", f"F/T torque {'xyz'[k]} {kin.wrench_ft.torque[k]:.2f} N·m reached "
-                          f"{frac:.0%} of the range {L.torque_nm[k]:g} N·m", float(abs(kin.wrench_ft.torque[k])),
-                          float(L.torque_nm[k]))
-        else:
-            v = self._ft_health(now) or self._joints(js, now, dq_ratio, tau_ratio) or self._workspace(now)
+        elif tr >= frac:
+            v = Violation(now, "torque", f"F/T torque {'xyz'[ti]} {torque[ti]:.2f} N·m reached "
+                          f"{frac:.0%} of the range {L.torque_nm[ti]:g} N·m", float(abs(torque[ti])),
+                          float(L.torque_nm[ti]))
+        elif self._health is not None and (self._health.ft_fault is not None or self._health.ft_invalid_samples):
+            v = self._ft_health(now)
+        if v is None and jo >= 0:
+            q = js.q
+            v = Violation(now, "joint_position", f"joint {jo} at {q[jo]:.3f} rad outside "
+                          f"[{L.joint_lower[jo]:.3f}, {L.joint_upper[jo]:.3f}]", float(q[jo]),
+                          float(L.joint_upper[jo] if q[jo] > L.joint_upper[jo] else L.joint_lower[jo]))
+        elif v is None and vr > 1.0:
+            v = Violation(now, "joint_velocity", f"joint {vi} velocity {js.dq[vi]:.2f} rad/s above "
+                          f"{self._vel[vi]:.2f} rad/s", float(abs(js.dq[vi])), float(self._vel[vi]))
+        elif v is None and er >= 1.0:
+            v = Violation(now, "joint_torque", f"joint {ei} torque {js.tau[ei]:.1f} N·m at "
+                          f"{L.effort_fraction:.0%} of its limit", float(abs(js.tau[ei])), float(self._eff[ei]))
+        elif v is None and wo >= 0:
+            lo, hi = L.workspace_min_m, L.workspace_max_m
+            v = Violation(now, "workspace", f"pad at {np.round(pb, 3).tolist()} m (robot base frame) "
+                          f"outside the workspace {'xyz'[wo]} in [{lo[wo]:g}, {hi[wo]:g}] m",
+                          float(pb[wo]), float(hi[wo] if pb[wo] > hi[wo] else lo[wo]))
         if self._state == self.ARMED:
             if v is not None:
                 self._trip(v, state)
@@ -265,37 +314,6 @@ class SafetyMonitor:
         fault = h.ft_fault
         if fault is not None and ("saturated" in fault or "frozen" in fault):
             return Violation(now, "ft_fault", f"{fault}: force unknown", math.nan, math.nan)
-        return None
-
-    def _joints(self, js: Any, now: float, dq_ratio: float, tau_ratio: float) -> Violation | None:
-        L = self._limits
-        q = js.q
-        tol = L.joint_tolerance_rad
-        out = self._ranged & ((q < L.joint_lower - tol) | (q > L.joint_upper + tol))
-        if out.any():
-            j = int(np.flatnonzero(out)[0])
-            return Violation(now, "joint_position", f"joint {j} at {q[j]:.3f} rad outside "
-                             f"[{L.joint_lower[j]:.3f}, {L.joint_upper[j]:.3f}]", float(q[j]),
-                             float(L.joint_upper[j] if q[j] > L.joint_upper[j] else L.joint_lower[j]))
-        if dq_ratio > 1.0:
-            j = int(np.argmax(np.abs(js.dq) / self._vel))
-            return Violation(now, "joint_velocity", f"joint {j} velocity {js.dq[j]:.2f} rad/s above "
-                             f"{self._vel[j]:.2f} rad/s", float(abs(js.dq[j])), float(self._vel[j]))
-        if tau_ratio >= 1.0:
-            j = int(np.argmax(np.abs(js.tau) / self._eff))
-            return Violation(now, "joint_torque", f"joint {j} torque {js.tau[j]:.1f} N·m at "
-                             f"{L.effort_fraction:.0%} of its limit", float(abs(js.tau[j])), float(self._eff[j]))
-        return None
-
-    def _workspace(self, now: float) -> Violation | None:
-        L = self._limits
-        pb = self._Rt @ (self._p_now - self._t)
-        lo, hi = L.workspace_min_m, L.workspace_max_m
-        if np.any(pb < lo) or np.any(pb > hi):
-            k = int(np.argmax(np.maximum(lo - pb, pb - hi)))
-            return Violation(now, "workspace", f"pad at {np.round(pb, 3).tolist()} m (robot base frame) "
-                             f"outside the workspace {'xyz'[k]} in [{lo[k]:g}, {hi[k]:g}] m",
-                             float(pb[k]), float(hi[k] if pb[k] > hi[k] else lo[k]))
         return None
 
     def _trip(self, v: Violation, state: HapticState) -> None:
