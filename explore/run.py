@@ -127,6 +127,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
     runtime: Runtime | None = None
     recorder: Recorder | None = None
     tree = None
+    report: dict[str, Any] = {}   # what registered behaviours report (planner.registry)
     world = World(seed=seed, gui=opts.gui)
     try:
         objects = build_scene(world.client, scene)
@@ -134,7 +135,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
         runtime = Runtime(robot, rng=world.spawn_rng(), force_limit_n=plan.limits.force_limit_n)
         runtime.ctx.estimate.values["scene"] = plan.scene
         reset_blackboard()
-        tree = build_tree(plan, library, lambda: runtime.ctx, robot.time_s)
+        tree = build_tree(plan, library, lambda: runtime.ctx, robot.time_s, report=report)
         recorder = Recorder(rrd, spawn=opts.spawn) if (rrd or opts.spawn) else None
         if recorder is not None:
             recorder.start(robot, _scene_for_recorder(world.client, objects))
@@ -191,7 +192,9 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
             status, estimate=estimate, seed=seed, plan=plan.name, files=files,
             files_relative_to=Path.cwd(), sim_time_s=sim_time, wall_time_s=wall,
             max_force_n=runtime.max_force_n if runtime is not None else 0.0, reason=reason,
-            extra={"max_normal_force_n": runtime.max_normal_force_n if runtime is not None else 0.0,
+            recognition=report.get("recognition"),
+            extra={**{k: v for k, v in report.items() if k != "recognition"},
+                   "max_normal_force_n": runtime.max_normal_force_n if runtime is not None else 0.0,
                    "force_limit_n": plan.limits.force_limit_n,
                    "rrd": str(rrd) if rrd else None},
         )

@@ -20,7 +20,7 @@ from typing import Any, Callable, Iterable, Mapping, Sequence
 import py_trees
 from py_trees.common import Access, Status
 
-from explore.errors import IKError, SensorError
+from explore.errors import ConfigError, IKError, SensorError
 from planner.expressions import (
     BUILTIN_NAMES,
     Expression,
@@ -158,6 +158,12 @@ class SkillLeaf(py_trees.behaviour.Behaviour):
     edges, corners and values into ``ctx.estimate``; ``scores`` from the outputs'
     alignment tracker (left as they were without one); ``last_skill``. An
     :data:`SKILL_FAILURES` error raised by the skill halts it and fails the leaf.
+
+    With ``params_from``, the blackboard variable of that name (a mapping, or ``None`` for
+    "nothing to add") is merged over the leaf's own parameters each time the leaf starts
+    and bound again by the library; a value the skill rejects fails the leaf with the
+    library's reason (the skill never starts), as does a ``force_limit_n`` above the
+    leaf's own bound limit (the plan's).
     """
 
     def __init__(
@@ -168,9 +174,11 @@ class SkillLeaf(py_trees.behaviour.Behaviour):
         library: Any,
         ctx_getter: Callable[[], SkillContext],
         namespace: str = NAMESPACE,
+        params_from: str | None = None,
     ) -> None:
         super().__init__(name=name)
         self.skill = skill
+        self.params_from = params_from
         self.params = dict(params)
         self.library = library
         self.ctx_getter = ctx_getter
@@ -183,14 +191,45 @@ class SkillLeaf(py_trees.behaviour.Behaviour):
         self.blackboard = self.attach_blackboard_client(name=name, namespace=namespace)
         for key in _BUILTIN_KEYS:
             self.blackboard.register_key(key=key, access=Access.WRITE)
+        if params_from is not None:
+            self.blackboard.register_key(key=params_from, access=Access.READ)
+
+    def _activation_params(self) -> dict[str, Any]:
+        """The parameters of this activation: the leaf's, with ``params_from`` merged over."""
+        if self.params_from is None:
+            return dict(self.params)
+        extra = _get(self.blackboard, self.params_from)
+        if extra is None:
+            return dict(self.params)
+        if isinstance(extra, Record):
+            extra = _plain(extra)
+        if not isinstance(extra, Mapping):
+            raise ConfigError(f"params_from '{self.params_from}' holds a "
+                              f"{type(extra).__name__}, expected a mapping of parameters")
+        merged = {**self.params, **dict(extra)}
+        limit = self.params.get("force_limit_n")
+        given = merged.get("force_limit_n")
+        if limit is not None and isinstance(given, (int, float)) and given > limit:
+            raise ConfigError(f"force_limit_n {given:g} N from '{self.params_from}' exceeds "
+                              f"the leaf's limit {limit:g} N")
+        return dict(self.library.bind(self.skill, merged))
 
     def initialise(self) -> None:
         self._ctx = self.ctx_getter()
         self._error = None
-        self.runner = self.library.create(self.skill, dict(self.params))
+        try:
+            params = self._activation_params()
+        except ConfigError as exc:
+            # the leaf fails with the reason; a runner on the static parameters keeps the
+            # publish path uniform (it is never started)
+            self._error = f"bad parameters: {exc}"
+            params = dict(self.params)
+        self.runner = self.library.create(self.skill, params)
         self.executions += 1
         self._active = True
         self.feedback_message = "started"
+        if self._error is not None:
+            return
         try:
             self.runner.start(self._ctx)
         except SKILL_FAILURES as exc:

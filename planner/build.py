@@ -11,7 +11,8 @@ parallel → ``Parallel(policy=SuccessOnAll(synchronise)|SuccessOnOne())``; retr
 ``Retry(num_failures=attempts)``; repeat → ``Repeat(num_success=count)``; inverter →
 ``Inverter``; force_success → ``FailureIsSuccess``; force_failure → ``SuccessIsFailure``;
 timeout → :class:`~planner.behaviours.SimTimeout`; skill → :class:`SkillLeaf`; condition →
-:class:`Condition`; set → :class:`SetBlackboard`; include → its subtree. With
+:class:`Condition`; set → :class:`SetBlackboard`; behaviour → its registered factory
+(:mod:`planner.registry`); include → its subtree. With
 ``time_limit`` the root is wrapped in a SimTimeout of ``limits.max_sim_time_s``.
 """
 from __future__ import annotations
@@ -30,6 +31,7 @@ from planner.behaviours import (
     init_blackboard,
 )
 from planner.plan import (
+    BehaviourNode,
     ConditionNode,
     ForceFailureNode,
     ForceSuccessNode,
@@ -47,6 +49,7 @@ from planner.plan import (
     TimeoutNode,
     bind_skills,
 )
+from planner.registry import BehaviourContext, get_behaviour
 from skills.base import SkillContext, SkillRunner
 
 __all__ = ["SkillLibrary", "build_tree", "build_node", "skill_leaves", "halt_tree"]
@@ -78,11 +81,17 @@ def build_node(
     ctx_getter: Callable[[], SkillContext],
     clock: Callable[[], float],
     namespace: str = NAMESPACE,
+    behaviour_ctx: BehaviourContext | None = None,
 ) -> py_trees.behaviour.Behaviour:
-    """The behaviour (sub)tree of one plan node; ``bound`` from :func:`~planner.plan.bind_skills`."""
+    """The behaviour (sub)tree of one plan node; ``bound`` from :func:`~planner.plan.bind_skills`.
+
+    ``behaviour_ctx`` is handed to registered behaviours (a fresh one when not given).
+    """
+    if behaviour_ctx is None:
+        behaviour_ctx = BehaviourContext(ctx_getter, clock, namespace)
 
     def rec(n: Node) -> py_trees.behaviour.Behaviour:
-        return build_node(n, bound, library, ctx_getter, clock, namespace)
+        return build_node(n, bound, library, ctx_getter, clock, namespace, behaviour_ctx)
 
     name = node.title
     if isinstance(node, SequenceNode):
@@ -114,7 +123,14 @@ def build_node(
     if isinstance(node, IncludeNode):
         return rec(node.child)
     if isinstance(node, SkillNode):
-        return SkillLeaf(name, node.skill, bound[node], library, ctx_getter, namespace)
+        return SkillLeaf(name, node.skill, bound[node], library, ctx_getter, namespace,
+                         params_from=node.params_from)
+    if isinstance(node, BehaviourNode):
+        behaviour = get_behaviour(node.behaviour).factory(name, node.params, behaviour_ctx)
+        if not isinstance(behaviour, py_trees.behaviour.Behaviour):
+            raise TypeError(f"behaviour {node.behaviour!r}: the factory returned "
+                            f"{type(behaviour).__name__}, not a py_trees Behaviour")
+        return behaviour
     if isinstance(node, ConditionNode):
         return Condition(name, node.expression, clock, namespace)
     if isinstance(node, SetNode):
@@ -130,15 +146,19 @@ def build_tree(
     *,
     namespace: str = NAMESPACE,
     time_limit: bool = True,
+    report: dict[str, Any] | None = None,
 ) -> py_trees.trees.BehaviourTree:
     """The behaviour tree of ``plan``; every skill is bound (validated) before this returns.
 
     ``ctx_getter`` is called when a skill starts and before each tick (never at build
     time); ``clock()`` is the simulation time in seconds, e.g. ``ctx.robot.time_s``.
     Building resets the plan's keys on the blackboard to their initial values.
+    Registered behaviours write what the run should report into ``report`` (a dict the
+    caller keeps; ``explore run`` puts it into ``result.json``).
     """
     bound = bind_skills(plan, library)
-    root = build_node(plan.tree, bound, library, ctx_getter, clock, namespace)
+    bctx = BehaviourContext(ctx_getter, clock, namespace, report if report is not None else {})
+    root = build_node(plan.tree, bound, library, ctx_getter, clock, namespace, bctx)
     if time_limit:
         root = SimTimeout(f"plan {plan.name}: {plan.limits.max_sim_time_s:g} s limit", root,
                           plan.limits.max_sim_time_s, clock)

@@ -16,6 +16,7 @@ from typing import Any, Iterable
 import py_trees
 
 from planner.plan import (
+    BehaviourNode,
     ConditionNode,
     DecoratorNode,
     IncludeNode,
@@ -62,6 +63,8 @@ def _symbol(node: Node) -> str:
         return "-=-"
     if isinstance(node, IncludeNode):
         return "-+-"
+    if isinstance(node, BehaviourNode):
+        return "-*-"
     return "???"
 
 
@@ -77,7 +80,12 @@ def describe_node(node: Node) -> str:
         return node.default_title() + label
     if isinstance(node, SkillNode):
         params = " ".join(f"{k}={_fmt(v)}" for k, v in node.params.items())
-        return f"skill {node.skill}{label}" + (f"  {params}" if params else "")
+        source = f"  (params from {node.params_from})" if node.params_from else ""
+        return f"skill {node.skill}{label}" + (f"  {params}" if params else "") + source
+    if isinstance(node, BehaviourNode):
+        given = node.params.model_dump(exclude_unset=True)
+        params = " ".join(f"{k}={_fmt(v)}" for k, v in given.items())
+        return f"behaviour {node.behaviour}{label}" + (f"  {params}" if params else "")
     if isinstance(node, ConditionNode):
         return f"condition{label}: {node.expression.source}"
     if isinstance(node, SetNode):

@@ -32,6 +32,10 @@ decorators         ``retry: {attempts: N, child: NODE}`` (fail only after N fail
                    ``inverter: {child: NODE}``, ``force_success: {child: NODE}``,
                    ``force_failure: {child: NODE}``
 leaves             ``skill: NAME`` with sibling ``params: {...}`` (bound by the skill library)
+                   and optional ``params_from: VARIABLE`` (a blackboard mapping merged over
+                   ``params`` each time the leaf starts, e.g. written by ``next_touch``)
+                   ``behaviour: NAME`` with sibling ``params: {...}`` (a registered Python
+                   behaviour, :mod:`planner.registry`; its ``writes`` become variables)
                    ``condition: "EXPRESSION"`` (SUCCESS if true, else FAILURE)
                    ``set: {key: EXPRESSION-or-number/bool/null, ...}`` (writes the blackboard)
                    ``include: FILE`` (a ``kind: subtree`` file: a path relative to the
@@ -86,6 +90,7 @@ __all__ = [
     "ConditionNode",
     "SetNode",
     "IncludeNode",
+    "BehaviourNode",
     "SensorOverrides",
     "PlanLimits",
     "PlanFile",
@@ -219,6 +224,7 @@ class SkillNode(Node):
     params: Mapping[str, Any]
     params_location: Location
     param_locations: Mapping[str, Location] = field(default_factory=dict)
+    params_from: str | None = None
     type: ClassVar[str] = "skill"
 
     def default_title(self) -> str:
@@ -244,6 +250,19 @@ class SetNode(Node):
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
+class BehaviourNode(Node):
+    """A registered behaviour (:mod:`planner.registry`) with its validated parameters."""
+
+    behaviour: str
+    params: Any                      # an instance of the behaviour's parameter model
+    writes: tuple[str, ...] = ()
+    type: ClassVar[str] = "behaviour"
+
+    def default_title(self) -> str:
+        return self.behaviour
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
 class IncludeNode(Node):
     """An included subtree, kept in the tree for displays; it builds as its ``child``."""
 
@@ -264,7 +283,7 @@ _NODE_CLASSES: dict[str, type[Node]] = {
     for c in (
         SequenceNode, SelectorNode, ParallelNode, RetryNode, RepeatNode, TimeoutNode,
         InverterNode, ForceSuccessNode, ForceFailureNode, SkillNode, ConditionNode, SetNode,
-        IncludeNode,
+        IncludeNode, BehaviourNode,
     )
 }
 #: Every node type a plan may use.
@@ -272,7 +291,8 @@ NODE_TYPES: tuple[str, ...] = tuple(_NODE_CLASSES)
 _COMPOSITES = ("sequence", "selector", "parallel")
 _DECORATORS = ("retry", "repeat", "timeout", "inverter", "force_success", "force_failure")
 _SIBLINGS: dict[str, tuple[str, ...]] = {t: ("name",) for t in NODE_TYPES}
-_SIBLINGS["skill"] = ("params", "name")
+_SIBLINGS["skill"] = ("params", "params_from", "name")
+_SIBLINGS["behaviour"] = ("params", "name")
 
 
 # ----------------------------------------------------------------------- body models
@@ -483,6 +503,7 @@ class _TreeParser:
         self.set_keys: set[str] = set()
         self.defaults: dict[str, Any] = {}      # blackboard defaults from included subtrees
         self.includes: list[Path] = []
+        self.params_from: list[tuple[str, Location]] = []  # checked like expression names
 
     def node(self, doc: YamlDocument, path: KeyPath) -> Node:
         data = _get(doc.data, path)
@@ -535,6 +556,8 @@ class _TreeParser:
             return ConditionNode(location=loc, label=label, expression=expr)
         if kind == "set":
             return self._set(doc, path, data[kind], loc, label)
+        if kind == "behaviour":
+            return self._behaviour(doc, path, data, loc, label)
         return self._include(doc, path, data[kind], loc, label)
 
     def _inner(self, doc: YamlDocument, path: KeyPath, kind: str, loc: Location,
@@ -602,8 +625,42 @@ class _TreeParser:
         param_locs = {
             str(k): doc.location(path + ("params", k), f"params.{k}") for k in params
         }
+        source = data.get("params_from")
+        if source is not None or "params_from" in data:
+            where = doc.location(path + ("params_from",), "params_from")
+            _check_variable_name(source, where, "params_from variable")
+            self.params_from.append((source, where))
         return SkillNode(location=loc, label=label, skill=name, params=dict(params),
-                         params_location=params_loc, param_locations=param_locs)
+                         params_location=params_loc, param_locations=param_locs,
+                         params_from=source)
+
+    def _behaviour(self, doc: YamlDocument, path: KeyPath, data: Mapping[str, Any],
+                   loc: Location, label: str | None) -> BehaviourNode:
+        from planner.registry import behaviour_types
+
+        name = data["behaviour"]
+        types = behaviour_types()
+        if not isinstance(name, str) or not name:
+            raise ConfigError("a behaviour leaf needs a name: 'behaviour: recognize'", loc)
+        if name not in types:
+            known = sorted(types)
+            hint = did_you_mean(name, known) if known else " (no behaviour is registered)"
+            raise ConfigError(f"unknown behaviour '{name}'" + hint, loc)
+        kind = types[name]
+        params = data.get("params")
+        if params is None:
+            empty = YamlDocument({}, doc.file, {(): (loc.line or 1, loc.column or 1)})
+            model = parse_model(kind.params, empty, base=())
+        elif not isinstance(params, Mapping):
+            raise ConfigError(
+                f"params must be a mapping of parameter: value, got {type(params).__name__}",
+                doc.location(path + ("params",), "params"),
+            )
+        else:
+            model = parse_model(kind.params, doc.sub(path), base=("params",))
+        self.set_keys |= set(kind.writes)
+        return BehaviourNode(location=loc, label=label, behaviour=name, params=model,
+                             writes=kind.writes)
 
     def _set(self, doc: YamlDocument, path: KeyPath, body: Any, loc: Location,
              label: str | None) -> SetNode:
@@ -695,6 +752,11 @@ def _finish(parser: _TreeParser, own: Mapping[str, Any]) -> tuple[dict[str, Any]
     allowed = set(BUILTIN_NAMES) | variables
     for expr in parser.expressions:
         expr.check_names(allowed)
+    for source, where in parser.params_from:
+        if source not in variables:
+            raise ConfigError(f"params_from names an unknown variable '{source}' (declare it "
+                              "in 'blackboard:' or let a behaviour write it)"
+                              + did_you_mean(source, variables), where)
     return initial, variables
 
 
@@ -792,6 +854,14 @@ def _bind_one(node: SkillNode, library: "SkillLibrary", limits: PlanLimits | Non
                 f"{limits.force_limit_n:g} N",
                 node.param_locations.get("force_limit_n", node.params_location),
             )
+    if node.params_from is not None:
+        # the rest arrives at run time: check the names now, the values when the leaf starts
+        for key in node.params:
+            if key not in declared:
+                raise ConfigError(f"'{key}' is not a parameter of '{node.skill}'"
+                                  + did_you_mean(str(key), declared),
+                                  node.param_locations.get(str(key), node.params_location))
+        return params
     try:
         return dict(library.bind(node.skill, params, node.params_location))
     except ConfigError as err:
