@@ -9,6 +9,7 @@ Conventions (see ``docs/conventions.md``):
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING
 
@@ -22,9 +23,31 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = ["Pose", "Wrench", "JointState", "TactileFrame", "PadGeometry"]
 
 FloatArray = NDArray[np.float64]
+_F64 = np.dtype(np.float64)
+_sqrt = math.sqrt
+
+
+def _matrix_from_quat(q: FloatArray) -> FloatArray:
+    """(1, 3, 3) rotation matrix of ``q`` (x, y, z, w), bit for bit what
+    ``Rotation.from_quat(q).as_matrix()`` gives (scipy's Cython backend: normalise in
+    ``from_quat``, then ``as_matrix``), in Python floats: ~2 µs instead of ~25 µs.
+    ``tests/explore/test_types.py`` checks the equality against scipy."""
+    x, y, z, w = q.tolist()
+    norm = _sqrt(x * x + y * y + z * z + w * w)
+    x /= norm
+    y /= norm
+    z /= norm
+    w /= norm
+    x2, y2, z2, w2 = x * x, y * y, z * z, w * w
+    xy, zw, xz, yw, yz, xw = x * y, z * w, x * z, y * w, y * z, x * w
+    return np.array([[[x2 - y2 - z2 + w2, 2 * (xy - zw), 2 * (xz + yw)],
+                      [2 * (xy + zw), -x2 + y2 - z2 + w2, 2 * (yz - xw)],
+                      [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2]]])
 
 
 def _vec(x: object, n: int, name: str) -> FloatArray:
+    if type(x) is np.ndarray and x.dtype == _F64 and x.shape == (n,):
+        return x  # what asarray + reshape return for such an array: the array itself
     a = np.asarray(x, dtype=float).reshape(-1)
     if a.shape != (n,):
         raise ValueError(f"{name} must have {n} elements, got shape {np.shape(x)}")
@@ -41,7 +64,7 @@ class Pose:
     def __post_init__(self) -> None:
         p = _vec(self.position, 3, "position")
         q = _vec(self.quat_xyzw, 4, "quat_xyzw")
-        n = float(np.linalg.norm(q))
+        n = _sqrt(float(q.dot(q)))  # what np.linalg.norm computes for a 1-D float vector
         if not np.isfinite(n) or n < 1e-9:
             raise ValueError(f"quaternion {q} has no direction")
         object.__setattr__(self, "position", p)
@@ -50,6 +73,14 @@ class Pose:
     @classmethod
     def identity(cls) -> "Pose":
         return cls()
+
+    @classmethod
+    def _trusted(cls, position: FloatArray, quat_xyzw: FloatArray) -> "Pose":
+        """Internal fast path: ``position`` (3,) and a *normalised* ``quat_xyzw`` (4,) must
+        already be float64 arrays the pose may own (no copy, no validation)."""
+        pose = object.__new__(cls)
+        pose.__dict__.update(position=position, quat_xyzw=quat_xyzw)
+        return pose
 
     @classmethod
     def from_matrix(cls, T: NDArray) -> "Pose":
@@ -65,14 +96,28 @@ class Pose:
         """URDF convention: fixed-axis roll, pitch, yaw (extrinsic x-y-z)."""
         return cls(np.asarray(xyz, dtype=float), Rotation.from_euler("xyz", rpy).as_quat())
 
+    # A Pose is immutable: its scipy Rotation and rotation matrix are made once, on first
+    # use, and kept in the instance dict (not dataclass fields: eq, repr, hash ignore them).
     @property
     def rotation(self) -> Rotation:
-        return Rotation.from_quat(self.quat_xyzw)
+        r = self.__dict__.get("_rotation")
+        if r is None:
+            r = Rotation.from_quat(self.quat_xyzw)
+            self.__dict__["_rotation"] = r
+        return r
+
+    def _matrix(self) -> FloatArray:
+        """The cached (1, 3, 3) matrix (shape as scipy's ``apply`` uses it); never hand out."""
+        m = self.__dict__.get("_R")
+        if m is None:
+            m = _matrix_from_quat(self.quat_xyzw)
+            self.__dict__["_R"] = m
+        return m
 
     @property
     def R(self) -> FloatArray:
-        """3×3 rotation matrix."""
-        return self.rotation.as_matrix()
+        """3×3 rotation matrix (a fresh array each call)."""
+        return self._matrix()[0].copy()
 
     def matrix(self) -> FloatArray:
         T = np.eye(4)
@@ -90,12 +135,24 @@ class Pose:
         inv = self.rotation.inv()
         return Pose(-inv.apply(self.position), inv.as_quat())
 
+    def _apply(self, v: NDArray) -> FloatArray:
+        """``Rotation.apply`` for one vector (3,) or a stack (N, 3): the same matmul calls
+        scipy's Cython backend makes, on the cached matrix."""
+        v = np.asarray(v, dtype=float)
+        if v.ndim == 1 and v.shape == (3,):
+            return np.matmul(self._matrix(), v)[0]
+        if v.ndim == 2 and v.shape[1] == 3:
+            if v.shape[0] == 1:
+                return np.matmul(self._matrix(), v[0])
+            return np.matmul(self._matrix(), v, axes=[(-2, -1), (-1, -2), (-1, -2)])[0]
+        return self.rotation.apply(v)  # other shapes: scipy's checks and messages
+
     def transform_point(self, p: NDArray) -> FloatArray:
         """Map point(s) ``p`` (…, 3) from this pose's child frame to its parent frame."""
-        return self.rotation.apply(np.asarray(p, dtype=float)) + self.position
+        return self._apply(p) + self.position
 
     def transform_vector(self, v: NDArray) -> FloatArray:
-        return self.rotation.apply(np.asarray(v, dtype=float))
+        return self._apply(v)
 
     def distance_to(self, other: "Pose") -> tuple[float, float]:
         """(translation error in m, rotation error in rad) between two poses."""

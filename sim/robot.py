@@ -185,6 +185,8 @@ class SimRobot:
     # --- state --------------------------------------------------------------------
     def reset(self, q: NDArray) -> None:
         """Teleport the joints to ``q`` at rest (setup only; never during a run)."""
+        self._link_cache: dict[int, Pose] = {}  # link → its pose at the cached step
+        self._link_cache_steps = -1  # world step the cache holds
         for j, qi in zip(self._movable, np.asarray(q, dtype=float)):
             p.resetJointState(self.body, j, float(qi), 0.0, physicsClientId=self.client)
         if hasattr(self, "_mode"):
@@ -198,8 +200,17 @@ class SimRobot:
         return JointState(q, dq, tau, self.world.time_s)
 
     def _link_pose(self, link: int) -> Pose:
-        s = p.getLinkState(self.body, link, computeForwardKinematics=True, physicsClientId=self.client)
-        return Pose(np.asarray(s[4]), np.asarray(s[5]))
+        # The link frame only moves when the world steps (or on reset): getLinkState runs once
+        # per link and step; every call still gets its own Pose (fresh arrays).
+        steps = self.world.steps
+        if self._link_cache_steps != steps:
+            self._link_cache.clear()
+            self._link_cache_steps = steps
+        pose = self._link_cache.get(link)
+        if pose is None:
+            s = p.getLinkState(self.body, link, computeForwardKinematics=True, physicsClientId=self.client)
+            pose = self._link_cache[link] = Pose(np.asarray(s[4]), np.asarray(s[5]))
+        return Pose._trusted(pose.position.copy(), pose.quat_xyzw.copy())
 
     def tool_pose(self) -> Pose:
         return self._link_pose(self.surface_link)

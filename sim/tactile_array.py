@@ -213,9 +213,13 @@ class TactileArray:
     @property
     def last_depth_m(self) -> NDArray:
         """Foam depth per ray (m) of the last frame (converted from its ray results on the
-        first read)."""
+        first read). A frame without a pressing contact on the pad casts no rays (its counts
+        do not depend on them): then the rays are cast on this read, which gives the frame's
+        depths if read before the world steps again."""
         if self._last_depth is None:
-            self._last_depth = self._depth_and_key(self._last_rays)[0]  # type: ignore[arg-type]
+            if self._last_rays is None:
+                self._last_rays = self._ray_cast()
+            self._last_depth = self._depth_and_key(self._last_rays)[0]
         return self._last_depth
 
     @last_depth_m.setter
@@ -281,9 +285,10 @@ class TactileArray:
 
     def _taxel_forces(self) -> tuple[NDArray, bool]:
         """:meth:`taxel_forces` and whether the frame is all zero (no force shared out)."""
-        res = self._ray_cast()
         forces = self._normal_forces()
-        # the rays become arrays only if some force is to be shared out over them
+        # the rays are cast only if some force is to be shared out over them (free motion
+        # costs no ray batch) and become arrays only then
+        res = self._ray_cast() if any(fn > 0.0 for fn in forces.values()) else None
         self._last_rays, self._last_depth = res, None
         depth = key = None
         share = None

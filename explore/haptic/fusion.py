@@ -179,6 +179,19 @@ def _tactile_usable(tactile: TactileLike | None) -> bool:
     return tactile is not None and bool(tactile.in_contact) and tactile.fault is None
 
 
+# The tactile features only change with a new frame (250 Hz) while fuse runs every control
+# tick (1 kHz): their dict is built once per features object. It is never handed out as is
+# (Contact copies its features into fresh JSON-safe data), so sharing it is safe.
+_tactile_dict_cache: list[Any] = [None, None]
+
+
+def _tactile_dict(tactile: TactileLike) -> dict[str, Any]:
+    if _tactile_dict_cache[0] is not tactile:
+        _tactile_dict_cache[1] = tactile.as_dict()
+        _tactile_dict_cache[0] = tactile
+    return _tactile_dict_cache[1]
+
+
 def fuse(
     tactile: TactileLike | None, kinesthetic: KinestheticEstimate, tool_pose: Pose
 ) -> Contact | None:
@@ -189,6 +202,9 @@ def fuse(
     for a guarded stop use ``kinesthetic.in_contact``, which does not depend on localisation.
     ``tool_pose`` is the pad surface pose in the world at this tick.
     """
+    ts_contact = tactile is not None and _tactile_usable(tactile)
+    if not ts_contact and not (kinesthetic.in_contact and kinesthetic.border_point_m is not None):
+        return None  # no contact: nothing below needs computing
     z_w = tool_pose.R[:, 2]
     f_tool = kinesthetic.contact_wrench.force
     features: dict[str, Any] = {
@@ -200,9 +216,9 @@ def fuse(
     }
     if tactile is not None:
         features["tactile_fault"] = tactile.fault
-        features["tactile"] = tactile.as_dict()
+        features["tactile"] = _tactile_dict(tactile)
 
-    if tactile is not None and _tactile_usable(tactile):
+    if ts_contact:
         p = _vec(tactile.contact_position_m, 2, "tactile.contact_position_m")
         normal_w = -z_w
         if kinesthetic.in_contact:

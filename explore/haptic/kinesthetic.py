@@ -96,6 +96,13 @@ def _json_safe(obj: Any) -> Any:
 
     Non-finite floats become ``None`` (strict JSON has no NaN); unknown objects their ``str``.
     """
+    t = type(obj)  # fast paths for the plain types features mostly are (same results)
+    if t is float:
+        return obj if math.isfinite(obj) else None
+    if t is dict:
+        return {str(k): _json_safe(v) for k, v in obj.items()}
+    if t is list:
+        return [_json_safe(v) for v in obj]
     if obj is None or isinstance(obj, (bool, str)):
         return obj
     if isinstance(obj, (int, np.integer)) and not isinstance(obj, np.bool_):
@@ -125,6 +132,14 @@ def _json_safe(obj: Any) -> Any:
     if is_dataclass(obj) and not isinstance(obj, type):
         return {f.name: _json_safe(getattr(obj, f.name)) for f in fields(obj)}
     return str(obj)
+
+
+def _cross3(a: FloatArray, b: FloatArray) -> FloatArray:
+    """``np.cross`` of two 3-vectors, the same float operations in the same order
+    (numpy: ``a1 b2 − a2 b1, a2 b0 − a0 b2, a0 b1 − a1 b0``) at a tenth of its call cost."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
 
 
 def _median_noise_factor(window: int) -> float:
@@ -167,8 +182,12 @@ class WrenchFilter:
         self._buf[self._next] = w
         self._next = (self._next + 1) % self.window
         self._n = min(self._n + 1, self.window)
-        med = np.median(self._buf[: self._n], axis=0)
-        return Wrench.from_array(med, wrench.time_s, wrench.frame)
+        # = np.median(buf, axis=0): the middle of the sorted column, or the mean of the two
+        # middle ones, (a + b) / 2, while fewer than an odd number of samples have arrived
+        n = self._n
+        s = np.sort(self._buf[:n], axis=0)
+        med = s[n // 2] if n % 2 else (s[n // 2 - 1] + s[n // 2]) / 2.0
+        return Wrench._trusted(med[:3].copy(), med[3:].copy(), wrench.time_s, wrench.frame)
 
 
 def weight_wrench_in_ft(
@@ -200,7 +219,7 @@ def compensate_gravity(
     f_g = R @ wrench_ft.force
     t_g = R @ wrench_ft.torque
     f_gc = f_g - weight_g
-    t_gc = t_g - np.cross(com_g, weight_g)
+    t_gc = t_g - _cross3(com_g, weight_g)
     return Wrench(R.T @ f_gc, R.T @ t_gc, wrench_ft.time_s, wrench_ft.frame)
 
 
@@ -208,7 +227,7 @@ def wrench_at_surface(wrench_ft: Wrench, surface_in_ft: Pose) -> Wrench:
     """The same wrench in pad-surface (``tool``) axes, torque about the surface origin."""
     p = surface_in_ft.position
     R = surface_in_ft.R
-    torque_at_p = wrench_ft.torque - np.cross(p, wrench_ft.force)
+    torque_at_p = wrench_ft.torque - _cross3(p, wrench_ft.force)
     return Wrench(R.T @ wrench_ft.force, R.T @ torque_at_p, wrench_ft.time_s, "tool")
 
 
