@@ -5,6 +5,12 @@ physics at 1 kHz, the F/T joint sensor read every step, one tactile ray frame at
 sensor's frame rate. The framework loop goes through the Robot protocol with the Cartesian
 controller running at 1 kHz (a slow circular motion over the box) and the full tactile model
 (rays + force distribution + spread + noise + quantisation). Figures are per simulated ms.
+
+The tactile model casts its rays only for frames with a pressing contact on the pad (it asks
+PyBullet for the pad's contact points first; without a push the frame is noise only). So
+the bare loop that does the same sensor work per frame asks for the contact points and casts
+only then (``raw_us_per_ms``, ``overhead_ratio``); the bare loop that casts every frame
+(issue 2's floor) gives ``raw_rays_every_frame_us_per_ms`` and its ratio.
 """
 from __future__ import annotations
 
@@ -29,9 +35,10 @@ def _add_box(world: World) -> None:
     p.setCollisionFilterGroupMask(body, -1, WORLD_GROUP, WORLD_MASK, physicsClientId=c)
 
 
-def _raw_loop(sim_ms: int, tactile_every: int) -> float:
+def _raw_loop(sim_ms: int, tactile_every: int, rays_on_contact_only: bool = False) -> float:
     """Bare PyBullet: step + F/T read + one batched ray frame (the model's rays) every
-    ``tactile_every`` steps."""
+    ``tactile_every`` steps; with ``rays_on_contact_only`` the frame first reads the pad's
+    contact points and casts the rays only if one pushes (normal force > 0)."""
     with World(seed=0) as world:
         robot = SimRobot(world, "iiwa")  # same bodies; the loop below bypasses the framework
         _add_box(world)
@@ -48,6 +55,10 @@ def _raw_loop(sim_ms: int, tactile_every: int) -> float:
             p.stepSimulation(physicsClientId=c)
             p.getJointState(body, joint, physicsClientId=c)
             if k % tactile_every == 0:
+                if rays_on_contact_only and not any(
+                        cp[9] > 0.0 for cp in p.getContactPoints(bodyA=body, linkIndexA=link,
+                                                                 physicsClientId=c)):
+                    continue
                 p.rayTestBatch(start, end, parentObjectUniqueId=body, parentLinkIndex=link,
                                collisionFilterMask=WORLD_GROUP, physicsClientId=c)
         return (time.perf_counter() - t0) * 1e6 / sim_ms
@@ -80,15 +91,20 @@ def bench_sim(sim_seconds: float = 4.0, repeats: int = 3) -> dict:
         r = SimRobot(w, "iiwa")
         every = int(round(w.physics_hz / r.tactile_spec.frame_rate_hz))
         rate = r.tactile_spec.frame_rate_hz
-    raw, fw = [], []
+    raw, raw_all, fw = [], [], []
     for _ in range(repeats):
-        raw.append(_raw_loop(sim_ms, every))
+        raw.append(_raw_loop(sim_ms, every, rays_on_contact_only=True))
+        raw_all.append(_raw_loop(sim_ms, every))
         fw.append(_framework_loop(sim_ms))
-    raw_us, fw_us = float(np.median(raw)), float(np.median(fw))
+    raw_us, raw_all_us, fw_us = float(np.median(raw)), float(np.median(raw_all)), float(np.median(fw))
     return {
         "raw_us_per_ms": round(raw_us, 2),
         "framework_us_per_ms": round(fw_us, 2),
         "overhead_ratio": round(fw_us / raw_us, 3),
+        # per repeat: the two loops ran back to back, so their ratio sees the same load
+        "overhead_ratio_paired_median": round(float(np.median(np.array(fw) / np.array(raw))), 3),
+        "raw_rays_every_frame_us_per_ms": round(raw_all_us, 2),
+        "overhead_ratio_vs_rays_every_frame": round(fw_us / raw_all_us, 3),
         "real_time_factor": round(1000.0 / fw_us, 2),
         "physics_hz": 1000.0,
         "control_hz": 1000.0,

@@ -729,14 +729,17 @@ class TactilePerception:
             self._check_shape(c, "frame")
             g = self.geometry
             K = _KERNELS if _KERNELS is not None else _kernels()
-            if K and (c.dtype is _INT64 or c.dtype == _INT64):
+            # narrower integers (the simulator's int32 counts) widen to int64 exactly
+            if K and (c.dtype is _INT64 or c.dtype == _INT64 or c.dtype.itemsize < 8):
                 prm = self._kprm
                 if prm is None:
                     prm = self._kernel_params()
                 if g._k_counts_ok:  # calibration and statistics in the kernel too: one call
                     cf = c.reshape(-1)
                     fl = cf.flags
-                    if not (fl.c_contiguous and fl.writeable):  # one kernel specialisation
+                    if cf.dtype != _INT64:
+                        cf = cf.astype(_INT64)
+                    elif not (fl.c_contiguous and fl.writeable):  # one kernel specialisation
                         cf = cf.copy()
                     out, rc = K.frame_features_counts(cf, g._ktabs, prm)
                     return self._from_kernel(out, rc, None, None, frame.time_s, frame.sequence, c)
