@@ -50,7 +50,7 @@ def _raw_loop(sim_ms: int, tactile_every: int, rays_on_contact_only: bool = Fals
         z0 = robot.arm.pad_thickness_m / 2
         start = np.column_stack([xy, np.full(len(xy), z0 - spec.foam_thickness_m)]).tolist()
         end = np.column_stack([xy, np.full(len(xy), z0)]).tolist()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for k in range(sim_ms):
             p.stepSimulation(physicsClientId=c)
             p.getJointState(body, joint, physicsClientId=c)
@@ -61,7 +61,7 @@ def _raw_loop(sim_ms: int, tactile_every: int, rays_on_contact_only: bool = Fals
                     continue
                 p.rayTestBatch(start, end, parentObjectUniqueId=body, parentLinkIndex=link,
                                collisionFilterMask=WORLD_GROUP, physicsClientId=c)
-        return (time.perf_counter() - t0) * 1e6 / sim_ms
+        return ((time.perf_counter() - t0) * 1e6 / sim_ms, (time.process_time() - c0) * 1e6 / sim_ms)
 
 
 def _framework_loop(sim_ms: int) -> float:
@@ -71,7 +71,7 @@ def _framework_loop(sim_ms: int) -> float:
         model = ArmModel(robot.urdf_path, robot.tool_frame, robot.joint_names)
         ctrl = CartesianController(robot, model, mode="position")
         start = robot.tool_pose()
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         for k in range(sim_ms):
             phase = 2 * np.pi * k / max(sim_ms, 1)
             if k % 10 == 0:
@@ -81,7 +81,7 @@ def _framework_loop(sim_ms: int) -> float:
             robot.step()
             robot.raw_wrench()
             robot.raw_tactile()
-        return (time.perf_counter() - t0) * 1e6 / sim_ms
+        return ((time.perf_counter() - t0) * 1e6 / sim_ms, (time.process_time() - c0) * 1e6 / sim_ms)
 
 
 def bench_sim(sim_seconds: float = 4.0, repeats: int = 3) -> dict:
@@ -91,11 +91,13 @@ def bench_sim(sim_seconds: float = 4.0, repeats: int = 3) -> dict:
         r = SimRobot(w, "iiwa")
         every = int(round(w.physics_hz / r.tactile_spec.frame_rate_hz))
         rate = r.tactile_spec.frame_rate_hz
-    raw, raw_all, fw = [], [], []
+    runs: dict[str, list[tuple[float, float]]] = {"raw": [], "raw_all": [], "fw": []}
     for _ in range(repeats):
-        raw.append(_raw_loop(sim_ms, every, rays_on_contact_only=True))
-        raw_all.append(_raw_loop(sim_ms, every))
-        fw.append(_framework_loop(sim_ms))
+        runs["raw"].append(_raw_loop(sim_ms, every, rays_on_contact_only=True))
+        runs["raw_all"].append(_raw_loop(sim_ms, every))
+        runs["fw"].append(_framework_loop(sim_ms))
+    raw, raw_all, fw = ([w for w, _ in runs[k]] for k in ("raw", "raw_all", "fw"))
+    cpu = {k: float(np.median([c for _, c in v])) for k, v in runs.items()}
     raw_us, raw_all_us, fw_us = float(np.median(raw)), float(np.median(raw_all)), float(np.median(fw))
     return {
         "raw_us_per_ms": round(raw_us, 2),
@@ -105,6 +107,10 @@ def bench_sim(sim_seconds: float = 4.0, repeats: int = 3) -> dict:
         "overhead_ratio_paired_median": round(float(np.median(np.array(fw) / np.array(raw))), 3),
         "raw_rays_every_frame_us_per_ms": round(raw_all_us, 2),
         "overhead_ratio_vs_rays_every_frame": round(fw_us / raw_all_us, 3),
+        # the same from the process's CPU time (less moved by other work on the machine)
+        "framework_cpu_us_per_ms": round(cpu["fw"], 2),
+        "overhead_ratio_cpu": round(cpu["fw"] / cpu["raw"], 3),
+        "overhead_ratio_cpu_vs_rays_every_frame": round(cpu["fw"] / cpu["raw_all"], 3),
         "real_time_factor": round(1000.0 / fw_us, 2),
         "physics_hz": 1000.0,
         "control_hz": 1000.0,

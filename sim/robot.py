@@ -110,6 +110,7 @@ class SimRobot:
         self.pad_link = self._link_index[PAD_LINK]
         self.surface_link = self._link_index[PAD_SURFACE_LINK]
         self.ft_joint = self._joint_index[FT_JOINT]
+        self._pose_links = [self.surface_link, self.pad_link]
 
         q_home = np.deg2rad(np.asarray(self.robot_file.home_q_deg, dtype=float))
         if q_home.shape != (len(movable),):
@@ -208,8 +209,13 @@ class SimRobot:
             self._link_cache_steps = steps
         pose = self._link_cache.get(link)
         if pose is None:
-            s = p.getLinkState(self.body, link, computeForwardKinematics=True, physicsClientId=self.client)
-            pose = self._link_cache[link] = Pose(np.asarray(s[4]), np.asarray(s[5]))
+            # a tick reads both the tool and the F/T pose: one query for the two links
+            links = self._pose_links if link in self._pose_links else [link]
+            states = p.getLinkStates(self.body, links, computeForwardKinematics=True,
+                                     physicsClientId=self.client)
+            for j, s in zip(links, states):
+                self._link_cache[j] = Pose(np.asarray(s[4]), np.asarray(s[5]))
+            pose = self._link_cache[link]
         return Pose._trusted(pose.position.copy(), pose.quat_xyzw.copy())
 
     def tool_pose(self) -> Pose:

@@ -177,7 +177,8 @@ class WrenchFilter:
     def push(self, wrench: Wrench) -> Wrench:
         """Add one sample and return the filtered wrench."""
         w = wrench.as_array()
-        if not np.all(np.isfinite(w)):
+        # the sum is finite for finite values unless it overflows: then the exact test decides
+        if not math.isfinite(sum(w.tolist())) and not np.all(np.isfinite(w)):
             raise SensorError(f"non-finite wrench at t = {wrench.time_s} s: {w.tolist()}")
         self._buf[self._next] = w
         self._next = (self._next + 1) % self.window
@@ -444,9 +445,10 @@ class KinestheticPerception:
             tool_pose = ft_pose @ self.pad.surface_in_ft
         raw_arr = raw.as_array()
         fault: str | None = None
-        if np.all(np.isfinite(raw_arr)):
+        raw_list = raw_arr.tolist()  # Python floats: the same values, cheaper per element
+        if math.isfinite(sum(raw_list)) or np.all(np.isfinite(raw_arr)):
             saturated_axes = [
-                _AXES[i] for i in range(6) if abs(raw_arr[i]) >= SATURATION_FRACTION * self._range[i]
+                _AXES[i] for i in range(6) if abs(raw_list[i]) >= SATURATION_FRACTION * self._range[i]
             ]
             filtered = self.filter.push(self.compensate(raw, ft_pose))
         else:
@@ -459,7 +461,8 @@ class KinestheticPerception:
                 filtered = Wrench(np.zeros(3), np.zeros(3), raw.time_s, raw.frame)
         saturated = bool(saturated_axes)
 
-        force_n = float(np.linalg.norm(filtered.force))
+        f_ft = filtered.force
+        force_n = math.sqrt(float(f_ft.dot(f_ft)))  # = np.linalg.norm: sqrt of x.dot(x)
         if self._in_contact:
             self._in_contact = force_n >= self.release_threshold_n
         else:
