@@ -38,6 +38,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from explore.errors import ConfigError
 from explore.haptic.kinesthetic import KinestheticEstimate, _json_safe
+from explore.haptic.tactile import TactileFeatures
 from explore.types import Pose
 
 __all__ = [
@@ -115,6 +116,29 @@ class Contact:
     tool_pose: Pose = field(default_factory=Pose.identity)
 
     def __post_init__(self) -> None:
+        self._check_fields()
+        object.__setattr__(self, "features", _json_safe(dict(self.features)))
+
+    @classmethod
+    def _fused(cls, features: dict[str, Any], tactile_key: str | None, **values: Any) -> "Contact":
+        """What ``Contact(**values, features=features)`` makes, for :func:`fuse`: there
+        ``features[tactile_key]`` is a tactile ``as_dict()`` (JSON-safe already: scalars and
+        flat lists of them), copied with a dict and list copies instead of the recursive
+        :func:`_json_safe`; every other feature goes through :func:`_json_safe`."""
+        c = object.__new__(cls)
+        for name, value in values.items():
+            object.__setattr__(c, name, value)
+        c._check_fields()
+        safe = {}
+        for k, v in features.items():
+            if k == tactile_key:
+                safe[k] = {kk: (vv[:] if type(vv) is list else vv) for kk, vv in v.items()}
+            else:
+                safe[str(k)] = _json_safe(v)
+        object.__setattr__(c, "features", safe)
+        return c
+
+    def _check_fields(self) -> None:
         object.__setattr__(self, "kind", ContactKind(self.kind))
         object.__setattr__(self, "position_w", _vec(self.position_w, 3, "position_w"))
         n = _vec(self.normal_w, 3, "normal_w")
@@ -127,7 +151,6 @@ class Contact:
         object.__setattr__(self, "force_n", float(self.force_n))
         object.__setattr__(self, "sigma_m", float(self.sigma_m))
         object.__setattr__(self, "safe", bool(self.safe))
-        object.__setattr__(self, "features", _json_safe(dict(self.features)))
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-safe plain data; :meth:`from_dict` inverts it."""
@@ -214,9 +237,12 @@ def fuse(
         "saturated": kinesthetic.saturated,
         "ft_fault": kinesthetic.fault,
     }
+    tactile_key = None
     if tactile is not None:
         features["tactile_fault"] = tactile.fault
         features["tactile"] = _tactile_dict(tactile)
+        if type(tactile) is TactileFeatures:  # its as_dict() is JSON-safe: copied flat
+            tactile_key = "tactile"
 
     if ts_contact:
         p = _vec(tactile.contact_position_m, 2, "tactile.contact_position_m")
@@ -230,7 +256,8 @@ def fuse(
             q2=float(tactile.q2),
             tactile_force_n=float(tactile.total_force_n),
         )
-        return Contact(
+        return Contact._fused(
+            features, tactile_key,
             time_s=kinesthetic.time_s,
             kind=ContactKind.TS,
             position_w=tool_pose.transform_point([p[0], p[1], 0.0]),
@@ -239,7 +266,6 @@ def fuse(
             position_pad_m=p,
             sigma_m=float(tactile.position_sigma_m),
             safe=True,
-            features=features,
             tool_pose=tool_pose,
         )
 
@@ -253,7 +279,8 @@ def fuse(
             near_corner=kinesthetic.near_corner,
             cop_m=kinesthetic.cop_m,
         )
-        return Contact(
+        return Contact._fused(
+            features, tactile_key,
             time_s=kinesthetic.time_s,
             kind=ContactKind.FTS,
             position_w=tool_pose.transform_point([b[0], b[1], 0.0]),
@@ -262,7 +289,6 @@ def fuse(
             position_pad_m=b,
             sigma_m=float(kinesthetic.sigma_m) if kinesthetic.sigma_m is not None else math.nan,
             safe=kinesthetic.safe,
-            features=features,
             tool_pose=tool_pose,
         )
     return None

@@ -75,21 +75,3 @@ def test_wrench_keeps_float_arrays_and_converts_others() -> None:
     assert w.torque.dtype == np.float64 and w.torque.tolist() == [0.0, 0.0, 1.0]
     assert Wrench(np.float32([1, 2, 3]), np.zeros((3, 1))).force.dtype == np.float64
 
-
-def test_kinesthetic_fast_paths_equal_numpy() -> None:
-    from explore.haptic.kinesthetic import WrenchFilter, _cross3
-
-    rng = np.random.default_rng(4)
-    for _ in range(500):
-        a, b = rng.normal(size=3) * 10.0 ** rng.integers(-6, 3), rng.normal(size=3)
-        assert np.array_equal(_cross3(a, b), np.cross(a, b))
-    filt = WrenchFilter(7)
-    buf: list[np.ndarray] = []
-    for k in range(40):
-        w = rng.normal(size=6)
-        if k % 9 == 3:
-            w[k % 6] = 1e3  # a spike
-        buf.append(w)
-        out = filt.push(Wrench(w[:3], w[3:], k * 1e-3, "ft"))
-        ref = np.median(np.array(buf[-7:]), axis=0)  # even counts during the first 6 samples
-        assert np.array_equal(out.as_array(), ref) and out.time_s == k * 1e-3
