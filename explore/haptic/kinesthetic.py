@@ -256,10 +256,8 @@ def ray_to_border(alpha_rad: float, size_m: tuple[float, float]) -> tuple[FloatA
         t, side = t_x, ("+x" if c > 0 else "-x")
     else:
         t, side = t_y, ("+y" if s > 0 else "-y")
-    point = np.array([t * c, t * s])
-    # land exactly on the border despite rounding
-    point[0] = float(np.clip(point[0], -a, a))
-    point[1] = float(np.clip(point[1], -b, b))
+    # land exactly on the border despite rounding (min/max: np.clip's values, no array calls)
+    point = np.array([min(max(t * c, -a), a), min(max(t * s, -b), b)])
     return point, side
 
 

@@ -90,3 +90,17 @@ def test_kinesthetic_fast_paths_equal_numpy() -> None:
         assert np.array_equal(out.as_array(), ref) and out.time_s == k * 1e-3
     with pytest.raises(Exception, match="non-finite"):
         filt.push(Wrench([np.nan, 0.0, 0.0], [0.0, 0.0, 0.0]))
+
+
+def test_ray_to_border_lands_where_np_clip_puts_it() -> None:
+    from explore.haptic.kinesthetic import ray_to_border
+
+    size = (0.0536, 0.0264)
+    a, b = size[0] / 2, size[1] / 2
+    for alpha in np.linspace(-math.pi, math.pi, 2001):
+        point, _ = ray_to_border(float(alpha), size)
+        c, s = math.cos(alpha), math.sin(alpha)
+        t = min(a / abs(c) if abs(c) > 1e-15 else math.inf, b / abs(s) if abs(s) > 1e-15 else math.inf)
+        ref = np.array([t * c, t * s])
+        ref[0], ref[1] = float(np.clip(ref[0], -a, a)), float(np.clip(ref[1], -b, b))
+        assert point.tobytes() == ref.tobytes(), alpha
