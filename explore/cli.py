@@ -69,6 +69,15 @@ def _load_subtree(path: Path) -> object:
     return load_subtree(path)
 
 
+def _load_sweep(path: Path) -> object:
+    import tempfile
+
+    from explore.batch.sweep import load_sweep
+
+    with tempfile.TemporaryDirectory(prefix="explore-sweep-") as tmp:  # a skill sweep's plan
+        return load_sweep(path, out_dir=tmp)
+
+
 # kind → (loader, shipped folder)
 FILE_KINDS: dict[str, tuple[Callable[[Path], object], Path]] = {
     "sensor": (_load_sensor, _ROOT / "sim" / "sensors"),
@@ -78,6 +87,7 @@ FILE_KINDS: dict[str, tuple[Callable[[Path], object], Path]] = {
     "skill": (_load_skill, _ROOT / "skills" / "library"),
     "plan": (_load_plan, _ROOT / "planner" / "plans"),
     "subtree": (_load_subtree, _ROOT / "planner" / "plans"),
+    "sweep": (_load_sweep, _ROOT / "planner" / "sweeps"),
 }
 
 
@@ -185,6 +195,31 @@ def _cmd_skills(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from explore.batch.aggregate import summary_text
+    from explore.batch.sweep import load_sweep, run_sweep
+
+    out = Path(args.out) if args.out else None
+    plots = []
+    for spec in args.plot or []:
+        metric, sep, axis = spec.partition(":")
+        if not sep or not metric or not axis:
+            raise ConfigError(f"--plot {spec!r}: expected METRIC:AXIS")
+        plots.append((metric, axis))
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    sweep = load_sweep(args.sweep, out_dir=out)
+    out = out or Path("results") / "batch" / sweep.name
+    if sweep.file.skill is not None and not args.out:
+        sweep = load_sweep(args.sweep, out_dir=out)  # its one-leaf plan next to the results
+    outcome = run_sweep(sweep, out, workers=args.workers, ray_address=args.ray,
+                        progress=not args.quiet, table_format=args.format, plots=plots)
+    print(summary_text(outcome.summary))
+    print(f"written     {outcome.table}, {outcome.summary_path}"
+          + "".join(f", {p}" for p in outcome.plots))
+    return 1 if outcome.failed else 0
+
+
 def _bench_registry() -> dict[str, Callable[[], dict]]:
     def sim() -> dict:
         from bench.sim import bench_sim
@@ -216,8 +251,13 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
 
         return bench_run()
 
+    def batch() -> dict:
+        from bench.batch import bench_batch
+
+        return bench_batch()
+
     return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts,
-            "edge": edge, "run": run}
+            "edge": edge, "run": run, "batch": batch}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -278,8 +318,21 @@ def build_parser() -> argparse.ArgumentParser:
     sk.add_argument("--json", action="store_true")
     sk.set_defaults(func=_cmd_skills)
 
+    bt = sub.add_parser("batch", help="run a sweep (kind: sweep) on local processes or Ray")
+    bt.add_argument("sweep", help="shipped sweep name (see planner/sweeps) or a sweep file")
+    bt.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
+    bt.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                    help="run episodes as Ray tasks: a local Ray instance, or a cluster ADDRESS")
+    bt.add_argument("--out", default=None, help="output folder (default: results/batch/SWEEP); "
+                    "finished episodes in it are not run again")
+    bt.add_argument("--format", choices=["csv", "parquet"], default="csv", help="table format")
+    bt.add_argument("--plot", action="append", metavar="METRIC:AXIS",
+                    help="also plot METRIC against AXIS as PNG (repeatable)")
+    bt.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    bt.set_defaults(func=_cmd_batch)
+
     b = sub.add_parser("bench", help="benchmarks that print measured figures")
-    b.add_argument("name", help="sim | sensor | features | contacts")
+    b.add_argument("name", help="sim | sensor | features | contacts | batch")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=_cmd_bench)
     return parser

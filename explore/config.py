@@ -26,6 +26,8 @@ __all__ = [
     "parse_model",
     "load_model",
     "ShippedFiles",
+    "set_path",
+    "apply_overrides",
 ]
 
 M = TypeVar("M", bound=BaseModel)
@@ -345,3 +347,52 @@ class ShippedFiles:
         if candidate.exists():
             return candidate
         raise ConfigError(f"unknown {self.kind} '{s}'" + did_you_mean(s, self.names()), location)
+
+
+# --- overrides: set values in a parsed document before it is validated -----------------
+def set_path(data: Any, dotted: str, value: Any, what: str = "override") -> Any:
+    """Set ``dotted`` (``"limits.max_sim_time_s"``, ``"objects.0.pose.xyz"``; an integer
+    part indexes a list) in nested dicts/lists ``data`` to a deep copy of ``value``, creating
+    missing mapping keys; returns ``data``. A path that runs into a scalar or past the end
+    of a list is a :class:`ConfigError` naming ``what`` and the path."""
+    import copy
+
+    parts = [p for p in str(dotted).split(".")]
+    if not parts or any(p == "" for p in parts):
+        raise ConfigError(f"{what} {dotted!r} is not a dotted key path (like 'limits.force_limit_n')")
+    node = data
+    for i, part in enumerate(parts):
+        last = i == len(parts) - 1
+        here = ".".join(parts[:i + 1])
+        if isinstance(node, list):
+            if not part.lstrip("-").isdigit() or not -len(node) <= int(part) < len(node):
+                raise ConfigError(f"{what} {dotted!r}: '{here}' needs a list index 0..{len(node) - 1}")
+            key: Any = int(part)
+        elif isinstance(node, dict):
+            key = part
+            if not last and key not in node:
+                node[key] = {}
+        else:
+            raise ConfigError(f"{what} {dotted!r}: '{'.'.join(parts[:i]) or '(top)'}' holds "
+                              f"{type(node).__name__}, not a mapping or list")
+        if last:
+            node[key] = copy.deepcopy(value)
+        else:
+            node = node[key]
+    return data
+
+
+def apply_overrides(doc: YamlDocument, overrides: Mapping[str, Any] | None,
+                    what: str = "override") -> YamlDocument:
+    """:func:`set_path` every ``{dotted: value}`` of ``overrides`` into ``doc.data`` (in
+    place); the document keeps its line marks, so errors in overridden values still point
+    at the key they replace."""
+    for dotted, value in (overrides or {}).items():
+        if not isinstance(doc.data, dict):
+            raise ConfigError(f"cannot apply {what} {dotted!r}: the file is not a mapping",
+                              doc.location(()))
+        try:
+            set_path(doc.data, dotted, value, what)
+        except ConfigError as exc:
+            raise ConfigError(exc.reason, doc.location(())) from None
+    return doc

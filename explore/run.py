@@ -53,6 +53,13 @@ class RunOptions:
     gui: bool = False
     progress: bool = False
     max_sim_time_s: float | None = None
+    # changes to the plan's and scene's files, applied before they are checked (batch sweeps):
+    # {"limits.force_limit_n": 15, "sensors.tactile": "array16x16"} (planner.load_plan)
+    plan_overrides: dict[str, Any] | None = None
+    # {skill: {param or dotted.path: value}} on every leaf of that skill (planner.load_plan)
+    skill_params: dict[str, dict[str, Any]] | None = None
+    # {"objects.0.pose.xyz": [...], "objects.box_edge.friction": 0.3} (sim.scene.load_scene)
+    scene_overrides: dict[str, Any] | None = None
 
 
 def _scene_for_recorder(client: int, objects: list[Any]) -> list[dict]:
@@ -103,7 +110,8 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
     """Run ``plan_ref`` (a shipped plan name or a path); returns the written :class:`RunResult`."""
     opts = options or RunOptions()
     library = library or SkillLibrary.default()
-    plan = load_plan(plan_ref, library)  # validated before anything moves
+    plan = load_plan(plan_ref, library, overrides=opts.plan_overrides,
+                     skill_params=opts.skill_params)  # validated before anything moves
     seed = plan.seed if opts.seed is None else int(opts.seed)
     out_dir = Path(opts.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -111,7 +119,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
     result_path = out_dir / "result.json"
     limit_s = opts.max_sim_time_s or plan.limits.max_sim_time_s
 
-    scene = load_scene(plan.scene)
+    scene = load_scene(plan.scene, overrides=opts.scene_overrides)
     scene_path = SCENE_FILES.resolve(plan.scene)
     robot_file, robot_folder = load_robot_file(plan.robot)
     from sim.arm import ROBOT_FILES
@@ -193,7 +201,11 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
             max_force_n=runtime.max_force_n if runtime is not None else 0.0, reason=reason,
             extra={"max_normal_force_n": runtime.max_normal_force_n if runtime is not None else 0.0,
                    "force_limit_n": plan.limits.force_limit_n,
-                   "rrd": str(rrd) if rrd else None},
+                   "rrd": str(rrd) if rrd else None,
+                   **({"overrides": {"plan": opts.plan_overrides or {},
+                                     "skill_params": opts.skill_params or {},
+                                     "scene": opts.scene_overrides or {}}}
+                      if (opts.plan_overrides or opts.skill_params or opts.scene_overrides) else {})},
         )
         write_result_json(result_path, result.to_dict())
         if recorder is not None:

@@ -53,6 +53,7 @@ may not exceed the plan's.
 """
 from __future__ import annotations
 
+import copy
 import keyword
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -60,7 +61,8 @@ from typing import TYPE_CHECKING, Any, ClassVar, Iterator, Literal, Mapping
 
 from pydantic import ConfigDict, Field, StrictBool
 
-from explore.config import ShippedFiles, StrictModel, YamlDocument, load_yaml, parse_model
+from explore.config import (ShippedFiles, StrictModel, YamlDocument, apply_overrides, load_yaml,
+                            parse_model, set_path)
 from explore.errors import ConfigError, Location, did_you_mean
 from planner.expressions import BUILTIN_NAMES, FUNCTIONS, Expression, parse_expression
 
@@ -483,6 +485,8 @@ class _TreeParser:
         self.set_keys: set[str] = set()
         self.defaults: dict[str, Any] = {}      # blackboard defaults from included subtrees
         self.includes: list[Path] = []
+        self.skill_params: dict[str, dict[str, Any]] = {}  # load_plan(skill_params=...)
+        self.skills_seen: set[str] = set()
 
     def node(self, doc: YamlDocument, path: KeyPath) -> Node:
         data = _get(doc.data, path)
@@ -602,6 +606,15 @@ class _TreeParser:
         param_locs = {
             str(k): doc.location(path + ("params", k), f"params.{k}") for k in params
         }
+        self.skills_seen.add(name)
+        if name in self.skill_params:
+            params = copy.deepcopy(dict(params))
+            for dotted, value in self.skill_params[name].items():
+                try:
+                    set_path(params, dotted, value, f"skill_params of {name!r}")
+                except ConfigError as exc:
+                    raise ConfigError(exc.reason, params_loc) from None
+                param_locs.setdefault(str(dotted).split(".")[0], params_loc)
         return SkillNode(location=loc, label=label, skill=name, params=dict(params),
                          params_location=params_loc, param_locations=param_locs)
 
@@ -642,6 +655,7 @@ class _TreeParser:
         sub_doc = load_yaml(target)
         header = _header(sub_doc, _SubtreeHeader, "subtree")
         inner = _TreeParser(self.stack + (resolved,))
+        inner.skill_params, inner.skills_seen = self.skill_params, self.skills_seen
         tree = inner.node(sub_doc, ("tree",))
         _check_blackboard(sub_doc, header.blackboard)  # type: ignore[attr-defined]
         self.expressions.extend(inner.expressions)
@@ -702,17 +716,36 @@ def _resolve_file(path_or_name: str | Path) -> Path:
     return PLANS.resolve(path_or_name)
 
 
-def load_plan(path_or_name: str | Path, library: "SkillLibrary | None" = None) -> PlanFile:
+def load_plan(path_or_name: str | Path, library: "SkillLibrary | None" = None, *,
+              overrides: Mapping[str, Any] | None = None,
+              skill_params: Mapping[str, Mapping[str, Any]] | None = None) -> PlanFile:
     """Load a plan file (a path, or the name of a shipped plan) and check all of it.
 
     With ``library``, skill names and parameters are bound too (:func:`bind_skills`).
+    ``overrides`` (``{"limits.max_sim_time_s": 60, "sensors.tactile": "array16x16",
+    "blackboard.z_threshold": 7}``) replace values of the plan's header before it is
+    checked (not its ``tree``); ``skill_params`` (``{"approach": {"force_n": 3,
+    "start_pose.xyz": [...]}}``, dotted keys reach inside a parameter) set parameters on
+    every leaf of that skill, included subtrees too. Both are checked like written values;
+    a skill in ``skill_params`` that the plan does not use is an error.
     """
     path = _resolve_file(path_or_name)
     doc = load_yaml(path)
+    for key in overrides or {}:
+        if str(key).split(".")[0] in ("tree", "kind"):
+            raise ConfigError(f"override {key!r}: only the plan's header can be overridden "
+                              "(set skill parameters with skill_params)", doc.location(()))
+    apply_overrides(doc, overrides, "plan override")
     header = _header(doc, _PlanHeader, "plan")
     _check_blackboard(doc, header.blackboard)
     parser = _TreeParser((path.resolve(),))
+    parser.skill_params = {str(k): dict(v) for k, v in (skill_params or {}).items()}
     tree = parser.node(doc, ("tree",))
+    unused = sorted(set(parser.skill_params) - parser.skills_seen)
+    if unused:
+        raise ConfigError(f"skill_params for {', '.join(map(repr, unused))}: the plan has no such "
+                          "skill leaf" + did_you_mean(unused[0], sorted(parser.skills_seen)),
+                          doc.location(()))
     initial, variables = _finish(parser, header.blackboard)
     plan = PlanFile(
         path=path,

@@ -24,12 +24,12 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Annotated, Literal
+from typing import Annotated, Any, Literal, Mapping
 
 from pydantic import Field, PrivateAttr, ValidationError, ValidationInfo, field_validator, model_validator
 
-from explore.config import ShippedFiles, StrictModel, load_model, load_yaml, parse_model
-from explore.errors import ConfigError
+from explore.config import ShippedFiles, StrictModel, apply_overrides, load_model, load_yaml, parse_model
+from explore.errors import ConfigError, did_you_mean
 from explore.profile import Collision, ObjectModel, Shape
 from explore.types import Pose
 from sim.objects import ROBOT_GROUP, WORLD_GROUP, SimObject, TableSpec, build_object, build_table
@@ -176,11 +176,18 @@ def load_object(name_or_path: str | Path) -> ObjectModel:
     return model
 
 
-def load_scene(path_or_name: str | Path) -> SceneFile:
+def load_scene(path_or_name: str | Path, overrides: Mapping[str, Any] | None = None) -> SceneFile:
     """Load a shipped scene by name (``default``) or a scene YAML by path, resolving every
-    named object model. Any problem is one located :class:`ConfigError`."""
+    named object model. Any problem is one located :class:`ConfigError`.
+
+    ``overrides`` (``{"objects.0.pose.xyz": [0.5, 0.1, 0.25], "objects.box_edge.friction":
+    0.3}``) replace values before the file is checked; an object may be named by its index,
+    its ``name`` or its ``model``.
+    """
     path = SCENE_FILES.resolve(path_or_name)
     doc = load_yaml(path)
+    if overrides:
+        apply_overrides(doc, {_object_index(doc, k): v for k, v in overrides.items()}, "scene override")
     scene = parse_model(SceneFile, doc, context={"file": doc.file, "dir": str(path.resolve().parent)})
     scene._file = path
     names: dict[str, int] = {}
@@ -200,6 +207,21 @@ def load_scene(path_or_name: str | Path) -> SceneFile:
                               doc.location(("objects", i, "name"), key=f"objects[{i}].name"))
         names.setdefault(nm, i)
     return scene
+
+
+def _object_index(doc: Any, dotted: str) -> str:
+    """``objects.NAME.rest`` → ``objects.INDEX.rest`` (by ``name``, else ``model``)."""
+    parts = str(dotted).split(".")
+    objs = doc.data.get("objects") if isinstance(doc.data, dict) else None
+    if len(parts) < 2 or parts[0] != "objects" or parts[1].isdigit() or not isinstance(objs, list):
+        return dotted
+    for field_ in ("name", "model"):
+        for i, o in enumerate(objs):
+            if isinstance(o, dict) and o.get(field_) == parts[1]:
+                return ".".join(["objects", str(i), *parts[2:]])
+    names = [str(o.get("name") or o.get("model")) for o in objs if isinstance(o, dict)]
+    raise ConfigError(f"scene override {dotted!r}: no object {parts[1]!r} in the scene"
+                      + did_you_mean(parts[1], names), doc.location(("objects",), "objects"))
 
 
 def placed_pose(model: ObjectModel, placement: PoseSpec | TablePlacement, table: TableSpec | None) -> Pose:
