@@ -12,7 +12,8 @@ what crashed.
 Resume
     An episode whose file exists with ``status: ok`` and the same ``fn`` and ``kwargs`` is
     not run again; its record is read back (``skipped=True``). A ``failed`` record, or one
-    written for other arguments, is run again and overwritten.
+    written for other arguments, is run again and overwritten. Temporary files of a sweep
+    killed mid-write are removed at the start (so one folder serves one sweep at a time).
 
 Retries and crashes
     An episode is tried at most ``1 + retries`` times. A try fails when ``fn`` raises
@@ -371,6 +372,8 @@ def run_episodes(episodes: Iterable[Episode], out_dir: str | Path, workers: int 
         raise ConfigError(f"retries must be >= 0, got {retries}")
     out = Path(out_dir)
     (out / "episodes").mkdir(parents=True, exist_ok=True)
+    for torn in (out / "episodes").glob(".*.json.*.tmp"):  # left by a sweep killed mid-write
+        torn.unlink(missing_ok=True)
 
     records: dict[str, EpisodeRecord] = {}
     todo: list[Episode] = []

@@ -13,7 +13,8 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["noisy_square", "crash", "raise_error", "crash_first_time", "slow_square"]
+__all__ = ["noisy_square", "crash", "raise_error", "crash_first_time", "slow_square",
+           "square_or_crash"]
 
 
 def noisy_square(x: float, seed: int = 0) -> dict[str, Any]:
@@ -45,3 +46,10 @@ def crash_first_time(marker: str, x: float = 1.0) -> dict[str, Any]:
         path.write_text("crashed once\n")
         os._exit(4)
     return {"y": x * x}
+
+
+def square_or_crash(x: float, crash_x: float | None = None, seed: int = 0) -> dict[str, Any]:
+    """:func:`noisy_square`, but the worker dies when ``x == crash_x``."""
+    if crash_x is not None and x == crash_x:
+        os._exit(5)
+    return noisy_square(x, seed)
