@@ -308,6 +308,10 @@ def _run_local(todo: list[Episode], workers: int, book: _Book) -> None:
                 log.info("a worker died with %d episodes in flight; running them one at a time",
                          len(crashed))
                 isolate.extend(sorted((ep for ep, _ in crashed), key=lambda e: e.id))
+    except BaseException:  # Ctrl-C or an error of our own: do not wait for running episodes
+        for proc in list(getattr(pool, "_processes", {}).values()):
+            proc.terminate()
+        raise
     finally:
         pool.shutdown(wait=False, cancel_futures=True)
 
