@@ -404,7 +404,8 @@ def run_episodes(episodes: Iterable[Episode], out_dir: str | Path, workers: int 
                   TextColumn("ETA"), TimeRemainingColumn(), console=console,
                   disable=not (progress and console.is_terminal), transient=False) as bar:
         backend = "processes" if ray_address is None else f"ray {ray_address}"
-        task = bar.add_task(f"episodes ({backend})", total=len(todo), failed=0)
+        done_before = f", {len(episodes) - len(todo)} done before" if len(todo) < len(episodes) else ""
+        task = bar.add_task(f"episodes ({backend}{done_before})", total=len(todo), failed=0)
 
         def on_done(rec: EpisodeRecord) -> None:
             nonlocal failed
