@@ -309,7 +309,7 @@ def _run_local(todo: list[Episode], workers: int, book: _Book) -> None:
                          len(crashed))
                 isolate.extend(sorted((ep for ep, _ in crashed), key=lambda e: e.id))
     except BaseException:  # Ctrl-C or an error of our own: do not wait for running episodes
-        for proc in list(getattr(pool, "_processes", {}).values()):
+        for proc in list((getattr(pool, "_processes", None) or {}).values()):
             proc.terminate()
         raise
     finally:
@@ -331,6 +331,10 @@ def _run_ray(todo: list[Episode], workers: int | None, address: str, book: _Book
         started = True
     try:
         remote = ray.remote(num_cpus=1, max_retries=0)(_call)
+        ex = ray.exceptions
+        deaths = tuple(getattr(ex, n) for n in ("WorkerCrashedError", "NodeDiedError",
+                                                "LocalRayletDiedError", "OutOfMemoryError")
+                       if hasattr(ex, n))
         limit = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
         pending: deque[Episode] = deque(todo)
         inflight: dict[Any, Episode] = {}
@@ -344,7 +348,11 @@ def _run_ray(todo: list[Episode], workers: int | None, address: str, book: _Book
                 try:
                     out = ray.get(ref)
                 except ray.exceptions.RayError as exc:  # worker died, node lost, ...
-                    out = _died("ray", f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
+                    first = str(exc).splitlines()[0] if str(exc) else ""
+                    if isinstance(exc, deaths):
+                        out = _died("ray", f"{type(exc).__name__}: {first}")
+                    else:  # e.g. the package is not importable on the worker
+                        out = {**_died("ray", ""), "error": f"ray task error: {type(exc).__name__}: {exc}"}
                 if book.outcome(ep, out):
                     pending.appendleft(ep)
     finally:

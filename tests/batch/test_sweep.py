@@ -184,3 +184,21 @@ metrics: [y]
     assert len(outcome.rows) == 10 and all(r["episode_status"] == "ok" for r in outcome.rows)
     assert not list(episodes.glob(".*.tmp"))  # no torn files left by the kill
     assert TIMING_COLUMNS == ("wall_time_s",)
+
+
+def test_cli_refuses_bad_options_in_one_line(tmp_path, capsys):
+    path = _write(tmp_path, GRID)
+    assert main(["batch", str(path), "--plot", "y", "--out", str(tmp_path / "o")]) == 2
+    assert main(["batch", str(path), "--workers", "0", "--out", str(tmp_path / "o")]) == 2
+    assert main(["batch", str(tmp_path / "missing.yaml")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 3 and "expected METRIC:AXIS" in err[0] and "--workers" in err[1]
+    assert "not found" in err[2]
+
+
+def test_cli_plot_option_adds_a_png(tmp_path):
+    path = _write(tmp_path, GRID)
+    assert main(["batch", str(path), "--workers", "1", "--out", str(tmp_path / "o"), "-q",
+                 "--plot", "draws.0:seed"]) == 0
+    assert sorted(p.name for p in (tmp_path / "o" / "plots").glob("*.png")) == \
+        ["draws.0_vs_seed.png", "y_vs_x.png"]
