@@ -252,6 +252,9 @@ class Sweep:
                                   "result.json)" + did_you_mean(name, [*BUILTIN_METRICS, *_RESULT_KEYS]),
                                   self.locations.get("metrics"))
         for spec in self.file.plots:
+            if spec.metric not in self.metrics:
+                raise ConfigError(f"plot metric {spec.metric!r} is not one of the sweep's metrics"
+                                  + did_you_mean(spec.metric, self.metrics), self.locations.get("plots"))
             if spec.axis not in self.file.axes:
                 raise ConfigError(f"plot axis {spec.axis!r} is not an axis"
                                   + did_you_mean(spec.axis, self.file.axes), self.locations.get("plots"))
@@ -325,7 +328,7 @@ def _plan_kwargs(sweep: Sweep, targets: Mapping[str, Any], where: Location | Non
                               "faults.NAME)" + did_you_mean(root, _TARGET_ROOTS), where)
     return {"plan": sweep.plan_ref, "seed": seed, "max_sim_time_s": max_t,
             "plan_overrides": plan_over, "skill_params": skill_params,
-            "scene_overrides": scene_over, "faults": faults, "metrics": sweep.metrics}
+            "scene_overrides": scene_over, "faults": faults}
 
 
 def _check_targets(sweep: Sweep, targets: Mapping[str, Any], where: Location | None) -> None:
@@ -443,10 +446,11 @@ def plan_episode(plan: str, run_dir: str, seed: int | None = None,
                  plan_overrides: dict[str, Any] | None = None,
                  skill_params: dict[str, dict[str, Any]] | None = None,
                  scene_overrides: dict[str, Any] | None = None,
-                 faults: dict[str, Any] | None = None,
-                 metrics: list[str] | None = None) -> dict[str, Any]:
+                 faults: dict[str, Any] | None = None) -> dict[str, Any]:
     """One episode of a plan sweep: :func:`explore.run.run_plan` headless, no recording,
-    its ``result.json`` in ``run_dir``; returns ``{metric: value}``."""
+    its ``result.json`` in ``run_dir``; returns every :data:`BUILTIN_METRICS` value (other
+    metrics are read from ``result.json`` when the table is made, so adding a metric to a
+    sweep does not run it again)."""
     from explore.run import RunOptions, run_plan
 
     extra: dict[str, Any] = {}
@@ -458,7 +462,7 @@ def plan_episode(plan: str, run_dir: str, seed: int | None = None,
                       skill_params=skill_params or None, scene_overrides=scene_overrides or None,
                       **extra)
     data = run_plan(plan, opts).to_dict()
-    return {name: metric_value(data, name) for name in (metrics or ["status"])}
+    return {name: metric_value(data, name) for name in BUILTIN_METRICS}
 
 
 # ------------------------------------------------------------------------ whole sweep
@@ -477,6 +481,32 @@ class SweepOutcome:
     @property
     def failed(self) -> int:
         return sum(1 for r in self.records if not r.ok)
+
+
+def _with_metrics(sweep: Sweep, rec: Any, metrics: list[str]) -> Any:
+    """``rec`` with its result reduced to ``metrics``: dotted paths into the returned dict
+    (function sweeps); built-in metrics from the record, others from the episode's
+    ``result.json`` (plan and skill sweeps)."""
+    import dataclasses
+
+    if rec.result is None:
+        return rec
+    if sweep.mode == "function":
+        values = {m: metric_value(rec.result, m) for m in metrics}
+    else:
+        data: Mapping[str, Any] | None = None
+        values = {}
+        for m in metrics:
+            if m in BUILTIN_METRICS and m in rec.result:
+                values[m] = rec.result[m]
+                continue
+            if data is None:
+                try:
+                    data = json.loads((Path(rec.kwargs["run_dir"]) / "result.json").read_text())
+                except (OSError, ValueError, KeyError):
+                    data = {}
+            values[m] = metric_value(data, m)
+    return dataclasses.replace(rec, result=values)
 
 
 def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
@@ -506,11 +536,7 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
                 if k not in metrics and (v is None or isinstance(v, (bool, int, float, str))):
                     metrics.append(k)
     else:
-        from explore.batch.executor import EpisodeRecord
-
-        if sweep.mode == "function":  # dotted paths into the returned dicts
-            records = [EpisodeRecord(**{**r.__dict__, "result": {m: metric_value(r.result, m) for m in metrics}})
-                       if r.result is not None else r for r in records]
+        records = [_with_metrics(sweep, r, metrics) for r in records]
     rows = episode_rows(records, sweep.axis_names, metrics)
     if table_format not in ("csv", "parquet"):
         raise ConfigError(f"table format {table_format!r}: expected csv or parquet")

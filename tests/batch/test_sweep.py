@@ -202,3 +202,21 @@ def test_cli_plot_option_adds_a_png(tmp_path):
                  "--plot", "draws.0:seed"]) == 0
     assert sorted(p.name for p in (tmp_path / "o" / "plots").glob("*.png")) == \
         ["draws.0_vs_seed.png", "y_vs_x.png"]
+
+
+def test_adding_a_metric_to_a_finished_plan_sweep_only_rebuilds_the_table(tmp_path):
+    text = """\
+kind: sweep
+plan: default
+max_sim_time_s: 0.3
+axes: {seed: [0, 1]}
+metrics: [status]
+"""
+    first = run_sweep(load_sweep(_write(tmp_path, text)), tmp_path / "out", workers=2, progress=False)
+    assert [r["status"] for r in first.rows] == ["interrupted", "interrupted"]
+    more = text.replace("metrics: [status]", "metrics: [status, timings.sim_time_s, seed, n_contacts]")
+    again = run_sweep(load_sweep(_write(tmp_path, more, "more.yaml")), tmp_path / "out", workers=2,
+                      progress=False)
+    assert all(r.skipped for r in again.records)  # nothing ran again
+    assert [(r["timings.sim_time_s"], r["seed"], r["n_contacts"]) for r in again.rows] == \
+        [(0.3, 0, 0), (0.3, 1, 0)]
