@@ -36,12 +36,14 @@ def bench_batch(sweep_name: str = "bench_batch", workers: int = 2) -> dict:
         times: dict[str, float] = {}
         tables = {}
         episode_wall: dict[str, float] = {}
+        failed: dict[str, int] = {}
         for label, w in (("serial", 1), ("parallel", workers)):
             t0 = time.perf_counter()
             out = run_sweep(sweep, root / label, workers=w, progress=False)
             times[label] = time.perf_counter() - t0
             tables[label] = table(out.table)
             episode_wall[label] = sum(r.wall_time_s for r in out.records)
+            failed[label] = out.failed
         t0 = time.perf_counter()
         ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
                  configure_logging=False)
@@ -52,6 +54,7 @@ def bench_batch(sweep_name: str = "bench_batch", workers: int = 2) -> dict:
             times["ray"] = time.perf_counter() - t0
             tables["ray"] = table(out.table)
             episode_wall["ray"] = sum(r.wall_time_s for r in out.records)
+            failed["ray"] = out.failed
         finally:
             ray.shutdown()
     statuses = sorted({r["status"] for r in tables["serial"]})
@@ -61,6 +64,7 @@ def bench_batch(sweep_name: str = "bench_batch", workers: int = 2) -> dict:
         "workers": workers,
         "cpu_count": os.cpu_count(),
         "statuses": statuses,
+        "failed_episodes": failed,
         "serial_s": round(times["serial"], 2),
         "parallel_s": round(times["parallel"], 2),
         "ray_s": round(times["ray"], 2),
