@@ -38,9 +38,10 @@ Targets of plan and skill sweeps:
                           parameter: ``params.approach.start_pose.xyz``)
 ``scene.PATH``            a value of the scene file (``scene.objects.0.pose.xyz``; an object
                           may be named by index, ``name`` or ``model``)
-``faults.NAME``           a fault to inject, passed as ``RunOptions.faults = {NAME: value}``
-                          — needs the fault-injection feature (``explore run --fault``); a
-                          build without it refuses such a sweep
+``faults.NAME``           a fault to inject: ``{NAME: value}`` goes to ``RunOptions.faults``
+                          (as ``explore.specs.FaultSpec`` when that exists) — needs the
+                          fault-injection feature (``explore run --fault``); a build
+                          without it refuses such a sweep
 ========================  ===================================================================
 
 Targets of function sweeps are the function's keyword arguments (dotted paths reach inside
@@ -338,7 +339,7 @@ def _check_targets(sweep: Sweep, targets: Mapping[str, Any], where: Location | N
 
     kw = _plan_kwargs(sweep, targets, where)
     if kw["faults"]:
-        _faults_supported(where)
+        fault_option(kw["faults"], where)
     plan = load_plan(kw["plan"], SkillLibrary.default(), overrides=kw["plan_overrides"],
                      skill_params=kw["skill_params"])
     load_scene(plan.scene, overrides=kw["scene_overrides"])
@@ -355,6 +356,25 @@ def _faults_supported(where: Location | None = None) -> None:
     if "faults" not in {f.name for f in fields(RunOptions)}:
         raise ConfigError("the 'faults' targets need fault injection (RunOptions.faults, "
                           "'explore run --fault NAME=VALUE'), which this build does not have", where)
+
+
+def fault_option(faults: Mapping[str, Any], where: Location | None = None) -> Any:
+    """``RunOptions.faults`` for ``{NAME: value}``: the fault-injection feature's
+    ``explore.specs.FaultSpec`` when it has one (checked, one-line errors), else the mapping."""
+    _faults_supported(where)
+    try:
+        from explore.specs import FaultSpec  # type: ignore[attr-defined]
+    except ImportError:
+        return dict(faults)
+    from pydantic import ValidationError
+
+    try:
+        return FaultSpec.model_validate(dict(faults))
+    except ValidationError as exc:
+        err = exc.errors(include_url=False)[0]
+        key = ".".join(str(p) for p in err.get("loc", ()))
+        raise ConfigError(f"faults.{key}: {err['msg']}" + did_you_mean(key.split(".")[0], FaultSpec.model_fields),
+                          where) from None
 
 
 def load_sweep(path_or_name: str | Path, out_dir: str | Path | None = None) -> Sweep:
@@ -455,8 +475,7 @@ def plan_episode(plan: str, run_dir: str, seed: int | None = None,
 
     extra: dict[str, Any] = {}
     if faults:
-        _faults_supported()
-        extra["faults"] = dict(faults)
+        extra["faults"] = fault_option(faults)
     opts = RunOptions(seed=seed, out_dir=Path(run_dir), record=False, progress=False,
                       max_sim_time_s=max_sim_time_s, plan_overrides=plan_overrides or None,
                       skill_params=skill_params or None, scene_overrides=scene_overrides or None,
