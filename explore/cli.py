@@ -216,8 +216,13 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
 
         return bench_run()
 
+    def bow() -> dict:
+        from bench.bow import bench_bow
+
+        return bench_bow()
+
     return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts,
-            "edge": edge, "run": run}
+            "edge": edge, "run": run, "bow": bow}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -230,6 +235,33 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     else:
         for k, v in result.items():
             print(f"{k:>40}: {v}")
+    return 0
+
+
+def _cmd_dataset_collect(args: argparse.Namespace) -> int:
+    from sim.bow_collect import BOW_OBJECT_NAMES, collect
+
+    if args.presses < 1 or args.runs < 2:
+        raise ConfigError("--presses must be >= 1 and --runs >= 2 (the last run is the test run)")
+    summary = collect(args.out, objects=args.objects or BOW_OBJECT_NAMES, runs=args.runs,
+                      n_presses=args.presses, seed=args.seed, workers=args.workers,
+                      progress=not args.quiet, ray_address=args.ray)
+    print(json.dumps(summary))
+    return 0
+
+
+def _cmd_dataset_info(args: argparse.Namespace) -> int:
+    from explore.recognize.dataset import read_manifest
+
+    doc = read_manifest(args.folder)
+    by_object: dict[str, dict[str, int]] = {}
+    for e in doc["runs"]:
+        d = by_object.setdefault(e["object"], {"train": 0, "test": 0})
+        d[e["split"]] += int(e["n_frames"])
+    print(f"{args.folder}: sensor {doc['sensor']} ({doc['rows']} x {doc['cols']}), "
+          f"{len(doc['objects'])} objects, {len(doc['runs'])} runs")
+    for name, d in by_object.items():
+        print(f"  {name:<24} train {d['train']:>5}  test {d['test']:>5}")
     return 0
 
 
@@ -278,8 +310,24 @@ def build_parser() -> argparse.ArgumentParser:
     sk.add_argument("--json", action="store_true")
     sk.set_defaults(func=_cmd_skills)
 
+    ds = sub.add_parser("dataset", help="tactile datasets (docs/datasets.md)")
+    dssub = ds.add_subparsers(dest="dataset_command", metavar="ACTION")
+    dc = dssub.add_parser("collect", help="collect the simulated 18-object bag-of-words dataset (resumable)")
+    dc.add_argument("--out", default="data/bow_sim", help="dataset folder (default: data/bow_sim)")
+    dc.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
+    dc.add_argument("--presses", type=int, default=80, help="presses per exploration run (default: 80)")
+    dc.add_argument("--runs", type=int, default=5, help="runs per object, the last is the test run (default: 5)")
+    dc.add_argument("--seed", type=int, default=0, help="collection seed (default: 0)")
+    dc.add_argument("--objects", nargs="+", default=None, help="object names (default: the 18 bow_* objects)")
+    dc.add_argument("--ray", default=None, metavar="ADDRESS", help="run the episodes on Ray ('local', 'auto', ...)")
+    dc.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    dc.set_defaults(func=_cmd_dataset_collect)
+    di = dssub.add_parser("info", help="summarise a dataset folder")
+    di.add_argument("folder", nargs="?", default="data/bow_sim")
+    di.set_defaults(func=_cmd_dataset_info)
+
     b = sub.add_parser("bench", help="benchmarks that print measured figures")
-    b.add_argument("name", help="sim | sensor | features | contacts")
+    b.add_argument("name", help="sim | sensor | features | contacts | edge | run | bow")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=_cmd_bench)
     return parser

@@ -1,0 +1,13 @@
+kind: object
+name: bow_l_bracket
+description: >
+  Bag-of-words dataset object (sim/bow_objects.py): an L of 18 mm wide arms: one concave and five convex corners. A 2 mm slab with
+  a relief up to ~8 mm, pressed from above by the pad (explore dataset collect).
+shape:
+  type: mesh
+  file: bow_meshes/bow_l_bracket.obj
+  scale: 0.001                 # the mesh is in millimetres
+  concave: true                # exact triangles (fixed body): exact tactile rays
+mass_kg: 0.0
+friction: 0.5
+color: [0.6, 0.6, 0.65, 1.0]
