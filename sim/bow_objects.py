@@ -103,16 +103,17 @@ def _cross(x, y):
 
 def _ring(x, y):
     r2 = x * x + y * y
-    return np.where((r2 <= _mm(40) ** 2) & (r2 >= _mm(26) ** 2), RELIEF_M, 0.0)
+    return np.where((r2 <= _mm(33) ** 2) & (r2 >= _mm(27) ** 2), RELIEF_M, 0.0)
 
 
 def _disc_obj(x, y):
-    return _disc(x, y, 0, 0, _mm(40))
+    return _union(*[_disc(x, y, _mm(26) * math.cos(a), _mm(26) * math.sin(a), _mm(10))
+                    for a in np.arange(3) * 2 * math.pi / 3])
 
 
 def _square_hole(x, y):
     outer = _box(x, y, 0, 0, _mm(40), _mm(40))
-    return np.where(_box(x, y, 0, 0, _mm(18), _mm(18)) > 0, 0.0, outer)
+    return np.where(_disc(x, y, 0, 0, _mm(20)) > 0, 0.0, outer)
 
 
 def _dots(x, y):
@@ -134,7 +135,7 @@ def _dome(x, y):
 
 
 def _triangle(x, y):
-    return _polygon(x, y, [(_mm(-45), _mm(-38)), (_mm(45), _mm(-38)), (_mm(0), _mm(42))])
+    return _polygon(x, y, [(_mm(-30), _mm(-26)), (_mm(30), _mm(-26)), (_mm(0), _mm(26))])
 
 
 def _l_bracket(x, y):
@@ -169,12 +170,14 @@ def _wedge(x, y):
 
 
 def _letter_e(x, y):
-    return _union(
-        _box(x, y, _mm(-25), 0, _mm(8), _mm(45)),
-        _box(x, y, _mm(5), _mm(37), _mm(30), _mm(8)),
-        _box(x, y, _mm(0), _mm(0), _mm(25), _mm(7)),
-        _box(x, y, _mm(5), _mm(-37), _mm(30), _mm(8)),
+    letter = _union(
+        _box(x, y, _mm(-16), 0, _mm(5), _mm(26)),
+        _box(x, y, _mm(2), _mm(21), _mm(18), _mm(5)),
+        _box(x, y, _mm(0), _mm(0), _mm(15), _mm(4)),
+        _box(x, y, _mm(2), _mm(-21), _mm(18), _mm(5)),
     )
+    dome = _cap(x, y, 0, 0, _mm(45), _mm(12))
+    return np.where(dome > 0, dome + np.where(letter > 0, _mm(3), 0.0), 0.0)
 
 
 def _wrench(x, y):
@@ -209,19 +212,19 @@ _GREY = (0.62, 0.62, 0.66, 1.0)
 BOW_OBJECTS: tuple[BowDesign, ...] = (
     BowDesign("bow_bar", (0.065, 0.03), _bar, "a straight bar 110 x 14 mm: two long parallel edges, square ends"),
     BowDesign("bow_cross", (0.055, 0.055), _cross, "a plus sign of 16 mm arms: convex and concave right-angle corners"),
-    BowDesign("bow_ring", (0.05, 0.05), _ring, "an annulus, radii 26-40 mm: concentric convex and concave arcs"),
-    BowDesign("bow_disc", (0.05, 0.05), _disc_obj, "a disc of radius 40 mm: one convex arc"),
-    BowDesign("bow_square_hole", (0.05, 0.05), _square_hole, "an 80 mm square plate with a 36 mm square hole: inner corners"),
+    BowDesign("bow_ring", (0.05, 0.05), _ring, "a thin ring, radii 27-33 mm: a narrow curved ridge"),
+    BowDesign("bow_disc", (0.05, 0.05), _disc_obj, "three discs of radius 10 mm: tight convex arcs"),
+    BowDesign("bow_square_hole", (0.05, 0.05), _square_hole, "an 80 mm square plate with a 40 mm round hole: a concave arc and outer corners"),
     BowDesign("bow_dots", (0.045, 0.045), _dots, "a 7 x 7 array of 7 mm hemispherical bumps at 11 mm on a flatbed"),
     BowDesign("bow_ridges", (0.055, 0.05), _ridges, "a 2 mm plate with 4 mm wide, 6 mm tall parallel ridges at 12 mm"),
     BowDesign("bow_dome", (0.05, 0.05), _dome, "a spherical cap, 80 mm across and 8 mm high: a smooth curved surface"),
-    BowDesign("bow_triangle", (0.055, 0.05), _triangle, "an isosceles triangle plate: acute and obtuse-ish convex corners"),
+    BowDesign("bow_triangle", (0.04, 0.035), _triangle, "a 60 mm triangle plate: three sharp convex corners"),
     BowDesign("bow_l_bracket", (0.06, 0.055), _l_bracket, "an L of 18 mm wide arms: one concave and five convex corners"),
     BowDesign("bow_comb", (0.06, 0.045), _comb, "a comb: a 14 mm spine with eleven 4.4 mm teeth at 9 mm"),
     BowDesign("bow_wave", (0.055, 0.05), _wave, "an egg-crate surface: 3 mm sinusoidal bumps and dips, 30 mm period"),
     BowDesign("bow_holes", (0.05, 0.05), _holes, "an 84 mm plate with a 5 x 5 grid of 10 mm round holes"),
     BowDesign("bow_wedge", (0.055, 0.045), _wedge, "a ramp rising 1 to 8 mm over 90 mm: a slanted plane"),
-    BowDesign("bow_letter_e", (0.05, 0.055), _letter_e, "a raised letter E of 14-16 mm strokes"),
+    BowDesign("bow_letter_e", (0.05, 0.05), _letter_e, "a letter E of 8-10 mm strokes raised 3 mm on a 12 mm high dome (the paper's character E on a hemisphere)"),
     BowDesign("bow_wrench", (0.07, 0.03), _wrench, "an open-end wrench: a handle, a round head and a 16 mm jaw gap"),
     BowDesign("bow_star", (0.05, 0.05), _star, "a five-pointed star: sharp convex tips and concave notches"),
     BowDesign("bow_half_cylinder", (0.06, 0.02), _half_cylinder, "a half-round rod of radius 9 mm, 100 mm long: a curved ridge"),

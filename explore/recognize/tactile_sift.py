@@ -15,11 +15,14 @@ SIFT reshaped for a tactile frame (seed 004, sec. II.B and Fig. 3-4):
   weighted by a Gaussian window about the patch centre (σ = ``window_sigma_px``, SIFT's
   half-width window).
 - the sub-patch is divided into a grid of ``g × g`` cells (g = 4, 2 or 1); the histogram of
-  a cell has ``nb`` = 8 or 4 orientation bins over 360°; a pixel adds to a bin its gradient
-  projected on the bin's direction (clipped at zero: Fig. 4, "each gradient vector ... is
-  projected onto that direction") times the weight ``(1 − dx)(1 − dy)``, ``d`` the
+  a cell has ``nb`` = 8 or 4 orientation bins over 360°; a pixel adds to the bins of its
+  orientation its gradient magnitude times the weight ``(1 − dx)(1 − dy)``, ``d`` the
   distance of the pixel to the cell centre in units of the cell spacing per axis (pixels
-  within or intersecting the cell: weight > 0).
+  within or intersecting the cell: weight > 0). Orientation ``binning="interpolate"``
+  (default) shares the magnitude between the two nearest bin directions, linearly in the
+  angle (SIFT); ``"project"`` adds the gradient projected on every bin direction, clipped
+  at zero (the reading of Fig. 4's "each gradient vector ... is projected onto that
+  direction"), which spreads one gradient over half the bins.
 - the ``g² · nb`` entries are concatenated and L2-normalised: ``dn`` = 128, 64, 32, 16, 8, 4.
   A patch without any gradient (no contact, or uniform pressure) gives the zero vector.
 
@@ -65,6 +68,7 @@ DESCRIPTOR_DIMS: dict[int, tuple[int, int]] = {
 }
 
 Orientation = Literal["dominant", "absolute"]
+Binning = Literal["interpolate", "project"]
 
 
 def grid_and_bins(dn: int) -> tuple[int, int]:
@@ -197,8 +201,10 @@ def describe(
     sp: int = 3,
     *,
     orientation: Orientation = "dominant",
+    binning: Binning = "interpolate",
     blur_sigma_px: float = 0.5,
     window_sigma_px: float = 3.0,
+    min_norm: float = 0.0,
 ) -> NDArray:
     """Tactile-SIFT descriptors of frames ``(n, rows, cols)`` (or one ``(rows, cols)``):
     ``(n, sp, dn)`` float64 (``(sp, dn)`` for one frame), each row L2-normalised or zero.
@@ -214,6 +220,8 @@ def describe(
         raise ValueError(f"frames must have shape (n, {PATCH}, cols), got {np.asarray(frames).shape}")
     if orientation not in ("dominant", "absolute"):
         raise ValueError(f"orientation must be 'dominant' or 'absolute', got {orientation!r}")
+    if binning not in ("interpolate", "project"):
+        raise ValueError(f"binning must be 'interpolate' or 'project', got {binning!r}")
     g, nb = grid_and_bins(dn)
     n, rows, cols = f.shape
     Gx, Gy = _operators(rows, cols, int(sp), float(blur_sigma_px))
@@ -233,9 +241,15 @@ def describe(
     else:
         ur = np.broadcast_to(u, mag.shape)
         vr = np.broadcast_to(v, mag.shape)
-    # orientation bins: gradient projected on each bin direction, clipped at zero
     dirs = 2.0 * math.pi * np.arange(nb) / nb
-    proj = mag[:, :, None] * np.maximum(np.cos(ang[:, :, None] - dirs), 0.0)  # (p, 36, nb)
+    if binning == "interpolate":
+        # the magnitude shared between the two nearest bin directions, weight 1 − (angular
+        # distance in bin widths) (SIFT's orientation interpolation)
+        dist = np.abs(np.remainder(ang[:, :, None] - dirs + math.pi, 2.0 * math.pi) - math.pi)
+        proj = mag[:, :, None] * np.maximum(1.0 - dist * (nb / (2.0 * math.pi)), 0.0)  # (p, 36, nb)
+    else:
+        # the gradient projected on each bin direction, clipped at zero (Fig. 4's reading)
+        proj = mag[:, :, None] * np.maximum(np.cos(ang[:, :, None] - dirs), 0.0)
     # spatial weights (1 - dx)(1 - dy) to each of the g×g cell centres, d in cell spacings
     spacing = PATCH / g
     centres = (np.arange(g) + 0.5) * spacing - PATCH / 2.0
@@ -244,7 +258,8 @@ def describe(
     wcell = (wy[:, :, :, None] * wx[:, :, None, :]).reshape(n * sp, npx, g * g)
     desc = np.einsum("pkc,pkb->pcb", wcell, proj).reshape(n * sp, g * g * nb)
     norm = np.linalg.norm(desc, axis=1, keepdims=True)
-    desc = np.where(norm > 1e-12, desc / np.where(norm > 1e-12, norm, 1.0), 0.0)
+    floor = max(float(min_norm), 1e-12)
+    desc = np.where(norm > floor, desc / np.where(norm > floor, norm, 1.0), 0.0)
     out = desc.reshape(n, sp, g * g * nb)
     return out[0] if single else out
 
@@ -256,6 +271,7 @@ class TactileSift:
     dn: int = 8
     sp: int = 3
     orientation: Orientation = "dominant"
+    binning: Binning = "interpolate"
     blur_sigma_px: float = 0.5
     window_sigma_px: float = 3.0
 
@@ -264,5 +280,5 @@ class TactileSift:
         patch_length(self.sp)
 
     def __call__(self, frames: NDArray) -> NDArray:
-        return describe(frames, self.dn, self.sp, orientation=self.orientation,
+        return describe(frames, self.dn, self.sp, orientation=self.orientation, binning=self.binning,
                         blur_sigma_px=self.blur_sigma_px, window_sigma_px=self.window_sigma_px)

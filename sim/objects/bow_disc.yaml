@@ -1,7 +1,7 @@
 kind: object
 name: bow_disc
 description: >
-  Bag-of-words dataset object (sim/bow_objects.py): a disc of radius 40 mm: one convex arc. A 2 mm slab with
+  Bag-of-words dataset object (sim/bow_objects.py): three discs of radius 10 mm: tight convex arcs. A 2 mm slab with
   a relief up to ~8 mm, pressed from above by the pad (explore dataset collect).
 shape:
   type: mesh

@@ -1,7 +1,7 @@
 kind: object
 name: bow_letter_e
 description: >
-  Bag-of-words dataset object (sim/bow_objects.py): a raised letter E of 14-16 mm strokes. A 2 mm slab with
+  Bag-of-words dataset object (sim/bow_objects.py): a letter E of 8-10 mm strokes raised 3 mm on a 12 mm high dome (the paper's character E on a hemisphere). A 2 mm slab with
   a relief up to ~8 mm, pressed from above by the pad (explore dataset collect).
 shape:
   type: mesh

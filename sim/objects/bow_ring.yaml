@@ -1,7 +1,7 @@
 kind: object
 name: bow_ring
 description: >
-  Bag-of-words dataset object (sim/bow_objects.py): an annulus, radii 26-40 mm: concentric convex and concave arcs. A 2 mm slab with
+  Bag-of-words dataset object (sim/bow_objects.py): a thin ring, radii 27-33 mm: a narrow curved ridge. A 2 mm slab with
   a relief up to ~8 mm, pressed from above by the pad (explore dataset collect).
 shape:
   type: mesh

@@ -1,7 +1,7 @@
 kind: object
 name: bow_square_hole
 description: >
-  Bag-of-words dataset object (sim/bow_objects.py): an 80 mm square plate with a 36 mm square hole: inner corners. A 2 mm slab with
+  Bag-of-words dataset object (sim/bow_objects.py): an 80 mm square plate with a 40 mm round hole: a concave arc and outer corners. A 2 mm slab with
   a relief up to ~8 mm, pressed from above by the pad (explore dataset collect).
 shape:
   type: mesh

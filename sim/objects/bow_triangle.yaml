@@ -1,7 +1,7 @@
 kind: object
 name: bow_triangle
 description: >
-  Bag-of-words dataset object (sim/bow_objects.py): an isosceles triangle plate: acute and obtuse-ish convex corners. A 2 mm slab with
+  Bag-of-words dataset object (sim/bow_objects.py): a 60 mm triangle plate: three sharp convex corners. A 2 mm slab with
   a relief up to ~8 mm, pressed from above by the pad (explore dataset collect).
 shape:
   type: mesh
