@@ -203,6 +203,7 @@ def _plots(res: dict[str, Any], out: Path) -> list[str]:
 def bench_bow(data_dir: str | Path = "data/bow_sim", out_dir: str | Path = _OUT, *, reps: int = _REPS,
               progress: bool = True) -> dict[str, Any]:
     from rich.progress import Progress
+    from threadpoolctl import threadpool_limits
 
     from sim.bow_collect import collect, dataset_ready
 
@@ -218,7 +219,9 @@ def bench_bow(data_dir: str | Path = "data/bow_sim", out_dir: str | Path = _OUT,
     jobs += [("dn", dn) for dn in _DNS if dn != 8] + [("sp", sp) for sp in _SPS if sp != 3]
     jobs += [("k", k) for k in _KS if k != 50] + [("mk", 40), ("mk", 60)]
     results: dict[tuple[str, Any], dict] = {}
-    with Progress(disable=not progress, transient=True) as bar:
+    # one BLAS/OpenMP thread: k-means' own threads fight over a loaded machine (14.5 s vs
+    # 3.0 s for one k = 50 fit of 17k descriptors on 2 busy cores)
+    with threadpool_limits(1), Progress(disable=not progress, transient=True) as bar:
         task = bar.add_task("bow parameter study", total=len(jobs))
         for kind, v in jobs:
             if kind == "base":
