@@ -20,9 +20,10 @@ Figures (all measured in this run):
   keys are the swept value as a string.
 - ``confusion``: 18 × 18, row = true object, column = decided object, fraction of the
   25 × 10 trials (rows sum to 1), at dn 8, sp 3, k 50, m 15; ``objects`` names the rows.
-- ``ms_per_frame``: wall time to get the 3 descriptors (dn 8, sp 3) of one preprocessed
-  frame, described in one batch of all test frames (paper: 2.2 ms, Table 1); ``ms_per_frame_by_dn``
-  the same per dn; ``ms_per_frame_single`` one frame per call (Python call overhead included).
+- ``ms_per_frame``: time to get the 3 descriptors (dn 8, sp 3) of one preprocessed frame
+  (compiled kernel), from calls of 50 test frames, the fastest of 30 (paper: 2.2 ms, Table 1);
+  ``ms_per_frame_by_dn`` the same per dn; ``ms_per_frame_single`` one frame per call (Python
+  call overhead included); ``ms_per_frame_numpy`` the vectorised numpy reference path.
 - ``rotation_same_codeword``: a synthetic line and corner through the pad centre turned
   0-350° in 10° steps (:mod:`explore.recognize.bow_synthetic`): share of the 36 frames whose
   central sub-patch maps to the most common codeword, with the dataset's dictionary
@@ -53,6 +54,8 @@ _MS = tuple(range(1, 31))
 _REPS = 10
 _TRIALS = 25
 _OUT = Path("results/bench_bow")
+_CHUNK = 50  # frames per timed descriptor call
+_REPEATS = 30
 
 
 class _Data:
@@ -107,23 +110,31 @@ def evaluate(data: _Data, dn: int, sp: int, k: int, ms: tuple[int, ...], *, reps
 
 
 def _timing(data: _Data) -> dict[str, Any]:
+    """Descriptor CPU time per frame: calls of ``_CHUNK`` frames, the fastest of ``_REPEATS``
+    (on a loaded machine a long call is preempted and its wall time mostly measures others)."""
     frames = np.concatenate(data.test)
+    chunk = frames[:_CHUNK]
     by_dn = {}
     for dn in _DNS:
-        describe(frames[:8], dn, 3)  # warm the operator cache
+        describe(chunk[:2], dn, 3)  # compile / warm the operator cache
         best = np.inf
-        for _ in range(3):
+        for _ in range(_REPEATS):
             t0 = time.perf_counter()
-            describe(frames, dn, 3)
+            describe(chunk, dn, 3)
             best = min(best, time.perf_counter() - t0)
-        by_dn[str(dn)] = 1e3 * best / len(frames)
-    n_single = min(200, len(frames))
-    t0 = time.perf_counter()
-    for i in range(n_single):
-        describe(frames[i], 8, 3)
-    single = 1e3 * (time.perf_counter() - t0) / n_single
-    return {"ms_per_frame": by_dn["8"], "ms_per_frame_by_dn": by_dn, "ms_per_frame_single": single,
-            "timing_frames": int(len(frames))}
+        by_dn[str(dn)] = 1e3 * best / len(chunk)
+    single = np.inf
+    for i in range(_REPEATS * 4):
+        t0 = time.perf_counter()
+        describe(frames[i % len(frames)], 8, 3)
+        single = min(single, time.perf_counter() - t0)
+    numpy_best = np.inf
+    for _ in range(_REPEATS):
+        t0 = time.perf_counter()
+        describe(chunk, 8, 3, use_kernel=False)
+        numpy_best = min(numpy_best, time.perf_counter() - t0)
+    return {"ms_per_frame": by_dn["8"], "ms_per_frame_by_dn": by_dn, "ms_per_frame_single": 1e3 * single,
+            "ms_per_frame_numpy": 1e3 * numpy_best / len(chunk), "timing_chunk_frames": int(len(chunk))}
 
 
 def _rotation(data: _Data) -> dict[str, float]:

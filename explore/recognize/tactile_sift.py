@@ -34,8 +34,10 @@ orientation is the direction of the mean (window-weighted) gradient when that is
 SIFT's peak of a 36-bin orientation histogram (:func:`_dominant_orientation`).
 ``orientation="absolute"`` turns that off (the bins are then fixed to the pad axes).
 
-Everything is vectorised over frames: :func:`describe` takes ``(n, 6, cols)`` frames and
-returns ``(n, sp, dn)``; resampling, blur and gradients are one precomputed linear operator.
+:func:`describe` takes ``(n, 6, cols)`` frames and returns ``(n, sp, dn)``; resampling, blur
+and gradients are one precomputed linear operator. By default one compiled call
+(:mod:`explore.recognize.bow_sift_kernel`) does all frames; ``use_kernel=False`` runs the
+vectorised numpy reference, which gives the same values to rounding.
 """
 from __future__ import annotations
 
@@ -46,6 +48,11 @@ from typing import Literal
 
 import numpy as np
 from numpy.typing import NDArray
+
+try:  # the compiled path (numba); the numpy path below stays as the reference and fallback
+    from explore.recognize.bow_sift_kernel import describe_kernel as _kernel
+except Exception:  # pragma: no cover - numba missing or failing to compile
+    _kernel = None
 
 __all__ = [
     "DESCRIPTOR_DIMS",
@@ -147,6 +154,24 @@ def _operators(rows: int, cols: int, sp: int, blur_sigma_px: float) -> tuple[NDA
     return np.vstack(Gx_rows), np.vstack(Gy_rows)
 
 
+@lru_cache(maxsize=64)
+def _sparse_operators(rows: int, cols: int, sp: int, blur_sigma_px: float) -> tuple[NDArray, NDArray, NDArray]:
+    """:func:`_operators` as padded sparse rows for the kernel: (indices, x values, y values),
+    each (sp·36, max nonzeros per row); padding has index 0 and value 0."""
+    Gx, Gy = _operators(rows, cols, sp, blur_sigma_px)
+    nz = (Gx != 0.0) | (Gy != 0.0)
+    width = max(1, int(nz.sum(axis=1).max()))
+    idx = np.zeros((len(Gx), width), dtype=np.int64)
+    xv = np.zeros((len(Gx), width))
+    yv = np.zeros((len(Gx), width))
+    for r in range(len(Gx)):
+        cols_r = np.flatnonzero(nz[r])
+        idx[r, :len(cols_r)] = cols_r
+        xv[r, :len(cols_r)] = Gx[r, cols_r]
+        yv[r, :len(cols_r)] = Gy[r, cols_r]
+    return idx, xv, yv
+
+
 @lru_cache(maxsize=8)
 def _pixel_geometry(window_sigma_px: float) -> tuple[NDArray, NDArray, NDArray]:
     """Pixel offsets from the patch centre (u along columns, v along rows) and the Gaussian
@@ -205,6 +230,7 @@ def describe(
     blur_sigma_px: float = 0.5,
     window_sigma_px: float = 3.0,
     min_norm: float = 0.0,
+    use_kernel: bool = True,
 ) -> NDArray:
     """Tactile-SIFT descriptors of frames ``(n, rows, cols)`` (or one ``(rows, cols)``):
     ``(n, sp, dn)`` float64 (``(sp, dn)`` for one frame), each row L2-normalised or zero.
@@ -227,9 +253,15 @@ def describe(
     Gx, Gy = _operators(rows, cols, int(sp), float(blur_sigma_px))
     flat = f.reshape(n, rows * cols)
     npx = PATCH * PATCH
+    u, v, wwin = _pixel_geometry(float(window_sigma_px))
+    if use_kernel and _kernel is not None:
+        out = np.empty((n, int(sp), g * g * nb))
+        gidx, gxv, gyv = _sparse_operators(rows, cols, int(sp), float(blur_sigma_px))
+        _kernel(np.ascontiguousarray(flat), gidx, gxv, gyv, u, v, wwin, int(sp), g, nb, orientation == "dominant",
+                binning == "interpolate", float(min_norm), _MEAN_RATIO, _ORI_BINS, out)
+        return out[0] if single else out
     gx = (flat @ Gx.T).reshape(n * sp, npx)
     gy = (flat @ Gy.T).reshape(n * sp, npx)
-    u, v, wwin = _pixel_geometry(float(window_sigma_px))
     mag = np.hypot(gx, gy) * wwin
     ang = np.arctan2(gy, gx)
     if orientation == "dominant":

@@ -221,3 +221,18 @@ def test_bad_dataset_files_are_one_line_errors(tmp_path) -> None:
         read_run(tmp_path / "x.npz")
     with pytest.raises(ValueError, match="split"):
         _run(0, 0, split="validation")
+
+
+def test_compiled_kernel_matches_the_numpy_reference() -> None:
+    rng = np.random.default_rng(9)
+    f = rng.random((40, 6, 14))
+    f[:5] = 0.0
+    f[5:8] = 0.4
+    f = np.concatenate([f, rotation_sweep("line") / 2000.0, rotation_sweep("corner") / 2000.0])
+    for dn in sorted(DESCRIPTOR_DIMS):
+        for sp in (1, 3, 4):
+            for orientation in ("dominant", "absolute"):
+                for binning in ("interpolate", "project"):
+                    a = describe(f, dn, sp, orientation=orientation, binning=binning)
+                    b = describe(f, dn, sp, orientation=orientation, binning=binning, use_kernel=False)
+                    np.testing.assert_allclose(a, b, atol=1e-9, err_msg=f"{dn} {sp} {orientation} {binning}")
