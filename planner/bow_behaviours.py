@@ -11,7 +11,7 @@
   The recognizer keeps its state across re-runs of the leaf (a ``retry`` around the press
   loop), so every touch of the run counts. Its model is trained from a dataset folder
   (``explore dataset collect``) the first time it runs; the run's report gets
-  ``recognition`` = {object, probability, touches, probabilities}.
+  ``recognition`` = {object, probability, touches, probabilities, frames}.
 
 ``planner/plans/name_by_pressing.yaml`` presses until ``bow_probability`` passes a threshold.
 """
@@ -95,6 +95,7 @@ class BowRecognize(py_trees.behaviour.Behaviour):
         self.recognizer: Any = None
         self.error: str | None = None
         self._best: np.ndarray | None = None
+        self._frames: list[list[list[int]]] = []
         self._best_sum = -1.0
 
     def initialise(self) -> None:
@@ -117,12 +118,14 @@ class BowRecognize(py_trees.behaviour.Behaviour):
             return
         rec = self.recognizer
         if rec.add_frame(self._best):
+            self._frames.append(self._best.astype(int).tolist())
             name, prob = rec.best()
             self.bb.bow_object, self.bb.bow_probability, self.bb.bow_touches = name, prob, rec.touches
             self.ctx.report["recognition"] = {
                 "method": "bag of words (Tactile-SIFT, seed 004)", "object": name, "probability": prob,
                 "touches": rec.touches,
                 "probabilities": dict(zip(rec.classifier.names, np.round(rec.probabilities, 6).tolist())),
+                "frames": self._frames,  # the raw frame of every touch used, counts
             }
             self.feedback_message = f"touch {rec.touches}: {name} p={prob:.3f}"
             log.info("bow_recognize: %s", self.feedback_message)

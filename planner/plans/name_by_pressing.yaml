@@ -21,7 +21,7 @@ tree:
         children:
           - behaviour: bow_next_press
             name: pick a point
-            params: {centre: [0.60, 0.0, 0.108], half_extent_m: [0.035, 0.035]}
+            params: {centre: [0.60, 0.0, 0.108], half_extent_m: [0.015, 0.015]}   # the pad always overlaps the cross
           - parallel:
               name: press and read
               policy: success_on_one
