@@ -32,6 +32,10 @@ decorators         ``retry: {attempts: N, child: NODE}`` (fail only after N fail
                    ``inverter: {child: NODE}``, ``force_success: {child: NODE}``,
                    ``force_failure: {child: NODE}``
 leaves             ``skill: NAME`` with sibling ``params: {...}`` (bound by the skill library)
+                   and optional ``params_from: VARIABLE`` (a blackboard mapping merged over
+                   ``params`` each time the leaf starts, e.g. written by ``next_touch``)
+                   ``behaviour: NAME`` with sibling ``params: {...}`` (a registered Python
+                   behaviour, :mod:`planner.registry`; its ``writes`` become variables)
                    ``condition: "EXPRESSION"`` (SUCCESS if true, else FAILURE)
                    ``set: {key: EXPRESSION-or-number/bool/null, ...}`` (writes the blackboard)
                    ``include: FILE`` (a ``kind: subtree`` file: a path relative to the
@@ -53,6 +57,7 @@ may not exceed the plan's.
 """
 from __future__ import annotations
 
+import copy
 import keyword
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -60,7 +65,8 @@ from typing import TYPE_CHECKING, Any, ClassVar, Iterator, Literal, Mapping
 
 from pydantic import ConfigDict, Field, StrictBool
 
-from explore.config import ShippedFiles, StrictModel, YamlDocument, load_yaml, parse_model
+from explore.config import (ShippedFiles, StrictModel, YamlDocument, apply_overrides, load_yaml,
+                            parse_model, set_path)
 from explore.errors import ConfigError, Location, did_you_mean
 from planner.expressions import BUILTIN_NAMES, FUNCTIONS, Expression, parse_expression
 
@@ -86,6 +92,7 @@ __all__ = [
     "ConditionNode",
     "SetNode",
     "IncludeNode",
+    "BehaviourNode",
     "SensorOverrides",
     "PlanLimits",
     "PlanFile",
@@ -219,6 +226,7 @@ class SkillNode(Node):
     params: Mapping[str, Any]
     params_location: Location
     param_locations: Mapping[str, Location] = field(default_factory=dict)
+    params_from: str | None = None
     type: ClassVar[str] = "skill"
 
     def default_title(self) -> str:
@@ -244,6 +252,19 @@ class SetNode(Node):
 
 
 @dataclass(frozen=True, eq=False, kw_only=True)
+class BehaviourNode(Node):
+    """A registered behaviour (:mod:`planner.registry`) with its validated parameters."""
+
+    behaviour: str
+    params: Any                      # an instance of the behaviour's parameter model
+    writes: tuple[str, ...] = ()
+    type: ClassVar[str] = "behaviour"
+
+    def default_title(self) -> str:
+        return self.behaviour
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
 class IncludeNode(Node):
     """An included subtree, kept in the tree for displays; it builds as its ``child``."""
 
@@ -264,7 +285,7 @@ _NODE_CLASSES: dict[str, type[Node]] = {
     for c in (
         SequenceNode, SelectorNode, ParallelNode, RetryNode, RepeatNode, TimeoutNode,
         InverterNode, ForceSuccessNode, ForceFailureNode, SkillNode, ConditionNode, SetNode,
-        IncludeNode,
+        IncludeNode, BehaviourNode,
     )
 }
 #: Every node type a plan may use.
@@ -272,7 +293,8 @@ NODE_TYPES: tuple[str, ...] = tuple(_NODE_CLASSES)
 _COMPOSITES = ("sequence", "selector", "parallel")
 _DECORATORS = ("retry", "repeat", "timeout", "inverter", "force_success", "force_failure")
 _SIBLINGS: dict[str, tuple[str, ...]] = {t: ("name",) for t in NODE_TYPES}
-_SIBLINGS["skill"] = ("params", "name")
+_SIBLINGS["skill"] = ("params", "params_from", "name")
+_SIBLINGS["behaviour"] = ("params", "name")
 
 
 # ----------------------------------------------------------------------- body models
@@ -483,6 +505,9 @@ class _TreeParser:
         self.set_keys: set[str] = set()
         self.defaults: dict[str, Any] = {}      # blackboard defaults from included subtrees
         self.includes: list[Path] = []
+        self.skill_params: dict[str, dict[str, Any]] = {}  # load_plan(skill_params=...)
+        self.skills_seen: set[str] = set()
+        self.params_from: list[tuple[str, Location]] = []  # checked like expression names
 
     def node(self, doc: YamlDocument, path: KeyPath) -> Node:
         data = _get(doc.data, path)
@@ -535,6 +560,8 @@ class _TreeParser:
             return ConditionNode(location=loc, label=label, expression=expr)
         if kind == "set":
             return self._set(doc, path, data[kind], loc, label)
+        if kind == "behaviour":
+            return self._behaviour(doc, path, data, loc, label)
         return self._include(doc, path, data[kind], loc, label)
 
     def _inner(self, doc: YamlDocument, path: KeyPath, kind: str, loc: Location,
@@ -602,8 +629,51 @@ class _TreeParser:
         param_locs = {
             str(k): doc.location(path + ("params", k), f"params.{k}") for k in params
         }
+        self.skills_seen.add(name)
+        if name in self.skill_params:
+            params = copy.deepcopy(dict(params))
+            for dotted, value in self.skill_params[name].items():
+                try:
+                    set_path(params, dotted, value, f"skill_params of {name!r}")
+                except ConfigError as exc:
+                    raise ConfigError(exc.reason, params_loc) from None
+                param_locs.setdefault(str(dotted).split(".")[0], params_loc)
+        source = data.get("params_from")
+        if source is not None or "params_from" in data:
+            where = doc.location(path + ("params_from",), "params_from")
+            _check_variable_name(source, where, "params_from variable")
+            self.params_from.append((source, where))
         return SkillNode(location=loc, label=label, skill=name, params=dict(params),
-                         params_location=params_loc, param_locations=param_locs)
+                         params_location=params_loc, param_locations=param_locs,
+                         params_from=source)
+
+    def _behaviour(self, doc: YamlDocument, path: KeyPath, data: Mapping[str, Any],
+                   loc: Location, label: str | None) -> BehaviourNode:
+        from planner.registry import behaviour_types
+
+        name = data["behaviour"]
+        types = behaviour_types()
+        if not isinstance(name, str) or not name:
+            raise ConfigError("a behaviour leaf needs a name: 'behaviour: recognize'", loc)
+        if name not in types:
+            known = sorted(types)
+            hint = did_you_mean(name, known) if known else " (no behaviour is registered)"
+            raise ConfigError(f"unknown behaviour '{name}'" + hint, loc)
+        kind = types[name]
+        params = data.get("params")
+        if params is None:
+            empty = YamlDocument({}, doc.file, {(): (loc.line or 1, loc.column or 1)})
+            model = parse_model(kind.params, empty, base=())
+        elif not isinstance(params, Mapping):
+            raise ConfigError(
+                f"params must be a mapping of parameter: value, got {type(params).__name__}",
+                doc.location(path + ("params",), "params"),
+            )
+        else:
+            model = parse_model(kind.params, doc.sub(path), base=("params",))
+        self.set_keys |= set(kind.writes)
+        return BehaviourNode(location=loc, label=label, behaviour=name, params=model,
+                             writes=kind.writes)
 
     def _set(self, doc: YamlDocument, path: KeyPath, body: Any, loc: Location,
              label: str | None) -> SetNode:
@@ -642,6 +712,7 @@ class _TreeParser:
         sub_doc = load_yaml(target)
         header = _header(sub_doc, _SubtreeHeader, "subtree")
         inner = _TreeParser(self.stack + (resolved,))
+        inner.skill_params, inner.skills_seen = self.skill_params, self.skills_seen
         tree = inner.node(sub_doc, ("tree",))
         _check_blackboard(sub_doc, header.blackboard)  # type: ignore[attr-defined]
         self.expressions.extend(inner.expressions)
@@ -695,6 +766,11 @@ def _finish(parser: _TreeParser, own: Mapping[str, Any]) -> tuple[dict[str, Any]
     allowed = set(BUILTIN_NAMES) | variables
     for expr in parser.expressions:
         expr.check_names(allowed)
+    for source, where in parser.params_from:
+        if source not in variables:
+            raise ConfigError(f"params_from names an unknown variable '{source}' (declare it "
+                              "in 'blackboard:' or let a behaviour write it)"
+                              + did_you_mean(source, variables), where)
     return initial, variables
 
 
@@ -702,17 +778,36 @@ def _resolve_file(path_or_name: str | Path) -> Path:
     return PLANS.resolve(path_or_name)
 
 
-def load_plan(path_or_name: str | Path, library: "SkillLibrary | None" = None) -> PlanFile:
+def load_plan(path_or_name: str | Path, library: "SkillLibrary | None" = None, *,
+              overrides: Mapping[str, Any] | None = None,
+              skill_params: Mapping[str, Mapping[str, Any]] | None = None) -> PlanFile:
     """Load a plan file (a path, or the name of a shipped plan) and check all of it.
 
     With ``library``, skill names and parameters are bound too (:func:`bind_skills`).
+    ``overrides`` (``{"limits.max_sim_time_s": 60, "sensors.tactile": "array16x16",
+    "blackboard.z_threshold": 7}``) replace values of the plan's header before it is
+    checked (not its ``tree``); ``skill_params`` (``{"approach": {"force_n": 3,
+    "start_pose.xyz": [...]}}``, dotted keys reach inside a parameter) set parameters on
+    every leaf of that skill, included subtrees too. Both are checked like written values;
+    a skill in ``skill_params`` that the plan does not use is an error.
     """
     path = _resolve_file(path_or_name)
     doc = load_yaml(path)
+    for key in overrides or {}:
+        if str(key).split(".")[0] in ("tree", "kind"):
+            raise ConfigError(f"override {key!r}: only the plan's header can be overridden "
+                              "(set skill parameters with skill_params)", doc.location(()))
+    apply_overrides(doc, overrides, "plan override")
     header = _header(doc, _PlanHeader, "plan")
     _check_blackboard(doc, header.blackboard)
     parser = _TreeParser((path.resolve(),))
+    parser.skill_params = {str(k): dict(v) for k, v in (skill_params or {}).items()}
     tree = parser.node(doc, ("tree",))
+    unused = sorted(set(parser.skill_params) - parser.skills_seen)
+    if unused:
+        raise ConfigError(f"skill_params for {', '.join(map(repr, unused))}: the plan has no such "
+                          "skill leaf" + did_you_mean(unused[0], sorted(parser.skills_seen)),
+                          doc.location(()))
     initial, variables = _finish(parser, header.blackboard)
     plan = PlanFile(
         path=path,
@@ -792,6 +887,14 @@ def _bind_one(node: SkillNode, library: "SkillLibrary", limits: PlanLimits | Non
                 f"{limits.force_limit_n:g} N",
                 node.param_locations.get("force_limit_n", node.params_location),
             )
+    if node.params_from is not None:
+        # the rest arrives at run time: check the names now, the values when the leaf starts
+        for key in node.params:
+            if key not in declared:
+                raise ConfigError(f"'{key}' is not a parameter of '{node.skill}'"
+                                  + did_you_mean(str(key), declared),
+                                  node.param_locations.get(str(key), node.params_location))
+        return params
     try:
         return dict(library.bind(node.skill, params, node.params_location))
     except ConfigError as err:
