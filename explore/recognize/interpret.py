@@ -1,0 +1,423 @@
+"""Interpretation of sparse tactile features against object models (seed 000, sec. IV-B/C).
+
+For every feature F_i the :class:`Interpreter` builds the *candidates list*
+C_i = {(o_j, s_j, τ_j)}: every object element that can give rise to the feature (type,
+side, curvature class, contact width — seed 000's extended features), each with its
+*transformation constraint* τ_j, represented as in the paper's implementation: a list of
+discretised values (θ, x, y) of the object placement (Table V templates, see
+:mod:`explore.recognize.models`), with the spacing of the model's samples.
+
+Then
+
+1. **object consistency**: a candidate survives only if its object has a candidate in
+   every other feature;
+2. **network consistency** (Mackworth's arc consistency, AC-3): a candidate (o, s, τ) of
+   F_i survives only if every other feature F_k keeps some candidate (o, s', τ') of the
+   same object with τ ∩ τ' ≠ ∅. Two placement values are "the same" when their difference
+   is within the tolerance (seed 000: "comparing this difference to a threshold"); the
+   value lists are reduced to the compatible values as they are checked, and whenever a
+   feature loses values, the arcs into it are revisited.
+
+Tolerances follow each feature's 1-σ: for values a (of F_i) and b (of F_k),
+``|θa − θb| ≤ k·√(σφ_i² + σφ_k²) + steps`` and
+``‖ta − tb‖ ≤ k·√(σ_a² + σ_b²) + steps``, where a value's position σ combines the contact
+σ and the lever arm of the angle error (σ_a² = σ_i² + (|p|·σφ_i)², |p| the contact's
+distance from the model origin) and ``steps`` are the half spacings of the discretisation.
+
+:meth:`Interpreter.interpretations` groups the surviving values into interpretations — one
+per object and assignment of elements to features — ranked by their residual, each with a
+placement (θ, x, y) from home.
+"""
+from __future__ import annotations
+
+import math
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Any, Iterable, Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from explore.profile import wrap_angle
+from explore.recognize.features import FeatureKind, TactileFeature
+from explore.recognize.models import ContactSamples, RecognitionModel
+
+__all__ = ["InterpretConfig", "Candidate", "Interpretation", "Interpreter", "Sweep"]
+
+FloatArray = NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class InterpretConfig:
+    """``k_sigma``: how many σ two values may differ and still be the same placement;
+    ``width_tol_m``: slack on the contact-width test (object consistency of extended
+    features); ``class_slack``: accept a surface whose class set is within this many
+    classes of the feature's (0: Table III exactly)."""
+
+    k_sigma: float = 3.0
+    width_tol_m: float = 0.004
+    class_slack: int = 0
+    #: most placement values kept per interpretation for active touch selection
+    max_values: int = 2000
+    #: spacing of the outline points tested against free space, m
+    free_space_spacing_m: float = 0.002
+    #: merge interpretations of one object whose placements agree (different element
+    #: labels for the same placement, e.g. an edge point that is also a corner)
+    merge_same_pose: bool = True
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """Free space: the pad strip (``width_m`` wide, centred on the line) swept from
+    ``origin`` along unit ``direction`` for ``length_m`` touched nothing (a touch's approach
+    before its contact, or a whole miss). ``sigma_m``: uncertainty of the travel."""
+
+    origin: tuple[float, float]
+    direction: tuple[float, float]
+    length_m: float
+    width_m: float
+    sigma_m: float = 1e-3
+
+    @classmethod
+    def of_feature(cls, f: TactileFeature, width_m: float) -> "Sweep | None":
+        if f.approach is None:
+            return None
+        x0, y0, ang, travel = f.approach
+        return cls((x0, y0), (math.cos(ang), math.sin(ang)), travel, width_m, f.sigma_m)
+
+
+@dataclass(eq=False)
+class Candidate:
+    """(o_j, s_j, τ_j) of one feature: object index, element label, value list."""
+
+    obj: int
+    label: str
+    template: str
+    dof: int
+    theta: FloatArray
+    t: FloatArray  # (n, 2)
+    sigma_xy: FloatArray  # (n,)
+    step_rad: float
+    step_m: FloatArray  # (n,)
+    alive: NDArray[np.bool_] = field(default=None)  # type: ignore[assignment]
+
+    def __post_init__(self) -> None:
+        if self.alive is None:
+            self.alive = np.ones(len(self.theta), dtype=bool)
+
+    @property
+    def n_alive(self) -> int:
+        return int(self.alive.sum())
+
+
+@dataclass
+class _Node:
+    feature: TactileFeature
+    candidates: list[Candidate]
+
+    def alive(self) -> list[Candidate]:
+        return [c for c in self.candidates if c.n_alive > 0]
+
+    def objects(self) -> set[int]:
+        return {c.obj for c in self.candidates if c.n_alive > 0}
+
+
+@dataclass
+class Interpretation:
+    """One consistent interpretation: object, its element per feature, placement from home
+    (θ, x, y), the residual (sum of squared normalised mismatches, lower is better) and the
+    surviving placement values (for the recorder and active touch selection)."""
+
+    object_name: str
+    obj: int
+    elements: tuple[str, ...]
+    theta: float
+    x: float
+    y: float
+    residual: float
+    values: FloatArray  # (m, 3) θ, x, y
+
+    @property
+    def pose(self) -> tuple[float, float, float]:
+        return (self.theta, self.x, self.y)
+
+    def to_dict(self) -> dict[str, Any]:
+        th = self.values[:, 0]
+        return {"object": self.object_name, "elements": list(self.elements), "theta": self.theta,
+                "x": self.x, "y": self.y, "residual": self.residual, "n_values": int(len(self.values)),
+                "theta_range": [float(th.min()), float(th.max())] if len(th) else None}
+
+
+class Interpreter:
+    """Feed features one at a time (:meth:`add`); read :meth:`interpretations`."""
+
+    def __init__(self, models: Sequence[RecognitionModel], config: InterpretConfig | None = None) -> None:
+        if not models:
+            raise ValueError("the interpreter needs at least one object model")
+        self.models = list(models)
+        self.config = config or InterpretConfig()
+        self.nodes: list[_Node] = []
+        self.sweeps: list[Sweep] = []
+        self.update_times_s: list[float] = []
+        sp = self.config.free_space_spacing_m
+        self._outline = [m.profile.point_at(np.arange(0.0, m.profile.perimeter, sp)) for m in self.models]
+
+    # ----------------------------------------------------------------- candidates
+    def candidates(self, f: TactileFeature) -> list[Candidate]:
+        """C_i for one feature: every matching element of every model, with its value list."""
+        out: list[Candidate] = []
+        for oi, m in enumerate(self.models):
+            for s in m.samples_for(f.key):
+                if not self._matches(f, s):
+                    continue
+                theta = np.asarray(wrap_angle(f.phi_p - s.heading), dtype=float)
+                c, si = np.cos(theta), np.sin(theta)
+                px, py = s.point[:, 0], s.point[:, 1]
+                t = np.stack([f.x_p - (c * px - si * py), f.y_p - (si * px + c * py)], axis=-1)
+                lever = np.hypot(px, py)
+                sig = np.sqrt(f.sigma_m ** 2 + (lever * f.sigma_angle_rad) ** 2)
+                step_m = np.full(len(theta), s.half_step_m) + lever * s.half_step_rad
+                out.append(Candidate(oi, s.label, s.template, s.dof, theta, t, sig, s.half_step_rad, step_m))
+        return out
+
+    def _matches(self, f: TactileFeature, s: ContactSamples) -> bool:
+        cfg = self.config
+        if f.kind is not FeatureKind.CORNER:
+            cls = f.curvature_class
+            assert cls is not None
+            if not any(abs(cls - k) <= cfg.class_slack for k in s.classes):
+                return False
+            if s.max_width_m + cfg.width_tol_m < f.width_m:
+                return False
+        return True
+
+    # ----------------------------------------------------------------- updates
+    def add(self, feature: TactileFeature) -> int:
+        """Add a feature, enforce object and network consistency; returns the number of
+        interpretations. The wall time of the update is appended to ``update_times_s``."""
+        t0 = time.perf_counter()
+        if not feature.name:
+            feature = feature.with_name(f"F{len(self.nodes) + 1:05d}")
+        node = _Node(feature, self.candidates(feature))
+        self.nodes.append(node)
+        changed_old = False
+        sw = Sweep.of_feature(feature, self.models[0].config.pad_width_m)
+        if sw is not None:
+            self.sweeps.append(sw)
+            for n in self.nodes[:-1]:
+                changed_old |= self._apply_sweep(n, sw)
+        for s in self.sweeps:
+            self._apply_sweep(node, s)
+        self._object_consistency()
+        self._network_consistency(new=None if changed_old else len(self.nodes) - 1)
+        self.update_times_s.append(time.perf_counter() - t0)
+        return len(self.interpretations())
+
+    def add_free_space(self, sweep: Sweep) -> int:
+        """Add free space (e.g. a touch that met nothing); returns the interpretation count."""
+        self.sweeps.append(sweep)
+        changed = False
+        for n in self.nodes:
+            changed |= self._apply_sweep(n, sweep)
+        if changed:
+            self._object_consistency()
+            self._network_consistency()
+        return len(self.interpretations())
+
+    def _apply_sweep(self, node: _Node, sw: Sweep) -> bool:
+        """Drop the values that put some of the object inside the swept pad strip."""
+        d = np.asarray(sw.direction, float)
+        u = np.array([d[1], -d[0]])
+        o = np.asarray(sw.origin, float)
+        k = self.config.k_sigma
+        changed = False
+        for c in node.candidates:
+            if not c.n_alive:
+                continue
+            ia = np.nonzero(c.alive)[0]
+            P = self._outline[c.obj]
+            th = c.theta[ia]
+            cs, sn = np.cos(th)[:, None], np.sin(th)[:, None]
+            wx = cs * P[None, :, 0] - sn * P[None, :, 1] + c.t[ia, 0][:, None] - o[0]
+            wy = sn * P[None, :, 0] + cs * P[None, :, 1] + c.t[ia, 1][:, None] - o[1]
+            along = wx * d[0] + wy * d[1]
+            lat = wx * u[0] + wy * u[1]
+            margin = (k * np.sqrt(sw.sigma_m ** 2 + c.sigma_xy[ia] ** 2) + c.step_m[ia] + 1e-3)[:, None]
+            hit = (along > 0) & (along < sw.length_m - margin) & (np.abs(lat) < 0.5 * sw.width_m - margin)
+            bad = hit.any(axis=1)
+            if bad.any():
+                c.alive[ia[bad]] = False
+                changed = True
+        return changed
+
+    def reset(self) -> None:
+        self.nodes.clear()
+        self.sweeps.clear()
+
+    @property
+    def features(self) -> list[TactileFeature]:
+        return [n.feature for n in self.nodes]
+
+    def _object_consistency(self) -> None:
+        if len(self.nodes) < 2:
+            return
+        common = set.intersection(*(n.objects() for n in self.nodes))
+        for n in self.nodes:
+            for c in n.candidates:
+                if c.obj not in common:
+                    c.alive[:] = False
+
+    def _compatible(self, fa: TactileFeature, a: Candidate, ia: NDArray, fb: TactileFeature,
+                    b: Candidate, ib: NDArray) -> NDArray[np.bool_]:
+        """(len(ia), len(ib)) matrix: value ia of a is the same placement as value ib of b."""
+        k = self.config.k_sigma
+        tol_th = k * math.hypot(fa.sigma_angle_rad, fb.sigma_angle_rad) + a.step_rad + b.step_rad
+        dth = np.abs(wrap_angle(a.theta[ia][:, None] - b.theta[ib][None, :]))
+        ok = dth <= tol_th
+        if not ok.any():
+            return ok
+        dxy = np.hypot(a.t[ia, 0][:, None] - b.t[ib, 0][None, :], a.t[ia, 1][:, None] - b.t[ib, 1][None, :])
+        tol = k * np.sqrt(a.sigma_xy[ia][:, None] ** 2 + b.sigma_xy[ib][None, :] ** 2) \
+            + a.step_m[ia][:, None] + b.step_m[ib][None, :]
+        return ok & (dxy <= tol)
+
+    def _revise(self, i: int, k: int) -> bool:
+        """Keep the values of F_i's candidates that some value of F_k (same object) shares."""
+        ni, nk = self.nodes[i], self.nodes[k]
+        changed = False
+        by_obj: dict[int, list[Candidate]] = {}
+        for c in nk.candidates:
+            if c.n_alive:
+                by_obj.setdefault(c.obj, []).append(c)
+        for a in ni.candidates:
+            if not a.n_alive:
+                continue
+            others = by_obj.get(a.obj)
+            if not others:
+                a.alive[:] = False
+                changed = True
+                continue
+            ia = np.nonzero(a.alive)[0]
+            keep = np.zeros(len(ia), dtype=bool)
+            for b in others:
+                ib = np.nonzero(b.alive)[0]
+                keep |= self._compatible(ni.feature, a, ia, nk.feature, b, ib).any(axis=1)
+                if keep.all():
+                    break
+            if not keep.all():
+                a.alive[ia[~keep]] = False
+                changed = True
+        return changed
+
+    def _network_consistency(self, new: int | None = None) -> None:
+        n = len(self.nodes)
+        if n < 2:
+            return
+        if new is None:
+            queue = deque((i, k) for i in range(n) for k in range(n) if i != k)
+        else:  # only arcs touching the new node start out inconsistent
+            queue = deque([(new, k) for k in range(n) if k != new] + [(i, new) for i in range(n) if i != new])
+        queued = set(queue)
+        while queue:
+            i, k = queue.popleft()
+            queued.discard((i, k))
+            if self._revise(i, k):
+                for j in range(n):
+                    if j != i and j != k and (j, i) not in queued:
+                        queue.append((j, i))
+                        queued.add((j, i))
+
+    # ----------------------------------------------------------------- results
+    def counts(self) -> list[int]:
+        """Surviving candidates per feature (seed 000's per-feature interpretation counts)."""
+        return [len(n.alive()) for n in self.nodes]
+
+    def interpretations(self) -> list[Interpretation]:
+        """Ranked interpretations (best first). One feature: one per candidate (its value
+        range); several: one per object and element assignment whose values agree."""
+        if not self.nodes:
+            return []
+        # pivot: the feature with the fewest surviving values
+        piv = min(range(len(self.nodes)), key=lambda i: sum(c.n_alive for c in self.nodes[i].candidates))
+        fp = self.nodes[piv].feature
+        groups: dict[tuple[int, tuple[str, ...]], list[tuple[float, FloatArray]]] = {}
+        for a in self.nodes[piv].alive():
+            ia = np.nonzero(a.alive)[0]
+            labels = np.empty((len(ia), len(self.nodes)), dtype=object)
+            labels[:, piv] = a.label
+            resid = np.zeros(len(ia))
+            sums = np.stack([np.cos(a.theta[ia]), np.sin(a.theta[ia]), a.t[ia, 0], a.t[ia, 1]], axis=1)
+            wsum = np.ones(len(ia))
+            ok = np.ones(len(ia), dtype=bool)
+            for k, nk in enumerate(self.nodes):
+                if k == piv:
+                    continue
+                best = np.full(len(ia), np.inf)
+                best_lab = np.empty(len(ia), dtype=object)
+                best_val = np.zeros((len(ia), 4))
+                for b in nk.alive():
+                    if b.obj != a.obj:
+                        continue
+                    ib = np.nonzero(b.alive)[0]
+                    comp = self._compatible(fp, a, ia, nk.feature, b, ib)
+                    if not comp.any():
+                        continue
+                    d2 = self._norm_d2(fp, a, ia, nk.feature, b, ib)
+                    d2 = np.where(comp, d2, np.inf)
+                    j = np.argmin(d2, axis=1)
+                    dj = d2[np.arange(len(ia)), j]
+                    better = dj < best
+                    best[better] = dj[better]
+                    best_lab[better] = b.label
+                    bj = ib[j[better]]
+                    best_val[better] = np.stack([np.cos(b.theta[bj]), np.sin(b.theta[bj]), b.t[bj, 0], b.t[bj, 1]], axis=1)
+                ok &= np.isfinite(best)
+                labels[:, k] = best_lab
+                resid = resid + np.where(np.isfinite(best), best, 0.0)
+                sums = sums + best_val
+                wsum = wsum + 1
+            for r in np.nonzero(ok)[0]:
+                key = (a.obj, tuple(labels[r]))
+                m = sums[r] / wsum[r]
+                val = np.array([math.atan2(m[1], m[0]), m[2], m[3]])
+                groups.setdefault(key, []).append((float(resid[r]), val))
+        out = []
+        for (obj, labs), items in groups.items():
+            res = np.array([r for r, _ in items])
+            vals = np.array([v for _, v in items])
+            b = int(np.argmin(res))
+            th, x, y = vals[b]
+            out.append(Interpretation(self.models[obj].name, obj, labs, float(th), float(x), float(y),
+                                      float(res[b]), vals))
+        out.sort(key=lambda it: (it.residual, it.object_name, it.elements))
+        if self.config.merge_same_pose:
+            out = self._merge(out)
+        return out
+
+    def _merge(self, its: list[Interpretation]) -> list[Interpretation]:
+        """Keep the best of interpretations of one object at the same placement."""
+        fs = self.features
+        k = self.config.k_sigma
+        sth = k * max(f.sigma_angle_rad for f in fs) * math.sqrt(2) + math.radians(0.5)
+        sxy = k * max(f.sigma_m for f in fs) * math.sqrt(2) + 0.002
+        kept: list[Interpretation] = []
+        for it in its:
+            if any(o.obj == it.obj and abs(float(wrap_angle(o.theta - it.theta))) <= sth
+                   and math.hypot(o.x - it.x, o.y - it.y) <= sxy for o in kept):
+                continue
+            kept.append(it)
+        return kept
+
+    def _norm_d2(self, fa: TactileFeature, a: Candidate, ia: NDArray, fb: TactileFeature,
+                 b: Candidate, ib: NDArray) -> FloatArray:
+        sth = math.hypot(fa.sigma_angle_rad, fb.sigma_angle_rad) + a.step_rad + b.step_rad
+        dth = np.asarray(wrap_angle(a.theta[ia][:, None] - b.theta[ib][None, :]))
+        dxy2 = (a.t[ia, 0][:, None] - b.t[ib, 0][None, :]) ** 2 + (a.t[ia, 1][:, None] - b.t[ib, 1][None, :]) ** 2
+        sxy2 = a.sigma_xy[ia][:, None] ** 2 + b.sigma_xy[ib][None, :] ** 2 + (a.step_m[ia][:, None] + b.step_m[ib][None, :]) ** 2
+        return (dth / sth) ** 2 + dxy2 / sxy2
+
+    def summary(self) -> dict[str, Any]:
+        its = self.interpretations()
+        return {"features": [n.feature.to_dict() for n in self.nodes], "candidates": self.counts(),
+                "count": len(its), "interpretations": [i.to_dict() for i in its[:20]]}
