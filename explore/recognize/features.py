@@ -120,9 +120,11 @@ _MAX_TILT_RAD = math.radians(20.0)
 
 
 def feature_from_contact(contact: Any, pad_width_m: float, sigma_angle_rad: float = math.radians(2.0),
-                         name: str = "") -> TactileFeature:
-    """Read a haptic-layer ``Contact`` (TS, pad pressed horizontally against a side) as a
-    feature. The tactile image's contact type decides the kind:
+                         name: str = "", plane: Any = None) -> TactileFeature:
+    """Read a haptic-layer ``Contact`` (TS, pad pressed against a side, its normal in the
+    recognition plane) as a feature. ``plane`` is the pose of the recognition plane's frame
+    in the world (its x-y plane holds the profiles; default: the world, i.e. the table
+    plane for upright prisms). The tactile image's contact type decides the kind:
 
     - ``surface`` (the whole active area pressed) → flush surface, class 0, at the contact;
     - ``edge`` with a boundary edge and a surface side (``edge_surface_normal``) → an edge;
@@ -138,10 +140,14 @@ def feature_from_contact(contact: Any, pad_width_m: float, sigma_angle_rad: floa
     benchmark carries the class).
     """
     tool = contact.tool_pose
+    position = np.asarray(contact.position_w, float)
+    if plane is not None:
+        tool = plane.inverse() @ tool
+        position = plane.inverse().transform_point(position)
     R = tool.R
     z = R[:, 2]  # pad outward normal: from the arm towards the object
     if abs(float(z[2])) > math.sin(_MAX_TILT_RAD):
-        raise FeatureError(f"pad normal {np.round(z, 3).tolist()} is not horizontal: not a side touch")
+        raise FeatureError(f"pad normal {np.round(z, 3).tolist()} is not in the recognition plane: not a side touch")
     if getattr(contact.kind, "value", contact.kind) != "TS":
         raise FeatureError(f"a {getattr(contact.kind, 'value', contact.kind)} contact has no tactile image")
     tac = (contact.features or {}).get("tactile") or {}
@@ -155,7 +161,7 @@ def feature_from_contact(contact: Any, pad_width_m: float, sigma_angle_rad: floa
     sx = 1.0 if float(x_axis @ u) >= 0 else -1.0
     sig = float(contact.sigma_m) if math.isfinite(contact.sigma_m) and contact.sigma_m > 0 else 1e-3
     if ctype == "surface":
-        p = contact.position_w
+        p = position
         return TactileFeature(FeatureKind.SURFACE, phi_p, float(p[0]), float(p[1]), pad_width_m, 0,
                               sigma_m=sig, sigma_angle_rad=sigma_angle_rad, name=name)
     if ctype in ("edge", "corner"):

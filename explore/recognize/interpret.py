@@ -65,6 +65,11 @@ class InterpretConfig:
     #: merge interpretations of one object whose placements agree (different element
     #: labels for the same placement, e.g. an edge point that is also a corner)
     merge_same_pose: bool = True
+    #: an interpretation is *determined* when its values spread at most this far from its
+    #: placement (a single interpretation may still leave a placement range open, e.g.
+    #: three touches on one circular side)
+    pose_tol_m: float = 0.005
+    pose_tol_rad: float = math.radians(5.0)
 
 
 @dataclass(frozen=True)
@@ -100,6 +105,7 @@ class Candidate:
     sigma_xy: FloatArray  # (n,)
     step_rad: float
     step_m: FloatArray  # (n,)
+    samples: ContactSamples | None = None
     alive: NDArray[np.bool_] = field(default=None)  # type: ignore[assignment]
 
     def __post_init__(self) -> None:
@@ -142,9 +148,20 @@ class Interpretation:
     def pose(self) -> tuple[float, float, float]:
         return (self.theta, self.x, self.y)
 
+    @property
+    def spread(self) -> tuple[float, float]:
+        """(largest angle, largest distance) of the values from the placement."""
+        if not len(self.values):
+            return (0.0, 0.0)
+        dth = np.abs(np.asarray(wrap_angle(self.values[:, 0] - self.theta)))
+        dxy = np.hypot(self.values[:, 1] - self.x, self.values[:, 2] - self.y)
+        return (float(dth.max()), float(dxy.max()))
+
     def to_dict(self) -> dict[str, Any]:
         th = self.values[:, 0]
+        sp = self.spread
         return {"object": self.object_name, "elements": list(self.elements), "theta": self.theta,
+                "spread_rad": sp[0], "spread_m": sp[1],
                 "x": self.x, "y": self.y, "residual": self.residual, "n_values": int(len(self.values)),
                 "theta_range": [float(th.min()), float(th.max())] if len(th) else None}
 
@@ -159,7 +176,10 @@ class Interpreter:
         self.config = config or InterpretConfig()
         self.nodes: list[_Node] = []
         self.sweeps: list[Sweep] = []
+        #: wall time of each :meth:`add` up to a consistent network, and of listing the
+        #: interpretations after it
         self.update_times_s: list[float] = []
+        self.listing_times_s: list[float] = []
         sp = self.config.free_space_spacing_m
         self._outline = [m.profile.point_at(np.arange(0.0, m.profile.perimeter, sp)) for m in self.models]
 
@@ -178,7 +198,7 @@ class Interpreter:
                 lever = np.hypot(px, py)
                 sig = np.sqrt(f.sigma_m ** 2 + (lever * f.sigma_angle_rad) ** 2)
                 step_m = np.full(len(theta), s.half_step_m) + lever * s.half_step_rad
-                out.append(Candidate(oi, s.label, s.template, s.dof, theta, t, sig, s.half_step_rad, step_m))
+                out.append(Candidate(oi, s.label, s.template, s.dof, theta, t, sig, s.half_step_rad, step_m, s))
         return out
 
     def _matches(self, f: TactileFeature, s: ContactSamples) -> bool:
@@ -194,8 +214,9 @@ class Interpreter:
 
     # ----------------------------------------------------------------- updates
     def add(self, feature: TactileFeature) -> int:
-        """Add a feature, enforce object and network consistency; returns the number of
-        interpretations. The wall time of the update is appended to ``update_times_s``."""
+        """Add a feature, enforce free space, object and network consistency; returns the
+        number of interpretations. Wall times go to ``update_times_s`` (the network
+        update) and ``listing_times_s`` (grouping the interpretations)."""
         t0 = time.perf_counter()
         if not feature.name:
             feature = feature.with_name(f"F{len(self.nodes) + 1:05d}")
@@ -212,7 +233,10 @@ class Interpreter:
         self._object_consistency()
         self._network_consistency(new=None if changed_old else len(self.nodes) - 1)
         self.update_times_s.append(time.perf_counter() - t0)
-        return len(self.interpretations())
+        t1 = time.perf_counter()
+        n = len(self.interpretations())
+        self.listing_times_s.append(time.perf_counter() - t1)
+        return n
 
     def add_free_space(self, sweep: Sweep) -> int:
         """Add free space (e.g. a touch that met nothing); returns the interpretation count."""
@@ -243,8 +267,18 @@ class Interpreter:
             wy = sn * P[None, :, 0] + cs * P[None, :, 1] + c.t[ia, 1][:, None] - o[1]
             along = wx * d[0] + wy * d[1]
             lat = wx * u[0] + wy * u[1]
-            margin = (k * np.sqrt(sw.sigma_m ** 2 + c.sigma_xy[ia] ** 2) + c.step_m[ia] + 1e-3)[:, None]
-            hit = (along > 0) & (along < sw.length_m - margin) & (np.abs(lat) < 0.5 * sw.width_m - margin)
+            # a value's angle error (≤ k σφ) swings the outline about the feature's contact
+            # point: far points move more, so the margin grows with the distance from it
+            # (computed only where the plain margin already finds a hit)
+            base = (k * np.sqrt(sw.sigma_m ** 2 + c.sigma_xy[ia] ** 2) + c.step_m[ia] + 1e-3)[:, None]
+            hit = (along > 0) & (along < sw.length_m - base) & (np.abs(lat) < 0.5 * sw.width_m - base)
+            r, q = np.nonzero(hit)
+            if len(r):
+                lever = np.hypot(wx[r, q] + o[0] - node.feature.x_p, wy[r, q] + o[1] - node.feature.y_p)
+                m = k * np.sqrt(sw.sigma_m ** 2 + c.sigma_xy[ia[r]] ** 2 + (lever * node.feature.sigma_angle_rad) ** 2) \
+                    + c.step_m[ia[r]] + 1e-3
+                still = (along[r, q] < sw.length_m - m) & (np.abs(lat[r, q]) < 0.5 * sw.width_m - m)
+                hit[r[~still], q[~still]] = False
             bad = hit.any(axis=1)
             if bad.any():
                 c.alive[ia[bad]] = False
@@ -387,13 +421,65 @@ class Interpreter:
             res = np.array([r for r, _ in items])
             vals = np.array([v for _, v in items])
             b = int(np.argmin(res))
-            th, x, y = vals[b]
+            th, x, y = self._refine(obj, labs, vals[b]) if len(self.nodes) > 1 else vals[b]
             out.append(Interpretation(self.models[obj].name, obj, labs, float(th), float(x), float(y),
                                       float(res[b]), vals))
         out.sort(key=lambda it: (it.residual, it.object_name, it.elements))
         if self.config.merge_same_pose:
             out = self._merge(out)
         return out
+
+    def _refine(self, obj: int, labels: tuple[str, ...], start: FloatArray) -> FloatArray:
+        """Least-squares placement for one assignment of elements to features (each
+        feature's residuals normalised by its σ), started from the best value."""
+        from scipy.optimize import least_squares
+
+        m = self.models[obj]
+        terms = []
+        for node, lab in zip(self.nodes, labels):
+            cs = next((c.samples for c in node.candidates if c.obj == obj and c.label == lab), None)
+            if cs is None:
+                return start
+            terms.append((node.feature, cs))
+
+        def resid(v: FloatArray) -> FloatArray:
+            th, x, y = v
+            c, s = math.cos(th), math.sin(th)
+            R = np.array([[c, -s], [s, c]])
+            t = np.array([x, y])
+            out: list[float] = []
+            for f, cs in terms:
+                cp = f.point
+                if cs.template == "corner" or cs.dof == 0:  # corner, edge: the point itself
+                    q = R @ cs.point[0] + t
+                    out.extend((cp - q) / f.sigma_m)
+                    if cs.dof == 0:
+                        out.append(float(wrap_angle(f.phi_p - th - cs.heading[0])) / f.sigma_angle_rad)
+                elif cs.template == "planar":
+                    side = m.surfaces[cs.element]
+                    a = R @ side.start + t
+                    hd = th + side.orientation
+                    nrm = np.array([math.sin(hd), -math.cos(hd)])
+                    out.append(float(nrm @ (cp - a)) / f.sigma_m)
+                    out.append(float(wrap_angle(f.phi_p - hd)) / f.sigma_angle_rad)
+                else:  # curved: on the circle, pad tangent there
+                    arc = m.surfaces[cs.element].piece
+                    cc = R @ arc.centre + t
+                    r = cp - cc
+                    out.append((float(np.linalg.norm(r)) - arc.radius) / f.sigma_m)
+                    out.append(float(wrap_angle(f.phi_p - math.atan2(r[1], r[0]) - math.pi / 2)) / f.sigma_angle_rad)
+            return np.array(out)
+
+        try:
+            sol = least_squares(resid, np.asarray(start, float), method="lm" if len(terms) * 2 >= 3 else "trf",
+                                x_scale=[0.05, 0.005, 0.005], max_nfev=50)
+        except ValueError:
+            return start
+        v = sol.x
+        # keep the refinement only if it stays near the consistent values
+        if abs(float(wrap_angle(v[0] - start[0]))) > math.radians(10) or math.hypot(v[1] - start[1], v[2] - start[2]) > 0.01:
+            return start
+        return np.array([float(wrap_angle(v[0])), v[1], v[2]])
 
     def _merge(self, its: list[Interpretation]) -> list[Interpretation]:
         """Keep the best of interpretations of one object at the same placement."""
@@ -416,6 +502,14 @@ class Interpreter:
         dxy2 = (a.t[ia, 0][:, None] - b.t[ib, 0][None, :]) ** 2 + (a.t[ia, 1][:, None] - b.t[ib, 1][None, :]) ** 2
         sxy2 = a.sigma_xy[ia][:, None] ** 2 + b.sigma_xy[ib][None, :] ** 2 + (a.step_m[ia][:, None] + b.step_m[ib][None, :]) ** 2
         return (dth / sth) ** 2 + dxy2 / sxy2
+
+    def resolved(self, its: list[Interpretation] | None = None) -> Interpretation | None:
+        """The interpretation if exactly one remains and its placement is determined."""
+        its = self.interpretations() if its is None else its
+        if len(its) != 1:
+            return None
+        th, xy = its[0].spread
+        return its[0] if th <= self.config.pose_tol_rad and xy <= self.config.pose_tol_m else None
 
     def summary(self) -> dict[str, Any]:
         its = self.interpretations()

@@ -111,7 +111,7 @@ class ModelConfig:
     pad_width_m: float = 14 * 0.0034
     spacing_m: float = 0.001
     spacing_rad: float = math.radians(0.5)
-    corner_min_angle_rad: float = math.radians(12.0)
+    corner_min_angle_rad: float = math.radians(20.0)
     edge_min_turn_rad: float = math.radians(20.0)
     #: the pad may dent the object this much before a sample counts as cutting into it
     clearance_m: float = 3e-4

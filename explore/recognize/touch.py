@@ -31,7 +31,7 @@ from explore.profile import Arc, Profile, Segment, wrap_angle
 from explore.recognize.features import FeatureKind, TactileFeature
 from explore.recognize.models import classify_radius
 
-__all__ = ["TouchModel", "Touch", "touch_feature", "touch_result"]
+__all__ = ["TouchModel", "Touch", "touch_feature", "touch_result", "touch_placed", "touches_placed"]
 
 FloatArray = NDArray[np.float64]
 
@@ -39,7 +39,7 @@ FloatArray = NDArray[np.float64]
 @dataclass(frozen=True)
 class TouchModel:
     pad_width_m: float = 14 * 0.0034
-    compliance_rad: float = math.radians(12.0)
+    compliance_rad: float = math.radians(20.0)
     edge_min_turn_rad: float = math.radians(20.0)
     #: smallest visible overhang of the pad beyond an edge point (else it reads as flush)
     min_overhang_m: float = 0.004
@@ -61,12 +61,37 @@ class Touch:
         return cls(np.asarray(target, float) - standoff_m * d + lateral_m * u, d)
 
 
-def _vertex_table(prof: Profile) -> tuple[FloatArray, FloatArray, FloatArray, list[int]]:
+_VERTEX_CACHE: "dict[int, tuple[Profile, FloatArray, FloatArray, FloatArray]]" = {}
+
+
+def _vertex_table(prof: Profile) -> tuple[FloatArray, FloatArray, FloatArray]:
+    hit = _VERTEX_CACHE.get(id(prof))
+    if hit is not None and hit[0] is prof:
+        return hit[1], hit[2], hit[3]
     pcs = prof.pieces
     pts = np.array([pc.start for pc in pcs])
     h_in = np.array([pcs[i - 1].heading_out for i in range(len(pcs))])
     h_out = np.array([pc.heading_in for pc in pcs])
-    return pts, h_in, h_out, list(range(len(pcs)))
+    if len(_VERTEX_CACHE) > 256:
+        _VERTEX_CACHE.clear()
+    _VERTEX_CACHE[id(prof)] = (prof, pts, h_in, h_out)
+    return pts, h_in, h_out
+
+
+def touch_placed(home: Profile, pose: "tuple[float, float, float] | FloatArray", touch: Touch,
+                 model: TouchModel = TouchModel()) -> tuple[TactileFeature | None, float]:
+    """:func:`touch_result` on ``home`` placed at ``pose`` (θ, x, y), computed in the
+    model frame (no placed copy of the profile is built)."""
+    th, x, y = (float(v) for v in pose)
+    c, s = math.cos(th), math.sin(th)
+    o = np.asarray(touch.origin, float) - (x, y)
+    d = np.asarray(touch.direction, float)
+    Rt = np.array([[c, s], [-s, c]])
+    f, D = _touch(home, Touch(Rt @ o, Rt @ d), model)
+    if f is None:
+        return None, D
+    p = np.array([c * f.x_p - s * f.y_p + x, s * f.x_p + c * f.y_p + y])
+    return replace(f, phi_p=float(wrap_angle(f.phi_p + th)), x_p=float(p[0]), y_p=float(p[1])), D
 
 
 def touch_feature(prof: Profile, touch: Touch, model: TouchModel = TouchModel()) -> TactileFeature | None:
@@ -85,7 +110,32 @@ def touch_result(prof: Profile, touch: Touch, model: TouchModel = TouchModel()) 
     return f, D
 
 
-def _touch(prof: Profile, touch: Touch, model: TouchModel) -> tuple[TactileFeature | None, float]:
+def touches_placed(home: Profile, pose: "tuple[float, float, float] | FloatArray", touches: "list[Touch]",
+                   model: TouchModel = TouchModel()) -> list[tuple[TactileFeature | None, float]]:
+    """:func:`touch_placed` for many touches at once (one batched ray cast)."""
+    th, x, y = (float(v) for v in pose)
+    c, s = math.cos(th), math.sin(th)
+    Rt = np.array([[c, s], [-s, c]])
+    O = (np.array([t.origin for t in touches], float) - (x, y)) @ Rt.T
+    Dd = np.array([t.direction for t in touches], float) @ Rt.T
+    Dd = Dd / np.linalg.norm(Dd, axis=1, keepdims=True)
+    U = np.stack([Dd[:, 1], -Dd[:, 0]], axis=1)
+    W = model.pad_width_m
+    ends = np.concatenate([O - 0.5 * W * U, O + 0.5 * W * U])
+    dist, k = home.ray_cast(ends, np.concatenate([Dd, Dd]))
+    n = len(touches)
+    out: list[tuple[TactileFeature | None, float]] = []
+    for i in range(n):
+        f, D = _touch(home, Touch(O[i], Dd[i]), model, ((dist[i], k[i]), (dist[n + i], k[n + i])))
+        if f is not None:
+            p = np.array([c * f.x_p - s * f.y_p + x, s * f.x_p + c * f.y_p + y])
+            f = replace(f, phi_p=float(wrap_angle(f.phi_p + th)), x_p=float(p[0]), y_p=float(p[1]))
+        out.append((f, D))
+    return out
+
+
+def _touch(prof: Profile, touch: Touch, model: TouchModel,
+           end_hits: "tuple[tuple[float, int], tuple[float, int]] | None" = None) -> tuple[TactileFeature | None, float]:
     d = np.asarray(touch.direction, float)
     d = d / np.linalg.norm(d)
     u = np.array([d[1], -d[0]])  # pad heading: object (ahead, +d) on its left
@@ -95,13 +145,17 @@ def _touch(prof: Profile, touch: Touch, model: TouchModel) -> tuple[TactileFeatu
     pcs = prof.pieces
     best = (math.inf, "", -1, 0.0)  # distance, kind, index, s along pad
     # (1) pad ends
-    ends = np.array([a - 0.5 * W * u, a + 0.5 * W * u])
-    dist, k = prof.ray_cast(ends, np.stack([d, d]))
+    if end_hits is None:
+        ends = np.array([a - 0.5 * W * u, a + 0.5 * W * u])
+        dist, k = prof.ray_cast(ends, np.stack([d, d]))
+    else:
+        dist = np.array([end_hits[0][0], end_hits[1][0]])
+        k = np.array([end_hits[0][1], end_hits[1][1]])
     for j in range(2):
         if math.isfinite(dist[j]) and dist[j] < best[0]:
             best = (float(dist[j]), "end", int(k[j]), (-0.5, 0.5)[j] * W)
     # (2) profile vertices and arc support points inside the strip
-    V, h_in, h_out, _ = _vertex_table(prof)
+    V, h_in, h_out = _vertex_table(prof)
     rel = V - a
     s = rel @ u
     h = rel @ d
