@@ -38,6 +38,8 @@ Entity paths
                                                 contact, in the plane normal to the contact normal
 ``/world/estimate/edges``                       ``LineStrips3D``: the estimate's edge segments
                                                 (the full set, re-logged when it changes)
+``/world/estimate/hypotheses``                  ``LineStrips3D``: recognition hypotheses as ghost
+                                                outlines (``estimate.values["hypotheses"]``)
 ``/world/estimate/corners``                     ``Points3D``: corners (full set)
 ``/world/objects/<name>``                       scene objects (static): ``Transform3D`` + geometry,
                                                 ``.../outline`` when outline points are given
@@ -266,6 +268,26 @@ def _values_text(values: Mapping[str, Any]) -> str:
     from explore.results import to_jsonable
 
     return "```json\n" + json.dumps(to_jsonable(values), indent=2, sort_keys=True) + "\n```\n"
+
+
+def _hypotheses_key(hyps: Any) -> Any:
+    if not hyps:
+        return ()
+    return tuple((h.get("object"), round(float(h.get("theta", 0.0)), 4), round(float(h.get("x", 0.0)), 5),
+                  round(float(h.get("y", 0.0)), 5)) for h in hyps)
+
+
+def _hypotheses_strips(hyps: Sequence[Mapping[str, Any]]) -> rr.LineStrips3D:
+    """Recognition hypotheses (``estimate.values["hypotheses"]``, best first) as ghost
+    outlines: closed world polylines, the best one brighter."""
+    strips, colors = [], []
+    for k, h in enumerate(hyps):
+        pts = np.asarray(h.get("outline_w") or [], dtype=float).reshape(-1, 3)
+        if len(pts) < 2:
+            continue
+        strips.append(np.vstack([pts, pts[:1]]))
+        colors.append((80, 220, 120, 230) if k == 0 else (200, 200, 200, 110))
+    return rr.LineStrips3D(strips, colors=colors, radii=0.0008 if strips else None)
 
 
 def _norm_level(level: str) -> str:
@@ -555,6 +577,7 @@ class Recorder:
         self._edges_key: Any = (0, None)
         self._corners_key: Any = (0, None)
         self._values_text: str | None = None
+        self._hyp_key: Any = None
 
     # -- per tick --------------------------------------------------------------------------
     def observe(self, robot: "Robot", haptic_state: "HapticState | None",
@@ -685,8 +708,14 @@ class Recorder:
             self._log_contacts(new)
             self._n_contacts = len(contacts)
 
+        hyps = est.values.get("hypotheses") if est.values else None
+        hkey = _hypotheses_key(hyps)
+        if hkey != self._hyp_key:
+            self._hyp_key = hkey
+            rec.set_time(TIMELINE, duration=t_now)
+            rec.log("world/estimate/hypotheses", _hypotheses_strips(hyps or []))
         if est.values:
-            text = _values_text(est.values)
+            text = _values_text({k: v for k, v in est.values.items() if k != "hypotheses"})
             if text != self._values_text:
                 self._values_text = text
                 rec.set_time(TIMELINE, duration=t_now)

@@ -55,7 +55,7 @@ __all__ = [
 ]
 
 #: Modules imported on first use of the registry; each registers its behaviours.
-BEHAVIOUR_MODULES: list[str] = []
+BEHAVIOUR_MODULES: list[str] = ["planner.recognition"]
 
 Factory = Callable[[str, Any, "BehaviourContext"], py_trees.behaviour.Behaviour]
 

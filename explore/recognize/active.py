@@ -55,7 +55,10 @@ class TouchChoice:
     expected_remaining: float
     p_no_feature: float
     n_candidates: int
+    #: mean, smallest and largest predicted travel to the first contact (finite ones)
     travel_m: float
+    travel_min_m: float = math.inf
+    travel_max_m: float = math.inf
 
 
 def particles(its: Sequence[Interpretation], max_particles: int = 64) -> list[tuple[int, int, NDArray, float]]:
@@ -156,7 +159,8 @@ def choose_touch(its: Sequence[Interpretation], models: Sequence[RecognitionMode
         e = float(w @ alike.sum(axis=1))
         p_none = float(w[code == 0].sum())
         travel = float(D[fin].mean()) if fin.any() else math.inf
-        cand = TouchChoice(t, e, p_none, n_its, travel)
+        cand = TouchChoice(t, e, p_none, n_its, travel, float(D[fin].min()) if fin.any() else math.inf,
+                           float(D[fin].max()) if fin.any() else math.inf)
         if best is None or (e, p_none, travel) < (best.expected_remaining, best.p_no_feature, best.travel_m):
             best = cand
     return best

@@ -115,6 +115,8 @@ class TactileFeature:
                    approach=tuple(d["approach"]) if d.get("approach") is not None else None)
 
 
+#: 1-σ floor of an edge point read from the tactile boundary (measured on the sim: ~0.5 mm)
+_EDGE_SIGMA_M = 1.0e-3
 #: a pad normal more than this far from horizontal is not a side touch of an upright prism
 _MAX_TILT_RAD = math.radians(20.0)
 
@@ -165,6 +167,8 @@ def feature_from_contact(contact: Any, pad_width_m: float, sigma_angle_rad: floa
         return TactileFeature(FeatureKind.SURFACE, phi_p, float(p[0]), float(p[1]), pad_width_m, 0,
                               sigma_m=sig, sigma_angle_rad=sigma_angle_rad, name=name)
     if ctype in ("edge", "corner"):
+        # an edge line from the tactile boundary is good to about half a taxel pitch
+        sig = max(sig, _EDGE_SIGMA_M)
         pt = tac.get("edge_point_m")
         dr = tac.get("edge_direction")
         if pt is None or dr is None:

@@ -70,6 +70,8 @@ class InterpretConfig:
     #: three touches on one circular side)
     pose_tol_m: float = 0.005
     pose_tol_rad: float = math.radians(5.0)
+    #: joint test of an interpretation: its least-squares χ² must stay below this quantile
+    joint_confidence: float = 0.999
 
 
 @dataclass(frozen=True)
@@ -421,7 +423,12 @@ class Interpreter:
             res = np.array([r for r, _ in items])
             vals = np.array([v for _, v in items])
             b = int(np.argmin(res))
-            th, x, y = self._refine(obj, labs, vals[b]) if len(self.nodes) > 1 else vals[b]
+            if len(self.nodes) > 1:
+                (th, x, y), chi2, dof = self._refine(obj, labs, vals[b])
+                if dof > 0 and chi2 > self._chi2_limit(dof):
+                    continue  # no placement fits all features jointly
+            else:
+                th, x, y = vals[b]
             out.append(Interpretation(self.models[obj].name, obj, labs, float(th), float(x), float(y),
                                       float(res[b]), vals))
         out.sort(key=lambda it: (it.residual, it.object_name, it.elements))
@@ -429,9 +436,18 @@ class Interpreter:
             out = self._merge(out)
         return out
 
-    def _refine(self, obj: int, labels: tuple[str, ...], start: FloatArray) -> FloatArray:
+    def _chi2_limit(self, dof: int) -> float:
+        from scipy.stats import chi2
+
+        return float(chi2.ppf(self.config.joint_confidence, dof))
+
+    def _refine(self, obj: int, labels: tuple[str, ...], start: FloatArray) -> tuple[FloatArray, float, int]:
         """Least-squares placement for one assignment of elements to features (each
-        feature's residuals normalised by its σ), started from the best value."""
+        feature's residuals normalised by its σ), started from the best value; returns
+        (placement, χ² of the normalised residuals, degrees of freedom). The pairwise
+        tolerances of the network are loose where angle errors swing a lever arm; this
+        joint fit is the final test (seed 000: "usually only one object placement ...
+        will meet the constraints imposed by all the features")."""
         from scipy.optimize import least_squares
 
         m = self.models[obj]
@@ -439,7 +455,7 @@ class Interpreter:
         for node, lab in zip(self.nodes, labels):
             cs = next((c.samples for c in node.candidates if c.obj == obj and c.label == lab), None)
             if cs is None:
-                return start
+                return start, 0.0, 0
             terms.append((node.feature, cs))
 
         def resid(v: FloatArray) -> FloatArray:
@@ -470,16 +486,19 @@ class Interpreter:
                     out.append(float(wrap_angle(f.phi_p - math.atan2(r[1], r[0]) - math.pi / 2)) / f.sigma_angle_rad)
             return np.array(out)
 
+        r0 = resid(np.asarray(start, float))
+        dof = len(r0) - 3
         try:
-            sol = least_squares(resid, np.asarray(start, float), method="lm" if len(terms) * 2 >= 3 else "trf",
-                                x_scale=[0.05, 0.005, 0.005], max_nfev=50)
+            sol = least_squares(resid, np.asarray(start, float), method="lm" if len(r0) >= 3 else "trf",
+                                x_scale=[0.05, 0.005, 0.005], max_nfev=60)
         except ValueError:
-            return start
+            return start, float(r0 @ r0), dof
         v = sol.x
+        chi2 = float(sol.fun @ sol.fun)
         # keep the refinement only if it stays near the consistent values
         if abs(float(wrap_angle(v[0] - start[0]))) > math.radians(10) or math.hypot(v[1] - start[1], v[2] - start[2]) > 0.01:
-            return start
-        return np.array([float(wrap_angle(v[0])), v[1], v[2]])
+            return start, float(r0 @ r0), dof
+        return np.array([float(wrap_angle(v[0])), v[1], v[2]]), chi2, dof
 
     def _merge(self, its: list[Interpretation]) -> list[Interpretation]:
         """Keep the best of interpretations of one object at the same placement."""

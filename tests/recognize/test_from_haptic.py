@@ -15,7 +15,7 @@ from explore.types import Pose
 
 
 def test_palpated_side_is_a_flush_surface_feature(run_skill_on_scene):
-    # rec_lying: the tombstone on its side, profile plane = world x-z, side 0 facing up
+    # rec_lying: the notch block on its side, profile plane = world x-z, side 0 facing up
     tr = run_skill_on_scene("palpate", "rec_lying", {"points": [[0.555, 0.0, 0.25]], "offset_m": 0.02,
                                                      "force_n": 4.0})
     assert tr.status.value.lower() == "success" and len(tr.contacts) == 1
@@ -23,14 +23,14 @@ def test_palpated_side_is_a_flush_surface_feature(run_skill_on_scene):
     models = load_models()
     f = feature_from_contact(tr.contacts[0], models[0].config.pad_width_m, plane=plane)
     assert f.kind is FeatureKind.SURFACE and f.curvature_class == 0
-    # side 0 of the tombstone heads along model +x = plane +x; its line is y = 0.20 ... = -0.25 in the plane
+    # side 0 of the notch block heads along model +x = plane +x; its line is y = -0.205 - 0.045 = -0.25
     assert abs(float(wrap_angle(f.phi_p))) < math.radians(2.0)
     assert f.y_p == pytest.approx(-0.25, abs=2e-3)
-    assert 0.50 + 0.024 <= f.x_p <= 0.61 - 0.024
-    # the true placement (θ 0, x 0.55, y -0.20 in the plane frame) survives among the values
+    assert 0.49 + 0.024 <= f.x_p <= 0.61 - 0.024
+    # the true placement (θ 0, x 0.55, y -0.205 in the plane frame) survives among the values
     it = Interpreter(models)
     it.add(f)
-    oi = [m.name for m in models].index("rec_tombstone")
+    oi = [m.name for m in models].index("rec_notch")
     assert any(i.obj == oi and i.elements == ("s0",) and np.any(
         (np.abs(np.asarray(wrap_angle(i.values[:, 0]))) < math.radians(3))
-        & (np.hypot(i.values[:, 1] - 0.55, i.values[:, 2] + 0.20) < 3e-3)) for i in it.interpretations())
+        & (np.hypot(i.values[:, 1] - 0.55, i.values[:, 2] + 0.205) < 3e-3)) for i in it.interpretations())
