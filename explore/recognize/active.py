@@ -26,10 +26,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from explore.profile import wrap_angle
-from explore.recognize.features import TactileFeature
 from explore.recognize.interpret import Interpretation
 from explore.recognize.models import RecognitionModel
-from explore.recognize.touch import Touch, TouchModel, touch_placed, touches_placed
+from explore.recognize.touch import Touch, TouchModel, touches_placed
 
 __all__ = ["ActiveConfig", "TouchChoice", "particles", "candidate_touches", "choose_touch",
            "random_touch", "annulus_reach", "Reach"]
@@ -95,31 +94,6 @@ def candidate_touches(parts: Sequence[tuple[int, int, NDArray, float]], models: 
         for s in np.linspace(-R, R, cfg.n_offsets):
             out.append(Touch.towards(centre, float(ang), R + cfg.standoff_m, float(s)))
     return out
-
-
-def _outcome(models: Sequence[RecognitionModel], obj: int, pose: NDArray, touch: Touch,
-             tm: TouchModel) -> tuple[TactileFeature | None, float]:
-    return touch_placed(models[obj].profile, pose, touch, tm)
-
-
-def _same(a: tuple[TactileFeature | None, float], b: tuple[TactileFeature | None, float],
-          cfg: ActiveConfig) -> bool:
-    fa, da = a
-    fb, db = b
-    tol = cfg.k_sigma * math.sqrt(2) * cfg.sigma_m + 1e-3
-    if math.isfinite(da) != math.isfinite(db):
-        return False
-    if math.isfinite(da) and abs(da - db) > tol:
-        return False
-    if (fa is None) != (fb is None):
-        return False
-    if fa is None or fb is None:
-        return True
-    if fa.key != fb.key or fa.curvature_class != fb.curvature_class:
-        return False
-    if abs(float(wrap_angle(fa.phi_p - fb.phi_p))) > cfg.k_sigma * math.sqrt(2) * cfg.sigma_angle_rad:
-        return False
-    return math.hypot(fa.x_p - fb.x_p, fa.y_p - fb.y_p) <= tol
 
 
 def choose_touch(its: Sequence[Interpretation], models: Sequence[RecognitionModel],

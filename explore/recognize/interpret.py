@@ -34,7 +34,7 @@ import math
 import time
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -58,8 +58,6 @@ class InterpretConfig:
     k_sigma: float = 3.0
     width_tol_m: float = 0.004
     class_slack: int = 0
-    #: most placement values kept per interpretation for active touch selection
-    max_values: int = 2000
     #: spacing of the outline points tested against free space, m
     free_space_spacing_m: float = 0.002
     #: merge interpretations of one object whose placements agree (different element
