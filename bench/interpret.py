@@ -107,16 +107,18 @@ def run_trial(models: list[RecognitionModel], obj: int, pose: np.ndarray, strate
     touches_to_unique = None
     unique_correct = False
     choose_s: list[float] = []
+    made: list[Touch] = []
     for n_touch in range(1, budget + 1):
         if n_touch == 1:
             t = first
         elif strategy == "active" and interp.nodes:
             tc = time.perf_counter()
-            ch = choose_touch(interp.interpretations(), models, None, acfg, tm)
+            ch = choose_touch(interp.interpretations(), models, None, acfg, tm, exclude=made)
             choose_s.append(time.perf_counter() - tc)
             t = ch.touch if ch is not None else random_touch(rng, CENTRE, radius)
         else:
             t = random_touch(rng, CENTRE, radius)
+        made.append(t)
         f, D = touch_result(prof, t, tm)
         if f is None:
             length = D if math.isfinite(D) else 2 * radius + 0.1

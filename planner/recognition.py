@@ -190,6 +190,7 @@ class NextTouch(py_trees.behaviour.Behaviour):
             self.bb.register_key(key=k, access=Access.WRITE)
         self.bb.register_key(key="recognizer", access=Access.READ)
         self.issued = 0
+        self.made: list[Touch] = []
 
     def _reach(self, plane: Pose) -> Any:
         p = self.params
@@ -228,7 +229,7 @@ class NextTouch(py_trees.behaviour.Behaviour):
                 return Status.FAILURE
             acfg = ActiveConfig(n_directions=p.n_directions, n_offsets=p.n_offsets, standoff_m=p.standoff_m,
                                 sigma_angle_rad=math.radians(session.params.sigma_angle_deg))
-            choice = choose_touch(its, session.models, self._reach(plane), acfg)
+            choice = choose_touch(its, session.models, self._reach(plane), acfg, exclude=self.made)
         if choice is None or not math.isfinite(choice.travel_min_m):
             # first touch (or no reachable touch meets anything): straight down at first_point
             target = inv.transform_point(p.first_point)[:2]
@@ -237,6 +238,7 @@ class NextTouch(py_trees.behaviour.Behaviour):
             origin = target - 0.05 * d
             travel = 0.15
         else:
+            self.made.append(choice.touch)
             origin, d = np.asarray(choice.touch.origin), np.asarray(choice.touch.direction)
             # start standoff_m before the earliest predicted contact; travel past the latest
             lead = max(0.0, choice.travel_min_m - p.standoff_m)

@@ -46,6 +46,8 @@ class ActiveConfig:
     k_sigma: float = 3.0
     sigma_m: float = 1e-3
     sigma_angle_rad: float = math.radians(2.0)
+    #: weight of outcomes without a feature (see :func:`choose_touch`)
+    no_feature_penalty: float = 0.5
 
 
 @dataclass(frozen=True)
@@ -98,15 +100,25 @@ def candidate_touches(parts: Sequence[tuple[int, int, NDArray, float]], models: 
 
 def choose_touch(its: Sequence[Interpretation], models: Sequence[RecognitionModel],
                  reach: Reach | None = None, cfg: ActiveConfig = ActiveConfig(),
-                 touch_model: TouchModel | None = None) -> TouchChoice | None:
+                 touch_model: TouchModel | None = None,
+                 exclude: Sequence[Touch] = ()) -> TouchChoice | None:
     """The candidate touch expected to leave the fewest interpretations (``None`` if no
-    candidate is reachable or there is nothing to decide)."""
+    candidate is reachable or there is nothing to decide).
+
+    Touches in ``exclude`` (made before) are skipped: when a touch taught nothing, the
+    interpretations — and so the choice — would repeat. Outcomes without a feature are
+    penalised by ``no_feature_penalty`` × (number of interpretations): a miss only adds free
+    space, which prunes less than the prediction assumes."""
     tm = touch_model or TouchModel(pad_width_m=models[0].config.pad_width_m)
     parts = particles(its, cfg.max_particles)
     if not parts:
         return None
     n_its = len({p[0] for p in parts})
-    touches = [t for t in candidate_touches(parts, models, cfg) if reach is None or reach(t)]
+    def seen(t: Touch) -> bool:
+        return any(np.allclose(t.origin, e.origin, atol=1e-6) and np.allclose(t.direction, e.direction, atol=1e-9)
+                   for e in exclude)
+
+    touches = [t for t in candidate_touches(parts, models, cfg) if (reach is None or reach(t)) and not seen(t)]
     if not touches:
         return None
     table = [touches_placed(models[p[1]].profile, p[2], touches, tm) for p in parts]
@@ -117,6 +129,7 @@ def choose_touch(its: Sequence[Interpretation], models: Sequence[RecognitionMode
     keys = {"": 0, "surface": 1, "edge_left": 2, "edge_right": 3, "corner": 4}
     onehot = np.eye(n_its, dtype=bool)[np.unique(interp_of, return_inverse=True)[1]]  # (P, n_its)
     best: TouchChoice | None = None
+    best_score: tuple[float, float, float] = (math.inf, math.inf, math.inf)
     for a, t in enumerate(touches):
         outs = [table[i][a] for i in range(len(parts))]
         code = np.array([keys[o[0].key] * 8 + (o[0].curvature_class or 0) if o[0] is not None else 0 for o in outs])
@@ -135,8 +148,9 @@ def choose_touch(its: Sequence[Interpretation], models: Sequence[RecognitionMode
         travel = float(D[fin].mean()) if fin.any() else math.inf
         cand = TouchChoice(t, e, p_none, n_its, travel, float(D[fin].min()) if fin.any() else math.inf,
                            float(D[fin].max()) if fin.any() else math.inf)
-        if best is None or (e, p_none, travel) < (best.expected_remaining, best.p_no_feature, best.travel_m):
-            best = cand
+        score = (e + cfg.no_feature_penalty * p_none * n_its, p_none, travel)
+        if best is None or score < best_score:
+            best, best_score = cand, score
     return best
 
 

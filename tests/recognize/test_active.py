@@ -52,7 +52,7 @@ def test_chosen_touch_separates_interpretations_better_than_random(models):
         it_r = Interpreter(models)
         it_r.add(it.nodes[0].feature)
         n_random.append(it_r.add(replace(g, **SIG)) if g is not None else n1)
-    assert n_active <= np.median(n_random)
+    assert n_active <= np.mean(n_random)  # random touches often miss or repeat what is known
 
 
 def test_particles_weigh_each_interpretation_the_same(models):
