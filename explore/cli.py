@@ -277,8 +277,14 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
 
         return bench_safety()
 
+    def interpret() -> dict:
+        from bench.interpret import bench_interpret
+
+        return bench_interpret()
+
     return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts,
-            "edge": edge, "run": run, "batch": batch, "bow": bow, "safety": safety}
+            "edge": edge, "run": run, "batch": batch, "bow": bow, "safety": safety,
+            "interpret": interpret}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
