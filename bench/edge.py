@@ -8,8 +8,8 @@ middle 30 % of the edge):
 - ``discrete_ts``: discrete_edge_track, tactile sensor only, 10° initial misalignment;
 - ``discrete_fts``: the same with the F/T sensor only;
 - ``discrete_combined``: both sensors, 25° initial misalignment (above the critical angle);
-- ``continuous``: continuous_edge_follow from a 10° misalignment (feed 1 cm/s, the
-  default); ``continuous_fast`` the same at 3 cm/s.
+- ``continuous``: continuous_edge_follow from a 10° misalignment (its default feed of
+  4 cm/s while the force is in band; the return leg at 20 cm/s off the object).
 
 The pad normal is rolled 10° about the edge from the faces' bisector towards the world's −z
 (see ``ROLL_DEG``). Misalignment φ: the pad's long axis is pitched by φ out of the edge direction (about the
@@ -37,7 +37,6 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "discrete_fts": {"skill": "discrete_edge_track", "params": {"sensors": "fts"}, "misalign_deg": 10.0},
     "discrete_combined": {"skill": "discrete_edge_track", "params": {"sensors": "combined"}, "misalign_deg": 25.0},
     "continuous": {"skill": "continuous_edge_follow", "params": {}, "misalign_deg": 10.0},
-    "continuous_fast": {"skill": "continuous_edge_follow", "params": {"speed_m_s": 0.03}, "misalign_deg": 10.0},
 }
 SCORES = ("xy_2point", "z_2point", "xy_local", "z_local")
 #: The pad normal is rolled this far about the edge from the faces' bisector towards the
@@ -184,7 +183,4 @@ def bench_edge(reps: int = 5, step_m: float = 0.01, configs: list[str] | None = 
     cont = out.get("continuous", {}).get("sim_time_s")
     disc = out.get("discrete_ts", {}).get("sim_time_s")
     out["time_ratio_continuous_over_discrete"] = (cont / disc) if cont and disc else None
-    fast = out.get("continuous_fast", {}).get("sim_time_s")
-    if fast and disc:
-        out["time_ratio_continuous_fast_over_discrete"] = fast / disc
     return out

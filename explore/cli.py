@@ -216,8 +216,13 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
 
         return bench_run()
 
+    def combined() -> dict:
+        from bench.combined import bench_combined
+
+        return bench_combined()
+
     return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts,
-            "edge": edge, "run": run}
+            "edge": edge, "run": run, "combined": combined}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -279,7 +284,7 @@ def build_parser() -> argparse.ArgumentParser:
     sk.set_defaults(func=_cmd_skills)
 
     b = sub.add_parser("bench", help="benchmarks that print measured figures")
-    b.add_argument("name", help="sim | sensor | features | contacts")
+    b.add_argument("name", help="sim | sensor | features | contacts | edge | run | combined")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=_cmd_bench)
     return parser

@@ -133,6 +133,10 @@ class ForceTorqueSensorSpec(StrictModel):
     noise_force_n: float = Field(0.13, ge=0.0, description="noise std per force axis")
     noise_torque_nm: float = Field(0.004, ge=0.0, description="noise std per torque axis")
     bias: tuple[float, float, float, float, float, float] = (0.0,) * 6
+    calibration_error_fs: float = Field(
+        0.0, ge=0.0, le=0.5,
+        description="3-sigma error of each entry of the calibration (gain and cross-talk) matrix, as a "
+                    "fraction of full scale at a full-scale load; one matrix per sensor instance")
     rate_hz: float = Field(_FTC_RATE_HZ, gt=0.0, le=100_000.0)
     thickness_m: float = Field(0.03, gt=0.0, le=0.2, description="standoff flange→pad (sensor body)")
     mass_kg: float = Field(0.1, ge=0.0)

@@ -8,6 +8,14 @@ the world), and a contact adds the contact wrench acting on the pad. The pad's w
 left in (compensation is the haptic layer's job); bias, white noise and saturation at the
 sensor's range follow the :class:`~explore.specs.ForceTorqueSensorSpec`.
 
+Calibration error (``calibration_error_fs``, the accuracy class of the datasheet): a real
+strain-gauge sensor turns gauge signals into a wrench with a calibration matrix that is
+only so good; its gain and cross-talk errors scale with the load. Each sensor instance
+draws one matrix ``C = D (I + E) D⁻¹`` (``D`` = diag of the ranges, ``E_ij ~ N(0, (a/3)²)``
+with ``a = calibration_error_fs``: at a full-scale load on axis j, axis i is off by up to
+``a`` of its own full scale) from a child of its generator (the noise stream is unchanged);
+the reading is ``C`` applied to the true wrench, then bias, noise and saturation.
+
 A reading is one PyBullet query and one compiled call (:func:`_reading`: negate, bias,
 noise, clip) writing into a preallocated block of readings; the wrench's force and torque
 are views of its row.
@@ -60,6 +68,7 @@ class ForceTorqueSensor:
         self._sigma = np.array([spec.noise_force_n] * 3 + [spec.noise_torque_nm] * 3)
         self._lo, self._hi = -self._range, self._range
         self._bias_lo_hi = np.array([self._bias, self._lo, self._hi], dtype=float)
+        self.calibration = self._calibration_matrix(spec, rng)
         # Noise is drawn from ``rng`` in blocks of _NOISE_BLOCK readings (one generator call
         # instead of one per reading, ~0.6 µs each). The generator fills a block in the same
         # order as successive ``rng.normal(0, 1, 6)`` calls, so the stream is bit-identical;
@@ -70,6 +79,16 @@ class ForceTorqueSensor:
         self._block_len = 0
         self._out = self._force = self._torque = np.empty((0, 6))
         p.enableJointForceTorqueSensor(body, joint, True, physicsClientId=client)
+
+    @staticmethod
+    def _calibration_matrix(spec: ForceTorqueSensorSpec, rng: np.random.Generator) -> np.ndarray | None:
+        """``D (I + E) D⁻¹`` for ``calibration_error_fs > 0`` (module docstring), else ``None``."""
+        a = float(spec.calibration_error_fs)
+        if a <= 0.0:
+            return None
+        e = rng.spawn(1)[0].normal(0.0, a / 3.0, (6, 6))
+        d = spec.range
+        return (np.eye(6) + e) * np.outer(d, 1.0 / d)
 
     def true_wrench(self) -> np.ndarray:
         """Noise-free wrench as a real sensor reports it (pad weight + contact)."""
@@ -87,6 +106,8 @@ class ForceTorqueSensor:
             k = 0
         self._noise_next = k + 1
         raw = p.getJointState(self.body, self.joint, self.client)[2]  # (client positional: faster)
+        if self.calibration is not None:
+            raw = tuple((self.calibration @ np.asarray(raw, dtype=float)).tolist())  # C(-w) = -(C w)
         _reading(raw, self._bias_lo_hi, self._noise, self._out, k)
         return Wrench._trusted(self._force[k], self._torque[k], time_s, "ft")
 

@@ -3,7 +3,8 @@
 Every control tick of a servo phase (pad axes, sent as one twist)::
 
     e_F   = F_set − F_n                                  (F/T normal force)
-    v_z   = clip(k_F · e_F, ±v_F)                        outer force loop: hold the pressure
+    v_z   = clip(k_F · e_F, −3 v_F, v_F)                 outer force loop: hold the pressure
+                                                         (back off at −3 v_F above 0.8 × limit)
     if |e_F| < tol_F:                                    inner tactile loop, only in the band
         for each term:  twist[axis] += clip(k · (feature − setpoint), ±max)
         if aligned enough (edge angle, offset):  v_x += feed · speed     the feed motion
@@ -30,12 +31,15 @@ import numpy as np
 from explore.haptic.fusion import ContactKind
 from skills.base import SkillContext, SkillStatus
 from skills.engine import CallRunner, RunnerBase
-from skills.primitives import tactile_corner
+from skills.primitives import force_limit_n, force_rate, tactile_corner
 from skills.spec import TWISTS, CompiledSkill, PhaseSpec
 
 __all__ = ["ContinuousRunner", "feature_value"]
 
 log = logging.getLogger(__name__)
+
+#: The force loop backs off up to this many times faster than it presses (see force_rate).
+RETREAT_FACTOR = 3.0
 
 
 def _fold(a: float) -> float:
@@ -283,7 +287,10 @@ class ContinuousRunner(RunnerBase):
         e_f = c.f_set - f
         in_band = abs(e_f) < c.f_tol
         twist = np.zeros(12)  # tool axes [v; w], then world axes [v; w]
-        twist[2] = float(np.clip(c.f_gain * e_f, -c.f_vmax, c.f_vmax))
+        # outer force loop, saturated: towards the object at f_vmax, away from it faster
+        # (RETREAT_FACTOR x), and at CEILING_FRACTION of the force limit straight back
+        twist[2] = force_rate(e_f, c.f_gain, c.f_vmax, RETREAT_FACTOR * c.f_vmax, float(k.force_n),
+                              force_limit_n(ctx, run))
         aligned = in_band and ts
         for term in c.terms:
             active = in_band and (

@@ -598,7 +598,13 @@ class PressParams(StrictModel):
     settle_s: float = param(0.05, "s", "for this long", ge=0.0)
     gain_m_s_per_n: float = param(0.004, "m/(s N)", "admittance gain along the pad normal", gt=0.0)
     max_speed_m_s: float = param(0.01, "m/s", "speed limit along the normal", gt=0.0, le=0.1)
+    max_retreat_speed_m_s: float = param(0.05, "m/s", "speed limit backing off (force above the set force)",
+                                         gt=0.0, le=0.2)
     max_travel_m: float = param(0.02, "m", "give up (no contact) after this travel", gt=0.0)
+    max_penetration_m: float = param(
+        0.0018, "m", "stop pressing after this travel into the contact once the force is at least half "
+        "the set force: a contact that flips onto a stiffer part of the pad (border -> face) cannot then "
+        "load it past the force limit (20 N over the stiffest pad contact, ~10 kN/m, is 2 mm)", gt=0.0)
     timeout_s: float = param(3.0, "s", "fail after this long", gt=0.0)
     measure: Literal["magnitude", "normal"] = param(
         "magnitude", description="regulate the F/T force magnitude (safe for oblique contacts) or its normal part")
@@ -606,17 +612,49 @@ class PressParams(StrictModel):
         0.6, description="stop ('oblique') when the force along the pad exceeds this share of the force", gt=0.0)
 
 
-def force_rate(f_err: float, gain: float, vmax: float) -> float:
-    return float(np.clip(gain * f_err, -vmax, vmax))
+#: Above this share of the force limit a force loop backs off at its full retreat speed.
+CEILING_FRACTION = 0.8
 
 
-@primitive("press_to_force", PressParams, kind="control", events=("no_contact", "oblique"))
+def force_limit_n(ctx: SkillContext, run: SkillRun | None) -> float:
+    """The force limit in force: the lower of the skill's ``force_limit_n`` and the context's."""
+    lim = float(ctx.force_limit_n)
+    if run is not None and "force_limit_n" in run.params:
+        lim = min(lim, float(run.params["force_limit_n"]))
+    return lim
+
+
+def force_rate(f_err: float, gain: float, vmax: float, retreat_max: float | None = None,
+               force_n: float | None = None, limit_n: float | None = None) -> float:
+    """Admittance rate along the pad normal, ``clip(gain · f_err, −retreat_max, vmax)``.
+
+    The loop saturates at ``vmax`` towards the object and at ``retreat_max`` (default
+    ``vmax``) away from it: backing off is always safe, so a force overshoot (a contact
+    that flips from the pad's border onto its face loads the pad in a few milliseconds) is
+    taken out faster than the force is built up. At ``CEILING_FRACTION`` of ``limit_n`` the
+    loop backs off at ``retreat_max`` (for a set point below that ceiling; a set point at or
+    above it is the caller's error and is left to the skill engine's force-limit guard).
+    """
+    back = vmax if retreat_max is None else max(retreat_max, vmax)
+    if force_n is not None and limit_n is not None:
+        ceiling = CEILING_FRACTION * limit_n
+        if force_n >= ceiling and f_err + force_n < ceiling:
+            return -back
+    return float(np.clip(gain * f_err, -back, vmax))
+
+
+@primitive("press_to_force", PressParams, kind="control", events=("no_contact", "oblique", "penetration_limit"))
 class PressToForce(Primitive):
     """Build up a force along the pad normal with an admittance loop on the F/T sensor.
 
     ``v_z = clip(gain · (F_set − F), ±v_max)`` in tool axes. When the object pushes the pad
     mostly sideways (its side or corner against an object's corner: the pressing direction
-    is blocked) the press stops and raises ``oblique``.
+    is blocked) the press stops and raises ``oblique``. The loop backs off faster than it
+    presses (``max_retreat_speed_m_s``; at 0.8 × the force limit at once), and it stops
+    pressing ``max_penetration_m`` into the contact once half the set force is reached
+    (``penetration_limit``): PyBullet lumps the pad's contact at its corners, so a contact
+    on one corner (2.5 kN/m) that flips onto the face (up to 4 corners) would multiply the
+    force at the same depth.
     """
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
@@ -642,15 +680,22 @@ class PressToForce(Primitive):
             self._oblique_since = None
         f = fmag if p.measure == "magnitude" else _normal_force_n(ctx)
         err = p.force_n - f
-        ctx.controller.set_twist([0.0, 0.0, force_rate(err, p.gain_m_s_per_n, p.max_speed_m_s)], frame="tool")
-        if abs(err) <= p.tolerance_n:
+        v = force_rate(err, p.gain_m_s_per_n, p.max_speed_m_s, p.max_retreat_speed_m_s, fmag,
+                       force_limit_n(ctx, run))
+        travel = float((ctx.robot.tool_pose().position - self.p0) @ self.z)
+        capped = travel >= p.max_penetration_m and f >= 0.5 * p.force_n and v > 0.0
+        if capped:
+            v = 0.0  # deep enough: hold here rather than press on
+        ctx.controller.set_twist([0.0, 0.0, v], frame="tool")
+        if capped or abs(err) <= p.tolerance_n:
             self._ok_since = t if self._ok_since is None else self._ok_since
             if t - self._ok_since >= p.settle_s:
                 ctx.controller.hold()
+                if capped:
+                    run.raise_event("penetration_limit")
                 return PrimitiveStatus.DONE
         else:
             self._ok_since = None
-        travel = float((ctx.robot.tool_pose().position - self.p0) @ self.z)
         if travel > p.max_travel_m and f < 0.5 * p.force_n:
             ctx.controller.hold()
             run.last_found = False
@@ -710,7 +755,8 @@ class ZeroForceAlign(Primitive):
         t = ctx.time_s()
         s = ctx.haptic.state
         f = s.normal_force_n
-        v = force_rate(p.force_n - f, p.force_gain_m_s_per_n, p.max_speed_m_s)
+        v = force_rate(p.force_n - f, p.force_gain_m_s_per_n, p.max_speed_m_s, 5.0 * p.max_speed_m_s,
+                       s.kinesthetic.force_n, force_limit_n(ctx, run))
         w = np.zeros(3)
         m = s.kinesthetic.contact_wrench.torque
         cop = s.kinesthetic.cop_m

@@ -23,6 +23,6 @@ tree:
           sim_time_s: 120
           child:
             skill: continuous_edge_follow
-            params: {force_n: 6.0, force_tol_n: 1.5, speed_m_s: 0.01, max_length_m: 0.5,
+            params: {force_n: 6.0, force_tol_n: 1.5, speed_m_s: 0.04, max_length_m: 0.5,
                      both_directions: true}
       - condition: "n_contacts >= 2"

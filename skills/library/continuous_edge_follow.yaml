@@ -11,11 +11,12 @@ type: continuous
 params:
   force_n: {type: float, unit: N, default: 6.0, min: 0.5, max: 40.0, description: "normal force held while following"}
   force_tol_n: {type: float, unit: N, default: 1.5, min: 0.1, max: 10.0, description: "the tactile loop and the feed run while the force is this close"}
-  speed_m_s: {type: float, unit: m/s, default: 0.01, min: 0.001, max: 0.05, description: "feed speed along the edge"}
+  speed_m_s: {type: float, unit: m/s, default: 0.04, min: 0.001, max: 0.05, description: "feed speed along the edge (while the force is in band and the pad on the edge)"}
   max_length_m: {type: float, unit: m, default: 0.5, min: 0.01, max: 5.0, description: "stop a follow phase after this path length"}
   both_directions: {type: bool, default: true, description: "return to the start and follow the other way"}
   max_travel_m: {type: float, unit: m, default: 0.05, min: 0.005, max: 0.5, description: "travel of the first approach"}
   approach_speed_m_s: {type: float, unit: m/s, default: 0.02, min: 0.002, max: 0.1, description: "approach speed"}
+  return_speed_m_s: {type: float, unit: m/s, default: 0.2, min: 0.01, max: 0.5, description: "speed of the move back to the start (off the object)"}
   align_time_s: {type: float, unit: s, default: 6.0, min: 0.5, max: 60.0, description: "give up aligning after this long"}
 outputs: [contacts, corners, edges, phases]
 controller:
@@ -39,7 +40,7 @@ controller:
       if: both_directions
       do:
         - depart: {distance_m: 0.01}
-        - move_to: {pose: start, offset_tool_m: [0.0, 0.0, -0.01], speed_m_s: 0.1}
+        - move_to: {pose: start, offset_tool_m: [0.0, 0.0, -0.01], speed_m_s: $return_speed_m_s}
         - guarded_move: {max_travel_m: 0.03, speed_m_s: $approach_speed_m_s}
       fail_on: [no_contact]
     - {name: follow_back, if: both_directions, feed: -1, until: [corner, contact_lost, travel], fail_if: [timeout]}
