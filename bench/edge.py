@@ -17,7 +17,9 @@ pad's y axis — the angle the tactile sensor's critical angle limits, seed 003 
 turned by φ/2 in the pad plane. Per configuration: runs, successes and, over the successful
 runs, the mean alignment scores of the contacts (XY and Z for the 2-Point and the Local
 estimate, 0-10, seed 003 4.2.2), the error of the fitted edge direction and end points
-against the truth, sim time and the largest F/T force. ``continuous_bent_bar`` follows the
+against the truth, sim time and the largest F/T force; ``contact_error_mm`` is the mean
+distance of the contacts from the true edge (bias and scatter), ``contact_scatter_mm`` the
+RMS distance of the contacts from the fitted line (scatter only: what the scores feel). ``continuous_bent_bar`` follows the
 bar of scene ``bent_bar`` and fits the radius of its bend (seed 001, 4.3.6).
 """
 from __future__ import annotations
@@ -83,6 +85,7 @@ def _one_run(name: str, cfg: dict[str, Any], seed: int, step_m: float) -> dict[s
         run[k] = _mean([x[k] for x in scores])
     if tr.outputs.edges:
         run["direction_error_deg"], run["endpoint_error_mm"] = _edge_errors(tr.outputs.edges[-1], a, b)
+        run["contact_scatter_mm"] = 1e3 * float(tr.outputs.edges[-1]["rms_m"])
     run["contact_error_mm"] = _mean([1e3 * distance_to_segment(c.position_w, a, b) for c in tr.contacts])
     kinds = tr.contact_kinds
     if "TS" in kinds:
@@ -100,7 +103,8 @@ def _one_run(name: str, cfg: dict[str, Any], seed: int, step_m: float) -> dict[s
 def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
     ok = [r for r in runs if r["success"]]
     out: dict[str, Any] = {"runs": len(runs), "successes": len(ok)}
-    for k in SCORES + ("direction_error_deg", "endpoint_error_mm", "contact_error_mm", "sim_time_s"):
+    for k in SCORES + ("direction_error_deg", "endpoint_error_mm", "contact_error_mm", "contact_scatter_mm",
+                       "sim_time_s"):
         out[k] = _mean([r.get(k) for r in ok])
     out["max_force_n"] = max((r["max_force_n"] for r in runs), default=None)
     out["per_run"] = runs

@@ -670,7 +670,15 @@ class PressToForce(Primitive):
         fv = ctx.haptic.state.kinesthetic.contact_wrench.force
         fmag = float(np.linalg.norm(fv))
         tangential = float(np.hypot(fv[0], fv[1]))
-        if fmag > 1.0 and tangential > max(2.0, p.max_tangential_ratio * fmag):
+        f = fmag if p.measure == "magnitude" else _normal_force_n(ctx)
+        err = p.force_n - f
+        v = force_rate(err, p.gain_m_s_per_n, p.max_speed_m_s, p.max_retreat_speed_m_s, fmag,
+                       force_limit_n(ctx, run))
+        travel = float((ctx.robot.tool_pose().position - self.p0) @ self.z)
+        capped = travel >= p.max_penetration_m and f >= 0.5 * p.force_n and v > 0.0
+        # 'oblique' is about pressing into a blocked direction: not checked once the press
+        # holds at its penetration cap (a border contact is pushed partly sideways)
+        if not capped and fmag > 1.0 and tangential > max(2.0, p.max_tangential_ratio * fmag):
             self._oblique_since = t if self._oblique_since is None else self._oblique_since
             if t - self._oblique_since >= 0.01:
                 ctx.controller.hold()
@@ -678,12 +686,6 @@ class PressToForce(Primitive):
                 return PrimitiveStatus.DONE
         else:
             self._oblique_since = None
-        f = fmag if p.measure == "magnitude" else _normal_force_n(ctx)
-        err = p.force_n - f
-        v = force_rate(err, p.gain_m_s_per_n, p.max_speed_m_s, p.max_retreat_speed_m_s, fmag,
-                       force_limit_n(ctx, run))
-        travel = float((ctx.robot.tool_pose().position - self.p0) @ self.z)
-        capped = travel >= p.max_penetration_m and f >= 0.5 * p.force_n and v > 0.0
         if capped:
             v = 0.0  # deep enough: hold here rather than press on
         ctx.controller.set_twist([0.0, 0.0, v], frame="tool")

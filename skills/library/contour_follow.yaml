@@ -20,8 +20,9 @@ outputs: [contacts, phases]
 controller:
   force: {setpoint_n: $force_n, tolerance_n: $force_tol_n, gain_m_s_per_n: 0.004, max_speed_m_s: 0.01}
   tactile:
-    - {feature: cop_x, setpoint: 0.0, gain: 8.0, twist: wy, max: 0.3, tolerance: 0.002}
-    - {feature: ft_cop_x, setpoint: 0.0, gain: 8.0, twist: wy, max: 0.3, requires: no_ts}
+    - {feature: cop_x, setpoint: 0.0, gain: -8.0, twist: wz_w, max: 0.3, tolerance: 0.002}
+    - {feature: ft_cop_x, setpoint: 0.0, gain: -8.0, twist: wz_w, max: 0.3, requires: no_ts}
+    - {feature: cop_y, setpoint: 0.0, gain: 4.0, twist: vy, max: 0.01}
   feed: {speed_m_s: $speed_m_s, max_edge_angle_deg: 90.0, max_offset_m: 1.0, gate: {cop_x: 0.008}}
   stop: {contact_lost_s: 0.5, max_travel_m: $max_length_m, timeout_s: 300.0, aligned_for_s: 0.2}
   sample_every_m: 0.005

@@ -55,11 +55,54 @@ def test_free_space_reading_is_the_pad_weight(robot: SimRobot) -> None:
     assert np.allclose(mean, expected, atol=0.03)
 
 
+def _ideal_ft_spec(robot_name: str = "iiwa"):
+    """The robot's F/T spec without its calibration error (noise and range kept)."""
+    with World(seed=0) as world:
+        spec = SimRobot(world, robot_name).ft_spec
+    return spec.model_copy(update={"calibration_error_fs": 0.0})
+
+
+def _mean_reading_under_load(load_n: float, seed: int = 5, ft_spec=None) -> tuple[np.ndarray, np.ndarray]:
+    """(mean contact force in F/T axes, expected one) for a known push on the pad centre."""
+    with World(seed=seed) as world:
+        robot = SimRobot(world, "iiwa", ft_spec=ft_spec)
+        robot.step(300)
+        samples = []
+        for k in range(400):
+            surface = robot.tool_pose()
+            push = -surface.R[:, 2] * load_n  # along -z_tool (into the pad)
+            p.applyExternalForce(robot.body, robot.surface_link, push.tolist(),
+                                 surface.position.tolist(), p.WORLD_FRAME, physicsClientId=world.client)
+            robot.step()
+            if k >= 200:
+                samples.append(_contact_force_in_ft(robot, robot.raw_wrench().as_array()))
+        return np.mean(samples, axis=0), robot.ft_pose().R.T @ (-robot.tool_pose().R[:, 2] * load_n)
+
+
+@pytest.mark.parametrize("seed", [5, 6, 7])
+def test_ft_reading_is_within_the_sensors_accuracy_class(seed: int) -> None:
+    """The shipped FTC 50-40 has a 5 % class: its calibration error shows at 20 N, inside it."""
+    f, expected = _mean_reading_under_load(20.0, seed)
+    err = np.linalg.norm(f - expected) / 20.0
+    assert err < 0.05
+    ideal, _ = _mean_reading_under_load(20.0, seed, _ideal_ft_spec())
+    assert np.linalg.norm(ideal - expected) / 20.0 < 0.01  # the rest is the calibration error
+    assert np.linalg.norm(f - ideal) / 20.0 > 0.002
+
+
+def test_calibration_error_is_fixed_per_sensor_and_scales_with_the_load() -> None:
+    """Same seed, same sensor: the same error matrix; twice the load, twice the error."""
+    f1, e1 = _mean_reading_under_load(8.0, 9)
+    f2, e2 = _mean_reading_under_load(16.0, 9)
+    assert np.allclose(f2 - e2, 2.0 * (f1 - e1), atol=0.03)
+
+
 @pytest.mark.parametrize("load_n", [2.0, 8.0, 20.0])
 def test_ft_reading_matches_a_known_load_within_2_percent(load_n: float) -> None:
-    """A known force on the pad surface centre, pushing the pad back towards the flange."""
+    """A known force on the pad surface centre, pushing the pad back towards the flange
+    (sensor without calibration error: the simulated joint sensor itself is this exact)."""
     with World(seed=5) as world:
-        robot = SimRobot(world, "iiwa")
+        robot = SimRobot(world, "iiwa", ft_spec=_ideal_ft_spec())
         robot.step(300)
         samples = []
         for k in range(400):
