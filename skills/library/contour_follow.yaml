@@ -1,13 +1,16 @@
 kind: skill
 name: contour_follow
 description: >
-  Follow the side wall of an object standing on the table, collecting contacts (the
-  continuous cascade of seed 003 used for contour following): the pad, held upright,
-  presses the wall; the force loop holds the pressure and a zero-torque term turns the pad
-  about its vertical axis so the centre of pressure stays at the pad's centre (tactile CoP;
-  the F/T CoP while the tactile sensor is blind), which keeps the pad tangent to flat and
-  curved sides and pivots it round convex corners; the feed moves it along the wall (paused
-  while the contact is far off-centre) for max_length_m.
+  Follow the contour of an object standing on the table, collecting contacts for
+  recognition (the continuous cascade of seed 003 used for contour following): the pad
+  presses the object's side wall (held upright, for a tall object) or the top edge of its
+  side wall (pad normal tilted down towards the wall, for a short one the arm cannot reach
+  beside); the force loop holds the pressure and a zero-torque term turns the pad about
+  the world's vertical axis (the extrusion axis) so the centre of pressure stays at the
+  pad's centre along its x axis (tactile CoP; the F/T CoP while the tactile sensor is
+  blind), which keeps the pad tangent to flat and curved sides and pivots it round convex
+  corners; the feed moves it along the contour (paused while the contact is far
+  off-centre) for max_length_m.
 type: continuous
 params:
   force_n: {type: float, unit: N, default: 5.0, min: 0.5, max: 40.0, description: "normal force held on the wall"}
@@ -22,7 +25,6 @@ controller:
   tactile:
     - {feature: cop_x, setpoint: 0.0, gain: -8.0, twist: wz_w, max: 0.3, tolerance: 0.002}
     - {feature: ft_cop_x, setpoint: 0.0, gain: -8.0, twist: wz_w, max: 0.3, requires: no_ts}
-    - {feature: cop_y, setpoint: 0.0, gain: 4.0, twist: vy, max: 0.01}
   feed: {speed_m_s: $speed_m_s, max_edge_angle_deg: 90.0, max_offset_m: 1.0, gate: {cop_x: 0.008}}
   stop: {contact_lost_s: 0.5, max_travel_m: $max_length_m, timeout_s: 300.0, aligned_for_s: 0.2}
   sample_every_m: 0.005

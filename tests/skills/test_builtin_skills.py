@@ -186,3 +186,29 @@ def test_contour_follow_goes_round_a_corner(run_skill_on_scene, tmp_path: Path) 
     assert on_back[:, 1].max() > 0.015 and on_back[:, 1].min() < -0.04   # along the back side
     assert len(on_bottom) >= 2                                         # and round the corner
     check_force(tr)
+
+
+def test_contour_follow_tracks_the_top_edge_of_a_short_extruded_object(run_skill_on_scene) -> None:
+    """Shipped scene ``table_extruded``: the D prism is 6 cm tall, too low for the iiwa to
+    hold the pad upright beside it (link 5 meets the table), so the pad presses the top edge
+    of the D's flat back side with its normal tilted 55 deg down towards the wall (10 deg off
+    the edge's bisector), the edge on a taxel row (1.7 mm off the pad's centre line)."""
+    obj = SceneTruth.load("table_extruded").object()
+    T, R = obj.pose, obj.pose.R
+    tilt = math.radians(55.0)
+    x, wall_in = R @ np.array([0.0, -1.0, 0.0]), R @ np.array([1.0, 0.0, 0.0])
+    z = math.cos(tilt) * wall_in - math.sin(tilt) * np.array([0.0, 0.0, 1.0])
+    y = np.cross(z, x)
+    edge_pt = T.transform_point([-0.03, 0.02, 0.03])  # top edge of the back side (object frame)
+    start = Pose(edge_pt + 0.0017 * y - 0.015 * z, Rotation.from_matrix(np.column_stack([x, y, z])).as_quat())
+    tr = run_skill_on_scene("contour_follow", "table_extruded", {"max_length_m": 0.04}, start_pose=start)
+    assert tr.status is SkillStatus.SUCCESS, tr.failure
+    assert [p["name"] for p in tr.values["phases"]] == ["approach", "align", "follow", "finish"]
+    assert len(tr.contacts) >= 6 and set(tr.contact_kinds) == {"TS"}
+    pts = np.array([T.inverse().transform_point(c.position_w) for c in tr.contacts])
+    dist = np.asarray(obj.model.shape.profile().signed_distance(pts[:, :2]))
+    assert np.all(np.abs(dist) < 0.002)                     # on the D's outline ...
+    assert np.all(np.abs(pts[:, 2] - 0.03) < 0.002)         # ... at its top
+    assert np.all(np.abs(pts[:, 0] + 0.03) < 0.002)         # along the back side
+    assert pts[:, 1].max() - pts[:, 1].min() > 0.03         # over more than 3 cm of it
+    check_force(tr)

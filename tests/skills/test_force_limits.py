@@ -1,0 +1,56 @@
+"""Skills keep under their force limit by themselves: the saturated force loop, its ceiling,
+the press's penetration cap (scripted plane robot, no PyBullet)."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from bench.combined import handover
+from skills.base import SkillStatus
+from skills.primitives import CEILING_FRACTION, force_rate
+from tests.skills.test_engine import POKE, library, run
+
+
+def test_force_rate_backs_off_faster_than_it_presses() -> None:
+    assert force_rate(10.0, 0.004, 0.01, 0.05) == pytest.approx(0.01)        # pressing: v_max
+    assert force_rate(-10.0, 0.004, 0.01, 0.05) == pytest.approx(-0.04)      # overshoot: faster back
+    assert force_rate(-100.0, 0.004, 0.01, 0.05) == pytest.approx(-0.05)     # ... up to the retreat limit
+    assert force_rate(-100.0, 0.004, 0.01) == pytest.approx(-0.01)           # symmetric without one
+
+
+def test_force_rate_ceiling_below_the_limit() -> None:
+    limit = 20.0
+    at = CEILING_FRACTION * limit
+    # set point 8 N, force at the ceiling: straight back at the retreat speed
+    assert force_rate(8.0 - at, 0.004, 0.01, 0.05, at, limit) == pytest.approx(-0.05)
+    # below the ceiling: the plain loop
+    assert force_rate(8.0 - 10.0, 0.004, 0.01, 0.05, 10.0, limit) == pytest.approx(-0.008)
+    # a set point above the ceiling is left to the engine's guard (no silent cap)
+    assert force_rate(25.0 - at, 0.004, 0.01, 0.05, at, limit) == pytest.approx(0.01)
+
+
+def test_press_stops_at_its_penetration_cap_on_a_soft_contact(tmp_path: Path) -> None:
+    """8 N on a 2.5 kN/m contact needs 3.2 mm: the press holds at 1.8 mm (at least half the
+    force reached) instead, so a stiffer contact at that depth could not reach 20 N."""
+    lib = library(tmp_path, POKE)
+    status, out, rt, robot, plane = run(lib, "poke", {"press_n": 8.0}, stiffness_n_per_m=2500.0)
+    assert status is SkillStatus.SUCCESS, out.failure
+    depth = plane.depth(robot.tool_pose())
+    assert depth < 0.0025
+    assert all(4.0 <= c.force_n < 8.0 for c in out.contacts)
+    assert rt.max_force_n < 8.0
+
+
+def test_press_reaches_its_force_on_a_stiff_contact(tmp_path: Path) -> None:
+    lib = library(tmp_path, POKE)
+    status, out, *_ = run(lib, "poke", {"press_n": 8.0}, stiffness_n_per_m=10000.0)
+    assert status is SkillStatus.SUCCESS, out.failure
+    assert all(c.force_n == pytest.approx(8.0, abs=0.5) for c in out.contacts)
+
+
+def test_handover_counts() -> None:
+    assert handover(["FTS", "FTS", "TS", "TS"]) == (2, True, False)
+    assert handover(["FTS", "TS", "FTS", "TS"]) == (1, True, True)
+    assert handover(["FTS", "FTS"]) == (2, False, False)
+    assert handover([]) == (0, False, False)
