@@ -651,8 +651,9 @@ class PressToForce(Primitive):
     mostly sideways (its side or corner against an object's corner: the pressing direction
     is blocked) the press stops and raises ``oblique``. The loop backs off faster than it
     presses (``max_retreat_speed_m_s``; at 0.8 × the force limit at once), and it stops
-    pressing ``max_penetration_m`` into the contact once half the set force is reached
-    (``penetration_limit``): PyBullet lumps the pad's contact at its corners, so a contact
+    pressing ``max_penetration_m`` into a border contact in F/T-only mode (``sensors: fts``;
+    the tactile sensor sees nothing) once half the set force is reached (``penetration_limit``):
+    PyBullet lumps the pad's contact at its corners, so a contact
     on one corner (2.5 kN/m) that flips onto the face (up to 4 corners) would multiply the
     force at the same depth.
     """
@@ -675,7 +676,11 @@ class PressToForce(Primitive):
         v = force_rate(err, p.gain_m_s_per_n, p.max_speed_m_s, p.max_retreat_speed_m_s, fmag,
                        force_limit_n(ctx, run))
         travel = float((ctx.robot.tool_pose().position - self.p0) @ self.z)
-        capped = travel >= p.max_penetration_m and f >= 0.5 * p.force_n and v > 0.0
+        # the cap guards the border contacts of F/T-only tracking (every contact there is the
+        # pad's border pressed on the object, again and again); an imprint inside the pad is
+        # already on its face
+        border = ctx.haptic.sensors == "fts" and not ctx.haptic.state.tactile.in_contact
+        capped = border and travel >= p.max_penetration_m and f >= 0.5 * p.force_n and v > 0.0
         # 'oblique' is about pressing into a blocked direction: not checked once the press
         # holds at its penetration cap (a border contact is pushed partly sideways)
         if not capped and fmag > 1.0 and tangential > max(2.0, p.max_tangential_ratio * fmag):

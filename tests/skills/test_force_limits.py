@@ -11,6 +11,11 @@ from skills.base import SkillStatus
 from skills.primitives import CEILING_FRACTION, force_rate
 from tests.skills.test_engine import POKE, library, run
 
+#: POKE in F/T-only mode (the mode whose border contacts the penetration cap guards)
+POKE_FTS = POKE.replace("name: poke", "name: poke_fts").replace(
+    "      - guarded_move: {max_travel_m: $reach_m, speed_m_s: 0.02}",
+    "      - set_sensors: {mode: fts}\n      - guarded_move: {max_travel_m: $reach_m, speed_m_s: 0.02}")
+
 
 def test_force_rate_backs_off_faster_than_it_presses() -> None:
     assert force_rate(10.0, 0.004, 0.01, 0.05) == pytest.approx(0.01)        # pressing: v_max
@@ -33,13 +38,18 @@ def test_force_rate_ceiling_below_the_limit() -> None:
 def test_press_stops_at_its_penetration_cap_on_a_soft_contact(tmp_path: Path) -> None:
     """8 N on a 2.5 kN/m contact needs 3.2 mm: the press holds at 1.8 mm (at least half the
     force reached) instead, so a stiffer contact at that depth could not reach 20 N."""
-    lib = library(tmp_path, POKE)
-    status, out, rt, robot, plane = run(lib, "poke", {"press_n": 8.0}, stiffness_n_per_m=2500.0)
+    lib = library(tmp_path, POKE_FTS)
+    status, out, rt, robot, plane = run(lib, "poke_fts", {"press_n": 8.0}, stiffness_n_per_m=2500.0,
+                                        tactile=False)
     assert status is SkillStatus.SUCCESS, out.failure
-    depth = plane.depth(robot.tool_pose())
-    assert depth < 0.0025
-    assert all(4.0 <= c.force_n < 8.0 for c in out.contacts)
-    assert rt.max_force_n < 8.0
+    assert 4.0 <= out.max_force_n < 7.5 and rt.max_force_n < 7.5
+
+
+def test_press_is_not_capped_when_the_tactile_sensor_tracks(tmp_path: Path) -> None:
+    lib = library(tmp_path, POKE)
+    status, out, *_ = run(lib, "poke", {"press_n": 8.0}, stiffness_n_per_m=2500.0)
+    assert status is SkillStatus.SUCCESS, out.failure
+    assert all(c.force_n == pytest.approx(8.0, abs=0.5) for c in out.contacts)
 
 
 def test_press_reaches_its_force_on_a_stiff_contact(tmp_path: Path) -> None:
