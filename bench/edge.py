@@ -8,8 +8,8 @@ middle 30 % of the edge):
 - ``discrete_ts``: discrete_edge_track, tactile sensor only, 10° initial misalignment;
 - ``discrete_fts``: the same with the F/T sensor only;
 - ``discrete_combined``: both sensors, 25° initial misalignment (above the critical angle);
-- ``continuous``: continuous_edge_follow from a 10° misalignment (feed 1 cm/s, the
-  default); ``continuous_fast`` the same at 3 cm/s.
+- ``continuous``: continuous_edge_follow from a 10° misalignment (its default feed of
+  4 cm/s while the force is in band; the return leg at 20 cm/s off the object).
 
 The pad normal is rolled 10° about the edge from the faces' bisector towards the world's −z
 (see ``ROLL_DEG``). Misalignment φ: the pad's long axis is pitched by φ out of the edge direction (about the
@@ -17,7 +17,9 @@ pad's y axis — the angle the tactile sensor's critical angle limits, seed 003 
 turned by φ/2 in the pad plane. Per configuration: runs, successes and, over the successful
 runs, the mean alignment scores of the contacts (XY and Z for the 2-Point and the Local
 estimate, 0-10, seed 003 4.2.2), the error of the fitted edge direction and end points
-against the truth, sim time and the largest F/T force. ``continuous_bent_bar`` follows the
+against the truth, sim time and the largest F/T force; ``contact_error_mm`` is the mean
+distance of the contacts from the true edge (bias and scatter), ``contact_scatter_mm`` the
+RMS distance of the contacts from the fitted line (scatter only: what the scores feel). ``continuous_bent_bar`` follows the
 bar of scene ``bent_bar`` and fits the radius of its bend (seed 001, 4.3.6).
 """
 from __future__ import annotations
@@ -37,7 +39,6 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "discrete_fts": {"skill": "discrete_edge_track", "params": {"sensors": "fts"}, "misalign_deg": 10.0},
     "discrete_combined": {"skill": "discrete_edge_track", "params": {"sensors": "combined"}, "misalign_deg": 25.0},
     "continuous": {"skill": "continuous_edge_follow", "params": {}, "misalign_deg": 10.0},
-    "continuous_fast": {"skill": "continuous_edge_follow", "params": {"speed_m_s": 0.03}, "misalign_deg": 10.0},
 }
 SCORES = ("xy_2point", "z_2point", "xy_local", "z_local")
 #: The pad normal is rolled this far about the edge from the faces' bisector towards the
@@ -84,6 +85,7 @@ def _one_run(name: str, cfg: dict[str, Any], seed: int, step_m: float) -> dict[s
         run[k] = _mean([x[k] for x in scores])
     if tr.outputs.edges:
         run["direction_error_deg"], run["endpoint_error_mm"] = _edge_errors(tr.outputs.edges[-1], a, b)
+        run["contact_scatter_mm"] = 1e3 * float(tr.outputs.edges[-1]["rms_m"])
     run["contact_error_mm"] = _mean([1e3 * distance_to_segment(c.position_w, a, b) for c in tr.contacts])
     kinds = tr.contact_kinds
     if "TS" in kinds:
@@ -101,7 +103,8 @@ def _one_run(name: str, cfg: dict[str, Any], seed: int, step_m: float) -> dict[s
 def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
     ok = [r for r in runs if r["success"]]
     out: dict[str, Any] = {"runs": len(runs), "successes": len(ok)}
-    for k in SCORES + ("direction_error_deg", "endpoint_error_mm", "contact_error_mm", "sim_time_s"):
+    for k in SCORES + ("direction_error_deg", "endpoint_error_mm", "contact_error_mm", "contact_scatter_mm",
+                       "sim_time_s"):
         out[k] = _mean([r.get(k) for r in ok])
     out["max_force_n"] = max((r["max_force_n"] for r in runs), default=None)
     out["per_run"] = runs
@@ -184,7 +187,4 @@ def bench_edge(reps: int = 5, step_m: float = 0.01, configs: list[str] | None = 
     cont = out.get("continuous", {}).get("sim_time_s")
     disc = out.get("discrete_ts", {}).get("sim_time_s")
     out["time_ratio_continuous_over_discrete"] = (cont / disc) if cont and disc else None
-    fast = out.get("continuous_fast", {}).get("sim_time_s")
-    if fast and disc:
-        out["time_ratio_continuous_fast_over_discrete"] = fast / disc
     return out

@@ -282,9 +282,14 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
 
         return bench_interpret()
 
+    def combined() -> dict:
+        from bench.combined import bench_combined
+
+        return bench_combined()
+
     return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts,
             "edge": edge, "run": run, "batch": batch, "bow": bow, "safety": safety,
-            "interpret": interpret}
+            "interpret": interpret, "combined": combined}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
