@@ -90,8 +90,10 @@ def shipped_files() -> list[Path]:
     return out
 
 
-def validate_file(path: Path) -> str:
-    """Load ``path`` with the loader of its ``kind:``; returns the kind."""
+def validate_file(path: Path, kinds: dict[str, tuple[Callable[[Path], object], Path]] | None = None) -> str:
+    """Load ``path`` with the loader of its ``kind:`` (from ``kinds``, default
+    :data:`FILE_KINDS`); returns the kind."""
+    kinds = FILE_KINDS if kinds is None else kinds
     doc = load_yaml(path)
     if not isinstance(doc.data, dict):
         raise ConfigError("expected a mapping with a 'kind' key", doc.location(()))
@@ -99,10 +101,10 @@ def validate_file(path: Path) -> str:
     if kind is None:
         raise ConfigError("missing 'kind' (expected one of: " + ", ".join(sorted(FILE_KINDS)) + ")",
                           doc.location(()))
-    if kind not in FILE_KINDS:
-        raise ConfigError(f"unknown kind {kind!r}" + did_you_mean(str(kind), FILE_KINDS),
+    if not isinstance(kind, str) or kind not in kinds:
+        raise ConfigError(f"unknown kind {kind!r}" + did_you_mean(str(kind), kinds),
                           doc.location(("kind",), "kind"))
-    FILE_KINDS[kind][0](path)
+    kinds[kind][0](path)
     return str(kind)
 
 
@@ -216,8 +218,18 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
 
         return bench_run()
 
+    def fuzz() -> dict:
+        from bench.fuzz import bench_fuzz
+
+        return bench_fuzz()
+
+    def soak() -> dict:
+        from bench.soak import bench_soak
+
+        return bench_soak()
+
     return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts,
-            "edge": edge, "run": run}
+            "edge": edge, "run": run, "fuzz": fuzz, "soak": soak}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -279,7 +291,7 @@ def build_parser() -> argparse.ArgumentParser:
     sk.set_defaults(func=_cmd_skills)
 
     b = sub.add_parser("bench", help="benchmarks that print measured figures")
-    b.add_argument("name", help="sim | sensor | features | contacts")
+    b.add_argument("name", help="sim | sensor | features | contacts | edge | run | fuzz | soak")
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.set_defaults(func=_cmd_bench)
     return parser

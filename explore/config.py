@@ -35,7 +35,8 @@ KeyPath = tuple[Any, ...]
 class StrictModel(BaseModel):
     """Base of every config model: unknown keys are errors, values are immutable."""
 
-    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, arbitrary_types_allowed=True,
+                              allow_inf_nan=False)  # NaN or ±inf in a config is always a mistake
 
 
 @dataclass
@@ -88,31 +89,75 @@ class _Loader(yaml.SafeLoader):
     pass
 
 
-def _construct(node: yaml.Node, path: KeyPath, marks: dict, file: str) -> Any:
-    marks.setdefault(path, (node.start_mark.line + 1, node.start_mark.column + 1))
-    if isinstance(node, yaml.MappingNode):
-        out: dict[Any, Any] = {}
-        loader = _Loader("")
-        loader.flatten_mapping(node)
-        for key_node, value_node in node.value:
-            key = loader.construct_object(key_node)
-            if not isinstance(key, (str, int, float, bool)) or key is None:
-                raise ConfigError(
-                    f"a mapping key must be a plain name, got {type(key).__name__}",
-                    Location(file, key_node.start_mark.line + 1, key_node.start_mark.column + 1),
-                )
-            if key in out:
-                raise ConfigError(
-                    "duplicate key",
-                    Location(file, key_node.start_mark.line + 1, key_node.start_mark.column + 1, str(key)),
-                )
-            marks[path + (key,)] = (key_node.start_mark.line + 1, key_node.start_mark.column + 1)
-            out[key] = _construct(value_node, path + (key,), marks, file)
-        return out
-    if isinstance(node, yaml.SequenceNode):
-        return [_construct(v, path + (i,), marks, file) for i, v in enumerate(node.value)]
-    loader = _Loader("")
-    return loader.construct_object(node, deep=True)
+#: more values than this in one file means an alias expanding out of hand ("billion laughs")
+MAX_VALUES = 50_000
+#: deeper nesting than this is not a config file (and would exhaust the Python stack)
+MAX_DEPTH = 100
+
+
+def _node_location(file: str, node: yaml.Node, path: KeyPath) -> Location:
+    key = _dotted(path[:6]) + ("..." if len(path) > 6 else "")
+    return Location(file, node.start_mark.line + 1, node.start_mark.column + 1, key or None)
+
+
+class _Builder:
+    """Plain data from a composed YAML node graph, recording the mark of every key path.
+
+    Guards what a hostile or broken file can do with aliases and nesting: a recursive
+    alias, more than :data:`MAX_VALUES` values or more than :data:`MAX_DEPTH` levels is a
+    located :class:`ConfigError`, not a RecursionError or an endless expansion.
+    """
+
+    def __init__(self, file: str) -> None:
+        self.file = file
+        self.marks: dict[KeyPath, tuple[int, int]] = {}
+        self.count = 0
+        self.loader = _Loader("")
+
+    def scalar(self, node: yaml.Node, path: KeyPath) -> Any:
+        try:
+            return self.loader.construct_object(node, deep=True)
+        except ValueError as exc:  # e.g. an integer of more than 4300 digits
+            raise ConfigError(f"unreadable value: {str(exc).split(':')[0]}",
+                              _node_location(self.file, node, path)) from None
+
+    def build(self, node: yaml.Node, path: KeyPath = (), active: frozenset[int] = frozenset()) -> Any:
+        file = self.file
+        self.count += 1
+        if self.count > MAX_VALUES:
+            raise ConfigError(f"the file expands to more than {MAX_VALUES} values (an alias "
+                              "repeated too often?)", _node_location(file, node, path))
+        if len(path) > MAX_DEPTH:
+            raise ConfigError(f"nested deeper than {MAX_DEPTH} levels", _node_location(file, node, path))
+        if id(node) in active:
+            raise ConfigError("an alias refers to the node that contains it (recursive alias)",
+                              _node_location(file, node, path))
+        self.marks.setdefault(path, (node.start_mark.line + 1, node.start_mark.column + 1))
+        if isinstance(node, yaml.MappingNode):
+            inner = active | {id(node)}
+            out: dict[Any, Any] = {}
+            self.loader.flatten_mapping(node)
+            for key_node, value_node in node.value:
+                key = self.scalar(key_node, path) if isinstance(key_node, yaml.ScalarNode) else key_node
+                if not isinstance(key, (str, int, float, bool)) or key is None:
+                    got = {yaml.SequenceNode: "a list", yaml.MappingNode: "a mapping"}.get(
+                        type(key), type(key).__name__)
+                    raise ConfigError(
+                        f"a mapping key must be a plain name, got {got}",
+                        Location(file, key_node.start_mark.line + 1, key_node.start_mark.column + 1),
+                    )
+                if key in out:
+                    raise ConfigError(
+                        "duplicate key",
+                        Location(file, key_node.start_mark.line + 1, key_node.start_mark.column + 1, str(key)),
+                    )
+                self.marks[path + (key,)] = (key_node.start_mark.line + 1, key_node.start_mark.column + 1)
+                out[key] = self.build(value_node, path + (key,), inner)
+            return out
+        if isinstance(node, yaml.SequenceNode):
+            inner = active | {id(node)}
+            return [self.build(v, path + (i,), inner) for i, v in enumerate(node.value)]
+        return self.scalar(node, path)
 
 
 def load_yaml_text(text: str, file: str = "<string>") -> YamlDocument:
@@ -127,13 +172,21 @@ def load_yaml_text(text: str, file: str = "<string>") -> YamlDocument:
         if exc.context and exc.context_mark is not None and exc.context_mark is not mark:
             problem += f" ({exc.context} started at line {exc.context_mark.line + 1})"
         raise ConfigError(f"YAML syntax error: {problem}", Location(file, line, col)) from None
-    except yaml.YAMLError as exc:  # e.g. reader errors on binary input
-        raise ConfigError(f"YAML error: {exc}", Location(file)) from None
-    marks: dict[KeyPath, tuple[int, int]] = {}
+    except RecursionError:
+        raise ConfigError(f"nested too deeply for the YAML parser (keep it under {MAX_DEPTH} levels)",
+                          Location(file, 1)) from None
+    except yaml.reader.ReaderError as exc:  # a control character such as NUL
+        line, col = _line_col(text, exc.position)
+        raise ConfigError(f"control character U+{exc.character:04X} is not allowed in YAML",
+                          Location(file, line, col)) from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"YAML error: {str(exc).splitlines()[0]}", Location(file, 1)) from None
     if node is None:
         return YamlDocument(None, file, {(): (1, 1)})
+    builder = _Builder(file)
+    marks = builder.marks
     try:
-        data = _construct(node, (), marks, file)
+        data = builder.build(node)
     except ConfigError:
         raise
     except yaml.YAMLError as exc:
@@ -154,12 +207,23 @@ def load_yaml(path: str | Path) -> YamlDocument:
     if not p.is_file():
         raise ConfigError("not a file", Location(shown))
     try:
-        text = p.read_text(encoding="utf-8")
-    except UnicodeDecodeError:
-        raise ConfigError("not a UTF-8 text file", Location(shown)) from None
+        raw = p.read_bytes()
     except OSError as exc:
         raise ConfigError(f"cannot read: {exc.strerror}", Location(shown)) from None
+    try:
+        text = raw.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        line = raw.count(b"\n", 0, exc.start) + 1
+        col = exc.start - (raw.rfind(b"\n", 0, exc.start) + 1) + 1
+        raise ConfigError(f"not UTF-8 text (byte 0x{raw[exc.start]:02x})",
+                          Location(shown, line, col)) from None
     return load_yaml_text(text, shown)
+
+
+def _line_col(text: str, position: int) -> tuple[int, int]:
+    """1-based line and column of character ``position`` in ``text``."""
+    line = text.count("\n", 0, position) + 1
+    return line, position - (text.rfind("\n", 0, position) + 1) + 1
 
 
 # --- pydantic error → located message -------------------------------------------------

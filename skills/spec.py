@@ -353,12 +353,24 @@ def _coerce(spec: ParamSpec, value: Any, name: str, loc: Location | None) -> Any
     def bad(msg: str) -> ConfigError:
         return ConfigError(f"parameter '{name}': {msg}", loc)
 
+    def numbers(v: Any, n: int) -> list[float] | None:
+        """``v`` as ``n`` finite floats, or None."""
+        if not isinstance(v, (list, tuple)) or len(v) != n or not all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+            return None
+        try:
+            out = [float(x) for x in v]
+        except OverflowError:  # an integer beyond float range
+            return None
+        return out if all(math.isfinite(x) for x in out) else None
+
     if t == "float":
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise bad(f"expected a number, got {value!r}")
-        value = float(value)
-        if not math.isfinite(value):
+        floats = numbers([value], 1)
+        if floats is None:
             raise bad(f"expected a finite number, got {value!r}")
+        value = floats[0]
     elif t == "int":
         if isinstance(value, bool) or not isinstance(value, int):
             if isinstance(value, float) and value.is_integer():
@@ -374,10 +386,10 @@ def _coerce(spec: ParamSpec, value: Any, name: str, loc: Location | None) -> Any
         if spec.choices is not None and value not in spec.choices:
             raise bad(f"{value!r} is not a valid choice" + did_you_mean(value, [str(c) for c in spec.choices]))
     elif t == "vec3":
-        if not isinstance(value, (list, tuple)) or len(value) != 3 or not all(
-                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
-            raise bad(f"expected three numbers [x, y, z], got {value!r}")
-        value = [float(v) for v in value]
+        floats = numbers(value, 3)
+        if floats is None:
+            raise bad(f"expected three finite numbers [x, y, z], got {value!r}")
+        value = floats
     elif t == "list":
         if not isinstance(value, (list, tuple)):
             raise bad(f"expected a list, got {value!r}")
@@ -387,8 +399,16 @@ def _coerce(spec: ParamSpec, value: Any, name: str, loc: Location | None) -> Any
             raise bad(f"expected a mapping, got {value!r}")
     elif t == "pose":
         if value is not None:
+            shape = f"expected {{xyz: [x, y, z], rpy_deg: [r, p, y]}} or null, got {value!r}"
             if not isinstance(value, dict) or "xyz" not in value or set(value) - {"xyz", "rpy_deg", "quat_xyzw"}:
-                raise bad(f"expected {{xyz: [x, y, z], rpy_deg: [r, p, y]}} or null, got {value!r}")
+                raise bad(shape)
+            if "rpy_deg" in value and "quat_xyzw" in value:
+                raise bad("give rpy_deg or quat_xyzw, not both")
+            for key, n in (("xyz", 3), ("rpy_deg", 3), ("quat_xyzw", 4)):
+                if key in value and numbers(value[key], n) is None:
+                    raise bad(f"{key}: expected {n} finite numbers, got {value[key]!r}")
+            if "quat_xyzw" in value and not math.fsum(x * x for x in numbers(value["quat_xyzw"], 4) or []) > 1e-12:
+                raise bad(f"quat_xyzw: a zero quaternion is no rotation, got {value['quat_xyzw']!r}")
     if t in ("float", "int"):
         if spec.min is not None and value < spec.min:
             raise bad(f"{value} is below the minimum {spec.min:g}" + (f" {spec.unit}" if spec.unit else ""))

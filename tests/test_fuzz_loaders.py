@@ -1,0 +1,139 @@
+"""Mutated versions of every shipped YAML file through its loader (bench/fuzz.py).
+
+An outcome is fine when the file loads or the loader raises an ExploreError whose one-line
+message names ``file:line``; ``explore bench fuzz`` runs the same check on ≥ 2,000 inputs.
+"""
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, Phase, given, settings
+
+from bench.fuzz import Mutant, check, load_any, mutants, run_fuzz
+from explore.cli import main, shipped_files
+from explore.config import load_yaml, load_yaml_text
+from explore.errors import ConfigError
+
+FILES = shipped_files()
+
+
+@pytest.fixture(scope="module")
+def work(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    return tmp_path_factory.mktemp("fuzz")
+
+
+@pytest.mark.parametrize("source", FILES, ids=[f"{p.parent.name}/{p.name}" for p in FILES])
+def test_mutants_load_or_fail_with_a_location(source: Path, work: Path) -> None:
+    @settings(max_examples=10, database=None, deadline=None, derandomize=True,
+              phases=(Phase.generate, Phase.shrink), suppress_health_check=list(HealthCheck))
+    @given(mutants(source))
+    def one(m: Mutant) -> None:
+        out = check(m, work)
+        assert out.status in ("loaded", "located_error"), (m.ops, out.message)
+
+    one()
+
+
+def test_the_shipped_files_themselves_load(work: Path) -> None:
+    for source in FILES:
+        out = check(Mutant(source, source.read_bytes(), ()), work)
+        assert out.status == "loaded", (source, out.message)
+
+
+def test_run_fuzz_counts_every_input() -> None:
+    report = run_fuzz(3, FILES[:4], seed=1)
+    assert report.inputs_tried == 12
+    assert report.loaded + report.located_errors + report.uncaught_exceptions \
+        + report.errors_without_location == 12
+    assert report.uncaught_exceptions == 0 and report.errors_without_location == 0
+
+
+def test_the_checker_counts_a_loader_that_breaks(work: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """The oracle itself: a loader raising KeyError is 'uncaught', an ExploreError without a
+    line 'unlocated'."""
+    source = FILES[0]
+    m = Mutant(source, source.read_bytes(), ())
+    import bench.fuzz as fuzz
+
+    monkeypatch.setattr(fuzz, "load_any", lambda p: {}["x"])
+    assert check(m, work).status == "uncaught"
+
+    def unlocated(p: Path) -> None:
+        raise ConfigError("something is wrong")
+
+    monkeypatch.setattr(fuzz, "load_any", unlocated)
+    assert check(m, work).status == "unlocated_error"
+
+
+# ----------------------------------------------------------- what the fuzzer found (fixed)
+def test_non_utf8_bytes_are_located(tmp_path: Path) -> None:
+    f = tmp_path / "s.yaml"
+    f.write_bytes(b"kind: sensor\nname: x\ndescription: caf\xe9\n")
+    with pytest.raises(ConfigError, match=r"s\.yaml:3: not UTF-8 text \(byte 0xe9\)"):
+        load_yaml(f)
+
+
+def test_control_characters_are_located() -> None:
+    with pytest.raises(ConfigError, match=r"f\.yaml:2: control character U\+0000"):
+        load_yaml_text("a: 1\nb: x\x00\n", "f.yaml")
+
+
+def test_recursive_alias_is_an_error_not_a_recursion() -> None:
+    with pytest.raises(ConfigError, match=r"f\.yaml:1: 'loop\[0\]': .*recursive alias"):
+        load_yaml_text("loop: &r [*r]\n", "f.yaml")
+
+
+def test_alias_bomb_stops_early() -> None:
+    text = "a: &a [x, x, x, x, x, x, x, x, x]\n" + "".join(
+        f"{chr(98 + k)}: &{chr(98 + k)} [{', '.join(['*' + chr(97 + k)] * 9)}]\n" for k in range(8))
+    t0 = time.perf_counter()
+    with pytest.raises(ConfigError, match="expands to more than"):
+        load_yaml_text(text, "f.yaml")
+    assert time.perf_counter() - t0 < 30  # 9**9 values would never finish
+
+
+def test_deep_nesting_and_huge_integers_are_located() -> None:
+    with pytest.raises(ConfigError, match=r"f\.yaml:1: .*nested deeper than"):
+        load_yaml_text("a: " + "[" * 150 + "]" * 150, "f.yaml")
+    with pytest.raises(ConfigError, match=r"f\.yaml:1: .*nested too deeply"):
+        load_yaml_text("a: " + "[" * 3000 + "]" * 3000, "f.yaml")
+    with pytest.raises(ConfigError, match=r"f\.yaml:2: 'b': unreadable value"):
+        load_yaml_text("a: 1\nb: 1" + "0" * 5000, "f.yaml")
+
+
+def _plan_with(tmp_path: Path, start_pose: str) -> Path:
+    src = Path("planner/plans/default.yaml")
+    text = (Path(__file__).resolve().parent.parent / src).read_text()
+    old = "start_pose: {xyz: [0.5176, 0.0452, 0.347], rpy_deg: [155.38, -30.85, 115.95]}"
+    assert old in text
+    p = tmp_path / "p.yaml"
+    p.write_text(text.replace(old, f"start_pose: {start_pose}"))
+    return p
+
+
+@pytest.mark.parametrize("pose", ["{xyz: [0.5, .nan, 0.3]}", "{xyz: [0.5, 0, '']}",
+                                  "{xyz: [0.5, 0, 1" + "0" * 400 + "]}",
+                                  "{xyz: [0.5, 0, 0.3], rpy_deg: [.inf, 0, 0]}",
+                                  "{xyz: [0.5, 0, 0.3], quat_xyzw: [0, 0, 0, 0]}"])
+def test_bad_skill_pose_parameters_are_rejected(tmp_path: Path, pose: str) -> None:
+    with pytest.raises(ConfigError, match=r"p\.yaml:\d+: .*start_pose"):
+        load_any(_plan_with(tmp_path, pose))
+
+
+def test_nan_in_a_config_model_is_rejected(tmp_path: Path) -> None:
+    scene = (Path(__file__).resolve().parent.parent / "sim/scenes/default.yaml").read_text()
+    p = tmp_path / "scenes" / "s.yaml"
+    p.parent.mkdir()
+    p.write_text(scene.replace("xy: [0.6, 0.0]", "xy: [.nan, 0.0]"))
+    with pytest.raises(ConfigError, match=r"s\.yaml:\d+: 'table\.xy\[0\]': input should be a finite number"):
+        load_any(p)
+
+
+def test_validate_reports_a_mutant_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    f = tmp_path / "bad.yaml"
+    f.write_bytes(b"kind: robot\n\xff\xfe\n")
+    assert main(["validate", str(f)]) == 1
+    out = capsys.readouterr().out.splitlines()
+    assert out[0].startswith("error") and "bad.yaml:2:" in out[0]
