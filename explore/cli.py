@@ -162,6 +162,10 @@ def _cmd_run(args: argparse.Namespace) -> int:
           + (f" ({rtf:.1f}x real time)" if rtf else ""))
     print(f"max force   {d['max_force_n']:.2f} N")
     print(f"written     {Path(args.out) / 'result.json'}" + (f", {d['extra'].get('rrd')}" if d['extra'].get('rrd') else ""))
+    from explore.run import USER_INTERRUPT
+
+    if d.get("reason") == USER_INTERRUPT:
+        return 130  # the shell's code for SIGINT; result.json holds what was measured
     return 0 if d["status"] == "success" else 1
 
 

@@ -34,7 +34,10 @@ from sim.world import World
 from skills.library import SkillLibrary
 from skills.runtime import Runtime
 
-__all__ = ["RunOptions", "run_plan"]
+__all__ = ["RunOptions", "run_plan", "USER_INTERRUPT"]
+
+#: the ``reason`` of a run stopped by Ctrl-C (SIGINT)
+USER_INTERRUPT = "interrupted by the user (Ctrl-C)"
 
 log = logging.getLogger(__name__)
 
@@ -153,8 +156,12 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
         t_end = robot.time_s() + limit_s
         report_every = max(1, int(round(0.1 / robot.dt_s)))
         state = None
+        n_contacts = 0
         while True:
             runtime.tick(on_tick)
+            if len(runtime.ctx.estimate.contacts) != n_contacts:  # `explore -v run` shows them coming
+                n_contacts = len(runtime.ctx.estimate.contacts)
+                log.info("%.3f s: %d contacts", robot.time_s(), n_contacts)
             if recorder is not None:
                 state = runtime.haptic.state
                 recorder.observe(robot, state, runtime.ctx.estimate)
@@ -171,7 +178,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
                 status, reason = "interrupted", f"sim-time limit of {limit_s:g} s reached"
                 break
     except KeyboardInterrupt:
-        status, reason = "interrupted", "interrupted by the user (Ctrl-C)"
+        status, reason = "interrupted", USER_INTERRUPT
     except ExploreError as exc:
         status, reason = "failed", str(exc)
     except Exception as exc:  # a run that breaks still writes what it measured

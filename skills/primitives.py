@@ -361,6 +361,9 @@ class _MoveTo(Primitive):
     timeout_s: float = 20.0
 
     def begin(self, ctx: SkillContext, target: Pose, speed_m_s: float, angular_speed_deg_s: float) -> None:
+        # a pose no joint configuration reaches fails the skill with an UnreachablePoseError
+        # (the leaf reports it) before the arm stretches towards it
+        ctx.model.ik(target, q0=ctx.robot.joint_state().q)
         self.target = target
         self.set_speeds(ctx, speed_m_s, math.radians(angular_speed_deg_s))
         ctx.controller.set_target_pose(target)
