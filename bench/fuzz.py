@@ -451,12 +451,13 @@ def run_fuzz(examples_per_file: int = 70, files: Iterable[Path] | None = None, s
 
 def bench_fuzz(examples_per_file: int = 70, seed: int = 0) -> dict[str, Any]:
     """``explore bench fuzz``: every shipped YAML file, mutated, through its loader."""
+    from rich.console import Console
     from rich.progress import Progress
 
     from explore.cli import shipped_files
 
     files = shipped_files()
-    with Progress(transient=True) as progress:
+    with Progress(console=Console(stderr=True), transient=True) as progress:
         task = progress.add_task("fuzz loaders", total=len(files))
         report = run_fuzz(examples_per_file, files, seed,
                           on_file=lambda n, total, p: progress.update(

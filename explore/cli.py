@@ -134,6 +134,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     if args.rrd and args.spawn:
         raise ConfigError("give either --rrd FILE or --spawn, not both")
+    _check_run_options(args)
     opts = RunOptions(seed=args.seed, out_dir=Path(args.out), rrd=Path(args.rrd) if args.rrd else None,
                       spawn=args.spawn, gui=args.gui, record=not args.no_record,
                       max_sim_time_s=args.max_sim_time)
@@ -167,6 +168,37 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if d.get("reason") == USER_INTERRUPT:
         return 130  # the shell's code for SIGINT; result.json holds what was measured
     return 0 if d["status"] == "success" else 1
+
+
+def _check_run_options(args: argparse.Namespace) -> None:
+    """Bad ``explore run`` option values as one-line errors, before anything is built."""
+    import math
+    import os
+
+    if args.seed is not None and args.seed < 0:
+        raise ConfigError(f"--seed must be a non-negative integer, got {args.seed}")
+    if args.max_sim_time is not None and not (math.isfinite(args.max_sim_time) and args.max_sim_time > 0):
+        raise ConfigError(f"--max-sim-time must be a positive number of seconds, got {args.max_sim_time:g}")
+    if args.gui and sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError("--gui needs a display (DISPLAY is not set); run headless without --gui")
+
+    def writable_folder(folder: Path, option: str) -> None:
+        """``folder`` exists as a writable folder or can be made (nothing is created here)."""
+        existing = folder.absolute()
+        while not existing.exists() and existing != existing.parent:
+            existing = existing.parent
+        if not existing.is_dir():
+            raise ConfigError(f"{option}: '{existing}' is a file, expected a folder")
+        if not os.access(existing, os.W_OK | os.X_OK):
+            raise ConfigError(f"{option}: folder '{existing}' is not writable")
+
+    writable_folder(Path(args.out), "--out")
+    if args.rrd:
+        rrd = Path(args.rrd)
+        if rrd.is_dir():
+            raise ConfigError(f"--rrd: '{rrd}' is a folder, expected a file name (e.g. {rrd / 'run.rrd'})")
+        writable_folder(rrd.parent, "--rrd")
 
 
 def _cmd_plan_show(args: argparse.Namespace) -> int:
@@ -227,10 +259,10 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
 
         return bench_fuzz()
 
-    def soak() -> dict:
+    def soak(sim_minutes: float = 30.0) -> dict:
         from bench.soak import bench_soak
 
-        return bench_soak()
+        return bench_soak(sim_minutes)
 
     return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts,
             "edge": edge, "run": run, "fuzz": fuzz, "soak": soak}
@@ -240,7 +272,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     benches = _bench_registry()
     if args.name not in benches:
         raise ConfigError(f"unknown benchmark {args.name!r}" + did_you_mean(args.name, benches))
-    result = benches[args.name]()
+    kwargs = {}
+    if args.sim_minutes is not None:
+        if args.name != "soak":
+            raise ConfigError(f"--sim-minutes applies to 'explore bench soak', not {args.name!r}")
+        if not args.sim_minutes > 0 or args.sim_minutes != args.sim_minutes:
+            raise ConfigError(f"--sim-minutes must be a positive number, got {args.sim_minutes:g}")
+        kwargs["sim_minutes"] = args.sim_minutes
+    result = benches[args.name](**kwargs)
     if args.json:
         print(json.dumps(result))
     else:
@@ -297,6 +336,8 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmarks that print measured figures")
     b.add_argument("name", help="sim | sensor | features | contacts | edge | run | fuzz | soak")
     b.add_argument("--json", action="store_true", help="print one JSON object")
+    b.add_argument("--sim-minutes", type=float, default=None,
+                   help="soak: simulated minutes to run (default 30)")
     b.set_defaults(func=_cmd_bench)
     return parser
 

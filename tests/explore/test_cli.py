@@ -54,3 +54,55 @@ def test_unknown_command_and_benchmark_are_one_line_errors(capsys: pytest.Captur
 def test_missing_file_is_reported(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["validate", "does/not/exist.yaml"]) == 1
     assert "file not found" in capsys.readouterr().out
+
+
+# ------------------------------------------------ every option: bad values are one line, exit 2
+BAD_OPTIONS = [
+    (["run", "default", "--seed", "abc"], "invalid int value"),
+    (["run", "default", "--seed", "-1"], "--seed must be a non-negative integer"),
+    (["run", "default", "--max-sim-time", "nan"], "--max-sim-time must be a positive"),
+    (["run", "default", "--max-sim-time", "-3"], "--max-sim-time must be a positive"),
+    (["run", "default", "--max-sim-time", "soon"], "invalid float value"),
+    (["run", "no_such_plan"], "unknown plan 'no_such_plan'"),
+    (["run", "missing/plan.yaml"], "not found"),
+    (["run", "default", "--out", "{file}"], "is a file, expected a folder"),
+    (["run", "default", "--out", "{file}/sub"], "is a file, expected a folder"),
+    (["run", "default", "--rrd", "{dir}"], "is a folder, expected a file name"),
+    (["run", "default", "--rrd", "{file}/x.rrd"], "is a file, expected a folder"),
+    (["run", "default", "--rrd", "x.rrd", "--spawn"], "not both"),
+    (["run", "default", "--bogus"], "unrecognized arguments: --bogus"),
+    (["run"], "the following arguments are required: plan"),
+    (["plan", "show", "no_such_plan"], "unknown plan"),
+    (["skills", "explode"], "invalid choice: 'explode'"),
+    (["skills", "show"], "needs a skill name"),
+    (["skills", "show", "aproach"], "did you mean 'approach'"),
+    (["bench", "no_such_bench"], "unknown benchmark"),
+    (["bench", "sim", "--sim-minutes", "2"], "--sim-minutes applies to 'explore bench soak'"),
+    (["bench", "soak", "--sim-minutes", "0"], "--sim-minutes must be a positive number"),
+    (["validate"], "give one or more files"),
+    (["frobnicate"], "invalid choice: 'frobnicate'"),
+    (["--nope"], "unrecognized arguments"),
+]
+
+
+@pytest.mark.parametrize("argv,expected", BAD_OPTIONS, ids=[" ".join(a) for a, _ in BAD_OPTIONS])
+def test_bad_option_values_are_one_line_and_exit_2(argv: list[str], expected: str, tmp_path: Path,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    a_file = tmp_path / "a_file"
+    a_file.write_text("x")
+    argv = [a.format(file=a_file, dir=tmp_path) for a in argv]
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert err.count("\n") == 0 and err.startswith("explore: error: "), err
+    assert expected in err and "Traceback" not in captured.out + captured.err
+    assert not list(tmp_path.rglob("result.json"))
+
+
+@pytest.mark.skipif(not __import__("sys").platform.startswith("linux"), reason="DISPLAY is X11/Wayland")
+def test_gui_without_a_display_is_one_line(monkeypatch: pytest.MonkeyPatch,
+                                           capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    assert main(["run", "default", "--gui"]) == 2
+    assert "--gui needs a display" in capsys.readouterr().err
