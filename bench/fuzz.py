@@ -216,7 +216,8 @@ def _textual(draw: Callable, text: str, ops: list[str]) -> str | bytes:
     elif op == "syntax":
         junk = draw(st.sampled_from([": :", "[", "]", "{", "}", "&a", "*undefined", "!!python/object:os.system",
                                      "!!binary zz", "? ", "- ", "%YAML 9.9\n", "---\n", "...\n", "'", '"',
-                                     "!!set {a, b}", "!!timestamp 2001-12-14", "<<: 3", "@", "`", "|"]))
+                                     "!!set {a, b}", "!!timestamp 2001-12-14", "!!timestamp ", "!!bool ", "!!int ",
+                                     "!!float ", "!!null ", "!!str ", "!!map ", "!!seq ", "<<: 3", "@", "`", "|"]))
         pos = draw(st.integers(0, len(lines[i])))
         lines[i] = lines[i][:pos] + junk + lines[i][pos:]
     elif op == "bytes":

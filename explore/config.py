@@ -120,6 +120,11 @@ class _Builder:
         except ValueError as exc:  # e.g. an integer of more than 4300 digits
             raise ConfigError(f"unreadable value: {str(exc).split(':')[0]}",
                               _node_location(self.file, node, path)) from None
+        except (TypeError, AttributeError, IndexError, KeyError, OverflowError):
+            # PyYAML's constructors on a mis-tagged scalar, e.g. '!!timestamp 12'
+            tag = str(node.tag).rsplit(":", 1)[-1]
+            raise ConfigError(f"{getattr(node, 'value', '')!r} is not a valid {tag}",
+                              _node_location(self.file, node, path)) from None
 
     def build(self, node: yaml.Node, path: KeyPath = (), active: frozenset[int] = frozenset()) -> Any:
         file = self.file

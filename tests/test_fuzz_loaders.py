@@ -103,6 +103,15 @@ def test_deep_nesting_and_huge_integers_are_located() -> None:
         load_yaml_text("a: 1\nb: 1" + "0" * 5000, "f.yaml")
 
 
+def test_mistagged_scalars_are_located() -> None:
+    # found by `explore bench fuzz`: PyYAML raised AttributeError on this one
+    with pytest.raises(ConfigError, match=r"f\.yaml:2: 'b': '0\.03' is not a valid timestamp"):
+        load_yaml_text("a: 1\nb: !!timestamp 0.03\n", "f.yaml")
+    for text in ("b: !!int abc\n", "b: !!float x\n", "b: !!bool maybe\n"):
+        with pytest.raises(ConfigError, match=r"f\.yaml:1"):
+            load_yaml_text(text, "f.yaml")
+
+
 def _plan_with(tmp_path: Path, start_pose: str) -> Path:
     src = Path("planner/plans/default.yaml")
     text = (Path(__file__).resolve().parent.parent / src).read_text()
