@@ -125,6 +125,48 @@ _LEVELS = {
 }
 
 
+# ------------------------------------------------------------------------- stream pool
+#: Idle recording streams by application id. rerun-sdk 0.41 keeps the native memory of every
+#: RecordingStream it ever made, freed or not (~0.3 MB per stream plus ~1 MB per 1000 logged
+#: rows, measured), so a process that records many runs (``explore bench soak``, batch runs)
+#: grows without bound; a recorder that owns its stream takes an idle one from here and points
+#: it at its own file. Rerun gives every stream of a process the same recording id unless told
+#: otherwise, so reuse changes nothing in the files. A recorder with its own ``recording_id``
+#: makes a fresh stream.
+_STREAM_POOL: dict[str, list[rr.RecordingStream]] = {}
+
+
+def _acquire_stream(app_id: str) -> rr.RecordingStream:
+    idle = _STREAM_POOL.get(app_id)
+    return idle.pop() if idle else rr.RecordingStream(app_id)
+
+
+#: One blueprint stream per application id, for the same reason: ``send_blueprint`` makes a
+#: new native blueprint stream on every call (~0.45 MB kept per call, measured).
+_BLUEPRINT_STREAMS: dict[str, rr.RecordingStream] = {}
+
+
+def _send_blueprint(rec: rr.RecordingStream, app_id: str, blueprint: rrb.Blueprint) -> None:
+    """``rec.send_blueprint(blueprint, make_active=True, make_default=True)`` through a
+    reused blueprint stream (rerun 0.41 internals; the public call when they change)."""
+    try:
+        import rerun_bindings as bindings
+        from rerun.recording_stream import RecordingStream
+
+        stream = _BLUEPRINT_STREAMS.get(app_id)
+        if stream is None:
+            stream = RecordingStream._from_native(bindings.new_blueprint(
+                application_id=app_id, make_default=False, make_thread_default=False,
+                default_enabled=True))
+            _BLUEPRINT_STREAMS[app_id] = stream
+        stream.set_time("blueprint", sequence=0)
+        blueprint.to_blueprint()._log_to_stream(stream)
+        storage = stream.memory_recording().storage  # takes what was just logged
+        bindings.send_blueprint(storage, True, True, recording=rec.to_native())
+    except (ImportError, AttributeError, TypeError):  # pragma: no cover - another rerun version
+        rec.send_blueprint(blueprint, make_active=True, make_default=True)
+
+
 # ----------------------------------------------------------------------------- kinematics
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product of (..., 4) xyzw quaternions."""
@@ -321,8 +363,12 @@ class Recorder:
             return
         if recording is not None:
             rec = recording
+        elif recording_id is None:
+            rec = _acquire_stream(app_id)
         else:
             rec = rr.RecordingStream(app_id, recording_id=recording_id)
+        self._pooled = recording is None and recording_id is None
+        self._app_id = app_id
         self.rec = rec
         sinks: list[Any] = []  # the file (via a temporary name) and/or a spawned viewer
         if self.path is not None:
@@ -418,7 +464,8 @@ class Recorder:
                 warnings.warn(f"viz: cannot draw scene object {obj.get('name')!r}: {exc}",
                               stacklevel=2)
 
-        rec.send_blueprint(self.blueprint(), make_active=True, make_default=True)
+        _send_blueprint(rec, self._app_id if self._owns_stream else str(rec.get_application_id()),
+                        self.blueprint())
         self._alloc(robot)
 
     def _base_pose(self, robot: "Robot") -> Pose:
@@ -780,8 +827,10 @@ class Recorder:
         assert rec is not None
         rec.flush()
         if self._tmp_path is None:
+            self._release()
             return
         rec.disconnect()  # closes the file sink (writes the footer)
+        self._release()
         tmp, dst = self._tmp_path, self.path
         assert dst is not None
         try:
@@ -807,4 +856,11 @@ class Recorder:
                 self._tmp_path.unlink()
             except FileNotFoundError:
                 pass
+        self._release()
+
+    def _release(self) -> None:
+        """Hand a pooled stream back for the next recorder of this process."""
+        if getattr(self, "_pooled", False) and self.rec is not None:
+            _STREAM_POOL.setdefault(self._app_id, []).append(self.rec)
+            self._pooled = False
 
