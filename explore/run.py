@@ -12,6 +12,8 @@ error mid-run or Ctrl-C (status ``interrupted``) — with the contacts gathered 
 from __future__ import annotations
 
 import logging
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -127,6 +129,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
 
     wall0 = time.perf_counter()
     status, reason = "failed", None
+    sigint = _SigintFlag.install()
     runtime: Runtime | None = None
     recorder: Recorder | None = None
     tree = None
@@ -177,6 +180,8 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
             if robot.time_s() >= t_end:
                 status, reason = "interrupted", f"sim-time limit of {limit_s:g} s reached"
                 break
+            if sigint.requested:
+                raise KeyboardInterrupt
     except KeyboardInterrupt:
         status, reason = "interrupted", USER_INTERRUPT
     except ExploreError as exc:
@@ -185,33 +190,69 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
         log.exception("run failed")
         status, reason = "failed", f"{type(exc).__name__}: {exc}"
     finally:
-        if tree is not None:
-            try:
-                halt_tree(tree)
-            except Exception:  # pragma: no cover - best effort on the way out
-                log.exception("halting the tree failed")
-        sim_time = world.time_s
-        wall = time.perf_counter() - wall0
-        estimate = runtime.ctx.estimate if runtime is not None else None
-        files = _used_files(plan, library, scene_path, robot_path)
-        result = RunResult.from_run(
-            status, estimate=estimate, seed=seed, plan=plan.name, files=files,
-            files_relative_to=Path.cwd(), sim_time_s=sim_time, wall_time_s=wall,
-            max_force_n=runtime.max_force_n if runtime is not None else 0.0, reason=reason,
-            extra={"max_normal_force_n": runtime.max_normal_force_n if runtime is not None else 0.0,
-                   "force_limit_n": plan.limits.force_limit_n,
-                   "rrd": str(rrd) if rrd else None},
-        )
-        write_result_json(result_path, result.to_dict())
-        if recorder is not None:
-            try:
-                if status in ("success", "failure", "interrupted"):
-                    recorder.log_event(sim_time, f"run {status}" + (f": {reason}" if reason else ""))
-                recorder.close()
-            except Exception:  # pragma: no cover
-                log.exception("closing the recorder failed")
-        world.close()
+        try:  # a Ctrl-C now only sets the flag: what was measured gets written
+            if tree is not None:
+                try:
+                    halt_tree(tree)
+                except Exception:  # pragma: no cover - best effort on the way out
+                    log.exception("halting the tree failed")
+            sim_time = world.time_s
+            wall = time.perf_counter() - wall0
+            estimate = runtime.ctx.estimate if runtime is not None else None
+            files = _used_files(plan, library, scene_path, robot_path)
+            result = RunResult.from_run(
+                status, estimate=estimate, seed=seed, plan=plan.name, files=files,
+                files_relative_to=Path.cwd(), sim_time_s=sim_time, wall_time_s=wall,
+                max_force_n=runtime.max_force_n if runtime is not None else 0.0, reason=reason,
+                extra={"max_normal_force_n": runtime.max_normal_force_n if runtime is not None else 0.0,
+                       "force_limit_n": plan.limits.force_limit_n,
+                       "rrd": str(rrd) if rrd else None},
+            )
+            write_result_json(result_path, result.to_dict())
+            if recorder is not None:
+                try:
+                    if status in ("success", "failure", "interrupted"):
+                        recorder.log_event(sim_time, f"run {status}" + (f": {reason}" if reason else ""))
+                    recorder.close()
+                except Exception:  # pragma: no cover
+                    log.exception("closing the recorder failed")
+            world.close()
+        finally:
+            sigint.restore()
     return result
+
+
+class _SigintFlag:
+    """Ctrl-C during the control loop sets a flag the loop checks every tick.
+
+    Python turns SIGINT into a KeyboardInterrupt wherever the main thread happens to be,
+    and one raised inside a finaliser (``__del__``, a weakref callback run by the garbage
+    collector) is printed as "Exception ignored" and lost: the run would go on. The flag
+    cannot be lost; a second Ctrl-C raises at once (for a loop that no longer ticks).
+    """
+
+    def __init__(self) -> None:
+        self.requested = False
+        self._previous: Any = None
+        self._installed = False
+
+    @classmethod
+    def install(cls) -> "_SigintFlag":
+        flag = cls()
+        if threading.current_thread() is threading.main_thread():
+            flag._previous = signal.signal(signal.SIGINT, flag._handle)
+            flag._installed = True
+        return flag
+
+    def _handle(self, signum: int, frame: Any) -> None:
+        if self.requested:
+            raise KeyboardInterrupt
+        self.requested = True
+
+    def restore(self) -> None:
+        if self._installed:
+            signal.signal(signal.SIGINT, self._previous)
+            self._installed = False
 
 
 def _failure_reason(runtime: Runtime) -> str:

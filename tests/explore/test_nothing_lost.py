@@ -52,7 +52,7 @@ def test_sigint_mid_run_keeps_the_contacts_so_far(tmp_path: Path) -> None:
     finally:
         if proc.poll() is None:
             proc.kill()
-    assert code == 130
+    assert code == 130, proc.stdout.read() if proc.stdout else ""
     result = json.loads((out / "result.json").read_text())
     assert result["status"] == "interrupted" and result["reason"] == USER_INTERRUPT
     assert len(result["contacts"]) >= seen >= 2
@@ -106,3 +106,21 @@ def test_unreachable_start_pose_fails_the_skill_with_the_reason(tmp_path: Path) 
     assert on_disk["reason"].startswith("approach: ") and "IK for frame 'pad_surface' did not converge" \
         in on_disk["reason"] and "[2.5" in on_disk["reason"]
     assert result.max_force_n < 5.0  # the arm did not stretch into anything
+
+
+def test_sigint_in_process_stops_within_a_tick_and_restores_the_handler(tmp_path: Path) -> None:
+    import os
+
+    before = signal.getsignal(signal.SIGINT)
+    sent: list[float] = []
+
+    def on_progress(t: float, total: float) -> None:
+        if t >= 1.0 and not sent:
+            sent.append(t)
+            os.kill(os.getpid(), signal.SIGINT)  # handled by run_plan's flag, not raised here
+
+    result = run_plan("default", RunOptions(out_dir=tmp_path, record=False), on_progress=on_progress)
+    assert result.status == "interrupted" and result.reason == USER_INTERRUPT
+    assert sent and sent[0] <= result.sim_time_s <= sent[0] + 0.01
+    assert json.loads((tmp_path / "result.json").read_text())["status"] == "interrupted"
+    assert signal.getsignal(signal.SIGINT) is before
