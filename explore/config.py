@@ -283,6 +283,8 @@ def _model_at(model: type[BaseModel], loc: KeyPath, data: Any) -> type[BaseModel
 
 def _tidy(msg: str) -> str:
     msg = msg.replace("Value error, ", "").replace("Assertion failed, ", "")
+    if len(msg) > 1 and msg[1].isupper():  # an acronym: "URDF ...", "IK ..."
+        return msg
     return msg[0].lower() + msg[1:] if msg else msg
 
 

@@ -11,6 +11,7 @@ The same generated URDF is what Pinocchio loads, so kinematics and physics agree
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 
 import os
@@ -95,6 +96,18 @@ class RobotFile(StrictModel):
             raise ValueError(f"URDF '{v}' not found (looked at {path})")
         return v
 
+    @field_validator("flange_link")
+    @classmethod
+    def _flange_in_urdf(cls, v: str, info) -> str:  # type: ignore[no-untyped-def]
+        urdf = info.data.get("urdf")
+        if urdf is None:  # the URDF itself was bad: that error is reported
+            return v
+        path = resolve_urdf(urdf, Path((info.context or {}).get("dir", ".")))
+        links = _urdf_links(str(path), path.stat().st_mtime_ns)
+        if v not in links:
+            raise ValueError(f"link '{v}' is not in {path.name}" + did_you_mean(v, links))
+        return v
+
     @field_validator("tactile", "force_torque")
     @classmethod
     def _sensor_known(cls, v, info):  # type: ignore[no-untyped-def]
@@ -122,6 +135,16 @@ class RobotFile(StrictModel):
     def ft_spec(self) -> ForceTorqueSensorSpec:
         assert isinstance(self.force_torque, ForceTorqueSensorSpec)
         return self.force_torque
+
+
+@functools.lru_cache(maxsize=32)
+def _urdf_links(path: str, _mtime_ns: int) -> tuple[str, ...]:
+    """Link names of a URDF file (``ValueError`` if it is not readable XML)."""
+    try:
+        root = ET.parse(path).getroot()
+    except (ET.ParseError, OSError) as exc:
+        raise ValueError(f"the URDF {Path(path).name} is not readable: {exc}") from None
+    return tuple(str(el.get("name")) for el in root.iter("link"))
 
 
 def resolve_urdf(ref: str, relative_to: Path) -> Path:

@@ -146,3 +146,15 @@ def test_validate_reports_a_mutant_in_one_line(tmp_path: Path, capsys: pytest.Ca
     assert main(["validate", str(f)]) == 1
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("error") and "bad.yaml:2:" in out[0]
+
+
+def test_robot_flange_link_must_be_in_the_urdf(tmp_path: Path) -> None:
+    text = (Path(__file__).resolve().parent.parent / "sim/robots/iiwa.yaml").read_text()
+    p = tmp_path / "r.yaml"
+    p.write_text(text.replace("flange_link: lbr_iiwa_link_7", "flange_link: lbr_iiwa_link_77"))
+    with pytest.raises(ConfigError, match=r"r\.yaml:\d+: 'flange_link': link 'lbr_iiwa_link_77' is not in "
+                                          r"model\.urdf \(did you mean 'lbr_iiwa_link_7'\?\)"):
+        load_any(p)
+    p.write_text(text.replace("pybullet_data:kuka_iiwa/model.urdf", "pybullet_data:nope.urdf"))
+    with pytest.raises(ConfigError, match=r"'urdf': URDF 'pybullet_data:nope\.urdf' not found"):
+        load_any(p)  # the acronym keeps its capitals
