@@ -108,6 +108,17 @@ class RobotFile(StrictModel):
             raise ValueError(f"link '{v}' is not in {path.name}" + did_you_mean(v, links))
         return v
 
+    @field_validator("home_q_deg")
+    @classmethod
+    def _one_angle_per_joint(cls, v: list[float], info) -> list[float]:  # type: ignore[no-untyped-def]
+        urdf, flange = info.data.get("urdf"), info.data.get("flange_link")
+        if urdf is None or flange is None:  # reported already
+            return v
+        n = _movable_above(resolve_urdf(urdf, Path((info.context or {}).get("dir", "."))), flange)
+        if len(v) != n:
+            raise ValueError(f"expected {n} angles (one per movable joint up to '{flange}'), got {len(v)}")
+        return v
+
     @field_validator("tactile", "force_torque")
     @classmethod
     def _sensor_known(cls, v, info):  # type: ignore[no-untyped-def]
@@ -138,13 +149,37 @@ class RobotFile(StrictModel):
 
 
 @functools.lru_cache(maxsize=32)
-def _urdf_links(path: str, _mtime_ns: int) -> tuple[str, ...]:
-    """Link names of a URDF file (``ValueError`` if it is not readable XML)."""
+def _urdf_structure(path: str, _mtime_ns: int) -> tuple[tuple[str, ...], tuple[tuple[str, str, str], ...]]:
+    """Link names and (type, parent, child) of every joint of a URDF file (``ValueError``
+    if it is not readable XML)."""
     try:
         root = ET.parse(path).getroot()
     except (ET.ParseError, OSError) as exc:
         raise ValueError(f"the URDF {Path(path).name} is not readable: {exc}") from None
-    return tuple(str(el.get("name")) for el in root.iter("link"))
+    joints = []
+    for j in root.findall("joint"):
+        parent, child = j.find("parent"), j.find("child")
+        joints.append((str(j.get("type")), str(parent.get("link") if parent is not None else ""),
+                       str(child.get("link") if child is not None else "")))
+    return tuple(str(el.get("name")) for el in root.findall("link")), tuple(joints)
+
+
+def _urdf_links(path: str, mtime_ns: int) -> tuple[str, ...]:
+    return _urdf_structure(path, mtime_ns)[0]
+
+
+def _movable_above(path: Path, flange: str) -> int:
+    """Movable joints left once the sub-tree below ``flange`` is cut off (as :func:`build_arm_urdf`)."""
+    _, joints = _urdf_structure(str(path), path.stat().st_mtime_ns)
+    below, stack = set(), [flange]
+    while stack:
+        name = stack.pop()
+        for _, parent, child in joints:
+            if parent == name and child not in below:
+                below.add(child)
+                stack.append(child)
+    return sum(1 for kind, _, child in joints
+               if child not in below and kind not in ("fixed", "floating", "planar"))
 
 
 def resolve_urdf(ref: str, relative_to: Path) -> Path:

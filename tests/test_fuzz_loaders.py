@@ -158,3 +158,12 @@ def test_robot_flange_link_must_be_in_the_urdf(tmp_path: Path) -> None:
     p.write_text(text.replace("pybullet_data:kuka_iiwa/model.urdf", "pybullet_data:nope.urdf"))
     with pytest.raises(ConfigError, match=r"'urdf': URDF 'pybullet_data:nope\.urdf' not found"):
         load_any(p)  # the acronym keeps its capitals
+
+
+def test_robot_home_posture_has_one_angle_per_joint(tmp_path: Path) -> None:
+    text = (Path(__file__).resolve().parent.parent / "sim/robots/panda.yaml").read_text()
+    p = tmp_path / "r.yaml"
+    p.write_text(text.replace("home_q_deg: [0, 10, 0, -120, 0, 130, 45]", "home_q_deg: [0, 10, 0, -120, 0, 130, 45, 0, 0]"))
+    # the gripper below the flange is cut off: 7 joints, not 9
+    with pytest.raises(ConfigError, match=r"r\.yaml:\d+: 'home_q_deg': expected 7 angles .* got 9"):
+        load_any(p)
