@@ -69,6 +69,15 @@ def _load_subtree(path: Path) -> object:
     return load_subtree(path)
 
 
+def _load_sweep(path: Path) -> object:
+    import tempfile
+
+    from explore.batch.sweep import load_sweep
+
+    with tempfile.TemporaryDirectory(prefix="explore-sweep-") as tmp:  # a skill sweep's plan
+        return load_sweep(path, out_dir=tmp)
+
+
 # kind → (loader, shipped folder)
 FILE_KINDS: dict[str, tuple[Callable[[Path], object], Path]] = {
     "sensor": (_load_sensor, _ROOT / "sim" / "sensors"),
@@ -78,6 +87,7 @@ FILE_KINDS: dict[str, tuple[Callable[[Path], object], Path]] = {
     "skill": (_load_skill, _ROOT / "skills" / "library"),
     "plan": (_load_plan, _ROOT / "planner" / "plans"),
     "subtree": (_load_subtree, _ROOT / "planner" / "plans"),
+    "sweep": (_load_sweep, _ROOT / "planner" / "sweeps"),
 }
 
 
@@ -223,6 +233,31 @@ def _cmd_skills(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_batch(args: argparse.Namespace) -> int:
+    from explore.batch.aggregate import summary_text
+    from explore.batch.sweep import load_sweep, run_sweep
+
+    out = Path(args.out) if args.out else None
+    plots = []
+    for spec in args.plot or []:
+        metric, sep, axis = spec.partition(":")
+        if not sep or not metric or not axis:
+            raise ConfigError(f"--plot {spec!r}: expected METRIC:AXIS")
+        plots.append((metric, axis))
+    if args.workers is not None and args.workers < 1:
+        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    sweep = load_sweep(args.sweep, out_dir=out)
+    out = out or Path("results") / "batch" / sweep.name
+    if sweep.file.skill is not None and not args.out:
+        sweep = load_sweep(args.sweep, out_dir=out)  # its one-leaf plan next to the results
+    outcome = run_sweep(sweep, out, workers=args.workers, ray_address=args.ray,
+                        progress=not args.quiet, table_format=args.format, plots=plots)
+    print(summary_text(outcome.summary))
+    print(f"written     {outcome.table}, {outcome.summary_path}"
+          + "".join(f", {p}" for p in outcome.plots))
+    return 1 if outcome.failed else 0
+
+
 def _bench_registry() -> dict[str, Callable[[], dict]]:
     def sim() -> dict:
         from bench.sim import bench_sim
@@ -254,6 +289,16 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
 
         return bench_run()
 
+    def batch() -> dict:
+        from bench.batch import bench_batch
+
+        return bench_batch()
+
+    def bow() -> dict:
+        from bench.bow import bench_bow
+
+        return bench_bow()
+
     def fuzz() -> dict:
         from bench.fuzz import bench_fuzz
 
@@ -265,7 +310,7 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
         return bench_soak(sim_minutes)
 
     return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts,
-            "edge": edge, "run": run, "fuzz": fuzz, "soak": soak}
+            "edge": edge, "run": run, "batch": batch, "bow": bow, "fuzz": fuzz, "soak": soak}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
@@ -285,6 +330,33 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     else:
         for k, v in result.items():
             print(f"{k:>40}: {v}")
+    return 0
+
+
+def _cmd_dataset_collect(args: argparse.Namespace) -> int:
+    from sim.bow_collect import BOW_OBJECT_NAMES, collect
+
+    if args.presses < 1 or args.runs < 2:
+        raise ConfigError("--presses must be >= 1 and --runs >= 2 (the last run is the test run)")
+    summary = collect(args.out, objects=args.objects or BOW_OBJECT_NAMES, runs=args.runs,
+                      n_presses=args.presses, seed=args.seed, workers=args.workers,
+                      progress=not args.quiet, ray_address=args.ray)
+    print(json.dumps(summary))
+    return 0
+
+
+def _cmd_dataset_info(args: argparse.Namespace) -> int:
+    from explore.recognize.dataset import read_manifest
+
+    doc = read_manifest(args.folder)
+    by_object: dict[str, dict[str, int]] = {}
+    for e in doc["runs"]:
+        d = by_object.setdefault(e["object"], {"train": 0, "test": 0})
+        d[e["split"]] += int(e["n_frames"])
+    print(f"{args.folder}: sensor {doc['sensor']} ({doc['rows']} x {doc['cols']}), "
+          f"{len(doc['objects'])} objects, {len(doc['runs'])} runs")
+    for name, d in by_object.items():
+        print(f"  {name:<24} train {d['train']:>5}  test {d['test']:>5}")
     return 0
 
 
@@ -333,8 +405,37 @@ def build_parser() -> argparse.ArgumentParser:
     sk.add_argument("--json", action="store_true")
     sk.set_defaults(func=_cmd_skills)
 
+    bt = sub.add_parser("batch", help="run a sweep (kind: sweep) on local processes or Ray")
+    bt.add_argument("sweep", help="shipped sweep name (see planner/sweeps) or a sweep file")
+    bt.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
+    bt.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+                    help="run episodes as Ray tasks: a local Ray instance, or a cluster ADDRESS")
+    bt.add_argument("--out", default=None, help="output folder (default: results/batch/SWEEP); "
+                    "finished episodes in it are not run again")
+    bt.add_argument("--format", choices=["csv", "parquet"], default="csv", help="table format")
+    bt.add_argument("--plot", action="append", metavar="METRIC:AXIS",
+                    help="also plot METRIC against AXIS as PNG (repeatable)")
+    bt.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    bt.set_defaults(func=_cmd_batch)
+
+    ds = sub.add_parser("dataset", help="tactile datasets (docs/datasets.md)")
+    dssub = ds.add_subparsers(dest="dataset_command", metavar="ACTION")
+    dc = dssub.add_parser("collect", help="collect the simulated 18-object bag-of-words dataset (resumable)")
+    dc.add_argument("--out", default="data/bow_sim", help="dataset folder (default: data/bow_sim)")
+    dc.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
+    dc.add_argument("--presses", type=int, default=80, help="presses per exploration run (default: 80)")
+    dc.add_argument("--runs", type=int, default=5, help="runs per object, the last is the test run (default: 5)")
+    dc.add_argument("--seed", type=int, default=0, help="collection seed (default: 0)")
+    dc.add_argument("--objects", nargs="+", default=None, help="object names (default: the 18 bow_* objects)")
+    dc.add_argument("--ray", default=None, metavar="ADDRESS", help="run the episodes on Ray ('local', 'auto', ...)")
+    dc.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    dc.set_defaults(func=_cmd_dataset_collect)
+    di = dssub.add_parser("info", help="summarise a dataset folder")
+    di.add_argument("folder", nargs="?", default="data/bow_sim")
+    di.set_defaults(func=_cmd_dataset_info)
+
     b = sub.add_parser("bench", help="benchmarks that print measured figures")
-    b.add_argument("name", help="sim | sensor | features | contacts | edge | run | fuzz | soak")
+    b.add_argument("name", help=" | ".join(_bench_registry()))
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--sim-minutes", type=float, default=None,
                    help="soak: simulated minutes to run (default 30)")
