@@ -100,8 +100,10 @@ def shipped_files() -> list[Path]:
     return out
 
 
-def validate_file(path: Path) -> str:
-    """Load ``path`` with the loader of its ``kind:``; returns the kind."""
+def validate_file(path: Path, kinds: dict[str, tuple[Callable[[Path], object], Path]] | None = None) -> str:
+    """Load ``path`` with the loader of its ``kind:`` (from ``kinds``, default
+    :data:`FILE_KINDS`); returns the kind."""
+    kinds = FILE_KINDS if kinds is None else kinds
     doc = load_yaml(path)
     if not isinstance(doc.data, dict):
         raise ConfigError("expected a mapping with a 'kind' key", doc.location(()))
@@ -109,10 +111,10 @@ def validate_file(path: Path) -> str:
     if kind is None:
         raise ConfigError("missing 'kind' (expected one of: " + ", ".join(sorted(FILE_KINDS)) + ")",
                           doc.location(()))
-    if kind not in FILE_KINDS:
-        raise ConfigError(f"unknown kind {kind!r}" + did_you_mean(str(kind), FILE_KINDS),
+    if not isinstance(kind, str) or kind not in kinds:
+        raise ConfigError(f"unknown kind {kind!r}" + did_you_mean(str(kind), kinds),
                           doc.location(("kind",), "kind"))
-    FILE_KINDS[kind][0](path)
+    kinds[kind][0](path)
     return str(kind)
 
 
@@ -142,6 +144,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
     if args.rrd and args.spawn:
         raise ConfigError("give either --rrd FILE or --spawn, not both")
+    _check_run_options(args)
     faults = None
     if args.fault:
         from sim.faults import parse_fault_args
@@ -181,7 +184,42 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if detected:
         print(f"sensor faults detected: {', '.join(sorted(detected))}")
     print(f"written     {Path(args.out) / 'result.json'}" + (f", {d['extra'].get('rrd')}" if d['extra'].get('rrd') else ""))
+    from explore.run import USER_INTERRUPT
+
+    if d.get("reason") == USER_INTERRUPT:
+        return 130  # the shell's code for SIGINT; result.json holds what was measured
     return 0 if d["status"] == "success" else 1
+
+
+def _check_run_options(args: argparse.Namespace) -> None:
+    """Bad ``explore run`` option values as one-line errors, before anything is built."""
+    import math
+    import os
+
+    if args.seed is not None and args.seed < 0:
+        raise ConfigError(f"--seed must be a non-negative integer, got {args.seed}")
+    if args.max_sim_time is not None and not (math.isfinite(args.max_sim_time) and args.max_sim_time > 0):
+        raise ConfigError(f"--max-sim-time must be a positive number of seconds, got {args.max_sim_time:g}")
+    if args.gui and sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise ConfigError("--gui needs a display (DISPLAY is not set); run headless without --gui")
+
+    def writable_folder(folder: Path, option: str) -> None:
+        """``folder`` exists as a writable folder or can be made (nothing is created here)."""
+        existing = folder.absolute()
+        while not existing.exists() and existing != existing.parent:
+            existing = existing.parent
+        if not existing.is_dir():
+            raise ConfigError(f"{option}: '{existing}' is a file, expected a folder")
+        if not os.access(existing, os.W_OK | os.X_OK):
+            raise ConfigError(f"{option}: folder '{existing}' is not writable")
+
+    writable_folder(Path(args.out), "--out")
+    if args.rrd:
+        rrd = Path(args.rrd)
+        if rrd.is_dir():
+            raise ConfigError(f"--rrd: '{rrd}' is a folder, expected a file name (e.g. {rrd / 'run.rrd'})")
+        writable_folder(rrd.parent, "--rrd")
 
 
 def _cmd_plan_show(args: argparse.Namespace) -> int:
@@ -272,6 +310,16 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
 
         return bench_bow()
 
+    def fuzz() -> dict:
+        from bench.fuzz import bench_fuzz
+
+        return bench_fuzz()
+
+    def soak(sim_minutes: float = 30.0) -> dict:
+        from bench.soak import bench_soak
+
+        return bench_soak(sim_minutes)
+
     def safety() -> dict:
         from bench.safety import bench_safety
 
@@ -289,14 +337,21 @@ def _bench_registry() -> dict[str, Callable[[], dict]]:
 
     return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts,
             "edge": edge, "run": run, "batch": batch, "bow": bow, "safety": safety,
-            "interpret": interpret, "combined": combined}
+            "interpret": interpret, "combined": combined, "fuzz": fuzz, "soak": soak}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:
     benches = _bench_registry()
     if args.name not in benches:
         raise ConfigError(f"unknown benchmark {args.name!r}" + did_you_mean(args.name, benches))
-    result = benches[args.name]()
+    kwargs = {}
+    if args.sim_minutes is not None:
+        if args.name != "soak":
+            raise ConfigError(f"--sim-minutes applies to 'explore bench soak', not {args.name!r}")
+        if not args.sim_minutes > 0 or args.sim_minutes != args.sim_minutes:
+            raise ConfigError(f"--sim-minutes must be a positive number, got {args.sim_minutes:g}")
+        kwargs["sim_minutes"] = args.sim_minutes
+    result = benches[args.name](**kwargs)
     if args.json:
         print(json.dumps(result))
     else:
@@ -411,6 +466,8 @@ def build_parser() -> argparse.ArgumentParser:
     b = sub.add_parser("bench", help="benchmarks that print measured figures")
     b.add_argument("name", help=" | ".join(_bench_registry()))
     b.add_argument("--json", action="store_true", help="print one JSON object")
+    b.add_argument("--sim-minutes", type=float, default=None,
+                   help="soak: simulated minutes to run (default 30)")
     b.set_defaults(func=_cmd_bench)
     return parser
 
