@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 #: simulation seconds per run (the plans' own limits are 300-500 s)
-MAX_SIM_TIME_S = 6.0
+MAX_SIM_TIME_S = 10.0
 SEEDS = (0, 1, 2)
 WORKERS = 2
 

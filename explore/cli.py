@@ -269,75 +269,23 @@ def _cmd_batch(args: argparse.Namespace) -> int:
     return 1 if outcome.failed else 0
 
 
-def _bench_registry() -> dict[str, Callable[[], dict]]:
-    def sim() -> dict:
-        from bench.sim import bench_sim
+#: ``explore bench NAME`` runs ``bench.NAME.bench_NAME()`` (in this order in the help text).
+BENCHES: tuple[str, ...] = (
+    "sim", "sensor", "features", "contacts", "edge", "combined", "run", "batch", "bow",
+    "interpret", "safety", "fuzz", "soak",
+)
 
-        return bench_sim()
 
-    def sensor() -> dict:
-        from bench.sensor import bench_sensor
+def _bench_registry() -> dict[str, Callable[..., dict]]:
+    def runner(name: str) -> Callable[..., dict]:
+        def call(**kwargs: object) -> dict:
+            import importlib
 
-        return bench_sensor()
+            return getattr(importlib.import_module(f"bench.{name}"), f"bench_{name}")(**kwargs)
 
-    def features() -> dict:
-        from bench.features import bench_features
+        return call
 
-        return bench_features()
-
-    def contacts() -> dict:
-        from bench.contacts import bench_contacts
-
-        return bench_contacts()
-
-    def edge() -> dict:
-        from bench.edge import bench_edge
-
-        return bench_edge()
-
-    def run() -> dict:
-        from bench.run import bench_run
-
-        return bench_run()
-
-    def batch() -> dict:
-        from bench.batch import bench_batch
-
-        return bench_batch()
-
-    def bow() -> dict:
-        from bench.bow import bench_bow
-
-        return bench_bow()
-
-    def fuzz() -> dict:
-        from bench.fuzz import bench_fuzz
-
-        return bench_fuzz()
-
-    def soak(sim_minutes: float = 30.0) -> dict:
-        from bench.soak import bench_soak
-
-        return bench_soak(sim_minutes)
-
-    def safety() -> dict:
-        from bench.safety import bench_safety
-
-        return bench_safety()
-
-    def interpret() -> dict:
-        from bench.interpret import bench_interpret
-
-        return bench_interpret()
-
-    def combined() -> dict:
-        from bench.combined import bench_combined
-
-        return bench_combined()
-
-    return {"sim": sim, "sensor": sensor, "features": features, "contacts": contacts,
-            "edge": edge, "run": run, "batch": batch, "bow": bow, "safety": safety,
-            "interpret": interpret, "combined": combined, "fuzz": fuzz, "soak": soak}
+    return {name: runner(name) for name in BENCHES}
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:

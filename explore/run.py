@@ -87,12 +87,29 @@ def _scene_for_recorder(client: int, objects: list[Any]) -> list[dict]:
             elif kind == _GEOM_CYLINDER:
                 entry.update(kind="cylinder", height=float(dims[0]), radius=float(dims[1]))
             elif kind == _GEOM_MESH and fname:
-                entry.update(kind="mesh", path=fname.decode() if isinstance(fname, bytes) else str(fname),
-                             scale=list(dims))
+                path = fname.decode() if isinstance(fname, bytes) else str(fname)
+                if not Path(path).is_file():
+                    # a concave trimesh's collision shape forgets its file ('unknown_file');
+                    # the body's visual shape, made from the same file, remembers it
+                    path = _visual_mesh_file(client, obj.body_id) or ""
+                if not path:
+                    continue
+                entry.update(kind="mesh", path=path, scale=list(dims))
             else:
                 continue
             out.append(entry)
     return out
+
+
+def _visual_mesh_file(client: int, body: int) -> str | None:
+    """The mesh file of a body's base visual shape, when it has exactly one that exists."""
+    files = []
+    for v in p.getVisualShapeData(body, physicsClientId=client):
+        if v[1] == -1 and v[2] == _GEOM_MESH:
+            name = v[4].decode() if isinstance(v[4], bytes) else str(v[4])
+            if Path(name).is_file():
+                files.append(name)
+    return files[0] if len(files) == 1 else None
 
 
 def _used_files(plan: PlanFile, library: SkillLibrary, scene_path: Path, robot_path: Path) -> list[Path]:
