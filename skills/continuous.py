@@ -290,7 +290,7 @@ class ContinuousRunner(RunnerBase):
         # outer force loop, saturated: towards the object at f_vmax, away from it faster
         # (RETREAT_FACTOR x), and at CEILING_FRACTION of the force limit straight back
         twist[2] = force_rate(e_f, c.f_gain, c.f_vmax, RETREAT_FACTOR * c.f_vmax, float(k.force_n),
-                              force_limit_n(ctx, run))
+                              force_limit_n(ctx, run), c.f_set)
         aligned = in_band and ts
         for term in c.terms:
             active = in_band and (

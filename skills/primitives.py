@@ -625,7 +625,8 @@ def force_limit_n(ctx: SkillContext, run: SkillRun | None) -> float:
 
 
 def force_rate(f_err: float, gain: float, vmax: float, retreat_max: float | None = None,
-               force_n: float | None = None, limit_n: float | None = None) -> float:
+               force_n: float | None = None, limit_n: float | None = None,
+               setpoint_n: float | None = None) -> float:
     """Admittance rate along the pad normal, ``clip(gain · f_err, −retreat_max, vmax)``.
 
     The loop saturates at ``vmax`` towards the object and at ``retreat_max`` (default
@@ -634,11 +635,16 @@ def force_rate(f_err: float, gain: float, vmax: float, retreat_max: float | None
     taken out faster than the force is built up. At ``CEILING_FRACTION`` of ``limit_n`` the
     loop backs off at ``retreat_max`` (for a set point below that ceiling; a set point at or
     above it is the caller's error and is left to the skill engine's force-limit guard).
+    ``force_n`` is the force the ceiling watches (the F/T magnitude); a loop that regulates
+    another measure (the normal part) passes its ``setpoint_n``, else the set point is taken
+    as ``f_err + force_n`` — with a large tangential force that would read a set point above
+    the ceiling and switch the ceiling off just when it is needed.
     """
     back = vmax if retreat_max is None else max(retreat_max, vmax)
     if force_n is not None and limit_n is not None:
         ceiling = CEILING_FRACTION * limit_n
-        if force_n >= ceiling and f_err + force_n < ceiling:
+        sp = f_err + force_n if setpoint_n is None else setpoint_n
+        if force_n >= ceiling and sp < ceiling:
             return -back
     return float(np.clip(gain * f_err, -back, vmax))
 
@@ -674,7 +680,7 @@ class PressToForce(Primitive):
         f = fmag if p.measure == "magnitude" else _normal_force_n(ctx)
         err = p.force_n - f
         v = force_rate(err, p.gain_m_s_per_n, p.max_speed_m_s, p.max_retreat_speed_m_s, fmag,
-                       force_limit_n(ctx, run))
+                       force_limit_n(ctx, run), p.force_n)
         travel = float((ctx.robot.tool_pose().position - self.p0) @ self.z)
         # the cap guards the border contacts of F/T-only tracking (every contact there is the
         # pad's border pressed on the object, again and again); an imprint inside the pad is
@@ -763,7 +769,7 @@ class ZeroForceAlign(Primitive):
         s = ctx.haptic.state
         f = s.normal_force_n
         v = force_rate(p.force_n - f, p.force_gain_m_s_per_n, p.max_speed_m_s, 5.0 * p.max_speed_m_s,
-                       s.kinesthetic.force_n, force_limit_n(ctx, run))
+                       s.kinesthetic.force_n, force_limit_n(ctx, run), p.force_n)
         w = np.zeros(3)
         m = s.kinesthetic.contact_wrench.torque
         cop = s.kinesthetic.cop_m

@@ -64,3 +64,12 @@ def test_handover_counts() -> None:
     assert handover(["FTS", "TS", "FTS", "TS"]) == (1, True, True)
     assert handover(["FTS", "FTS"]) == (2, False, False)
     assert handover([]) == (0, False, False)
+
+
+def test_force_rate_ceiling_watches_the_magnitude_when_the_loop_regulates_the_normal_part() -> None:
+    """A loop on the normal force (5 N set, 6 N normal) with a 16 N sideways jam (|F| = 17 N
+    above the 16 N ceiling) backs off: the set point it passes, not f_err + |F| = 16 N, is
+    what the ceiling compares."""
+    limit = 20.0
+    assert force_rate(5.0 - 6.0, 0.004, 0.01, 0.03, 17.0, limit, 5.0) == pytest.approx(-0.03)
+    assert force_rate(5.0 - 6.0, 0.004, 0.01, 0.03, 15.0, limit, 5.0) == pytest.approx(-0.004)  # below
