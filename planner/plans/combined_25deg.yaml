@@ -2,10 +2,13 @@ kind: plan
 name: combined_25deg
 description: >
   Sec. 4.2.3: the pad starts tilted 25 deg, above the critical angle (about 18 deg), so
-  the tactile sensor sees nothing and the first contacts are FTS-contacts. The planner
-  aligns from two FTS-contacts, then lets discrete edge tracking with both sensors take
-  over (TS-contacts). After each tracking run it evaluates the alignment; if the local Z
-  score fell below the threshold it realigns and tracks again (up to three rounds).
+  the tactile sensor sees nothing and the first contacts are FTS-contacts. Discrete edge
+  tracking with both sensors aligns the pad from its FTS-contacts itself and the tactile
+  sensor takes over (TS-contacts) within the same run, keeping the edge estimate it aligned
+  to (a separate FTS alignment skill first would cost two more FTS-contacts and leave the
+  tracking skill to restart its estimate). After each tracking run the planner evaluates the
+  alignment; if the local Z score fell below the threshold it realigns from two FTS-contacts
+  (align_fts) and tracks again (up to three rounds).
 robot: iiwa
 scene: box_edge_tilted
 sensors: {tactile: wts0614, force_torque: ftc50_40}
@@ -29,7 +32,13 @@ tree:
             sequence:
               memory: true
               children:
-                - include: align_fts
+                - selector:
+                    name: first round, or realign
+                    memory: true
+                    children:
+                      - condition: "scores.z_local is None"
+                        name: no tracking run yet (the tracking skill aligns itself)
+                      - include: align_fts
                 - timeout:
                     sim_time_s: 300
                     child:

@@ -88,17 +88,20 @@ def test_shipped_subtrees_load():
 
 
 def combined_library(*tracking_scores: float) -> ScriptedLibrary:
-    """Approach finds an FTS-contact; each FTS alignment adds two FTS-contacts and aligns
-    (z_local 8.5); each combined tracking run adds TS-contacts with the given z_local."""
+    """Approach finds an FTS-contact; the first combined tracking run aligns from its own
+    FTS-contact and then adds TS-contacts; a realignment (later rounds) adds two
+    FTS-contacts and aligns (z_local 8.5); each tracking run ends with the given z_local."""
     lib = ScriptedLibrary()
     lib.script("approach", ScriptedRun(("RUNNING", "SUCCESS"), contacts=[make_contact("FTS")]))
     runs = []
-    for z in tracking_scores:
-        runs.append(ScriptedRun(("RUNNING", "RUNNING", "SUCCESS"),
-                                contacts=[make_contact("FTS"), make_contact("FTS")],
-                                scores={**GOOD, "z_local": 8.5}))
+    for i, z in enumerate(tracking_scores):
+        if i > 0:
+            runs.append(ScriptedRun(("RUNNING", "RUNNING", "SUCCESS"),
+                                    contacts=[make_contact("FTS"), make_contact("FTS")],
+                                    scores={**GOOD, "z_local": 8.5}))
+        first = [make_contact("FTS")] if i == 0 else []
         runs.append(ScriptedRun(("RUNNING", "RUNNING", "RUNNING", "SUCCESS"),
-                                contacts=[make_contact("TS"), make_contact("TS"), make_contact("TS")],
+                                contacts=first + [make_contact("TS"), make_contact("TS"), make_contact("TS")],
                                 scores={**GOOD, "z_local": z}))
     lib.script("discrete_edge_track", *runs)
     return lib
@@ -116,27 +119,26 @@ def test_combined_aligns_from_two_fts_contacts_then_ts_takes_over():
     assert run_combined(lib) == Status.SUCCESS
     assert [(s.name, s.params.get("sensors")) for s in lib.created] == [
         ("approach", None),
-        ("discrete_edge_track", "fts"),        # align from two FTS-contacts
-        ("discrete_edge_track", "combined"),   # the tactile sensor takes over
+        ("discrete_edge_track", "combined"),   # aligns from its FTS-contact, then the TS takes over
     ]
     assert lib.created[0].params["tilt_deg"] == 25.0
-    assert lib.created[1].params["max_contacts"] == 2
     bb = read_blackboard()
     assert bb["scores"]["z_local"] == 9.5
     kinds = [c.kind.value for c in bb["estimate"].contacts]
-    assert kinds == ["FTS", "FTS", "FTS", "TS", "TS", "TS"]
+    assert kinds == ["FTS", "FTS", "TS", "TS", "TS"]   # two FTS-contacts before the TS
 
 
 def test_combined_realigns_when_the_alignment_is_lost():
     lib = combined_library(5.0, 9.5)   # the first tracking run ends misaligned
     assert run_combined(lib) == Status.SUCCESS
-    assert [s.params.get("sensors") for s in lib.created[1:]] == ["fts", "combined", "fts", "combined"]
+    assert [s.params.get("sensors") for s in lib.created[1:]] == ["combined", "fts", "combined"]
+    assert lib.created[2].params["max_contacts"] == 2   # realign from two FTS-contacts
 
 
 def test_combined_gives_up_after_three_rounds():
     lib = combined_library(5.0, 5.0, 5.0)
     assert run_combined(lib) == Status.FAILURE
-    assert len(lib.created) == 1 + 3 * 2
+    assert len(lib.created) == 1 + 1 + 2 * 2   # approach, track, then realign + track twice
 
 
 def test_the_planner_imports_neither_pybullet_nor_sim():
