@@ -70,6 +70,9 @@ class InterpretConfig:
     pose_tol_rad: float = math.radians(5.0)
     #: joint test of an interpretation: its least-squares χ² must stay below this quantile
     joint_confidence: float = 0.999
+    #: the joint fit also keeps the object out of free space (hinge residuals, see
+    #: :meth:`Interpreter._refine`)
+    fit_free_space: bool = True
 
 
 @dataclass(frozen=True)
@@ -421,14 +424,18 @@ class Interpreter:
             res = np.array([r for r, _ in items])
             vals = np.array([v for _, v in items])
             b = int(np.argmin(res))
+            score = float(res[b])
             if len(self.nodes) > 1:
-                (th, x, y), chi2, dof = self._refine(obj, labs, vals[b])
+                # placement: the joint least-squares fit over all features and free space;
+                # rank: its χ² (not the pairwise distance of the best grid sample)
+                (th, x, y), chi2, dof = self._refine(obj, labs, vals[b], vals)
                 if dof > 0 and chi2 > self._chi2_limit(dof):
                     continue  # no placement fits all features jointly
+                score = chi2
             else:
                 th, x, y = vals[b]
             out.append(Interpretation(self.models[obj].name, obj, labs, float(th), float(x), float(y),
-                                      float(res[b]), vals))
+                                      score, vals))
         out.sort(key=lambda it: (it.residual, it.object_name, it.elements))
         if self.config.merge_same_pose:
             out = self._merge(out)
@@ -439,7 +446,8 @@ class Interpreter:
 
         return float(chi2.ppf(self.config.joint_confidence, dof))
 
-    def _refine(self, obj: int, labels: tuple[str, ...], start: FloatArray) -> tuple[FloatArray, float, int]:
+    def _refine(self, obj: int, labels: tuple[str, ...], start: FloatArray,
+                values: FloatArray | None = None) -> tuple[FloatArray, float, int]:
         """Least-squares placement for one assignment of elements to features (each
         feature's residuals normalised by its σ), started from the best value; returns
         (placement, χ² of the normalised residuals, degrees of freedom). The pairwise
@@ -456,12 +464,35 @@ class Interpreter:
                 return start, 0.0, 0
             terms.append((node.feature, cs))
 
+        # free space (every sweep: the pad strip before its contact, or a whole miss): one
+        # hinge residual per sweep, the deepest outline point inside the strip over its σ
+        # (the travel's and the contact's: √2 σ), 0 when the strip is clear
+        P = self._outline[obj]
+        sweeps = [sw for sw in self.sweeps if sw.length_m > 0]
+        if sweeps and self.config.fit_free_space:
+            SO = np.array([sw.origin for sw in sweeps], float)
+            SD = np.array([sw.direction for sw in sweeps], float)
+            SU = np.stack([SD[:, 1], -SD[:, 0]], axis=1)
+            SL = np.array([sw.length_m for sw in sweeps])[:, None]
+            SW = 0.5 * np.array([sw.width_m for sw in sweeps])[:, None]
+            SS = np.array([math.hypot(sw.sigma_m, 1e-3) for sw in sweeps])
+        else:
+            sweeps = []
+
+        def free(R: FloatArray, t: FloatArray) -> FloatArray:
+            W = P @ R.T + t  # (n, 2) outline in the world
+            rel = W[None, :, :] - SO[:, None, :]  # (S, n, 2)
+            along = np.einsum("snk,sk->sn", rel, SD)
+            lat = np.abs(np.einsum("snk,sk->sn", rel, SU))
+            depth = np.minimum(np.minimum(along, SL - along), SW - lat)
+            return np.maximum(depth.max(axis=1), 0.0) / SS
+
         def resid(v: FloatArray) -> FloatArray:
             th, x, y = v
             c, s = math.cos(th), math.sin(th)
             R = np.array([[c, -s], [s, c]])
             t = np.array([x, y])
-            out: list[float] = []
+            out: list[float] = list(free(R, t)) if sweeps else []
             for f, cs in terms:
                 cp = f.point
                 if cs.template == "corner" or cs.dof == 0:  # corner, edge: the point itself
@@ -485,7 +516,7 @@ class Interpreter:
             return np.array(out)
 
         r0 = resid(np.asarray(start, float))
-        dof = len(r0) - 3
+        dof = len(r0) - len(sweeps) - 3  # a hinge is 0 for a clear strip: no degree of freedom
         try:
             sol = least_squares(resid, np.asarray(start, float), method="lm" if len(r0) >= 3 else "trf",
                                 x_scale=[0.05, 0.005, 0.005], max_nfev=60)
@@ -493,8 +524,11 @@ class Interpreter:
             return start, float(r0 @ r0), dof
         v = sol.x
         chi2 = float(sol.fun @ sol.fun)
-        # keep the refinement only if it stays near the consistent values
-        if abs(float(wrap_angle(v[0] - start[0]))) > math.radians(10) or math.hypot(v[1] - start[1], v[2] - start[2]) > 0.01:
+        # keep the refinement only if it stays near the consistent values (any of them: a
+        # placement that slides along a side may move far from the start value)
+        near = np.asarray(start, float)[None, :] if values is None else np.asarray(values, float)
+        dth = np.abs(np.asarray(wrap_angle(near[:, 0] - v[0])))
+        if not ((dth <= math.radians(10)) & (np.hypot(near[:, 1] - v[1], near[:, 2] - v[2]) <= 0.01)).any():
             return start, float(r0 @ r0), dof
         return np.array([float(wrap_angle(v[0])), v[1], v[2]]), chi2, dof
 

@@ -50,6 +50,7 @@ __all__ = [
     "CURVATURE_CLASSES_M",
     "curvature_classes",
     "classify_radius",
+    "readable_classes",
     "ModelConfig",
     "ContactSamples",
     "RecognitionModel",
@@ -99,6 +100,18 @@ def classify_radius(radius_m: float) -> int:
     return min(ks, key=dist)
 
 
+def readable_classes(radius_m: float, log_sigma: float = 0.0, k_sigma: float = 3.0) -> frozenset[int]:
+    """The classes a side of ``radius_m`` can be *read* as when the measured radius is
+    ``radius_m · exp(N(0, log_sigma))``: the bands holding the radius itself and every class
+    :func:`classify_radius` reports within ±``k_sigma`` σ of it (a tolerance from the
+    feature extractor's σ, like the pose tolerances). ``log_sigma = 0``: Table III alone."""
+    out = set(curvature_classes(radius_m))
+    if log_sigma > 0 and math.isfinite(radius_m):
+        for z in np.linspace(-k_sigma * log_sigma, k_sigma * log_sigma, 61):
+            out.add(classify_radius(radius_m * math.exp(float(z))))
+    return frozenset(out)
+
+
 @dataclass(frozen=True)
 class ModelConfig:
     """Discretisation and geometry of the templates.
@@ -115,6 +128,10 @@ class ModelConfig:
     edge_min_turn_rad: float = math.radians(20.0)
     #: the pad may dent the object this much before a sample counts as cutting into it
     clearance_m: float = 3e-4
+    #: σ of a measured radius, in log (the feature extractor's; the benchmark's noise), and
+    #: how many σ a curved side may be misread by: its classes are :func:`readable_classes`
+    radius_log_sigma: float = 0.15
+    radius_k_sigma: float = 3.0
 
 
 FeatureKey = Literal["surface", "edge_left", "edge_right", "corner"]
@@ -246,7 +263,7 @@ def _side_samples(s: Surface, cfg: ModelConfig, check: _Clearance) -> list[Conta
     out: list[ContactSamples] = []
     if s.curvature < 0:  # concave: a flat pad cannot be flush or tangent
         return out
-    classes = curvature_classes(s.radius)
+    classes = readable_classes(s.radius, cfg.radius_log_sigma, cfg.radius_k_sigma)
     W = cfg.pad_width_m
     lab = f"s{s.index}"
     if s.planar:
