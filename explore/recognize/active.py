@@ -30,7 +30,7 @@ from explore.recognize.interpret import Interpretation
 from explore.recognize.models import RecognitionModel
 from explore.recognize.touch import Touch, TouchModel, touches_placed
 
-__all__ = ["ActiveConfig", "TouchChoice", "particles", "candidate_touches", "choose_touch",
+__all__ = ["ActiveConfig", "TouchChoice", "particles", "hypotheses", "candidate_touches", "choose_touch",
            "random_touch", "annulus_reach", "Reach"]
 
 Reach = Callable[[Touch], bool]
@@ -48,6 +48,11 @@ class ActiveConfig:
     sigma_angle_rad: float = math.radians(2.0)
     #: weight of outcomes without a feature (see :func:`choose_touch`)
     no_feature_penalty: float = 0.5
+    #: particles of one interpretation farther apart than this are different hypotheses
+    #: (an interpretation whose placement is not yet determined, e.g. touches on one arc,
+    #: still has something to decide; the interpreter's ``pose_tol_*``)
+    pose_tol_m: float = 0.005
+    pose_tol_rad: float = math.radians(5.0)
 
 
 @dataclass(frozen=True)
@@ -83,6 +88,23 @@ def particles(its: Sequence[Interpretation], max_particles: int = 64) -> list[tu
     return out
 
 
+def hypotheses(parts: Sequence[tuple[int, int, NDArray, float]], pose_tol_m: float = 0.005,
+               pose_tol_rad: float = math.radians(5.0)) -> NDArray[np.int64]:
+    """Hypothesis index of every particle: particles of one interpretation share a
+    hypothesis while their placements agree within the pose tolerance (greedy, in order)."""
+    out = np.zeros(len(parts), dtype=np.int64)
+    reps: list[tuple[int, NDArray]] = []
+    for k, (ii, _, v, _) in enumerate(parts):
+        for h, (ij, r) in enumerate(reps):
+            if ij == ii and abs(float(wrap_angle(v[0] - r[0]))) <= pose_tol_rad and math.hypot(v[1] - r[1], v[2] - r[2]) <= pose_tol_m:
+                out[k] = h
+                break
+        else:
+            out[k] = len(reps)
+            reps.append((ii, v))
+    return out
+
+
 def candidate_touches(parts: Sequence[tuple[int, int, NDArray, float]], models: Sequence[RecognitionModel],
                       cfg: ActiveConfig = ActiveConfig()) -> list[Touch]:
     """Approach lines from ``n_directions`` directions, ``n_offsets`` lateral offsets each,
@@ -113,7 +135,8 @@ def choose_touch(its: Sequence[Interpretation], models: Sequence[RecognitionMode
     parts = particles(its, cfg.max_particles)
     if not parts:
         return None
-    n_its = len({p[0] for p in parts})
+    hyp = hypotheses(parts, cfg.pose_tol_m, cfg.pose_tol_rad)
+    n_its = int(hyp.max()) + 1
     def seen(t: Touch) -> bool:
         return any(np.allclose(t.origin, e.origin, atol=1e-6) and np.allclose(t.direction, e.direction, atol=1e-9)
                    for e in exclude)
@@ -122,12 +145,11 @@ def choose_touch(its: Sequence[Interpretation], models: Sequence[RecognitionMode
     if not touches:
         return None
     table = [touches_placed(models[p[1]].profile, p[2], touches, tm) for p in parts]
-    interp_of = np.array([p[0] for p in parts])
     w = np.array([p[3] for p in parts])
     tol_xy = cfg.k_sigma * math.sqrt(2) * cfg.sigma_m + 1e-3
     tol_th = cfg.k_sigma * math.sqrt(2) * cfg.sigma_angle_rad
     keys = {"": 0, "surface": 1, "edge_left": 2, "edge_right": 3, "corner": 4}
-    onehot = np.eye(n_its, dtype=bool)[np.unique(interp_of, return_inverse=True)[1]]  # (P, n_its)
+    onehot = np.eye(n_its, dtype=bool)[hyp]  # (P, n_hypotheses)
     best: TouchChoice | None = None
     best_score: tuple[float, float, float] = (math.inf, math.inf, math.inf)
     for a, t in enumerate(touches):

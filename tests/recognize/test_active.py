@@ -75,3 +75,44 @@ def test_reach_filter_rejects_every_touch_out_of_reach(models):
     near = annulus_reach((0.0, 0.0), 0.2, 0.9)
     ch = choose_touch(it.interpretations(), models, reach=near)
     assert ch is not None and near(ch.touch)
+
+
+def test_an_undetermined_interpretation_counts_as_several_hypotheses(models):
+    """Touches on one arc leave one interpretation whose rotation about the arc's centre is
+    open: active selection must still have something to decide (several hypotheses) and pick
+    a touch that narrows the placement, not an arbitrary one."""
+    from explore.recognize.active import hypotheses
+
+    oi = [m.name for m in models].index("rec_d")
+    m = models[oi]
+    pose = (0.3, 0.55, 0.0)
+    prof = m.placed(*pose)
+    it = Interpreter(models)
+    arc = next(s for s in m.surfaces if not s.planar)
+    centre = np.array([math.cos(pose[0]) * arc.piece.centre[0] - math.sin(pose[0]) * arc.piece.centre[1],
+                       math.sin(pose[0]) * arc.piece.centre[0] + math.cos(pose[0]) * arc.piece.centre[1]]) + pose[1:]
+    # two touches aimed at the arc's centre from directions on its side: tangent contacts
+    mid = pose[0] + arc.piece.start_angle + 0.5 * arc.piece.sweep
+    for da in (-0.25, 0.25):
+        a = mid + da
+        from explore.recognize.touch import Touch
+        f = touch_feature(prof, Touch.towards(centre, a + math.pi, 0.15))
+        assert f is not None and f.kind is FeatureKind.SURFACE
+        it.add(replace_sigma(f))
+    its = [i for i in it.interpretations() if i.obj == oi]
+    assert its and max(i.spread[0] for i in its) > math.radians(5)  # the rotation is open
+    parts = [p for p in particles(its, 32)]
+    hyp = hypotheses(parts)
+    assert hyp.max() + 1 > len(its)
+    # the same particles with a tolerance wider than their spread make one hypothesis each
+    assert hypotheses(parts, 1.0, math.pi).max() + 1 == len({p[0] for p in parts})
+    cfg = ActiveConfig(sigma_m=SIG["sigma_m"], sigma_angle_rad=SIG["sigma_angle_rad"])
+    choice = choose_touch(its, models, cfg=cfg)
+    assert choice is not None and choice.n_candidates == hyp.max() + 1
+    assert choice.expected_remaining < 0.5 * choice.n_candidates
+
+
+def replace_sigma(f):
+    from dataclasses import replace
+
+    return replace(f, **SIG)
