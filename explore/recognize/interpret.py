@@ -25,8 +25,9 @@ Tolerances follow each feature's 1-σ: for values a (of F_i) and b (of F_k),
 distance from the model origin) and ``steps`` are the half spacings of the discretisation.
 
 :meth:`Interpreter.interpretations` groups the surviving values into interpretations — one
-per object and assignment of elements to features — ranked by their residual, each with a
-placement (θ, x, y) from home.
+per object and assignment of elements to features — each with the placement (θ, x, y) from
+home of its joint least-squares fit over all features and the free space, ranked by that
+fit's χ² (one feature: the value range, ranked by the best value's mismatch).
 """
 from __future__ import annotations
 
@@ -135,7 +136,8 @@ class _Node:
 @dataclass
 class Interpretation:
     """One consistent interpretation: object, its element per feature, placement from home
-    (θ, x, y), the residual (sum of squared normalised mismatches, lower is better) and the
+    (θ, x, y), the residual (χ² of the joint fit; one feature: the best value's squared
+    normalised mismatch; lower is better) and the
     surviving placement values (for the recorder and active touch selection)."""
 
     object_name: str
