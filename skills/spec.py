@@ -127,6 +127,10 @@ DISCRETE_NAMES = (
 
 ParamType = Literal["float", "int", "bool", "str", "vec3", "list", "dict", "pose"]
 Num = float | str  # a number or a "$" expression over the parameters
+# numbers that only make sense with a sign (a "$" expression is checked when it is bound)
+PosNum = Annotated[float, Field(gt=0)] | str       # > 0: speeds, tolerances, durations, lengths
+NonNegNum = Annotated[float, Field(ge=0)] | str    # >= 0: gains, set points, margins
+PosInt = Annotated[int, Field(ge=1)]
 
 #: Features the continuous controller's terms may drive (pad frame, m or rad).
 FEATURES = {
@@ -197,7 +201,7 @@ class StateSpec(StrictModel):
     description: str = ""
     do: list[dict[str, Any]] = []
     set: dict[str, Any] = {}
-    timeout_s: Num | None = None
+    timeout_s: PosNum | None = None
     transitions: list[TransitionSpec] = []
 
 
@@ -205,10 +209,10 @@ class ForceLoopSpec(StrictModel):
     """Outer loop: hold the F/T normal force in a band by moving along the pad normal."""
 
     model_config = {"title": "force loop"}
-    setpoint_n: Num
-    tolerance_n: Num
-    gain_m_s_per_n: Num = 0.004
-    max_speed_m_s: Num = 0.01
+    setpoint_n: NonNegNum
+    tolerance_n: PosNum
+    gain_m_s_per_n: NonNegNum = 0.004
+    max_speed_m_s: PosNum = 0.01
 
 
 class TactileTerm(StrictModel):
@@ -219,8 +223,8 @@ class TactileTerm(StrictModel):
     setpoint: Num = 0.0
     gain: Num
     twist: Literal["vx", "vy", "vz", "wx", "wy", "wz", "vx_w", "vy_w", "vz_w", "wx_w", "wy_w", "wz_w"]
-    max: Num | None = None
-    tolerance: Num | None = None
+    max: PosNum | None = None
+    tolerance: PosNum | None = None
     requires: Literal["ts", "contact", "no_ts"] | None = None
 
 
@@ -229,9 +233,9 @@ class FeedSpec(StrictModel):
     CoP's y and every ``gate`` feature (``{feature: max |value|}``) are small enough."""
 
     model_config = {"title": "feed"}
-    speed_m_s: Num
-    max_edge_angle_deg: Num = 8.0
-    max_offset_m: Num = 0.004
+    speed_m_s: PosNum
+    max_edge_angle_deg: PosNum = 8.0
+    max_offset_m: PosNum = 0.004
     gate: dict[str, float] = {}
 
 
@@ -239,15 +243,15 @@ class StopSpec(StrictModel):
     """When a servo phase ends (each phase lists the ones it uses in ``until``/``fail_if``)."""
 
     model_config = {"title": "stop conditions"}
-    corner_frames: int = 3
-    contact_lost_s: Num = 0.3
-    max_travel_m: Num | None = None
-    timeout_s: Num | None = None
-    aligned_for_s: Num = 0.3
-    margin_taxels: Num = 1.0
-    zmp_tol_m: Num = 0.0025
-    max_total_m: Num | None = None
-    max_phases: int = 200
+    corner_frames: PosInt = 3
+    contact_lost_s: PosNum = 0.3
+    max_travel_m: PosNum | None = None
+    timeout_s: PosNum | None = None
+    aligned_for_s: NonNegNum = 0.3
+    margin_taxels: NonNegNum = 1.0
+    zmp_tol_m: PosNum = 0.0025
+    max_total_m: PosNum | None = None
+    max_phases: PosInt = 200
 
 
 StopName = Literal["aligned", "corner", "contact_lost", "travel", "timeout"]
@@ -263,7 +267,7 @@ class PhaseSpec(StrictModel):
     feed: Literal[-1, 0, 1] = 0
     until: list[StopName] = []
     fail_if: list[StopName] = []
-    timeout_s: Num | None = None
+    timeout_s: PosNum | None = None
     only_if: str | None = Field(None, alias="if")
     save_pose: str | None = None
     fail_on: list[str] = []
@@ -279,7 +283,7 @@ class ControllerSpec(StrictModel):
     tactile: list[TactileTerm] = []
     feed: FeedSpec | None = None
     stop: StopSpec = StopSpec()
-    sample_every_m: Num = 0.005
+    sample_every_m: PosNum = 0.005
     phases: list[PhaseSpec]
 
 

@@ -204,3 +204,25 @@ def test_continuous_controller_is_validated(tmp_path: Path) -> None:
     assert "'vz_tool' is not a valid choice" in msg
     msg = err("until: [corner]", "until: [corners]")
     assert "'corners' is not a valid choice" in msg and "did you mean 'corner'" in msg
+
+
+@pytest.mark.parametrize("line, key", [
+    ("force: {setpoint_n: 5.0, tolerance_n: 1.0, max_speed_m_s: -0.01}", "controller.force.max_speed_m_s"),
+    ("force: {setpoint_n: 5.0, tolerance_n: 0.0}", "controller.force.tolerance_n"),
+    ("force: {setpoint_n: -5.0, tolerance_n: 1.0}", "controller.force.setpoint_n"),
+])
+def test_controller_numbers_with_a_sign_are_range_checked(tmp_path: Path, line: str, key: str) -> None:
+    p = tmp_path / "bad_follow.yaml"
+    p.write_text(textwrap.dedent(f"""\
+        kind: skill
+        name: bad_follow
+        type: continuous
+        controller:
+          {line}
+          feed: {{speed_m_s: 0.01}}
+          phases:
+            - {{name: follow, feed: 1, until: [corner]}}
+        """), encoding="utf-8")
+    with pytest.raises(ConfigError) as err:
+        validate_skill_file(p)
+    assert f"bad_follow.yaml:5: '{key}'" in str(err.value)
