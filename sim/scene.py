@@ -41,6 +41,7 @@ __all__ = [
     "SceneFile",
     "SCENE_FILES",
     "OBJECT_FILES",
+    "placed_objects",
     "load_scene",
     "load_object",
     "build_scene",
@@ -244,6 +245,16 @@ def build_scene(client: int, scene: SceneFile) -> list[SimObject]:
     out: list[SimObject] = []
     if scene.table is not None:
         out.append(build_table(client, scene.table))
+    for name, model, pose in placed_objects(scene):
+        out.append(build_object(client, model, pose, name))
+    return out
+
+
+def placed_objects(scene: SceneFile) -> list[tuple[str, ObjectModel, Pose]]:
+    """Every object of ``scene`` as (unique name, model, world pose of the object frame):
+    a repeated name gets ``_2``, ``_3``, ...; what :func:`build_scene` builds, and what a
+    test's ground truth compares against."""
+    out: list[tuple[str, ObjectModel, Pose]] = []
     used: dict[str, int] = {}
     rel = scene.file.resolve().parent if scene.file is not None else None
     for i, entry in enumerate(scene.objects):
@@ -254,6 +265,5 @@ def build_scene(client: int, scene: SceneFile) -> list[SimObject]:
             name = f"{name}_{used[name]}"
         else:
             used[name] = 1
-        pose = placed_pose(model, entry.placement(), scene.table)
-        out.append(build_object(client, model, pose, name))
+        out.append((name, model, placed_pose(model, entry.placement(), scene.table)))
     return out

@@ -359,6 +359,14 @@ class _MoveTo(Primitive):
     tol_m: float = 5e-4
     tol_deg: float = 0.5
     timeout_s: float = 20.0
+    waypoints: tuple[Pose, ...] = ()   # poses still to visit after ``target`` (go_through)
+
+    def go_through(self, ctx: SkillContext, poses: list[Pose], speed_m_s: float,
+                   angular_speed_deg_s: float) -> None:
+        """Visit ``poses`` in order at the speed limits; done when the last is reached."""
+        self.waypoints = tuple(poses[1:])
+        self._leg_speeds = (speed_m_s, angular_speed_deg_s)
+        self.begin(ctx, poses[0], speed_m_s, angular_speed_deg_s)
 
     def begin(self, ctx: SkillContext, target: Pose, speed_m_s: float, angular_speed_deg_s: float) -> None:
         # a pose no joint configuration reaches fails the skill with an UnreachablePoseError
@@ -371,6 +379,14 @@ class _MoveTo(Primitive):
         self._stuck_since: float | None = None
 
     def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        st = self._tick_leg(ctx)
+        if st is PrimitiveStatus.DONE and self.waypoints:
+            nxt, self.waypoints = self.waypoints[0], self.waypoints[1:]
+            self.begin(ctx, nxt, *self._leg_speeds)
+            return PrimitiveStatus.RUNNING
+        return st
+
+    def _tick_leg(self, ctx: SkillContext) -> PrimitiveStatus:
         c = ctx.controller
         if c.at_target(self.tol_m, math.radians(self.tol_deg)):
             return PrimitiveStatus.DONE
@@ -494,21 +510,14 @@ class MoveAbove(_MoveTo):
         R = tilt_about_y(np.column_stack([x, np.cross(z, x), z]), math.radians(p.tilt_deg))
         point = now.position if p.point is None else np.asarray(p.point, dtype=float)
         target = _pose_with(now, point - p.offset_m * z, R)
-        self.waypoints: list[Pose] = []
+        poses: list[Pose] = []
         if p.lift_m > 0:
             level = min(float(now.position @ z), float(target.position @ z)) - p.lift_m
             up = now.position + (level - float(now.position @ z)) * z
             over = target.position + (level - float(target.position @ z)) * z
-            self.waypoints = [_pose_with(now, up, None), _pose_with(now, over, R)]
-        self.waypoints.append(target)
-        self.begin(ctx, self.waypoints.pop(0), p.speed_m_s, p.angular_speed_deg_s)
-
-    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
-        st = super().tick(ctx, run)
-        if st is PrimitiveStatus.DONE and self.waypoints:
-            self.begin(ctx, self.waypoints.pop(0), self.p.speed_m_s, self.p.angular_speed_deg_s)
-            return PrimitiveStatus.RUNNING
-        return st
+            poses = [_pose_with(now, up, None), _pose_with(now, over, R)]
+        poses.append(target)
+        self.go_through(ctx, poses, p.speed_m_s, p.angular_speed_deg_s)
 
 
 class SavePoseParams(StrictModel):
@@ -1107,15 +1116,7 @@ class StepAlongEdge(_MoveTo):
         run.raise_event("stepped")
 
     def _go(self, ctx: SkillContext, poses: list[Pose]) -> None:
-        self.waypoints = list(poses[1:])
-        self.begin(ctx, poses[0], self.p.speed_m_s, self.p.angular_speed_deg_s)
-
-    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
-        st = super().tick(ctx, run)
-        if st is PrimitiveStatus.DONE and self.waypoints:
-            self.begin(ctx, self.waypoints.pop(0), self.p.speed_m_s, self.p.angular_speed_deg_s)
-            return PrimitiveStatus.RUNNING
-        return st
+        self.go_through(ctx, poses, self.p.speed_m_s, self.p.angular_speed_deg_s)
 
 
 class ReverseParams(StrictModel):

@@ -169,22 +169,10 @@ class SceneTruth:
     """Ground truth of a scene file: where every object is (no PyBullet)."""
 
     def __init__(self, scene: Any) -> None:
-        from sim.scene import placed_pose
+        from sim.scene import placed_objects
 
         self.scene = scene
-        rel = scene.file.resolve().parent if scene.file is not None else None
-        objs: list[TruthObject] = []
-        used: dict[str, int] = {}
-        for i, entry in enumerate(scene.objects):
-            model = entry.object_model(rel)
-            name = entry.name or model.name or f"object{i}"
-            if name in used:
-                used[name] += 1
-                name = f"{name}_{used[name]}"
-            else:
-                used[name] = 1
-            objs.append(TruthObject(name, model, placed_pose(model, entry.placement(), scene.table)))
-        self.objects = objs
+        self.objects = [TruthObject(name, model, pose) for name, model, pose in placed_objects(scene)]
 
     @classmethod
     def load(cls, scene: str | Path) -> "SceneTruth":
