@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pybullet as p
 
+from explore.errors import ConfigError
 from explore.haptic.motion import ArmModel, CartesianController, move_to
 from explore.haptic.perception import HapticLayer
 from explore.types import Pose
@@ -70,9 +71,15 @@ def press_at_pad_point(robot: SimRobot, ctrl: CartesianController, haptic: Hapti
     }
 
 
-def bench_contacts(seed: int = 0) -> dict:
+def bench_contacts(seed: int = 0, ft_sensor: str = "ftc50_40") -> dict:
+    """Press the references; ``ft_sensor`` names the F/T sensor file (shipped name or path)."""
+    from explore.specs import load_sensor_file
+
+    ft_spec = load_sensor_file(ft_sensor).force_torque
+    if ft_spec is None:
+        raise ConfigError(f"sensor file {ft_sensor!r} has no force_torque section")
     with World(seed=seed) as world:
-        robot = SimRobot(world, "iiwa")
+        robot = SimRobot(world, "iiwa", ft_spec=ft_spec)
         model = ArmModel.from_robot(robot)
         ctrl = CartesianController(robot, model, max_linear_speed_m_s=0.1)
         haptic = HapticLayer(robot)
@@ -123,5 +130,6 @@ def bench_contacts(seed: int = 0) -> dict:
         "fts_missed": missed_fts,
         "fused_kind_at_references": kinds,
         "press_force_n": _PRESS_N,
+        "ft_sensor": ft_spec.name,
         "seed": seed,
     }

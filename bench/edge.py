@@ -9,7 +9,15 @@ middle 30 % of the edge):
 - ``discrete_fts``: the same with the F/T sensor only;
 - ``discrete_combined``: both sensors, 25° initial misalignment (above the critical angle);
 - ``continuous``: continuous_edge_follow from a 10° misalignment (its default feed of
-  4 cm/s while the force is in band; the return leg at 20 cm/s off the object).
+  4 cm/s while the force is in band; the return leg at 20 cm/s off the object);
+- ``discrete_fts_datasheet``: ``discrete_fts`` with the datasheet model of the F/T sensor.
+
+The F/T sensor of every other case is ``ftc50_40_drift`` (``FT_SENSOR``): the FTC 50-40 with
+a wandering zero calibrated so that sec. 4.1's experiment (``explore bench contacts``) gives
+the paper's 6 mm FTS-contact error. The datasheet model (white noise, a fixed calibration
+matrix) gives 1.2 mm there, and FTS-contacts that scatter 0.3 mm about the edge in tracking:
+FTS-only scores then come out nearly as good as TS ones, unlike the paper's (≈ 5 vs ≈ 9).
+The tactile cases do not use the F/T torques for contacts, so the drift hardly touches them.
 
 The pad normal is rolled 10° about the edge from the faces' bisector towards the world's −z
 (see ``ROLL_DEG``). Misalignment φ: the pad's long axis is pitched by φ out of the edge direction (about the
@@ -39,7 +47,14 @@ CONFIGS: dict[str, dict[str, Any]] = {
     "discrete_fts": {"skill": "discrete_edge_track", "params": {"sensors": "fts"}, "misalign_deg": 10.0},
     "discrete_combined": {"skill": "discrete_edge_track", "params": {"sensors": "combined"}, "misalign_deg": 25.0},
     "continuous": {"skill": "continuous_edge_follow", "params": {}, "misalign_deg": 10.0},
+    # the F/T-only case again with the datasheet model of the sensor (no zero drift)
+    "discrete_fts_datasheet": {"skill": "discrete_edge_track", "params": {"sensors": "fts"}, "misalign_deg": 10.0,
+                               "ft_sensor": "ftc50_40"},
 }
+#: The F/T sensor of the experiments: the FTC 50-40 with the zero drift calibrated on the
+#: paper's measured FTS-contact error (sec. 4.1, 6 mm; ``sim/sensors/ftc50_40_drift.yaml``).
+#: The datasheet model alone gives 1.2 mm there, and FTS-contacts nearly as good as TS ones.
+FT_SENSOR = "ftc50_40_drift"
 SCORES = ("xy_2point", "z_2point", "xy_local", "z_local")
 #: The pad normal is rolled this far about the edge from the faces' bisector towards the
 #: world's −z (still a pure edge contact: within 45° of the bisector of a 90° edge): with the
@@ -64,9 +79,10 @@ def _edge_errors(edge: dict[str, Any], a: np.ndarray, b: np.ndarray) -> tuple[fl
     return ang, 0.5 * (float(np.linalg.norm(s - a)) + float(np.linalg.norm(t - b))) * 1e3
 
 
-def _one_run(name: str, cfg: dict[str, Any], seed: int, step_m: float) -> dict[str, Any]:
+def _one_run(name: str, cfg: dict[str, Any], seed: int, step_m: float,
+             ft_sensor: str = FT_SENSOR) -> dict[str, Any]:
     rng = np.random.default_rng(seed)
-    with SceneSession("box_edge_tilted", seed=seed) as s:
+    with SceneSession("box_edge_tilted", seed=seed, ft_sensor=cfg.get("ft_sensor", ft_sensor)) as s:
         a, b, out = s.truth.highest_long_edge()
         phi = cfg["misalign_deg"]
         start = pose_over_edge(a, b, out, at=float(rng.uniform(0.35, 0.65)), pitch_deg=phi, yaw_deg=phi / 2,
@@ -133,7 +149,7 @@ def _bend_radius(points: np.ndarray, window_m: float = 0.03) -> float | None:
     return None if fit is None else float(fit[1])
 
 
-def _bent_bar(seed: int) -> dict[str, Any]:
+def _bent_bar(seed: int, ft_sensor: str = FT_SENSOR) -> dict[str, Any]:
     from scipy.spatial.transform import Rotation
 
     from explore.types import Pose
@@ -145,7 +161,7 @@ def _bent_bar(seed: int) -> dict[str, Any]:
     z = np.array([0.0, 0.0, -1.0])
     R = np.column_stack([d0, np.cross(z, d0), z])
     start = Pose(top[0] + 0.03 * d0 + np.array([0.0, 0.0, 0.015]), Rotation.from_matrix(R).as_quat())
-    with SceneSession("bent_bar", seed=seed) as s:
+    with SceneSession("bent_bar", seed=seed, ft_sensor=ft_sensor) as s:
         s.place_pad(start)
         tr = s.run("continuous_edge_follow", {"both_directions": False, "max_length_m": 0.6}, timeout_s=600.0)
     pts = np.array([c.position_w for c in tr.contacts]) if tr.contacts else np.zeros((0, 3))
@@ -162,16 +178,18 @@ def _bent_bar(seed: int) -> dict[str, Any]:
 
 
 def bench_edge(reps: int = 5, step_m: float = 0.01, configs: list[str] | None = None,
-               bent_bar: bool = True, seed: int = 0) -> dict[str, Any]:
-    """Run the edge experiments; a plain dict of measured figures (JSON-safe)."""
-    out: dict[str, Any] = {"scene": "box_edge_tilted", "reps": reps, "step_m": step_m,
+               bent_bar: bool = True, seed: int = 0, ft_sensor: str = FT_SENSOR) -> dict[str, Any]:
+    """Run the edge experiments; a plain dict of measured figures (JSON-safe).
+
+    ``ft_sensor``: the F/T sensor file of every case that does not name its own."""
+    out: dict[str, Any] = {"scene": "box_edge_tilted", "ft_sensor": ft_sensor, "reps": reps, "step_m": step_m,
                            "misalignment": "pitch phi about the pad y axis, then phi/2 about its normal",
                            "roll_deg": ROLL_DEG}
     names = configs or list(CONFIGS)
     limit = 20.0
     for k, name in enumerate(names):
         cfg = CONFIGS[name]
-        runs = [_one_run(name, cfg, seed + 1000 * (k + 1) + r, step_m) for r in range(reps)]
+        runs = [_one_run(name, cfg, seed + 1000 * (k + 1) + r, step_m, ft_sensor) for r in range(reps)]
         out[name] = _summary(runs)
         if name == "discrete_combined":
             out[name]["fts_contacts_before_ts"] = max(r["fts_contacts_before_ts"] for r in runs)
@@ -180,7 +198,7 @@ def bench_edge(reps: int = 5, step_m: float = 0.01, configs: list[str] | None = 
             out[name]["phases_completed"] = sum(
                 1 for r in runs if r.get("phases") == ["approach", "align", "follow", "return", "follow_back", "finish"])
     if bent_bar:
-        out["continuous_bent_bar"] = _bent_bar(seed + 7)
+        out["continuous_bent_bar"] = _bent_bar(seed + 7, ft_sensor)
     out["force_limit_n"] = limit
     forces = [v["max_force_n"] for v in out.values() if isinstance(v, dict) and v.get("max_force_n") is not None]
     out["max_force_n"] = max(forces) if forces else None

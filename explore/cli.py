@@ -299,6 +299,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if not args.sim_minutes > 0 or args.sim_minutes != args.sim_minutes:
             raise ConfigError(f"--sim-minutes must be a positive number, got {args.sim_minutes:g}")
         kwargs["sim_minutes"] = args.sim_minutes
+    if args.ft_sensor is not None:
+        if args.name not in ("contacts", "edge"):
+            raise ConfigError(f"--ft-sensor applies to 'explore bench contacts' and 'edge', not {args.name!r}")
+        from explore.specs import load_sensor_file
+
+        if load_sensor_file(args.ft_sensor).force_torque is None:
+            raise ConfigError(f"--ft-sensor {args.ft_sensor!r}: the sensor file has no force_torque section")
+        kwargs["ft_sensor"] = args.ft_sensor
     result = benches[args.name](**kwargs)
     if args.json:
         print(json.dumps(result))
@@ -416,6 +424,9 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--sim-minutes", type=float, default=None,
                    help="soak: simulated minutes to run (default 30)")
+    b.add_argument("--ft-sensor", default=None, metavar="SENSOR",
+                   help="contacts, edge: the F/T sensor file (shipped name or path; "
+                        "default: ftc50_40 for contacts, ftc50_40_drift for edge)")
     b.set_defaults(func=_cmd_bench)
     return parser
 

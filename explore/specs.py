@@ -139,6 +139,14 @@ class ForceTorqueSensorSpec(StrictModel):
         0.0, ge=0.0, le=0.5,
         description="3-sigma error of each entry of the calibration (gain and cross-talk) matrix, as a "
                     "fraction of full scale at a full-scale load; one matrix per sensor instance")
+    drift_force_n: float = Field(
+        0.0, ge=0.0, le=50.0,
+        description="stationary 1-sigma of a slowly wandering zero offset of each force axis (temperature, "
+                    "creep, hysteresis): not removed by the bias, the same within a press, changed by the next")
+    drift_torque_nm: float = Field(
+        0.0, ge=0.0, le=2.0, description="the same for each torque axis")
+    drift_time_s: float = Field(
+        2.0, gt=0.0, le=3600.0, description="correlation time of the zero drift (Ornstein-Uhlenbeck)")
     rate_hz: float = Field(_FTC_RATE_HZ, gt=0.0, le=100_000.0)
     thickness_m: float = Field(0.03, gt=0.0, le=0.2, description="standoff flange→pad (sensor body)")
     mass_kg: float = Field(0.1, ge=0.0)

@@ -16,6 +16,15 @@ with ``a = calibration_error_fs``: at a full-scale load on axis j, axis i is off
 ``a`` of its own full scale) from a child of its generator (the noise stream is unchanged);
 the reading is ``C`` applied to the true wrench, then bias, noise and saturation.
 
+Zero drift (``drift_force_n``, ``drift_torque_nm``, ``drift_time_s``; off by default): the
+zero of a strain-gauge sensor wanders with temperature, creep and the hysteresis of the
+previous loads, and no fixed bias removes it. Modelled as an Ornstein-Uhlenbeck offset per
+axis with stationary standard deviation σ and correlation time τ, advanced once per reading
+(``x ← a x + σ sqrt(1 − a²) ε``, ``a = exp(−Δt / τ)``, started from its stationary law),
+drawn from its own child of the generator (the noise stream is unchanged). Within one press
+(~0.1 s) it is almost constant; from one press to the next (seconds) it changes: the
+press-to-press error of FTS-contacts that white noise, averaged by the filter, cannot give.
+
 A reading is one PyBullet query and one compiled call (:func:`_reading`: negate, bias,
 noise, clip) writing into a preallocated block of readings; the wrench's force and torque
 are views of its row.
@@ -69,6 +78,15 @@ class ForceTorqueSensor:
         self._lo, self._hi = -self._range, self._range
         self._bias_lo_hi = np.array([self._bias, self._lo, self._hi], dtype=float)
         self.calibration = self._calibration_matrix(spec, rng)
+        self._drift_sigma = np.array([spec.drift_force_n] * 3 + [spec.drift_torque_nm] * 3)
+        self._drift: np.ndarray | None = None
+        if np.any(self._drift_sigma > 0):
+            self._drift_rng = rng.spawn(1)[0]
+            self._drift_a = float(np.exp(-1.0 / (spec.rate_hz * spec.drift_time_s)))
+            self._drift_b = self._drift_sigma * float(np.sqrt(1.0 - self._drift_a ** 2))
+            self._drift = self._drift_rng.normal(0.0, 1.0, 6) * self._drift_sigma
+            self._drift_eps = np.empty((0, 6))
+            self._drift_next = 0
         # Noise is drawn from ``rng`` in blocks of _NOISE_BLOCK readings (one generator call
         # instead of one per reading, ~0.6 µs each). The generator fills a block in the same
         # order as successive ``rng.normal(0, 1, 6)`` calls, so the stream is bit-identical;
@@ -108,8 +126,26 @@ class ForceTorqueSensor:
         raw = p.getJointState(self.body, self.joint, self.client)[2]  # (client positional: faster)
         if self.calibration is not None:
             raw = tuple((self.calibration @ np.asarray(raw, dtype=float)).tolist())  # C(-w) = -(C w)
+        if self._drift is not None:
+            raw = tuple((np.asarray(raw, dtype=float) - self._advance_drift()).tolist())  # reading += x
         _reading(raw, self._bias_lo_hi, self._noise, self._out, k)
         return Wrench._trusted(self._force[k], self._torque[k], time_s, "ft")
+
+    @property
+    def drift(self) -> np.ndarray:
+        """The zero-drift offset of the last reading (zeros when drift is off)."""
+        return np.zeros(6) if self._drift is None else self._drift.copy()
+
+    def _advance_drift(self) -> np.ndarray:
+        j = self._drift_next
+        if j == len(self._drift_eps):
+            self._drift_eps = self._drift_rng.normal(0.0, 1.0, (_NOISE_BLOCK, 6))
+            j = 0
+        self._drift_next = j + 1
+        x = self._drift
+        x *= self._drift_a
+        x += self._drift_b * self._drift_eps[j]
+        return x
 
     def saturated(self, w: Wrench) -> np.ndarray:
         """Which of the 6 axes sit at the sensor's range."""

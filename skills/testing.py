@@ -309,10 +309,12 @@ class SceneSession:
 
     ``place_pad(pose)`` teleports the arm (IK) so the pad surface is at ``pose`` and lets
     the sensors settle; ``run(skill, params)`` runs a skill of the library to the end.
+    ``ft_sensor`` (a shipped sensor name or a path) replaces the robot file's F/T sensor.
     """
 
     def __init__(self, scene: str | Path, seed: int = 0, robot: str = "iiwa",
-                 library: SkillLibrary | None = None, sensors: str = "combined") -> None:
+                 library: SkillLibrary | None = None, sensors: str = "combined",
+                 ft_sensor: str | Path | None = None) -> None:
         from explore.haptic.motion import ArmModel, CartesianController
         from explore.haptic.perception import HapticLayer
         from sim.robot import SimRobot
@@ -324,7 +326,15 @@ class SceneSession:
         self.world = World(seed=seed)
         try:
             self.objects = build_scene(self.world.client, self.scene_file)
-            self.robot = SimRobot(self.world, robot)
+            ft_spec = None
+            if ft_sensor is not None:
+                from explore.errors import ConfigError
+                from explore.specs import load_sensor_file
+
+                ft_spec = load_sensor_file(ft_sensor).force_torque
+                if ft_spec is None:
+                    raise ConfigError(f"sensor file {str(ft_sensor)!r} has no force_torque section")
+            self.robot = SimRobot(self.world, robot, ft_spec=ft_spec)
             model = ArmModel.from_robot(self.robot)
             ctrl = CartesianController(self.robot, model, mode="position")
             haptic = HapticLayer(self.robot, sensors=sensors)  # type: ignore[arg-type]

@@ -173,3 +173,42 @@ def test_panda_gripper_is_replaced_by_the_pad() -> None:
                  for j in range(p.getNumJoints(robot.body, physicsClientId=world.client))}
         assert "panda_hand" not in names and "panda_leftfinger" not in names
         assert {"ft_body", "pad", "pad_surface"} <= names
+
+
+def _free_space_torques(seed: int, ft_spec, steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """(raw torque readings, the sensor's drift offset at each) over ``steps`` 1 ms steps."""
+    with World(seed=seed) as world:
+        robot = SimRobot(world, "iiwa", ft_spec=ft_spec)
+        out, drift = [], []
+        for _ in range(steps):
+            robot.step()
+            out.append(robot.raw_wrench().torque.copy())
+            drift.append(robot.ft.drift[3:])
+        return np.array(out), np.array(drift)
+
+
+def test_zero_drift_is_off_in_the_datasheet_sensor_and_on_in_the_rig_sensor() -> None:
+    from explore.specs import load_sensor_file
+
+    assert _ideal_ft_spec().drift_torque_nm == 0.0
+    rig = load_sensor_file("ftc50_40_drift").force_torque
+    assert rig.drift_torque_nm > 0 and rig.noise_torque_nm == _ideal_ft_spec().noise_torque_nm
+
+
+def test_zero_drift_adds_a_slow_offset_and_leaves_the_noise_stream_alone() -> None:
+    """Same seed with and without drift: the readings differ by exactly the drift offset,
+    which is almost constant over a press (50 ms) and wanders with its stationary spread."""
+    base = _ideal_ft_spec()
+    sigma, tau = 0.02, 0.05
+    drifting = base.model_copy(update={"drift_torque_nm": sigma, "drift_time_s": tau})
+    clean, zero = _free_space_torques(11, base, 3000)
+    dirty, drift = _free_space_torques(11, drifting, 3000)
+    assert np.all(zero == 0.0)
+    assert np.allclose(dirty - clean, drift, atol=1e-12)
+    # 5 ms apart (a tenth of tau) the offset is strongly correlated: exp(-0.1) = 0.90
+    x = drift - drift.mean(axis=0)
+    lag5 = float((x[5:] * x[:-5]).sum() / (x * x).sum())
+    assert 0.8 < lag5 < 0.97
+    # over 3 s = 60 tau: its spread is sigma (about 60 independent values per axis)
+    assert 0.7 * sigma < drift.std(axis=0).mean() < 1.3 * sigma
+    assert drift.std() > 3 * base.noise_torque_nm  # far above the white noise
