@@ -35,10 +35,10 @@ import math
 import types
 import typing
 from dataclasses import dataclass, field
-from typing import Any, Callable, ClassVar, Literal, Sequence
+from typing import Annotated, Any, Callable, ClassVar, Literal, Sequence
 
 import numpy as np
-from pydantic import Field
+from pydantic import AfterValidator, Field
 from scipy.spatial.transform import Rotation
 
 from explore.config import StrictModel
@@ -67,6 +67,16 @@ __all__ = [
 log = logging.getLogger(__name__)
 
 Vec3 = tuple[float, float, float]
+
+
+def _nonzero(v: Vec3) -> Vec3:
+    if not math.fsum(x * x for x in v) > 1e-18:
+        raise ValueError(f"a direction must not be the zero vector, got {list(v)}")
+    return v
+
+
+#: A direction or an axis: three numbers, not all zero (the primitive normalises it).
+Direction = Annotated[Vec3, AfterValidator(_nonzero)]
 
 
 class PrimitiveStatus(str, enum.Enum):
@@ -484,7 +494,7 @@ class MoveTo(_MoveTo):
 class MoveAboveParams(StrictModel):
     model_config = {"title": "move_above"}
     point: Vec3 | None = param(None, "m", "world point to approach (null: the pad centre now)")
-    direction: Vec3 = param((0.0, 0.0, -1.0), description="approach direction (world): the pad normal")
+    direction: Direction = param((0.0, 0.0, -1.0), description="approach direction (world): the pad normal")
     offset_m: float = param(0.03, "m", "stand-off before the point along the direction", ge=0.0, le=0.5)
     tilt_deg: float = param(0.0, "deg", "pad tilt about its y axis", ge=-60, le=60)
     lift_m: float = param(0.0, "m", "transit: first back off to this much above the higher of start and "
@@ -536,8 +546,8 @@ class SavePose(Primitive):
 
 class GuardedMoveParams(StrictModel):
     model_config = {"title": "guarded_move"}
-    direction_tool: Vec3 | None = param((0.0, 0.0, 1.0), description="direction in tool axes (default: the pad normal)")
-    direction_world: Vec3 | None = param(None, description="direction in world axes (overrides direction_tool)")
+    direction_tool: Direction | None = param((0.0, 0.0, 1.0), description="direction in tool axes (default: the pad normal)")
+    direction_world: Direction | None = param(None, description="direction in world axes (overrides direction_tool)")
     max_travel_m: float = param(0.05, "m", "give up after this travel", gt=0.0, le=1.0)
     speed_m_s: float = param(0.02, "m/s", "approach speed", gt=0.0, le=0.1)
     stop_force_n: float = param(1.0, "N", "stop when the F/T force reaches this", gt=0.0, le=50.0)
@@ -812,8 +822,8 @@ class ZeroForceAlign(Primitive):
 class RotateAboutContactParams(StrictModel):
     model_config = {"title": "rotate_about_contact"}
     angle_deg: float = param(..., "deg", "rotation angle", ge=-180, le=180)
-    axis_tool: Vec3 = param((0.0, 1.0, 0.0), description="rotation axis in tool axes")
-    axis_world: Vec3 | None = param(None, description="rotation axis in world axes (overrides axis_tool)")
+    axis_tool: Direction = param((0.0, 1.0, 0.0), description="rotation axis in tool axes")
+    axis_world: Direction | None = param(None, description="rotation axis in world axes (overrides axis_tool)")
     about: Literal["contact", "corner", "tool"] = param(
         "contact", description="axis through the last contact, the last corner found, or the pad centre")
     angular_speed_deg_s: float = param(20.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)

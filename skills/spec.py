@@ -23,8 +23,8 @@ A skill file declares typed parameters and either a state machine of primitive c
           - {goto: go, set: {i: "i + 1"}}
 
 Parameters: ``type`` float | int | bool | str | vec3 | list | dict | pose, with ``unit``,
-``default`` (absent: required), ``min``/``max`` (numbers), ``choices`` (str) and
-``description``. Every skill also has ``force_limit_n`` (default 20 N: the F/T force above
+``default`` (absent: required), ``min``/``max`` (numbers), ``choices`` (str), ``nonzero``
+(vec3: a direction, the zero vector is refused) and ``description``. Every skill also has ``force_limit_n`` (default 20 N: the F/T force above
 which the skill fails and the arm retracts) and ``timeout_s`` (sim-time limit of one run).
 
 Discrete skills: ``vars`` (variables with initial values; a string starting with ``$`` is
@@ -87,7 +87,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Annotated, Any, Literal
 
-from pydantic import Field, TypeAdapter, ValidationError
+from pydantic import Field, TypeAdapter, ValidationError, model_validator
 
 from explore.config import StrictModel, YamlDocument, load_yaml, parse_model
 from explore.errors import ConfigError, Location, did_you_mean
@@ -159,7 +159,14 @@ class ParamSpec(StrictModel):
     min: float | None = None
     max: float | None = None
     choices: list[Any] | None = None
+    nonzero: bool = False
     description: str = ""
+
+    @model_validator(mode="after")
+    def _nonzero_only_for_vec3(self) -> "ParamSpec":
+        if self.nonzero and self.type != "vec3":
+            raise ValueError(f"nonzero applies to type vec3 (a direction), not {self.type}")
+        return self
 
     @property
     def required(self) -> bool:
@@ -170,6 +177,8 @@ class ParamSpec(StrictModel):
              "max": self.max, "description": self.description}
         if self.choices is not None:
             d["choices"] = list(self.choices)
+        if self.nonzero:
+            d["nonzero"] = True
         if self.required:
             d["required"] = True
         return d
@@ -393,6 +402,8 @@ def _coerce(spec: ParamSpec, value: Any, name: str, loc: Location | None) -> Any
         floats = numbers(value, 3)
         if floats is None:
             raise bad(f"expected three finite numbers [x, y, z], got {value!r}")
+        if spec.nonzero and not math.fsum(x * x for x in floats) > 1e-18:
+            raise bad(f"a direction must not be the zero vector, got {value!r}")
         value = floats
     elif t == "list":
         if not isinstance(value, (list, tuple)):

@@ -8,7 +8,7 @@ description: >
   depart.
 type: discrete
 params:
-  direction: {type: vec3, default: [0.0, 0.0, -1.0], description: "approach direction in the world; the pad normal is turned to it"}
+  direction: {type: vec3, nonzero: true, default: [0.0, 0.0, -1.0], description: "approach direction in the world; the pad normal is turned to it"}
   start_pose: {type: pose, default: null, description: "pad pose to start from, {xyz: [x, y, z], rpy_deg: [r, p, y]}; null: the current one"}
   start_offset_m: {type: float, unit: m, default: 0.0, min: 0.0, max: 0.5, description: "back off this far against the direction before approaching"}
   tilt_deg: {type: float, unit: deg, default: 0.0, min: -60, max: 60, description: "pad tilt about its y axis"}

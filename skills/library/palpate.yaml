@@ -9,7 +9,7 @@ type: discrete
 params:
   points: {type: list, default: [], description: "world points to touch, [[x, y, z], ...]"}
   grid: {type: dict, default: {}, description: "a grid in the world x-y plane, {origin: [x, y, z], spacing_m: [dx, dy], n: [nx, ny]} (added to points)"}
-  direction: {type: vec3, default: [0.0, 0.0, -1.0], description: "approach direction in the world"}
+  direction: {type: vec3, nonzero: true, default: [0.0, 0.0, -1.0], description: "approach direction in the world"}
   offset_m: {type: float, unit: m, default: 0.03, min: 0.0, max: 0.3, description: "stand-off before each point"}
   max_travel_m: {type: float, unit: m, default: 0.06, min: 0.001, max: 0.5, description: "travel past the stand-off before giving up on a point"}
   speed_m_s: {type: float, unit: m/s, default: 0.02, min: 0.001, max: 0.1, description: "approach speed"}

@@ -9,7 +9,7 @@ description: >
 type: discrete
 params:
   points: {type: list, default: [], description: "points on the regions' plane, [[x, y, z], ...] (world)"}
-  approach: {type: vec3, default: [0.0, 0.0, -1.0], description: "approach vector (world), the plane's inward normal"}
+  approach: {type: vec3, nonzero: true, default: [0.0, 0.0, -1.0], description: "approach vector (world), the plane's inward normal"}
   start_offset_m: {type: float, unit: m, default: 0.03, min: 0.0, max: 0.3, description: "start this far before the plane"}
   max_travel_m: {type: float, unit: m, default: 0.06, min: 0.005, max: 0.5, description: "travel past the plane before declaring a hole"}
   cavity_travel_m: {type: float, unit: m, default: 0.02, min: 0.001, max: 0.5, description: "contact deeper than this past the plane is a cavity"}

@@ -226,3 +226,21 @@ def test_controller_numbers_with_a_sign_are_range_checked(tmp_path: Path, line: 
     with pytest.raises(ConfigError) as err:
         validate_skill_file(p)
     assert f"bad_follow.yaml:5: '{key}'" in str(err.value)
+
+
+def test_zero_directions_are_refused_with_their_location(tmp_path: Path) -> None:
+    """A zero vector is no direction: a skill parameter declared ``nonzero``, a literal
+    primitive argument and a substituted one each say so instead of moving nowhere."""
+    lib = SkillLibrary.default()
+    with pytest.raises(ConfigError, match=r"parameter 'direction': a direction must not be the zero vector"):
+        lib.bind("approach", {"direction": [0, 0, 0]})
+    with pytest.raises(ConfigError, match=r"parameter 'approach': a direction must not be the zero vector"):
+        lib.bind("probe_region", {"approach": [0.0, 0.0, 0.0]})
+    assert lib.bind("approach", {"direction": [0, 0, -2]})["direction"] == [0.0, 0.0, -2.0]
+    msg = error_of(tmp_path, "stop_force_n: 1.0}", "stop_force_n: 1.0, direction_world: [0, 0, 0]}")
+    assert msg.startswith(f"{tmp_path.name}/poke.yaml:{line_of(GOOD, 'guarded_move')}:") or \
+        f"poke.yaml:{line_of(GOOD, 'guarded_move')}:" in msg, msg
+    assert "zero vector" in msg
+    msg = error_of(tmp_path, "  depth_m: {type: float, unit: m, default: 0.02}",
+                   "  depth_m: {type: float, unit: m, default: 0.02, nonzero: true}")
+    assert "nonzero applies to type vec3" in msg and f"poke.yaml:{line_of(GOOD, 'depth_m: {')}" in msg, msg
