@@ -149,6 +149,26 @@ def _bend_radius(points: np.ndarray, window_m: float = 0.03) -> float | None:
     return None if fit is None else float(fit[1])
 
 
+def _heading_error_deg(points: np.ndarray, polyline: np.ndarray, chord_m: float = 0.01) -> float | None:
+    """Mean angle between chords of ``chord_m`` along the contacts and the tangent of the
+    nearest segment of ``polyline`` (at the chord's middle)."""
+    if len(points) < 2:
+        return None
+    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
+    out = []
+    for i in range(len(points)):
+        j = int(np.searchsorted(s, s[i] + chord_m))
+        if j >= len(points):
+            break
+        d = points[j] - points[i]
+        mid = 0.5 * (points[i] + points[j])
+        k = min(range(len(polyline) - 1), key=lambda q: distance_to_segment(mid, polyline[q], polyline[q + 1]))
+        t = polyline[k + 1] - polyline[k]
+        c = abs(float(d @ t)) / (float(np.linalg.norm(d)) * float(np.linalg.norm(t)))
+        out.append(math.degrees(math.acos(min(1.0, c))))
+    return float(np.mean(out)) if out else None
+
+
 def _bent_bar(seed: int, ft_sensor: str = FT_SENSOR) -> dict[str, Any]:
     from scipy.spatial.transform import Rotation
 
@@ -166,8 +186,18 @@ def _bent_bar(seed: int, ft_sensor: str = FT_SENSOR) -> dict[str, Any]:
         tr = s.run("continuous_edge_follow", {"both_directions": False, "max_length_m": 0.6}, timeout_s=600.0)
     pts = np.array([c.position_w for c in tr.contacts]) if tr.contacts else np.zeros((0, 3))
     dists = [min(distance_to_segment(p, top[i], top[i + 1]) for i in range(len(top) - 1)) for p in pts]
+    scores = [x for x in tr.values.get("scores", []) if x.get("z_2point") is not None]
+    corners = [np.asarray(c, dtype=float) for c in tr.outputs.corners]
+    ok = tr.status.value == "SUCCESS"
     return {
-        "success": tr.status.value == "SUCCESS", "failure": tr.failure,
+        "runs": 1, "successes": int(ok),
+        **{k: _mean([x[k] for x in scores]) for k in SCORES},
+        # along a bent bar: the heading of the followed path against the bar's own direction
+        "direction_error_deg": _heading_error_deg(pts, top),
+        # the far end of the bar (where the skill reported its corner) against the truth
+        "endpoint_error_mm": (min(float(np.linalg.norm(c - top[-1])) for c in corners) * 1e3
+                              if corners else None),
+        "success": ok, "failure": tr.failure,
         "phases": [(p["name"], p["end"]) for p in tr.values.get("phases", [])],
         "radius_true_m": float(bends[0].radius) if bends else None,
         "radius_fit_m": _bend_radius(pts),

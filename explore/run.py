@@ -27,7 +27,7 @@ from explore.errors import ExploreError
 from explore.results import RunResult, write_result_json
 from explore.types import Pose
 from explore.viz import Recorder
-from planner import build_tree, halt_tree, load_plan, reset_blackboard
+from planner import build_tree, halt_tree, load_plan, plan_library, reset_blackboard
 from planner.plan import PlanFile
 from sim.arm import load_robot_file
 from sim.robot import SimRobot
@@ -135,6 +135,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
     library = library or SkillLibrary.default()
     plan = load_plan(plan_ref, library, overrides=opts.plan_overrides,
                      skill_params=opts.skill_params)  # validated before anything moves
+    library = plan_library(plan, library)  # with the plan's own skill files (``skills:``)
     seed = plan.seed if opts.seed is None else int(opts.seed)
     out_dir = Path(opts.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -34,6 +34,7 @@ from planner.plan import (
     bind_skills,
     load_plan,
     load_subtree,
+    plan_library,
     plan_names,
 )
 
@@ -55,6 +56,7 @@ __all__ = [
     "load_subtree",
     "plan_names",
     "bind_skills",
+    "plan_library",
     "build_tree",
     "skill_leaves",
     "halt_tree",

@@ -16,6 +16,8 @@ Schema::
     seed: 0                       # >= 0
     limits: {max_sim_time_s: 300, force_limit_n: 20}      # both > 0
     blackboard: {z_threshold: 8.0}   # initial values; names become expression names
+    skills: [../skills/tap_twice.yaml]   # optional: your skill files or folders (relative to
+                                  # the plan file), added to the built-in library
     tree: NODE
 
 A NODE is a mapping with exactly one node-type key, plus an optional ``name:`` (a label
@@ -61,7 +63,7 @@ import copy
 import keyword
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar, Iterator, Literal, Mapping
+from typing import TYPE_CHECKING, Any, ClassVar, Iterator, Literal, Mapping, Sequence
 
 from pydantic import ConfigDict, Field, StrictBool
 
@@ -96,6 +98,7 @@ __all__ = [
     "SensorOverrides",
     "PlanLimits",
     "PlanFile",
+    "plan_library",
     "SubtreeFile",
     "load_plan",
     "load_subtree",
@@ -411,6 +414,7 @@ class _PlanHeader(StrictModel):
     seed: int = Field(0, ge=0)
     limits: PlanLimits = PlanLimits()
     blackboard: dict[str, Any] = Field(default_factory=dict)
+    skills: list[str] = Field(default_factory=list)
     tree: Any
 
 
@@ -462,6 +466,7 @@ class PlanFile:
     tree: Node
     variables: frozenset[str]
     includes: tuple[Path, ...]
+    skill_files: tuple[Path, ...] = ()
 
     def walk(self) -> Iterator[Node]:
         return self.tree.walk()
@@ -823,10 +828,37 @@ def load_plan(path_or_name: str | Path, library: "SkillLibrary | None" = None, *
         tree=tree,
         variables=variables,
         includes=tuple(parser.includes),
+        skill_files=_skill_files(doc, path, header.skills),
     )
     if library is not None:
-        bind_skills(plan, library)
+        bind_skills(plan, plan_library(plan, library))
     return plan
+
+
+def _skill_files(doc: YamlDocument, plan_path: Path, refs: Sequence[str]) -> tuple[Path, ...]:
+    """The plan's ``skills:`` entries, relative to the plan file; each must exist."""
+    out: list[Path] = []
+    for i, ref in enumerate(refs):
+        p = Path(ref).expanduser()
+        p = p if p.is_absolute() else plan_path.parent / p
+        if not p.exists():
+            raise ConfigError(f"skill file or folder {ref!r} not found (looked for {p})",
+                              doc.location(("skills", i), key=f"skills[{i}]"))
+        if p.is_dir() and not any(p.glob("*.yaml")):
+            raise ConfigError(f"skill folder {ref!r} holds no .yaml files", doc.location(("skills", i), key=f"skills[{i}]"))
+        out.append(p.resolve())
+    return tuple(out)
+
+
+def plan_library(plan: PlanFile, library: "SkillLibrary") -> "SkillLibrary":
+    """``library`` with the plan's own skill files (``skills:``) added, or ``library`` itself."""
+    if not plan.skill_files:
+        return library
+    with_files = getattr(library, "with_files", None)
+    if with_files is None:
+        raise ConfigError(f"plan '{plan.name}' names skill files, but {type(library).__name__} "
+                          "cannot load skill files")
+    return with_files(plan.skill_files)
 
 
 def load_subtree(path_or_name: str | Path) -> SubtreeFile:

@@ -37,7 +37,12 @@ class SkillLibrary:
         lib = cls()
         for path in sorted(LIBRARY_DIR.glob("*.yaml")):
             lib.load(path)
-        for e in extra:
+        return lib.with_files(extra) if extra else lib
+
+    def with_files(self, paths: Iterable[str | Path]) -> "SkillLibrary":
+        """A new library: these skills plus the skill files in ``paths`` (files or folders)."""
+        lib = SkillLibrary(self._skills.values())
+        for e in paths:
             p = Path(e)
             for f in (sorted(p.glob("*.yaml")) if p.is_dir() else [p]):
                 lib.load(f)

@@ -13,8 +13,8 @@ import ``sim``).
 - :class:`SceneTruth`: the scene's ground truth from its file (object poses, box edges, a
   bar's top edge), e.g. the true edge of ``box_edge_tilted``.
 
-The pytest fixture ``run_skill_on_scene`` is registered by ``tests/skills/conftest.py``
-(:func:`run_skill_on_scene_fixture`).
+The pytest fixture ``run_skill_on_scene`` comes with the package (the ``pytest11`` entry
+point ``explore``, :mod:`skills.pytest_plugin`; :func:`run_skill_on_scene_fixture`).
 """
 from __future__ import annotations
 

@@ -373,3 +373,38 @@ def test_a_subtree_is_not_a_plan(tmp_path):
 def test_unknown_shipped_plan_name():
     with pytest.raises(ConfigError, match=r"unknown plan 'edge_discrte' \(did you mean 'edge_discrete'\?\)"):
         load_plan("edge_discrte")
+
+
+def _tap_plan(tmp_path: Path, skills_line: str, params: str = "{point: [0.5, 0.0, 0.3]}") -> Path:
+    return write(tmp_path, f"""\
+        {skills_line}
+        tree:
+          skill: tap_twice
+          params: {params}
+        """)
+
+
+def test_a_plan_brings_its_own_skill_files(tmp_path):
+    """``skills:`` files/folders (relative to the plan) join the built-in library for this plan
+    only: their parameters are bound like built-in ones, a missing file is a located error."""
+    from skills.library import SkillLibrary
+
+    example = Path(__file__).resolve().parents[2] / "examples" / "skills"
+    (tmp_path / "mine").mkdir()
+    (tmp_path / "mine" / "tap_twice.yaml").write_text((example / "tap_twice.yaml").read_text())
+    library = SkillLibrary.default()
+    plan = load_plan(_tap_plan(tmp_path, "skills: [mine]"), library)
+    assert plan.skill_files == ((tmp_path / "mine").resolve(),)
+    assert "tap_twice" not in library  # the shared library is not changed
+    msg = error_of(_tap_plan(tmp_path, "skills: [mine/tap_twice.yaml]", "{point: [0, 0, 0], taps: 0}"), library)
+    assert "below the minimum 1" in msg and "taps" in msg
+    msg = error_of(_tap_plan(tmp_path, "skills: [mine, nowhere.yaml]"), library)
+    assert_located(msg, tmp_path / "plan.yaml", 4, "skills[1]")
+    assert "'nowhere.yaml' not found" in msg
+    msg = error_of(_tap_plan(tmp_path, "skills: []"), library)
+    assert "unknown skill 'tap_twice'" in msg
+    # a skill file may not redefine a built-in skill
+    (tmp_path / "dup.yaml").write_text((example / "tap_twice.yaml").read_text().replace(
+        "name: tap_twice", "name: approach"))
+    msg = error_of(_tap_plan(tmp_path, "skills: [dup.yaml]"), library)
+    assert "skill 'approach' is already defined" in msg
