@@ -15,7 +15,11 @@ and surroundings could do (:class:`~explore.specs.FaultSpec`):
 - **the object moves** (``object_push_m``, ``object_rotate_deg``): ``disturb_delay_s`` after
   the pad first touches a scene object (not the table), the object is pushed sideways in a
   random horizontal direction and/or turned about the vertical through its base, at
-  ``disturb_speed_m_s`` (kinematically, so fixed bodies move too: someone bumped the fixture).
+  ``disturb_speed_m_s``, through the dynamics: every tick the object's base gets the velocity
+  that takes it along the path to its pose at the next tick (closed loop, no drift), so the
+  contact solver sees a moving surface instead of undoing a pose reset. PyBullet integrates the
+  base velocity of a fixed (mass 0) body too, concave meshes included, so fixed bodies move
+  (someone bumped the fixture); a constraint would not move them.
 
 Everything random comes from the generator handed in (a child of the run's), in a fixed
 order; times are simulation time: the same seed gives the same faults. The haptic layer is
@@ -308,17 +312,23 @@ class FaultyRobot:
                 f"'{self._touched.name}' pushed {s.object_push_m * 1000:.1f} mm towards "
                 f"{math.degrees(a):.0f} deg and turned {s.object_rotate_deg:g} deg over {dur:.2f} s")})
         m = self._move
-        u = min((now - m["t0"]) / m["dur"], 1.0)
+        body, c = self._touched.body_id, r.client
+        # The object follows its path through the dynamics: each tick its base gets the
+        # velocity that takes it to the path's pose at the next tick (closed loop, so no
+        # drift). PyBullet integrates a fixed (mass 0) body's base velocity too, and the
+        # contact solver sees the moving surface, instead of a pose reset it must undo.
+        u_next = min((now + r.dt_s - m["t0"]) / m["dur"], 1.0)
         from scipy.spatial.transform import Rotation
 
-        rot = Rotation.from_rotvec([0.0, 0.0, u * m["turn"]])
-        quat = (rot * Rotation.from_quat(m["quat"])).as_quat()
-        pos = m["pos"] + u * m["push"]
-        p.resetBasePositionAndOrientation(self._touched.body_id, pos.tolist(), quat.tolist(),
-                                          physicsClientId=r.client)
-        if u >= 1.0:
+        pos, quat = p.getBasePositionAndOrientation(body, physicsClientId=c)
+        goal_rot = Rotation.from_rotvec([0.0, 0.0, u_next * m["turn"]]) * Rotation.from_quat(m["quat"])
+        goal_pos = m["pos"] + u_next * m["push"]
+        v = (goal_pos - np.asarray(pos)) / r.dt_s
+        w = (goal_rot * Rotation.from_quat(quat).inv()).as_rotvec() / r.dt_s
+        if u_next >= 1.0 and now >= m["t0"] + m["dur"]:
             self._moved = True
-            p.resetBaseVelocity(self._touched.body_id, [0, 0, 0], [0, 0, 0], physicsClientId=r.client)
+            v, w = np.zeros(3), np.zeros(3)
+        p.resetBaseVelocity(body, v.tolist(), w.tolist(), physicsClientId=c)
 
     def summary(self) -> dict[str, Any]:
         """What was injected: the active faults, counters and events (JSON-safe)."""

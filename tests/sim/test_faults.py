@@ -95,3 +95,55 @@ def test_sensor_file_faults_section(tmp_path) -> None:
     p.write_text("kind: sensor\ntactile: {rows: 6}\nfaults:\n  dead_taxel: 3\n")
     with pytest.raises(ConfigError, match=r"faulty.yaml:4.*dead_taxel.*did you mean 'dead_taxels'"):
         load_sensor_file(p)
+
+
+def _disturbed_box(seed: int, seconds: float, probe_at_s: float | None = None):
+    """The tilted box edge pressed by the iiwa's pad at home, pushed 4 mm and turned 3° after
+    the first touch: (its start and end poses, the move event, its base velocity at
+    ``probe_at_s``)."""
+    import pybullet as p
+
+    from sim.faults import FaultyRobot
+    from sim.robot import SimRobot
+    from sim.scene import build_scene, load_scene
+    from sim.world import World
+
+    world = World(seed=seed)
+    try:
+        objects = build_scene(world.client, load_scene("box_edge_tilted"))
+        robot = FaultyRobot(SimRobot(world, "iiwa"), FaultSpec(object_push_m=0.004, object_rotate_deg=3.0,
+                                                               disturb_delay_s=0.05, disturb_speed_m_s=0.05),
+                            world.spawn_rng(), objects)
+        box = next(o for o in objects if o.role != "table").body_id
+        start = p.getBasePositionAndOrientation(box, physicsClientId=world.client)
+        velocity = None
+        for _ in range(int(round(seconds / robot.dt_s))):
+            robot.step()
+            if probe_at_s is not None and abs(robot.time_s() - probe_at_s) < 0.5 * robot.dt_s:
+                velocity = p.getBaseVelocity(box, physicsClientId=world.client)
+        end = p.getBasePositionAndOrientation(box, physicsClientId=world.client)
+        return start, end, [e["event"] for e in robot.events], velocity
+    finally:
+        world.close()
+
+
+def test_the_touched_object_is_moved_through_the_dynamics_to_its_pushed_and_turned_pose() -> None:
+    from scipy.spatial.transform import Rotation
+
+    (p0, q0), (p1, q1), events, (v, w) = _disturbed_box(0, 0.5, probe_at_s=0.15)
+    assert events[0] == "pad touches 'box_edge'"
+    heading = float(events[1].split(" towards ")[1].split(" deg")[0])
+    push = 0.004 * np.array([np.cos(np.radians(heading)), np.sin(np.radians(heading)), 0.0])
+    np.testing.assert_allclose(np.subtract(p1, p0), push, atol=5e-5)   # heading printed to 1 deg
+    turn = Rotation.from_quat(q1) * Rotation.from_quat(q0).inv()
+    np.testing.assert_allclose(turn.as_rotvec(), [0.0, 0.0, np.radians(3.0)], atol=1e-4)
+    # mid-move the object has the path's velocity (a fixed body too: PyBullet integrates it),
+    # not a pose reset with zero velocity: 4 mm and 3 deg over the move's duration
+    dur = float(events[1].split(" over ")[1].split(" s")[0])
+    np.testing.assert_allclose(np.linalg.norm(v[:2]), 0.004 / dur, rtol=0.05)
+    np.testing.assert_allclose(w, [0.0, 0.0, np.radians(3.0) / dur], rtol=0.05, atol=1e-3)
+    # the same seed, the same move; after it the object stays where it was taken
+    (_, _), (p2, q2), events2, _ = _disturbed_box(0, 0.7)
+    assert events2 == events
+    np.testing.assert_allclose(p2, p1, atol=1e-9)
+    np.testing.assert_allclose(q2, q1, atol=1e-9)
