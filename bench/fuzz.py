@@ -16,6 +16,7 @@ includes resolve as they would for the shipped file). Hypothesis runs with a fix
 """
 from __future__ import annotations
 
+import copy
 import re
 import shutil
 import tempfile
@@ -101,7 +102,9 @@ _ODD_VALUES: tuple[Any, ...] = (
 def _odd_value(draw: Callable, original: Any) -> Any:
     choice = draw(st.integers(0, 9))
     if choice <= 5:
-        return draw(st.sampled_from(_ODD_VALUES))
+        # a copy: later mutations of the same mutant change lists and mappings in place, and
+        # a changed _ODD_VALUES would make hypothesis' replay draw differently (flaky strategy)
+        return copy.deepcopy(draw(st.sampled_from(_ODD_VALUES)))
     if choice == 6 and isinstance(original, (int, float)) and not isinstance(original, bool):
         factor = draw(st.sampled_from([-1, 0, 1e-12, 1e6, 1e12, 1e300, -1e300]))
         try:

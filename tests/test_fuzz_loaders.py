@@ -167,3 +167,26 @@ def test_robot_home_posture_has_one_angle_per_joint(tmp_path: Path) -> None:
     # the gripper below the flange is cut off: 7 joints, not 9
     with pytest.raises(ConfigError, match=r"r\.yaml:\d+: 'home_q_deg': expected 7 angles .* got 9"):
         load_any(p)
+
+
+def test_odd_values_drawn_into_a_mutant_are_copies() -> None:
+    """A mutant's later mutations change its lists and mappings in place; were those the
+    shared _ODD_VALUES, hypothesis' replay of a case would draw differently (it raised
+    FlakyStrategyDefinition on bow_star.yaml)."""
+    from hypothesis import strategies as st
+
+    from bench.fuzz import _ODD_VALUES, _odd_value
+
+    before = repr(_ODD_VALUES)
+
+    @settings(max_examples=200, database=None, deadline=None, phases=(Phase.generate,))
+    @given(st.data())
+    def mutate(data) -> None:
+        v = _odd_value(data.draw, [1.0])
+        if isinstance(v, list):
+            v.append("appended")
+        elif isinstance(v, dict):
+            v["added"] = 1
+
+    mutate()
+    assert repr(_ODD_VALUES) == before
