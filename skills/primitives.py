@@ -43,8 +43,8 @@ from scipy.spatial.transform import Rotation
 
 from explore.config import StrictModel
 from explore.errors import ConfigError, Location, did_you_mean
-from explore.haptic.fusion import AlignmentTracker, Contact, ContactKind
-from explore.haptic.tactile import ContactType, TactileFeatures
+from explore.haptic.fusion import AlignmentTracker, Contact, ContactKind, as_border_bound
+from explore.haptic.tactile import ContactType, TactileFeatures, truncated_side
 from explore.types import Pose
 from skills.base import SkillContext, SkillOutputs
 from skills.expr import SkillRuntimeError
@@ -864,14 +864,18 @@ class RecordContactParams(StrictModel):
     settle_frames: int = param(2, description="fresh tactile frames to wait for before reading", ge=0, le=100)
     edge: bool = param(True, description="use the contact for the edge estimate and alignment scores")
     require: Literal["any", "ts", "fts"] = param("any", description="only this kind counts as a contact")
+    border_bound: bool = param(True, description="a TS imprint cut off by a long side of the taxel array is kept as a bound (wider sigma, features.border_bound)")
 
 
-@primitive("record_contact", RecordContactParams, kind="domain", events=("recorded", "not_localised"))
+@primitive("record_contact", RecordContactParams, kind="domain", events=("recorded", "not_localised", "border_bound"))
 class RecordContact(Primitive):
     """Take the fused contact now (TS, else FTS) and keep it: outputs, estimate, scores.
 
     Raises ``recorded``, or ``not_localised`` when the sensors give no contact (of the
-    required kind) to record.
+    required kind) to record. A TS-contact whose imprint is cut off by a long side of the
+    taxel array (:func:`~explore.haptic.tactile.truncated_side`: its centre of pressure is
+    clamped onto the outermost row, the object touches there or beyond) is kept as a bound
+    (:func:`~explore.haptic.fusion.as_border_bound`) and also raises ``border_bound``.
     """
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
@@ -893,8 +897,16 @@ class RecordContact(Primitive):
         run.last_tool_pose = s.tool_pose
         if run.approach_w is None:
             run.approach_w = s.tool_pose.R[:, 2].copy()
+        bound = None
+        if self.p.border_bound and c.kind is ContactKind.TS and isinstance(s.tactile, TactileFeatures):
+            spec = ctx.robot.tactile_spec
+            bound = truncated_side(s.tactile, spec)
+            if bound is not None:
+                c = as_border_bound(c, bound, 0.5 * spec.pad_size_m[1], spec.pitch_m)
         run.add_contact(ctx, c, self.p.edge)
         run.raise_event("recorded")
+        if bound is not None:
+            run.raise_event("border_bound")
         return PrimitiveStatus.DONE
 
 
@@ -1052,6 +1064,7 @@ class StepParams(StrictModel):
     tilt_deg: float = param(0.0, "deg", "pitch so the trailing end touches first (FTS tracking)", ge=0, le=45)
     lift_m: float = param(0.02, "m", "for moves that turn the pad (> 5 deg), go up this much more first", ge=0.0, le=0.2)
     stall_steps: int = param(3, description="raise 'stalled' when the front has not advanced for this many steps", ge=1)
+    bound_margin_m: float = param(0.0, "m", "after a contact cut off by the taxel array's side (a bound), move the pad centre this far beyond that side's old border line", ge=0.0, le=0.05)
     speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
     angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
 
@@ -1069,6 +1082,15 @@ class StepAlongEdge(_MoveTo):
     call jumps back there; moves that turn the pad by more than 5° go up by ``lift_m``
     first (the pad's ends swing when its pitch flips). Raises ``stalled`` when the front has not advanced by a
     quarter step for ``stall_steps`` steps.
+
+    When the last edge contact is a bound (``border_bound``: its imprint was cut off by the
+    long side ±y of the taxel array, so the edge lies at or beyond the outermost row), the
+    correction moves the pad sideways by at least the full distance to that side: the new
+    pad centre lies on (or ``bound_margin_m`` beyond) the line of the old pad's border on
+    that side. An edge under the outermost row or the blind border then comes to lie inside
+    the array (between the centre and the second row on the other side) and the next
+    contact locates it; an edge further out gives another bound and another such move. The
+    edge estimate itself weights the bound by its wide σ.
     """
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
@@ -1083,6 +1105,9 @@ class StepAlongEdge(_MoveTo):
                 run.edge_axis_w = x.copy()
             sign = 1.0 if float(x @ run.edge_axis_w) >= 0 else -1.0
             target = now @ Pose(np.array([run.direction * sign * p.step_m, 0.0, 0.0]))
+            shift = self._bound_shift(run, target.R, target.position)
+            if shift is not None:
+                target = Pose(target.position + shift, target.quat_xyzw)
             self._go(ctx, [target])
             run.raise_event("stepped")
             return
@@ -1098,6 +1123,10 @@ class StepAlongEdge(_MoveTo):
         ref = front.tool_pose.transform_point(pad_pt) if p.tilt_deg == 0 else front.position_w
         anchor = c + float((ref - c) @ d) * d
         q = anchor + p.step_m * travel
+        if p.tilt_deg == 0:
+            shift = self._bound_shift(run, R, q)
+            if shift is not None:
+                q = q + shift
         target = pad_pose_touching(R, point, q, p.clearance_m)
         # progress check: the front along the travel direction, per step, in this direction
         hist = run.scratch.setdefault("front_history", [])
@@ -1114,6 +1143,28 @@ class StepAlongEdge(_MoveTo):
         else:
             self._go(ctx, [target])
         run.raise_event("stepped")
+
+    def _bound_shift(self, run: SkillRun, R: np.ndarray, centre: np.ndarray) -> np.ndarray | None:
+        """World shift, along the new pad's y axis ``R[:, 1]``, that puts the pad centre
+        ``centre`` on (or ``bound_margin_m`` beyond) the old pad's border line on the side a
+        bound contact was cut off at; ``None`` when the last edge contact is no bound or the
+        centre is there already."""
+        last = run.edge_contacts[-1]
+        side = last.features.get("border_bound")
+        if side not in ("+y", "-y"):
+            return None
+        s = 1.0 if side == "+y" else -1.0
+        old = last.tool_pose
+        border = old.transform_point(np.array([float(last.position_pad_m[0]),
+                                               s * (0.5 * run.pad_size_m[1] + self.p.bound_margin_m), 0.0]))
+        u = np.asarray(R, dtype=float)[:, 1]
+        if float(u @ (s * old.R[:, 1])) < 0:
+            u = -u
+        short = float((border - np.asarray(centre, dtype=float)) @ u)
+        if short <= 0:
+            return None
+        run.values["bound_shifts"] = int(run.values.get("bound_shifts", 0)) + 1
+        return short * u
 
     def _go(self, ctx: SkillContext, poses: list[Pose]) -> None:
         self.go_through(ctx, poses, self.p.speed_m_s, self.p.angular_speed_deg_s)

@@ -9,6 +9,12 @@ Decision rule (sec. 3):
    pad border, from the torques (:mod:`explore.haptic.kinesthetic`);
 3. neither → no contact.
 
+A TS-contact whose imprint is cut off by a long side of the taxel array
+(:func:`explore.haptic.tactile.truncated_side`) does not locate the object, it bounds it: the
+object touches at or beyond the outermost taxel row. :func:`as_border_bound` marks such a
+contact (``features["border_bound"]``: the side) and widens its σ to the distance from its
+CoP to the pad border plus a pitch, so edge estimates weight it like the bound it is.
+
 Alignment scores, 0 (bad) to 10 (good), for the current pad pose against an edge:
 
 - **XY** (eq. 10/11): ``q2 = sqrt(y_p² − |y_c − y_p|²)`` with y measured from the pad's
@@ -29,7 +35,7 @@ Z from its angle to the pad x axis, XY from its perpendicular distance to the pa
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from enum import Enum
 from typing import Any, Literal, Mapping, Protocol, runtime_checkable
 
@@ -46,6 +52,7 @@ __all__ = [
     "Contact",
     "TactileLike",
     "fuse",
+    "as_border_bound",
     "q2_m",
     "xy_score",
     "z_score",
@@ -292,6 +299,27 @@ def fuse(
             tool_pose=tool_pose,
         )
     return None
+
+
+def as_border_bound(contact: Contact, side: str, pad_half_width_m: float, pitch_m: float) -> Contact:
+    """``contact`` (a TS-contact cut off by the array's ``side``, "+y" or "-y") as a bound.
+
+    The centre of pressure is clamped onto the outermost taxel row while the object may touch
+    anywhere from that row to the pad border and beyond it, so the contact keeps its
+    position but gets ``σ = max(σ, reach + pitch)`` with ``reach`` the distance from its CoP
+    to the pad border on that side, and the features ``border_bound`` (the side) and
+    ``border_reach_m`` (the reach). A skill correcting the pad from it moves the pad at least
+    that far (``step_along_edge``).
+    """
+    if side not in ("+y", "-y"):
+        raise ValueError(f"side must be '+y' or '-y', got {side!r}")
+    if contact.kind is not ContactKind.TS:
+        raise ValueError(f"only a TS-contact can be cut off by the taxel array, got {contact.kind.value}")
+    s = 1.0 if side == "+y" else -1.0
+    reach = max(float(pad_half_width_m) - s * float(contact.position_pad_m[1]), 0.0)
+    sigma = max(float(contact.sigma_m), reach + float(pitch_m))
+    features = dict(contact.features, border_bound=side, border_reach_m=reach)
+    return replace(contact, sigma_m=sigma, features=features)
 
 
 # ------------------------------------------------------------------ alignment scores

@@ -88,6 +88,7 @@ __all__ = [
     "features_from_pressure",
     "boundary_edges",
     "to_world",
+    "truncated_side",
     "perception_for",
 ]
 
@@ -1732,6 +1733,35 @@ def features_from_pressure(pressure: NDArray, spec: TactileSensorSpec) -> Tactil
 def boundary_edges(mask: NDArray, spec: TactileSensorSpec) -> list[BoundaryEdge]:
     """Seed-000 boundary edges of a binary contact mask (rows, cols)."""
     return perception_for(spec).boundary_edges(mask)
+
+
+def truncated_side(features: TactileFeatures, spec: TactileSensorSpec) -> str | None:
+    """``"+y"`` / ``"-y"`` when the imprint is cut off by that long side of the taxel array,
+    else ``None``.
+
+    A contact can only be seen on the active area: an edge under the outermost taxel row,
+    under the blind pad border beyond it, or a face pressed by the pad's long border all
+    leave an imprint on that row, with the centre of pressure pulled onto it. Such a centre
+    is a bound (the object touches at or beyond the outermost row), not a position. Cut off:
+    the imprint touches the outermost row on that side (``sides``, seed 003 Fig. 5's border
+    band at its outer edge) and not the opposite one, and its CoP lies on that row, beyond
+    the row's inner boundary (``(rows/2 − 1)·pitch`` from the array's centre line). An edge
+    crossing the array obliquely touches a side with its end only and keeps its CoP inside;
+    it is not cut off. The ±x sides (the ends along the edge) are not checked: there the
+    edge runs on beyond the pad as a rule (:func:`skills.geometry.imprint_end` looks at them).
+    """
+    if not features.in_contact or spec.rows < 2:
+        return None
+    lo, hi = bool(features.sides[2]), bool(features.sides[3])
+    if lo == hi:
+        return None
+    y = float(features.contact_position_m[1]) - float(spec.active_offset_m[1])
+    inner = (spec.rows / 2.0 - 1.0) * spec.pitch_m
+    if hi and y >= inner:
+        return "+y"
+    if lo and y <= -inner:
+        return "-y"
+    return None
 
 
 def to_world(features: TactileFeatures, tool_pose: Pose, depth_m: float = 0.0) -> WorldContact:
