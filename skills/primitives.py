@@ -146,7 +146,12 @@ class SkillRun:
 
     def edge_line(self, window: int | None = None, kind: str = "local") -> tuple[np.ndarray, np.ndarray] | None:
         """The edge estimate ``(point, unit direction)`` from the recorded contacts, with
-        the direction's sign fixed once (along the pad x when the first estimate is made)."""
+        the direction's sign fixed once (along the pad x when the first estimate is made).
+
+        Local: the weighted (1/σ²) line through the contacts. Bounds (TS-contacts cut off by
+        the taxel array, ``features.border_bound``) only stand in for positions: once two
+        located contacts exist the line goes through those alone; with one, through it along
+        its tactile imprint when that shows an edge (else all contacts, weighted)."""
         cs = self.edge_contacts
         if len(cs) < 2:
             return None
@@ -157,9 +162,17 @@ class SkillRun:
             line = (p2.copy(), (p2 - p1) / float(np.linalg.norm(p2 - p1)))
         else:
             use = cs if window is None or window <= 0 else cs[-window:]
-            s = np.array([c.sigma_m for c in use], dtype=float)
-            s = np.where(np.isfinite(s) & (s > 0), s, 0.003)
-            line = fit_line([c.position_w for c in use], 1.0 / s ** 2)
+            located = [c for c in use if not c.features.get("border_bound")]
+            line = None
+            if len(located) < len(use):
+                if len(located) >= 2:
+                    use = located
+                elif len(located) == 1:
+                    line = _imprint_line(located[0])
+            if line is None:
+                s = np.array([c.sigma_m for c in use], dtype=float)
+                s = np.where(np.isfinite(s) & (s > 0), s, 0.003)
+                line = fit_line([c.position_w for c in use], 1.0 / s ** 2)
             if line is None:
                 return None
         c, d = line
@@ -169,6 +182,17 @@ class SkillRun:
         if float(d @ self.edge_axis_w) < 0:
             d = -d
         return c, d
+
+
+def _imprint_line(c: Contact) -> tuple[np.ndarray, np.ndarray] | None:
+    """The world line through a TS-contact along its tactile edge imprint, or ``None``."""
+    t = c.features.get("tactile") or {}
+    e = t.get("edge_direction")
+    if c.kind is not ContactKind.TS or t.get("contact_type") not in ("edge", "corner") or not e:
+        return None
+    d = c.tool_pose.R @ np.array([float(e[0]), float(e[1]), 0.0])
+    n = float(np.linalg.norm(d))
+    return (c.position_w.copy(), d / n) if n > 1e-9 else None
 
 
 def contact_view(c: Contact | None) -> Any:

@@ -212,3 +212,23 @@ def test_contour_follow_tracks_the_top_edge_of_a_short_extruded_object(run_skill
     assert np.all(np.abs(pts[:, 0] + 0.03) < 0.002)         # along the back side
     assert pts[:, 1].max() - pts[:, 1].min() > 0.03         # over more than 3 cm of it
     check_force(tr)
+
+
+def test_discrete_edge_track_re_centres_after_a_contact_cut_off_by_the_taxel_array(run_skill_on_scene) -> None:
+    # the edge lies 9.5 mm beside the pad's centre line: beyond the outermost taxel row
+    # (8.5 mm), so the first imprint is cut off by the array's +y side and its CoP is
+    # clamped there; the correction must move the pad onto the edge for the next contact.
+    a, b, out = SceneTruth.load("box_edge_tilted").highest_long_edge()
+    start = pose_over_edge(a, b, out, roll_deg=10.0)
+    start = Pose(start.position - 0.0095 * start.R[:, 1], start.quat_xyzw)
+    tr = run_skill_on_scene("discrete_edge_track", "box_edge_tilted",
+                            {"sensors": "ts", "step_m": 0.03, "both_directions": False, "max_contacts": 3},
+                            seed=1, start_pose=start)
+    assert tr.status is SkillStatus.SUCCESS, tr.failure
+    first, second = tr.contacts[0], tr.contacts[1]
+    assert first.features.get("border_bound") == "+y" and first.sigma_m > 0.004
+    assert second.features.get("border_bound") is None
+    assert abs(second.position_pad_m[1]) < 0.006     # located inside the array
+    for c in tr.contacts:
+        assert distance_to_segment(c.position_w, a, b) < 0.003
+    check_force(tr)

@@ -73,3 +73,15 @@ def test_force_rate_ceiling_watches_the_magnitude_when_the_loop_regulates_the_no
     limit = 20.0
     assert force_rate(5.0 - 6.0, 0.004, 0.01, 0.03, 17.0, limit, 5.0) == pytest.approx(-0.03)
     assert force_rate(5.0 - 6.0, 0.004, 0.01, 0.03, 15.0, limit, 5.0) == pytest.approx(-0.004)  # below
+
+
+def test_handover_ignores_bounds() -> None:
+    from bench.combined import BOUND, contact_kind
+
+    assert contact_kind({"kind": "TS", "features": {"border_bound": "+y"}}) == BOUND
+    assert contact_kind({"kind": "TS", "features": {}}) == "TS"
+    assert contact_kind({"kind": "FTS"}) == "FTS"
+    # the pad's corner on a face (bounds), the edge on the pad border (FTS), then TS control
+    assert handover(["FTS", BOUND, BOUND, "FTS", "TS", "TS"]) == (2, True, False)
+    assert handover(["FTS", BOUND, "TS", BOUND, "TS"]) == (1, True, False)
+    assert handover([BOUND, "TS", "FTS"]) == (0, True, True)

@@ -253,3 +253,28 @@ def test_coincident_contacts_give_no_line():
 def test_line_along_the_pad_normal_scores_zero_z():
     xy, z = line_scores([0.5, 0.1, 0.2], [0, 0, 1], pad_on_edge(), SIZE)
     assert z == 0.0 and xy == 10.0
+
+
+def test_a_cut_off_ts_contact_becomes_a_bound_with_a_wide_sigma():
+    from explore.haptic.fusion import as_border_bound
+
+    c = Contact(time_s=1.0, kind=ContactKind.TS, position_w=[0.5, 0.1, 0.2], normal_w=[0, 0, 1], force_n=8.0,
+                position_pad_m=[0.002, 0.0083], sigma_m=0.0003, safe=True, features={"q2": 0.01},
+                tool_pose=TOOL_DOWN)
+    b = as_border_bound(c, "+y", B, 0.0034)
+    assert b.features["border_bound"] == "+y" and b.features["q2"] == 0.01
+    assert b.features["border_reach_m"] == pytest.approx(B - 0.0083)
+    assert b.sigma_m == pytest.approx(B - 0.0083 + 0.0034)
+    assert np.array_equal(b.position_w, c.position_w) and b.kind is ContactKind.TS
+    assert c.sigma_m == 0.0003 and "border_bound" not in c.features  # the original is unchanged
+    # the far side: the reach is measured to the -y border
+    assert as_border_bound(c, "-y", B, 0.0034).features["border_reach_m"] == pytest.approx(B + 0.0083)
+    # a bound weighs little in the local estimate: the line follows the located contacts
+    tr = AlignmentTracker(SIZE)
+    tr.add(edge_contact(0.50, sigma=0.0003))
+    tr.add(as_border_bound(edge_contact(0.51, y=0.11, sigma=0.0003), "+y", B, 0.0034))
+    tr.add(edge_contact(0.52, sigma=0.0003))
+    p, d = tr.edge_estimate("local")
+    assert abs(p[1] - 0.1) < 1e-4 and abs(d[1]) < 0.01
+    with pytest.raises(ValueError):
+        as_border_bound(c, "+x", B, 0.0034)

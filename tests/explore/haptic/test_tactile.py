@@ -928,3 +928,26 @@ def test_read_only_and_strided_inputs_take_the_same_kernel():
     K = pytest.importorskip("explore.haptic._tactile_kernels")
     for kernel in (K.frame_features_counts, K.frame_features, K.mask_edges):
         assert len(kernel.signatures) <= 1  # at most one specialisation each (none if unused)
+
+
+# ------------------------------------------------------------- imprint cut off by a side
+@pytest.mark.parametrize("y_line", [0.0085, 0.0095, 0.0105])
+def test_an_edge_on_or_beyond_the_outer_row_is_cut_off_by_that_side(y_line):
+    from explore.haptic.tactile import truncated_side
+
+    for sign, side in ((1.0, "+y"), (-1.0, "-y")):
+        f = extract_features(S.frame(WTS, S.line(0.0, point=(0.0, sign * y_line))))
+        assert f.in_contact
+        # the CoP is clamped onto the outermost row (8.5 mm) whatever lies beyond it
+        assert abs(f.contact_position_m[1]) <= 0.0086
+        assert truncated_side(f, WTS) == side
+
+
+@pytest.mark.parametrize("y_line, angle_deg", [(0.0, 0.0), (0.005, 0.0), (0.0, 30.0), (0.003, 60.0)])
+def test_an_edge_inside_the_array_or_across_it_is_not_cut_off(y_line, angle_deg):
+    from explore.haptic.tactile import truncated_side
+
+    f = extract_features(S.frame(WTS, S.line(math.radians(angle_deg), point=(0.0, y_line))))
+    assert f.in_contact
+    assert truncated_side(f, WTS) is None
+    assert truncated_side(extract_features(S.frame(WTS, S.uniform(0.0))), WTS) is None
