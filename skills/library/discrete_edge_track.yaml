@@ -13,6 +13,12 @@ description: >
   mode: ts (tactile only), fts (F/T only: the pad stays pitched by fts_tilt_deg so the edge
   touches its trailing border, where an F/T contact is localised) or combined (F/T contacts
   while the tactile sensor is blind above the critical angle, TS once the pad is aligned).
+  A TS-contact whose imprint is cut off by a long side of the taxel array (its centre of
+  pressure clamped onto the outermost row: the edge lies there or beyond, or the pad's
+  border presses a face beside it) is recorded as a bound (features.border_bound, sigma out
+  to the pad border plus a pitch): the next correction moves the pad centre at least onto
+  the old pad's border line on that side, and the edge estimate uses bounds only until two
+  contacts locate the edge (with one, its imprint's direction).
 type: discrete
 params:
   sensors: {type: str, choices: [combined, ts, fts], default: combined, description: "which sensors make contacts (seed 003, 4.2.2-4.2.3)"}
