@@ -1114,7 +1114,7 @@ class StepAlongEdge(_MoveTo):
     that side. An edge under the outermost row or the blind border then comes to lie inside
     the array (between the centre and the second row on the other side) and the next
     contact locates it; an edge further out gives another bound and another such move. The
-    edge estimate itself weights the bound by its wide σ.
+    edge estimate (:meth:`SkillRun.edge_line`) drops bounds once contacts locate the edge.
     """
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
