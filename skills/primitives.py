@@ -43,8 +43,8 @@ from scipy.spatial.transform import Rotation
 
 from explore.config import StrictModel
 from explore.errors import ConfigError, Location, did_you_mean
-from explore.haptic.fusion import AlignmentTracker, Contact, ContactKind
-from explore.haptic.tactile import ContactType, TactileFeatures
+from explore.haptic.fusion import AlignmentTracker, Contact, ContactKind, as_border_bound
+from explore.haptic.tactile import ContactType, TactileFeatures, truncated_side
 from explore.types import Pose
 from skills.base import SkillContext, SkillOutputs
 from skills.expr import SkillRuntimeError
@@ -156,7 +156,12 @@ class SkillRun:
 
     def edge_line(self, window: int | None = None, kind: str = "local") -> tuple[np.ndarray, np.ndarray] | None:
         """The edge estimate ``(point, unit direction)`` from the recorded contacts, with
-        the direction's sign fixed once (along the pad x when the first estimate is made)."""
+        the direction's sign fixed once (along the pad x when the first estimate is made).
+
+        Local: the weighted (1/σ²) line through the contacts. Bounds (TS-contacts cut off by
+        the taxel array, ``features.border_bound``) only stand in for positions: once two
+        located contacts exist the line goes through those alone; with one, through it along
+        its tactile imprint when that shows an edge (else all contacts, weighted)."""
         cs = self.edge_contacts
         if len(cs) < 2:
             return None
@@ -167,9 +172,17 @@ class SkillRun:
             line = (p2.copy(), (p2 - p1) / float(np.linalg.norm(p2 - p1)))
         else:
             use = cs if window is None or window <= 0 else cs[-window:]
-            s = np.array([c.sigma_m for c in use], dtype=float)
-            s = np.where(np.isfinite(s) & (s > 0), s, 0.003)
-            line = fit_line([c.position_w for c in use], 1.0 / s ** 2)
+            located = [c for c in use if not c.features.get("border_bound")]
+            line = None
+            if len(located) < len(use):
+                if len(located) >= 2:
+                    use = located
+                elif len(located) == 1:
+                    line = _imprint_line(located[0])
+            if line is None:
+                s = np.array([c.sigma_m for c in use], dtype=float)
+                s = np.where(np.isfinite(s) & (s > 0), s, 0.003)
+                line = fit_line([c.position_w for c in use], 1.0 / s ** 2)
             if line is None:
                 return None
         c, d = line
@@ -179,6 +192,17 @@ class SkillRun:
         if float(d @ self.edge_axis_w) < 0:
             d = -d
         return c, d
+
+
+def _imprint_line(c: Contact) -> tuple[np.ndarray, np.ndarray] | None:
+    """The world line through a TS-contact along its tactile edge imprint, or ``None``."""
+    t = c.features.get("tactile") or {}
+    e = t.get("edge_direction")
+    if c.kind is not ContactKind.TS or t.get("contact_type") not in ("edge", "corner") or not e:
+        return None
+    d = c.tool_pose.R @ np.array([float(e[0]), float(e[1]), 0.0])
+    n = float(np.linalg.norm(d))
+    return (c.position_w.copy(), d / n) if n > 1e-9 else None
 
 
 def contact_view(c: Contact | None) -> Any:
@@ -874,14 +898,18 @@ class RecordContactParams(StrictModel):
     settle_frames: int = param(2, description="fresh tactile frames to wait for before reading", ge=0, le=100)
     edge: bool = param(True, description="use the contact for the edge estimate and alignment scores")
     require: Literal["any", "ts", "fts"] = param("any", description="only this kind counts as a contact")
+    border_bound: bool = param(True, description="a TS imprint cut off by a long side of the taxel array is kept as a bound (wider sigma, features.border_bound)")
 
 
-@primitive("record_contact", RecordContactParams, kind="domain", events=("recorded", "not_localised"))
+@primitive("record_contact", RecordContactParams, kind="domain", events=("recorded", "not_localised", "border_bound"))
 class RecordContact(Primitive):
     """Take the fused contact now (TS, else FTS) and keep it: outputs, estimate, scores.
 
     Raises ``recorded``, or ``not_localised`` when the sensors give no contact (of the
-    required kind) to record.
+    required kind) to record. A TS-contact whose imprint is cut off by a long side of the
+    taxel array (:func:`~explore.haptic.tactile.truncated_side`: its centre of pressure is
+    clamped onto the outermost row, the object touches there or beyond) is kept as a bound
+    (:func:`~explore.haptic.fusion.as_border_bound`) and also raises ``border_bound``.
     """
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
@@ -903,8 +931,16 @@ class RecordContact(Primitive):
         run.last_tool_pose = s.tool_pose
         if run.approach_w is None:
             run.approach_w = s.tool_pose.R[:, 2].copy()
+        bound = None
+        if self.p.border_bound and c.kind is ContactKind.TS and isinstance(s.tactile, TactileFeatures):
+            spec = ctx.robot.tactile_spec
+            bound = truncated_side(s.tactile, spec)
+            if bound is not None:
+                c = as_border_bound(c, bound, 0.5 * spec.pad_size_m[1], spec.pitch_m)
         run.add_contact(ctx, c, self.p.edge)
         run.raise_event("recorded")
+        if bound is not None:
+            run.raise_event("border_bound")
         return PrimitiveStatus.DONE
 
 
@@ -1062,6 +1098,7 @@ class StepParams(StrictModel):
     tilt_deg: float = param(0.0, "deg", "pitch so the trailing end touches first (FTS tracking)", ge=0, le=45)
     lift_m: float = param(0.02, "m", "for moves that turn the pad (> 5 deg), go up this much more first", ge=0.0, le=0.2)
     stall_steps: int = param(3, description="raise 'stalled' when the front has not advanced for this many steps", ge=1)
+    bound_margin_m: float = param(0.0, "m", "after a contact cut off by the taxel array's side (a bound), move the pad centre this far beyond that side's old border line", ge=0.0, le=0.05)
     speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
     angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
 
@@ -1079,6 +1116,15 @@ class StepAlongEdge(_MoveTo):
     call jumps back there; moves that turn the pad by more than 5° go up by ``lift_m``
     first (the pad's ends swing when its pitch flips). Raises ``stalled`` when the front has not advanced by a
     quarter step for ``stall_steps`` steps.
+
+    When the last edge contact is a bound (``border_bound``: its imprint was cut off by the
+    long side ±y of the taxel array, so the edge lies at or beyond the outermost row), the
+    correction moves the pad sideways by at least the full distance to that side: the new
+    pad centre lies on (or ``bound_margin_m`` beyond) the line of the old pad's border on
+    that side. An edge under the outermost row or the blind border then comes to lie inside
+    the array (between the centre and the second row on the other side) and the next
+    contact locates it; an edge further out gives another bound and another such move. The
+    edge estimate (:meth:`SkillRun.edge_line`) drops bounds once contacts locate the edge.
     """
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
@@ -1093,6 +1139,9 @@ class StepAlongEdge(_MoveTo):
                 run.edge_axis_w = x.copy()
             sign = 1.0 if float(x @ run.edge_axis_w) >= 0 else -1.0
             target = now @ Pose(np.array([run.direction * sign * p.step_m, 0.0, 0.0]))
+            shift = self._bound_shift(run, target.R, target.position)
+            if shift is not None:
+                target = Pose(target.position + shift, target.quat_xyzw)
             self._go(ctx, [target])
             run.raise_event("stepped")
             return
@@ -1108,6 +1157,10 @@ class StepAlongEdge(_MoveTo):
         ref = front.tool_pose.transform_point(pad_pt) if p.tilt_deg == 0 else front.position_w
         anchor = c + float((ref - c) @ d) * d
         q = anchor + p.step_m * travel
+        if p.tilt_deg == 0:
+            shift = self._bound_shift(run, R, q)
+            if shift is not None:
+                q = q + shift
         target = pad_pose_touching(R, point, q, p.clearance_m)
         # progress check: the front along the travel direction, per step, in this direction
         hist = run.scratch.setdefault("front_history", [])
@@ -1124,6 +1177,28 @@ class StepAlongEdge(_MoveTo):
         else:
             self._go(ctx, [target])
         run.raise_event("stepped")
+
+    def _bound_shift(self, run: SkillRun, R: np.ndarray, centre: np.ndarray) -> np.ndarray | None:
+        """World shift, along the new pad's y axis ``R[:, 1]``, that puts the pad centre
+        ``centre`` on (or ``bound_margin_m`` beyond) the old pad's border line on the side a
+        bound contact was cut off at; ``None`` when the last edge contact is no bound or the
+        centre is there already."""
+        last = run.edge_contacts[-1]
+        side = last.features.get("border_bound")
+        if side not in ("+y", "-y"):
+            return None
+        s = 1.0 if side == "+y" else -1.0
+        old = last.tool_pose
+        border = old.transform_point(np.array([float(last.position_pad_m[0]),
+                                               s * (0.5 * run.pad_size_m[1] + self.p.bound_margin_m), 0.0]))
+        u = np.asarray(R, dtype=float)[:, 1]
+        if float(u @ (s * old.R[:, 1])) < 0:
+            u = -u
+        short = float((border - np.asarray(centre, dtype=float)) @ u)
+        if short <= 0:
+            return None
+        run.values["bound_shifts"] = int(run.values.get("bound_shifts", 0)) + 1
+        return short * u
 
     def _go(self, ctx: SkillContext, poses: list[Pose]) -> None:
         self.go_through(ctx, poses, self.p.speed_m_s, self.p.angular_speed_deg_s)
