@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from bench.combined import BOUND, contact_kind, handover
 from skills.geometry import fit_circle
 from skills.testing import SceneSession, SceneTruth, distance_to_segment, pose_over_edge
 
@@ -63,6 +64,11 @@ SCORES = ("xy_2point", "z_2point", "xy_local", "z_local")
 #: (a shallower face beside the edge widens the imprint): 20-25° unrolled and at 10°,
 #: 25-30° at 25° (8 N).
 ROLL_DEG = 10.0
+
+
+def _kinds(tr: Any) -> list[str]:
+    """"TS" / "FTS" / "BOUND" of each contact of a skill trace (:func:`bench.combined.contact_kind`)."""
+    return [contact_kind({"kind": c.kind.value, "features": c.features}) for c in tr.contacts]
 
 
 def _mean(xs: list[float]) -> float | None:
@@ -95,7 +101,7 @@ def _one_run(name: str, cfg: dict[str, Any], seed: int, step_m: float,
     run: dict[str, Any] = {"seed": seed, "success": tr.status.value == "SUCCESS", "failure": tr.failure,
                            "sim_time_s": tr.sim_time_s, "wall_time_s": tr.wall_time_s,
                            "max_force_n": tr.max_force_n, "contacts": len(tr.contacts),
-                           "kinds": "".join("T" if k == "TS" else "F" for k in tr.contact_kinds)}
+                           "kinds": "".join({"TS": "T", "FTS": "F"}.get(k, "B") for k in _kinds(tr))}
     scores = [x for x in tr.values.get("scores", []) if x.get("z_2point") is not None]
     for k in SCORES:
         run[k] = _mean([x[k] for x in scores])
@@ -103,14 +109,10 @@ def _one_run(name: str, cfg: dict[str, Any], seed: int, step_m: float,
         run["direction_error_deg"], run["endpoint_error_mm"] = _edge_errors(tr.outputs.edges[-1], a, b)
         run["contact_scatter_mm"] = 1e3 * float(tr.outputs.edges[-1]["rms_m"])
     run["contact_error_mm"] = _mean([1e3 * distance_to_segment(c.position_w, a, b) for c in tr.contacts])
-    kinds = tr.contact_kinds
-    if "TS" in kinds:
-        first = kinds.index("TS")
-        run["fts_contacts_before_ts"] = kinds[:first].count("FTS")
-        run["ts_lost"] = int("FTS" in kinds[first:])
-    else:
-        run["fts_contacts_before_ts"] = kinds.count("FTS")
-        run["ts_lost"] = 0
+    # bounds (TS-contacts cut off by the taxel array) count as neither, as in bench combined
+    before, _, lost = handover(_kinds(tr))
+    run["fts_contacts_before_ts"], run["ts_lost"] = before, int(lost)
+    run["bounds"] = _kinds(tr).count(BOUND)
     if cfg["skill"] == "continuous_edge_follow":
         run["phases"] = [p["name"] for p in tr.values.get("phases", [])]
     return run
@@ -224,6 +226,7 @@ def bench_edge(reps: int = 5, step_m: float = 0.01, configs: list[str] | None = 
         if name == "discrete_combined":
             out[name]["fts_contacts_before_ts"] = max(r["fts_contacts_before_ts"] for r in runs)
             out[name]["ts_lost"] = sum(r["ts_lost"] for r in runs)
+            out[name]["bounds"] = sum(r["bounds"] for r in runs)  # cut-off TS imprints (bench combined)
         if name.startswith("continuous"):
             out[name]["phases_completed"] = sum(
                 1 for r in runs if r.get("phases") == ["approach", "align", "follow", "return", "follow_back", "finish"])
