@@ -101,21 +101,8 @@ def test_calibration_error_is_fixed_per_sensor_and_scales_with_the_load() -> Non
 def test_ft_reading_matches_a_known_load_within_2_percent(load_n: float) -> None:
     """A known force on the pad surface centre, pushing the pad back towards the flange
     (sensor without calibration error: the simulated joint sensor itself is this exact)."""
-    with World(seed=5) as world:
-        robot = SimRobot(world, "iiwa", ft_spec=_ideal_ft_spec())
-        robot.step(300)
-        samples = []
-        for k in range(400):
-            surface = robot.tool_pose()
-            push = -surface.R[:, 2] * load_n  # along -z_tool (into the pad)
-            p.applyExternalForce(robot.body, robot.surface_link, push.tolist(),
-                                 surface.position.tolist(), p.WORLD_FRAME, physicsClientId=world.client)
-            robot.step()
-            if k >= 200:
-                samples.append(_contact_force_in_ft(robot, robot.raw_wrench().as_array()))
-        f = np.mean(samples, axis=0)
-        expected_ft = robot.ft_pose().R.T @ (-robot.tool_pose().R[:, 2] * load_n)
-        assert np.linalg.norm(f - expected_ft) / load_n < 0.02
+    f, expected_ft = _mean_reading_under_load(load_n, 5, _ideal_ft_spec())
+    assert np.linalg.norm(f - expected_ft) / load_n < 0.02
 
 
 def test_same_seed_same_sensor_stream() -> None:
