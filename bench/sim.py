@@ -51,7 +51,9 @@ def _raw_loop(sim_ms: int, tactile_every: int, rays_on_contact_only: bool = Fals
         start = np.column_stack([xy, np.full(len(xy), z0 - spec.foam_thickness_m)]).tolist()
         end = np.column_stack([xy, np.full(len(xy), z0)]).tolist()
         t0, c0 = time.perf_counter(), time.process_time()
+        foam = robot.foam  # the pad's foam springs are simulation, not framework: in the loop too
         for k in range(sim_ms):
+            foam.apply()
             p.stepSimulation(physicsClientId=c)
             p.getJointState(body, joint, physicsClientId=c)
             if k % tactile_every == 0:

@@ -45,6 +45,13 @@ class TactileSensorSpec(StrictModel):
     ``y = offset_y + (i - (rows-1)/2) * pitch``. The pad rectangle extends ``border_m``
     beyond the active area on each side, so contacts there are seen by the F/T sensor only.
 
+    Mechanics (``sim/foam.py``): the pad is a rigid backing whose contact face lies
+    ``contact_recess_m`` behind the sensing surface, on a spring-damper along its normal
+    (``foam_stiffness_n_per_m``, ``foam_damping_n_s_per_m``) and on two rocking springs about
+    its x and y axes (``foam_tilt_*``) between it and the F/T sensor. The wrench the F/T
+    sensor reads is the springs', so it never depends on how many contact points the engine
+    reports.
+
     Characteristic curve (pressure p in Pa → counts c, what the haptic layer inverts):
     ``c = c_max * (1 - exp(-p / curve_pressure_pa))`` with ``c_max = 2**adc_bits - 1``,
     clipped at saturation; inverse ``p = -curve_pressure_pa * ln(1 - c / c_max)``.
@@ -61,9 +68,17 @@ class TactileSensorSpec(StrictModel):
         (0.003, 0.003), description="pad border beyond the active area, (x, y) each side"
     )
     foam_thickness_m: float = Field(0.006, gt=0.0, le=0.05)
-    contact_stiffness_n_per_m: float = Field(
-        3000.0, gt=0.0, description="PyBullet corner-spring stiffness; 3000 gives the paper's 18° critical angle at 8 N")
-    contact_damping: float = Field(40.0, ge=0.0)
+    foam_stiffness_n_per_m: float = Field(
+        12_000.0, gt=0.0, le=1e7,
+        description="the foam's spring along the pad normal (between the F/T sensor and the pad)")
+    foam_damping_n_s_per_m: float = Field(35.0, ge=0.0, le=1e5, description="the foam's damping along the normal")
+    foam_tilt_stiffness_nm_per_rad: tuple[float, float] = Field(
+        (2.1, 8.6), description="the foam's springs against the pad rocking about its x and y axes")
+    foam_tilt_damping_nms_per_rad: tuple[float, float] = Field(
+        (0.005, 0.016), description="the foam's damping of the rocking about x and y")
+    contact_recess_m: float = Field(
+        0.0013, gt=0.0, le=0.05,
+        description="foam layer in front of the pad's rigid backing; with the border it sets the critical angle")
     psf_sigma_m: float = Field(0.0015, ge=0.0, description="Gaussian point-spread of the foam")
     noise_counts: float = Field(2.0, ge=0.0, description="std of additive noise in counts")
     adc_bits: int = Field(_WTS_BITS, ge=4, le=16)
@@ -73,6 +88,13 @@ class TactileSensorSpec(StrictModel):
 
     @model_validator(mode="after")
     def _check(self) -> "TactileSensorSpec":
+        if min(self.foam_tilt_stiffness_nm_per_rad) <= 0 or min(self.foam_tilt_damping_nms_per_rad) < 0:
+            raise ValueError("foam_tilt_stiffness_nm_per_rad must be > 0 and foam_tilt_damping_nms_per_rad >= 0")
+        if self.contact_recess_m >= self.foam_thickness_m:
+            raise ValueError(
+                f"contact_recess_m {self.contact_recess_m} must be below foam_thickness_m {self.foam_thickness_m} "
+                "(the rays must reach behind the rigid backing's face)"
+            )
         if self.threshold_counts >= self.max_counts:
             raise ValueError(
                 f"threshold_counts {self.threshold_counts} must be below the ADC maximum {self.max_counts}"

@@ -246,4 +246,4 @@ def padded_urdf(robot: str | Path = "iiwa") -> tuple[Path, PadGeometry]:
 
     robot_file, folder = load_robot_file(robot)
     arm = build_arm_urdf(robot_file, folder)
-    return arm.path, arm.pad
+    return arm.kinematic_path, arm.pad  # the foam joint fixed: the arm's kinematics only

@@ -28,6 +28,7 @@ from explore.config import ShippedFiles, StrictModel, load_model
 from explore.errors import ConfigError, SimulationError, did_you_mean
 from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec, load_sensor_file
 from explore.types import PadGeometry, Pose
+from sim.foam import EXTRA_MASS_KG, FOAM_PLATE_LINK, foam_chain, plate_link
 
 __all__ = [
     "PoseSpec",
@@ -219,8 +220,9 @@ class ArmURDF:
     """The generated URDF and what the simulator and kinematics need to know about it."""
 
     def __init__(self, path: Path, flange_link: str, pad: PadGeometry, pad_thickness_m: float,
-                 movable_joints: tuple[str, ...]) -> None:
-        self.path = path
+                 movable_joints: tuple[str, ...], kinematic_path: Path | None = None) -> None:
+        self.path = path  # what PyBullet loads: with the foam joint (sim.foam)
+        self.kinematic_path = kinematic_path or path  # the same with the foam joint fixed
         self.flange_link = flange_link
         self.pad = pad
         self.pad_thickness_m = pad_thickness_m
@@ -328,14 +330,24 @@ def build_arm_urdf(robot: RobotFile, folder: Path, cache_dir: Path | None = None
     _geometry(body, "visual", Pose(), cyl=(r_ft, t_ft), rgba=(0.6, 0.6, 0.65, 1))
     _geometry(body, "collision", Pose(), cyl=(r_ft, t_ft))
 
+    # F/T sensor (fixed joint, its frame at the pad centre) -> tool plate -> foam springs
+    # (sim.foam: along the normal and rocking, at the sensing surface's centre) -> pad (rigid
+    # backing; its collision face contact_recess_m behind the sensing surface) -> pad_surface
     j = ET.SubElement(root, "joint", name=FT_JOINT, type="fixed")
     _origin(j, Pose(np.array([0.0, 0.0, t_ft / 2 + t_pad / 2])))
     ET.SubElement(j, "parent", link="ft_body")
-    ET.SubElement(j, "child", link=PAD_LINK)
+    ET.SubElement(j, "child", link=FOAM_PLATE_LINK)
+    root.append(plate_link())
+    chain = foam_chain(tactile, t_pad / 2, PAD_LINK)
+    for joint, link in chain:
+        root.append(joint)
+        if link is not None:
+            root.append(link)
     pad = ET.SubElement(root, "link", name=PAD_LINK)
     _inertial(pad, robot.pad.mass_kg, box=(lx, ly, t_pad))
     _geometry(pad, "visual", Pose(), box=(lx, ly, t_pad), rgba=(0.15, 0.15, 0.18, 1))
-    _geometry(pad, "collision", Pose(), box=(lx, ly, t_pad))
+    recess = tactile.contact_recess_m
+    _geometry(pad, "collision", Pose(np.array([0.0, 0.0, -recess / 2])), box=(lx, ly, t_pad - recess))
 
     j = ET.SubElement(root, "joint", name="pad_surface_joint", type="fixed")
     _origin(j, Pose(np.array([0.0, 0.0, t_pad / 2])))
@@ -344,25 +356,37 @@ def build_arm_urdf(robot: RobotFile, folder: Path, cache_dir: Path | None = None
     surf = ET.SubElement(root, "link", name=PAD_SURFACE_LINK)
     _inertial(surf, _PAD_SURFACE_MASS_KG)
 
-    text = ET.tostring(root, encoding="unicode")
-    digest = hashlib.sha1(text.encode()).hexdigest()[:16]
     out_dir = cache_dir or Path(tempfile.gettempdir()) / "explore-urdf"
     out_dir.mkdir(parents=True, exist_ok=True)
-    out = out_dir / f"{robot.name}-{digest}.urdf"
-    if not out.exists():
-        fd, tmp = tempfile.mkstemp(dir=out_dir, suffix=".urdf.tmp")
-        with os.fdopen(fd, "w") as fh:
-            fh.write('<?xml version="1.0"?>\n' + text)
-        os.replace(tmp, out)
+    text = ET.tostring(root, encoding="unicode")
+    digest = hashlib.sha1(text.encode()).hexdigest()[:16]
+    out = _write_once(out_dir / f"{robot.name}-{digest}.urdf", text)
+    for joint, _ in chain:  # the kinematic twin: Pinocchio and the recorder see the arm's joints only
+        joint.set("type", "fixed")
+        joint.remove(joint.find("axis"))
+        joint.remove(joint.find("limit"))
+    kinematic = _write_once(out_dir / f"{robot.name}-{digest}-kinematic.urdf", ET.tostring(root, encoding="unicode"))
     # Everything the pad-surface link weighs is carried by the F/T sensor too.
+    # (the tool plate and the foam links sit on the pad's axis: they add mass; their moment
+    # arm is at most t_pad / 2, 0.3 g at 6 mm: left out)
     com_surface = np.array([0.0, 0.0, t_pad / 2])
-    total = robot.pad.mass_kg + _PAD_SURFACE_MASS_KG
+    total = robot.pad.mass_kg + _PAD_SURFACE_MASS_KG + EXTRA_MASS_KG
     geometry = PadGeometry(
         size_m=(lx, ly),
         surface_in_ft=Pose(np.array([0.0, 0.0, t_pad / 2])),
         mass_kg=total,
         com_in_ft_m=com_surface * _PAD_SURFACE_MASS_KG / total,
     )
-    return ArmURDF(out, robot.flange_link, geometry, t_pad, movable)
+    return ArmURDF(out, robot.flange_link, geometry, t_pad, movable, kinematic)
+
+
+def _write_once(out: Path, text: str) -> Path:
+    """Write ``text`` to ``out`` atomically unless it is there (content-addressed names)."""
+    if not out.exists():
+        fd, tmp = tempfile.mkstemp(dir=out.parent, suffix=".urdf.tmp")
+        with os.fdopen(fd, "w") as fh:
+            fh.write('<?xml version="1.0"?>\n' + text)
+        os.replace(tmp, out)
+    return out
 
 

@@ -9,15 +9,15 @@ plane normal to the object surface"; the 18 objects are flat plates with a low r
 One press. The rig cannot move sideways or turn, so the object moves instead: it is placed so
 that the object point ``(x, y)`` lies under the pad centre, turned by ``ψ`` (uniform in
 [0, 2π)); the pad's pose in the object frame is recorded (yaw = −ψ). Vertical rays over the
-pad's footprint find the highest surface point under it, ``z_top``; the pad surface is put
-``indentation_m`` below it and one physics step gives the contact forces the tactile model
-shares out over the rays (position-controlled press); while the F/T normal force is
-outside ``[0.5, 1.5] · force_n`` (8 N, the paper's 8 N of seed 003) the indentation is scaled by
-``force_n / F`` and the press repeated (at most 6 times, 2 steps each). The rig's force loop
-(:meth:`TestingRig.press`) would need 0.3-0.6 s of simulated time per press, ≈ 2 s of wall time
-against these triangle meshes (box vs. concave mesh contact ≈ 3.7 ms per step); since the
-recognizer divides every frame by its maximum, only the shape of the pressure image matters,
-and a fixed indentation gives a steady one. The F/T normal force of every press is recorded.
+pad's footprint find the highest surface point under it, ``z_top``; the pad's rigid backing is
+put on it with the foam spring (:mod:`sim.foam`) compressed by ``force_n / k`` (8 N, the
+paper's 8 N of seed 003), and two physics steps give the contact forces the tactile model
+shares out over the rays: the rigid contact holds the spring's force, and the rays see the
+relief's top ``contact_recess_m`` (the foam layer in front of the backing). The rig's force
+loop (:meth:`TestingRig.press`) would need 0.3-0.6 s of simulated time per press, ≈ 2 s of wall
+time against these triangle meshes (box vs. concave mesh contact ≈ 3.7 ms per step); the
+preloaded spring gives the same end state at once. The F/T normal force of every press is
+recorded.
 
 Positions. Uniform over the object's bounding box, kept when the ray at the pad centre meets
 the relief at least ``min_relief_m`` above the object's base top (so presses sample the
@@ -61,8 +61,7 @@ BOW_OBJECT_NAMES: tuple[str, ...] = (
 _RUNS = 5  # seed 004, III: five exploration runs per object, the first four train, the last tests
 _RAY_STEP_M = 0.0015
 _SAFE_HEIGHT_M = 0.05
-_FORCE_TRIES = 6  # indentation corrections towards force_n per press
-_STEPS_PER_TRY = 2
+_PRESS_STEPS = 2  # physics steps per press (the preloaded spring needs no settling)
 
 
 def run_seed(seed: int, label: int, run: int) -> int:
@@ -79,7 +78,7 @@ def _down_rays(client: int, xy: np.ndarray, z_from: float = 0.1, z_to: float = -
 
 
 def collect_run(object_name: str, label: int, run: int, out_path: str, *, n_presses: int = 80,
-                seed: int = 0, sensor: str = "wts0614", indentation_m: float = 0.0012,
+                seed: int = 0, sensor: str = "wts0614",
                 force_n: float = 8.0, min_relief_m: float = 0.0005, split: str | None = None) -> dict[str, Any]:
     """Press the pad ``n_presses`` times on ``object_name`` at random poses; write the run file
     ``out_path`` (atomically) and return a summary (the batch episode function)."""
@@ -123,15 +122,14 @@ def collect_run(object_name: str, label: int, run: int, out_path: str, *, n_pres
                 rejected += 1
                 continue
             z_top = float(np.nanmax(_down_rays(rig.client, footprint)))
-            depth = indentation_m
-            for _ in range(_FORCE_TRIES):
-                z = z_top - depth
-                rig.set_height(z)
-                rig.step(_STEPS_PER_TRY)
-                f = rig.normal_force_n()
-                if 0.5 * force_n <= f <= 1.5 * force_n:
-                    break
-                depth = float(np.clip(depth * np.clip(force_n / max(f, 0.5), 0.5, 2.0), 2e-4, 4e-3))
+            # the pad faces down: the backing's face is contact_recess_m above the sensing surface,
+            # and the compressed spring lifts the pad by x_f towards the F/T sensor
+            x_f = force_n / spec.foam_stiffness_n_per_m
+            z = z_top - spec.contact_recess_m
+            rig.set_height(z - x_f)
+            rig.foam.set_compression(x_f)
+            rig.step(_PRESS_STEPS)
+            f = rig.normal_force_n()
             frame = rig.sample()
             frames.append(frame.counts.astype(np.uint16))
             poses.append((x, y, z, math.remainder(-psi, 2.0 * math.pi)))
@@ -139,7 +137,7 @@ def collect_run(object_name: str, label: int, run: int, out_path: str, *, n_pres
     split = split or ("test" if run == _RUNS - 1 else "train")
     result = TactileRun(object=model.name or object_name, label=label, run=run, frames=np.stack(frames),
                         poses=np.array(poses), force_n=np.array(forces), split=split, sensor=sensor, seed=rs,
-                        meta={"rig": "sim.testing_rig (pad-only, level pad)", "indentation_m": indentation_m, "force_n": force_n,
+                        meta={"rig": "sim.testing_rig (pad-only, level pad)", "recess_m": spec.contact_recess_m, "force_n": force_n,
                               "min_relief_m": min_relief_m, "rejected_positions": rejected,
                               "collection_seed": seed})
     write_run(out_path, result)
@@ -152,7 +150,7 @@ def collect_run(object_name: str, label: int, run: int, out_path: str, *, n_pres
 
 def collect(out_dir: str | Path = DEFAULT_DATA_DIR, *, objects: Sequence[str] = BOW_OBJECT_NAMES,
             runs: int = _RUNS, n_presses: int = 80, seed: int = 0, sensor: str = "wts0614",
-            indentation_m: float = 0.0012, workers: int | None = None, progress: bool = True,
+            workers: int | None = None, progress: bool = True,
             ray_address: str | None = None) -> dict[str, Any]:
     """Collect ``runs`` runs of ``n_presses`` presses for every object into ``out_dir`` in
     parallel (resumable) and write the manifest; returns a summary (time, frames, failures)."""
@@ -167,8 +165,7 @@ def collect(out_dir: str | Path = DEFAULT_DATA_DIR, *, objects: Sequence[str] = 
             episodes.append(Episode(
                 id=f"{name}-run{r}", fn="sim.bow_collect:collect_run",
                 kwargs={"object_name": name, "label": label, "run": r, "out_path": str(out / run_file(name, r)),
-                        "n_presses": n_presses, "seed": seed, "sensor": sensor, "split": split,
-                        "indentation_m": indentation_m},
+                        "n_presses": n_presses, "seed": seed, "sensor": sensor, "split": split},
                 tags={"object": name, "run": r}))
     t0 = time.perf_counter()
     records = run_episodes(episodes, out / "batch", workers=workers, ray_address=ray_address, progress=progress)
@@ -182,7 +179,7 @@ def collect(out_dir: str | Path = DEFAULT_DATA_DIR, *, objects: Sequence[str] = 
     assert spec is not None
     run_wall = sum(float(r.result["wall_s"]) for r in records if r.result is not None and not r.skipped)
     info = {"collector": "sim.bow_collect", "seed": seed, "n_presses": n_presses, "runs_per_object": runs,
-            "indentation_m": indentation_m, "episode_wall_s_sum": run_wall}
+            "recess_m": spec.contact_recess_m, "episode_wall_s_sum": run_wall}
     write_manifest(out, summaries, sensor=sensor, rows=spec.rows, cols=spec.cols, info=info)
     return {"folder": str(out), "runs": len(records), "frames": int(sum(s["n_frames"] for s in summaries)),
             "skipped": sum(1 for r in records if r.skipped), "wall_s": wall}

@@ -20,6 +20,7 @@ from explore.errors import SimulationError
 from explore.robot import JointLimits
 from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec
 from explore.types import JointState, PadGeometry, Pose, TactileFrame, Wrench
+from sim.foam import FOAM_JOINTS, FOAM_PLATE_LINK, FoamSpring
 from sim.arm import FT_JOINT, PAD_LINK, PAD_SURFACE_LINK, ArmURDF, RobotFile, build_arm_urdf, load_robot_file
 from sim.ft_sensor import ForceTorqueSensor
 from sim.world import ROBOT_GROUP, WORLD_GROUP, World
@@ -27,6 +28,8 @@ from sim.world import ROBOT_GROUP, WORLD_GROUP, World
 __all__ = ["SimRobot"]
 
 log = logging.getLogger(__name__)
+
+_FOAM_NAMES = tuple(name for name, _, _ in FOAM_JOINTS)
 
 
 class SimRobot:
@@ -55,7 +58,7 @@ class SimRobot:
         self.tactile_spec = self.robot_file.tactile_spec()
         self.ft_spec = self.robot_file.ft_spec()
         self.arm: ArmURDF = build_arm_urdf(self.robot_file, self.folder)
-        self.urdf_path = self.arm.path
+        self.urdf_path = self.arm.kinematic_path  # for Pinocchio and the recorder: no foam joint
         self.pad: PadGeometry = self.arm.pad
 
         control_hz = control_hz or world.physics_hz
@@ -70,11 +73,11 @@ class SimRobot:
         base = self.robot_file.base.to_pose()
         try:
             self.body = p.loadURDF(
-                str(self.urdf_path), base.position.tolist(), base.quat_xyzw.tolist(),
+                str(self.arm.path), base.position.tolist(), base.quat_xyzw.tolist(),
                 useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE, physicsClientId=self.client,
             )
         except p.error as exc:
-            raise SimulationError(f"PyBullet could not load {self.urdf_path}: {exc}") from None
+            raise SimulationError(f"PyBullet could not load {self.arm.path}: {exc}") from None
 
         c = self.client
         self._link_index: dict[str, int] = {}
@@ -86,7 +89,7 @@ class SimRobot:
             jname, jtype, lname = info[1].decode(), info[2], info[12].decode()
             self._link_index[lname] = j
             self._joint_index[jname] = j
-            if jtype in (p.JOINT_REVOLUTE, p.JOINT_PRISMATIC):
+            if jtype in (p.JOINT_REVOLUTE, p.JOINT_PRISMATIC) and jname not in _FOAM_NAMES:
                 movable.append(j)
                 lo, hi = info[8], info[9]
                 if hi < lo:  # continuous joint
@@ -110,7 +113,10 @@ class SimRobot:
         self.pad_link = self._link_index[PAD_LINK]
         self.surface_link = self._link_index[PAD_SURFACE_LINK]
         self.ft_joint = self._joint_index[FT_JOINT]
-        self._pose_links = [self.surface_link, self.pad_link]
+        self.ft_link = self._link_index[FOAM_PLATE_LINK]  # the F/T sensor's frame
+        self._pose_links = [self.surface_link, self.ft_link]
+        ts = self.tactile_spec
+        self.foam = FoamSpring(c, self.body, [self._joint_index[n] for n in _FOAM_NAMES], ts)
 
         q_home = np.deg2rad(np.asarray(self.robot_file.home_q_deg, dtype=float))
         if q_home.shape != (len(movable),):
@@ -190,6 +196,8 @@ class SimRobot:
         self._link_cache_steps = -1  # world step the cache holds
         for j, qi in zip(self._movable, np.asarray(q, dtype=float)):
             p.resetJointState(self.body, j, float(qi), 0.0, physicsClientId=self.client)
+        if hasattr(self, "foam"):
+            self.foam.reset()
         if hasattr(self, "_mode"):
             self._hold_position(np.asarray(q, dtype=float))
 
@@ -222,7 +230,7 @@ class SimRobot:
         return self._link_pose(self.surface_link)
 
     def ft_pose(self) -> Pose:
-        return self._link_pose(self.pad_link)
+        return self._link_pose(self.ft_link)
 
     def raw_wrench(self) -> Wrench:
         return self._wrench
@@ -271,7 +279,9 @@ class SimRobot:
     def step(self, n: int = 1) -> None:
         w = self.world
         ft_every, tactile_every = self._ft_period_steps, self._tactile_period_steps
+        foam = self.foam
         for _ in range(n * self._substeps):
+            foam.apply()
             w.step()
             k = w.steps
             if k % ft_every == 0:

@@ -10,15 +10,15 @@ query and numpy:
    hits an object at fraction ``f`` gives depth ``d = foam · (1 − f)``. Rays sit on a grid
    over the *whole* pad rectangle: ``subsamples²`` cells per taxel on the active area and
    cells of the same size (clipped at the pad edge) on the border beyond it.
-2. **Pressure from the engine's contact force.** PyBullet lumps a pad contact at the pad
-   box's corners (``../shared/notes/platform.md``), so depth alone with one calibration
-   constant loses most of the force once the pad tilts. Instead, for each touching object
-   the push along the pad normal, ``F_n = -(Σ f_contact) · z_pad`` (normal and friction
-   forces of its ``getContactPoints``), is shared over the cells whose rays hit that object
-   in proportion to ``depth × cell area``. The share on border cells is dropped (the pad
-   border is blind: FTS-contacts), the rest is summed per taxel. So the taxel sum equals
-   the F/T normal force whenever the whole contact lies on the active area, tilted or not;
-   an object touching the pad but hit by no ray (pad side, back) gives no taxel signal.
+2. **Pressure from the engine's contact force.** The pad is a rigid backing on foam
+   springs (:mod:`sim.foam`) whose face lies ``contact_recess_m`` behind the sensing
+   surface, so depth alone says where the object presses but not how hard. For each
+   touching object the push along the pad normal, ``F_n = -(Σ f_contact) · z_pad`` (normal
+   and friction forces of its ``getContactPoints``), is shared over the cells whose rays hit
+   that object in proportion to ``depth × cell area``. The share on border cells is dropped
+   (the pad border is blind: FTS-contacts), the rest is summed per taxel. So the taxel sum
+   equals the F/T normal force whenever the whole contact lies on the active area, tilted
+   or not; an object touching the pad but hit by no ray (pad side, back) gives no taxel signal.
 3. **Point spread of the foam.** A 2-D Gaussian PSF (seed 001, ch. 2: simulated WTS 0614
    with a Gaussian point-spread function) with ``σ = psf_sigma_m`` applied on the taxel
    grid in taxel units (``scipy.ndimage.gaussian_filter``, ``mode="reflect"``, columns
@@ -28,13 +28,14 @@ query and numpy:
    only), rounded to integers and clipped to ``[0, max_counts]``.
 
 The critical angle (no taxel reaches ``threshold_counts`` when the pad is tilted far
-enough against a plane) follows from the corner-spring contact: the plane touches the two
-corners of the low edge, each pressed F_N/(2k) + slop deep, and the depth at the outermost
-taxel centre is ≈ (F_N/(2k) + slop − (b + pitch/2)·sin α)/cos α with b the border. Because
-the share of the force, not the depth, is thresholded, a taxel reads as soon as its ray
-touches the wedge: the critical angle is where the wedge leaves the outermost taxel ray.
-The shipped presets were tuned with ``subsamples=1`` (one ray per taxel centre); finer
-sampling puts rays nearer the active edge and raises the critical angle (19° → 25.5° at 2).
+enough against a plane) follows from the recess: the plane touches the backing's low edge,
+and the wedge it makes in the foam layer reaches the outermost taxel centre, ``b + pitch/2``
+in from the edge (b the border), while ``tan α ≲ recess / (b + pitch/2)``; the pad rocking
+on its foam (it turns towards the plane by the moment over the tilt spring) adds a few
+degrees. Because the share of the force, not the depth, is thresholded, a taxel reads as
+soon as its ray touches the wedge. The shipped presets were tuned with ``subsamples=1`` (one
+ray per taxel centre); finer sampling puts rays nearer the active edge and raises the
+critical angle.
 
 Known limits: Bullet's ray cast against a sphere reads up to ~0.15 mm too deep where the
 ray meets the surface obliquely (rim of the footprint); planes and boxes match to 1e-9 m.
@@ -180,8 +181,7 @@ class TactileArray:
         self.subsamples = int(subsamples)
         self._rng = rng
         self._sequence = 0
-        p.changeDynamics(body, pad_link, contactStiffness=spec.contact_stiffness_n_per_m,
-                         contactDamping=spec.contact_damping, physicsClientId=client)
+        # the pad's contact is PyBullet's rigid one; its compliance is the foam spring (sim.foam)
 
         xy, area, taxel = ray_grid(spec, self.subsamples)
         z_surface = self.pad_thickness_m / 2.0

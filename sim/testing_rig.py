@@ -4,7 +4,9 @@ The stand is one generated URDF on a fixed base::
 
     rig_base --(prismatic "lift", world z)--> carriage
              --(revolute "tilt", about world x = the pad's long axis)--> tilt_link
-             --(fixed "ft_joint", z = +t/2, roll = pi)--> pad  (box l_x × l_y × t, F/T sensor)
+             --(fixed "ft_joint", z = +t/2, roll = pi)--> ft_plate  (the F/T sensor)
+             --(foam springs, sim.foam: normal + rocking, at the sensing surface)--> pad
+               (box l_x × l_y × t; its collision face contact_recess_m behind the surface)
              --(fixed "pad_surface_joint", z = +t/2)--> pad_surface
 
 The pad faces down (its outward normal +z_pad is world −z at zero tilt; x_pad = world x,
@@ -22,7 +24,7 @@ objects are in :data:`WORLD_GROUP` and collide with both groups, and the tactile
 Pressing uses an admittance loop on the lift joint: every step the lift moves at
 ``v = gain · (F̃_n − F_target)`` (clamped; a position target integrated from v), where
 ``F̃_n`` is the F/T normal contact force low-passed over ~10 steps. With the defaults 8 N settles to 1 % in ≈ 0.1 s
-(flat, 4 corner springs) to ≈ 0.35 s (sphere, one spring) of sim time at 1 kHz.
+(flat or on a sphere: the foam spring is the compliance either way) of sim time at 1 kHz.
 
 The F/T reading is minus the total external wrench on the pad including gravity, in pad
 axes (``../shared/notes/platform.md``): the contact wrench is
@@ -32,6 +34,7 @@ from __future__ import annotations
 
 import math
 import tempfile
+import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -41,6 +44,7 @@ from numpy.typing import NDArray
 
 from explore.specs import TactileSensorSpec
 from explore.types import TactileFrame
+from sim.foam import EXTRA_MASS_KG, FOAM_JOINTS, FoamSpring, foam_chain, plate_link
 from sim.tactile_array import TactileArray
 from sim.world import ROBOT_GROUP, WORLD_GROUP, WORLD_MASK
 
@@ -54,29 +58,34 @@ def _box_inertia(m: float, lx: float, ly: float, lz: float) -> tuple[float, floa
 
 
 def _link(name: str, mass: float, inertia: tuple[float, float, float],
-          box: tuple[float, float, float] | None = None) -> str:
+          box: tuple[float, float, float] | None = None, recess_m: float = 0.0) -> str:
     ixx, iyy, izz = inertia
     geo = ""
     if box is not None:
         size = " ".join(f"{v:.9g}" for v in box)
+        col = " ".join(f"{v:.9g}" for v in (box[0], box[1], box[2] - recess_m))
         geo = (f'    <visual><geometry><box size="{size}"/></geometry></visual>\n'
-               f'    <collision><geometry><box size="{size}"/></geometry></collision>\n')
+               f'    <collision><origin xyz="0 0 {-recess_m / 2:.9g}" rpy="0 0 0"/>'
+               f'<geometry><box size="{col}"/></geometry></collision>\n')
     return (f'  <link name="{name}">\n'
             f'    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="{mass:.9g}"/>'
             f'<inertia ixx="{ixx:.9g}" ixy="0" ixz="0" iyy="{iyy:.9g}" iyz="0" izz="{izz:.9g}"/></inertial>\n'
             f'{geo}  </link>\n')
 
 
-def rig_urdf(pad_size_m: tuple[float, float], pad_thickness_m: float, pad_mass_kg: float) -> str:
+def rig_urdf(spec: TactileSensorSpec, pad_thickness_m: float, pad_mass_kg: float) -> str:
     """URDF text of the stand (see the module docstring for the layout)."""
-    lx, ly = pad_size_m
+    lx, ly = spec.pad_size_m
     t = pad_thickness_m
     return (
         '<?xml version="1.0"?>\n<robot name="tactile_rig">\n'
         + _link("rig_base", 0.0, (0.0, 0.0, 0.0))
         + _link("carriage", 0.1, (1e-4, 1e-4, 1e-4))
         + _link("tilt_link", 0.05, (1e-5, 1e-5, 1e-5))
-        + _link("pad", pad_mass_kg, _box_inertia(pad_mass_kg, lx, ly, t), (lx, ly, t))
+        + f"  {ET.tostring(plate_link(), encoding='unicode')}\n"
+        + "".join(f"  {ET.tostring(el, encoding='unicode')}\n"
+                  for pair in foam_chain(spec, t / 2, "pad") for el in pair if el is not None)
+        + _link("pad", pad_mass_kg, _box_inertia(pad_mass_kg, lx, ly, t), (lx, ly, t), spec.contact_recess_m)
         + _link("pad_surface", 1e-6, (1e-12, 1e-12, 1e-12))
         + '  <joint name="lift" type="prismatic"><parent link="rig_base"/><child link="carriage"/>'
           '<origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>'
@@ -84,7 +93,7 @@ def rig_urdf(pad_size_m: tuple[float, float], pad_thickness_m: float, pad_mass_k
         + '  <joint name="tilt" type="revolute"><parent link="carriage"/><child link="tilt_link"/>'
           '<origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="1 0 0"/>'
           '<limit lower="-1.5" upper="1.5" effort="1000" velocity="10"/></joint>\n'
-        + f'  <joint name="ft_joint" type="fixed"><parent link="tilt_link"/><child link="pad"/>'
+        + f'  <joint name="ft_joint" type="fixed"><parent link="tilt_link"/><child link="ft_plate"/>'
           f'<origin xyz="0 0 {t / 2:.9g}" rpy="{math.pi:.12g} 0 0"/></joint>\n'
         + f'  <joint name="pad_surface_joint" type="fixed"><parent link="pad"/><child link="pad_surface"/>'
           f'<origin xyz="0 0 {t / 2:.9g}" rpy="0 0 0"/></joint>\n'
@@ -143,7 +152,7 @@ class TestingRig:
             p.setGravity(*_GRAVITY, physicsClientId=cid)
             p.setTimeStep(self.dt_s, physicsClientId=cid)
             urdf = Path(self._tmp.name) / "rig.urdf"
-            urdf.write_text(rig_urdf(self.spec.pad_size_m, self.pad_thickness_m, self.pad_mass_kg))
+            urdf.write_text(rig_urdf(self.spec, self.pad_thickness_m, self.pad_mass_kg))
             self.urdf_path = urdf
             self.body = p.loadURDF(str(urdf), basePosition=(0.0, 0.0, self.base_height_m),
                                    useFixedBase=True, flags=p.URDF_USE_INERTIA_FROM_FILE,
@@ -153,7 +162,7 @@ class TestingRig:
             self.lift_joint = names["lift"]
             self.tilt_joint = names["tilt"]
             self.ft_joint = names["ft_joint"]
-            self.pad_link = names["ft_joint"]  # a link's index is its parent joint's index
+            self.pad_link = names[FOAM_JOINTS[-1][0]]  # a link's index is its parent joint's index
             self.pad_surface_link = names["pad_surface_joint"]
             for link in range(-1, len(names)):
                 p.setCollisionFilterGroupMask(self.body, link, ROBOT_GROUP, WORLD_GROUP, physicsClientId=cid)
@@ -162,7 +171,8 @@ class TestingRig:
             p.changeDynamics(self.body, self.pad_link, lateralFriction=self.lateral_friction,
                              physicsClientId=cid)
             p.enableJointForceTorqueSensor(self.body, self.ft_joint, True, physicsClientId=cid)
-            self._load_mass_kg = self.pad_mass_kg + 1e-6  # pad + pad_surface, behind ft_joint
+            self._load_mass_kg = self.pad_mass_kg + 1e-6 + EXTRA_MASS_KG  # all behind ft_joint
+            self.foam = FoamSpring(cid, self.body, [names[n] for n, _, _ in FOAM_JOINTS], self.spec)
             self.objects: list[int] = []
             self._floor_top_z: float | None = None
             self.time_s = 0.0
@@ -243,6 +253,7 @@ class TestingRig:
         """Put the pad surface centre at world height ``z`` (teleport, zero velocity)."""
         q = surface_centre_z_m - self.base_height_m
         p.resetJointState(self.body, self.lift_joint, q, 0.0, physicsClientId=self.client)
+        self.foam.reset()
         self._lift_target = q
         self._command_velocity(0.0)
 
@@ -302,6 +313,7 @@ class TestingRig:
 
     def step(self, n: int = 1) -> None:
         for _ in range(n):
+            self.foam.apply()
             p.stepSimulation(physicsClientId=self.client)
             self.time_s += self.dt_s
 

@@ -13,8 +13,11 @@ tactile:
   active_offset_m: [0.0, 0.0]
   border_m: [0.003, 0.003]      # same blind border as the WTS preset -> pad 31.4 x 31.4 mm
   foam_thickness_m: 0.006
-  contact_stiffness_n_per_m: 3000.0  # same corner-spring knob as wts0614.yaml
-  contact_damping: 40.0
+  foam_stiffness_n_per_m: 12000.0  # same foam mechanics as wts0614.yaml
+  foam_damping_n_s_per_m: 35.0
+  foam_tilt_stiffness_nm_per_rad: [2.1, 8.6]
+  foam_tilt_damping_nms_per_rad: [0.005, 0.016]
+  contact_recess_m: 0.0013
   psf_sigma_m: 0.0015           # same foam as the WTS preset: ~1 cell at this pitch
   noise_counts: 1.0             # seed 000, Fig. 3: idle cells read 0..7
   adc_bits: 8                   # 0..255 (Fig. 3 values up to 224)

@@ -3,7 +3,7 @@
 kind: sensor
 description: >-
   Weiss WTS 0614: 6 x 14 taxels at 3.4 mm on a foam pad (tactile only; pair it with
-  ftc50_40 for the wrist F/T sensor). Foam stiffness and border tuned so the simulated
+  ftc50_40 for the wrist F/T sensor). Foam recess and border tuned so the simulated
   critical angle at 8 N is the paper's 18 deg (bench/sensor.py).
 tactile:
   name: wts0614
@@ -12,15 +12,21 @@ tactile:
   pitch_m: 0.0034               # 3.4 mm cell pitch (seed 001, ch. 2; seed 004, sec. III)
   active_offset_m: [0.0, 0.0]   # active area centred on the pad
   border_m: [0.003, 0.003]      # blind pad border each side -> pad 53.6 x 26.4 mm; with the
-                                # stiffness below gives the critical angle (platform notes)
+                                # recess below gives the critical angle
   foam_thickness_m: 0.006       # deepest indentation the rays measure; must stay below the
                                 # pad thickness of the robot file
-  # Corner-spring stiffness of PyBullet's pad contact (a model knob, not a physical foam
-  # stiffness: platform notes). Measured on the rig (bench/sensor.py, 8 N, 0.5 deg steps):
-  # k = 2500 -> 25.0 deg (mu 0.5) / 21.0 deg (mu 0); 2800 -> 21.0 / 18.5; 3000 -> 19.0 / 17.0;
-  # 3200 -> 17.5 / 16.0. Paper: 18 deg at 8 N (seed 003, 4.1).
-  contact_stiffness_n_per_m: 3000.0
-  contact_damping: 40.0         # keep <= 100: more makes a held force creep (platform notes)
+  # Mechanics (sim/foam.py): a rigid backing on springs along the pad normal and against
+  # its rocking. The springs are what the F/T sensor reads, so the force never jumps with
+  # PyBullet's contact point count (docs/safety.md). 12 kN/m and the tilt springs are the old
+  # corner-spring pad's (4 x 3000 N/m at the corners: 12000 (l/2)^2 about x and y).
+  foam_stiffness_n_per_m: 12000.0
+  foam_damping_n_s_per_m: 35.0  # ~0.7 of critical for the 50 g pad
+  foam_tilt_stiffness_nm_per_rad: [2.1, 8.6]
+  foam_tilt_damping_nms_per_rad: [0.005, 0.016]   # ~0.7 of critical
+  # The backing's face lies this far behind the sensing surface: the critical angle. Measured
+  # on the rig (bench/sensor.py, 8 N, 0.5 deg steps; the same with mu 0.5 and mu 0): recess
+  # 1.2 mm -> 17.0 deg, 1.3 -> 18.0, 1.4 -> 19.5, 1.55 -> 21.0. Paper: 18 deg at 8 N (seed 003, 4.1).
+  contact_recess_m: 0.0013
   psf_sigma_m: 0.0015           # 2-D Gaussian point spread of the foam (seed 001, ch. 2 Fig. 2.15);
                                 # sigma ~ 0.44 cell: an indentation also loads the neighbours
   noise_counts: 2.0             # additive Gaussian read-out noise, std in counts

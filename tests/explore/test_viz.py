@@ -239,7 +239,7 @@ def test_arm_link_transforms_reproduce_the_tool_pose(
             row = next(r for (tt, r) in joints[link] if abs(tt - t) < 1e-9)
             assert row["Transform3D:parent_frame"][0] in LINKS
             T = T @ pose(row)
-        for link in ("ft_body", "pad", "pad_surface"):
+        for link in ("ft_body", "ft_plate", "foam_link", "foam_tilt_x_link", "pad", "pad_surface"):
             T = T @ pose(static[link])
         pad = Pose(trans[0], quats[t][0])
         dp, dr = T.distance_to(pad)

@@ -10,7 +10,7 @@ import pytest
 from explore.cli import main
 from explore.errors import ConfigError
 from explore.specs import FaultSpec, load_sensor_file
-from explore.types import TactileFrame, Wrench
+from explore.types import Pose, TactileFrame, Wrench
 from sim.arm import load_robot_file
 from sim.faults import FaultInjector, faults_from_sensor_refs, parse_fault_args
 
@@ -98,11 +98,12 @@ def test_sensor_file_faults_section(tmp_path) -> None:
 
 
 def _disturbed_box(seed: int, seconds: float, probe_at_s: float | None = None):
-    """The tilted box edge pressed by the iiwa's pad at home, pushed 4 mm and turned 3° after
-    the first touch: (its start and end poses, the move event, its base velocity at
-    ``probe_at_s``)."""
+    """The tilted box edge pressed by the iiwa's pad (3 mm in from home, where its sensing
+    surface just touches the edge), pushed 4 mm and turned 3° after the first touch: (its
+    start and end poses, the move event, its base velocity at ``probe_at_s``)."""
     import pybullet as p
 
+    from explore.haptic.motion import ArmModel
     from sim.faults import FaultyRobot
     from sim.robot import SimRobot
     from sim.scene import build_scene, load_scene
@@ -115,6 +116,9 @@ def _disturbed_box(seed: int, seconds: float, probe_at_s: float | None = None):
                                                                disturb_delay_s=0.05, disturb_speed_m_s=0.05),
                             world.spawn_rng(), objects)
         box = next(o for o in objects if o.role != "table").body_id
+        home = robot.tool_pose()
+        pressed = Pose(home.position + 0.003 * home.R[:, 2], home.quat_xyzw)
+        robot.command_joint_positions(ArmModel.from_robot(robot).ik(pressed, robot.q_home))
         start = p.getBasePositionAndOrientation(box, physicsClientId=world.client)
         velocity = None
         for _ in range(int(round(seconds / robot.dt_s))):

@@ -27,7 +27,7 @@ def test_tool_and_ft_pose_follow_the_arm_step_by_step() -> None:
             first, second = order[0](), order[1]()
             again = order[0]()
             assert again == first and again is not first and again.position is not first.position
-            for pose, link in ((robot.tool_pose(), robot.surface_link), (robot.ft_pose(), robot.pad_link)):
+            for pose, link in ((robot.tool_pose(), robot.surface_link), (robot.ft_pose(), robot.ft_link)):
                 pos, quat = _link_state(robot, link)
                 assert np.array_equal(pose.position, pos) and np.array_equal(pose.quat_xyzw, quat)
             seen.add(tuple(first.position.round(6)))

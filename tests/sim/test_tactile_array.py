@@ -45,14 +45,14 @@ def test_sphere_depth_matches_analytic(tilt_deg: float) -> None:
         expected = np.clip(rig.pad_thickness_m / 2 - z_hit, 0.0, SPEC.foam_thickness_m)
         expected[r2 >= radius ** 2] = 0.0
     assert depth.shape == (SPEC.rows, SPEC.cols)
-    assert expected.max() > 2e-3  # 8 N on one corner-spring contact: ~F/k deep
+    assert expected.max() > 1e-3  # the sphere rests on the rigid backing, ~contact_recess_m deep
     steep = np.sqrt(np.maximum(radius ** 2 - r2, 0.0)) / radius > 0.98
     assert steep.sum() >= 4
     np.testing.assert_allclose(depth[steep], expected[steep], atol=DEPTH_TOL_M)
     np.testing.assert_allclose(depth, expected, atol=SPHERE_RIM_TOL_M)
 
 
-@pytest.mark.parametrize("tilt_deg", [0.0, 6.0])
+@pytest.mark.parametrize("tilt_deg", [0.0, 10.0])  # the pad rocks on its foam: level up to ~7 deg
 def test_plane_depth_matches_analytic(tilt_deg: float) -> None:
     with TestingRig(SPEC) as rig:
         rig.add_floor()
@@ -135,7 +135,8 @@ def test_tilted_plane_normal_force_matches_ft_and_border_share_is_dropped() -> N
 def test_contact_on_the_border_only_is_an_fts_contact() -> None:
     border_centre_y = SPEC.active_size_m[1] / 2 + SPEC.border_m[1] / 2
     with TestingRig(SPEC) as rig:
-        rig.add_sphere(0.003, surface_point_m=(0.0, border_centre_y), gap_m=0.0005)
+        # r 2 mm: on the backing (1.55 mm behind the surface) its imprint stays on the 3 mm border
+        rig.add_sphere(0.002, surface_point_m=(0.0, border_centre_y), gap_m=0.0005)
         rig.press(1.0)
         counts = rig.sample().counts
         ft = rig.normal_force_n()

@@ -175,7 +175,9 @@ def test_contour_follow_goes_round_a_corner(run_skill_on_scene, tmp_path: Path) 
     p[2] = 0.20
     x, z = R @ np.array([0.0, -1.0, 0.0]), R @ np.array([1.0, 0.0, 0.0])
     start = Pose(p - 0.015 * z, Rotation.from_matrix(np.column_stack([x, np.cross(z, x), z])).as_quat())
-    tr = run_skill_on_scene("contour_follow", scene, {"max_length_m": 0.12}, start_pose=start)
+    # 11 cm of contour: a little further the upright pad is at the iiwa's reach and cannot back
+    # off (the depart's IK does not converge there)
+    tr = run_skill_on_scene("contour_follow", scene, {"max_length_m": 0.11}, start_pose=start)
     assert tr.status is SkillStatus.SUCCESS, tr.failure
     assert [p["name"] for p in tr.values["phases"]] == ["approach", "align", "follow", "finish"]
     pts = np.array([T.inverse().transform_point(c.position_w)[:2] for c in tr.contacts])

@@ -1,0 +1,100 @@
+"""The pad's foam springs (sim/foam.py): the F/T sensor reads the springs, whatever the contact."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from explore.haptic.motion import ArmModel
+from explore.specs import load_sensor_file
+from sim.foam import FOAM_JOINTS
+from sim.robot import SimRobot
+from sim.testing_rig import TestingRig
+from sim.world import World
+
+SPEC = load_sensor_file("wts0614").tactile
+
+
+def _edge_box(rig: TestingRig, yaw_deg: float, offset_m: float) -> int:
+    """A 0.30 x 0.12 x 0.15 m box whose long top edge runs under the pad's long axis, ``offset_m``
+    off its centre line and turned ``yaw_deg`` about the vertical: the pad lies across the edge."""
+    shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=(0.15, 0.06, 0.075), physicsClientId=rig.client)
+    body = rig._add_object(shape, (0.0, 0.0, -0.075))
+    q = p.getQuaternionFromEuler([0.0, 0.0, math.radians(yaw_deg)])
+    R = np.array(p.getMatrixFromQuaternion(q)).reshape(3, 3)
+    centre = np.array([0.0, offset_m, 0.0]) + R @ np.array([0.0, -0.06, -0.075])
+    p.resetBasePositionAndOrientation(body, centre.tolist(), q, physicsClientId=rig.client)
+    rig._floor_top_z = 0.0
+    return body
+
+
+def _held(rig: TestingRig, tilt_deg: float) -> tuple[float, float, int]:
+    """Press 6 N at ``tilt_deg``, hold 0.3 s: (F/T normal force, the spring's force plus the
+    pad's weight along its normal (the pad faces down: the weight pulls it off the spring),
+    contact points)."""
+    rig.press(6.0, math.radians(tilt_deg))
+    rig.hold(6.0, 0.3)
+    points = len(p.getContactPoints(rig.body, linkIndexA=rig.pad_link, physicsClientId=rig.client))
+    weight = rig.pad_mass_kg * 9.81 * math.cos(math.radians(tilt_deg))
+    return rig.normal_force_n(), SPEC.foam_stiffness_n_per_m * rig.foam.compression_m() + weight, points
+
+
+def test_the_ft_force_is_the_foam_spring_force_whatever_the_contact() -> None:
+    seen = []
+    for case in ("flat", "tilted", "sphere", "edge"):
+        with TestingRig(SPEC) as rig:
+            tilt = 0.0
+            if case in ("flat", "tilted"):
+                rig.add_floor()
+                tilt = 10.0 if case == "tilted" else 0.0
+            elif case == "sphere":
+                rig.add_sphere(0.02, gap_m=0.001)
+            else:
+                _edge_box(rig, 1.2, 0.004)
+                tilt = -1.2
+            f_ft, f_spring, points = _held(rig, tilt)
+        assert f_ft == pytest.approx(6.0, abs=0.06), case
+        # at rest the spring carries the whole normal load (the pad's tilt is small: cos > 0.99)
+        assert f_spring == pytest.approx(f_ft, rel=0.02), case
+        seen.append(points)
+    assert len(set(seen)) >= 3  # 4 flat, 2 tilted, 1 sphere: the reading does not follow the count
+
+
+def test_a_level_pad_on_a_face_rocks_flat_and_reads_no_moment() -> None:
+    with TestingRig(SPEC) as rig:
+        rig.add_floor()
+        rig.press(8.0, math.radians(3.0))  # the stand is tilted by 3 degrees
+        rig.hold(8.0, 0.3)
+        _, R = rig.pad_surface_pose()
+        moment = rig.contact_wrench()[3:]
+    tilt = math.degrees(math.acos(min(1.0, -R[2, 2])))  # the pad's normal against world -z
+    assert tilt < 0.5  # the foam let the pad lie flat on the face
+    # the moment is the rocking spring's: k_x x 3 degrees, about the pad's long axis
+    assert abs(moment[0]) == pytest.approx(SPEC.foam_tilt_stiffness_nm_per_rad[0] * math.radians(3.0), rel=0.2)
+
+
+def test_the_foam_joints_are_simulation_only() -> None:
+    with World(seed=0) as world:
+        robot = SimRobot(world, "iiwa")
+        names = {p.getJointInfo(robot.body, j, physicsClientId=world.client)[1].decode()
+                 for j in range(p.getNumJoints(robot.body, physicsClientId=world.client))}
+        model = ArmModel.from_robot(robot)
+        assert {n for n, _, _ in FOAM_JOINTS} <= names  # PyBullet has them ...
+        assert len(robot.joint_names) == 7 and not set(robot.joint_names) & names - set(robot.joint_names)
+        assert model.model.nq == 7  # ... Pinocchio and the arm's joints do not
+        np.testing.assert_allclose(model.fk(robot.joint_state().q).position, robot.tool_pose().position, atol=1e-4)
+
+
+def test_a_pad_turned_by_a_degree_over_a_turning_box_edge_stays_under_the_force_limit(tmp_path) -> None:
+    """Regression: with PyBullet's per-point contact springs this run jumped 6.0 -> 20.7 N in one
+    tick at 6.44 s, when the box-box manifold came back from 1 point to 4 (docs/safety.md)."""
+    from explore.cli import main
+
+    code = main(["run", "edge_continuous", "--seed", "0", "--fault", "object_rotate_deg=10", "--fault",
+                 "disturb_delay_s=0.5", "--max-sim-time", "7", "--no-record", "-q", "--out", str(tmp_path)])
+    result = json.loads((tmp_path / "result.json").read_text())
+    assert code in (0, 1) and result["status"] in ("success", "interrupted")
+    assert result["max_force_n"] < 10.0
