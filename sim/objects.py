@@ -69,6 +69,8 @@ __all__ = [
     "WORLD_MASK",
 ]
 
+#: PyBullet's createCollisionShapeArray keeps at most this many shapes (more are dropped silently)
+_MAX_SHAPE_ARRAY = 16
 #: collision margin of convex-hull (profile and mesh) bodies; PyBullet's default is 1 mm
 MESH_MARGIN_M = 1e-4
 
@@ -269,11 +271,17 @@ def build_object(client: int, model: ObjectModel, pose: Pose, name: str | None =
         pos = [b.centre.tolist() for b in boxes]
         orn = [Rotation.from_matrix(b.R).as_quat().tolist() for b in boxes]
         n = len(boxes)
-        col = p.createCollisionShapeArray([p.GEOM_BOX] * n, halfExtents=he, collisionFramePositions=pos,
-                                          collisionFrameOrientations=orn, physicsClientId=client)
-        vis = p.createVisualShapeArray([p.GEOM_BOX] * n, halfExtents=he, visualFramePositions=pos,
-                                       visualFrameOrientations=orn, rgbaColors=[rgba] * n,
-                                       physicsClientId=client)
+        if n <= _MAX_SHAPE_ARRAY:
+            col = p.createCollisionShapeArray([p.GEOM_BOX] * n, halfExtents=he, collisionFramePositions=pos,
+                                              collisionFrameOrientations=orn, physicsClientId=client)
+            vis = p.createVisualShapeArray([p.GEOM_BOX] * n, halfExtents=he, visualFramePositions=pos,
+                                           visualFrameOrientations=orn, rgbaColors=[rgba] * n,
+                                           physicsClientId=client)
+        else:  # a shape array keeps only its first 16 shapes: one convex box per OBJ object instead
+            path = write_obj([_box_part(b.centre, b.R, b.half_extents) for b in boxes],
+                             f"bar of {n} boxes, one convex box per object")
+            col, vis = mesh_shapes(path)
+            margin = MESH_MARGIN_M
         vols = np.array([np.prod(b.half_extents) for b in boxes])
         com = (np.array(pos) * vols[:, None]).sum(axis=0) / vols.sum()
         lo, hi = shape.local_bounds()

@@ -211,11 +211,17 @@ def test_free_extruded_profiles_are_convex_compounds_of_the_right_shape(client, 
     assert np.abs(prof.signed_distance(hits[:, :2])).max() <= tol + MESH_MARGIN_M + 1e-5
 
 
-@pytest.mark.parametrize("name", ["straight_bar", "bent_bar_one_plane", "bent_bar_two_planes"])
+@pytest.mark.parametrize("name", ["straight_bar", "bent_bar_one_plane", "bent_bar_two_planes", "fine"])
 def test_rays_hit_bar_top_edges_along_the_centre_line(client, name):
-    model = load_object(name)
+    if name == "fine":  # 29 boxes: past the 16 shapes a PyBullet shape array keeps
+        base = load_object("bent_bar_two_planes")
+        model = base.model_copy(update={"shape": base.shape.model_copy(update={"chord_tol_m": 1e-4})})
+        assert len(model.shape.boxes()) > 16
+    else:
+        model = load_object(name)
     shape = model.shape
     assert isinstance(shape, BarShape)
+    margin = MESH_MARGIN_M if len(shape.boxes()) > 16 else 0.0  # then convex boxes with a margin
     pose = Pose.from_xyz_rpy([0.5, 0.2, 0.3], [0.0, 0.0, -math.pi / 2])
     obj = build_object(client, model, pose)
     pts, frames = shape.centreline(chord_tol=1e-4)
@@ -234,7 +240,7 @@ def test_rays_hit_bar_top_edges_along_the_centre_line(client, name):
             res = p.rayTestBatch(S.tolist(), E.tolist(), physicsClientId=client)
             assert all(r[0] == obj.body_id for r in res), (axis, sign)
             dist = np.array([r[2] for r in res]) * (half + 0.02)
-            assert np.abs(dist - 0.02).max() <= shape.chord_tol_m + 1e-5, (axis, sign)
+            assert np.abs(dist - 0.02).max() <= shape.chord_tol_m + margin + 1e-5, (axis, sign)
 
 
 def test_table_top_height_and_legs(client):
