@@ -5,9 +5,13 @@ pad on three joints in a chain at the centre of its sensing surface, :data:`FOAM
 a prismatic one along the outward normal (q < 0: pressed in) and two revolute ones about
 the pad's x and y axes (the pad rocking on its foam). Every physics step
 :meth:`FoamSpring.apply` sets each joint's force ``-k q - c q̇`` from the joints' state. The
-pad's collision box is rigid (PyBullet's default contact) and its face lies
-``contact_recess_m`` behind the sensing surface that the tactile rays end on, so an object
-pressed against the backing shows an imprint up to that deep.
+pad's collision shape, its backing, is rigid (PyBullet's default contact): a convex hull of
+the pad box with rounded edges (:func:`backing_mesh`), whose face lies ``contact_recess_m``
+behind the sensing surface that the tactile rays end on, so an object pressed against the
+backing shows an imprint up to that deep. The edges are rounded because a rigid box–box
+contact can take a face of the pad for the contact normal at an edge (a pad's leading edge
+meeting a rising face of a bent bar read as its end face, and the rigid contact stopped the
+pad dead: 100 N); the hull's normal turns smoothly round its edge.
 
 Why not PyBullet's soft contact (``contactStiffness`` per contact point) as before: its force
 is ``k × depth`` *per manifold point*, and box–box contact reports 4 points for a flat pad
@@ -26,12 +30,15 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
+from pathlib import Path
 
+import numpy as np
 import pybullet as p
 
+from explore.errors import ConfigError
 from explore.specs import TactileSensorSpec
 
-__all__ = ["FOAM_JOINTS", "FOAM_PLATE_LINK", "FoamSpring", "foam_chain"]
+__all__ = ["FOAM_JOINTS", "FOAM_PLATE_LINK", "FoamSpring", "backing_mesh", "foam_chain", "plate_link"]
 
 #: (name, type, axis) of the foam joints, parent to child
 FOAM_JOINTS: tuple[tuple[str, str, str], ...] = (
@@ -88,6 +95,26 @@ def plate_link() -> ET.Element:
     return link
 
 
+def backing_mesh(spec: TactileSensorSpec, pad_thickness_m: float) -> Path:
+    """OBJ file of the pad's rigid backing in the pad link's frame: the pad box less the foam
+    layer in front (``contact_recess_m``), shrunk by ``edge_radius_m`` on every side, because
+    PyBullet inflates a convex hull by its collision margin (set to ``edge_radius_m``): the
+    backing is the box with rounded edges. A box–box contact's normal jumps to a face of the
+    pad at an edge (a pad's leading edge meeting a rising face reads as the pad's end face);
+    the rounded hull's normal turns smoothly round the edge."""
+    from sim.objects import _box_part, write_obj
+
+    lx, ly = spec.pad_size_m
+    m = spec.edge_radius_m
+    depth = pad_thickness_m - spec.contact_recess_m
+    half = np.array([lx / 2 - m, ly / 2 - m, depth / 2 - m])
+    if np.any(half <= 0.0):
+        raise ConfigError(f"sensor '{spec.name}': edge_radius_m {m} is too large for the pad backing "
+                          f"{lx * 1e3:.1f} x {ly * 1e3:.1f} x {depth * 1e3:.1f} mm")
+    centre = np.array([0.0, 0.0, -spec.contact_recess_m / 2])
+    return write_obj([_box_part(centre, np.eye(3), half)], "pad backing (rounded by the collision margin)")
+
+
 #: mass behind the F/T sensor that is not the pad's (plate + the foam joints' links)
 EXTRA_MASS_KG = _LINK_MASS_KG * len(FOAM_JOINTS)
 
@@ -108,6 +135,8 @@ class FoamSpring:
         p.setJointMotorControlArray(body, self.joints, p.VELOCITY_CONTROL, forces=[0.0] * n, physicsClientId=client)
         for j in self.joints:
             p.changeDynamics(body, j, jointDamping=0.0, linearDamping=0.0, angularDamping=0.0, physicsClientId=client)
+        # the pad (the last joint's link): its backing's hull inflated to the rounded box
+        p.changeDynamics(body, self.joints[-1], collisionMargin=spec.edge_radius_m, physicsClientId=client)
 
     def reset(self) -> None:
         """Unloaded and at rest (setup only)."""

@@ -655,7 +655,7 @@ class PressParams(StrictModel):
     measure: Literal["magnitude", "normal"] = param(
         "magnitude", description="regulate the F/T force magnitude (safe for oblique contacts) or its normal part")
     max_tangential_ratio: float = param(
-        0.6, description="stop ('oblique') when the force along the pad exceeds this share of the force", gt=0.0)
+        0.75, description="stop ('oblique') when the force along the pad exceeds this share of the force", gt=0.0)
 
 
 #: Above this share of the force limit a force loop backs off at its full retreat speed.

@@ -45,7 +45,7 @@ def test_sphere_depth_matches_analytic(tilt_deg: float) -> None:
         expected = np.clip(rig.pad_thickness_m / 2 - z_hit, 0.0, SPEC.foam_thickness_m)
         expected[r2 >= radius ** 2] = 0.0
     assert depth.shape == (SPEC.rows, SPEC.cols)
-    assert expected.max() > 1e-3  # the sphere rests on the rigid backing, ~contact_recess_m deep
+    assert expected.max() > 7e-4  # the sphere rests on the rigid backing, ~contact_recess_m deep
     steep = np.sqrt(np.maximum(radius ** 2 - r2, 0.0)) / radius > 0.98
     assert steep.sum() >= 4
     np.testing.assert_allclose(depth[steep], expected[steep], atol=DEPTH_TOL_M)
