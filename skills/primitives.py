@@ -950,17 +950,27 @@ class DetectCornerParams(StrictModel):
     margin_taxels: float = param(1.0, description="its end must lie this far inside the leading side", ge=0.0)
     zmp_tol_m: float = param(0.0025, "m", "|CoP − CoC| along x below this (pressure even along the imprint)", ge=0.0)
     min_contacts: int = param(2, description="only once this many edge contacts were recorded", ge=0)
+    max_angle_deg: float = param(10.0, "deg", "the imprint must run within this of the pad's long axis", gt=0.0,
+                                 le=90.0)
 
 
 def tactile_corner(features: TactileFeatures, pose: Pose, spec: Any, lead_sign: float,
-                   min_columns: int, margin_taxels: float, zmp_tol_m: float) -> np.ndarray | None:
+                   min_columns: int, margin_taxels: float, zmp_tol_m: float,
+                   max_angle_rad: float = math.radians(10.0)) -> np.ndarray | None:
     """World point where a line imprint along the pad's x axis ends on the pad (the edge's
-    end, a corner of the object), or ``None``: the imprint must start at the trailing side,
-    stop ``margin_taxels`` before the leading side, span ``min_columns`` and press evenly
-    (``|ZMP_x| ≤ zmp_tol_m``: a pad pitched against the edge presses unevenly)."""
+    end, a corner of the object), or ``None``: the imprint must run within ``max_angle_rad``
+    of the x axis (a line crossing the pad obliquely leaves it through a long side, which is
+    not an end), start at the trailing side, stop ``margin_taxels`` before the leading side,
+    span ``min_columns`` and press evenly (``|ZMP_x| ≤ zmp_tol_m``: a pad pitched against the
+    edge presses unevenly)."""
     if not features.in_contact or features.pressure_pa is None:
         return None
-    if features.contact_type not in (ContactType.EDGE, ContactType.CORNER, ContactType.POINT):
+    # a point imprint is no end: a pad still pitched against the edge touches it only at its
+    # low end (a short, round imprint), however far the edge runs on
+    if features.contact_type not in (ContactType.EDGE, ContactType.CORNER):
+        return None
+    theta = math.remainder(float(features.theta_rad), math.pi)  # a line's direction, mod 180 deg
+    if features.contact_type is ContactType.EDGE and abs(theta) > max_angle_rad:
         return None
     end = imprint_end(features.pressure_pa, spec, lead_sign, float(features.cop_m[1]))
     if end is None or not end.reaches_trailing or end.reaches_leading or end.columns < min_columns:
@@ -992,7 +1002,7 @@ class DetectCorner(Primitive):
         travel = run.direction * (line[1] if line is not None else pose.R[:, 0])
         lead = 1.0 if float(travel @ pose.R[:, 0]) >= 0 else -1.0
         pt = tactile_corner(f, pose, ctx.robot.tactile_spec, lead, self.p.min_columns, self.p.margin_taxels,
-                            self.p.zmp_tol_m)
+                            self.p.zmp_tol_m, math.radians(self.p.max_angle_deg))
         if pt is not None:
             run.corner_found = True
             run.add_corner(ctx, pt, "ts")

@@ -128,7 +128,9 @@ def test_tilted_plane_normal_force_matches_ft_and_border_share_is_dropped() -> N
         ta = rig.tactile
         taxel_sum = ta.last_taxel_force_n.sum()
         normal = ta.last_normal_force_n
-    assert normal == pytest.approx(ft, rel=5e-3)  # normal + friction projected on the pad normal
+    # normal + friction projected on the pad normal; the F/T sensor reads along its own normal, which the
+    # pad, rocking on its foam, leaves by a few degrees at this tilt
+    assert normal == pytest.approx(ft, rel=0.03)
     assert 0.2 * ft < taxel_sum < 0.9 * ft  # the wedge also loads the blind border
 
 
