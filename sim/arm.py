@@ -28,7 +28,7 @@ from explore.config import ShippedFiles, StrictModel, load_model
 from explore.errors import ConfigError, SimulationError, did_you_mean
 from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec, load_sensor_file
 from explore.types import PadGeometry, Pose
-from sim.foam import EXTRA_MASS_KG, FOAM_PLATE_LINK, backing_mesh, foam_chain, plate_link
+from sim.foam import EXTRA_MASS_KG, FOAM_PLATE_LINK, backing_collision, foam_chain, plate_link
 
 __all__ = [
     "PoseSpec",
@@ -346,9 +346,7 @@ def build_arm_urdf(robot: RobotFile, folder: Path, cache_dir: Path | None = None
     pad = ET.SubElement(root, "link", name=PAD_LINK)
     _inertial(pad, robot.pad.mass_kg, box=(lx, ly, t_pad))
     _geometry(pad, "visual", Pose(), box=(lx, ly, t_pad), rgba=(0.15, 0.15, 0.18, 1))
-    col = ET.SubElement(pad, "collision")  # the rigid backing (sim.foam.backing_mesh)
-    ET.SubElement(col, "origin", xyz="0 0 0", rpy="0 0 0")
-    ET.SubElement(ET.SubElement(col, "geometry"), "mesh", filename=str(backing_mesh(tactile, t_pad)))
+    pad.append(backing_collision(tactile, t_pad))  # the rigid backing (sim.foam)
 
     j = ET.SubElement(root, "joint", name="pad_surface_joint", type="fixed")
     _origin(j, Pose(np.array([0.0, 0.0, t_pad / 2])))

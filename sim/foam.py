@@ -38,7 +38,7 @@ import pybullet as p
 from explore.errors import ConfigError
 from explore.specs import TactileSensorSpec
 
-__all__ = ["FOAM_JOINTS", "FOAM_PLATE_LINK", "FoamSpring", "backing_mesh", "foam_chain", "plate_link"]
+__all__ = ["FOAM_JOINTS", "FOAM_PLATE_LINK", "FoamSpring", "backing_collision", "backing_mesh", "foam_chain", "plate_link"]
 
 #: (name, type, axis) of the foam joints, parent to child
 FOAM_JOINTS: tuple[tuple[str, str, str], ...] = (
@@ -95,6 +95,23 @@ def plate_link() -> ET.Element:
     return link
 
 
+def backing_collision(spec: TactileSensorSpec, pad_thickness_m: float) -> ET.Element:
+    """The URDF ``<collision>`` of the pad's rigid backing in the pad link's frame: the pad box
+    less the foam layer in front (``contact_recess_m``); a box, or with ``edge_radius_m`` > 0
+    the convex hull of :func:`backing_mesh` (its edges rounded by the collision margin)."""
+    col = ET.Element("collision")
+    geom = ET.Element("geometry")
+    if spec.edge_radius_m > 0.0:
+        ET.SubElement(col, "origin", xyz="0 0 0", rpy="0 0 0")
+        ET.SubElement(geom, "mesh", filename=str(backing_mesh(spec, pad_thickness_m)))
+    else:
+        lx, ly = spec.pad_size_m
+        ET.SubElement(col, "origin", xyz=f"0 0 {-spec.contact_recess_m / 2:.9g}", rpy="0 0 0")
+        ET.SubElement(geom, "box", size=f"{lx:.9g} {ly:.9g} {pad_thickness_m - spec.contact_recess_m:.9g}")
+    col.append(geom)
+    return col
+
+
 def backing_mesh(spec: TactileSensorSpec, pad_thickness_m: float) -> Path:
     """OBJ file of the pad's rigid backing in the pad link's frame: the pad box less the foam
     layer in front (``contact_recess_m``), shrunk by ``edge_radius_m`` on every side, because
@@ -135,8 +152,8 @@ class FoamSpring:
         p.setJointMotorControlArray(body, self.joints, p.VELOCITY_CONTROL, forces=[0.0] * n, physicsClientId=client)
         for j in self.joints:
             p.changeDynamics(body, j, jointDamping=0.0, linearDamping=0.0, angularDamping=0.0, physicsClientId=client)
-        # the pad (the last joint's link): its backing's hull inflated to the rounded box
-        p.changeDynamics(body, self.joints[-1], collisionMargin=spec.edge_radius_m, physicsClientId=client)
+        if spec.edge_radius_m > 0.0:  # the pad (the last joint's link): its hull inflated to the rounded box
+            p.changeDynamics(body, self.joints[-1], collisionMargin=spec.edge_radius_m, physicsClientId=client)
 
     def reset(self) -> None:
         """Unloaded and at rest (setup only)."""

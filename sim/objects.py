@@ -17,8 +17,9 @@ Collision geometry (``ObjectModel.collision``, resolved by ``collision_kind``):
   (primitive boxes included) reports a hit at its start, and oblique rays can stop up to
   ~1 mm short — which the ray-cast tactile sensor would see. Any fixed box, cylinder or bar
   can ask for ``collision: trimesh`` too.
-- bar: a chain of boxes along the centre line (one per straight run, one per chord of a
-  bend), one multi-shape body.
+- bar: a chain of convex segments along the centre line (one per straight run, one per chord
+  of a bend), mitred so neighbours share their end faces (:func:`mitred_bar_parts`), one
+  convex hull per segment in one OBJ, one body.
 - mesh: ``GEOM_MESH`` from the file, one convex hull per object in the file; ``concave:
   true`` uses the exact triangles (fixed bodies only; the model refuses ``mass_kg > 0``).
 
@@ -69,8 +70,6 @@ __all__ = [
     "WORLD_MASK",
 ]
 
-#: PyBullet's createCollisionShapeArray keeps at most this many shapes (more are dropped silently)
-_MAX_SHAPE_ARRAY = 16
 #: collision margin of convex-hull (profile and mesh) bodies; PyBullet's default is 1 mm
 MESH_MARGIN_M = 1e-4
 
@@ -198,6 +197,49 @@ def prism_obj_file(polygons: list[np.ndarray], z0: float, z1: float) -> Path:
     return write_obj(parts, "extruded profile, one convex prism per object")
 
 
+def mitred_bar_parts(shape: BarShape) -> list[MeshPart]:
+    """The bar as convex segments between successive centre-line points (one per straight
+    run, one per chord of a bend), each cut square to its neighbours' bisector: adjacent
+    segments share their end face, so the surface has creases but no steps. (Boxes laid on
+    the chords and lengthened to close the outer side overlap on the inner side, and their
+    corners stand out there as steps of up to a millimetre: a rigid pad sliding along the
+    bar stops against them.) The section is stretched by 1 / cos(half the turn) across a
+    mitre, so every segment keeps the bar's width and height."""
+    pts, frames = shape.centreline()
+    w, h = shape.section
+    n = len(pts)
+    chords = np.diff(pts, axis=0)
+    chords /= np.linalg.norm(chords, axis=1, keepdims=True)
+    sections = []
+    for j in range(n):
+        d_in = chords[j - 1] if j > 0 else chords[0]
+        d_out = chords[j] if j < n - 1 else chords[-1]
+        t = d_in + d_out
+        t /= np.linalg.norm(t)
+        Y = frames[j][:, 1] - float(frames[j][:, 1] @ t) * t
+        Y /= np.linalg.norm(Y)
+        Z = np.cross(t, Y)
+        bend = d_out - d_in
+        nb = float(np.linalg.norm(bend))
+        corners = []
+        for sz in (-1.0, 1.0):
+            for sy in (-1.0, 1.0):
+                off = sy * (w / 2) * Y + sz * (h / 2) * Z
+                if nb > 1e-12:
+                    b = bend / nb
+                    cos_half = float(np.clip(d_in @ t, 1e-6, 1.0))
+                    off = off + (1.0 / cos_half - 1.0) * float(off @ b) * b
+                corners.append(pts[j] + off)
+        sections.append(corners)  # order: (sy, sz) = (-,-), (+,-), (-,+), (+,+)
+    parts = []
+    for k in range(n - 1):
+        a, c = sections[k], sections[k + 1]
+        # vertex order of _BOX_SIGNS: x fastest (a: -x, c: +x), then y, then z
+        V = np.array([a[0], c[0], a[1], c[1], a[2], c[2], a[3], c[3]])
+        parts.append((V, [list(f) for f in _BOX_FACES]))
+    return parts
+
+
 def _trimesh_parts(model: ObjectModel) -> list[MeshPart]:
     """A single closed triangle-mesh solid for a prism-like shape."""
     shape = model.shape
@@ -267,21 +309,11 @@ def build_object(client: int, model: ObjectModel, pose: Pose, name: str | None =
         margin = MESH_MARGIN_M
     elif isinstance(shape, BarShape):
         boxes = shape.boxes()
-        he = [b.half_extents.tolist() for b in boxes]
+        parts = mitred_bar_parts(shape)
+        path = write_obj(parts, f"bar of {len(parts)} mitred segments, one convex segment per object")
+        col, vis = mesh_shapes(path)
+        margin = MESH_MARGIN_M
         pos = [b.centre.tolist() for b in boxes]
-        orn = [Rotation.from_matrix(b.R).as_quat().tolist() for b in boxes]
-        n = len(boxes)
-        if n <= _MAX_SHAPE_ARRAY:
-            col = p.createCollisionShapeArray([p.GEOM_BOX] * n, halfExtents=he, collisionFramePositions=pos,
-                                              collisionFrameOrientations=orn, physicsClientId=client)
-            vis = p.createVisualShapeArray([p.GEOM_BOX] * n, halfExtents=he, visualFramePositions=pos,
-                                           visualFrameOrientations=orn, rgbaColors=[rgba] * n,
-                                           physicsClientId=client)
-        else:  # a shape array keeps only its first 16 shapes: one convex box per OBJ object instead
-            path = write_obj([_box_part(b.centre, b.R, b.half_extents) for b in boxes],
-                             f"bar of {n} boxes, one convex box per object")
-            col, vis = mesh_shapes(path)
-            margin = MESH_MARGIN_M
         vols = np.array([np.prod(b.half_extents) for b in boxes])
         com = (np.array(pos) * vols[:, None]).sum(axis=0) / vols.sum()
         lo, hi = shape.local_bounds()

@@ -44,7 +44,7 @@ from numpy.typing import NDArray
 
 from explore.specs import TactileSensorSpec
 from explore.types import TactileFrame
-from sim.foam import EXTRA_MASS_KG, FOAM_JOINTS, FoamSpring, backing_mesh, foam_chain, plate_link
+from sim.foam import EXTRA_MASS_KG, FOAM_JOINTS, FoamSpring, backing_collision, foam_chain, plate_link
 from sim.tactile_array import TactileArray
 from sim.world import ROBOT_GROUP, WORLD_GROUP, WORLD_MASK
 
@@ -58,14 +58,13 @@ def _box_inertia(m: float, lx: float, ly: float, lz: float) -> tuple[float, floa
 
 
 def _link(name: str, mass: float, inertia: tuple[float, float, float],
-          box: tuple[float, float, float] | None = None, collision_mesh: Path | None = None) -> str:
+          box: tuple[float, float, float] | None = None, collision: str = "") -> str:
     ixx, iyy, izz = inertia
     geo = ""
     if box is not None:
         size = " ".join(f"{v:.9g}" for v in box)
         geo = f'    <visual><geometry><box size="{size}"/></geometry></visual>\n'
-    if collision_mesh is not None:
-        geo += f'    <collision><geometry><mesh filename="{collision_mesh}"/></geometry></collision>\n'
+    geo += collision
     return (f'  <link name="{name}">\n'
             f'    <inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="{mass:.9g}"/>'
             f'<inertia ixx="{ixx:.9g}" ixy="0" ixz="0" iyy="{iyy:.9g}" iyz="0" izz="{izz:.9g}"/></inertial>\n'
@@ -84,7 +83,8 @@ def rig_urdf(spec: TactileSensorSpec, pad_thickness_m: float, pad_mass_kg: float
         + f"  {ET.tostring(plate_link(), encoding='unicode')}\n"
         + "".join(f"  {ET.tostring(el, encoding='unicode')}\n"
                   for pair in foam_chain(spec, t / 2, "pad") for el in pair if el is not None)
-        + _link("pad", pad_mass_kg, _box_inertia(pad_mass_kg, lx, ly, t), (lx, ly, t), backing_mesh(spec, t))
+        + _link("pad", pad_mass_kg, _box_inertia(pad_mass_kg, lx, ly, t), (lx, ly, t),
+                f"    {ET.tostring(backing_collision(spec, t), encoding='unicode')}\n")
         + _link("pad_surface", 1e-6, (1e-12, 1e-12, 1e-12))
         + '  <joint name="lift" type="prismatic"><parent link="rig_base"/><child link="carriage"/>'
           '<origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>'

@@ -649,8 +649,8 @@ class PressParams(StrictModel):
     max_travel_m: float = param(0.02, "m", "give up (no contact) after this travel", gt=0.0)
     max_penetration_m: float = param(
         0.0018, "m", "stop pressing after this travel into the contact once the force is at least half "
-        "the set force: a contact that flips onto a stiffer part of the pad (border -> face) cannot then "
-        "load it past the force limit (20 N over the stiffest pad contact, ~10 kN/m, is 2 mm)", gt=0.0)
+        "the set force (F/T-only border contacts: 20 N over the pad's stiffest contact, its 12 kN/m foam, "
+        "is 1.7 mm)", gt=0.0)
     timeout_s: float = param(3.0, "s", "fail after this long", gt=0.0)
     measure: Literal["magnitude", "normal"] = param(
         "magnitude", description="regulate the F/T force magnitude (safe for oblique contacts) or its normal part")
@@ -705,9 +705,8 @@ class PressToForce(Primitive):
     presses (``max_retreat_speed_m_s``; at 0.8 × the force limit at once), and it stops
     pressing ``max_penetration_m`` into a border contact in F/T-only mode (``sensors: fts``;
     the tactile sensor sees nothing) once half the set force is reached (``penetration_limit``):
-    PyBullet lumps the pad's contact at its corners, so a contact
-    on one corner (2.5 kN/m) that flips onto the face (up to 4 corners) would multiply the
-    force at the same depth.
+    every contact there is the pad's border pressed on the object, and pressing it deeper
+    only rocks the pad further on its foam.
     """
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
@@ -979,6 +978,12 @@ def tactile_corner(features: TactileFeatures, pose: Pose, spec: Any, lead_sign: 
     if end.length_m > active_len - margin_taxels * spec.pitch_m:
         return None
     if abs(float(features.zmp[0])) > zmp_tol_m:
+        return None
+    # where the imprint's line is at its end: within a pitch of a long side of the array, the
+    # line leaves the array there (the pad is not yet aligned), which ends the imprint too
+    cop_x, cop_y = float(features.cop_m[0]), float(features.cop_m[1])
+    y_end = cop_y + math.tan(theta) * (end.end_x_m - cop_x)
+    if abs(y_end - spec.active_offset_m[1]) > spec.rows * spec.pitch_m / 2.0 - spec.pitch_m:
         return None
     return pose.transform_point(np.array([end.end_x_m, end.y_m, 0.0]))
 

@@ -27,8 +27,8 @@ tactile:
   # on the rig (bench/sensor.py, 8 N, 0.5 deg steps; the same with mu 0.5 and mu 0; edges
   # rounded by 1 mm): recess 1.0 mm -> 17.0 deg, 1.05 -> 18.0, 1.1 -> 18.5, 1.2 -> 20.0.
   # Paper: 18 deg at 8 N (seed 003, 4.1).
-  contact_recess_m: 0.00105
-  edge_radius_m: 0.001          # the backing's rounded edges (sim/foam.py)
+  contact_recess_m: 0.0013
+  edge_radius_m: 0.0
   psf_sigma_m: 0.0015           # 2-D Gaussian point spread of the foam (seed 001, ch. 2 Fig. 2.15);
                                 # sigma ~ 0.44 cell: an indentation also loads the neighbours
   noise_counts: 2.0             # additive Gaussian read-out noise, std in counts

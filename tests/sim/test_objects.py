@@ -213,7 +213,7 @@ def test_free_extruded_profiles_are_convex_compounds_of_the_right_shape(client, 
 
 @pytest.mark.parametrize("name", ["straight_bar", "bent_bar_one_plane", "bent_bar_two_planes", "fine"])
 def test_rays_hit_bar_top_edges_along_the_centre_line(client, name):
-    if name == "fine":  # 29 boxes: past the 16 shapes a PyBullet shape array keeps
+    if name == "fine":  # 29 segments: more than the 16 shapes a PyBullet shape array could keep
         base = load_object("bent_bar_two_planes")
         model = base.model_copy(update={"shape": base.shape.model_copy(update={"chord_tol_m": 1e-4})})
         assert len(model.shape.boxes()) > 16
@@ -221,7 +221,7 @@ def test_rays_hit_bar_top_edges_along_the_centre_line(client, name):
         model = load_object(name)
     shape = model.shape
     assert isinstance(shape, BarShape)
-    margin = MESH_MARGIN_M if len(shape.boxes()) > 16 else 0.0  # then convex boxes with a margin
+    margin = MESH_MARGIN_M  # convex segments carry their collision margin outside
     pose = Pose.from_xyz_rpy([0.5, 0.2, 0.3], [0.0, 0.0, -math.pi / 2])
     obj = build_object(client, model, pose)
     pts, frames = shape.centreline(chord_tol=1e-4)
@@ -411,3 +411,24 @@ def test_collision_option_errors_point_at_the_key(tmp_path):
     f = _write(tmp_path, "o3.yaml", "kind: object\nshape: {type: box, size: [1, 1, 1]}\ncollision: trimsh\n")
     with pytest.raises(ConfigError, match=r"o3\.yaml:3: 'collision': 'trimsh' is not a valid choice \(did you mean 'trimesh'\?\)"):
         load_object(f)
+
+
+@pytest.mark.parametrize("name", ["bent_bar_one_plane", "bent_bar_two_planes"])
+def test_a_bent_bar_is_one_surface_across_its_joints(client, name):
+    """The mitred segments share their end faces: rays onto each face of the bar, at every
+    joint and 1-3 mm either side of it, find one surface within the chord tolerance."""
+    model = load_object(name)
+    shape = model.shape
+    obj = build_object(client, model, Pose())
+    pts, frames = shape.centreline()
+    half = {1: shape.section[0] / 2, 2: shape.section[1] / 2}
+    for j in range(1, len(pts) - 1):
+        for s in (-3e-3, -1e-3, 0.0, 1e-3, 3e-3):
+            q = pts[j] + s * frames[j][:, 0]
+            for axis in (1, 2):
+                for sign in (1.0, -1.0):
+                    out = sign * frames[j][:, axis]
+                    hit = p.rayTest((q + out * (half[axis] + 0.02)).tolist(), q.tolist(), physicsClientId=client)[0]
+                    assert hit[0] == obj.body_id
+                    dist = hit[2] * (half[axis] + 0.02)
+                    assert abs(dist - 0.02) <= shape.chord_tol_m + MESH_MARGIN_M + 1e-5, (j, s, axis, sign, dist)
