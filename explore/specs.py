@@ -77,11 +77,11 @@ class TactileSensorSpec(StrictModel):
     foam_tilt_damping_nms_per_rad: tuple[float, float] = Field(
         (0.005, 0.016), description="the foam's damping of the rocking about x and y")
     contact_recess_m: float = Field(
-        0.00105, gt=0.0, le=0.05,
+        0.0013, gt=0.0, le=0.05,
         description="foam layer in front of the pad's rigid backing; with the border it sets the critical angle")
     edge_radius_m: float = Field(
-        0.001, ge=0.0, le=0.01,
-        description="the backing's edges are rounded by this much (its collision is a convex hull with a margin)")
+        0.0, ge=0.0, le=0.01,
+        description="0: the backing is a box; > 0: a convex hull with its edges rounded by this much")
     psf_sigma_m: float = Field(0.0015, ge=0.0, description="Gaussian point-spread of the foam")
     noise_counts: float = Field(2.0, ge=0.0, description="std of additive noise in counts")
     adc_bits: int = Field(_WTS_BITS, ge=4, le=16)

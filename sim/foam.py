@@ -5,13 +5,14 @@ pad on three joints in a chain at the centre of its sensing surface, :data:`FOAM
 a prismatic one along the outward normal (q < 0: pressed in) and two revolute ones about
 the pad's x and y axes (the pad rocking on its foam). Every physics step
 :meth:`FoamSpring.apply` sets each joint's force ``-k q - c q̇`` from the joints' state. The
-pad's collision shape, its backing, is rigid (PyBullet's default contact): a convex hull of
-the pad box with rounded edges (:func:`backing_mesh`), whose face lies ``contact_recess_m``
-behind the sensing surface that the tactile rays end on, so an object pressed against the
-backing shows an imprint up to that deep. The edges are rounded because a rigid box–box
-contact can take a face of the pad for the contact normal at an edge (a pad's leading edge
-meeting a rising face of a bent bar read as its end face, and the rigid contact stopped the
-pad dead: 100 N); the hull's normal turns smoothly round its edge.
+pad's collision shape, its backing, is rigid (PyBullet's default contact): a box, or with
+``edge_radius_m`` > 0 a convex hull with rounded edges (:func:`backing_mesh`), whose face lies
+``contact_recess_m`` behind the sensing surface that the tactile rays end on, so an object
+pressed against the backing shows an imprint up to that deep. A rigid backing does not give
+way to a step: the pad sliding along a bar built of lengthened chord boxes stopped against
+a box corner standing out at a joint (100 N), which is why bars are mitred segments now
+(:func:`sim.objects.mitred_bar_parts`); rounded edges ride over small steps, but change how
+the pad meets an edge (the shipped presets keep the box).
 
 Why not PyBullet's soft contact (``contactStiffness`` per contact point) as before: its force
 is ``k × depth`` *per manifold point*, and box–box contact reports 4 points for a flat pad

@@ -17,8 +17,8 @@ tactile:
   foam_damping_n_s_per_m: 35.0
   foam_tilt_stiffness_nm_per_rad: [2.1, 8.6]
   foam_tilt_damping_nms_per_rad: [0.005, 0.016]
-  contact_recess_m: 0.00105
-  edge_radius_m: 0.001          # the backing's rounded edges (sim/foam.py)
+  contact_recess_m: 0.0013
+  edge_radius_m: 0.0
   psf_sigma_m: 0.0015           # same foam as the WTS preset: ~1 cell at this pitch
   noise_counts: 1.0             # seed 000, Fig. 3: idle cells read 0..7
   adc_bits: 8                   # 0..255 (Fig. 3 values up to 224)

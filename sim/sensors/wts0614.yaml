@@ -24,11 +24,10 @@ tactile:
   foam_tilt_stiffness_nm_per_rad: [2.1, 8.6]
   foam_tilt_damping_nms_per_rad: [0.005, 0.016]   # ~0.7 of critical
   # The backing's face lies this far behind the sensing surface: the critical angle. Measured
-  # on the rig (bench/sensor.py, 8 N, 0.5 deg steps; the same with mu 0.5 and mu 0; edges
-  # rounded by 1 mm): recess 1.0 mm -> 17.0 deg, 1.05 -> 18.0, 1.1 -> 18.5, 1.2 -> 20.0.
-  # Paper: 18 deg at 8 N (seed 003, 4.1).
+  # on the rig (bench/sensor.py, 8 N, 0.5 deg steps; the same with mu 0.5 and mu 0): recess
+  # 1.2 mm -> 17.0 deg, 1.3 -> 18.0, 1.4 -> 19.5, 1.55 -> 21.0. Paper: 18 deg at 8 N (seed 003, 4.1).
   contact_recess_m: 0.0013
-  edge_radius_m: 0.0
+  edge_radius_m: 0.0            # a box backing (> 0: a hull with rounded edges, sim/foam.py)
   psf_sigma_m: 0.0015           # 2-D Gaussian point spread of the foam (seed 001, ch. 2 Fig. 2.15);
                                 # sigma ~ 0.44 cell: an indentation also loads the neighbours
   noise_counts: 2.0             # additive Gaussian read-out noise, std in counts

@@ -98,3 +98,23 @@ def test_a_pad_turned_by_a_degree_over_a_turning_box_edge_stays_under_the_force_
     result = json.loads((tmp_path / "result.json").read_text())
     assert code in (0, 1) and result["status"] in ("success", "interrupted")
     assert result["max_force_n"] < 10.0
+
+
+def test_a_rounded_backing_presses_like_the_box_on_a_face() -> None:
+    rounded = SPEC.model_copy(update={"edge_radius_m": 0.001})
+    with TestingRig(rounded) as rig:
+        shape = p.getCollisionShapeData(rig.body, rig.pad_link, physicsClientId=rig.client)
+        rig.add_floor()
+        res = rig.press(8.0)
+        counts = rig.sample().counts
+    assert shape[0][2] == p.GEOM_MESH  # the convex hull, not the box
+    assert res.normal_force_n == pytest.approx(8.0, abs=0.08)
+    assert counts.max() > rounded.threshold_counts
+
+
+def test_an_edge_radius_too_large_for_the_pad_is_a_config_error() -> None:
+    from explore.errors import ConfigError
+    from sim.foam import backing_mesh
+
+    with pytest.raises(ConfigError, match="edge_radius_m 0.01 is too large"):
+        backing_mesh(SPEC.model_copy(update={"edge_radius_m": 0.01}), 0.012)
