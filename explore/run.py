@@ -215,7 +215,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
                 status = "success"
                 break
             if root == py_trees.common.Status.FAILURE:
-                status, reason = "failure", _failure_reason(runtime)
+                status, reason = "failure", _failure_reason(runtime, tree)
                 break
             if robot.time_s() >= t_end:
                 status, reason = "interrupted", f"sim-time limit of {limit_s:g} s reached"
@@ -304,10 +304,16 @@ class _SigintFlag:
             self._installed = False
 
 
-def _failure_reason(runtime: Runtime) -> str:
+def _failure_reason(runtime: Runtime, tree: Any = None) -> str:
+    """The last skill's failure; when the tree halted that skill (a sibling failed first), the
+    failed leaf's own message (e.g. a behaviour without its model)."""
     from planner.behaviours import read_blackboard
 
     last = read_blackboard().get("last_skill") or {}
-    if isinstance(last, dict) and last.get("failure"):
-        return f"{last.get('name')}: {last['failure']}"
-    return "the plan's tree returned FAILURE"
+    skill = f"{last.get('name')}: {last['failure']}" if isinstance(last, dict) and last.get("failure") else None
+    if tree is not None and (skill is None or "halted" in str(last.get("failure"))):
+        for node in tree.root.iterate():
+            if (not node.children and node.status == py_trees.common.Status.FAILURE
+                    and node.feedback_message and node.feedback_message != "failure"):
+                return f"{node.name}: {node.feedback_message}"
+    return skill or "the plan's tree returned FAILURE"

@@ -96,3 +96,17 @@ def test_bow_next_press_draws_points_in_its_box() -> None:
 def test_example_plan_loads() -> None:
     plan = load_plan("name_by_pressing")
     assert plan.scene == "bow_press"
+
+
+def test_the_plan_without_a_dataset_fails_with_the_recognizers_reason(tmp_path, monkeypatch) -> None:
+    """The parallel halts the palpation when the recognizer fails: the run names the recognizer's
+    reason, not 'palpate: halted'."""
+    import json
+
+    from explore.cli import main
+
+    monkeypatch.chdir(tmp_path)  # no data/bow_sim here
+    code = main(["run", "name_by_pressing", "--no-record", "-q", "--max-sim-time", "3", "--out", "out"])
+    result = json.loads((tmp_path / "out" / "result.json").read_text())
+    assert code != 0 and result["status"] == "failure"
+    assert result["reason"].startswith("recognize: no recognizer model") and "explore dataset collect" in result["reason"]
