@@ -27,7 +27,9 @@ Figures (all measured in this run):
 - ``rotation_same_codeword``: a synthetic line and corner through the pad centre turned
   0-350° in 10° steps (:mod:`explore.recognize.bow_synthetic`): share of the 36 frames whose
   central sub-patch maps to the most common codeword, with the dataset's dictionary
-  (dn 8, sp 3, k 50, repetition 0). Paper: 88.9 % line, 81.5 % corner.
+  (dn 8, sp 3, k 50, repetition 0). Paper: 88.9 % line, 81.5 % corner. The corner's share
+  depends on the dictionary's k-means start: ``rotation_same_codeword_by_seed`` gives it for
+  the dictionaries of all repetitions (seeds 0..reps-1), ``rotation_same_codeword_mean`` their mean.
 - ``plots``: PNG curves written beside ``bow.json`` in ``results/bench_bow/``.
 """
 from __future__ import annotations
@@ -137,14 +139,17 @@ def _timing(data: _Data) -> dict[str, Any]:
             "ms_per_frame_numpy": 1e3 * numpy_best / len(chunk), "timing_chunk_frames": int(len(chunk))}
 
 
-def _rotation(data: _Data) -> dict[str, float]:
+def _rotation(data: _Data, seeds: int = 1) -> dict[str, list[float]]:
+    """Same-codeword share of the rotated line and corner, one value per dictionary seed."""
     train, _ = data.descriptors(8, 3)
-    dic = Dictionary(50, seed=0).fit(np.concatenate([d.reshape(-1, 8) for d in train]))
-    out = {}
-    for kind in ("line", "corner"):
-        frames, _ = preprocess(rotation_sweep(kind))
-        codes = dic.encode(describe(frames, 8, 3)[:, 1])
-        out[kind] = float(np.bincount(codes).max() / len(codes))
+    X = np.concatenate([d.reshape(-1, 8) for d in train])
+    frames = {kind: describe(preprocess(rotation_sweep(kind))[0], 8, 3)[:, 1] for kind in ("line", "corner")}
+    out: dict[str, list[float]] = {"line": [], "corner": []}
+    for seed in range(seeds):
+        dic = Dictionary(50, seed=seed).fit(X)
+        for kind, desc in frames.items():
+            codes = dic.encode(desc)
+            out[kind].append(float(np.bincount(codes).max() / len(codes)))
     return out
 
 
@@ -276,7 +281,11 @@ def bench_bow(data_dir: str | Path = "data/bow_sim", out_dir: str | Path = _OUT,
         "trials_per_object": _TRIALS,
     }
     res.update(_timing(data))
-    res["rotation_same_codeword"] = _rotation(data)
+    by_seed = _rotation(data, reps)
+    res["rotation_same_codeword"] = {kind: v[0] for kind, v in by_seed.items()}
+    # one dictionary's figure swings with its k-means start: the spread over the repetitions'
+    res["rotation_same_codeword_by_seed"] = by_seed
+    res["rotation_same_codeword_mean"] = {kind: float(np.mean(v)) for kind, v in by_seed.items()}
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     res["plots"] = _plots(res, out)
