@@ -74,26 +74,24 @@ def foam_chain(spec: TactileSensorSpec, surface_z_m: float, child: str) -> list[
         ET.SubElement(j, "axis", xyz=axis)
         lim = travel if kind == "prismatic" else _MAX_TILT_RAD
         ET.SubElement(j, "limit", lower=f"{-lim:.9g}", upper=f"{lim:.9g}", effort="1000", velocity="10")
-        link = None
-        if not last:
-            link = ET.Element("link", name=link_name)
-            inertial = ET.SubElement(link, "inertial")
-            ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
-            ET.SubElement(inertial, "mass", value=f"{_LINK_MASS_KG:.9g}")
-            ET.SubElement(inertial, "inertia", ixx="1e-9", iyy="1e-9", izz="1e-9", ixy="0", ixz="0", iyz="0")
-        out.append((j, link))
+        out.append((j, None if last else _marker_link(link_name)))
         parent = link_name
     return out
 
 
-def plate_link() -> ET.Element:
-    """The URDF link of the F/T sensor's tool plate (massless in practice)."""
-    link = ET.Element("link", name=FOAM_PLATE_LINK)
+def _marker_link(name: str) -> ET.Element:
+    """A URDF link with a token mass at its origin (PyBullet needs some mass on a link)."""
+    link = ET.Element("link", name=name)
     inertial = ET.SubElement(link, "inertial")
     ET.SubElement(inertial, "origin", xyz="0 0 0", rpy="0 0 0")
     ET.SubElement(inertial, "mass", value=f"{_LINK_MASS_KG:.9g}")
     ET.SubElement(inertial, "inertia", ixx="1e-9", iyy="1e-9", izz="1e-9", ixy="0", ixz="0", iyz="0")
     return link
+
+
+def plate_link() -> ET.Element:
+    """The URDF link of the F/T sensor's tool plate (massless in practice)."""
+    return _marker_link(FOAM_PLATE_LINK)
 
 
 def backing_collision(spec: TactileSensorSpec, pad_thickness_m: float) -> ET.Element:
@@ -117,9 +115,8 @@ def backing_mesh(spec: TactileSensorSpec, pad_thickness_m: float) -> Path:
     """OBJ file of the pad's rigid backing in the pad link's frame: the pad box less the foam
     layer in front (``contact_recess_m``), shrunk by ``edge_radius_m`` on every side, because
     PyBullet inflates a convex hull by its collision margin (set to ``edge_radius_m``): the
-    backing is the box with rounded edges. A box–box contact's normal jumps to a face of the
-    pad at an edge (a pad's leading edge meeting a rising face reads as the pad's end face);
-    the rounded hull's normal turns smoothly round the edge."""
+    backing is the box with rounded edges, whose contact normal turns smoothly round an edge
+    and which rides over steps smaller than the radius."""
     from sim.objects import _box_part, write_obj
 
     lx, ly = spec.pad_size_m

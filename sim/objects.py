@@ -39,7 +39,6 @@ from typing import Annotated, Literal
 import numpy as np
 import pybullet as p
 from pydantic import Field
-from scipy.spatial.transform import Rotation
 
 from explore.config import StrictModel
 from explore.errors import SimulationError
@@ -201,10 +200,10 @@ def mitred_bar_parts(shape: BarShape) -> list[MeshPart]:
     """The bar as convex segments between successive centre-line points (one per straight
     run, one per chord of a bend), each cut square to its neighbours' bisector: adjacent
     segments share their end face, so the surface has creases but no steps. (Boxes laid on
-    the chords and lengthened to close the outer side overlap on the inner side, and their
-    corners stand out there as steps of up to a millimetre: a rigid pad sliding along the
-    bar stops against them.) The section is stretched by 1 / cos(half the turn) across a
-    mitre, so every segment keeps the bar's width and height."""
+    the chords and lengthened to close the outer side overlap on the inner side; the pad's
+    rigid backing sliding along ``bent_bar`` stopped against such a joint, 102 N in one tick,
+    and slides on over the mitred one.) The section is stretched by 1 / cos(half the turn)
+    across a mitre, so every segment keeps the bar's width and height."""
     pts, frames = shape.centreline()
     w, h = shape.section
     n = len(pts)

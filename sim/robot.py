@@ -20,8 +20,8 @@ from explore.errors import SimulationError
 from explore.robot import JointLimits
 from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec
 from explore.types import JointState, PadGeometry, Pose, TactileFrame, Wrench
-from sim.foam import FOAM_JOINTS, FOAM_PLATE_LINK, FoamSpring
 from sim.arm import FT_JOINT, PAD_LINK, PAD_SURFACE_LINK, ArmURDF, RobotFile, build_arm_urdf, load_robot_file
+from sim.foam import FOAM_JOINTS, FOAM_PLATE_LINK, FoamSpring
 from sim.ft_sensor import ForceTorqueSensor
 from sim.world import ROBOT_GROUP, WORLD_GROUP, World
 
