@@ -10,7 +10,7 @@ pad's collision shape, its backing, is rigid (PyBullet's default contact): a box
 ``contact_recess_m`` behind the sensing surface that the tactile rays end on, so an object
 pressed against the backing shows an imprint up to that deep. A rigid backing does not give
 way to a step: the pad sliding along a bar built of lengthened chord boxes stopped against
-a box corner standing out at a joint (100 N), which is why bars are mitred segments now
+a joint between two of them (100 N), which is why bars are mitred segments now
 (:func:`sim.objects.mitred_bar_parts`); rounded edges ride over small steps, but change how
 the pad meets an edge (the shipped presets keep the box).
 
