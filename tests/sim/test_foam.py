@@ -82,8 +82,9 @@ def test_the_foam_joints_are_simulation_only() -> None:
         names = {p.getJointInfo(robot.body, j, physicsClientId=world.client)[1].decode()
                  for j in range(p.getNumJoints(robot.body, physicsClientId=world.client))}
         model = ArmModel.from_robot(robot)
-        assert {n for n, _, _ in FOAM_JOINTS} <= names  # PyBullet has them ...
-        assert len(robot.joint_names) == 7 and not set(robot.joint_names) & names - set(robot.joint_names)
+        foam = {n for n, _, _ in FOAM_JOINTS}
+        assert foam <= names  # PyBullet has them ...
+        assert len(robot.joint_names) == 7 and not foam & set(robot.joint_names)
         assert model.model.nq == 7  # ... Pinocchio and the arm's joints do not
         np.testing.assert_allclose(model.fk(robot.joint_state().q).position, robot.tool_pose().position, atol=1e-4)
 
