@@ -898,9 +898,47 @@ class RecordContactParams(StrictModel):
     edge: bool = param(True, description="use the contact for the edge estimate and alignment scores")
     require: Literal["any", "ts", "fts"] = param("any", description="only this kind counts as a contact")
     border_bound: bool = param(True, description="a TS imprint cut off by a long side of the taxel array is kept as a bound (wider sigma, features.border_bound)")
+    evidence: bool = param(False, description="only edge evidence counts for the edge (edge_evidence): a face contact is kept as a contact but raises 'face_contact' instead of joining the edge estimate")
 
 
-@primitive("record_contact", RecordContactParams, kind="domain", events=("recorded", "not_localised", "border_bound"))
+#: the edge_evidence of a contact that is no edge point
+FACE = "face"
+#: a tactile line imprint this far from the pad's long axis runs across the pad: a pitched pad's end on a face
+_ACROSS_RAD = math.radians(45.0)
+
+
+def edge_evidence(c: Contact) -> str:
+    """What a contact says about an edge under the pad, from its own sensor data only.
+
+    - ``"bound"``: a TS imprint cut off by the taxel array's long side (``border_bound``):
+      the edge lies at or beyond the outermost row;
+    - ``"border"``: an FTS-contact (the tactile sensor blind: the object touches the pad's
+      border, as a pad pitched across an edge does);
+    - ``"face"``: a flush face (TS ``surface``), a pressed surface bounded by an edge (the
+      pad lies on a face beside the edge: its centre of pressure is on the face, not on the
+      edge), or a line running across the pad (more than 45° off its long axis: the end of
+      a pad pitched on a face);
+    - ``"edge"``: a line imprint along the pad, a point (a pitched pad's end on the edge) or
+      a corner of lines: edge evidence.
+    """
+    if c.features.get("border_bound"):
+        return "bound"
+    if c.kind is ContactKind.FTS:
+        return "border"
+    t = c.features.get("tactile") or {}
+    typ = t.get("contact_type")
+    if typ == "surface":
+        return FACE
+    if typ in ("edge", "corner") and t.get("edge_surface_normal"):
+        return FACE
+    e = t.get("edge_direction")
+    if typ == "edge" and e and abs(float(e[0])) < math.cos(_ACROSS_RAD):
+        return FACE
+    return "edge"
+
+
+@primitive("record_contact", RecordContactParams, kind="domain",
+           events=("recorded", "not_localised", "border_bound", "face_contact"))
 class RecordContact(Primitive):
     """Take the fused contact now (TS, else FTS) and keep it: outputs, estimate, scores.
 
@@ -936,6 +974,13 @@ class RecordContact(Primitive):
             bound = truncated_side(s.tactile, spec)
             if bound is not None:
                 c = as_border_bound(c, bound, 0.5 * spec.pad_size_m[1], spec.pitch_m)
+        if self.p.edge and self.p.evidence and edge_evidence(c) == FACE:
+            c.features["evidence"] = FACE
+            run.add_contact(ctx, c, False)
+            run.values["face_contacts"] = int(run.values.get("face_contacts", 0)) + 1
+            run.raise_event("recorded")
+            run.raise_event("face_contact")
+            return PrimitiveStatus.DONE
         run.add_contact(ctx, c, self.p.edge)
         run.raise_event("recorded")
         if bound is not None:
@@ -1235,8 +1280,9 @@ class ReverseDirection(Primitive):
 
 class FitEdgeParams(StrictModel):
     model_config = {"title": "fit_edge"}
-    min_contacts: int = param(2, description="fewer contacts: no edge", ge=2)
+    min_contacts: int = param(2, description="fewer located edge contacts (edge_evidence edge or border): no edge", ge=2)
     use_corners: bool = param(True, description="extend the segment to the corners found")
+    max_rms_m: float = param(0.005, "m", "the located edge contacts must lie on one line within this (rms): else the skill fails", gt=0.0, le=0.1)
 
 
 @primitive("fit_edge", FitEdgeParams, kind="domain", events=("edge", "no_edge"))
@@ -1245,25 +1291,48 @@ class FitEdge(Primitive):
     between the extreme contacts (or the corners) projected onto it."""
 
     def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        p = self.p
         cs = run.edge_contacts
-        if len(cs) < self.p.min_contacts:
+        ev = [edge_evidence(k) for k in cs]
+        faces = sum(1 for k in run.outputs.contacts if k.features.get("evidence") == FACE) \
+            + sum(1 for e in ev if e == FACE)
+        located = [k for k, e in zip(cs, ev) if e in ("edge", "border")]
+        if len(located) < p.min_contacts:
             run.raise_event("no_edge")
-            return PrimitiveStatus.DONE
-        line = run.edge_line()
+            return self.fail(f"{len(located)} of {len(run.outputs.contacts)} contacts are edge evidence "
+                             f"({faces} face contacts, {ev.count('bound')} bounds): too few for an edge")
+        s = np.array([k.sigma_m for k in located], dtype=float)
+        s = np.where(np.isfinite(s) & (s > 0), s, 0.003)
+        line = fit_line([k.position_w for k in located], 1.0 / s ** 2)
         if line is None:
             run.raise_event("no_edge")
-            return PrimitiveStatus.DONE
+            return self.fail("the edge contacts lie on one point: no direction")
         c, d = line
-        pts = [k.position_w for k in cs]
-        if self.p.use_corners and run.outputs.corners:
-            pts = pts + [np.asarray(k) for k in run.outputs.corners]
-        a, b = segment_on_line(c, d, pts)
-        P = np.array([k.position_w for k in cs])
+        if run.edge_axis_w is not None and float(d @ run.edge_axis_w) < 0:
+            d = -d
+        P = np.array([k.position_w for k in located])
         dev = (P - c) - np.outer((P - c) @ d, d)
         rms = float(np.sqrt(np.mean(np.sum(dev * dev, axis=1))))
+        if rms > p.max_rms_m:
+            run.raise_event("no_edge")
+            return self.fail(f"the {len(located)} edge contacts do not lie on one line: rms {rms * 1e3:.1f} mm "
+                             f"> {p.max_rms_m * 1e3:.1f} mm")
+        pts = [k.position_w for k in located]
+        if p.use_corners and run.outputs.corners:
+            pts = pts + [np.asarray(k) for k in run.outputs.corners]
+        a, b = segment_on_line(c, d, pts)
+        kinds = {"TS": sum(1 for k in located if k.kind is ContactKind.TS),
+                 "FTS": sum(1 for k in located if k.kind is ContactKind.FTS)}
+        types: dict[str, int] = {}
+        for k in located:
+            t = (k.features.get("tactile") or {}).get("contact_type", "border") if k.kind is ContactKind.TS else "border"
+            types[t] = types.get(t, 0) + 1
+        evidence = {"contacts": kinds, "types": types, "bounds": ev.count("bound"), "face_contacts": faces,
+                    "rms_m": rms, "max_rms_m": p.max_rms_m,
+                    "corner_sources": list(run.values.get("corner_sources", []))}
         edge = {"start": a.tolist(), "end": b.tolist(), "direction": d.tolist(),
-                "length_m": float(np.linalg.norm(b - a)), "n_contacts": len(cs),
-                "rms_m": rms, "corners": len(run.outputs.corners), "source": run.name}
+                "length_m": float(np.linalg.norm(b - a)), "n_contacts": len(located),
+                "rms_m": rms, "corners": len(run.outputs.corners), "source": run.name, "evidence": evidence}
         run.outputs.edges.append(edge)
         ctx.estimate.edges.append(edge)
         run.values["edge_length_m"] = edge["length_m"]
@@ -1297,3 +1366,7 @@ class ClassifyRegion(Primitive):
         ctx.estimate.values.setdefault("regions", []).append(dict(rec))
         run.raise_event(cls)
         return PrimitiveStatus.DONE
+
+
+# the find_edge skill's primitives register themselves on import (they build on the above)
+import skills.edge_search  # noqa: E402,F401  (after every name it imports from this module)

@@ -1,7 +1,7 @@
 kind: plan
 name: combined_25deg
 description: >
-  Sec. 4.2.3: the pad starts tilted 25 deg, above the critical angle (about 18 deg), so
+  Sec. 4.2.3: from a coarse prior, find_edge puts the pad across the box's edge tilted 25 deg, above the critical angle (about 18 deg), so
   the tactile sensor sees nothing and the first contacts are FTS-contacts. Discrete edge
   tracking with both sensors aligns the pad from its FTS-contacts itself and the tactile
   sensor takes over (TS-contacts) within the same run, keeping the edge estimate it aligned
@@ -26,9 +26,12 @@ tree:
     name: combined edge exploration
     memory: true
     children:
-      - skill: approach
-        name: approach tilted 25 deg
-        params: {direction: [0, 0, -1], max_travel_m: 0.15, force_n: 2.0, tilt_deg: 25.0}
+      - skill: find_edge
+        name: find the edge from a coarse prior
+        params:
+          region_center: [0.57, 0.08, 0.27]   # a coarse prior: ~3x the box's extent, centre off the box's
+          region_size: [0.9, 0.9, 0.75]
+          tilt_deg: 25.0
       - retry:
           name: realign and track
           attempts: 3

@@ -1,7 +1,7 @@
 kind: plan
 name: edge_discrete
 description: >
-  Sec. 4.2.2: discrete edge tracking with the pad tilted 10 deg towards the edge (below the
+  Sec. 4.2.2: discrete edge tracking from a coarse prior (find_edge puts the pad across the box's edge) with the pad tilted 10 deg towards the edge (below the
   critical angle, so TS-contacts from the start). After tracking, the planner evaluates
   the alignment; when the local Z score is poor it tracks once more from where it stands.
 robot: iiwa
@@ -15,8 +15,12 @@ tree:
   sequence:
     memory: true
     children:
-      - skill: approach
-        params: {direction: [0, 0, -1], max_travel_m: 0.15, tilt_deg: 10.0}
+      - skill: find_edge
+        name: find the edge from a coarse prior
+        params:
+          region_center: [0.57, 0.08, 0.27]   # a coarse prior: ~3x the box's extent, centre off the box's
+          region_size: [0.9, 0.9, 0.75]
+          tilt_deg: 10.0
       - retry:
           name: track until aligned
           attempts: 2

@@ -32,8 +32,11 @@ params:
   move_speed_m_s: {type: float, unit: m/s, default: 0.05, min: 0.005, max: 0.3, description: "speed of the steps between contacts"}
   fts_tilt_deg: {type: float, unit: deg, default: 10.0, min: 0.0, max: 30.0, description: "with sensors: fts, pitch of the pad against the edge"}
   window: {type: int, default: 0, min: 0, max: 1000, description: "local edge estimate over the last n contacts (0: all)"}
+  max_face_contacts: {type: int, default: 2, min: 1, max: 100, description: "fail after this many face contacts in a row (the pad left the edge)"}
+  max_rms_m: {type: float, unit: m, default: 0.005, min: 0.0005, max: 0.05, description: "the edge contacts must lie on one line within this rms (F/T-only tracking: twice this)"}
 vars:
   tilt: 0.0
+  face_run: 0
 outputs: [contacts, edges, corners, scores]
 states:
   first_contact:
@@ -41,13 +44,14 @@ states:
       - set_sensors: {mode: $sensors}
       - guarded_move: {max_travel_m: $max_travel_m, speed_m_s: $speed_m_s}
       - {press_to_force: {force_n: $force_n}, if: found}
-      - {record_contact: {}, if: found}
+      - {record_contact: {evidence: true}, if: found}
       - {depart: {distance_m: $depart_m}, if: found}
     set:
       tilt: "fts_tilt_deg if sensors == 'fts' else 0.0"
     transitions:
       - {when: failed, goto: failure}
       - {when: "not found", goto: failure, reason: "no contact within max_travel_m"}
+      - {when: "'face_contact' in events", goto: failure, reason: "the first contact is a face contact, not an edge (put the pad across an edge first: find_edge)"}
       - {when: "n_contacts == 0", goto: failure, reason: "the object was felt but no sensor localised the contact"}
       - {goto: align}
   align:
@@ -61,11 +65,14 @@ states:
       - step_along_edge: {step_m: $step_m, clearance_m: $depart_m, tilt_deg: $tilt, window: $window, speed_m_s: $move_speed_m_s}
       - guarded_move: {max_travel_m: "$3 * depart_m", speed_m_s: $speed_m_s}
       - {press_to_force: {force_n: $force_n}, if: found}
-      - {record_contact: {}, if: "found and 'oblique' not in events"}
-      - {detect_corner: {}, if: "found and sensors != 'fts'"}
+      - {record_contact: {evidence: true}, if: "found and 'oblique' not in events"}
+      - {detect_corner: {}, if: "found and sensors != 'fts' and 'face_contact' not in events"}
       - depart: {distance_m: $depart_m}
+    set:
+      face_run: "face_run + 1 if 'face_contact' in events else 0"
     transitions:
       - {when: failed, goto: failure}
+      - {when: "face_run >= max_face_contacts", goto: failure, reason: "the pad pressed a face, not the edge, max_face_contacts times in a row: it left the edge"}
       - {when: "'stalled' in events", goto: failure, reason: "no progress along the edge"}
       - {when: "not found or 'oblique' in events", goto: end_of_edge}
       - {when: "'recorded' not in events", goto: failure, reason: "the edge was felt but no sensor localised the contact (tactile sensor above its critical angle?)"}
@@ -89,7 +96,8 @@ states:
       - {goto: collect}
   finish:
     do:
-      - fit_edge: {}
+      - fit_edge: {max_rms_m: "$2 * max_rms_m if sensors == 'fts' else max_rms_m"}
     transitions:
+      - {when: failed, goto: failure}
       - {when: "event == 'edge'", goto: success}
       - {goto: failure, reason: "too few contacts for an edge"}

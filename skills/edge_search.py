@@ -1,0 +1,361 @@
+"""Finding an edge from a coarse prior: the domain primitives of the ``find_edge`` skill.
+
+A user knows roughly where an object is (a box in the world, the region) and maybe which way
+its edge runs; never the exact edge pose. ``find_edge`` (``skills/library/find_edge.yaml``)
+turns that prior into a pad lying across a real edge, ready for the edge skills:
+
+1. ``enter_region``: put the pad before the region, its normal along the approach direction,
+   and set the guarded travel that crosses the whole region;
+2. touch the object, press, level the pad on the face (zero-force alignment), record;
+   ``scan_update`` checks the imprint: a flush face (TS ``surface``) starts the scan, an
+   imprint that already shows an edge ends it;
+3. ``scan_step``: palpate across the face, in its plane, towards the robot (or across
+   ``edge_hint``), until the imprint shows the face's boundary inside the pad (the tactile
+   *edge* feature of seed 000: a pressed surface bounded by a straight edge), or the pad
+   finds nothing (it is past the border: the step is halved between the last face touch and
+   the miss); it fails when the scan leaves the region with the face still under the pad;
+4. ``place_across_edge``: turn the pad's long side along the edge and its normal
+   ``across_deg`` over it (between the two faces, so only the edge line touches), pitched by
+   ``tilt_deg`` for the tracking skill that follows, ``clearance_m`` off the edge.
+
+The edge found (point, direction, the face's normal and the outward direction) is kept in
+the skill's outputs as ``edge_prior``; it is a starting point, not an estimate: the edge
+skills that follow measure the edge and check their own evidence.
+"""
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from explore.config import StrictModel
+from explore.errors import UnreachablePoseError
+from explore.haptic.fusion import ContactKind
+from explore.haptic.tactile import ContactType, TactileFeatures
+from explore.types import Pose
+from skills.base import SkillContext
+from skills.expr import SkillRuntimeError
+from skills.geometry import tilt_about_y, unit
+from skills.primitives import Primitive, PrimitiveStatus, SkillRun, Vec3, _MoveTo, _pose_with, param, primitive
+
+__all__ = ["EnterRegion", "ScanUpdate", "ScanStep", "PlaceAcrossEdge", "imprint_edge_w"]
+
+_SCAN = "edge_scan"   # run.scratch key of the scan's state
+
+
+def _region(run: SkillRun, ctx: SkillContext) -> tuple[np.ndarray, np.ndarray]:
+    """(centre, half size) of the region prior; an empty centre is below the pad now."""
+    c = run.params.get("region_center") or []
+    size = np.abs(np.asarray(run.params.get("region_size") or [0.5, 0.5, 0.5], dtype=float))
+    if len(c) == 0:
+        pad = ctx.controller.commanded_pose
+        approach = unit(run.params.get("approach", (0.0, 0.0, -1.0)), "approach")
+        centre = pad.position + approach * (0.5 * float(np.abs(size) @ np.abs(approach)))
+    else:
+        centre = np.asarray(c, dtype=float).reshape(3)
+    return centre, 0.5 * size
+
+
+def imprint_edge_w(f: TactileFeatures, pose: Pose) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+    """World (point, direction, outward) of a face's boundary edge seen by the tactile image,
+    or ``None``: the imprint must be a pressed surface bounded by an edge (``edge_surface_normal``
+    set); ``outward`` is the in-plane unit vector from the surface over the edge."""
+    if not f.in_contact or f.contact_type not in (ContactType.EDGE, ContactType.CORNER):
+        return None
+    esn = getattr(f, "edge_surface_normal", None)
+    if esn is None or f.edge_point_m is None or f.edge_direction is None:
+        return None
+    pt, dr = f.edge_point_m, f.edge_direction
+    # the face's border the scan crosses runs along the pad's long side (the scan leads with
+    # the short side): of a corner's two edges, or several, take the straight one most along x
+    edges = [e for e in f.boundary_edges if e.straight and not e.closed]
+    if len(edges) > 1:
+        e = max(edges, key=lambda k: (abs(float(k.direction[0])), k.length_m))
+        pt, dr, esn = e.point_m, e.direction, e.surface_normal
+    R = pose.R
+    point = pose.transform_point(np.array([float(pt[0]), float(pt[1]), 0.0]))
+    d = R @ np.array([float(dr[0]), float(dr[1]), 0.0])
+    out = -(R @ np.array([float(esn[0]), float(esn[1]), 0.0]))
+    return point, d / float(np.linalg.norm(d)), out / float(np.linalg.norm(out))
+
+
+class EnterRegionParams(StrictModel):
+    model_config = {"title": "enter_region"}
+    clearance_m: float = param(0.02, "m", "stand-off before the region's near side along the approach", ge=0.0, le=0.3)
+    speed_m_s: float = param(0.08, "m/s", "linear speed limit", gt=0.0, le=0.5)
+    angular_speed_deg_s: float = param(40.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
+
+
+@primitive("enter_region", EnterRegionParams, kind="movement", events=("entered",))
+class EnterRegion(_MoveTo):
+    """Put the pad ``clearance_m`` before the region (the skill's ``region_center``,
+    ``region_size``), its normal along the skill's ``approach``, on the line through the
+    region's centre; sets the skill variable ``touch_travel_m`` (the travel that crosses the
+    whole region). The pad's long side goes along ``edge_hint`` when one is given."""
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        now = ctx.controller.commanded_pose
+        z = unit(run.params.get("approach", (0.0, 0.0, -1.0)), "approach")
+        centre, half = _region(run, ctx)
+        reach = float(np.abs(z) @ half)
+        hint = run.params.get("edge_hint") or []
+        x = np.asarray(hint, dtype=float) if len(hint) == 3 else now.R[:, 0]
+        x = x - float(x @ z) * z
+        if float(np.linalg.norm(x)) < 1e-6:
+            x = now.R[:, 1] - float(now.R[:, 1] @ z) * z
+        x = x / float(np.linalg.norm(x))
+        if float(x @ now.R[:, 0]) < 0:
+            x = -x
+        R = np.column_stack([x, np.cross(z, x), z])
+        target = _pose_with(now, centre - (reach + p.clearance_m) * z, R)
+        run.vars["touch_travel_m"] = float(2.0 * reach + 2.0 * p.clearance_m)
+        run.scratch[_SCAN] = {"centre": centre, "half": half}
+        self.begin(ctx, target, p.speed_m_s, p.angular_speed_deg_s)
+        run.raise_event("entered")
+
+
+class ScanUpdateParams(StrictModel):
+    model_config = {"title": "scan_update"}
+
+
+@primitive("scan_update", ScanUpdateParams, kind="domain",
+           events=("face", "edge_seen", "miss", "not_face", "bracketed"))
+class ScanUpdate(Primitive):
+    """Read the last touch of the face scan (after ``record_contact``, or a guarded move that
+    found nothing) and update the scan's bracket.
+
+    - a flush face (TS ``surface`` imprint, or a bound: the face under the array's outermost
+      row) → ``face``: the pad centre is the last known point over the face; the first one
+      also fixes the face's plane (the pad's normal, levelled by zero-force alignment);
+    - an imprint of a surface bounded by an edge → ``edge_seen`` (the edge in the world:
+      point, direction, outward) — the scan is done;
+    - nothing within the travel → ``miss``: the pad is past the face's border;
+    - any other first touch (a line or a point: the pad came down on an edge or a corner, or
+      the sensors did not localise it) → ``not_face``;
+    - ``bracketed`` when the last face touch and the nearest miss are closer than a quarter
+      of the pad's width: the edge lies between them.
+    """
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        scan = run.scratch.setdefault(_SCAN, {})
+        pose = ctx.controller.commanded_pose
+        if not run.last_found:
+            if "face_point" not in scan:
+                run.raise_event("not_face")
+                return PrimitiveStatus.DONE
+            scan["miss"] = pose.position.copy()
+            run.raise_event("miss")
+            self._bracket(run, scan)
+            return PrimitiveStatus.DONE
+        c = run.contact
+        f = run.last_tactile
+        tool = run.last_tool_pose or ctx.robot.tool_pose()
+        if c is None or not isinstance(f, TactileFeatures) or c.kind is not ContactKind.TS:
+            run.values.setdefault("scan", []).append({"kind": c.kind.value if c else None, "type": None})
+            run.raise_event("not_face")
+            return PrimitiveStatus.DONE
+        run.values.setdefault("scan", []).append({"kind": "TS", "type": f.contact_type.value,
+                                                  "position": [float(v) for v in c.position_w]})
+        if f.contact_type is ContactType.CORNER and f.corner_m is not None and "face_point" in scan \
+                and scan.get("corner_shifts", 0) < 3:
+            # the face's corner is under the pad: its two short boundary edges are poor
+            # estimates of either edge. Move the scan sideways, away from the corner, by half
+            # the pad's length, and cross the face's border there
+            x = tool.R[:, 0]
+            side = -1.0 if float(f.corner_m[0]) > 0 else 1.0
+            scan["face_point"] = scan["face_point"] + side * 0.5 * run.pad_size_m[0] * x
+            scan.pop("miss", None)
+            scan["corner_shifts"] = scan.get("corner_shifts", 0) + 1
+            run.raise_event("face")
+            return PrimitiveStatus.DONE
+        seen = imprint_edge_w(f, tool)
+        if seen is not None:
+            point, d, out = seen
+            scan["edge"] = {"point": point, "direction": d, "outward": out, "source": "imprint"}
+            if "normal" not in scan:
+                scan["normal"] = -tool.R[:, 2]
+            run.raise_event("edge_seen")
+            return PrimitiveStatus.DONE
+        bound = bool(c.features.get("border_bound"))
+        if f.contact_type is ContactType.SURFACE or (bound and "face_point" in scan):
+            if "normal" not in scan:
+                scan["normal"] = -tool.R[:, 2].copy()
+                scan["pad_R"] = tool.R.copy()
+                scan["start"] = tool.position.copy()
+            scan["face_point"] = pose.position.copy()
+            scan.setdefault("face_contacts", []).append(c.position_w.copy())
+            run.raise_event("face")
+            self._bracket(run, scan)
+            return PrimitiveStatus.DONE
+        run.raise_event("not_face")
+        return PrimitiveStatus.DONE
+
+    @staticmethod
+    def _bracket(run: SkillRun, scan: dict[str, Any]) -> None:
+        if "miss" in scan and "face_point" in scan:
+            gap = float(np.linalg.norm(scan["miss"] - scan["face_point"]))
+            if gap < 0.25 * run.pad_size_m[1]:
+                run.raise_event("bracketed")
+
+
+class ScanStepParams(StrictModel):
+    model_config = {"title": "scan_step"}
+    step_m: float = param(0.02, "m", "step across the face between touches", gt=0.0, le=0.2)
+    toward: Vec3 = param((0.0, 0.0, 0.0), "m", "without edge_hint, scan towards this world point (the robot base)")
+    speed_m_s: float = param(0.06, "m/s", "linear speed limit", gt=0.0, le=0.5)
+
+
+@primitive("scan_step", ScanStepParams, kind="movement", events=("stepped", "left_region"))
+class ScanStep(_MoveTo):
+    """Move the pad (still ``clearance`` off the face, its orientation kept) to the next
+    point of the face scan: ``step_m`` on from the last face touch along the scan direction
+    (the face's plane, across ``edge_hint`` or towards ``toward``, the pad's short side
+    first), or, once a touch missed the face, halfway between the last face touch and that
+    miss. Raises ``left_region`` (and does not move) when the next point would take the pad
+    centre out of the region."""
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        scan = run.scratch.get(_SCAN)
+        if not scan or "face_point" not in scan:
+            raise SkillRuntimeError("scan_step needs a face touch first (scan_update raised 'face')")
+        n = scan["normal"]
+        now = ctx.controller.commanded_pose
+        if "direction" not in scan:
+            hint = run.params.get("edge_hint") or []
+            if len(hint) == 3:
+                e = np.asarray(hint, dtype=float)
+                d = np.cross(n, e)
+                ref = np.asarray(p.toward, dtype=float) - scan["start"]
+                if float(d @ ref) < 0:
+                    d = -d
+            else:
+                d = np.asarray(p.toward, dtype=float) - scan["start"]
+            d = d - float(d @ n) * n
+            if float(np.linalg.norm(d)) < 1e-6:  # the face faces the robot: scan along the pad's y
+                d = now.R[:, 1] - float(now.R[:, 1] @ n) * n
+            d = d / float(np.linalg.norm(d))
+            scan["direction"] = d
+            # the pad's short side (y) leads: the face's border shows on the pad soonest
+            z = -n
+            x = np.cross(d, z)
+            scan["pad_R"] = np.column_stack([x, d, z]) if float(x @ now.R[:, 0]) >= 0 \
+                else np.column_stack([-x, -d, z])
+        d = scan["direction"]
+        face = scan["face_point"]
+        if "miss" in scan:
+            q = 0.5 * (face + scan["miss"])
+        else:
+            q = face + p.step_m * d
+        centre, half = scan["centre"], scan["half"]
+        if np.any(np.abs(q - centre) > half + 1e-9):
+            self.target = now
+            self.skip = True
+            run.values["scan_left_region_at"] = [float(v) for v in q]
+            run.raise_event("left_region")
+            return
+        self.skip = False
+        # at the stand-off from the face's plane (after a miss the pad is below it, past the
+        # border: it rises before it moves across)
+        plane = scan["face_contacts"][-1]
+        lift = float(run.params.get("clearance_m", 0.01))
+        q = q - (float((q - plane) @ n) - lift) * n
+        up = now.position - (float((now.position - plane) @ n) - lift) * n
+        poses = [_pose_with(now, q, scan["pad_R"])]
+        if float((up - now.position) @ n) > 1e-3:
+            poses.insert(0, _pose_with(now, up, None))
+        self.go_through(ctx, poses, p.speed_m_s, 30.0)
+        run.raise_event("stepped")
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        if self.skip:
+            return PrimitiveStatus.DONE
+        return super().tick(ctx, run)
+
+
+def _across_candidates(asked: float) -> list[float]:
+    """Angles over the edge to try, the asked one first: flatter ones, then steeper."""
+    out = [asked]
+    for a in (asked - 10.0, asked + 10.0, asked - 15.0, asked + 20.0, 10.0):
+        if 5.0 <= a <= 60.0 and all(abs(a - b) > 1.0 for b in out):
+            out.append(a)
+    return out
+
+
+class PlaceParams(StrictModel):
+    model_config = {"title": "place_across_edge"}
+    tilt_deg: float = param(0.0, "deg", "pitch of the pad about its y axis (the tracking skill's start)", ge=-45, le=45)
+    across_deg: float = param(25.0, "deg", "the pad normal turned from the face's normal over the edge", ge=0, le=80)
+    clearance_m: float = param(0.012, "m", "stand-off of the pad centre from the edge along the pad normal", ge=0.0, le=0.1)
+    speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
+    lift_m: float = param(0.02, "m", "back off this much from the face first", ge=0.0, le=0.2)
+
+
+@primitive("place_across_edge", PlaceParams, kind="movement", events=("placed",))
+class PlaceAcrossEdge(_MoveTo):
+    """Put the pad across the edge the scan found: long side along it, normal ``across_deg``
+    over it from the face, pitched by ``tilt_deg``, ``clearance_m`` off it. Without an edge
+    imprint (the scan bracketed the border between a face touch and a miss) the edge is taken
+    across the scan direction, midway between the face's last known point under the pad and
+    the miss. Publishes ``edge_prior`` (point, direction, face normal, outward, source)."""
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        scan = run.scratch.get(_SCAN) or {}
+        if "normal" not in scan:
+            raise SkillRuntimeError("place_across_edge needs a face scan first")
+        n = scan["normal"]
+        edge = scan.get("edge")
+        if edge is None:
+            if "miss" not in scan or "face_point" not in scan:
+                raise SkillRuntimeError("place_across_edge: the scan found no edge")
+            d = scan["direction"]
+            w_face = 0.5 * ctx.robot.tactile_spec.rows * ctx.robot.tactile_spec.pitch_m
+            lo = scan["face_point"] + w_face * d      # the face went on at least to here
+            hi = scan["miss"] + 0.5 * run.pad_size_m[1] * d   # and ended before here
+            point = 0.5 * (lo + hi)
+            point = point - float((point - scan["face_contacts"][-1]) @ n) * n
+            edge = {"point": point, "direction": np.cross(n, d), "outward": d, "source": "bracket"}
+        e = unit(edge["direction"], "edge direction")
+        e = e - float(e @ n) * n
+        e = e / float(np.linalg.norm(e))
+        out = edge["outward"] - float(edge["outward"] @ n) * n - float(edge["outward"] @ e) * e
+        out = out / float(np.linalg.norm(out))
+        now = ctx.controller.commanded_pose
+        target, R, tried = None, None, []
+        # the arm may not reach every way of lying across the edge: the asked one first, then
+        # flatter and steeper ones, each with the pad turned either way round
+        for across in _across_candidates(p.across_deg):
+            b = math.radians(across)
+            z = -(math.cos(b) * n + math.sin(b) * out)
+            for sign in (1.0, -1.0):
+                x = sign * (e if float(e @ now.R[:, 0]) >= 0 else -e)
+                Rc = tilt_about_y(np.column_stack([x, np.cross(z, x), z]), math.radians(p.tilt_deg))
+                cand = Pose(edge["point"] - p.clearance_m * Rc[:, 2], _pose_with(now, None, Rc).quat_xyzw)
+                try:
+                    ctx.model.ik(cand, q0=ctx.robot.joint_state().q)
+                except UnreachablePoseError:
+                    tried.append(across)
+                    continue
+                target, R = cand, Rc
+                break
+            if target is not None:
+                run.values["across_deg"] = across
+                break
+        if target is None or R is None:
+            raise UnreachablePoseError(
+                f"place_across_edge: the arm cannot put the pad across the edge found at "
+                f"{[round(float(v), 4) for v in edge['point']]} (tried {sorted(set(tried))} deg over it, "
+                "either way round)")
+        poses = []
+        if p.lift_m > 0:
+            poses.append(_pose_with(now, now.position + p.lift_m * n, None))
+            poses.append(_pose_with(now, target.position - p.lift_m * R[:, 2], R))
+        poses.append(target)
+        run.values["edge_prior"] = {"point": [float(v) for v in edge["point"]], "direction": [float(v) for v in e],
+                                    "face_normal": [float(v) for v in n], "outward": [float(v) for v in out],
+                                    "source": edge["source"]}
+        self.go_through(ctx, poses, p.speed_m_s, 40.0)
+        run.raise_event("placed")

@@ -1,0 +1,78 @@
+kind: skill
+name: find_edge
+description: >
+  Find an edge from a coarse prior and put the pad across it, ready for an edge skill (the
+  prior a user has: a region of the world the object is in, maybe a rough edge direction;
+  never the edge's pose). Enter the region along the approach direction, touch the object,
+  press and level the pad flush on the face (zero-force alignment: the face's normal), then
+  palpate across the face (its plane, towards the robot, or across edge_hint) until the
+  tactile image shows the face's boundary inside the pad (a pressed surface bounded by an
+  edge: seed 000's edge feature) or a touch misses the face (then the step is halved
+  between the last face touch and the miss). Finally turn the pad's long side along the
+  edge, its normal across_deg over the edge from the face (only the edge line touches), and
+  pitch it by tilt_deg for the tracking skill. Fails with its reason when the region holds
+  nothing along the approach, the first touch is no face, or the scan leaves the region
+  with the face still under the pad. The edge found is output as edge_prior (point,
+  direction, face normal, outward, source: imprint or bracket): a start, not an estimate.
+type: discrete
+params:
+  region_center: {type: list, default: [], description: "centre [x, y, z] of the region the object is in (world, m); []: below the pad along the approach"}
+  region_size: {type: vec3, unit: m, default: [0.5, 0.5, 0.5], description: "size of the region (an axis-aligned box in the world)"}
+  approach: {type: vec3, nonzero: true, default: [0.0, 0.0, -1.0], description: "direction the object is touched along (world)"}
+  edge_hint: {type: list, default: [], description: "rough direction [x, y, z] of the edge wanted (world); []: the face's edge towards the robot"}
+  toward: {type: vec3, unit: m, default: [0.0, 0.0, 0.0], description: "without edge_hint, scan the face towards this world point (the robot base)"}
+  step_m: {type: float, unit: m, default: 0.02, min: 0.005, max: 0.1, description: "step across the face between touches"}
+  force_n: {type: float, unit: N, default: 3.0, min: 0.5, max: 20.0, description: "press force of a touch"}
+  align_time_s: {type: float, unit: s, default: 4.0, min: 0.5, max: 20.0, description: "zero-force alignment on the face: give up after this long"}
+  clearance_m: {type: float, unit: m, default: 0.01, min: 0.003, max: 0.05, description: "stand-off between touches"}
+  tilt_deg: {type: float, unit: deg, default: 0.0, min: -45, max: 45, description: "pitch of the pad across the edge (the tracking skill's start)"}
+  across_deg: {type: float, unit: deg, default: 25.0, min: 0, max: 80, description: "the pad normal turned over the edge from the face's normal"}
+  max_touches: {type: int, default: 40, min: 2, max: 500, description: "give up after this many touches of the scan"}
+vars:
+  touch_travel_m: 0.3
+  touches: 0
+outputs: [contacts, edge_prior]
+states:
+  enter:
+    do:
+      - enter_region: {clearance_m: $2 * clearance_m}
+    transitions:
+      - {when: failed, goto: failure}
+      - {goto: touch}
+  touch:
+    do:
+      - guarded_move: {max_travel_m: $touch_travel_m, speed_m_s: 0.05}
+      - {press_to_force: {force_n: $force_n}, if: found}
+      - {zero_force_align: {force_n: $force_n, max_time_s: $align_time_s, torque_tol_nm: 0.004}, if: found}
+      - {record_contact: {edge: false, settle_frames: 3}, if: found}
+      - scan_update: {}
+    transitions:
+      - {when: failed, goto: failure}
+      - {when: "not found", goto: failure, reason: "nothing in the region along the approach direction"}
+      - {when: "'edge_seen' in events", goto: place}
+      - {when: "'face' in events", goto: scan}
+      - {goto: failure, reason: "the first touch is no flush face (a line, a point or not localised): the pad came down on an edge or a corner"}
+  scan:
+    do:
+      - depart: {distance_m: $clearance_m}
+      - scan_step: {step_m: $step_m, toward: $toward}
+      - {guarded_move: {max_travel_m: $3 * clearance_m, speed_m_s: 0.03}, if: "'left_region' not in events"}
+      - {press_to_force: {force_n: $force_n}, if: "found and 'left_region' not in events"}
+      - {record_contact: {edge: false, settle_frames: 3}, if: "found and 'left_region' not in events"}
+      - {scan_update: {}, if: "'left_region' not in events"}
+    set:
+      touches: "touches + 1"
+    transitions:
+      - {when: failed, goto: failure}
+      - {when: "'left_region' in events", goto: failure, reason: "no edge within the region: the face went on to the region's border"}
+      - {when: "'edge_seen' in events or 'bracketed' in events", goto: place}
+      - {when: "touches >= max_touches", goto: failure, reason: "no edge after max_touches touches"}
+      - {when: "'face' in events or 'miss' in events", goto: scan}
+      - {goto: failure, reason: "a scan touch was neither the face nor a miss (a line or a point imprint): something else is on the face"}
+  place:
+    do:
+      - depart: {distance_m: $clearance_m}
+      - place_across_edge: {tilt_deg: $tilt_deg, across_deg: $across_deg, clearance_m: $1.2 * clearance_m}
+    transitions:
+      - {when: failed, goto: failure}
+      - {goto: success}
