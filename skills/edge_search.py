@@ -57,6 +57,17 @@ def _region(run: SkillRun, ctx: SkillContext) -> tuple[np.ndarray, np.ndarray]:
     return centre, 0.5 * size
 
 
+def _strip(f: TactileFeatures) -> bool:
+    """A pressed surface bounded by an edge that does not reach the array's side beyond it
+    (towards the surface): a face narrower than the pad (a bar's top), not a face's border."""
+    esn = f.edge_surface_normal
+    if esn is None:
+        return False
+    sx, sy = float(esn[0]), float(esn[1])
+    side = (3 if sy > 0 else 2) if abs(sy) >= abs(sx) else (1 if sx > 0 else 0)
+    return not bool(f.sides[side])
+
+
 def imprint_edge_w(f: TactileFeatures, pose: Pose) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
     """World (point, direction, outward) of a face's boundary edge seen by the tactile image,
     or ``None``: the imprint must be a pressed surface bounded by an edge (``edge_surface_normal``
@@ -112,7 +123,13 @@ class EnterRegion(_MoveTo):
         target = _pose_with(now, centre - (reach + p.clearance_m) * z, R)
         run.vars["touch_travel_m"] = float(2.0 * reach + 2.0 * p.clearance_m)
         run.scratch[_SCAN] = {"centre": centre, "half": half}
-        self.begin(ctx, target, p.speed_m_s, p.angular_speed_deg_s)
+        # transit: first back off along the approach to the entry level (the arm may start
+        # beside the object and below its top), then across and turned
+        level = float(target.position @ z)
+        poses = [target]
+        if float(now.position @ z) > level + 1e-3:
+            poses.insert(0, _pose_with(now, now.position - (float(now.position @ z) - level) * z, None))
+        self.go_through(ctx, poses, p.speed_m_s, p.angular_speed_deg_s)
         run.raise_event("entered")
 
 
@@ -121,7 +138,7 @@ class ScanUpdateParams(StrictModel):
 
 
 @primitive("scan_update", ScanUpdateParams, kind="domain",
-           events=("face", "edge_seen", "miss", "not_face", "bracketed"))
+           events=("face", "edge_seen", "miss", "not_face", "bracketed", "recentre"))
 class ScanUpdate(Primitive):
     """Read the last touch of the face scan (after ``record_contact``, or a guarded move that
     found nothing) and update the scan's bracket.
@@ -158,6 +175,27 @@ class ScanUpdate(Primitive):
             return PrimitiveStatus.DONE
         run.values.setdefault("scan", []).append({"kind": "TS", "type": f.contact_type.value,
                                                   "position": [float(v) for v in c.position_w]})
+        line = f.contact_type is ContactType.EDGE and f.edge_direction is not None and (
+            (f.edge_surface_normal is None and "face_point" not in scan) or _strip(f))
+        if line and not c.features.get("border_bound"):
+            # the touch came down on a line or a strip narrower than the pad (a bar's top, a
+            # ridge): that is the edge; the pad stays on the approach direction
+            d = tool.R @ np.array([float(f.edge_direction[0]), float(f.edge_direction[1]), 0.0])
+            scan["normal"] = -tool.R[:, 2].copy()
+            scan["edge"] = {"point": c.position_w.copy(), "direction": d / float(np.linalg.norm(d)),
+                            "outward": None, "source": "line"}
+            run.raise_event("edge_seen")
+            return PrimitiveStatus.DONE
+        if "face_point" not in scan and not scan.get("recentred") and f.edge_surface_normal is not None \
+                and f.contact_type in (ContactType.EDGE, ContactType.CORNER):
+            # the first touch shows a boundary off the pad's centre: a face's border, or a
+            # face narrower than the pad seen at the pad's end. Touch again with the pad
+            # centred on the imprint, where the two look different (a strip stays inside)
+            scan["recentre"] = c.position_w.copy()
+            scan["recentre_normal"] = -tool.R[:, 2].copy()
+            scan["recentred"] = True
+            run.raise_event("recentre")
+            return PrimitiveStatus.DONE
         if f.contact_type is ContactType.CORNER and f.corner_m is not None and "face_point" in scan \
                 and scan.get("corner_shifts", 0) < 3:
             # the face's corner is under the pad: its two short boundary edges are poor
@@ -219,10 +257,19 @@ class ScanStep(_MoveTo):
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
         p = self.p
         scan = run.scratch.get(_SCAN)
+        now = ctx.controller.commanded_pose
+        lift = float(run.params.get("clearance_m", 0.01))
+        if scan and "recentre" in scan:  # the pad centre over the first touch's imprint
+            point, n = scan.pop("recentre"), scan["recentre_normal"]
+            self.skip = False
+            up = now.position - (float((now.position - point) @ n) - lift) * n
+            q = point + lift * n
+            self.go_through(ctx, [_pose_with(now, up, None), _pose_with(now, q, None)], p.speed_m_s, 30.0)
+            run.raise_event("stepped")
+            return
         if not scan or "face_point" not in scan:
             raise SkillRuntimeError("scan_step needs a face touch first (scan_update raised 'face')")
         n = scan["normal"]
-        now = ctx.controller.commanded_pose
         if "direction" not in scan:
             hint = run.params.get("edge_hint") or []
             if len(hint) == 3:
@@ -321,13 +368,18 @@ class PlaceAcrossEdge(_MoveTo):
         e = unit(edge["direction"], "edge direction")
         e = e - float(e @ n) * n
         e = e / float(np.linalg.norm(e))
-        out = edge["outward"] - float(edge["outward"] @ n) * n - float(edge["outward"] @ e) * e
+        if edge["outward"] is None:  # a line under the pad: no face beside it to turn away from
+            out = np.cross(n, e)
+            angles = [0.0]
+        else:
+            out = edge["outward"] - float(edge["outward"] @ n) * n - float(edge["outward"] @ e) * e
+            angles = _across_candidates(p.across_deg)
         out = out / float(np.linalg.norm(out))
         now = ctx.controller.commanded_pose
         target, R, tried = None, None, []
         # the arm may not reach every way of lying across the edge: the asked one first, then
         # flatter and steeper ones, each with the pad turned either way round
-        for across in _across_candidates(p.across_deg):
+        for across in angles:
             b = math.radians(across)
             z = -(math.cos(b) * n + math.sin(b) * out)
             for sign in (1.0, -1.0):
@@ -355,7 +407,7 @@ class PlaceAcrossEdge(_MoveTo):
             poses.append(_pose_with(now, target.position - p.lift_m * R[:, 2], R))
         poses.append(target)
         run.values["edge_prior"] = {"point": [float(v) for v in edge["point"]], "direction": [float(v) for v in e],
-                                    "face_normal": [float(v) for v in n], "outward": [float(v) for v in out],
+                                    "face_normal": [float(v) for v in n], "outward": [float(v) for v in out] if edge["outward"] is not None else None,
                                     "source": edge["source"]}
         self.go_through(ctx, poses, p.speed_m_s, 40.0)
         run.raise_event("placed")

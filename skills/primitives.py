@@ -1282,7 +1282,33 @@ class FitEdgeParams(StrictModel):
     model_config = {"title": "fit_edge"}
     min_contacts: int = param(2, description="fewer located edge contacts (edge_evidence edge or border): no edge", ge=2)
     use_corners: bool = param(True, description="extend the segment to the corners found")
-    max_rms_m: float = param(0.005, "m", "the located edge contacts must lie on one line within this (rms): else the skill fails", gt=0.0, le=0.1)
+    max_rms_m: float = param(0.005, "m", "the located edge contacts must lie on one line within this (rms; a curve: each within this of the chord of its neighbours): else the skill fails", gt=0.0, le=0.1)
+    model: Literal["line", "curve"] = param("line", description="a straight edge, or a curved one (a bent bar): then the contacts in travel order are published as its points")
+
+
+def _chord_distance(p: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    """Distance of ``p`` from the segment ``a``-``b``'s line (``|p - a|`` when they coincide)."""
+    u = b - a
+    n = float(np.linalg.norm(u))
+    if n < 1e-9:
+        return float(np.linalg.norm(p - a))
+    u = u / n
+    w = p - a
+    return float(np.linalg.norm(w - float(w @ u) * u))
+
+
+def _travel_order(P: np.ndarray) -> np.ndarray:
+    """Indices of points along a curve: from one end (the point farthest from the centroid),
+    each next the nearest not yet taken."""
+    left = list(range(len(P)))
+    cur = int(np.argmax(np.linalg.norm(P - P.mean(axis=0), axis=1)))
+    order = [cur]
+    left.remove(cur)
+    while left:
+        cur = min(left, key=lambda j: float(np.linalg.norm(P[j] - P[order[-1]])))
+        order.append(cur)
+        left.remove(cur)
+    return np.array(order, dtype=int)
 
 
 @primitive("fit_edge", FitEdgeParams, kind="domain", events=("edge", "no_edge"))
@@ -1313,7 +1339,17 @@ class FitEdge(Primitive):
         P = np.array([k.position_w for k in located])
         dev = (P - c) - np.outer((P - c) @ d, d)
         rms = float(np.sqrt(np.mean(np.sum(dev * dev, axis=1))))
-        if rms > p.max_rms_m:
+        curve_dev = None
+        if p.model == "curve":
+            order = np.argsort(P @ d) if len(located) < 3 else _travel_order(P)
+            Q = P[order]
+            devs = [_chord_distance(Q[i], Q[i - 2], Q[i + 2]) for i in range(2, len(Q) - 2)]
+            curve_dev = float(np.sqrt(np.mean(np.square(devs)))) if devs else 0.0
+            if curve_dev > p.max_rms_m:
+                run.raise_event("no_edge")
+                return self.fail(f"the {len(located)} edge contacts do not lie on one smooth curve: rms "
+                                 f"{curve_dev * 1e3:.1f} mm from their neighbours' chords > {p.max_rms_m * 1e3:.1f} mm")
+        elif rms > p.max_rms_m:
             run.raise_event("no_edge")
             return self.fail(f"the {len(located)} edge contacts do not lie on one line: rms {rms * 1e3:.1f} mm "
                              f"> {p.max_rms_m * 1e3:.1f} mm")
@@ -1333,6 +1369,10 @@ class FitEdge(Primitive):
         edge = {"start": a.tolist(), "end": b.tolist(), "direction": d.tolist(),
                 "length_m": float(np.linalg.norm(b - a)), "n_contacts": len(located),
                 "rms_m": rms, "corners": len(run.outputs.corners), "source": run.name, "evidence": evidence}
+        if curve_dev is not None:
+            evidence["curve_rms_m"] = curve_dev
+            edge["model"] = "curve"
+            edge["points"] = [k.tolist() for k in P[_travel_order(P)]] if len(P) >= 3 else P.tolist()
         run.outputs.edges.append(edge)
         ctx.estimate.edges.append(edge)
         run.values["edge_length_m"] = edge["length_m"]

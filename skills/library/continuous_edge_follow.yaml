@@ -17,6 +17,7 @@ params:
   max_travel_m: {type: float, unit: m, default: 0.05, min: 0.005, max: 0.5, description: "travel of the first approach"}
   approach_speed_m_s: {type: float, unit: m/s, default: 0.02, min: 0.002, max: 0.1, description: "approach speed"}
   return_speed_m_s: {type: float, unit: m/s, default: 0.2, min: 0.01, max: 0.5, description: "speed of the move back to the start (off the object)"}
+  edge_model: {type: str, choices: [line, curve], default: line, description: "the edge fitted at the end: a line (its contacts must lie on one within 5 mm rms), or a curve (a bent bar: each contact within 5 mm of its neighbours' chord)"}
   align_time_s: {type: float, unit: s, default: 6.0, min: 0.5, max: 60.0, description: "give up aligning after this long"}
 outputs: [contacts, corners, edges, phases]
 controller:
@@ -47,4 +48,4 @@ controller:
     - name: finish
       do:
         - depart: {distance_m: 0.01}
-        - fit_edge: {}
+        - fit_edge: {model: $edge_model}

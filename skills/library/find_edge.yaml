@@ -43,14 +43,17 @@ states:
     do:
       - guarded_move: {max_travel_m: $touch_travel_m, speed_m_s: 0.05}
       - {press_to_force: {force_n: $force_n}, if: found}
-      - {zero_force_align: {force_n: $force_n, max_time_s: $align_time_s, torque_tol_nm: 0.004}, if: found}
       - {record_contact: {edge: false, settle_frames: 3}, if: found}
+      # level the pad on a face (a flush or a blind, pitched touch); a line under the pad
+      # (an edge, a bar) is no face to level on
+      - {zero_force_align: {force_n: $force_n, max_time_s: $align_time_s, torque_tol_nm: 0.004}, if: "found and not (contact and contact.type == 'edge')"}
+      - {record_contact: {edge: false, settle_frames: 3}, if: "found and not (contact and contact.type == 'edge')"}
       - scan_update: {}
     transitions:
       - {when: failed, goto: failure}
       - {when: "not found", goto: failure, reason: "nothing in the region along the approach direction"}
       - {when: "'edge_seen' in events", goto: place}
-      - {when: "'face' in events", goto: scan}
+      - {when: "'face' in events or 'recentre' in events", goto: scan}
       - {goto: failure, reason: "the first touch is no flush face (a line, a point or not localised): the pad came down on an edge or a corner"}
   scan:
     do:
@@ -68,6 +71,7 @@ states:
       - {when: "'edge_seen' in events or 'bracketed' in events", goto: place}
       - {when: "touches >= max_touches", goto: failure, reason: "no edge after max_touches touches"}
       - {when: "'face' in events or 'miss' in events", goto: scan}
+      - {when: "'not_face' in events and touches == 1", goto: failure, reason: "the touch centred on the first imprint is no face, no edge and no strip"}
       - {goto: failure, reason: "a scan touch was neither the face nor a miss (a line or a point imprint): something else is on the face"}
   place:
     do:
