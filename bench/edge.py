@@ -85,15 +85,39 @@ def _edge_errors(edge: dict[str, Any], a: np.ndarray, b: np.ndarray) -> tuple[fl
     return ang, 0.5 * (float(np.linalg.norm(s - a)) + float(np.linalg.norm(t - b))) * 1e3
 
 
+def region_prior(truth: SceneTruth, rng: np.random.Generator, scale: float = 3.0,
+                 displace_m: float = 0.03) -> dict[str, list[float]]:
+    """A coarse prior of where the scene's first object is, as a user knows it: an
+    axis-aligned box ``scale`` times the object's world extent around it, its centre moved
+    by up to ``displace_m`` in a random direction (``find_edge``'s region)."""
+    o = truth.object()
+    half = np.asarray(o.model.shape.size, dtype=float) / 2.0
+    corners = np.array([o.pose.transform_point(half * np.array([sx, sy, sz]))
+                        for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)])
+    lo, hi = corners.min(axis=0), corners.max(axis=0)
+    v = rng.normal(size=3)
+    centre = 0.5 * (lo + hi) + v / np.linalg.norm(v) * displace_m * float(rng.uniform(0.0, 1.0))
+    return {"region_center": centre.tolist(), "region_size": (scale * (hi - lo)).tolist()}
+
+
 def _one_run(name: str, cfg: dict[str, Any], seed: int, step_m: float,
-             ft_sensor: str = FT_SENSOR) -> dict[str, Any]:
+             ft_sensor: str = FT_SENSOR, start_from: str = "edge") -> dict[str, Any]:
     rng = np.random.default_rng(seed)
     with SceneSession("box_edge_tilted", seed=seed, ft_sensor=cfg.get("ft_sensor", ft_sensor)) as s:
         a, b, out = s.truth.highest_long_edge()
         phi = cfg["misalign_deg"]
-        start = pose_over_edge(a, b, out, at=float(rng.uniform(0.35, 0.65)), pitch_deg=phi, yaw_deg=phi / 2,
-                               roll_deg=ROLL_DEG)
-        s.place_pad(start)
+        found: Any = None
+        if start_from == "find_edge":  # from the home pose, a coarse region prior only
+            s.runtime.settle(0.05)
+            found = s.run("find_edge", {**region_prior(s.truth, rng), "tilt_deg": phi}, timeout_s=300.0)
+            if found.status.value != "SUCCESS":
+                return {"seed": seed, "success": False, "failure": f"find_edge: {found.failure}",
+                        "sim_time_s": found.sim_time_s, "wall_time_s": found.wall_time_s,
+                        "max_force_n": found.max_force_n, "contacts": 0, "kinds": ""}
+        else:
+            start = pose_over_edge(a, b, out, at=float(rng.uniform(0.35, 0.65)), pitch_deg=phi, yaw_deg=phi / 2,
+                                   roll_deg=ROLL_DEG)
+            s.place_pad(start)
         params = dict(cfg["params"])
         if cfg["skill"] == "discrete_edge_track":
             params["step_m"] = step_m
@@ -102,6 +126,14 @@ def _one_run(name: str, cfg: dict[str, Any], seed: int, step_m: float,
                            "sim_time_s": tr.sim_time_s, "wall_time_s": tr.wall_time_s,
                            "max_force_n": tr.max_force_n, "contacts": len(tr.contacts),
                            "kinds": "".join({"TS": "T", "FTS": "F"}.get(k, "B") for k in _kinds(tr))}
+    if found is not None:  # the edge found may be any of the box's: judge against the nearest true edge
+        run["find_edge_sim_time_s"] = found.sim_time_s
+        run["sim_time_s"] += found.sim_time_s
+        run["max_force_n"] = max(run["max_force_n"], found.max_force_n)
+        if tr.outputs.edges:
+            e = tr.outputs.edges[-1]
+            mid = 0.5 * (np.asarray(e["start"]) + np.asarray(e["end"]))
+            a, b = min(s.truth.box_edges(), key=lambda ab: distance_to_segment(mid, ab[0], ab[1]))
     scores = [x for x in tr.values.get("scores", []) if x.get("z_2point") is not None]
     for k in SCORES:
         run[k] = _mean([x[k] for x in scores])
@@ -210,18 +242,31 @@ def _bent_bar(seed: int, ft_sensor: str = FT_SENSOR) -> dict[str, Any]:
 
 
 def bench_edge(reps: int = 5, step_m: float = 0.01, configs: list[str] | None = None,
-               bent_bar: bool = True, seed: int = 0, ft_sensor: str = FT_SENSOR) -> dict[str, Any]:
+               bent_bar: bool = True, seed: int = 0, ft_sensor: str = FT_SENSOR,
+               start: str = "both") -> dict[str, Any]:
     """Run the edge experiments; a plain dict of measured figures (JSON-safe).
 
-    ``ft_sensor``: the F/T sensor file of every case that does not name its own."""
+    ``ft_sensor``: the F/T sensor file of every case that does not name its own. ``start``:
+    ``edge`` — the paper's experiments, the pad placed over the true edge with the
+    misalignment φ (a test helper's pose: it knows the answer); ``find_edge`` — from the home
+    pose with a coarse region prior only (3× the box, centre off by up to 3 cm), find_edge
+    puts the pad across the edge pitched by φ, and the result is judged against the true edge
+    nearest to it; ``both`` (default) — both, the second under ``from_find_edge``."""
+    if start not in ("edge", "find_edge", "both"):
+        raise ValueError(f"start must be edge, find_edge or both, got {start!r}")
     out: dict[str, Any] = {"scene": "box_edge_tilted", "ft_sensor": ft_sensor, "reps": reps, "step_m": step_m,
                            "misalignment": "pitch phi about the pad y axis, then phi/2 about its normal",
-                           "roll_deg": ROLL_DEG}
+                           "roll_deg": ROLL_DEG, "start": start}
     names = configs or list(CONFIGS)
     limit = 20.0
+    if start == "both":
+        found = bench_edge(reps, step_m, names, False, seed, ft_sensor, "find_edge")
+        out["from_find_edge"] = {k: v for k, v in found.items() if k in names or k in (
+            "max_force_n", "time_ratio_continuous_over_discrete")}
+        start = "edge"
     for k, name in enumerate(names):
         cfg = CONFIGS[name]
-        runs = [_one_run(name, cfg, seed + 1000 * (k + 1) + r, step_m, ft_sensor) for r in range(reps)]
+        runs = [_one_run(name, cfg, seed + 1000 * (k + 1) + r, step_m, ft_sensor, start) for r in range(reps)]
         out[name] = _summary(runs)
         if name == "discrete_combined":
             out[name]["fts_contacts_before_ts"] = max(r["fts_contacts_before_ts"] for r in runs)

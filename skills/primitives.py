@@ -397,7 +397,12 @@ class _MoveTo(Primitive):
 
     def go_through(self, ctx: SkillContext, poses: list[Pose], speed_m_s: float,
                    angular_speed_deg_s: float) -> None:
-        """Visit ``poses`` in order at the speed limits; done when the last is reached."""
+        """Visit ``poses`` in order at the speed limits; done when the last is reached. Every
+        pose is checked for reach before the arm moves (an unreachable one fails the skill
+        with the IK residual and the target, at once)."""
+        q = ctx.robot.joint_state().q
+        for pose in poses[1:]:
+            q = ctx.model.ik(pose, q0=q)
         self.waypoints = tuple(poses[1:])
         self._leg_speeds = (speed_m_s, angular_speed_deg_s)
         self.begin(ctx, poses[0], speed_m_s, angular_speed_deg_s)

@@ -19,4 +19,4 @@ tree:
           child:
             skill: discrete_edge_track
             name: align from two FTS-contacts
-            params: {sensors: fts, max_contacts: 2, both_directions: false, step_m: 0.01}
+            params: {sensors: fts, max_contacts: 2, both_directions: false, step_m: 0.01, partial_ok: true}

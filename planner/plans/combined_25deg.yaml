@@ -51,7 +51,7 @@ tree:
                     child:
                       skill: discrete_edge_track
                       name: track with TS + FTS
-                      params: {sensors: combined, step_m: 0.01, force_n: 8.0, max_contacts: 40,
+                      params: {sensors: combined, step_m: 0.01, force_n: 8.0, max_contacts: 100,
                                both_directions: true}
                 - condition: >-
                     n_ts >= min_ts_contacts and scores.z_local is not None

@@ -32,6 +32,6 @@ tree:
                     sim_time_s: 250
                     child:
                       skill: discrete_edge_track
-                      params: {sensors: combined, step_m: 0.01, force_n: 8.0, max_contacts: 40}
+                      params: {sensors: combined, step_m: 0.01, force_n: 8.0, max_contacts: 100}
                 - condition: "scores.z_local is not None and scores.z_local >= z_threshold"
                   name: aligned?

@@ -32,6 +32,7 @@ params:
   move_speed_m_s: {type: float, unit: m/s, default: 0.05, min: 0.005, max: 0.3, description: "speed of the steps between contacts"}
   fts_tilt_deg: {type: float, unit: deg, default: 10.0, min: 0.0, max: 30.0, description: "with sensors: fts, pitch of the pad against the edge"}
   window: {type: int, default: 0, min: 0, max: 1000, description: "local edge estimate over the last n contacts (0: all)"}
+  partial_ok: {type: bool, default: false, description: "reaching max_contacts before the edge's ends is a success (a partial edge: e.g. two contacts to align on); else a failure that still publishes the segment"}
   max_face_contacts: {type: int, default: 2, min: 1, max: 100, description: "fail after this many face contacts in a row (the pad left the edge)"}
   max_rms_m: {type: float, unit: m, default: 0.005, min: 0.0005, max: 0.05, description: "the edge contacts must lie on one line within this rms (F/T-only tracking: twice this)"}
 vars:
@@ -77,7 +78,8 @@ states:
       - {when: "not found or 'oblique' in events", goto: end_of_edge}
       - {when: "'recorded' not in events", goto: failure, reason: "the edge was felt but no sensor localised the contact (tactile sensor above its critical angle?)"}
       - {when: corner, goto: corner}
-      - {when: "n_contacts >= max_contacts", goto: finish}
+      - {when: "n_contacts >= max_contacts and partial_ok", goto: finish}
+      - {when: "n_contacts >= max_contacts", goto: partial}
       - {goto: collect}
   end_of_edge:
     do:
@@ -94,6 +96,14 @@ states:
       - depart: {distance_m: $depart_m}
     transitions:
       - {goto: collect}
+  partial:
+    # out of contacts before the edge's ends: the segment fitted so far is published, but the
+    # skill does not claim the edge (its length is unknown)
+    do:
+      - fit_edge: {max_rms_m: "$2 * max_rms_m if sensors == 'fts' else max_rms_m"}
+    transitions:
+      - {when: failed, goto: failure}
+      - {goto: failure, reason: "max_contacts reached before both ends of the edge were found: a partial edge"}
   finish:
     do:
       - fit_edge: {max_rms_m: "$2 * max_rms_m if sensors == 'fts' else max_rms_m"}

@@ -224,7 +224,8 @@ def test_discrete_edge_track_re_centres_after_a_contact_cut_off_by_the_taxel_arr
     start = pose_over_edge(a, b, out, roll_deg=10.0)
     start = Pose(start.position - 0.0095 * start.R[:, 1], start.quat_xyzw)
     tr = run_skill_on_scene("discrete_edge_track", "box_edge_tilted",
-                            {"sensors": "ts", "step_m": 0.03, "both_directions": False, "max_contacts": 3},
+                            {"sensors": "ts", "step_m": 0.03, "both_directions": False, "max_contacts": 3,
+                             "partial_ok": True},
                             seed=1, start_pose=start)
     assert tr.status is SkillStatus.SUCCESS, tr.failure
     first, second = tr.contacts[0], tr.contacts[1]
