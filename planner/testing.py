@@ -86,6 +86,17 @@ EXAMPLE_SKILLS: dict[str, SkillSpec] = {
         "tilt_deg": _V("float", 0.0, "deg", -80.0, 80.0, description="initial pad tilt about its long axis"),
         "force_limit_n": _FORCE_LIMIT,
     }),
+    "find_edge": SkillSpec("discrete", "find an edge from a coarse region prior, put the pad across it", {
+        "region_center": _V("vec3", None, "m", description="centre of the region (world); null: below the pad"),
+        "region_size": _V("vec3", [0.5, 0.5, 0.5], "m"),
+        "approach": _V("vec3", [0.0, 0.0, -1.0], "", description="touch direction, world"),
+        "edge_hint": _V("vec3", None, "", description="rough edge direction, world"),
+        "step_m": _V("float", 0.02, "m", 0.005, 0.1),
+        "force_n": _V("float", 3.0, "N", 0.5, 20.0),
+        "tilt_deg": _V("float", 0.0, "deg", -45.0, 45.0),
+        "across_deg": _V("float", 25.0, "deg", 0.0, 80.0),
+        "force_limit_n": _FORCE_LIMIT,
+    }),
     "palpate": SkillSpec("discrete", "press at points or a grid and depart", {
         "points": _V("points_or_grid", None, "m", required=True,
                      description="list of [x, y, z] world, or {origin, size_m, n}"),
@@ -100,6 +111,9 @@ EXAMPLE_SKILLS: dict[str, SkillSpec] = {
         "depart_m": _V("float", 0.01, "m", 0.0, 0.1),
         "max_contacts": _V("int", 40, "", 1, 1000),
         "both_directions": _V("bool", True),
+        "partial_ok": _V("bool", False),
+        "max_face_contacts": _V("int", 2, "", 1, 100),
+        "max_rms_m": _V("float", 0.005, "m", 0.0005, 0.05),
         "force_limit_n": _FORCE_LIMIT,
     }),
     "zero_force_align": SkillSpec("continuous", "align the pad by zero-torque control", {
@@ -114,6 +128,7 @@ EXAMPLE_SKILLS: dict[str, SkillSpec] = {
         "speed_m_s": _V("float", 0.01, "m/s", 0.001, 0.2),
         "max_length_m": _V("float", 0.5, "m", 0.01, 5.0),
         "both_directions": _V("bool", True),
+        "edge_model": _V("choice", "line", choices=("line", "curve")),
         "force_limit_n": _FORCE_LIMIT,
     }),
     "contour_follow": SkillSpec("continuous", "follow a surface contour", {

@@ -28,6 +28,7 @@ GOOD = {"xy_2point": 9.0, "z_2point": 9.0, "xy_local": 9.5, "z_local": 9.5}
 def good_run() -> ScriptedRun:
     return ScriptedRun(("RUNNING", "SUCCESS"),
                        contacts=[make_contact("TS", (0.5, 0.0, 0.3)), make_contact("TS", (0.5, 0.01, 0.3))],
+                       edges=[{"start": [0.5, 0.0, 0.3], "end": [0.5, 0.01, 0.3], "source": "scripted"}],
                        scores=GOOD)
 
 
@@ -72,11 +73,9 @@ def test_render_shows_the_skills(name):
 def test_render_unicode_of_the_default_plan():
     assert render_unicode("default").splitlines()[3:] == [
         '{-} sequence "explore edge" (memory: true)',
-        "├── -^- retry x2",
-        "│   └── --> skill approach  start_pose={xyz: [0.5176, 0.0452, 0.347], rpy_deg: [155.38, -30.85, 115.95]}"
-        " direction=[0.1707, 0.6014, -0.7805] max_travel_m=0.1 force_n=2",
+        "├── --> skill find_edge  region_center=[0.57, 0.08, 0.27] region_size=[0.9, 0.9, 0.75] tilt_deg=10",
         "├── --> skill discrete_edge_track  sensors=combined step_m=0.02 force_n=8 both_directions=true",
-        '└── -?- condition "edge found?": n_contacts >= 2',
+        '└── -?- condition "edge found?": n_edges >= 1',
     ]
 
 
@@ -88,18 +87,19 @@ def test_shipped_subtrees_load():
 
 
 def combined_library(*tracking_scores: float) -> ScriptedLibrary:
-    """Approach finds an FTS-contact; the first combined tracking run aligns from its own
-    FTS-contact and then adds TS-contacts; a realignment (later rounds) adds two
-    FTS-contacts and aligns (z_local 8.5); each tracking run ends with the given z_local."""
+    """find_edge puts the pad across the edge (its face contacts are no edge evidence: none
+    here); the first combined tracking run aligns from its own two FTS-contacts and then adds
+    TS-contacts; a realignment (later rounds) adds two FTS-contacts and aligns (z_local 8.5);
+    each tracking run ends with the given z_local."""
     lib = ScriptedLibrary()
-    lib.script("approach", ScriptedRun(("RUNNING", "SUCCESS"), contacts=[make_contact("FTS")]))
+    lib.script("find_edge", ScriptedRun(("RUNNING", "SUCCESS")))
     runs = []
     for i, z in enumerate(tracking_scores):
         if i > 0:
             runs.append(ScriptedRun(("RUNNING", "RUNNING", "SUCCESS"),
                                     contacts=[make_contact("FTS"), make_contact("FTS")],
                                     scores={**GOOD, "z_local": 8.5}))
-        first = [make_contact("FTS")] if i == 0 else []
+        first = [make_contact("FTS"), make_contact("FTS")] if i == 0 else []
         runs.append(ScriptedRun(("RUNNING", "RUNNING", "RUNNING", "SUCCESS"),
                                 contacts=first + [make_contact("TS"), make_contact("TS"), make_contact("TS")],
                                 scores={**GOOD, "z_local": z}))
@@ -118,8 +118,8 @@ def test_combined_aligns_from_two_fts_contacts_then_ts_takes_over():
     lib = combined_library(9.5)
     assert run_combined(lib) == Status.SUCCESS
     assert [(s.name, s.params.get("sensors")) for s in lib.created] == [
-        ("approach", None),
-        ("discrete_edge_track", "combined"),   # aligns from its FTS-contact, then the TS takes over
+        ("find_edge", None),
+        ("discrete_edge_track", "combined"),   # aligns from its FTS-contacts, then the TS takes over
     ]
     assert lib.created[0].params["tilt_deg"] == 25.0
     bb = read_blackboard()

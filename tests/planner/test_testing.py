@@ -37,7 +37,8 @@ def test_describe_lists_typed_params_with_units():
 def test_bind_fills_defaults_and_coerces():
     bound = ScriptedLibrary().bind("discrete_edge_track", {"max_contacts": 2, "force_n": 8})
     assert bound == {"sensors": "combined", "step_m": 0.01, "force_n": 8.0, "depart_m": 0.01,
-                     "max_contacts": 2, "both_directions": True, "force_limit_n": 20.0}
+                     "max_contacts": 2, "both_directions": True, "partial_ok": False, "max_face_contacts": 2,
+                     "max_rms_m": 0.005, "force_limit_n": 20.0}
 
 
 @pytest.mark.parametrize("skill, params, reason", [
@@ -101,4 +102,4 @@ def test_render_status_of_a_built_tree():
     tree = build_tree(load_plan("default", lib), lib, lambda: ctx, clock)
     tree.tick()
     text = render_status(tree)
-    assert "explore edge" in text and "approach" in text and "discrete_edge_track" in text
+    assert "explore edge" in text and "find_edge" in text and "discrete_edge_track" in text
