@@ -1,7 +1,12 @@
 """The ``explore`` command line.
 
 Every user error is printed as one line (``file:line: 'key': reason``) with exit code 2;
-there are no tracebacks for bad input.
+there are no tracebacks for bad input. ``explore validate`` prints every problem of every
+file it checks (a plan's: each node, each expression, each skill leaf and each file it
+names — robot, scene, sensors, skill files, subtrees, recognizer models), one line each,
+and exits 2 when any file has one. ``explore run`` exits 0 for a ``success``, 1 for any
+other status (``degraded``: the tree succeeded but the safety monitor tripped), 2 for bad
+input, 130 for Ctrl-C.
 """
 from __future__ import annotations
 
@@ -57,10 +62,25 @@ def _load_skill(path: Path) -> object:
 
 
 def _load_plan(path: Path) -> object:
-    from planner import load_plan
+    """Every problem of a plan (:func:`planner.plan.check_plan`) and of the files it names
+    (:func:`explore.run.check_plan_refs`), raised together as one :class:`ConfigErrors`."""
+    from explore.config import Problems
+    from explore.run import check_plan_refs
+    from planner.plan import check_plan
     from skills.library import SkillLibrary
 
-    return load_plan(path, SkillLibrary.default())
+    plan, found = check_plan(path, SkillLibrary.default())
+    problems = Problems()
+    for err in found:
+        problems.add(err)
+    warnings: list[str] = []
+    if plan is not None:
+        warnings = check_plan_refs(plan, problems)
+    for w in warnings:
+        print(f"warning {w}")
+    problems.errors.sort(key=lambda e: (str(e.location.file), e.location.line or 0))
+    problems.raise_any()
+    return plan
 
 
 def _load_subtree(path: Path) -> object:
@@ -124,16 +144,22 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         paths.extend(shipped_files())
     if not paths:
         raise ConfigError("give one or more files to validate, or --all")
+    from explore.config import ConfigErrors
+
     bad = 0
+    n_problems = 0
     for path in paths:
         try:
             kind = validate_file(path)
             print(f"ok      {kind:<7} {path}")
         except ExploreError as exc:
             bad += 1
-            print(f"error   {exc}")
-    print(f"{len(paths) - bad} valid, {bad} invalid")
-    return 1 if bad else 0
+            problems = exc.problems if isinstance(exc, ConfigErrors) else [exc]
+            n_problems += len(problems)
+            for p in problems:
+                print(f"error   {p}")
+    print(f"{len(paths) - bad} valid, {bad} invalid" + (f" ({n_problems} problems)" if n_problems > bad else ""))
+    return 2 if bad else 0
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -152,7 +178,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         faults = parse_fault_args(args.fault)
     opts = RunOptions(seed=args.seed, out_dir=Path(args.out), rrd=Path(args.rrd) if args.rrd else None,
                       spawn=args.spawn, gui=args.gui, record=not args.no_record,
-                      max_sim_time_s=args.max_sim_time, faults=faults)
+                      max_sim_time_s=args.max_sim_time, faults=faults, robot=args.robot)
     console = Console(stderr=True)
     show = console.is_terminal and not args.quiet
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
@@ -167,7 +193,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
     d = result.to_dict()
     timings = d["timings"]
     edges = d["estimates"]["edges"]
-    print(f"status      {d['status']}" + (f" ({d['reason']})" if d.get("reason") else ""))
+    trips = d.get("safety_trips") or []
+    why = d.get("reason") or (f"{len(trips)} safety trip(s); not a success" if d["status"] == "degraded" else None)
+    print(f"status      {d['status']}" + (f" ({why})" if why else ""))
     print(f"contacts    {len(d['contacts'])} (TS {d['counts']['ts']}, FTS {d['counts']['fts']})")
     print(f"edges       {len(edges)}" + "".join(
         f"\n            {e.get('source', '')}: {np.round(e['start'], 4).tolist()} -> {np.round(e['end'], 4).tolist()}"
@@ -177,9 +205,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"time        {timings['sim_time_s']:.2f} s sim, {timings['wall_time_s']:.2f} s wall"
           + (f" ({rtf:.1f}x real time)" if rtf else ""))
     print(f"max force   {d['max_force_n']:.2f} N")
-    safety = d["extra"].get("safety") or {}
-    if safety.get("trips"):
-        print(f"safety      {safety['trips']} trip(s): {safety['violations'][0]['reason']}")
+    if trips:
+        from explore.results import trip_line
+
+        print(f"safety      {len(trips)} trip(s)" + "".join(f"\n            {trip_line(t)}" for t in trips[:3])
+              + (f"\n            ... and {len(trips) - 3} more (result.json safety_trips)" if len(trips) > 3 else ""))
+    ratio = d["extra"].get("max_joint_torque_over_limit")
+    if ratio is not None:
+        print(f"joint torque {ratio:.0%} of a joint's effort limit at most")
     detected = (d["extra"].get("sensor_health") or {}).get("detected")
     if detected:
         print(f"sensor faults detected: {', '.join(sorted(detected))}")
@@ -372,6 +405,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--no-record", action="store_true", help="write no .rrd")
     r.add_argument("--gui", action="store_true", help="open the PyBullet GUI (needs a display)")
     r.add_argument("--max-sim-time", type=float, default=None, help="override the plan's sim-time limit, s")
+    r.add_argument("--robot", default=None, metavar="NAME|FILE",
+                   help="run with this arm instead of the plan's: a shipped robot (sim/robots: "
+                        "iiwa, panda) or a robot YAML file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     r.add_argument("--fault", action="append", default=[], metavar="NAME=VALUE",
                    help="inject a fault (repeatable), e.g. tactile_dropout=0.3; see docs/safety.md")

@@ -28,6 +28,8 @@ __all__ = [
     "ShippedFiles",
     "set_path",
     "apply_overrides",
+    "ConfigErrors",
+    "Problems",
 ]
 
 M = TypeVar("M", bound=BaseModel)
@@ -386,6 +388,54 @@ def load_model(path: str | Path, model: type[M], context: dict | None = None) ->
     return parse_model(model, doc, context=ctx)
 
 
+class ConfigErrors(ConfigError):
+    """Several problems of one file (``explore validate`` prints them all). It reads as the
+    first one, so a caller that shows one line shows the first problem."""
+
+    def __init__(self, problems: Iterable[ConfigError]) -> None:
+        self.problems: list[ConfigError] = list(problems)
+        if not self.problems:
+            raise ValueError("ConfigErrors needs at least one problem")
+        first = self.problems[0]
+        super().__init__(first.reason, first.location)
+
+
+class Problems:
+    """Collects the :class:`ConfigError` s of one file instead of stopping at the first.
+
+    ``attempt(fn, ...)`` calls ``fn`` and records its ConfigError (returning ``None``);
+    :meth:`raise_any` raises the one problem, or a :class:`ConfigErrors` of several, in the
+    order they were found. The same message twice is kept once.
+    """
+
+    def __init__(self) -> None:
+        self.errors: list[ConfigError] = []
+
+    def __bool__(self) -> bool:
+        return bool(self.errors)
+
+    def __len__(self) -> int:
+        return len(self.errors)
+
+    def add(self, err: ConfigError) -> None:
+        for e in (err.problems if isinstance(err, ConfigErrors) else [err]):
+            if all(str(e) != str(old) for old in self.errors):
+                self.errors.append(e)
+
+    def attempt(self, fn: Any, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except ConfigError as err:
+            self.add(err)
+            return None
+
+    def raise_any(self) -> None:
+        if len(self.errors) == 1:
+            raise self.errors[0]
+        if self.errors:
+            raise ConfigErrors(self.errors)
+
+
 class ShippedFiles:
     """Named YAML files shipped in a package folder, e.g. ``sim/sensors/*.yaml``.
 
@@ -412,7 +462,14 @@ class ShippedFiles:
             if not p.is_absolute() and relative_to is not None and (relative_to / p).exists():
                 p = relative_to / p
             if not p.exists():
-                raise ConfigError(f"{self.kind} file '{s}' not found", location)
+                where = f" (looked next to the file, in {relative_to}, and in the working directory)" \
+                    if relative_to is not None and not Path(s).is_absolute() else ""
+                near = relative_to if relative_to is not None else Path.cwd()
+                siblings = [x.name for x in (near / Path(s)).parent.glob("*.y*ml")] \
+                    if (near / Path(s)).parent.is_dir() else []
+                hint = did_you_mean(Path(s).name, siblings) if siblings else ""
+                raise ConfigError(f"{self.kind} file '{s}' not found{where}"
+                                  + (hint if hint.startswith(" (did you mean") else ""), location)
             return p
         candidate = self.folder / f"{s}.yaml"
         if candidate.exists():

@@ -6,17 +6,25 @@ the old file or the new one, never a half-written one; on any error the temporar
 removed and the old file stays as it was. :func:`to_jsonable` turns run data into plain
 JSON (numpy arrays and scalars, dataclasses, Enums, ``Path``; NaN and ±inf become ``null``).
 
-``result.json`` schema (``schema_version`` 1; :class:`RunResult`)
+``result.json`` schema (``schema_version`` 2; :class:`RunResult`)
 ----------------------------------------------------------------
 =====================  ==========================================================================
 key                    meaning
 =====================  ==========================================================================
-``schema_version``     1
-``status``             ``"success"`` the plan's root returned SUCCESS; ``"failure"`` it returned
+``schema_version``     2 (1: no ``safety_trips``/``degraded_reasons``, no ``degraded`` status)
+``status``             ``"success"`` the plan's root returned SUCCESS and no safety trip
+                       happened; ``"degraded"`` the root returned SUCCESS but the safety
+                       monitor tripped at least once (a decorator such as ``force_success`` or
+                       ``retry`` turned the tripped skill into a success: not a success, see
+                       ``degraded_reasons``); ``"failure"`` it returned
                        FAILURE (the plan ran to its end and did not reach its goal);
                        ``"interrupted"`` stopped from outside (Ctrl-C, time or step limit);
                        ``"failed"`` the run itself broke (an exception, a simulator error)
 ``reason``             why it did not succeed (string) or ``null``
+``safety_trips``       every trip of the safety monitor, ``[{"skill", "primitive", "state",
+                       "time_s", "kind", "reason"}]`` (``skill``, ``primitive``, ``state`` are
+                       ``null`` for a trip while no skill ran)
+``degraded_reasons``   why a ``degraded`` run is not a success (one line per trip), else ``[]``
 ``seed``               the run's seed (int) or ``null``
 ``plan``               the plan's name (string) or ``null``
 ``file_versions``      ``{path: sha256 hex}`` of every plan / skill / scene file the run used
@@ -60,12 +68,14 @@ __all__ = [
     "read_result_json",
     "file_sha256",
     "file_versions",
+    "run_status",
+    "trip_line",
     "SCHEMA_VERSION",
 ]
 
-SCHEMA_VERSION = 1
-RunStatus = Literal["success", "failure", "interrupted", "failed"]
-RUN_STATUSES: tuple[str, ...] = ("success", "failure", "interrupted", "failed")
+SCHEMA_VERSION = 2
+RunStatus = Literal["success", "degraded", "failure", "interrupted", "failed"]
+RUN_STATUSES: tuple[str, ...] = ("success", "degraded", "failure", "interrupted", "failed")
 
 
 def to_jsonable(obj: Any, *, strict: bool = False) -> Any:
@@ -200,6 +210,26 @@ def file_versions(paths: Iterable[str | Path], relative_to: str | Path | None = 
     return dict(sorted(out.items()))
 
 
+def trip_line(trip: Mapping[str, Any]) -> str:
+    """One line for a safety trip: ``approach (state press, primitive press_to_force) at
+    3.412 s: F/T force ...``."""
+    where = ", ".join(f"{k} {trip[k]}" for k in ("state", "primitive") if trip.get(k))
+    who = str(trip.get("skill") or "no skill running") + (f" ({where})" if where else "")
+    t = trip.get("time_s")
+    at = f" at {float(t):.3f} s" if isinstance(t, (int, float)) else ""
+    return f"{who}{at}: {trip.get('reason') or trip.get('kind') or 'tripped'}"
+
+
+def run_status(status: str, safety_trips: Iterable[Mapping[str, Any]]) -> tuple[str, list[str]]:
+    """The status rule: a ``"success"`` run with any safety trip is ``"degraded"`` (its tree
+    succeeded only because a decorator hid the tripped skill, or the trip came between
+    skills); returns ``(status, degraded_reasons)``. Other statuses stay as they are."""
+    trips = list(safety_trips)
+    if status == "success" and trips:
+        return "degraded", ["safety trip in " + trip_line(t) for t in trips]
+    return status, []
+
+
 def _contact_dict(c: Any) -> dict[str, Any]:
     if isinstance(c, Mapping):
         return to_jsonable(dict(c))
@@ -228,6 +258,8 @@ class RunResult:
     counts: dict[str, int] = field(default_factory=dict)
     reason: str | None = None
     extra: dict[str, Any] = field(default_factory=dict)
+    safety_trips: list[dict[str, Any]] = field(default_factory=list)
+    degraded_reasons: list[str] = field(default_factory=list)
     schema_version: int = SCHEMA_VERSION
 
     def __post_init__(self) -> None:
@@ -255,11 +287,15 @@ class RunResult:
         recognition: Mapping[str, Any] | None = None,
         reason: str | None = None,
         extra: Mapping[str, Any] | None = None,
+        safety_trips: Iterable[Mapping[str, Any]] = (),
     ) -> "RunResult":
         """A result from the planner's ``ShapeEstimate`` and the run's bookkeeping.
 
         ``max_force_n`` defaults to the largest ``force_n`` among the estimate's contacts.
+        A ``"success"`` with any ``safety_trips`` becomes ``"degraded"`` (:func:`run_status`).
         """
+        trips = [to_jsonable(dict(t)) for t in safety_trips]
+        status, degraded = run_status(status, trips)
         contacts = list(getattr(estimate, "contacts", []) or [])
         if max_force_n is None:
             forces = [float(c.force_n) for c in contacts if math.isfinite(float(c.force_n))]
@@ -283,6 +319,8 @@ class RunResult:
             max_force_n=float(max_force_n),
             reason=reason,
             extra=to_jsonable(dict(extra or {})),
+            safety_trips=trips,
+            degraded_reasons=degraded,
         )
 
     @property
@@ -313,6 +351,8 @@ class RunResult:
             "schema_version": self.schema_version,
             "status": self.status,
             "reason": self.reason,
+            "safety_trips": list(self.safety_trips),
+            "degraded_reasons": list(self.degraded_reasons),
             "seed": self.seed,
             "plan": self.plan,
             "file_versions": dict(self.file_versions),
@@ -349,6 +389,8 @@ class RunResult:
             counts=dict(data.get("counts") or {}),
             reason=data.get("reason"),
             extra=dict(data.get("extra") or {}),
+            safety_trips=list(data.get("safety_trips") or []),
+            degraded_reasons=list(data.get("degraded_reasons") or []),
             schema_version=version,
         )
 

@@ -8,6 +8,21 @@ behaviour tree (which ticks the running skill) → Cartesian controller → robo
 recorder. It stops when the tree's root is no longer RUNNING or the plan's sim-time limit
 is reached. ``result.json`` is written atomically in every case — success, failure, an
 error mid-run or Ctrl-C (status ``interrupted``) — with the contacts gathered so far.
+
+Status rule. The tree's root decides first: SUCCESS → ``success``, FAILURE → ``failure``,
+the sim-time limit or Ctrl-C → ``interrupted``, an exception → ``failed``. Then the safety
+monitor: a run whose tree succeeded but whose monitor tripped at least once is
+``degraded``, not ``success`` — a ``force_success`` or ``retry`` around a tripped skill,
+or a trip between skills, must not read as a clean run. Every trip is listed in
+``result.json``'s ``safety_trips`` (``{skill, primitive, state, time_s, kind, reason}``,
+whatever the status) and, for a degraded run, in ``degraded_reasons``; ``explore run``
+exits 0 only for ``success``.
+
+Files. The plan's robot, scene and sensor presets are shipped names or paths; a path is
+relative to the plan file's folder first, then to the working directory
+(:func:`resolve_plan_files`), so a plan finds its files wherever it is run from.
+``RunOptions.robot`` swaps the plan's arm (a shipped name or a robot YAML, relative to the
+working directory).
 """
 from __future__ import annotations
 
@@ -23,7 +38,8 @@ import numpy as np
 import py_trees
 import pybullet as p
 
-from explore.errors import ExploreError
+from explore.config import Problems
+from explore.errors import ExploreError, Location
 from explore.results import RunResult, write_result_json
 from explore.types import Pose
 from explore.viz import Recorder
@@ -31,12 +47,13 @@ from planner import build_tree, halt_tree, load_plan, plan_library, reset_blackb
 from planner.plan import PlanFile
 from sim.arm import load_robot_file
 from sim.robot import SimRobot
-from sim.scene import SCENE_FILES, build_scene, load_scene
+from sim.scene import build_scene, load_scene
 from sim.world import World
 from skills.library import SkillLibrary
 from skills.runtime import Runtime
 
-__all__ = ["RunOptions", "run_plan", "USER_INTERRUPT"]
+__all__ = ["RunOptions", "run_plan", "USER_INTERRUPT", "PlanPaths", "resolve_plan_files",
+           "check_plan_refs", "robot_option"]
 
 #: the ``reason`` of a run stopped by Ctrl-C (SIGINT)
 USER_INTERRUPT = "interrupted by the user (Ctrl-C)"
@@ -66,6 +83,103 @@ class RunOptions:
     skill_params: dict[str, dict[str, Any]] | None = None
     # {"objects.0.pose.xyz": [...], "objects.box_edge.friction": 0.3} (sim.scene.load_scene)
     scene_overrides: dict[str, Any] | None = None
+    # the arm instead of the plan's: a shipped robot name ("panda") or a robot YAML path
+    # (relative to the working directory); ``explore run --robot``, a sweep's ``robot``
+    robot: str | None = None
+
+
+@dataclass(frozen=True)
+class PlanPaths:
+    """The files a plan names, resolved (absolute; a sensor preset the plan leaves to the
+    robot file is ``None``)."""
+
+    robot: Path
+    scene: Path
+    tactile: Path | None
+    force_torque: Path | None
+
+
+def _resolve_ref(files: Any, ref: str, folder: Path, location: Location | None) -> Path:
+    return files.resolve(ref, relative_to=folder, location=location).resolve()
+
+
+def resolve_plan_files(plan: PlanFile, problems: Problems | None = None) -> PlanPaths | None:
+    """The plan's robot, scene and sensor files: a path relative to the plan file's folder
+    first, then to the working directory; a bare name a shipped file. The first unresolvable
+    one raises (with ``problems``: each is recorded there, and ``None`` is returned when any
+    was)."""
+    from explore.specs import SENSOR_FILES
+    from sim.arm import ROBOT_FILES
+    from sim.scene import SCENE_FILES
+
+    report = problems if problems is not None else Problems()
+    n0 = len(report)
+    folder = plan.folder
+    loc = plan.ref_locations
+
+    def one(files: Any, ref: str | None, key: str) -> Path | None:
+        if ref is None:
+            return None
+        path = report.attempt(_resolve_ref, files, ref, folder, loc.get(key))
+        if problems is None:
+            report.raise_any()
+        return path
+
+    robot = one(ROBOT_FILES, plan.robot, "robot")
+    scene = one(SCENE_FILES, plan.scene, "scene")
+    tactile = one(SENSOR_FILES, plan.sensors.tactile, "sensors.tactile")
+    ft = one(SENSOR_FILES, plan.sensors.force_torque, "sensors.force_torque")
+    if len(report) > n0 or robot is None or scene is None:
+        return None
+    return PlanPaths(robot, scene, tactile, ft)
+
+
+def check_plan_refs(plan: PlanFile, problems: Problems) -> list[str]:
+    """Record every unresolvable file the plan names in ``problems``: its robot, scene and
+    sensors (:func:`resolve_plan_files`, then each file is loaded, so a broken one is
+    reported too) and the file parameters of its behaviours
+    (:data:`planner.plan.BEHAVIOUR_REFS`). Returns warnings: a dataset folder that does not
+    exist yet (``explore dataset collect`` makes it; the run fails at that leaf)."""
+    from explore.specs import load_sensor_file
+    from planner.plan import BEHAVIOUR_REFS, BehaviourNode
+    from sim.arm import load_robot_file
+    from sim.scene import OBJECT_FILES, load_scene
+
+    paths = resolve_plan_files(plan, problems)
+    if paths is not None:
+        problems.attempt(load_robot_file, paths.robot)
+        problems.attempt(load_scene, paths.scene)
+        for p in (paths.tactile, paths.force_torque):
+            if p is not None:
+                problems.attempt(load_sensor_file, p)
+    warnings: list[str] = []
+    for node in plan.walk():
+        if not isinstance(node, BehaviourNode) or node.behaviour not in BEHAVIOUR_REFS:
+            continue
+        base = Path(node.location.file or ".").resolve().parent if node.location.file else plan.folder
+        for key, kind in BEHAVIOUR_REFS[node.behaviour].items():
+            value = getattr(node.params, key, None)
+            where = Location(node.location.file, node.location.line, node.location.column, f"params.{key}")
+            if kind == "dataset" and isinstance(value, str):
+                if not (Path(value) / "manifest.json").is_file() and not Path(value).is_dir():
+                    warnings.append(f"{where}: 'params.{key}': dataset folder '{value}' not found "
+                                    "(not next to the plan, not in the working directory); collect "
+                                    "it with 'explore dataset collect' or the run fails at this leaf")
+            elif kind == "object" and isinstance(value, (list, tuple)):
+                for i, ref in enumerate(value):
+                    at = Location(where.file, where.line, where.column, f"params.{key}[{i}]")
+                    problems.attempt(OBJECT_FILES.resolve, str(ref), base, at)
+    return warnings
+
+
+def robot_option(value: str) -> str:
+    """``--robot NAME|FILE`` as a plan override: a shipped name as it is, a path made
+    absolute (relative to the working directory); an unknown one is a :class:`ConfigError`."""
+    from sim.arm import ROBOT_FILES
+
+    path = ROBOT_FILES.resolve(value, location=Location(key="--robot"))
+    looks_like_path = value.endswith((".yaml", ".yml")) or "/" in value or "\\" in value
+    return str(path.resolve()) if looks_like_path else value
 
 
 def _scene_for_recorder(client: int, objects: list[Any]) -> list[dict]:
@@ -133,7 +247,10 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
     """Run ``plan_ref`` (a shipped plan name or a path); returns the written :class:`RunResult`."""
     opts = options or RunOptions()
     library = library or SkillLibrary.default()
-    plan = load_plan(plan_ref, library, overrides=opts.plan_overrides,
+    overrides = dict(opts.plan_overrides or {})
+    if opts.robot is not None:
+        overrides["robot"] = robot_option(str(opts.robot))
+    plan = load_plan(plan_ref, library, overrides=overrides or None,
                      skill_params=opts.skill_params)  # validated before anything moves
     library = plan_library(plan, library)  # with the plan's own skill files (``skills:``)
     seed = plan.seed if opts.seed is None else int(opts.seed)
@@ -143,21 +260,21 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
     result_path = out_dir / "result.json"
     limit_s = opts.max_sim_time_s or plan.limits.max_sim_time_s
 
-    scene = load_scene(plan.scene, overrides=opts.scene_overrides)
-    scene_path = SCENE_FILES.resolve(plan.scene)
-    robot_file, robot_folder = load_robot_file(plan.robot)
-    from sim.arm import ROBOT_FILES
-
-    robot_path = ROBOT_FILES.resolve(plan.robot)
+    paths = resolve_plan_files(plan)
+    assert paths is not None
+    scene_path, robot_path = paths.scene, paths.robot
+    scene = load_scene(scene_path, overrides=opts.scene_overrides)
+    robot_file, robot_folder = load_robot_file(robot_path)
     from explore.specs import load_sensor_file
 
-    tactile = load_sensor_file(plan.sensors.tactile).tactile if plan.sensors.tactile else None
-    ft = load_sensor_file(plan.sensors.force_torque).force_torque if plan.sensors.force_torque else None
+    tactile = load_sensor_file(paths.tactile).tactile if paths.tactile else None
+    ft = load_sensor_file(paths.force_torque).force_torque if paths.force_torque else None
     from sim.faults import FaultyRobot, faults_from_sensor_refs, robot_sensor_refs
 
-    robot_refs = robot_sensor_refs(robot_path)
+    robot_refs = robot_sensor_refs(robot_path)  # the robot file's own: relative to it
     faults = faults_from_sensor_refs(
-        [plan.sensors.tactile or robot_refs[0], plan.sensors.force_torque or robot_refs[1]])
+        [paths.tactile or robot_refs[0], paths.force_torque or robot_refs[1]],
+        relative_to=robot_path.parent)
     if opts.faults is not None:
         faults = faults.merged(opts.faults)
 
@@ -240,14 +357,17 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
             wall = time.perf_counter() - wall0
             estimate = runtime.ctx.estimate if runtime is not None else None
             files = _used_files(plan, library, scene_path, robot_path)
+            trips = _safety_trips(runtime)
             result = RunResult.from_run(
                 status, estimate=estimate, seed=seed, plan=plan.name, files=files,
                 files_relative_to=Path.cwd(), sim_time_s=sim_time, wall_time_s=wall,
                 max_force_n=runtime.max_force_n if runtime is not None else 0.0, reason=reason,
-                recognition=report.get("recognition"),
+                recognition=report.get("recognition"), safety_trips=trips,
                 extra={**{k: v for k, v in report.items() if k != "recognition"},
                        "max_normal_force_n": runtime.max_normal_force_n if runtime is not None else 0.0,
                        "force_limit_n": plan.limits.force_limit_n,
+                       "max_joint_torque_over_limit": getattr(runtime, "max_joint_torque_ratio", None),
+                       "robot": plan.robot,
                        "rrd": str(rrd) if rrd else None,
                        "safety": runtime.safety.summary() if runtime is not None else None,
                        "sensor_health": runtime.haptic.health.summary() if runtime is not None else None,
@@ -260,8 +380,9 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
             write_result_json(result_path, result.to_dict())
             if recorder is not None:
                 try:
-                    if status in ("success", "failure", "interrupted"):
-                        recorder.log_event(sim_time, f"run {status}" + (f": {reason}" if reason else ""))
+                    if result.status in ("success", "degraded", "failure", "interrupted"):
+                        recorder.log_event(sim_time, f"run {result.status}" + (f": {reason}" if reason else "")
+                                           + "".join(f"; {r}" for r in result.degraded_reasons[:3]))
                     recorder.close()
                 except Exception:  # pragma: no cover
                     log.exception("closing the recorder failed")
@@ -302,6 +423,21 @@ class _SigintFlag:
         if self._installed:
             signal.signal(signal.SIGINT, self._previous)
             self._installed = False
+
+
+def _safety_trips(runtime: Runtime | None) -> list[dict[str, Any]]:
+    """Every trip of the run: those that ended a skill (``runtime.trips``, with the skill,
+    its state and primitive), and the monitor's other trips (while no skill ran: between
+    skills, during a behaviour or a settle), in time order."""
+    if runtime is None:
+        return []
+    trips = [dict(t) for t in getattr(runtime, "trips", [])]
+    seen = {(t.get("time_s"), t.get("reason")) for t in trips}
+    for v in runtime.safety.trips:
+        if (v.time_s, v.reason) not in seen:
+            trips.append({"skill": None, "primitive": None, "state": None, "time_s": v.time_s,
+                          "kind": v.kind, "reason": v.reason})
+    return sorted(trips, key=lambda t: float(t.get("time_s") or 0.0))
 
 
 def _failure_reason(runtime: Runtime, tree: Any = None) -> str:

@@ -13,6 +13,10 @@ Schema::
     robot: iiwa                   # shipped robot name or path (resolved by the run wiring)
     scene: box_edge_tilted        # shipped scene name or path (required)
     sensors: {tactile: wts0614, force_torque: ftc50_40}   # optional overrides
+    # a path (it has a '/' or ends in .yaml) is relative to THIS file's folder first, then
+    # to the working directory; a bare name is a shipped file (sim/robots, sim/scenes,
+    # sim/sensors). Behaviour file parameters (BEHAVIOUR_REFS: recognize's models,
+    # bow_recognize's dataset) resolve against the folder of the file that names them.
     seed: 0                       # >= 0
     limits: {max_sim_time_s: 300, force_limit_n: 20}      # both > 0
     blackboard: {z_threshold: 8.0}   # initial values; names become expression names
@@ -67,8 +71,8 @@ from typing import TYPE_CHECKING, Any, ClassVar, Iterator, Literal, Mapping, Seq
 
 from pydantic import ConfigDict, Field, StrictBool
 
-from explore.config import (ShippedFiles, StrictModel, YamlDocument, apply_overrides, load_yaml,
-                            parse_model, set_path)
+from explore.config import (Problems, ShippedFiles, StrictModel, YamlDocument, apply_overrides,
+                            load_yaml, parse_model, set_path)
 from explore.errors import ConfigError, Location, did_you_mean
 from planner.expressions import BUILTIN_NAMES, FUNCTIONS, Expression, parse_expression
 
@@ -101,6 +105,9 @@ __all__ = [
     "plan_library",
     "SubtreeFile",
     "load_plan",
+    "check_plan",
+    "PLAN_REFS",
+    "BEHAVIOUR_REFS",
     "load_subtree",
     "plan_names",
     "bind_skills",
@@ -281,6 +288,14 @@ class IncludeNode(Node):
 
     def default_title(self) -> str:
         return f"include {self.source}"
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class _BadNode(Node):
+    """Stands for a node that failed its checks while :func:`check_plan` collects problems
+    (never in a plan :func:`load_plan` returns)."""
+
+    type: ClassVar[str] = "invalid"
 
 
 _NODE_CLASSES: dict[str, type[Node]] = {
@@ -467,6 +482,13 @@ class PlanFile:
     variables: frozenset[str]
     includes: tuple[Path, ...]
     skill_files: tuple[Path, ...] = ()
+    #: where each of :data:`PLAN_REFS` is written (the file's top when it is not)
+    ref_locations: Mapping[str, Location] = field(default_factory=dict)
+
+    @property
+    def folder(self) -> Path:
+        """The plan file's folder: the plan's relative paths start here."""
+        return self.path.resolve().parent
 
     def walk(self) -> Iterator[Node]:
         return self.tree.walk()
@@ -504,8 +526,9 @@ def _check_variable_name(name: Any, where: Location, what: str) -> str:
 class _TreeParser:
     """Walks one file's tree (and, recursively, its includes) into :class:`Node` objects."""
 
-    def __init__(self, stack: tuple[Path, ...]) -> None:
+    def __init__(self, stack: tuple[Path, ...], problems: "Problems | None" = None) -> None:
         self.stack = stack                      # resolved files being parsed, outermost first
+        self.problems = problems                # collect per-node errors here (else raise)
         self.expressions: list[Expression] = []  # checked for names once everything is known
         self.set_keys: set[str] = set()
         self.defaults: dict[str, Any] = {}      # blackboard defaults from included subtrees
@@ -513,6 +536,17 @@ class _TreeParser:
         self.skill_params: dict[str, dict[str, Any]] = {}  # load_plan(skill_params=...)
         self.skills_seen: set[str] = set()
         self.params_from: list[tuple[str, Location]] = []  # checked like expression names
+
+    def sub(self, doc: YamlDocument, path: KeyPath) -> Node:
+        """:meth:`node`; when collecting problems, a broken node is recorded and stands as a
+        :class:`_BadNode` so its siblings are still checked."""
+        if self.problems is None:
+            return self.node(doc, path)
+        try:
+            return self.node(doc, path)
+        except ConfigError as err:
+            self.problems.add(err)
+            return _BadNode(location=doc.location(path, _key_of(path)))
 
     def node(self, doc: YamlDocument, path: KeyPath) -> Node:
         data = _get(doc.data, path)
@@ -596,14 +630,14 @@ class _TreeParser:
             label = model.name  # type: ignore[attr-defined]
         if kind in _COMPOSITES:
             children = tuple(
-                self.node(doc, path + (kind, "children", i)) for i in range(len(body["children"]))
+                self.sub(doc, path + (kind, "children", i)) for i in range(len(body["children"]))
             )
             if kind == "parallel":
                 return ParallelNode(location=loc, label=label, policy=model.policy,  # type: ignore[attr-defined]
                                     synchronise=model.synchronise, children=children)  # type: ignore[attr-defined]
             cls = SequenceNode if kind == "sequence" else SelectorNode
             return cls(location=loc, label=label, memory=model.memory, children=children)  # type: ignore[attr-defined]
-        child = self.node(doc, path + (kind, "child"))
+        child = self.sub(doc, path + (kind, "child"))
         if kind == "retry":
             return RetryNode(location=loc, label=label, child=child, attempts=model.attempts)  # type: ignore[attr-defined]
         if kind == "repeat":
@@ -676,6 +710,7 @@ class _TreeParser:
             )
         else:
             model = parse_model(kind.params, doc.sub(path), base=("params",))
+        model = _resolve_behaviour_refs(name, model, self.stack[-1].parent)  # the naming file's folder
         self.set_keys |= set(kind.writes)
         return BehaviourNode(location=loc, label=label, behaviour=name, params=model,
                              writes=kind.writes)
@@ -716,9 +751,9 @@ class _TreeParser:
             raise ConfigError("include cycle: " + " -> ".join(chain), loc)
         sub_doc = load_yaml(target)
         header = _header(sub_doc, _SubtreeHeader, "subtree")
-        inner = _TreeParser(self.stack + (resolved,))
+        inner = _TreeParser(self.stack + (resolved,), self.problems)
         inner.skill_params, inner.skills_seen = self.skill_params, self.skills_seen
-        tree = inner.node(sub_doc, ("tree",))
+        tree = inner.sub(sub_doc, ("tree",))
         _check_blackboard(sub_doc, header.blackboard)  # type: ignore[attr-defined]
         self.expressions.extend(inner.expressions)
         self.set_keys |= inner.set_keys
@@ -765,22 +800,71 @@ def _check_blackboard(doc: YamlDocument, blackboard: Mapping[str, Any]) -> None:
                              "blackboard key")
 
 
-def _finish(parser: _TreeParser, own: Mapping[str, Any]) -> tuple[dict[str, Any], frozenset[str]]:
+def _finish(parser: _TreeParser, own: Mapping[str, Any],
+            problems: "Problems | None" = None) -> tuple[dict[str, Any], frozenset[str]]:
     initial = {**parser.defaults, **own}
     variables = frozenset(initial) | frozenset(parser.set_keys)
     allowed = set(BUILTIN_NAMES) | variables
+    report = problems if problems is not None else Problems()
     for expr in parser.expressions:
-        expr.check_names(allowed)
+        report.attempt(expr.check_names, allowed)
+        if problems is None:
+            report.raise_any()
     for source, where in parser.params_from:
         if source not in variables:
-            raise ConfigError(f"params_from names an unknown variable '{source}' (declare it "
-                              "in 'blackboard:' or let a behaviour write it)"
-                              + did_you_mean(source, variables), where)
+            report.add(ConfigError(f"params_from names an unknown variable '{source}' (declare it "
+                                   "in 'blackboard:' or let a behaviour write it)"
+                                   + did_you_mean(source, variables), where))
+            if problems is None:
+                report.raise_any()
     return initial, variables
 
 
 def _resolve_file(path_or_name: str | Path) -> Path:
     return PLANS.resolve(path_or_name)
+
+
+#: The plan's own file references (keys of :attr:`PlanFile.ref_locations`): resolved by the
+#: run wiring (``explore.run.resolve_plan_files``) next to the plan file first, then as
+#: shipped names.
+PLAN_REFS: tuple[str, ...] = ("robot", "scene", "sensors.tactile", "sensors.force_torque")
+
+#: Behaviour parameters that name files: ``{behaviour: {param: kind}}`` with kind
+#: ``"object"`` (object YAML files: shipped names or paths) or ``"dataset"`` (a dataset
+#: folder). A path among them resolves against the plan file's folder when it exists there.
+BEHAVIOUR_REFS: dict[str, dict[str, str]] = {
+    "recognize": {"models": "object"},
+    "bow_recognize": {"dataset": "dataset"},
+}
+
+
+def _looks_like_path(value: str) -> bool:
+    return value.endswith((".yaml", ".yml")) or "/" in value or "\\" in value
+
+
+def _next_to(value: str, folder: Path, *, always: bool = False) -> str:
+    """``value`` as an absolute path when it is a relative path that exists under ``folder``
+    (for datasets, ``always``: any relative folder name); else unchanged."""
+    p = Path(value).expanduser()
+    if p.is_absolute() or not (always or _looks_like_path(value)):
+        return value
+    return str((folder / p).resolve()) if (folder / p).exists() else value
+
+
+def _resolve_behaviour_refs(name: str, model: Any, folder: Path) -> Any:
+    """The behaviour's parameter model with its file parameters (:data:`BEHAVIOUR_REFS`)
+    resolved against the plan file's folder."""
+    refs = BEHAVIOUR_REFS.get(name)
+    if not refs:
+        return model
+    update: dict[str, Any] = {}
+    for key, kind in refs.items():
+        value = getattr(model, key, None)
+        if isinstance(value, str):
+            update[key] = _next_to(value, folder, always=kind == "dataset")
+        elif isinstance(value, (list, tuple)):
+            update[key] = [(_next_to(v, folder) if isinstance(v, str) else v) for v in value]
+    return model.model_copy(update=update) if update else model
 
 
 def load_plan(path_or_name: str | Path, library: "SkillLibrary | None" = None, *,
@@ -795,7 +879,35 @@ def load_plan(path_or_name: str | Path, library: "SkillLibrary | None" = None, *
     "start_pose.xyz": [...]}}``, dotted keys reach inside a parameter) set parameters on
     every leaf of that skill, included subtrees too. Both are checked like written values;
     a skill in ``skill_params`` that the plan does not use is an error.
+
+    Every problem is collected (the header, each node, each expression, each skill file
+    and leaf binding); the first one is raised — a :class:`~explore.config.ConfigErrors`
+    holding all of them when there are several (:func:`check_plan` returns them instead).
     """
+    problems = Problems()
+    plan = _load_plan(path_or_name, library, overrides, skill_params, problems)
+    problems.raise_any()
+    assert plan is not None
+    return plan
+
+
+def check_plan(path_or_name: str | Path, library: "SkillLibrary | None" = None) -> tuple[PlanFile | None, list[ConfigError]]:
+    """Every problem of a plan file, in file order, without stopping at the first; and the
+    plan as far as it could be read (``None`` when its header is unusable; with problems,
+    broken nodes stand as placeholders: never run such a plan)."""
+    problems = Problems()
+    try:
+        plan = _load_plan(path_or_name, library, None, None, problems)
+    except ConfigError as err:  # the file itself: missing, not YAML, a bad override
+        problems.add(err)
+        plan = None
+    return plan, list(problems.errors)
+
+
+def _load_plan(path_or_name: str | Path, library: "SkillLibrary | None",
+               overrides: Mapping[str, Any] | None,
+               skill_params: Mapping[str, Mapping[str, Any]] | None,
+               problems: Problems) -> PlanFile | None:
     path = _resolve_file(path_or_name)
     doc = load_yaml(path)
     for key in overrides or {}:
@@ -803,17 +915,23 @@ def load_plan(path_or_name: str | Path, library: "SkillLibrary | None" = None, *
             raise ConfigError(f"override {key!r}: only the plan's header can be overridden "
                               "(set skill parameters with skill_params)", doc.location(()))
     apply_overrides(doc, overrides, "plan override")
-    header = _header(doc, _PlanHeader, "plan")
-    _check_blackboard(doc, header.blackboard)
-    parser = _TreeParser((path.resolve(),))
+    header = problems.attempt(_header, doc, _PlanHeader, "plan")
+    if header is None and not (isinstance(doc.data, Mapping) and "tree" in doc.data
+                               and doc.data.get("kind") == "plan"):
+        return None
+    if header is not None:
+        problems.attempt(_check_blackboard, doc, header.blackboard)
+    parser = _TreeParser((path.resolve(),), problems)
     parser.skill_params = {str(k): dict(v) for k, v in (skill_params or {}).items()}
-    tree = parser.node(doc, ("tree",))
+    tree = parser.sub(doc, ("tree",))
     unused = sorted(set(parser.skill_params) - parser.skills_seen)
     if unused:
-        raise ConfigError(f"skill_params for {', '.join(map(repr, unused))}: the plan has no such "
-                          "skill leaf" + did_you_mean(unused[0], sorted(parser.skills_seen)),
-                          doc.location(()))
-    initial, variables = _finish(parser, header.blackboard)
+        problems.add(ConfigError(f"skill_params for {', '.join(map(repr, unused))}: the plan has no such "
+                                 "skill leaf" + did_you_mean(unused[0], sorted(parser.skills_seen)),
+                                 doc.location(())))
+    if header is None:  # the tree's own checks are done; names need the blackboard
+        return None
+    initial, variables = _finish(parser, header.blackboard, problems)
     plan = PlanFile(
         path=path,
         file=doc.file,
@@ -828,24 +946,34 @@ def load_plan(path_or_name: str | Path, library: "SkillLibrary | None" = None, *
         tree=tree,
         variables=variables,
         includes=tuple(parser.includes),
-        skill_files=_skill_files(doc, path, header.skills),
+        skill_files=_skill_files(doc, path, header.skills, problems),
+        ref_locations={k: doc.location(tuple(k.split(".")), k) for k in PLAN_REFS},
     )
     if library is not None:
-        bind_skills(plan, plan_library(plan, library))
+        lib = problems.attempt(plan_library, plan, library)
+        if lib is not None:
+            bind_skills(plan, lib, problems=problems)
     return plan
 
 
-def _skill_files(doc: YamlDocument, plan_path: Path, refs: Sequence[str]) -> tuple[Path, ...]:
+def _skill_files(doc: YamlDocument, plan_path: Path, refs: Sequence[str],
+                 problems: Problems | None = None) -> tuple[Path, ...]:
     """The plan's ``skills:`` entries, relative to the plan file; each must exist."""
     out: list[Path] = []
     for i, ref in enumerate(refs):
         p = Path(ref).expanduser()
         p = p if p.is_absolute() else plan_path.parent / p
+        err = None
         if not p.exists():
-            raise ConfigError(f"skill file or folder {ref!r} not found (looked for {p})",
+            err = ConfigError(f"skill file or folder {ref!r} not found (looked for {p})",
                               doc.location(("skills", i), key=f"skills[{i}]"))
-        if p.is_dir() and not any(p.glob("*.yaml")):
-            raise ConfigError(f"skill folder {ref!r} holds no .yaml files", doc.location(("skills", i), key=f"skills[{i}]"))
+        elif p.is_dir() and not any(p.glob("*.yaml")):
+            err = ConfigError(f"skill folder {ref!r} holds no .yaml files", doc.location(("skills", i), key=f"skills[{i}]"))
+        if err is not None:
+            if problems is None:
+                raise err
+            problems.add(err)
+            continue
         out.append(p.resolve())
     return tuple(out)
 
@@ -867,9 +995,11 @@ def load_subtree(path_or_name: str | Path) -> SubtreeFile:
     doc = load_yaml(path)
     header = _header(doc, _SubtreeHeader, "subtree")
     _check_blackboard(doc, header.blackboard)
-    parser = _TreeParser((path.resolve(),))
-    tree = parser.node(doc, ("tree",))
-    initial, variables = _finish(parser, header.blackboard)
+    problems = Problems()
+    parser = _TreeParser((path.resolve(),), problems)
+    tree = parser.sub(doc, ("tree",))
+    initial, variables = _finish(parser, header.blackboard, problems)
+    problems.raise_any()
     return SubtreeFile(path=path, file=doc.file, name=header.name or path.stem,
                        description=" ".join(header.description.split()), blackboard=initial,
                        tree=tree, variables=variables, includes=tuple(parser.includes))
@@ -933,7 +1063,18 @@ def _bind_one(node: SkillNode, library: "SkillLibrary", limits: PlanLimits | Non
         raise _relocate(err, node) from None
 
 
-def bind_skills(plan: PlanFile | SubtreeFile, library: "SkillLibrary") -> dict[SkillNode, dict[str, Any]]:
-    """Bound parameters of every skill leaf; the first bad name or parameter raises."""
+def bind_skills(plan: PlanFile | SubtreeFile, library: "SkillLibrary", *,
+                problems: Problems | None = None) -> dict[SkillNode, dict[str, Any]]:
+    """Bound parameters of every skill leaf; the first bad name or parameter raises (with
+    ``problems``, every bad leaf is recorded there and left out)."""
     limits = plan.limits if isinstance(plan, PlanFile) else None
-    return {n: _bind_one(n, library, limits) for n in plan.walk() if isinstance(n, SkillNode)}
+    out: dict[SkillNode, dict[str, Any]] = {}
+    for n in plan.walk():
+        if isinstance(n, SkillNode):
+            if problems is None:
+                out[n] = _bind_one(n, library, limits)
+            else:
+                bound = problems.attempt(_bind_one, n, library, limits)
+                if bound is not None:
+                    out[n] = bound
+    return out

@@ -64,6 +64,12 @@ class Runtime:
         self.ticks = 0
         self.max_force_n = 0.0
         self.max_normal_force_n = 0.0
+        #: largest |tau_j| / effort_j over every joint and tick (joints without an effort limit left out)
+        self.max_joint_torque_ratio = 0.0
+        effort = np.asarray(robot.joint_limits.effort, dtype=float)
+        self._inv_effort = np.where(effort > 0, 1.0 / np.where(effort > 0, effort, 1.0), 0.0)
+        #: every safety trip that ended a skill: {skill, primitive, state, time_s, kind, reason}
+        self.trips: list[dict[str, Any]] = []
         limits = SafetyLimits.for_robot(robot, float(force_limit_n), workspace_m, base)
         self._safety = SafetyMonitor(robot, self.controller, limits, self.haptic.health)
 
@@ -74,7 +80,7 @@ class Runtime:
 
     def guard(self, library: Any) -> "MonitoredLibrary":
         """``library`` whose runners all pass through this runtime's safety monitor."""
-        return MonitoredLibrary(library, self._safety)
+        return MonitoredLibrary(library, self._safety, self.trips)
 
     def time_s(self) -> float:
         return self.robot.time_s()
@@ -88,6 +94,9 @@ class Runtime:
         fn = s.normal_force_n
         if fn > self.max_normal_force_n:
             self.max_normal_force_n = fn
+        ratio = float(np.max(np.abs(self.robot.joint_state().tau) * self._inv_effort, initial=0.0))
+        if ratio > self.max_joint_torque_ratio:
+            self.max_joint_torque_ratio = ratio
         safety = self._safety
         safety.check(s)
         if on_tick is not None:
@@ -109,7 +118,7 @@ class Runtime:
         (then it is halted and reported as a FAILURE). The runner passes through the safety
         monitor (:class:`MonitoredRunner`)."""
         if not isinstance(runner, MonitoredRunner):
-            runner = MonitoredRunner(runner, self._safety)
+            runner = MonitoredRunner(runner, self._safety, self.trips)
         runner.start(self.ctx)
         status: list[SkillStatus] = [SkillStatus.RUNNING]
 
@@ -143,10 +152,13 @@ class MonitoredRunner:
     after it re-armed (the skill waits out a retract). From then on, a trip of the monitor
     halts the skill and ends it as a FAILURE whose ``outputs.failure`` is
     ``"safety monitor: <reason>"`` (and the skill's state, when it has one). While it runs,
-    its ``force_limit_n`` parameter (if lower) tightens the monitor's force limit.
+    its ``force_limit_n`` parameter (if lower) tightens the monitor's force limit. A trip that
+    ends the skill is appended to ``trips`` (the runtime's list, when given) as ``{skill,
+    primitive, state, time_s, kind, reason}``.
     """
 
-    def __init__(self, inner: SkillRunner, monitor: SafetyMonitor) -> None:
+    def __init__(self, inner: SkillRunner, monitor: SafetyMonitor,
+                 trips: list[dict[str, Any]] | None = None) -> None:
         self.inner = inner
         self.name = inner.name
         self._monitor = monitor
@@ -155,6 +167,7 @@ class MonitoredRunner:
         self._done = False
         self._trips0 = 0
         self._own = SkillOutputs()
+        self._trips = trips
         params = getattr(inner, "params", None)
         self._limit = params.get("force_limit_n") if isinstance(params, dict) else None
 
@@ -194,6 +207,11 @@ class MonitoredRunner:
         v = m.last_violation
         state = getattr(getattr(self.inner, "run", None), "state_name", None)
         reason = "safety monitor: " + (v.reason if v is not None else "tripped") + (f" in {state}" if state else "")
+        if self._trips is not None:
+            self._trips.append({"skill": self.name, "primitive": _active_primitive(self.inner),
+                                "state": state or None, "time_s": v.time_s if v is not None else ctx.time_s(),
+                                "kind": v.kind if v is not None else None,
+                                "reason": v.reason if v is not None else "tripped"})
         self.inner.halt(ctx)
         out = self.inner.outputs
         out.failure = reason
@@ -213,16 +231,29 @@ class MonitoredRunner:
             self._own.end_time_s = ctx.time_s()
 
 
-class MonitoredLibrary:
-    """A skill library whose :meth:`create` wraps every runner in a :class:`MonitoredRunner`;
-    everything else is the wrapped library's."""
+def _active_primitive(runner: Any) -> str | None:
+    """The name of the primitive a skill engine's runner (:mod:`skills.engine`) is running:
+    its force-limit retract, else the current call of its state or phase (``None`` when it
+    runs none or is not an engine runner)."""
+    retract = getattr(runner, "_retract", None)
+    if retract is not None:
+        return getattr(retract, "name", None)
+    current = getattr(getattr(runner, "_calls", None), "current", None)
+    return getattr(current, "name", None) if current is not None else None
 
-    def __init__(self, library: Any, monitor: SafetyMonitor) -> None:
+
+class MonitoredLibrary:
+    """A skill library whose :meth:`create` wraps every runner in a :class:`MonitoredRunner`
+    (trips go to ``trips``); everything else is the wrapped library's."""
+
+    def __init__(self, library: Any, monitor: SafetyMonitor,
+                 trips: list[dict[str, Any]] | None = None) -> None:
         self._library = library
         self._monitor = monitor
+        self._trips = trips
 
     def create(self, name: str, bound_params: dict[str, Any]) -> MonitoredRunner:
-        return MonitoredRunner(self._library.create(name, bound_params), self._monitor)
+        return MonitoredRunner(self._library.create(name, bound_params), self._monitor, self._trips)
 
     def __getattr__(self, name: str) -> Any:
         return getattr(self._library, name)

@@ -33,7 +33,7 @@ def test_malformed_file_gives_one_located_line(tmp_path: Path, capsys: pytest.Ca
                                                text: str, line: int, key: str | None, words: str) -> None:
     bad = tmp_path / "bad.yaml"
     bad.write_text(text)
-    assert main(["validate", str(bad)]) == 1
+    assert main(["validate", str(bad)]) == 2
     out = capsys.readouterr().out.strip().splitlines()
     error = [l for l in out if l.startswith("error")]
     assert len(error) == 1
@@ -52,7 +52,7 @@ def test_unknown_command_and_benchmark_are_one_line_errors(capsys: pytest.Captur
 
 
 def test_missing_file_is_reported(capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["validate", "does/not/exist.yaml"]) == 1
+    assert main(["validate", "does/not/exist.yaml"]) == 2
     assert "file not found" in capsys.readouterr().out
 
 
