@@ -143,7 +143,7 @@ def test_nan_in_a_config_model_is_rejected(tmp_path: Path) -> None:
 def test_validate_reports_a_mutant_in_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     f = tmp_path / "bad.yaml"
     f.write_bytes(b"kind: robot\n\xff\xfe\n")
-    assert main(["validate", str(f)]) == 1
+    assert main(["validate", str(f)]) == 2
     out = capsys.readouterr().out.splitlines()
     assert out[0].startswith("error") and "bad.yaml:2:" in out[0]
 

@@ -11,6 +11,8 @@ A sweep expands into one :class:`~explore.batch.executor.Episode` per point of i
     #         robot: iiwa, sensors: {...}, limits: {...}}
     # function: my.module:evaluate   # any importable fn(**kwargs) -> dict
     max_sim_time_s: 60               # optional cap on every episode (plan and skill sweeps)
+    robot: panda                     # optional: every episode's arm (a shipped name or a
+                                     # robot YAML, relative to this file); an axis may vary it
     fixed: {plan.limits.force_limit_n: 15}    # targets set in every episode
     axes:                            # target: [values]   or   name: {values: [...]}
       seed: [0, 1, 2]
@@ -30,6 +32,8 @@ Targets of plan and skill sweeps:
 ========================  ===================================================================
 ``seed``                  the run's seed (``RunOptions.seed``)
 ``max_sim_time_s``        the run's sim-time cap
+``robot``                 the arm (``RunOptions.robot``, ``explore run --robot``): a shipped
+                          robot name or a robot YAML path relative to the sweep file
 ``plan.KEY.PATH``         a value of the plan's header (``plan.limits.force_limit_n``,
                           ``plan.blackboard.z_threshold``, ``plan.scene``)
 ``sensors.tactile``,      sensor presets (``sim/sensors/*.yaml`` names or paths); short for
@@ -85,8 +89,9 @@ SWEEPS = ShippedFiles("sweep", SWEEPS_DIR)
 
 #: Metrics every plan or skill episode can report (derived from its ``result.json``).
 BUILTIN_METRICS: dict[str, str] = {
-    "status": "the run's status (success, failure, interrupted, failed)",
-    "success": "1 when the run succeeded, else 0",
+    "status": "the run's status (success, degraded, failure, interrupted, failed)",
+    "success": "1 when the run succeeded (status success), else 0 (a degraded run is 0)",
+    "n_safety_trips": "safety-monitor trips of the run",
     "reason": "why the run did not succeed (or empty)",
     "n_contacts": "contacts collected",
     "n_ts": "tactile-sensor (TS) contacts",
@@ -98,7 +103,7 @@ BUILTIN_METRICS: dict[str, str] = {
     "sim_time_s": "simulated time of the run, s",
 }
 
-_TARGET_ROOTS = ("seed", "max_sim_time_s", "plan", "sensors", "params", "scene", "faults")
+_TARGET_ROOTS = ("seed", "max_sim_time_s", "robot", "plan", "sensors", "params", "scene", "faults")
 
 
 # --------------------------------------------------------------------------- file model
@@ -140,6 +145,7 @@ class SweepFile(StrictModel):
     skill: SkillTarget | None = None
     function: str | None = None
     max_sim_time_s: float | None = Field(None, gt=0)
+    robot: str | None = None
     fixed: dict[str, Any] = Field(default_factory=dict)
     axes: dict[str, list[Any] | NamedAxis] = Field(default_factory=dict)
     combine: Literal["grid", "zip"] = "grid"
@@ -279,7 +285,7 @@ class Sweep:
             _check_targets(self, dict(self.file.fixed), self.locations.get("fixed"))
 
 
-_RESULT_KEYS = ("status", "reason", "seed", "plan", "contacts", "estimates", "alignment",
+_RESULT_KEYS = ("status", "reason", "safety_trips", "degraded_reasons", "seed", "plan", "contacts", "estimates", "alignment",
                 "recognition", "timings", "max_force_n", "counts", "extra")
 
 
@@ -302,6 +308,8 @@ def _plan_kwargs(sweep: Sweep, targets: Mapping[str, Any], where: Location | Non
     faults: dict[str, Any] = {}
     seed = None
     max_t = sweep.file.max_sim_time_s
+    robot = _sweep_robot(sweep, sweep.file.robot, sweep.locations.get("robot")) \
+        if sweep.file.robot is not None else None
     for target, value in targets.items():
         parts = str(target).split(".")
         root = parts[0]
@@ -313,6 +321,8 @@ def _plan_kwargs(sweep: Sweep, targets: Mapping[str, Any], where: Location | Non
             if not isinstance(value, (int, float)) or isinstance(value, bool) or value <= 0:
                 raise ConfigError(f"max_sim_time_s must be a number > 0, got {value!r}", where)
             max_t = float(value)
+        elif root == "robot" and len(parts) == 1:
+            robot = _sweep_robot(sweep, value, where)
         elif root == "plan" and len(parts) > 1:
             plan_over[".".join(parts[1:])] = value
         elif root == "sensors" and len(parts) == 2 and parts[1] in ("tactile", "force_torque"):
@@ -324,12 +334,26 @@ def _plan_kwargs(sweep: Sweep, targets: Mapping[str, Any], where: Location | Non
         elif root == "faults" and len(parts) == 2:
             faults[parts[1]] = value
         else:
-            raise ConfigError(f"{target!r} is not a sweep target (seed, max_sim_time_s, plan.KEY, "
+            raise ConfigError(f"{target!r} is not a sweep target (seed, max_sim_time_s, robot, plan.KEY, "
                               "sensors.tactile|force_torque, params.SKILL.PARAM, scene.PATH, "
                               "faults.NAME)" + did_you_mean(root, _TARGET_ROOTS), where)
+    if robot is not None:  # as a plan override: episodes without it keep their ids
+        plan_over["robot"] = robot
     return {"plan": sweep.plan_ref, "seed": seed, "max_sim_time_s": max_t,
             "plan_overrides": plan_over, "skill_params": skill_params,
             "scene_overrides": scene_over, "faults": faults}
+
+
+def _sweep_robot(sweep: Sweep, value: Any, where: Location | None) -> str:
+    """A sweep's ``robot`` value: a shipped name as it is, a path relative to the sweep
+    file made absolute (the episode's plan lives elsewhere)."""
+    from sim.arm import ROBOT_FILES
+
+    if not isinstance(value, str) or not value:
+        raise ConfigError(f"robot must be a shipped robot name or a robot file, got {value!r}", where)
+    path = ROBOT_FILES.resolve(value, relative_to=sweep.path.resolve().parent, location=where)
+    looks_like_path = value.endswith((".yaml", ".yml")) or "/" in value or "\\" in value
+    return str(path.resolve()) if looks_like_path else value
 
 
 def _check_targets(sweep: Sweep, targets: Mapping[str, Any], where: Location | None) -> None:
@@ -342,10 +366,15 @@ def _check_targets(sweep: Sweep, targets: Mapping[str, Any], where: Location | N
         fault_option(kw["faults"], where)
     plan = load_plan(kw["plan"], SkillLibrary.default(), overrides=kw["plan_overrides"],
                      skill_params=kw["skill_params"])
-    load_scene(plan.scene, overrides=kw["scene_overrides"])
+    from explore.run import resolve_plan_files
     from explore.specs import load_sensor_file
+    from sim.arm import load_robot_file
 
-    for preset in (plan.sensors.tactile, plan.sensors.force_torque):
+    paths = resolve_plan_files(plan)  # next to the plan file first, like the run
+    assert paths is not None
+    load_scene(paths.scene, overrides=kw["scene_overrides"])
+    load_robot_file(paths.robot)
+    for preset in (paths.tactile, paths.force_torque):
         if preset:
             load_sensor_file(preset)
 
@@ -384,7 +413,7 @@ def load_sweep(path_or_name: str | Path, out_dir: str | Path | None = None) -> S
     doc = load_yaml(path)
     model = parse_model(SweepFile, doc)
     locs = {k: doc.location((k,), k) for k in ("plan", "skill", "function", "fixed", "combine",
-                                                "metrics", "plots")}
+                                                "metrics", "plots", "robot")}
     for name in model.axes:
         locs[f"axes.{name}"] = doc.location(("axes", name), f"axes.{name}")
     sweep = Sweep(file=model, path=path, doc_file=doc.file, name=model.name or path.stem,
@@ -414,12 +443,18 @@ def _write_skill_plan(sweep: Sweep, target: Path) -> Path:
 
     scene = str(SCENE_FILES.resolve(sk.scene, relative_to=sweep.path.resolve().parent,
                                     location=sweep.locations["skill"]).resolve())
+    robot = _sweep_robot(sweep, sk.robot, sweep.locations["skill"])  # a path: relative to the sweep
     plan: dict[str, Any] = {"kind": "plan", "name": f"{sweep.name}_{sk.name}",
                             "description": f"one-leaf plan of sweep {sweep.name}",
-                            "robot": sk.robot, "scene": scene, "seed": 0, "tree":
+                            "robot": robot, "scene": scene, "seed": 0, "tree":
                             {"skill": sk.name, "params": dict(sk.params)}}
     if sk.sensors:
-        plan["sensors"] = dict(sk.sensors)
+        from explore.specs import SENSOR_FILES
+
+        folder = sweep.path.resolve().parent
+        plan["sensors"] = {k: (str(SENSOR_FILES.resolve(v, relative_to=folder, location=sweep.locations["skill"]).resolve())
+                               if v.endswith((".yaml", ".yml")) or "/" in v else v)
+                           for k, v in sk.sensors.items()}
     if sk.limits:
         plan["limits"] = dict(sk.limits)
     fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=".plan.", suffix=".tmp")
@@ -438,7 +473,8 @@ def metric_value(data: Mapping[str, Any], name: str) -> Any:
     builtin = {
         "status": lambda: data.get("status"),
         "success": lambda: 1 if data.get("status") == "success" else 0,
-        "reason": lambda: data.get("reason") or "",
+        "reason": lambda: data.get("reason") or "; ".join(data.get("degraded_reasons") or []),
+        "n_safety_trips": lambda: len(data.get("safety_trips") or []),
         "n_contacts": lambda: len(data.get("contacts") or []),
         "n_ts": lambda: counts.get("ts", 0),
         "n_fts": lambda: counts.get("fts", 0),

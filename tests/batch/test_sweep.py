@@ -220,3 +220,43 @@ metrics: [status]
     assert all(r.skipped for r in again.records)  # nothing ran again
     assert [(r["timings.sim_time_s"], r["seed"], r["n_contacts"]) for r in again.rows] == \
         [(0.3, 0, 0), (0.3, 1, 0)]
+
+
+def test_a_sweep_varies_the_robot_by_name_and_by_file(tmp_path):
+    import shutil
+
+    root = Path(__file__).resolve().parents[2]
+    (tmp_path / "arms").mkdir()
+    shutil.copy(root / "sim/robots/panda.yaml", tmp_path / "arms" / "my_panda.yaml")
+    text = """\
+kind: sweep
+plan: default
+max_sim_time_s: 0.2
+axes: {robot: [panda, arms/my_panda.yaml]}
+metrics: [status]
+"""
+    sweep = load_sweep(_write(tmp_path, text))
+    eps = sweep.episodes(tmp_path / "out")
+    assert [e.kwargs["plan_overrides"]["robot"] for e in eps] == \
+        ["panda", str((tmp_path / "arms" / "my_panda.yaml").resolve())]  # relative to the sweep file
+    outcome = run_sweep(sweep, tmp_path / "out", workers=1, progress=False)
+    used = [[Path(p).name for p in json.loads((Path(r.kwargs["run_dir"]) / "result.json").read_text())
+             ["file_versions"]] for r in outcome.records]
+    assert "panda.yaml" in used[0] and "my_panda.yaml" in used[1]
+    assert all("iiwa.yaml" not in u for u in used)
+
+
+def test_a_sweep_wide_robot_and_a_bad_robot(tmp_path):
+    base = """\
+kind: sweep
+plan: default
+robot: panda
+axes: {seed: [0, 1]}
+"""
+    sweep = load_sweep(_write(tmp_path, base))
+    assert {e.kwargs["plan_overrides"]["robot"] for e in sweep.episodes(tmp_path)} == {"panda"}
+    with pytest.raises(ConfigError, match=r"did you mean 'panda'"):
+        load_sweep(_write(tmp_path, base.replace("robot: panda", "robot: pnda"), "bad.yaml"))
+    with pytest.raises(ConfigError, match=r"robot file 'nosuch/arm.yaml' not found"):
+        load_sweep(_write(tmp_path, base.replace("axes: {seed: [0, 1]}", "axes: {robot: [nosuch/arm.yaml]}"),
+                          "bad2.yaml"))
