@@ -292,16 +292,10 @@ def _tidy(msg: str) -> str:
     return msg[0].lower() + msg[1:] if msg else msg
 
 
-def format_validation_error(
-    exc: ValidationError, model: type[BaseModel], doc: YamlDocument, base: KeyPath = ()
-) -> ConfigError:
-    """Turn the first pydantic error into a located :class:`ConfigError`."""
-    errors = exc.errors(include_url=False)
-    # a misspelt key shows up as "unknown" + "missing": the unknown one says more
-    errors.sort(key=lambda e: 0 if e["type"] == "extra_forbidden" else 1)
-    err = errors[0]
+def _data_loc(err: Mapping[str, Any], doc: YamlDocument, base: KeyPath) -> tuple[Any, ...]:
+    """The key path in the data of one pydantic error (union tags and validator segments
+    that are not keys of the data dropped)."""
     loc = tuple(err.get("loc", ()))
-    # Drop union-tag and validator segments that are not keys of the data.
     data_loc: list[Any] = []
     value: Any = doc.sub(base).data if base else doc.data
     for part in loc:
@@ -314,6 +308,55 @@ def format_validation_error(
         elif isinstance(part, str) and part not in ("function-after", "function-before"):
             if err["type"] in ("missing", "extra_forbidden") and part == loc[-1]:
                 data_loc.append(part)
+    return tuple(data_loc)
+
+
+def _error_groups(exc: ValidationError, doc: YamlDocument, base: KeyPath) -> list[list[dict]]:
+    """pydantic's errors grouped by place: a union reports one error per branch at the same
+    place (one problem); errors at unrelated places are separate problems. A misspelt key
+    shows up as "unknown" + "missing": the unknown one comes first, it says more."""
+    errors = exc.errors(include_url=False)
+    errors.sort(key=lambda e: 0 if e["type"] == "extra_forbidden" else 1)
+    groups: list[tuple[tuple[Any, ...], list[dict]]] = []
+    for e in errors:
+        here = _data_loc(e, doc, base)
+        for where, members in groups:
+            n = min(len(here), len(where))
+            if (here == where) or (n > 0 and here[:n] == where[:n]):
+                members.append(e)
+                break
+        else:
+            groups.append((here, [e]))
+    return [members for _, members in groups]
+
+
+def format_validation_errors(
+    exc: ValidationError, model: type[BaseModel], doc: YamlDocument, base: KeyPath = ()
+) -> list[ConfigError]:
+    """Every problem of a pydantic error as a located :class:`ConfigError`, one per place."""
+    return [_format_group(g, model, doc, base) for g in _error_groups(exc, doc, base)]
+
+
+def format_validation_error(
+    exc: ValidationError, model: type[BaseModel], doc: YamlDocument, base: KeyPath = ()
+) -> ConfigError:
+    """The first problem of a pydantic error as a located :class:`ConfigError` (``[and N
+    more problems]`` when there are others)."""
+    groups = _error_groups(exc, doc, base)
+    first = _format_group(groups[0], model, doc, base)
+    if len(groups) > 1:
+        n = len(groups) - 1
+        return ConfigError(first.reason + f" [and {n} more problem{'s' if n > 1 else ''}]", first.location)
+    return first
+
+
+def _format_group(
+    errors: list[dict], model: type[BaseModel], doc: YamlDocument, base: KeyPath = ()
+) -> ConfigError:
+    """One located :class:`ConfigError` for the errors pydantic reports at one place."""
+    err = errors[0]
+    loc = tuple(err.get("loc", ()))
+    data_loc = list(_data_loc(err, doc, base))
     full = base + tuple(data_loc)
     etype = err["type"]
     key = _dotted(full) or None
@@ -351,11 +394,6 @@ def format_validation_error(
     elif "input" in err and etype not in ("missing", "value_error", "assertion_error") \
             and not isinstance(err["input"], (dict, list)):
         msg = f"{msg} (got {err['input']!r})"
-    # a union reports one error per branch at the same place: count other places only
-    others = {tuple(e.get("loc", ()))[: len(loc)] for e in errors[1:]} - {loc}
-    others = {o for o in others if not (set(o) >= set(loc) or set(loc) >= set(o))}
-    if others:
-        msg += f" [and {len(others)} more problem{'s' if len(others) > 1 else ''}]"
     return ConfigError(msg, doc.location(full, key))
 
 
@@ -376,7 +414,9 @@ def parse_model(model: type[M], doc: YamlDocument, base: KeyPath = (), context: 
     try:
         return model.model_validate(data, context=context)
     except ValidationError as exc:
-        raise format_validation_error(exc, model, doc, base) from None
+        headline = format_validation_error(exc, model, doc, base)
+        problems = format_validation_errors(exc, model, doc, base)
+        raise (ConfigErrors(problems, headline) if len(problems) > 1 else headline) from None
 
 
 def load_model(path: str | Path, model: type[M], context: dict | None = None) -> M:
@@ -392,11 +432,11 @@ class ConfigErrors(ConfigError):
     """Several problems of one file (``explore validate`` prints them all). It reads as the
     first one, so a caller that shows one line shows the first problem."""
 
-    def __init__(self, problems: Iterable[ConfigError]) -> None:
+    def __init__(self, problems: Iterable[ConfigError], headline: ConfigError | None = None) -> None:
         self.problems: list[ConfigError] = list(problems)
         if not self.problems:
             raise ValueError("ConfigErrors needs at least one problem")
-        first = self.problems[0]
+        first = headline if headline is not None else self.problems[0]
         super().__init__(first.reason, first.location)
 
 

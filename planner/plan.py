@@ -930,6 +930,10 @@ def _load_plan(path_or_name: str | Path, library: "SkillLibrary | None",
                                  "skill leaf" + did_you_mean(unused[0], sorted(parser.skills_seen)),
                                  doc.location(())))
     if header is None:  # the tree's own checks are done; names need the blackboard
+        if library is not None and not (isinstance(doc.data, Mapping) and doc.data.get("skills")):
+            for n in tree.walk():  # the leaves' skills and parameters, under the default limits
+                if isinstance(n, SkillNode):
+                    problems.attempt(_bind_one, n, library, PlanLimits())
         return None
     initial, variables = _finish(parser, header.blackboard, problems)
     plan = PlanFile(

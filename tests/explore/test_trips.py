@@ -77,3 +77,23 @@ def test_the_status_rule() -> None:
     r = RunResult.from_run("success", safety_trips=[trip])
     again = RunResult.from_dict(r.to_dict())
     assert again.status == "degraded" and again.safety_trips == [trip] and again.degraded_reasons == reasons
+
+
+def test_a_trip_while_no_skill_ran_is_listed_too() -> None:
+    """The monitor's trips that ended no skill (between skills, during a behaviour) join the
+    skills' own trips in time order, with no skill named."""
+    from types import SimpleNamespace
+
+    from explore.haptic.safety import Violation
+    from explore.run import _safety_trips
+
+    in_skill = Violation(2.0, "force", "F/T force 19 N reached 90% of the limit 20 N", 19.0, 20.0)
+    between = Violation(1.0, "workspace", "pad outside the workspace", 0.1, 0.0)
+    runtime = SimpleNamespace(
+        trips=[{"skill": "approach", "primitive": "press_to_force", "state": "press", "time_s": 2.0,
+                "kind": "force", "reason": in_skill.reason}],
+        safety=SimpleNamespace(trips=[between, in_skill]))
+    trips = _safety_trips(runtime)  # type: ignore[arg-type]
+    assert [(t["skill"], t["kind"]) for t in trips] == [(None, "workspace"), ("approach", "force")]
+    status, reasons = run_status("success", trips)
+    assert status == "degraded" and reasons[0].startswith("safety trip in no skill running at 1.000 s")

@@ -408,3 +408,45 @@ def test_a_plan_brings_its_own_skill_files(tmp_path):
         "name: tap_twice", "name: approach"))
     msg = error_of(_tap_plan(tmp_path, "skills: [dup.yaml]"), library)
     assert "skill 'approach' is already defined" in msg
+
+
+def test_check_plan_collects_every_problem_in_file_order(tmp_path):
+    """Header keys, each broken node, each unknown expression name and each bad skill leaf are
+    separate problems; load_plan raises the first (a ConfigErrors holding all of them)."""
+    from explore.config import ConfigErrors
+    from planner.plan import check_plan
+    from skills.library import SkillLibrary
+
+    path = tmp_path / "many.yaml"
+    path.write_text(textwrap.dedent("""\
+        kind: plan
+        scene: default
+        seed: -1
+        limits: {max_sim_time_s: 0}
+        blackboard: {z: 1.0}
+        tree:
+          sequence:
+            memory: true
+            children:
+              - repeat: {count: 0, child: {condition: "z > 0"}}
+              - condition: "zz > 0"
+              - skill: aproach
+              - skill: approach
+                params: {force_n: 100}
+              - set: {_hidden: 1}
+        """))
+    plan, problems = check_plan(path, SkillLibrary.default())
+    assert plan is None  # the header is unusable
+    lines = [(e.location.line, e.location.key) for e in problems]
+    assert lines[:2] == [(3, "seed"), (4, "limits.max_sim_time_s")]
+    assert {10, 12, 14, 15} <= {line for line, _ in lines}  # repeat, aproach, force_n, _hidden
+    with pytest.raises(ConfigErrors) as info:
+        load_plan(path, SkillLibrary.default())
+    assert str(info.value).startswith(f"{path}:3: 'seed'") or ":3: 'seed'" in str(info.value)
+    assert len(info.value.problems) == len(problems)
+    # with a usable header, the expression names are checked too
+    path.write_text(path.read_text().replace("seed: -1\nlimits: {max_sim_time_s: 0}\n", ""))
+    plan, problems = check_plan(path, SkillLibrary.default())
+    keys = [e.location.key for e in problems]
+    assert plan is not None and any("'zz'" in str(e) and "did you mean 'z'" in str(e) for e in problems), keys
+    assert sum(1 for e in problems if e.location.line == 8) == 1  # the repeat (its child is fine)
