@@ -82,7 +82,8 @@ def bench_combined(seeds: tuple[int, ...] = (0, 1, 2, 3, 4), plan: str = PLAN) -
     with tempfile.TemporaryDirectory() as tmp:
         for seed in seeds:
             r = run_plan(plan, RunOptions(seed=seed, out_dir=Path(tmp) / str(seed), record=False)).to_dict()
-            contacts = list(r.get("contacts", []))
+            # the tracking's contacts: find_edge's touches of the face come before them
+            contacts = [c for c in r.get("contacts", []) if (c.get("features") or {}).get("skill") != "find_edge"]
             kinds = [contact_kind(c) for c in contacts]
             before, seen, lost = handover(kinds)
             raw = ["TS" if k == BOUND else k for k in kinds]

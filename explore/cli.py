@@ -199,6 +199,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     print(f"contacts    {len(d['contacts'])} (TS {d['counts']['ts']}, FTS {d['counts']['fts']})")
     print(f"edges       {len(edges)}" + "".join(
         f"\n            {e.get('source', '')}: {np.round(e['start'], 4).tolist()} -> {np.round(e['end'], 4).tolist()}"
+        + (f"\n              evidence: {_evidence_line(e['evidence'])}" if e.get("evidence") else "")
         for e in edges if 'start' in e and 'end' in e))
     print(f"corners     {len(d['estimates']['corners'])}")
     rtf = timings.get("real_time_factor")
@@ -319,6 +320,16 @@ def _bench_registry() -> dict[str, Callable[..., dict]]:
         return call
 
     return {name: runner(name) for name in BENCHES}
+
+
+def _evidence_line(ev: dict) -> str:
+    """One line of an edge's evidence (``fit_edge``): located contacts by kind and tactile
+    type, bounds and face contacts left out, the rms about the line."""
+    kinds = ", ".join(f"{k} {v}" for k, v in (ev.get("contacts") or {}).items())
+    types = ", ".join(f"{k} {v}" for k, v in (ev.get("types") or {}).items())
+    rms = ev.get("curve_rms_m", ev.get("rms_m"))
+    return (f"{kinds} ({types}); {ev.get('bounds', 0)} bounds, {ev.get('face_contacts', 0)} face contacts "
+            f"left out; rms {rms * 1e3:.1f} mm" if rms is not None else f"{kinds} ({types})")
 
 
 def _cmd_bench(args: argparse.Namespace) -> int:

@@ -8,11 +8,11 @@ description: >
   to (a separate FTS alignment skill first would cost two more FTS-contacts and leave the
   tracking skill to restart its estimate). After each tracking run the planner evaluates the
   alignment; if the local Z score fell below the threshold it realigns from two FTS-contacts
-  (align_fts) and tracks again (up to three rounds). From this start the pad's trailing
-  corner first lands on the box's top face beside the edge: those TS-contacts are cut off
-  by the taxel array's side and count as bounds (the pad moves over by half its width),
-  then an FTS-contact finds the edge on the pad border and the tactile sensor takes over
-  (explore bench combined: kinds FBBFTT..., contact_error_mm against the box's edges).
+  (align_fts) and tracks again (up to three rounds). The first tracking touch may land
+  the pad's trailing corner beside the edge, a TS-contact cut off by the taxel array's side
+  (a bound: the pad moves over by half its width); FTS-contacts then find the edge on the
+  pad border and the tactile sensor takes over (explore bench combined: kinds BFFTT...,
+  contact_error_mm against the box's edges).
 robot: iiwa
 scene: box_edge_tilted
 sensors: {tactile: wts0614, force_torque: ftc50_40}

@@ -30,22 +30,22 @@ def test_plan_overrides_and_skill_params_are_applied_and_checked(library):
     base = load_plan("default", library)
     plan = load_plan("default", library,
                      overrides={"limits.max_sim_time_s": 5, "sensors.tactile": "array16x16"},
-                     skill_params={"approach": {"force_n": 3.0, "start_pose.xyz": [0.5, 0.05, 0.35]},
+                     skill_params={"find_edge": {"force_n": 2.5, "region_center.0": 0.6},
                                    "discrete_edge_track": {"step_m": 0.01}})
     assert plan.limits.max_sim_time_s == 5 and plan.sensors.tactile == "array16x16"
-    approach = next(n for n in plan.skill_nodes() if n.skill == "approach")
-    assert approach.params["force_n"] == 3.0
-    assert approach.params["start_pose"]["xyz"] == [0.5, 0.05, 0.35]
-    assert approach.params["start_pose"]["rpy_deg"] == [155.38, -30.85, 115.95]  # untouched
+    find = next(n for n in plan.skill_nodes() if n.skill == "find_edge")
+    assert find.params["force_n"] == 2.5
+    assert find.params["region_center"] == [0.6, 0.08, 0.27]   # y and z untouched
+    assert find.params["region_size"] == [0.9, 0.9, 0.75]
     track = next(n for n in plan.skill_nodes() if n.skill == "discrete_edge_track")
     assert track.params["step_m"] == 0.01
     # the plan loaded without overrides is unchanged (nothing is shared or cached)
     assert next(n for n in load_plan("default", library).skill_nodes()).params == \
         next(n for n in base.skill_nodes()).params
-    with pytest.raises(ConfigError, match="did you mean 'approach'"):
-        load_plan("default", library, skill_params={"aproach": {"force_n": 1.0}})
+    with pytest.raises(ConfigError, match="did you mean 'find_edge'"):
+        load_plan("default", library, skill_params={"find_egde": {"force_n": 1.0}})
     with pytest.raises(ConfigError, match="did you mean 'force_n'"):
-        load_plan("default", library, skill_params={"approach": {"force_nn": 1.0}})
+        load_plan("default", library, skill_params={"find_edge": {"force_nn": 1.0}})
     with pytest.raises(ConfigError, match="greater than 0"):
         load_plan("default", library, overrides={"limits.max_sim_time_s": -1})
     with pytest.raises(ConfigError, match="only the plan's header"):

@@ -26,11 +26,11 @@ metrics: [y, noise, draws.2]
 kind: sweep
 plan: default
 max_sim_time_s: 0.4
-fixed: {params.approach.force_n: 3.0, scene.objects.0.friction: 0.4}
+fixed: {params.find_edge.force_n: 2.5, scene.objects.0.friction: 0.4}
 axes:
   seed: [0, 1]
   sensors.tactile: [wts0614, array16x16]
-metrics: [status, reason, n_contacts, max_force_n, sim_time_s, seed, extra.overrides.skill_params.approach.force_n]
+metrics: [status, reason, n_contacts, max_force_n, sim_time_s, seed, extra.overrides.skill_params.find_edge.force_n]
 """)
     for sweep_path in (fn_sweep, plan_sweep):
         sweep = load_sweep(sweep_path)
@@ -46,4 +46,4 @@ metrics: [status, reason, n_contacts, max_force_n, sim_time_s, seed, extra.overr
     assert {r["status"] for r in rows} == {"interrupted"}
     assert {float(r["sim_time_s"]) for r in rows} == {0.4}
     assert [r["seed"] for r in rows] == ["0", "0", "1", "1"]
-    assert {r["extra.overrides.skill_params.approach.force_n"] for r in rows} == {"3.0"}
+    assert {r["extra.overrides.skill_params.find_edge.force_n"] for r in rows} == {"2.5"}
