@@ -272,7 +272,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 #: ``explore bench NAME`` runs ``bench.NAME.bench_NAME()`` (in this order in the help text).
 BENCHES: tuple[str, ...] = (
     "sim", "sensor", "features", "contacts", "edge", "combined", "run", "batch", "bow",
-    "interpret", "safety", "fuzz", "soak",
+    "interpret", "safety", "fuzz", "soak", "edge_anywhere",
 )
 
 
@@ -307,6 +307,14 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if load_sensor_file(args.ft_sensor).force_torque is None:
             raise ConfigError(f"--ft-sensor {args.ft_sensor!r}: the sensor file has no force_torque section")
         kwargs["ft_sensor"] = args.ft_sensor
+    runs = {"seed": args.seed, "runs": args.runs, "workers": args.workers, "max_sim_time_s": args.max_sim_time}
+    if any(v is not None for v in runs.values()):  # the options of the run-many benches
+        if args.name != "edge_anywhere":
+            raise ConfigError(f"--seed, --runs, --workers, --max-sim-time apply to 'explore bench edge_anywhere', "
+                              f"not {args.name!r}")
+        kwargs.update({k: v for k, v in runs.items() if v is not None})
+    if args.name == "edge_anywhere":
+        kwargs["progress"] = not args.json
     result = benches[args.name](**kwargs)
     if args.json:
         print(json.dumps(result))
@@ -427,6 +435,11 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--ft-sensor", default=None, metavar="SENSOR",
                    help="contacts, edge: the F/T sensor file (shipped name or path; "
                         "default: ftc50_40 for contacts, ftc50_40_drift for edge)")
+    b.add_argument("--seed", type=int, default=None, help="edge_anywhere: seed of the drawn poses (default 0)")
+    b.add_argument("--runs", type=int, default=None, help="edge_anywhere: poses per case (default 40)")
+    b.add_argument("--workers", type=int, default=None, help="edge_anywhere: processes (default: one per core)")
+    b.add_argument("--max-sim-time", type=float, default=None,
+                   help="edge_anywhere: sim-time cap of each run, s (default: the plan's limit)")
     b.set_defaults(func=_cmd_bench)
     return parser
 

@@ -1,0 +1,49 @@
+"""bench.edge_anywhere without running a plan: the drawn poses and a plan that cannot load."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from bench.edge_anywhere import _scene_overrides, draw_poses, run_case
+from explore.cli import main
+from sim.truth import SceneTruth
+
+
+@pytest.fixture(scope="module")
+def drawn():
+    return draw_poses(5, 4)
+
+
+def test_poses_are_drawn_from_the_seed_within_the_stated_ranges(drawn):
+    assert draw_poses(5, 4) == drawn
+    assert drawn["draws"] == 4 + sum(drawn["rejected"].values())
+    for pose in drawn["poses"]:
+        assert all(0.1 <= s <= 0.4 for s in pose["size"])
+        assert pose["edge"]["length_m"] >= 0.1 and pose["tilt_deg"] <= 35.0 + 1e-9
+        # the scene built from the pose holds that edge, above the workspace floor
+        truth = SceneTruth.load("box_edge_tilted", overrides=_scene_overrides(pose))
+        box = truth.box("box_edge")
+        assert box.size == pytest.approx(tuple(pose["size"]))
+        edge, d = truth.nearest_edge(0.5 * (np.array(pose["edge"]["start"]) + pose["edge"]["end"]))
+        assert d == pytest.approx(0.0, abs=1e-9) and edge.length == pytest.approx(pose["edge"]["length_m"])
+        assert box.corners[:, 2].min() >= 0.0
+        # the prior: 3x the world extent, its centre within 3 cm of the box's
+        extent = box.corners.max(axis=0) - box.corners.min(axis=0)
+        assert pose["region_size"] == pytest.approx(3 * extent)
+        assert np.linalg.norm(np.array(pose["region_center"]) - box.pose.position) <= 0.03 + 1e-12
+
+
+def test_a_plan_that_cannot_take_the_prior_is_not_run_with_its_reason(drawn, tmp_path):
+    plan = tmp_path / "needs_find_edge.yaml"
+    plan.write_text("kind: plan\nname: needs_find_edge\nrobot: iiwa\nscene: box_edge_tilted\n"
+                    "tree:\n  skill: find_edge\n  params: {region_center: [0.5, 0, 0.3], region_size: [0.3, 0.3, 0.3]}\n")
+    r = run_case(str(plan), "iiwa", drawn["poses"][0], seed=0)
+    assert r["status"] == "not_run" and r["prior_given"] is True
+    assert "find_edge" in r["reason"]
+
+
+def test_the_run_options_belong_to_edge_anywhere_only(capsys):
+    assert main(["bench", "sim", "--runs", "3"]) == 2
+    assert "apply to 'explore bench edge_anywhere'" in capsys.readouterr().err
+    assert main(["bench", "edge_anywhere", "--runs", "0"]) == 2
+    assert "--runs must be >= 1" in capsys.readouterr().err
