@@ -76,3 +76,22 @@ def test_a_bar_scene_gives_the_top_edge_polyline():
     assert np.allclose(bar.top_edge[:, 2], 0.315)
     assert bar.top_edge[0][:2] == pytest.approx([0.5, 0.2])
     assert bar.distance(np.array([0.5, 0.15, 0.32])) == pytest.approx(0.005, abs=1e-9)
+
+
+def test_no_skill_planner_or_recognizer_reads_the_truth():
+    # DESIGN.md: truth stays in the simulator; only tests and benches import sim.truth
+    import ast
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    readers = []
+    for package in ("skills", "planner", "explore"):
+        for path in (root / package).rglob("*.py"):
+            for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+                names = ([a.name for a in node.names] if isinstance(node, ast.Import)
+                         else [node.module or ""] if isinstance(node, ast.ImportFrom) else [])
+                if isinstance(node, ast.ImportFrom) and node.module == "sim":
+                    names = [f"sim.{a.name}" for a in node.names]
+                if any(n == "sim.truth" or n.startswith("sim.truth.") for n in names):
+                    readers.append(str(path.relative_to(root)))
+    assert readers == []
