@@ -33,7 +33,8 @@ per case (``by_case``): ``runs``; ``success_rate`` = status success with a corre
 the runs reporting success with an edge; ``max_force_over_limit`` (largest F/T force / the
 plan's force limit); ``max_joint_torque_over_limit`` (``extra.max_joint_torque_over_limit``
 of result.json when present, else the safety monitor's ``peak_ratio.joint_torque``, else
-``null``); ``safety_trips``; ``sim_time_s_median``; ``wall_s``; and ``failures``: every
+``null``); ``safety_trips``; ``sim_time_s_median``; ``wall_s`` (overall: the bench's elapsed time;
+per case: the sum of its runs' wall times); ``statuses``; ``runs_without_prior``; and ``failures``: every
 failed or falsely successful run with its case, seed, pose, box size, status, reason, errors.
 """
 from __future__ import annotations
