@@ -7,7 +7,8 @@ scene's truth (sim.truth):
 - a plan with an edge skill (``discrete_edge_track``, ``continuous_edge_follow``): its
   answer — the last reported edge — matches a true edge (bench.judge: direction within 5°,
   both ends within 10 mm, length within 10 %; on a bar scene, both ends within 10 mm of
-  the bar's top edge), so a success without a true edge fails;
+  the bar's top edge), so a success without a true edge fails; on a bar scene also every
+  contact within 3 mm of the bar's top edge (the followed path itself);
 - a plan with ``probe_region``: the class of every probed point (``values.classes``)
   equals the class the scene's geometry gives with the plan's own parameters (a ray along
   the approach vector from start_offset_m before the point: hit within cavity_travel_m past
@@ -114,13 +115,18 @@ def conformance_run(plan: str, seed: int) -> dict[str, Any]:
     check("no safety trip", trips == 0, f"{trips} trips")
     if skills & EDGE_SKILLS:
         j = judge_run(result, truth)
+        if truth.bars:  # the followed path, apart from the straight edge reported for it
+            check("the contacts lie on the bar's top edge", j["contacts"] > 0 and j["face_contacts"] == 0,
+                  {"contacts": j["contacts"], "farther than 3 mm": j["face_contacts"],
+                   "median_mm": j["contact_edge_mm_median"], "max_mm": j["contact_edge_mm_max"]})
         check("the answer is a true edge", j["edge_ok"],
               {"answer": j["answer"], "edges": len(j["edges"]), "wrong_edges": j["wrong_edges"],
                "contacts": j["contacts"], "face_contacts": j["face_contacts"],
                "contact_edge_mm_median": j["contact_edge_mm_median"]})
     if "probe_region" in skills:
         node = next(n for n in spec.skill_nodes() if n.skill == "probe_region")
-        params = {**library.get("probe_region").params, **node.params}
+        defaults = {k: getattr(v, "default", v) for k, v in library.get("probe_region").params.items()}
+        params = {**defaults, **node.params}
         want = _region_truth(truth, params)
         got = result.estimates.get("values", {}).get("classes")
         check("region classes as the geometry gives", got == want, {"reported": got, "truth": want})
