@@ -120,8 +120,24 @@ class EnterRegion(_MoveTo):
         if float(x @ now.R[:, 0]) < 0:
             x = -x
         R = np.column_stack([x, np.cross(z, x), z])
-        target = _pose_with(now, centre - (reach + p.clearance_m) * z, R)
-        run.vars["touch_travel_m"] = float(2.0 * reach + 2.0 * p.clearance_m)
+        # the entry before the region's near side; where the arm cannot reach that far, a
+        # nearer one on the same line, down to above the object (a third of the region's
+        # extent about its centre, the prior's 3x) plus the prior's offset
+        target, entry, tried = None, reach + p.clearance_m, []
+        nearest = reach / 3.0 + 0.03 + p.clearance_m
+        while entry >= nearest - 1e-9:
+            cand = _pose_with(now, centre - entry * z, R)
+            try:
+                ctx.model.ik(cand, q0=ctx.robot.joint_state().q)
+                target = cand
+                break
+            except UnreachablePoseError as exc:
+                tried.append(exc)
+                entry -= 0.05
+        if target is None:
+            raise tried[0]
+        run.vars["touch_travel_m"] = float(entry + reach + p.clearance_m)
+        run.values["entry_m"] = float(entry)
         run.scratch[_SCAN] = {"centre": centre, "half": half}
         # transit: first back off along the approach to the entry level (the arm may start
         # beside the object and below its top), then across and turned

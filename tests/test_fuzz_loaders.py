@@ -113,12 +113,10 @@ def test_mistagged_scalars_are_located() -> None:
 
 
 def _plan_with(tmp_path: Path, start_pose: str) -> Path:
-    src = Path("planner/plans/default.yaml")
-    text = (Path(__file__).resolve().parent.parent / src).read_text()
-    old = "start_pose: {xyz: [0.5176, 0.0452, 0.347], rpy_deg: [155.38, -30.85, 115.95]}"
-    assert old in text
+    """A plan whose approach leaf starts from ``start_pose`` (the skill's pose parameter)."""
     p = tmp_path / "p.yaml"
-    p.write_text(text.replace(old, f"start_pose: {start_pose}"))
+    p.write_text("kind: plan\nscene: default\ntree:\n  skill: approach\n"
+                 f"  params: {{start_pose: {start_pose}, direction: [0, 0, -1]}}\n")
     return p
 
 

@@ -64,8 +64,8 @@ def test_sigint_mid_run_keeps_the_contacts_so_far(tmp_path: Path) -> None:
 
 def test_same_seed_same_contacts_bit_for_bit(tmp_path: Path) -> None:
     """Two runs in one process (the second after the first's global state), one recorded."""
-    a = run_plan("default", RunOptions(out_dir=tmp_path / "a", max_sim_time_s=6.0))
-    b = run_plan("default", RunOptions(out_dir=tmp_path / "b", record=False, max_sim_time_s=6.0))
+    a = run_plan("default", RunOptions(out_dir=tmp_path / "a", max_sim_time_s=20.0))
+    b = run_plan("default", RunOptions(out_dir=tmp_path / "b", record=False, max_sim_time_s=20.0))
     assert len(a.contacts) >= 2
     assert a.contacts == b.contacts
     # and as written: the JSON files hold the same contact list, byte for byte
@@ -96,14 +96,14 @@ def test_an_error_mid_run_writes_status_failed_with_the_contacts(tmp_path: Path,
 
 def test_unreachable_start_pose_fails_the_skill_with_the_reason(tmp_path: Path) -> None:
     text = DEFAULT_PLAN.read_text()
-    old = "xyz: [0.5176, 0.0452, 0.347]"
+    old = "region_center: [0.57, 0.08, 0.27]"
     assert old in text
     plan = tmp_path / "far.yaml"
-    plan.write_text(text.replace(old, "xyz: [2.5, 0.0452, 0.347]"))
+    plan.write_text(text.replace(old, "region_center: [2.5, 0.08, 0.27]"))
     result = run_plan(plan, RunOptions(out_dir=tmp_path, record=False))
     on_disk = json.loads((tmp_path / "result.json").read_text())
     assert on_disk["status"] == "failure"
-    assert on_disk["reason"].startswith("approach: ") and "IK for frame 'pad_surface' did not converge" \
+    assert on_disk["reason"].startswith("find_edge: ") and "IK for frame 'pad_surface' did not converge" \
         in on_disk["reason"] and "[2.5" in on_disk["reason"]
     assert result.max_force_n < 5.0  # the arm did not stretch into anything
 
