@@ -126,6 +126,7 @@ class SimRobot:
         self.q_home = q_home
         self.reset(q_home)
         self._check_pad_is_outermost()  # at home: some arms fold over the flange at q = 0
+        self._check_home_is_clear()
 
         # sensors get child generators in a fixed order: F/T first, then tactile
         self.ft = ForceTorqueSensor(c, self.body, self.ft_joint, self.ft_spec, world.spawn_rng())
@@ -171,6 +172,38 @@ class SimRobot:
             raise SimulationError(
                 f"robot '{self.robot_file.name}': link '{name}' reaches {depth * 1e3:.1f} mm past the pad "
                 "surface and would take the contacts; move the pad out with pad.mount.xyz in the robot file"
+            )
+
+    def _check_home_is_clear(self) -> None:
+        """Fail early if the arm at ``home_q_deg`` overlaps a body already in the world.
+
+        The arm starts there: a link inside an object is pushed out by the contact solver
+        with every joint at its effort limit from the first step on, and the F/T sensor
+        reads that contact (tens of N) long before any skill touches anything. The error
+        names the link, the body and the depth.
+        """
+        c = self.client
+        worst: tuple[float, str, str] | None = None
+        for k in range(p.getNumBodies(physicsClientId=c)):
+            other = p.getBodyUniqueId(k, physicsClientId=c)
+            if other == self.body:
+                continue
+            for pt in p.getClosestPoints(self.body, other, 0.0, physicsClientId=c):
+                depth = -float(pt[8])
+                if worst is None or depth > worst[0]:
+                    link = pt[3]
+                    lname = (p.getJointInfo(self.body, link, physicsClientId=c)[12].decode() if link >= 0
+                             else p.getBodyInfo(self.body, physicsClientId=c)[0].decode())
+                    info = p.getBodyInfo(other, physicsClientId=c)
+                    name = info[1].decode() or info[0].decode()
+                    at = np.round(p.getBasePositionAndOrientation(other, physicsClientId=c)[0], 3).tolist()
+                    worst = (depth, lname, f"body {other}{f' {name!r}' if name else ''} at {at} m")
+        if worst is not None:
+            depth, lname, body = worst
+            raise SimulationError(
+                f"robot '{self.robot_file.name}': at home_q_deg {list(self.robot_file.home_q_deg)} link "
+                f"'{lname}' is {max(depth, 0.0) * 1e3:.1f} mm inside {body}; the arm "
+                "must start clear of the objects: change home_q_deg in the robot file or move the object"
             )
 
     # --- Robot protocol: description -------------------------------------------------

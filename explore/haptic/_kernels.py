@@ -4,8 +4,9 @@ The position-mode tick used to be ~25 numpy calls on 3- to 7-element arrays plus
 calls, ~20-30 µs of Python-level overhead for ~1 µs of arithmetic. Here a whole tick is
 one ``njit`` call, :func:`position_tick`:
 
-1. advance the commanded pose: trapezoid towards the target, or the acceleration-limited
-   twist (:func:`advance_commanded_pose`);
+1. advance the commanded pose: towards the target with its velocity speed- and
+   acceleration-limited as a vector (:func:`_profile_velocity`), or along the
+   acceleration-limited twist (:func:`advance_commanded_pose`);
 2. up to ``n_iter`` damped-least-squares steps of differential IK, each with
    - the tool placement and ``LOCAL_WORLD_ALIGNED`` Jacobian at the iterate
      (:func:`frame_kinematics`: Pinocchio's forward pass for a chain of 1-DoF joints,
@@ -381,48 +382,63 @@ def frame_kinematics(kin: np.ndarray, kin_idx: np.ndarray, q: np.ndarray, T: np.
 
 # -- the commanded pose -------------------------------------------------------------------
 @_jit
-def _trapezoid(dist: float, speed: float, vmax: float, amax: float, dt: float) -> float:
-    """Step length this tick along a remaining distance, speed- and accel-limited."""
-    v = min(vmax, speed + amax * dt, math.sqrt(2.0 * amax * dist))
-    return min(v * dt, dist)
+def _profile_velocity(d: tuple, v: tuple, vmax: float, amax: float, dt: float) -> tuple:
+    """The next velocity of a point ``d`` short of its target moving at ``v`` (3-tuples),
+    and whether it arrives this tick: ``(velocity, arrived)``.
+
+    The velocity heads for the target at ``min(vmax, ≈ sqrt(2 amax |d|))`` (the fastest
+    speed that still stops at it) and changes by at most ``amax · dt`` per tick as a vector: a
+    target that jumps sideways or behind the motion, a stop, or a hand-over from a twist
+    bends the velocity at the acceleration limit instead of stepping it. It arrives (the
+    step is ``d`` itself, then rest) once both that last step and the stop after it are
+    within the acceleration limit.
+    """
+    dv_max = amax * dt
+    last = (d[0] / dt, d[1] / dt, d[2] / dt)
+    if _norm(last) <= dv_max and _norm((last[0] - v[0], last[1] - v[1], last[2] - v[2])) <= dv_max:
+        return last, True
+    dist = _norm(d)
+    # the braking speed of the discrete profile: this tick's step v·dt and the ticks after
+    # it at v − amax·dt, v − 2·amax·dt, ... cover v²/2amax + v·dt/2 ≤ dist (the continuous
+    # sqrt(2·amax·dist) overshoots by a few µm on short moves and rings about the target)
+    brake = amax * (math.sqrt(0.25 * dt * dt + 2.0 * dist / amax) - 0.5 * dt)
+    sp = min(vmax, brake) / dist if dist > 0.0 else 0.0
+    dv = (d[0] * sp - v[0], d[1] * sp - v[1], d[2] * sp - v[2])
+    n = _norm(dv)
+    if n > dv_max:
+        f = dv_max / n
+        dv = (dv[0] * f, dv[1] * f, dv[2] * f)
+    return (v[0] + dv[0], v[1] + dv[1], v[2] + dv[2]), False
 
 
 @_jit_inline
 def _step_to_target(cart: np.ndarray, dt: float, vmax_lin: float, amax_lin: float,
                     vmax_ang: float, amax_ang: float) -> None:
-    """Trapezoid step of the commanded pose towards the target."""
+    """Step of the commanded pose towards the target, speed- and acceleration-limited as a
+    vector (:func:`_profile_velocity`) for the translation and for the rotation (world
+    axes), from the commanded twist it has: its velocity never jumps."""
     if cart[ARRIVED, 0] == 0.0:
         p_cmd, p_tgt = _vec(cart, P_CMD), _vec(cart, P_TGT)
         d = (p_tgt[0] - p_cmd[0], p_tgt[1] - p_cmd[1], p_tgt[2] - p_cmd[2])
-        dist = _norm(d)
-        s = _trapezoid(dist, _norm(_vec(cart, VEL_LIN)), vmax_lin, amax_lin, dt)
-        if s >= dist or dist < _EPS_M:
-            _put_vec(cart, VEL_LIN, (d[0] / dt, d[1] / dt, d[2] / dt))
+        v, arrived = _profile_velocity(d, _vec(cart, VEL_LIN), vmax_lin, amax_lin, dt)
+        _put_vec(cart, VEL_LIN, v)
+        if arrived:
             _put_vec(cart, P_CMD, p_tgt)
             cart[ARRIVED, 0] = 1.0
         else:
-            f = s / dist
-            step = (d[0] * f, d[1] * f, d[2] * f)
-            _put_vec(cart, VEL_LIN, (step[0] / dt, step[1] / dt, step[2] / dt))
-            _put_vec(cart, P_CMD, (p_cmd[0] + step[0], p_cmd[1] + step[1], p_cmd[2] + step[2]))
+            _put_vec(cart, P_CMD, (p_cmd[0] + v[0] * dt, p_cmd[1] + v[1] * dt, p_cmd[2] + v[2] * dt))
     else:
         _put_vec(cart, VEL_LIN, (0.0, 0.0, 0.0))
     if cart[ARRIVED, 1] == 0.0:
         R_cmd, R_tgt = _mat(cart, R_CMD), _mat(cart, R_TGT)
-        r = log3(_mm(_transpose(R_cmd), R_tgt))  # in commanded axes
-        ang = _norm(r)
-        s = _trapezoid(ang, _norm(_vec(cart, VEL_ANG)), vmax_ang, amax_ang, dt)
-        if s >= ang or ang < _EPS_RAD:
-            w = _mv(R_cmd, r)
-            _put_vec(cart, VEL_ANG, (w[0] / dt, w[1] / dt, w[2] / dt))
+        r = log3(_mm(R_tgt, _transpose(R_cmd)))  # the rotation left, world axes
+        w, arrived = _profile_velocity(r, _vec(cart, VEL_ANG), vmax_ang, amax_ang, dt)
+        _put_vec(cart, VEL_ANG, w)
+        if arrived:
             _put_mat(cart, R_CMD, R_tgt)
             cart[ARRIVED, 1] = 1.0
         else:
-            f = s / ang
-            step = (r[0] * f, r[1] * f, r[2] * f)
-            w = _mv(R_cmd, step)
-            _put_vec(cart, VEL_ANG, (w[0] / dt, w[1] / dt, w[2] / dt))
-            _put_mat(cart, R_CMD, _mm(R_cmd, exp3(step)))
+            _put_mat(cart, R_CMD, _mm(exp3((w[0] * dt, w[1] * dt, w[2] * dt)), R_cmd))
     else:
         _put_vec(cart, VEL_ANG, (0.0, 0.0, 0.0))
 

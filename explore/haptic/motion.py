@@ -304,9 +304,14 @@ class _Param:
 class CartesianController:
     """Moves the tool frame of ``robot`` towards a target pose or along a twist.
 
-    A *commanded* pose moves towards the target with a trapezoidal speed profile (speed and
-    acceleration limited separately for translation and rotation); the final target may
-    jump, the commanded pose does not.
+    A *commanded* pose moves towards the target with a speed- and acceleration-limited
+    profile (translation and rotation separately, each as a vector); the final target may
+    jump, the commanded pose and its velocity do not. Every change of what the arm is told
+    — a new target in mid-motion, a twist set point, :meth:`hold`, :meth:`reset`,
+    :meth:`set_mode`, :meth:`set_posture` — bends the commanded motion at the acceleration
+    limits: a step in the commanded joint velocity is a step in joint torque (the position
+    servo stops or starts the arm within one physics step), enough to trip an arm with
+    real effort limits.
 
     - ``mode="position"``: differential IK (DLS, ``ik_iterations`` steps) from the last
       *commanded* joint positions — not the measured ones, so a position-controlled arm's
@@ -323,6 +328,7 @@ class CartesianController:
 
     Call :meth:`update` once per control tick (it never steps the robot). After commanding
     the arm by other means, call :meth:`reset` to re-synchronise with the measured state.
+    A new null-space posture is approached at ``posture_rate_rad_s`` per joint.
 
     Gains (impedance mode): ``stiffness`` = (N/m for translation, N·m/rad for rotation),
     ``damping_ratio`` (1 = critical), ``nullspace_stiffness`` in N·m/rad. The fastest mode
@@ -355,6 +361,7 @@ class CartesianController:
         ik_damping: float = 1e-3,
         ik_iterations: int = 2,
         ik_step_tol_rad: float = 1e-3,
+        posture_rate_rad_s: float = 0.25,
     ) -> None:
         if mode not in ("position", "impedance"):
             raise ValueError(f"mode must be 'position' or 'impedance', got {mode!r}")
@@ -399,6 +406,9 @@ class CartesianController:
         self._q_cmd, self._dq_cmd = joints[_k.Q_CMD], joints[_k.DQ_CMD]
         self._lower, self._upper = joints[_k.LOWER], joints[_k.UPPER]
         self._posture = joints[_k.POSTURE]
+        self._posture_goal = self._posture.copy()  # set_posture's; _posture moves to it
+        self._posture_step = float(posture_rate_rad_s) * float(robot.dt_s)
+        self._posture_moving = False
         limits = robot.joint_limits
         self._lower[:] = np.maximum(limits.lower, self.model.lower)
         self._upper[:] = np.minimum(limits.upper, self.model.upper)
@@ -414,38 +424,86 @@ class CartesianController:
         self._has_posture = posture is not None
         if posture is not None:
             self._posture[:] = np.asarray(posture, dtype=float)
+            self._posture_goal[:] = self._posture
         self._twist: tuple[NDArray, NDArray, str] | None = None
         self.reset()
         self._warm_up()
 
     # -- state ---------------------------------------------------------------------------
     def reset(self) -> None:
-        """Synchronise with the measured arm state and hold the current pose."""
-        q = self.model.clamp(np.asarray(self.robot.joint_state().q, dtype=float))
+        """Synchronise with the measured arm state and stop there.
+
+        The commanded pose and joints become the measured ones, with the measured velocity
+        (the tool's twist clipped to the speed limits): an arm that moves is braked at the
+        acceleration limits (:meth:`hold`), not stopped within one tick.
+        """
+        js = self.robot.joint_state()
+        q = self.model.clamp(np.asarray(js.q, dtype=float))
+        dq = np.asarray(js.dq, dtype=float)
         self._q_cmd[:] = q
-        self._dq_cmd[:] = 0.0
+        self._dq_cmd[:] = dq
         if not self._has_posture:
             self._posture[:] = q
+            self._posture_goal[:] = q
             self._has_posture = True
-        M = self.model.placement(q)
+        J, M = _jacobian_and_placement(self.model.model, self.model.data, q, self._fid, _LWA)
         self._p_cmd[:] = M.translation
         self._R_cmd[:] = M.rotation
-        self._vel[:] = 0.0
-        self._p_tgt[:] = self._p_cmd
-        self._R_tgt[:] = self._R_cmd
+        vel = J @ dq  # the measured twist, within the controller's speed limits
+        for part, vmax in ((vel[:3], self.max_linear_speed_m_s), (vel[3:], self.max_angular_speed_rad_s)):
+            n = math.sqrt(float(part @ part))
+            if n > vmax:
+                part *= vmax / n
+        self._vel[:] = vel
         self._twist = None
-        self._arrived[:] = True
+        self.hold()
 
     def set_mode(self, mode: Literal["position", "impedance"]) -> None:
+        """Switch between position and impedance control, bumplessly.
+
+        The controller re-synchronises with the measured state (:meth:`reset`). Into
+        impedance mode the commanded pose is then offset by ``K⁻¹`` times the wrench that
+        the joint torques measured now hold against (beyond gravity), so the spring takes
+        over the load the position servo carried (a press keeps its force) instead of
+        dropping it in one tick; into position mode the servo holds the measured pose,
+        which carries the same load.
+        """
         if mode not in ("position", "impedance"):
             raise ValueError(f"mode must be 'position' or 'impedance', got {mode!r}")
         if mode != self.mode:
             self.mode = mode
             self.reset()
+            if mode == "impedance":
+                self._offset_for_measured_load()
+
+    def _offset_for_measured_load(self) -> None:
+        js = self.robot.joint_state()
+        q = np.asarray(js.q, dtype=float)
+        model, data = self.model.model, self.model.data
+        J, M = _jacobian_and_placement(model, data, q, self._fid, _LWA)
+        tau_load = np.asarray(js.tau, dtype=float) - pin.computeGeneralizedGravity(model, data, q)
+        wrench = np.linalg.solve(J @ J.T + self._lam2I, J @ tau_load)  # J^T w = tau_load
+        e = wrench / self.K
+        self._p_cmd[:] = M.translation + e[:3]
+        self._R_cmd[:] = pin.exp3(e[3:]) @ M.rotation
+        self.hold()
 
     def set_posture(self, q: NDArray) -> None:
-        """Null-space posture the arm is pulled towards (default: q at construction)."""
-        self._posture[:] = np.asarray(q, dtype=float)
+        """Null-space posture the arm is pulled towards (default: q at construction).
+
+        The posture the controller pulls to moves to ``q`` at ``posture_rate_rad_s`` per
+        joint: a jump of it would be a jump of the pull's joint velocity (position mode) or
+        torque (impedance mode).
+        """
+        self._posture_goal[:] = np.asarray(q, dtype=float)
+        self._posture_moving = bool(np.any(self._posture_goal != self._posture))
+        self._has_posture = True
+
+    def _move_posture(self) -> None:
+        d = self._posture_goal - self._posture
+        np.clip(d, -self._posture_step, self._posture_step, out=d)
+        self._posture += d
+        self._posture_moving = bool(np.any(self._posture_goal != self._posture))
 
     def set_target_pose(self, pose: Pose) -> None:
         """Move (speed-limited) to ``pose`` of the tool frame in the world."""
@@ -480,12 +538,28 @@ class CartesianController:
         self._arrived[:] = False
 
     def hold(self) -> None:
-        """Stop where the commanded pose is now, at once (``set_twist(0)`` ramps down)."""
-        self._p_tgt[:] = self._p_cmd
-        self._R_tgt[:] = self._R_cmd
+        """Stop as soon as the acceleration limits allow, and hold there.
+
+        The target becomes the pose where the commanded pose comes to rest braking along
+        its twist at the limits (``v |v| / 2a`` ahead; 0.2 mm from 2 cm/s at 1 m/s²): the
+        commanded joint velocity goes down at a bounded rate, where an immediate stop would
+        ask the position servo for the deceleration of one physics step. At rest, the
+        commanded pose is held as it is.
+        """
+        v, w = self._vel[:3], self._vel[3:]
+        a_lin, a_ang = self.max_linear_accel_m_s2, self.max_angular_accel_rad_s2
+        dt = float(self.robot.dt_s)
+        sv, sw = math.sqrt(float(v @ v)), math.sqrt(float(w @ w))
         self._twist = None
-        self._vel[:] = 0.0
-        self._arrived[:] = True
+        if sv <= a_lin * dt and sw <= a_ang * dt:  # stops within one tick's acceleration
+            self._p_tgt[:] = self._p_cmd
+            self._R_tgt[:] = self._R_cmd
+            self._vel[:] = 0.0
+            self._arrived[:] = True
+            return
+        self._p_tgt[:] = self._p_cmd + v * (sv / (2.0 * a_lin))
+        self._R_tgt[:] = pin.exp3(w * (sw / (2.0 * a_ang))) @ self._R_cmd
+        self._arrived[:] = False
 
     @property
     def target_pose(self) -> Pose:
@@ -540,6 +614,8 @@ class CartesianController:
     def update(self) -> None:
         """One control tick: advance the commanded pose and send one command."""
         mode = _k.MODE_TARGET if self._twist is None else self._pose_mode()
+        if self._posture_moving:
+            self._move_posture()
         if self.mode == "position":
             _k.position_tick(self._cart, self._joints, self._kin, self._kin_idx, self._params,
                              mode, float(self.robot.dt_s))

@@ -6,7 +6,9 @@ description: Franka Panda with wrist F/T sensor and WTS 0614 tactile pad instead
 urdf: pybullet_data:franka_panda/panda.urdf
 flange_link: panda_link8
 base: {xyz: [0, 0, 0], rpy_deg: [0, 0, 0]}
-home_q_deg: [0, 10, 0, -120, 0, 130, 45]
+# pad facing down 0.5 m out and 0.45 m high, above the objects of every shipped scene (the
+# arm must start clear of them: SimRobot checks)
+home_q_deg: [0, -10, 0, -120, 0, 110, 45]
 pad:
   mount: {xyz: [0, 0, 0], rpy_deg: [0, 0, 0]}
   thickness_m: 0.012

@@ -242,7 +242,8 @@ def test_twist_in_tool_frame_moves_along_the_tool_axis(padded) -> None:
     end = robot.tool_pose()
     d = end.position - start.position
     z = start.R[:, 2]
-    assert d @ z == pytest.approx(0.05 * (1.0 - 0.5 * 0.05 / 1.0), abs=1e-4)  # minus the ramp-up
+    # the ramp-up loses v²/2a, the braking of hold() (at the same 1 m/s²) adds it back
+    assert d @ z == pytest.approx(0.05, abs=1e-4)
     assert np.linalg.norm(d - (d @ z) * z) < 1e-6
     assert start.distance_to(end)[1] < 1e-6
     assert ctrl.at_target()
