@@ -4,7 +4,8 @@ safety enforcement → ``controller.update()`` → ``robot.step()``.
 ``on_tick`` is the planner's tree tick (which ticks the running skill) or, for tests and
 benches, :meth:`Runtime.run_skill`'s own tick of one skill. The runtime owns the
 :class:`~skills.base.SkillContext` (robot, haptic layer, Cartesian controller, arm model, the
-run's generator, the shape estimate) and keeps the largest F/T force of the whole run.
+run's generator, the shape estimate) and keeps the largest F/T force of the whole run and
+the largest joint torque as a share of its effort limit (``max_joint_torque_ratio``).
 Skills never step the robot: only :meth:`Runtime.tick` does.
 
 The safety monitor (:class:`explore.haptic.safety.SafetyMonitor`) is part of every tick and
@@ -64,6 +65,10 @@ class Runtime:
         self.ticks = 0
         self.max_force_n = 0.0
         self.max_normal_force_n = 0.0
+        # the largest |tau_j| / effort_j over the joints and the run's ticks (measured)
+        self.max_joint_torque_ratio = 0.0
+        effort = np.asarray(robot.joint_limits.effort, dtype=float)
+        self._inv_effort = np.where(effort > 0, 1.0 / np.where(effort > 0, effort, 1.0), 0.0)
         limits = SafetyLimits.for_robot(robot, float(force_limit_n), workspace_m, base)
         self._safety = SafetyMonitor(robot, self.controller, limits, self.haptic.health)
 
@@ -96,6 +101,9 @@ class Runtime:
         self.controller.update()
         self.robot.step()
         self.ticks += 1
+        r = float(np.max(np.abs(self.robot.joint_state().tau) * self._inv_effort))
+        if r > self.max_joint_torque_ratio:
+            self.max_joint_torque_ratio = r
 
     def settle(self, duration_s: float) -> None:
         """Tick with nothing but the controller holding its pose (set-up, between skills)."""

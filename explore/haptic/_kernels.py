@@ -6,7 +6,8 @@ one ``njit`` call, :func:`position_tick`:
 
 1. advance the commanded pose: towards the target with its velocity speed- and
    acceleration-limited as a vector (:func:`_profile_velocity`), or along the
-   acceleration-limited twist (:func:`advance_commanded_pose`);
+   acceleration-limited twist (:func:`advance_commanded_pose`), and smooth it
+   (:func:`smooth_commanded_pose`: no acceleration steps);
 2. up to ``n_iter`` damped-least-squares steps of differential IK, each with
    - the tool placement and ``LOCAL_WORLD_ALIGNED`` Jacobian at the iterate
      (:func:`frame_kinematics`: Pinocchio's forward pass for a chain of 1-DoF joints,
@@ -31,16 +32,19 @@ reassociation.
 State layout (views of these arrays are the controller's attributes, see
 ``CartesianController.__init__``):
 
-- ``cart`` (15, 3): rows ``P_CMD``, ``R_CMD:R_CMD+3``, ``P_TGT``, ``R_TGT:R_TGT+3``,
+- ``cart`` (23, 3): rows ``P_CMD``, ``R_CMD:R_CMD+3``, ``P_TGT``, ``R_TGT:R_TGT+3``,
   ``VEL_LIN``, ``VEL_ANG`` (commanded twist, world axes), ``ERR_LIN``, ``ERR_ANG`` (the
   last IK step's pose error), ``TWIST_LIN``, ``TWIST_ANG`` (velocity-mode set point),
-  ``ARRIVED`` (1.0 / 0.0: the commanded pose is at the target, linear and angular);
+  ``ARRIVED`` (1.0 / 0.0: the commanded pose is at the target, linear and angular),
+  ``P_F1``, ``R_F1:R_F1+3`` (first smoothing stage), ``P_SM``, ``R_SM:R_SM+3`` (the
+  smoothed commanded pose the IK tracks, :func:`smooth_commanded_pose`);
 - ``joints`` (7, n): rows ``Q_CMD``, ``DQ_CMD``, ``Q_WORK`` (the IK iterate), ``LOWER``,
   ``UPPER``, ``INV_VEL_STEP`` (1 / (velocity limit · dt)), ``POSTURE``;
 - ``params`` (8,): the controller's tunables, ``PAR_VMAX_LIN``, ``PAR_AMAX_LIN``,
   ``PAR_VMAX_ANG``, ``PAR_AMAX_ANG`` (speed and acceleration limits of the commanded pose),
   ``PAR_LAM2`` (DLS damping²), ``PAR_POSTURE_GAIN``, ``PAR_STEP_TOL`` (rad),
-  ``PAR_N_ITER`` (IK steps per tick, as a float);
+  ``PAR_N_ITER`` (IK steps per tick, as a float), ``PAR_SMOOTH`` (the smoothing stages'
+  gain per tick, 1 − exp(−dt/τ); 1: none);
 - kinematics: ``kin`` (n + 1, 5, 3) float, ``kin_idx`` (n + 1, 2) int. For joint ``j``:
   ``kin[j, 0:3]`` the rotation and ``kin[j, 3]`` the translation of its placement in its
   parent joint, ``kin[j, 4]`` its unit axis; ``kin_idx[j] = (parent joint or -1, kind)``
@@ -57,10 +61,10 @@ import numpy as np
 
 __all__ = [
     "P_CMD", "R_CMD", "P_TGT", "R_TGT", "VEL_LIN", "VEL_ANG", "ERR_LIN", "ERR_ANG",
-    "TWIST_LIN", "TWIST_ANG", "ARRIVED", "N_CART", "Q_CMD", "DQ_CMD", "Q_WORK", "LOWER",
+    "TWIST_LIN", "TWIST_ANG", "ARRIVED", "P_F1", "R_F1", "P_SM", "R_SM", "N_CART", "Q_CMD", "DQ_CMD", "Q_WORK", "LOWER",
     "UPPER", "INV_VEL_STEP", "POSTURE", "N_JOINT_ROWS", "PAR_VMAX_LIN", "PAR_AMAX_LIN",
     "PAR_VMAX_ANG", "PAR_AMAX_ANG", "PAR_LAM2", "PAR_POSTURE_GAIN", "PAR_STEP_TOL",
-    "PAR_N_ITER", "N_PARAMS", "MODE_TARGET", "MODE_TWIST_WORLD",
+    "PAR_N_ITER", "PAR_SMOOTH", "N_PARAMS", "smooth_commanded_pose", "MODE_TARGET", "MODE_TWIST_WORLD",
     "MODE_TWIST_TOOL", "KIND_RX", "KIND_RY", "KIND_RZ", "KIND_REVOLUTE", "KIND_PRISMATIC",
     "log3", "exp3", "spd_solve6", "frame_kinematics", "advance_commanded_pose",
     "dls_iteration", "finish_position_step", "position_tick", "advance", "tool_kinematics",
@@ -69,14 +73,16 @@ __all__ = [
 # rows of ``cart``
 P_CMD, R_CMD, P_TGT, R_TGT = 0, 1, 4, 5
 VEL_LIN, VEL_ANG, ERR_LIN, ERR_ANG, TWIST_LIN, TWIST_ANG, ARRIVED = 8, 9, 10, 11, 12, 13, 14
-N_CART = 15
+P_F1, R_F1, P_SM, R_SM = 15, 16, 19, 20
+N_CART = 23
 # rows of ``joints``
 Q_CMD, DQ_CMD, Q_WORK, LOWER, UPPER, INV_VEL_STEP, POSTURE = 0, 1, 2, 3, 4, 5, 6
 N_JOINT_ROWS = 7
 # entries of ``params``
 PAR_VMAX_LIN, PAR_AMAX_LIN, PAR_VMAX_ANG, PAR_AMAX_ANG = 0, 1, 2, 3
 PAR_LAM2, PAR_POSTURE_GAIN, PAR_STEP_TOL, PAR_N_ITER = 4, 5, 6, 7
-N_PARAMS = 8
+PAR_SMOOTH = 8
+N_PARAMS = 9
 # how the commanded pose moves
 MODE_TARGET, MODE_TWIST_WORLD, MODE_TWIST_TOOL = 0, 1, 2
 # joint kinds in ``kin_idx``
@@ -486,12 +492,48 @@ def advance_commanded_pose(cart: np.ndarray, mode: int, dt: float, vmax_lin: flo
         _step_twist(cart, mode == MODE_TWIST_TOOL, dt, amax_lin, amax_ang)
 
 
+@_jit
+def _follow(cart: np.ndarray, p_row: int, r_row: int, p_src: tuple, R_src: tuple,
+            alpha: float) -> None:
+    """One first-order stage: the pose at ``p_row``/``r_row`` moves ``alpha`` of the way to
+    ``(p_src, R_src)`` (the rotation along the geodesic, world axes)."""
+    p = _vec(cart, p_row)
+    _put_vec(cart, p_row, (p[0] + alpha * (p_src[0] - p[0]), p[1] + alpha * (p_src[1] - p[1]),
+                           p[2] + alpha * (p_src[2] - p[2])))
+    R = _mat(cart, r_row)
+    r = log3(_mm(R_src, _transpose(R)))
+    _put_mat(cart, r_row, _mm(exp3((alpha * r[0], alpha * r[1], alpha * r[2])), R))
+
+
+@_jit
+def smooth_commanded_pose(cart: np.ndarray, alpha: float) -> None:
+    """Two first-order stages from the commanded pose to the pose the arm tracks.
+
+    The profile limits speed and acceleration, but its acceleration steps (a move starts,
+    brakes, or a twist set point changes), and a step of the commanded acceleration is a
+    step of the joint torques (``M(q) q̈``): ``M · 2a`` where a short move turns from
+    accelerating to braking. Two stages with time constant τ (``alpha = 1 − exp(−dt/τ)``)
+    make a critically damped filter: its impulse response is non-negative, so the smoothed
+    pose never overshoots a commanded move, and an acceleration step reaches the arm as a
+    ramp over ~2τ (per tick at most ``alpha / e`` of it). The lag is ``2τ · v``.
+    """
+    if alpha >= 1.0:
+        _put_vec(cart, P_F1, _vec(cart, P_CMD))
+        _put_mat(cart, R_F1, _mat(cart, R_CMD))
+        _put_vec(cart, P_SM, _vec(cart, P_CMD))
+        _put_mat(cart, R_SM, _mat(cart, R_CMD))
+        return
+    _follow(cart, P_F1, R_F1, _vec(cart, P_CMD), _mat(cart, R_CMD), alpha)
+    _follow(cart, P_SM, R_SM, _vec(cart, P_F1), _mat(cart, R_F1), alpha)
+
+
 # -- differential IK ---------------------------------------------------------------------
 @_jit_inline
 def dls_iteration(J: np.ndarray, R: tuple, p: tuple, cart: np.ndarray, joints: np.ndarray,
                   first: bool, dt: float, lam2: float, posture_gain: float,
                   S: np.ndarray, w: np.ndarray) -> float:
-    """One damped-least-squares step of ``joints[Q_WORK]`` towards the commanded pose.
+    """One damped-least-squares step of ``joints[Q_WORK]`` towards the smoothed commanded
+    pose (``P_SM``, ``R_SM``).
 
     ``J`` (6, n) and ``(R, p)`` are the tool Jacobian (world-aligned, ``[v; ω]``) and
     placement at ``joints[Q_WORK]``. Writes the pose error (world axes) into
@@ -502,10 +544,10 @@ def dls_iteration(J: np.ndarray, R: tuple, p: tuple, cart: np.ndarray, joints: n
     q = joints[Q_WORK]
     A, L = S[0], S[1]
     e, x, z = w[0], w[1], w[2]
-    p_cmd = _vec(cart, P_CMD)
+    p_cmd = _vec(cart, P_SM)  # the smoothed commanded pose
     e[0], e[1], e[2] = p_cmd[0] - p[0], p_cmd[1] - p[1], p_cmd[2] - p[2]
     # rotation error in world axes: R log3(Rᵀ R_cmd) = log3(R_cmd Rᵀ)
-    r = log3(_mm(_mat(cart, R_CMD), _transpose(R)))
+    r = log3(_mm(_mat(cart, R_SM), _transpose(R)))
     e[3], e[4], e[5] = r[0], r[1], r[2]
     _put_vec(cart, ERR_LIN, (e[0], e[1], e[2]))
     _put_vec(cart, ERR_ANG, r)
@@ -585,6 +627,7 @@ def position_tick(cart: np.ndarray, joints: np.ndarray, kin: np.ndarray,
     S = np.empty((2, 6, 6))
     w = np.empty((3, max(6, n)))
     advance_commanded_pose(cart, mode, dt, vmax_lin, amax_lin, vmax_ang, amax_ang)
+    smooth_commanded_pose(cart, params[PAR_SMOOTH])
     for k in range(n):
         joints[Q_WORK, k] = joints[Q_CMD, k]
     it = 0
@@ -600,9 +643,11 @@ def position_tick(cart: np.ndarray, joints: np.ndarray, kin: np.ndarray,
 
 @_jit
 def advance(cart: np.ndarray, params: np.ndarray, mode: int, dt: float) -> None:
-    """:func:`advance_commanded_pose` as its own entry point (impedance mode)."""
+    """:func:`advance_commanded_pose` and :func:`smooth_commanded_pose` as their own entry
+    point (impedance mode)."""
     advance_commanded_pose(cart, mode, dt, params[PAR_VMAX_LIN], params[PAR_AMAX_LIN],
                            params[PAR_VMAX_ANG], params[PAR_AMAX_ANG])
+    smooth_commanded_pose(cart, params[PAR_SMOOTH])
 
 
 @_jit

@@ -306,7 +306,10 @@ class CartesianController:
 
     A *commanded* pose moves towards the target with a speed- and acceleration-limited
     profile (translation and rotation separately, each as a vector); the final target may
-    jump, the commanded pose and its velocity do not. Every change of what the arm is told
+    jump, the commanded pose and its velocity do not. The arm tracks the commanded pose
+    smoothed by two first-order stages of ``smoothing_time_s`` (a critically damped filter,
+    no overshoot, a lag of ``2 · smoothing_time_s`` times the speed): the profile's
+    acceleration steps, which would be joint-torque steps, reach the arm as ramps. Every change of what the arm is told
     — a new target in mid-motion, a twist set point, :meth:`hold`, :meth:`reset`,
     :meth:`set_mode`, :meth:`set_posture` — bends the commanded motion at the acceleration
     limits: a step in the commanded joint velocity is a step in joint torque (the position
@@ -362,6 +365,7 @@ class CartesianController:
         ik_iterations: int = 2,
         ik_step_tol_rad: float = 1e-3,
         posture_rate_rad_s: float = 0.25,
+        smoothing_time_s: float = 0.005,
     ) -> None:
         if mode not in ("position", "impedance"):
             raise ValueError(f"mode must be 'position' or 'impedance', got {mode!r}")
@@ -392,6 +396,11 @@ class CartesianController:
         self.ik_step_tol_rad = ik_step_tol_rad
         self._lam2 = float(ik_damping) ** 2
         self._params[_k.PAR_LAM2] = self._lam2
+        if not smoothing_time_s >= 0:
+            raise ValueError(f"smoothing_time_s must be >= 0, got {smoothing_time_s}")
+        self.smoothing_time_s = float(smoothing_time_s)
+        self._params[_k.PAR_SMOOTH] = (1.0 - math.exp(-float(robot.dt_s) / smoothing_time_s)
+                                       if smoothing_time_s > 0 else 1.0)
         self._lam2I = self._lam2 * np.eye(6)
         # The tick's state lives in three arrays that the compiled kernels update in place
         # (layout in explore.haptic._kernels); the attributes below are views into them.
@@ -401,6 +410,8 @@ class CartesianController:
         self._arrived = cart[_k.ARRIVED, :2]  # commanded pose at the target: (linear, angular)
         self._p_cmd, self._R_cmd = cart[_k.P_CMD], cart[_k.R_CMD:_k.R_CMD + 3]
         self._p_tgt, self._R_tgt = cart[_k.P_TGT], cart[_k.R_TGT:_k.R_TGT + 3]
+        self._p_f1, self._R_f1 = cart[_k.P_F1], cart[_k.R_F1:_k.R_F1 + 3]
+        self._p_sm, self._R_sm = cart[_k.P_SM], cart[_k.R_SM:_k.R_SM + 3]  # what the arm tracks
         self._vel = cart[_k.VEL_LIN:_k.VEL_ANG + 1].reshape(6)  # commanded twist, world axes, [v; ω]
         self._e = cart[_k.ERR_LIN:_k.ERR_ANG + 1].reshape(6)  # last IK step's pose error
         self._q_cmd, self._dq_cmd = joints[_k.Q_CMD], joints[_k.DQ_CMD]
@@ -447,14 +458,21 @@ class CartesianController:
             self._posture_goal[:] = q
             self._has_posture = True
         J, M = _jacobian_and_placement(self.model.model, self.model.data, q, self._fid, _LWA)
-        self._p_cmd[:] = M.translation
-        self._R_cmd[:] = M.rotation
         vel = J @ dq  # the measured twist, within the controller's speed limits
         for part, vmax in ((vel[:3], self.max_linear_speed_m_s), (vel[3:], self.max_angular_speed_rad_s)):
             n = math.sqrt(float(part @ part))
             if n > vmax:
                 part *= vmax / n
         self._vel[:] = vel
+        # the smoothing stages as in a steady motion at that twist: the arm's pose is the
+        # smoothed one, each stage leads the next by tau · twist
+        tau = self.smoothing_time_s
+        self._p_sm[:] = M.translation
+        self._R_sm[:] = M.rotation
+        self._p_f1[:] = M.translation + tau * vel[:3]
+        self._R_f1[:] = pin.exp3(tau * vel[3:]) @ M.rotation
+        self._p_cmd[:] = M.translation + 2.0 * tau * vel[:3]
+        self._R_cmd[:] = pin.exp3(2.0 * tau * vel[3:]) @ M.rotation
         self._twist = None
         self.hold()
 
@@ -484,8 +502,10 @@ class CartesianController:
         tau_load = np.asarray(js.tau, dtype=float) - pin.computeGeneralizedGravity(model, data, q)
         wrench = np.linalg.solve(J @ J.T + self._lam2I, J @ tau_load)  # J^T w = tau_load
         e = wrench / self.K
-        self._p_cmd[:] = M.translation + e[:3]
-        self._R_cmd[:] = pin.exp3(e[3:]) @ M.rotation
+        for p_row, R_row in ((self._p_cmd, self._R_cmd), (self._p_f1, self._R_f1),
+                             (self._p_sm, self._R_sm)):
+            p_row[:] = M.translation + e[:3]
+            R_row[:] = pin.exp3(e[3:]) @ M.rotation
         self.hold()
 
     def set_posture(self, q: NDArray) -> None:
@@ -645,8 +665,8 @@ class CartesianController:
         J, M = _jacobian_and_placement(model, data, q, fid, _LWA)
         R = M.rotation
         e = self._e
-        e[:3] = self._p_cmd - M.translation
-        e[3:] = R @ pin.log3(R.T @ self._R_cmd)
+        e[:3] = self._p_sm - M.translation
+        e[3:] = R @ pin.log3(R.T @ self._R_sm)
         A = J @ J.T
         A += self._lam2I
         Jpinv = np.linalg.solve(A, J).T  # (n, 6) damped pseudo-inverse

@@ -260,7 +260,8 @@ def test_twist_in_world_frame_turns_about_the_tool_origin_and_is_clipped(padded)
     end = robot.tool_pose()
     assert np.linalg.norm(end.position - start.position) < 1e-6
     turn = (end.rotation * start.rotation.inv()).as_rotvec()
-    assert turn[2] == pytest.approx(0.3 * (1.0 - 0.5 * 0.3 / 5.0), abs=2e-3)
+    # minus the ramp-up and the smoothing's lag (2 tau = 10 ms at 0.3 rad/s)
+    assert turn[2] == pytest.approx(0.3 * (1.0 - 0.5 * 0.3 / 5.0) - 2 * ctrl.smoothing_time_s * 0.3, abs=2e-3)
     assert np.linalg.norm(turn[:2]) < 1e-6
 
 
