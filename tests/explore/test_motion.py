@@ -352,3 +352,82 @@ def test_runs_are_bit_identical(padded) -> None:
         return robot.joint_state().q
 
     assert np.array_equal(run(), run())
+
+
+# --- hand-overs: no step in the commanded motion ----------------------------------------
+
+
+def _joint_accel_trace(robot, ctrl, script) -> tuple[np.ndarray, np.ndarray]:
+    """Run ``script`` (a list of (seconds, action or None)) tick by tick; return the
+    commanded joint velocities and the commanded tool twists of every tick."""
+    dq, tw = [], []
+    for duration, action in script:
+        if action is not None:
+            action()
+        for _ in range(int(round(duration / robot.dt_s))):
+            ctrl.update()
+            robot.step()
+            dq.append(ctrl._dq_cmd.copy())
+            tw.append(ctrl.commanded_twist)
+    return np.asarray(dq), np.asarray(tw)
+
+
+def test_no_hand_over_steps_the_commanded_joint_velocity(padded) -> None:
+    """Every change of command — a target reset sideways in mid-move, a twist set point,
+    a hold in mid-motion, a reversal, a new posture, a reset while moving — bends the
+    commanded motion: the commanded twist changes by at most the acceleration limits per
+    tick and the commanded joint velocity has no step (a step is a joint-torque spike on
+    a position-servoed arm: 0.05 m/s stopped in one tick is ~80 rad/s² at the joints)."""
+    robot = make_robot(padded)
+    ctrl = CartesianController(robot)
+    start = robot.tool_pose()
+    q_other = HOME + np.deg2rad([20.0, 0.0, -20.0, 0.0, 15.0, 0.0, 10.0])
+    script = [
+        (0.3, lambda: ctrl.set_target_pose(offset(start, (0.1, 0.0, 0.0), "x", 10.0))),
+        (0.3, lambda: ctrl.set_target_pose(offset(start, (0.0, 0.1, -0.05), "y", -10.0))),
+        (0.2, ctrl.hold),                                      # stop in mid-motion
+        (0.3, lambda: ctrl.set_twist([0.0, 0.0, 0.05], [0.0, 0.2, 0.0], frame="tool")),
+        (0.3, lambda: ctrl.set_twist([0.0, 0.0, -0.05], frame="tool")),  # reverse
+        (0.2, lambda: ctrl.set_target_pose(start)),            # twist -> target
+        (0.4, lambda: ctrl.set_posture(q_other)),               # a posture far away
+        (0.2, ctrl.reset),                                     # while moving
+        (1.5, lambda: ctrl.set_target_pose(start)),
+    ]
+    dq, tw = _joint_accel_trace(robot, ctrl, script)
+    dt = robot.dt_s
+    acc = np.diff(tw, axis=0) / dt
+    assert np.linalg.norm(acc[:, :3], axis=1).max() <= ctrl.max_linear_accel_m_s2 * (1 + 1e-9)
+    assert np.linalg.norm(acc[:, 3:], axis=1).max() <= ctrl.max_angular_accel_rad_s2 * (1 + 1e-9)
+    ddq = np.diff(dq, axis=0) / dt
+    jerk = np.abs(np.diff(ddq, axis=0)).max(axis=1)  # change of joint acceleration per tick
+    print("max joint acc", np.abs(ddq).max(), "max change per tick", jerk.max())
+    assert np.abs(ddq).max() < 20.0, f"joint acceleration {np.abs(ddq).max():.1f} rad/s²"
+    assert jerk.max() < 2.0, f"joint acceleration steps by {jerk.max():.1f} rad/s² at tick {jerk.argmax()}"
+    # and the hand-overs still get there
+    assert ctrl.at_target()
+
+
+def test_hold_brakes_within_v2_over_2a_and_holds(padded) -> None:
+    robot = make_robot(padded)
+    ctrl = CartesianController(robot)
+    ctrl.set_twist([0.05, 0.0, 0.0], frame="world")
+    _run(robot, ctrl, 0.5)
+    p0 = ctrl.commanded_pose.position
+    ctrl.hold()
+    _run(robot, ctrl, 0.3)
+    travel = ctrl.commanded_pose.position - p0
+    assert travel[0] == pytest.approx(0.05 ** 2 / (2 * ctrl.max_linear_accel_m_s2), rel=0.05)
+    assert np.linalg.norm(travel[1:]) < 1e-9
+    assert ctrl.at_target()
+    assert np.abs(ctrl._dq_cmd).max() < 1e-9
+
+
+def test_set_posture_moves_the_pull_target_at_its_rate(padded) -> None:
+    robot = make_robot(padded)
+    ctrl = CartesianController(robot, posture_rate_rad_s=0.25)
+    goal = HOME + 0.5
+    ctrl.set_posture(goal)
+    _run(robot, ctrl, 1.0)
+    np.testing.assert_allclose(ctrl._posture, HOME + 0.25, atol=2e-3)
+    _run(robot, ctrl, 1.2)
+    np.testing.assert_allclose(ctrl._posture, goal, atol=1e-12)

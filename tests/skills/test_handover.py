@@ -1,0 +1,94 @@
+"""No transients at the primitives' hand-overs, on both shipped arms (PyBullet).
+
+A position-servoed arm turns every step of the commanded motion into a joint-torque step:
+the guarded_move → press_to_force hand-over used to stop the arm within one physics step
+(a one-tick spike of ~100 N·m on the iiwa's joint 2), enough to trip an arm with real effort
+limits (the Panda's 87 / 12 N·m). Here the measured joint torques of every tick of an
+approach (move_to from home, move_above, guarded_move, press_to_force, record_contact,
+depart) must not step by more than 10 % of the URDF effort limit from one tick to the next.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from explore.run import RunOptions, run_plan
+from skills import runtime as runtime_module
+from skills.testing import SceneSession
+
+ARMS = ("iiwa", "panda")
+STEP_LIMIT = 0.10  # of the effort limit, per tick
+
+
+class TorqueLog:
+    """Measured joint torques of every tick of a runtime (wraps its ``tick``)."""
+
+    def __init__(self, runtime: runtime_module.Runtime) -> None:
+        self.runtime = runtime
+        self.effort = np.asarray(runtime.robot.joint_limits.effort, dtype=float)
+        self.tau: list[np.ndarray] = []
+        inner = runtime.tick
+
+        def tick(on_tick=None) -> None:  # type: ignore[no-untyped-def]
+            inner(on_tick)
+            self.tau.append(runtime.robot.joint_state().tau.copy())
+
+        runtime.tick = tick  # type: ignore[method-assign]
+
+    def ratio(self) -> float:
+        return float((np.abs(np.asarray(self.tau)) / self.effort).max())
+
+    def worst_step(self) -> tuple[float, int, int]:
+        """(max over ticks and joints of |tau(t+1) − tau(t)| / effort, its tick, its joint)."""
+        d = np.abs(np.diff(np.asarray(self.tau), axis=0)) / self.effort
+        k, j = np.unravel_index(int(np.argmax(d)), d.shape)
+        return float(d[k, j]), int(k) + 1, int(j)
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_approach_press_depart_has_no_torque_steps(arm: str) -> None:
+    with SceneSession("default", seed=0, robot=arm) as s:
+        log = TorqueLog(s.runtime)
+        # from home: the move_to start, then down onto the box top (z = 0.25 m), press, depart
+        trace = s.run("approach", {"start_pose": {"xyz": [0.55, 0.0, 0.30], "rpy_deg": [180.0, 0.0, 0.0]},
+                                   "direction": [0.0, 0.0, -1.0], "force_n": 8.0, "max_travel_m": 0.1})
+        assert trace.status.value == "SUCCESS", trace.failure
+        assert {"approach", "press", "depart"} <= set(trace.state_sequence())
+        assert 6.0 < trace.max_force_n < s.runtime.ctx.force_limit_n
+        assert s.runtime.safety.trip_count == 0
+        step, tick, joint = log.worst_step()
+        assert step <= STEP_LIMIT, f"{arm}: joint {joint} torque stepped by {step:.0%} of its effort at tick {tick}"
+        assert log.ratio() < 0.9
+        # the runtime keeps the same figure
+        assert s.runtime.max_joint_torque_ratio == pytest.approx(log.ratio(), rel=1e-12)
+
+
+def test_panda_default_plan_moves_freely_and_touches_without_a_trip(monkeypatch: pytest.MonkeyPatch, tmp_path) -> None:
+    """The default plan on the Panda: the free move from home to the start pose and the
+    first contact, without a safety trip; before the pad first touches anything the F/T
+    sensor reads no more than noise (it read 47-60 N with the arm started inside the box)."""
+    seen: dict[str, float] = {"free_force": 0.0, "touch_t": -1.0, "max_force": 0.0}
+    inner = runtime_module.Runtime.tick
+
+    def tick(self, on_tick=None):  # type: ignore[no-untyped-def]
+        inner(self, on_tick)
+        f = float(self.haptic.state.kinesthetic.force_n)
+        seen["max_force"] = max(seen["max_force"], f)
+        if seen["touch_t"] < 0:
+            robot = self.robot
+            if p.getContactPoints(bodyA=robot.body, physicsClientId=robot.client):
+                seen["touch_t"] = robot.time_s()
+            else:
+                seen["free_force"] = max(seen["free_force"], f)
+
+    monkeypatch.setattr(runtime_module.Runtime, "tick", tick)
+    r = run_plan("default", RunOptions(out_dir=tmp_path, record=False, max_sim_time_s=7.0,
+                                       plan_overrides={"robot": "panda"}))
+    assert r.status == "interrupted", r.reason  # the time limit, not a failure
+    safety = r.extra["safety"]
+    assert safety["trips"] == 0, safety["violations"]
+    assert safety["peak_ratio"]["joint_torque"] < 0.9
+    assert seen["touch_t"] > 0.5, "the pad touched something at the start"
+    assert seen["free_force"] < 2.0
+    assert 0.8 <= seen["max_force"] < 20.0
