@@ -92,3 +92,27 @@ def test_panda_default_plan_moves_freely_and_touches_without_a_trip(monkeypatch:
     assert seen["touch_t"] > 0.5, "the pad touched something at the start"
     assert seen["free_force"] < 2.0
     assert 0.8 <= seen["max_force"] < 20.0
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_mode_switches_while_pressing_are_bumpless(arm: str) -> None:
+    """Position → impedance → position at 8 N on the box top: the impedance spring takes
+    over the load the servo carried (the force stays), and no joint torque steps."""
+    with SceneSession("default", seed=0, robot=arm) as s:
+        trace = s.run("approach", {"start_pose": {"xyz": [0.55, 0.0, 0.30], "rpy_deg": [180.0, 0.0, 0.0]},
+                                   "direction": [0.0, 0.0, -1.0], "force_n": 8.0, "max_travel_m": 0.1,
+                                   "depart_m": 0.0})
+        assert trace.status.value == "SUCCESS", trace.failure
+        rt = s.runtime
+        rt.settle(0.1)
+        log = TorqueLog(rt)
+        forces = []
+        for mode in ("impedance", "position"):
+            rt.controller.set_mode(mode)
+            for _ in range(300):
+                rt.tick()
+                forces.append(float(rt.haptic.state.kinesthetic.force_n))
+        assert min(forces) > 7.0 and max(forces) < 9.0, (min(forces), max(forces))
+        step, tick, joint = log.worst_step()
+        assert step <= STEP_LIMIT, f"{arm}: joint {joint} torque stepped by {step:.0%} of its effort at tick {tick}"
+        assert rt.safety.trip_count == 0
