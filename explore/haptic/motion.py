@@ -309,12 +309,13 @@ class CartesianController:
     jump, the commanded pose and its velocity do not. The arm tracks the commanded pose
     smoothed by two first-order stages of ``smoothing_time_s`` (a critically damped filter,
     no overshoot, a lag of ``2 · smoothing_time_s`` times the speed): the profile's
-    acceleration steps, which would be joint-torque steps, reach the arm as ramps. Every change of what the arm is told
-    — a new target in mid-motion, a twist set point, :meth:`hold`, :meth:`reset`,
-    :meth:`set_mode`, :meth:`set_posture` — bends the commanded motion at the acceleration
-    limits: a step in the commanded joint velocity is a step in joint torque (the position
-    servo stops or starts the arm within one physics step), enough to trip an arm with
-    real effort limits.
+    acceleration steps, which would be joint-torque steps, reach the arm as ramps.
+
+    Every change of what the arm is told — a new target in mid-motion, a twist set point,
+    :meth:`hold`, :meth:`reset`, :meth:`set_mode`, :meth:`set_posture` — bends the
+    commanded motion at the acceleration limits: a step in the commanded joint velocity is
+    a step in joint torque (the position servo stops or starts the arm within one physics
+    step), enough to trip an arm with real effort limits.
 
     - ``mode="position"``: differential IK (DLS, ``ik_iterations`` steps) from the last
       *commanded* joint positions — not the measured ones, so a position-controlled arm's
@@ -495,6 +496,8 @@ class CartesianController:
                 self._offset_for_measured_load()
 
     def _offset_for_measured_load(self) -> None:
+        """Offset the commanded (and smoothed) pose so that ``J^T K e`` is the measured
+        joint torque beyond gravity (least squares, the IK's damping)."""
         js = self.robot.joint_state()
         q = np.asarray(js.q, dtype=float)
         model, data = self.model.model, self.model.data

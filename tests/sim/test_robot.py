@@ -199,3 +199,20 @@ def test_zero_drift_adds_a_slow_offset_and_leaves_the_noise_stream_alone() -> No
     # over 3 s = 60 tau: its spread is sigma (about 60 independent values per axis)
     assert 0.7 * sigma < drift.std(axis=0).mean() < 1.3 * sigma
     assert drift.std() > 3 * base.noise_torque_nm  # far above the white noise
+
+
+def test_a_robot_whose_home_is_inside_an_object_is_refused() -> None:
+    """The arm starts at home_q_deg: a link inside an object would be pushed out with every
+    joint at its effort limit and the F/T reading the push (the Panda's old home put the pad
+    13 mm into the default plan's box)."""
+    from explore.errors import SimulationError
+
+    with World(seed=0) as world:
+        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.05, 0.05, 0.05], physicsClientId=world.client)
+        p.createMultiBody(0, shape, -1, [0.643, 0.0, 0.30], physicsClientId=world.client)  # the iiwa's pad at home
+        with pytest.raises(SimulationError, match=r"link '.*' is .* mm inside body 0"):
+            SimRobot(world, "iiwa")
+    with World(seed=0) as world:  # clear of it: fine
+        shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.05, 0.05, 0.05], physicsClientId=world.client)
+        p.createMultiBody(0, shape, -1, [0.643, 0.0, 0.15], physicsClientId=world.client)
+        SimRobot(world, "iiwa")
