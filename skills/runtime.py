@@ -94,7 +94,10 @@ class Runtime:
         if fn > self.max_normal_force_n:
             self.max_normal_force_n = fn
         safety = self._safety
+        trips = safety.trip_count
         safety.check(s)
+        if safety.trip_count > trips:
+            self.controller.stop()  # a trip stops short; hand-overs brake (controller.hold)
         if on_tick is not None:
             on_tick()
         safety.enforce()

@@ -584,6 +584,24 @@ class CartesianController:
         self._R_tgt[:] = pin.exp3(w * (sw / (2.0 * a_ang))) @ self._R_cmd
         self._arrived[:] = False
 
+    def stop(self) -> None:
+        """Emergency stop: the commanded motion ends at once where the arm is tracking now.
+
+        Unlike :meth:`hold` nothing brakes: the commanded pose, its smoothing stages and the
+        target all become the smoothed pose the arm follows, with zero velocity, so the
+        position servo stops the arm within one physics step — a joint-torque transient,
+        the price of stopping short. For a safety trip (``skills.runtime.Runtime`` calls it
+        when the monitor trips: at 90 % of the force limit the remaining 10 % must not be
+        used up by a braking distance), never for a hand-over between primitives.
+        """
+        for p_row, R_row in ((self._p_cmd, self._R_cmd), (self._p_f1, self._R_f1),
+                             (self._p_tgt, self._R_tgt)):
+            p_row[:] = self._p_sm
+            R_row[:] = self._R_sm
+        self._twist = None
+        self._vel[:] = 0.0
+        self._arrived[:] = True
+
     @property
     def target_pose(self) -> Pose:
         return se3_to_pose(pin.SE3(self._R_tgt, self._p_tgt))
