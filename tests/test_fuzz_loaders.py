@@ -5,6 +5,7 @@ message names ``file:line``; ``explore bench fuzz`` runs the same check on ≥ 2
 """
 from __future__ import annotations
 
+import re
 import time
 from pathlib import Path
 
@@ -163,7 +164,9 @@ def test_robot_flange_link_must_be_in_the_urdf(tmp_path: Path) -> None:
 def test_robot_home_posture_has_one_angle_per_joint(tmp_path: Path) -> None:
     text = (Path(__file__).resolve().parent.parent / "sim/robots/panda.yaml").read_text()
     p = tmp_path / "r.yaml"
-    p.write_text(text.replace("home_q_deg: [0, 10, 0, -120, 0, 130, 45]", "home_q_deg: [0, 10, 0, -120, 0, 130, 45, 0, 0]"))
+    bad = re.sub(r"(?m)^home_q_deg: \[.*\]$", "home_q_deg: [0, -10, 0, -120, 0, 110, 45, 0, 0]", text)
+    assert bad != text
+    p.write_text(bad)
     # the gripper below the flange is cut off: 7 joints, not 9
     with pytest.raises(ConfigError, match=r"r\.yaml:\d+: 'home_q_deg': expected 7 angles .* got 9"):
         load_any(p)
