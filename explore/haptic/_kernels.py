@@ -61,10 +61,12 @@ import numpy as np
 
 __all__ = [
     "P_CMD", "R_CMD", "P_TGT", "R_TGT", "VEL_LIN", "VEL_ANG", "ERR_LIN", "ERR_ANG",
-    "TWIST_LIN", "TWIST_ANG", "ARRIVED", "P_F1", "R_F1", "P_SM", "R_SM", "N_CART", "Q_CMD", "DQ_CMD", "Q_WORK", "LOWER",
+    "TWIST_LIN", "TWIST_ANG", "ARRIVED", "P_F1", "R_F1", "P_SM", "R_SM", "N_CART", "Q_CMD",
+    "DQ_CMD", "Q_WORK", "LOWER",
     "UPPER", "INV_VEL_STEP", "POSTURE", "N_JOINT_ROWS", "PAR_VMAX_LIN", "PAR_AMAX_LIN",
     "PAR_VMAX_ANG", "PAR_AMAX_ANG", "PAR_LAM2", "PAR_POSTURE_GAIN", "PAR_STEP_TOL",
-    "PAR_N_ITER", "PAR_SMOOTH", "N_PARAMS", "smooth_commanded_pose", "MODE_TARGET", "MODE_TWIST_WORLD",
+    "PAR_N_ITER", "PAR_SMOOTH", "N_PARAMS", "smooth_commanded_pose", "MODE_TARGET",
+    "MODE_TWIST_WORLD",
     "MODE_TWIST_TOOL", "KIND_RX", "KIND_RY", "KIND_RZ", "KIND_REVOLUTE", "KIND_PRISMATIC",
     "log3", "exp3", "spd_solve6", "frame_kinematics", "advance_commanded_pose",
     "dls_iteration", "finish_position_step", "position_tick", "advance", "tool_kinematics",
@@ -91,8 +93,6 @@ KIND_RX, KIND_RY, KIND_RZ, KIND_REVOLUTE, KIND_PRISMATIC = 0, 1, 2, 3, 4
 _EPS = float(np.finfo(float).eps)
 _PREC2 = _EPS ** (1.0 / 3.0)  # Pinocchio's TaylorSeriesExpansion<double>::precision<2>()
 _PREC3 = _EPS ** (1.0 / 4.0)  # ... precision<3>()
-_EPS_M = 1e-12  # arrival thresholds of the commanded pose
-_EPS_RAD = 1e-12
 _LinAlgError = np.linalg.LinAlgError
 
 _jit = numba.njit(cache=True, fastmath=False, nogil=True)
@@ -393,8 +393,8 @@ def _profile_velocity(d: tuple, v: tuple, vmax: float, amax: float, dt: float) -
     and whether it arrives this tick: ``(velocity, arrived)``.
 
     The velocity heads for the target at ``min(vmax, ≈ sqrt(2 amax |d|))`` (the fastest
-    speed that still stops at it) and changes by at most ``amax · dt`` per tick as a vector: a
-    target that jumps sideways or behind the motion, a stop, or a hand-over from a twist
+    speed that still stops at it) and changes by at most ``amax · dt`` per tick as a
+    vector: a target that jumps sideways or behind the motion, a stop, or a hand-over from a twist
     bends the velocity at the acceleration limit instead of stepping it. It arrives (the
     step is ``d`` itself, then rest) once both that last step and the stop after it are
     within the acceleration limit.
