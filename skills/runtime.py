@@ -4,7 +4,8 @@ safety enforcement → ``controller.update()`` → ``robot.step()``.
 ``on_tick`` is the planner's tree tick (which ticks the running skill) or, for tests and
 benches, :meth:`Runtime.run_skill`'s own tick of one skill. The runtime owns the
 :class:`~skills.base.SkillContext` (robot, haptic layer, Cartesian controller, arm model, the
-run's generator, the shape estimate) and keeps the largest F/T force of the whole run.
+run's generator, the shape estimate) and keeps the largest F/T force of the whole run and
+the largest joint torque as a share of its effort limit (``max_joint_torque_ratio``).
 Skills never step the robot: only :meth:`Runtime.tick` does.
 
 The safety monitor (:class:`explore.haptic.safety.SafetyMonitor`) is part of every tick and
@@ -94,17 +95,20 @@ class Runtime:
         fn = s.normal_force_n
         if fn > self.max_normal_force_n:
             self.max_normal_force_n = fn
-        ratio = float(np.max(np.abs(self.robot.joint_state().tau) * self._inv_effort, initial=0.0))
-        if ratio > self.max_joint_torque_ratio:
-            self.max_joint_torque_ratio = ratio
         safety = self._safety
+        trips = safety.trip_count
         safety.check(s)
+        if safety.trip_count > trips:
+            self.controller.stop()  # a trip stops short; hand-overs brake (controller.hold)
         if on_tick is not None:
             on_tick()
         safety.enforce()
         self.controller.update()
         self.robot.step()
         self.ticks += 1
+        r = float(np.max(np.abs(self.robot.joint_state().tau) * self._inv_effort, initial=0.0))
+        if r > self.max_joint_torque_ratio:
+            self.max_joint_torque_ratio = r
 
     def settle(self, duration_s: float) -> None:
         """Tick with nothing but the controller holding its pose (set-up, between skills)."""

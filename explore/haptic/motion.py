@@ -304,9 +304,18 @@ class _Param:
 class CartesianController:
     """Moves the tool frame of ``robot`` towards a target pose or along a twist.
 
-    A *commanded* pose moves towards the target with a trapezoidal speed profile (speed and
-    acceleration limited separately for translation and rotation); the final target may
-    jump, the commanded pose does not.
+    A *commanded* pose moves towards the target with a speed- and acceleration-limited
+    profile (translation and rotation separately, each as a vector); the final target may
+    jump, the commanded pose and its velocity do not. The arm tracks the commanded pose
+    smoothed by two first-order stages of ``smoothing_time_s`` (a critically damped filter,
+    no overshoot, a lag of ``2 · smoothing_time_s`` times the speed): the profile's
+    acceleration steps, which would be joint-torque steps, reach the arm as ramps.
+
+    Every change of what the arm is told — a new target in mid-motion, a twist set point,
+    :meth:`hold`, :meth:`reset`, :meth:`set_mode`, :meth:`set_posture` — bends the
+    commanded motion at the acceleration limits: a step in the commanded joint velocity is
+    a step in joint torque (the position servo stops or starts the arm within one physics
+    step), enough to trip an arm with real effort limits.
 
     - ``mode="position"``: differential IK (DLS, ``ik_iterations`` steps) from the last
       *commanded* joint positions — not the measured ones, so a position-controlled arm's
@@ -323,6 +332,7 @@ class CartesianController:
 
     Call :meth:`update` once per control tick (it never steps the robot). After commanding
     the arm by other means, call :meth:`reset` to re-synchronise with the measured state.
+    A new null-space posture is approached at ``posture_rate_rad_s`` per joint.
 
     Gains (impedance mode): ``stiffness`` = (N/m for translation, N·m/rad for rotation),
     ``damping_ratio`` (1 = critical), ``nullspace_stiffness`` in N·m/rad. The fastest mode
@@ -355,6 +365,8 @@ class CartesianController:
         ik_damping: float = 1e-3,
         ik_iterations: int = 2,
         ik_step_tol_rad: float = 1e-3,
+        posture_rate_rad_s: float = 0.25,
+        smoothing_time_s: float = 0.005,
     ) -> None:
         if mode not in ("position", "impedance"):
             raise ValueError(f"mode must be 'position' or 'impedance', got {mode!r}")
@@ -385,6 +397,11 @@ class CartesianController:
         self.ik_step_tol_rad = ik_step_tol_rad
         self._lam2 = float(ik_damping) ** 2
         self._params[_k.PAR_LAM2] = self._lam2
+        if not smoothing_time_s >= 0:
+            raise ValueError(f"smoothing_time_s must be >= 0, got {smoothing_time_s}")
+        self.smoothing_time_s = float(smoothing_time_s)
+        self._params[_k.PAR_SMOOTH] = (1.0 - math.exp(-float(robot.dt_s) / smoothing_time_s)
+                                       if smoothing_time_s > 0 else 1.0)
         self._lam2I = self._lam2 * np.eye(6)
         # The tick's state lives in three arrays that the compiled kernels update in place
         # (layout in explore.haptic._kernels); the attributes below are views into them.
@@ -394,11 +411,16 @@ class CartesianController:
         self._arrived = cart[_k.ARRIVED, :2]  # commanded pose at the target: (linear, angular)
         self._p_cmd, self._R_cmd = cart[_k.P_CMD], cart[_k.R_CMD:_k.R_CMD + 3]
         self._p_tgt, self._R_tgt = cart[_k.P_TGT], cart[_k.R_TGT:_k.R_TGT + 3]
+        self._p_f1, self._R_f1 = cart[_k.P_F1], cart[_k.R_F1:_k.R_F1 + 3]
+        self._p_sm, self._R_sm = cart[_k.P_SM], cart[_k.R_SM:_k.R_SM + 3]  # what the arm tracks
         self._vel = cart[_k.VEL_LIN:_k.VEL_ANG + 1].reshape(6)  # commanded twist, world axes, [v; ω]
         self._e = cart[_k.ERR_LIN:_k.ERR_ANG + 1].reshape(6)  # last IK step's pose error
         self._q_cmd, self._dq_cmd = joints[_k.Q_CMD], joints[_k.DQ_CMD]
         self._lower, self._upper = joints[_k.LOWER], joints[_k.UPPER]
         self._posture = joints[_k.POSTURE]
+        self._posture_goal = self._posture.copy()  # set_posture's; _posture moves to it
+        self._posture_step = float(posture_rate_rad_s) * float(robot.dt_s)
+        self._posture_moving = False
         limits = robot.joint_limits
         self._lower[:] = np.maximum(limits.lower, self.model.lower)
         self._upper[:] = np.minimum(limits.upper, self.model.upper)
@@ -414,38 +436,97 @@ class CartesianController:
         self._has_posture = posture is not None
         if posture is not None:
             self._posture[:] = np.asarray(posture, dtype=float)
+            self._posture_goal[:] = self._posture
         self._twist: tuple[NDArray, NDArray, str] | None = None
         self.reset()
         self._warm_up()
 
     # -- state ---------------------------------------------------------------------------
     def reset(self) -> None:
-        """Synchronise with the measured arm state and hold the current pose."""
-        q = self.model.clamp(np.asarray(self.robot.joint_state().q, dtype=float))
+        """Synchronise with the measured arm state and stop there.
+
+        The commanded pose and joints become the measured ones, with the measured velocity
+        (the tool's twist clipped to the speed limits): an arm that moves is braked at the
+        acceleration limits (:meth:`hold`), not stopped within one tick.
+        """
+        js = self.robot.joint_state()
+        q = self.model.clamp(np.asarray(js.q, dtype=float))
+        dq = np.asarray(js.dq, dtype=float)
         self._q_cmd[:] = q
-        self._dq_cmd[:] = 0.0
+        self._dq_cmd[:] = dq
         if not self._has_posture:
             self._posture[:] = q
+            self._posture_goal[:] = q
             self._has_posture = True
-        M = self.model.placement(q)
-        self._p_cmd[:] = M.translation
-        self._R_cmd[:] = M.rotation
-        self._vel[:] = 0.0
-        self._p_tgt[:] = self._p_cmd
-        self._R_tgt[:] = self._R_cmd
+        J, M = _jacobian_and_placement(self.model.model, self.model.data, q, self._fid, _LWA)
+        vel = J @ dq  # the measured twist, within the controller's speed limits
+        for part, vmax in ((vel[:3], self.max_linear_speed_m_s), (vel[3:], self.max_angular_speed_rad_s)):
+            n = math.sqrt(float(part @ part))
+            if n > vmax:
+                part *= vmax / n
+        self._vel[:] = vel
+        # the smoothing stages as in a steady motion at that twist: the arm's pose is the
+        # smoothed one, each stage leads the next by tau · twist
+        tau = self.smoothing_time_s
+        self._p_sm[:] = M.translation
+        self._R_sm[:] = M.rotation
+        self._p_f1[:] = M.translation + tau * vel[:3]
+        self._R_f1[:] = pin.exp3(tau * vel[3:]) @ M.rotation
+        self._p_cmd[:] = M.translation + 2.0 * tau * vel[:3]
+        self._R_cmd[:] = pin.exp3(2.0 * tau * vel[3:]) @ M.rotation
         self._twist = None
-        self._arrived[:] = True
+        self.hold()
 
     def set_mode(self, mode: Literal["position", "impedance"]) -> None:
+        """Switch between position and impedance control, bumplessly.
+
+        The controller re-synchronises with the measured state (:meth:`reset`). Into
+        impedance mode the commanded pose is then offset by ``K⁻¹`` times the wrench that
+        the joint torques measured now hold against (beyond gravity), so the spring takes
+        over the load the position servo carried (a press keeps its force) instead of
+        dropping it in one tick; into position mode the servo holds the measured pose,
+        which carries the same load.
+        """
         if mode not in ("position", "impedance"):
             raise ValueError(f"mode must be 'position' or 'impedance', got {mode!r}")
         if mode != self.mode:
             self.mode = mode
             self.reset()
+            if mode == "impedance":
+                self._offset_for_measured_load()
+
+    def _offset_for_measured_load(self) -> None:
+        """Offset the commanded (and smoothed) pose so that ``J^T K e`` is the measured
+        joint torque beyond gravity (least squares, the IK's damping)."""
+        js = self.robot.joint_state()
+        q = np.asarray(js.q, dtype=float)
+        model, data = self.model.model, self.model.data
+        J, M = _jacobian_and_placement(model, data, q, self._fid, _LWA)
+        tau_load = np.asarray(js.tau, dtype=float) - pin.computeGeneralizedGravity(model, data, q)
+        wrench = np.linalg.solve(J @ J.T + self._lam2I, J @ tau_load)  # J^T w = tau_load
+        e = wrench / self.K
+        for p_row, R_row in ((self._p_cmd, self._R_cmd), (self._p_f1, self._R_f1),
+                             (self._p_sm, self._R_sm)):
+            p_row[:] = M.translation + e[:3]
+            R_row[:] = pin.exp3(e[3:]) @ M.rotation
+        self.hold()
 
     def set_posture(self, q: NDArray) -> None:
-        """Null-space posture the arm is pulled towards (default: q at construction)."""
-        self._posture[:] = np.asarray(q, dtype=float)
+        """Null-space posture the arm is pulled towards (default: q at construction).
+
+        The posture the controller pulls to moves to ``q`` at ``posture_rate_rad_s`` per
+        joint: a jump of it would be a jump of the pull's joint velocity (position mode) or
+        torque (impedance mode).
+        """
+        self._posture_goal[:] = np.asarray(q, dtype=float)
+        self._posture_moving = bool(np.any(self._posture_goal != self._posture))
+        self._has_posture = True
+
+    def _move_posture(self) -> None:
+        d = self._posture_goal - self._posture
+        np.clip(d, -self._posture_step, self._posture_step, out=d)
+        self._posture += d
+        self._posture_moving = bool(np.any(self._posture_goal != self._posture))
 
     def set_target_pose(self, pose: Pose) -> None:
         """Move (speed-limited) to ``pose`` of the tool frame in the world."""
@@ -480,9 +561,43 @@ class CartesianController:
         self._arrived[:] = False
 
     def hold(self) -> None:
-        """Stop where the commanded pose is now, at once (``set_twist(0)`` ramps down)."""
-        self._p_tgt[:] = self._p_cmd
-        self._R_tgt[:] = self._R_cmd
+        """Stop as soon as the acceleration limits allow, and hold there.
+
+        The target becomes the pose where the commanded pose comes to rest braking along
+        its twist at the limits (``v |v| / 2a`` ahead; 0.2 mm from 2 cm/s at 1 m/s²): the
+        commanded joint velocity goes down at a bounded rate, where an immediate stop would
+        ask the position servo for the deceleration of one physics step. At rest, the
+        commanded pose is held as it is.
+        """
+        v, w = self._vel[:3], self._vel[3:]
+        a_lin, a_ang = self.max_linear_accel_m_s2, self.max_angular_accel_rad_s2
+        dt = float(self.robot.dt_s)
+        sv, sw = math.sqrt(float(v @ v)), math.sqrt(float(w @ w))
+        self._twist = None
+        if sv <= a_lin * dt and sw <= a_ang * dt:  # stops within one tick's acceleration
+            self._p_tgt[:] = self._p_cmd
+            self._R_tgt[:] = self._R_cmd
+            self._vel[:] = 0.0
+            self._arrived[:] = True
+            return
+        self._p_tgt[:] = self._p_cmd + v * (sv / (2.0 * a_lin))
+        self._R_tgt[:] = pin.exp3(w * (sw / (2.0 * a_ang))) @ self._R_cmd
+        self._arrived[:] = False
+
+    def stop(self) -> None:
+        """Emergency stop: the commanded motion ends at once where the arm is tracking now.
+
+        Unlike :meth:`hold` nothing brakes: the commanded pose, its smoothing stages and the
+        target all become the smoothed pose the arm follows, with zero velocity, so the
+        position servo stops the arm within one physics step — a joint-torque transient,
+        the price of stopping short. For a safety trip (``skills.runtime.Runtime`` calls it
+        when the monitor trips: at 90 % of the force limit the remaining 10 % must not be
+        used up by a braking distance), never for a hand-over between primitives.
+        """
+        for p_row, R_row in ((self._p_cmd, self._R_cmd), (self._p_f1, self._R_f1),
+                             (self._p_tgt, self._R_tgt)):
+            p_row[:] = self._p_sm
+            R_row[:] = self._R_sm
         self._twist = None
         self._vel[:] = 0.0
         self._arrived[:] = True
@@ -540,6 +655,8 @@ class CartesianController:
     def update(self) -> None:
         """One control tick: advance the commanded pose and send one command."""
         mode = _k.MODE_TARGET if self._twist is None else self._pose_mode()
+        if self._posture_moving:
+            self._move_posture()
         if self.mode == "position":
             _k.position_tick(self._cart, self._joints, self._kin, self._kin_idx, self._params,
                              mode, float(self.robot.dt_s))
@@ -569,8 +686,8 @@ class CartesianController:
         J, M = _jacobian_and_placement(model, data, q, fid, _LWA)
         R = M.rotation
         e = self._e
-        e[:3] = self._p_cmd - M.translation
-        e[3:] = R @ pin.log3(R.T @ self._R_cmd)
+        e[:3] = self._p_sm - M.translation
+        e[3:] = R @ pin.log3(R.T @ self._R_sm)
         A = J @ J.T
         A += self._lam2I
         Jpinv = np.linalg.solve(A, J).T  # (n, 6) damped pseudo-inverse
