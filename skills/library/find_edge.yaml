@@ -41,7 +41,7 @@ states:
       - {goto: touch}
   touch:
     do:
-      - guarded_move: {max_travel_m: $touch_travel_m, speed_m_s: 0.05}
+      - guarded_move: {max_travel_m: $touch_travel_m, speed_m_s: 0.025}
       - {press_to_force: {force_n: $force_n}, if: found}
       - {record_contact: {edge: false, settle_frames: 3}, if: found}
       # level the pad on a face (a flush or a blind, pitched touch); a line under the pad
@@ -59,7 +59,7 @@ states:
     do:
       - depart: {distance_m: $clearance_m}
       - scan_step: {step_m: $step_m, toward: $toward}
-      - {guarded_move: {max_travel_m: $3 * clearance_m, speed_m_s: 0.03}, if: "'left_region' not in events"}
+      - {guarded_move: {max_travel_m: $3 * clearance_m, speed_m_s: 0.02}, if: "'left_region' not in events"}
       - {press_to_force: {force_n: $force_n}, if: "found and 'left_region' not in events"}
       - {record_contact: {edge: false, settle_frames: 3}, if: "found and 'left_region' not in events"}
       - {scan_update: {}, if: "'left_region' not in events"}

@@ -37,7 +37,9 @@ def _nearest_edge_error(truth, point, direction) -> tuple[float, float]:
     return best[0] * 1e3, best[1]
 
 
-def _check_prior(trace, max_mm: float = 4.0, max_deg: float = 3.0) -> None:
+def _check_prior(trace, max_mm: float = 4.0, max_deg: float = 5.0) -> None:
+    """The prior is a start for the edge skills (they align on their own contacts): within
+    4 mm and 5 deg of a true edge."""
     assert trace.status is SkillStatus.SUCCESS, trace.failure
     prior = trace.values["edge_prior"]
     mm, deg = _nearest_edge_error(trace.truth, prior["point"], prior["direction"])

@@ -83,7 +83,7 @@ def test_panda_default_plan_moves_freely_and_touches_without_a_trip(monkeypatch:
                 seen["free_force"] = max(seen["free_force"], f)
 
     monkeypatch.setattr(runtime_module.Runtime, "tick", tick)
-    r = run_plan("default", RunOptions(out_dir=tmp_path, record=False, max_sim_time_s=7.0,
+    r = run_plan("default", RunOptions(out_dir=tmp_path, record=False, max_sim_time_s=30.0,
                                        plan_overrides={"robot": "panda"}))
     assert r.status == "interrupted", r.reason  # the time limit, not a failure
     safety = r.extra["safety"]
