@@ -1363,6 +1363,9 @@ class FitEdge(Primitive):
         if p.use_corners and run.outputs.corners:
             pts = pts + [np.asarray(k) for k in run.outputs.corners]
         a, b = segment_on_line(c, d, pts)
+        if curve_dev is not None and len(P) >= 3:  # a curve's ends are its end contacts, not a chord's
+            Q = P[_travel_order(P)]
+            a, b = (Q[0], Q[-1]) if float((Q[-1] - Q[0]) @ d) >= 0 else (Q[-1], Q[0])
         kinds = {"TS": sum(1 for k in located if k.kind is ContactKind.TS),
                  "FTS": sum(1 for k in located if k.kind is ContactKind.FTS)}
         types: dict[str, int] = {}
@@ -1379,6 +1382,8 @@ class FitEdge(Primitive):
             evidence["curve_rms_m"] = curve_dev
             edge["model"] = "curve"
             edge["points"] = [k.tolist() for k in P[_travel_order(P)]] if len(P) >= 3 else P.tolist()
+            pts_c = np.asarray(edge["points"])
+            edge["length_m"] = float(np.sum(np.linalg.norm(np.diff(pts_c, axis=0), axis=1)))  # along the curve
         run.outputs.edges.append(edge)
         ctx.estimate.edges.append(edge)
         run.values["edge_length_m"] = edge["length_m"]
