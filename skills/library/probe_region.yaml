@@ -4,8 +4,10 @@ description: >
   Explore regions along an approach vector (seed 002, sec. 4): for each point on a region's
   plane, put the pad start_offset_m before it, its normal along the approach vector, and move
   along the vector. Contact within cavity_travel_m past the plane: a surface; contact
-  deeper: a cavity; the whole max_travel_m past the plane without contact: a hole. The pad
-  backs out along the same vector before moving on.
+  deeper: a cavity; the whole max_travel_m past the plane without contact: a hole. On a
+  contact the pad presses to force_n before the contact is recorded (the guarded move stops
+  at the first tactile frame, ~0.1 N, which the pad loses again within a few frames as the
+  arm stops). The pad backs out along the same vector before moving on.
 type: discrete
 params:
   points: {type: list, default: [], description: "points on the regions' plane, [[x, y, z], ...] (world)"}
@@ -29,6 +31,7 @@ states:
       - move_above: {point: "$points[i]", direction: $approach, offset_m: $start_offset_m}
       - guarded_move: {direction_world: $approach, max_travel_m: "$start_offset_m + max_travel_m", speed_m_s: $speed_m_s, stop_force_n: $force_n}
       - classify_region: {plane_offset_m: $start_offset_m, cavity_travel_m: $cavity_travel_m, point: "$points[i]"}
+      - {press_to_force: {force_n: $force_n}, if: found}
       - {record_contact: {edge: false}, if: found}
       - move_above: {point: "$points[i]", direction: $approach, offset_m: $start_offset_m}
     set:
