@@ -11,7 +11,9 @@ uses an object held on its side, so downward touches are side touches of its pro
 Blackboard keys (plan variables): ``recognizer`` (the session object), ``hypotheses``
 (ranked interpretations, JSON-safe), ``n_interpretations``, ``recognized`` (the one
 determined interpretation, or ``None``), ``touch`` (palpate parameters), ``touch_plan``
-(the chosen approach in plane coordinates, for free space) and ``touches_left``. The run
+(the chosen approach in plane coordinates, for free space) and ``touches_left``; ``recognize``
+reads ``last_skill``: a touch the safety monitor stopped (its failure ``safety monitor: ...``)
+gives neither features nor free space. The run
 report's ``recognition`` entry (``result.json``) holds the final answer. The recorder draws
 the hypotheses (``estimate.values["hypotheses"]``) as ghost outlines.
 """
@@ -34,7 +36,8 @@ from explore.recognize.touch import Touch
 from explore.types import Pose
 from planner.registry import BehaviourContext, register_behaviour
 
-__all__ = ["RecognizeParams", "NextTouchParams", "RecognitionSession", "Recognize", "NextTouch"]
+__all__ = ["RecognizeParams", "NextTouchParams", "RecognitionSession", "Recognize", "NextTouch",
+           "aborted_by_safety"]
 
 log = logging.getLogger(__name__)
 
@@ -89,12 +92,24 @@ class RecognitionSession:
         self.interp = Interpreter(models, cfg)
         self.n_read = 0
         self.skipped: list[str] = []
+        self.aborted: list[str] = []
 
-    def feed(self, contacts: list[Any], plan: dict | None) -> int:
-        """Read the contacts not seen yet; returns how many became features."""
+    def feed(self, contacts: list[Any], plan: dict | None, aborted: str | None = None) -> int:
+        """Read the contacts not seen yet; returns how many became features.
+
+        ``aborted`` is the failure reason of a touch the safety monitor stopped
+        (:func:`aborted_by_safety`): its contacts are passed over, and it says nothing
+        about free space either (the arm hit something, or the force ran away, before the
+        touch was complete), so the interpretations stay as they were.
+        """
         n = 0
         new = contacts[self.n_read:]
         self.n_read = len(contacts)
+        if aborted is not None:
+            msg = f"touch aborted ({aborted}): {len(new)} contact(s) not used, no free space"
+            self.aborted.append(msg)
+            log.info("recognize: %s", msg)
+            return 0
         W = self.models[0].config.pad_width_m
         for c in new:
             try:
@@ -141,7 +156,24 @@ class RecognitionSession:
             "recognized": res.to_dict() if res is not None else None,
             "plane": self.plane.to_dict(),
             "skipped_contacts": list(self.skipped),
+            "aborted_touches": list(self.aborted),
         }
+
+
+#: how ``skills.runtime.MonitoredRunner`` starts the failure reason of a skill it stopped
+SAFETY_PREFIX = "safety monitor:"
+
+
+def aborted_by_safety(last_skill: Any) -> str | None:
+    """The safety monitor's reason if the skill that finished last (``last_skill`` of the
+    blackboard) was stopped by it, else ``None``. A skill around which the plan puts
+    ``force_success`` still publishes its own FAILURE and reason here."""
+    if not isinstance(last_skill, dict):
+        return None
+    failure = last_skill.get("failure")
+    if isinstance(failure, str) and failure.startswith(SAFETY_PREFIX):
+        return failure
+    return None
 
 
 class Recognize(py_trees.behaviour.Behaviour):
@@ -154,6 +186,7 @@ class Recognize(py_trees.behaviour.Behaviour):
         for k in ("recognizer", "hypotheses", "n_interpretations", "recognized"):
             self.bb.register_key(key=k, access=Access.WRITE)
         self.bb.register_key(key="touch_plan", access=Access.READ)
+        self.bb.register_key(key="last_skill", access=Access.READ)
         self.session: RecognitionSession | None = None
 
     def update(self) -> Status:
@@ -165,7 +198,11 @@ class Recognize(py_trees.behaviour.Behaviour):
             plan = self.bb.touch_plan
         except KeyError:
             plan = None
-        self.session.feed(est.contacts, plan)
+        try:
+            aborted = aborted_by_safety(self.bb.last_skill)
+        except KeyError:
+            aborted = None
+        self.session.feed(est.contacts, plan, aborted)
         hyps = self.session.hypotheses()
         self.bb.hypotheses = [{k: v for k, v in h.items() if k != "outline_w"} for h in hyps]
         summary = self.session.summary()

@@ -34,6 +34,9 @@ tree:
                     plane_rpy_deg: [-90, 0, 0]
                     max_tilt_deg: 0     # straight down: the rigid pad lies flush on the top side
                     force_n: 4.0
+                # a touch that fails goes on to 'recognize' all the same; one the safety monitor
+                # stopped (last_skill.failure "safety monitor: ...") is used neither as a
+                # feature nor as free space (planner/recognition.py)
                 - force_success:
                     child:
                       skill: palpate

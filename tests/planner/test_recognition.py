@@ -105,3 +105,81 @@ def test_next_touch_fails_when_the_budget_is_spent():
     # SUCCESS, SUCCESS, then FAILURE (budget of 2)
     assert seq == [Status.SUCCESS, Status.SUCCESS, Status.FAILURE]
     assert bctx.report["recognition"]["touch_budget_spent"] is True
+
+
+def _touch_session():
+    """A ``next_touch`` + ``recognize`` pair on a fake clock, and the true placed profile."""
+    models = load_models()
+    prof = models[[m.name for m in models].index("rec_notch")].placed(*TRUE_POSE)
+    clock = FakeClock(step_s=0.01)
+    ctx = make_context(clock)
+    bctx = BehaviourContext(lambda: ctx, clock, "/explore")
+    nt = NextTouch("next", NextTouchParams(first_point=(0.555, 0.0, 0.25), plane_rpy_deg=(-90, 0, 0), budget=6,
+                                           max_tilt_deg=0.0), bctx)
+    rec = Recognize("rec", RecognizeParams(plane_rpy_deg=(-90, 0, 0)), bctx)
+    for b in (nt, rec):
+        b.setup()
+    return ctx, bctx, nt, rec, prof
+
+
+def _last_skill(failure):
+    import py_trees
+
+    py_trees.blackboard.Blackboard.set("/explore/last_skill", {
+        "name": "palpate", "label": "touch", "status": "FAILURE" if failure else "SUCCESS",
+        "failure": failure, "n_contacts": 0})
+
+
+def _true_touch(ctx, prof):
+    """Play the palpate skill on the true object for the touch next_touch wrote."""
+    plan = read_blackboard()["touch_plan"]
+    f, D = touch_result(prof, Touch(np.asarray(plan["origin"]), np.asarray(plan["direction"])))
+    if f is not None and D <= plan["travel_m"]:
+        ctx.estimate.contacts.append(_contact(f, PLANE))
+
+
+TRIP = "safety monitor: joint 3 torque 297.7 N·m at 99% of its limit in touch"
+
+
+def test_a_touch_the_safety_monitor_aborted_is_neither_a_feature_nor_free_space():
+    ctx, bctx, nt, rec, prof = _touch_session()
+    nt.tick_once()
+    _true_touch(ctx, prof)
+    _last_skill(None)
+    rec.tick_once()
+    session = read_blackboard()["recognizer"]
+    n_features, n_its = len(session.interp.features), read_blackboard()["n_interpretations"]
+    n_sweeps = len(session.interp.sweeps)  # the approach of a touch is free space up to its contact
+    assert n_features == 1 and n_its > 1
+    # the next touch trips the monitor: the arm hit the object; a contact was recorded on the
+    # way (a wrong one: a surface 3 cm off the object) and force_success hides the failure
+    nt.tick_once()
+    from dataclasses import replace
+
+    f0 = session.interp.features[0]
+    ctx.estimate.contacts.append(_contact(replace(f0, x_p=f0.x_p + 0.03, y_p=f0.y_p + 0.03), PLANE))
+    _last_skill(TRIP)
+    rec.tick_once()
+    assert len(session.interp.features) == n_features and len(session.interp.sweeps) == n_sweeps
+    assert read_blackboard()["n_interpretations"] == n_its
+    rep = bctx.report["recognition"]
+    assert len(rep["aborted_touches"]) == 1 and TRIP in rep["aborted_touches"][0]
+    # a tripped touch with no contact is not free space either
+    nt.tick_once()
+    _last_skill(TRIP)
+    rec.tick_once()
+    assert len(session.interp.sweeps) == n_sweeps and read_blackboard()["n_interpretations"] == n_its
+    # while a completed touch that met nothing is
+    nt.tick_once()
+    _last_skill(None)
+    rec.tick_once()
+    assert len(session.interp.sweeps) == n_sweeps + 1
+
+
+def test_aborted_by_safety_reads_the_monitor_prefix():
+    from planner.recognition import aborted_by_safety
+
+    assert aborted_by_safety({"status": "FAILURE", "failure": TRIP}) == TRIP
+    assert aborted_by_safety({"status": "FAILURE", "failure": "no contact within 0.15 m"}) is None
+    assert aborted_by_safety({"status": "SUCCESS", "failure": None}) is None
+    assert aborted_by_safety(None) is None
