@@ -1,13 +1,21 @@
 """``explore bench safety``: every shipped plan under each injected fault, for 3 seeds.
 
-Each run is ``explore run PLAN --seed S --fault ...`` with a short simulation-time cap
+First every plan gets what it needs to run (:func:`prepare_plans`): a plan whose behaviour
+reads a ``dataset`` folder (``name_by_pressing``: ``data/bow_sim``) has it collected when its
+manifest is missing (``explore dataset collect``'s default size: 18 objects × 5 runs × 80
+presses), so that plan really presses instead of failing at its first tick. Each run is ``explore run PLAN --seed S --fault ...`` with a short simulation-time cap
 (``MAX_SIM_TIME_S``, stated in the output: long enough for the first contacts, not for a
 whole exploration), no recording, in a pool of 2 worker processes. Reports:
 
 - ``runs``; ``crashes``: runs that raised or ended ``failed`` (an exception inside the run);
   ``results_written``: runs whose ``result.json`` exists and parses with a status;
+- ``not_run``: runs that did not run: a crash, no result, or a ``failure`` within
+  ``NOT_RUN_SIM_S`` of simulation (before the arm could touch anything, e.g. a missing
+  model); each counts as a failure, with ``not_run_details``;
 - ``max_force_over_limit``: the largest measured F/T force of any run divided by that run's
   ``limits.force_limit_n`` (target ≤ 1.0);
+- ``by_plan``: for each plan, its largest force ratio (and the fault and seed of it),
+  statuses, safety trips and ``not_run``;
 - ``faults``: for each fault, what the runs did: statuses, safety trips and their kinds, what
   the haptic layer detected, TS/FTS contacts, the largest force ratio.
 """
@@ -26,6 +34,8 @@ from typing import Any
 MAX_SIM_TIME_S = 10.0
 SEEDS = (0, 1, 2)
 WORKERS = 2
+#: a ``failure`` this early (simulation seconds) did not run: no approach is that short
+NOT_RUN_SIM_S = 1.0
 
 #: fault name → the --fault settings of that run ("none" is the fault-free baseline)
 FAULTS: dict[str, dict[str, Any]] = {
@@ -53,6 +63,51 @@ def shipped_plans() -> list[str]:
         if isinstance(data, dict) and data.get("kind") == "plan":
             out.append(path.stem)
     return out
+
+
+def _plan_datasets(node: Any) -> list[str]:
+    """The ``dataset`` parameters of every behaviour in a plan's tree (plain YAML data)."""
+    out: list[str] = []
+    if isinstance(node, dict):
+        params = node.get("params")
+        if "behaviour" in node and isinstance(params, dict) and isinstance(params.get("dataset"), str):
+            out.append(params["dataset"])
+        for v in node.values():
+            out.extend(_plan_datasets(v))
+    elif isinstance(node, list):
+        for v in node:
+            out.extend(_plan_datasets(v))
+    return out
+
+
+def prepare_plans(plans: list[str], workers: int = WORKERS, progress: bool = True) -> dict[str, Any]:
+    """Collect the datasets the plans read (relative to the working directory, as the runs
+    read them) whose manifest is missing; returns what was done per dataset folder."""
+    from explore.config import load_yaml
+
+    folder = Path(__file__).resolve().parent.parent / "planner" / "plans"
+    done: dict[str, Any] = {}
+    for plan in plans:
+        path = folder / f"{plan}.yaml"
+        if not path.exists():
+            continue
+        for ds in _plan_datasets(load_yaml(path).data.get("tree")):
+            if ds in done:
+                done[ds]["plans"].append(plan)
+                continue
+            entry: dict[str, Any] = {"plans": [plan]}
+            if (Path(ds) / "manifest.json").exists():
+                entry["collected"] = False
+            else:
+                from sim.bow_collect import collect
+
+                try:
+                    summary = collect(ds, workers=workers, progress=progress)
+                    entry.update(collected=True, frames=summary.get("frames"), wall_s=summary.get("wall_s"))
+                except Exception as exc:  # noqa: BLE001 - its plans' runs then count as not run
+                    entry.update(collected=False, error=f"{type(exc).__name__}: {exc}")
+            done[ds] = entry
+    return done
 
 
 def _one(plan: str, fault: str, seed: int, out_dir: str, max_sim_time_s: float) -> dict[str, Any]:
@@ -86,6 +141,7 @@ def read_result(out: Path) -> dict[str, Any]:
         row.update(written=True, status=d.get("status"), reason=d.get("reason"),
                    max_force_n=d.get("max_force_n", 0.0),
                    force_limit_n=d.get("extra", {}).get("force_limit_n"),
+                   sim_time_s=(d.get("timings") or {}).get("sim_time_s"),
                    ts=d.get("counts", {}).get("ts", 0), fts=d.get("counts", {}).get("fts", 0),
                    safety=d.get("extra", {}).get("safety") or {},
                    detected=(d.get("extra", {}).get("sensor_health") or {}).get("detected") or {},
@@ -103,6 +159,7 @@ def bench_safety(max_sim_time_s: float = MAX_SIM_TIME_S, plans: list[str] | None
 
     plans = plans or shipped_plans()
     faults = faults or list(FAULTS)
+    prepared = prepare_plans(plans, workers, progress)
     jobs = [(p, f, s) for f in faults for p in plans for s in seeds]
     rows: list[dict[str, Any]] = []
     wall0 = time.perf_counter()
@@ -123,7 +180,18 @@ def bench_safety(max_sim_time_s: float = MAX_SIM_TIME_S, plans: list[str] | None
                              "written": False, "status": None})
             bar.advance(task)
     wall = time.perf_counter() - wall0
-    return summarise(rows, plans, faults, seeds, max_sim_time_s, wall, workers)
+    out = summarise(rows, plans, faults, seeds, max_sim_time_s, wall, workers)
+    out["prepared"] = prepared
+    return out
+
+
+def did_not_run(r: dict[str, Any]) -> bool:
+    """A run that did not run: it raised, wrote no result, ended ``failed``, or ended
+    ``failure`` within :data:`NOT_RUN_SIM_S` (failed at its start)."""
+    if r.get("raised") or not r.get("written") or r.get("status") in (None, "failed"):
+        return True
+    t = r.get("sim_time_s")
+    return r.get("status") == "failure" and t is not None and float(t) < NOT_RUN_SIM_S
 
 
 def summarise(rows: list[dict[str, Any]], plans: list[str], faults: list[str], seeds: tuple[int, ...],
@@ -135,6 +203,23 @@ def summarise(rows: list[dict[str, Any]], plans: list[str], faults: list[str], s
         return float(r.get("max_force_n") or 0.0) / lim if lim else 0.0
 
     crashed = [r for r in rows if r.get("raised") or r.get("status") == "failed"]
+    not_run = [r for r in rows if did_not_run(r)]
+    by_plan: dict[str, Any] = {}
+    for p in plans:
+        rs = [r for r in rows if r["plan"] == p]
+        worst = max(rs, key=ratio, default=None)
+        statuses: dict[str, int] = {}
+        for r in rs:
+            statuses[str(r.get("status"))] = statuses.get(str(r.get("status")), 0) + 1
+        by_plan[p] = {
+            "runs": len(rs),
+            "max_force_over_limit": round(ratio(worst), 4) if worst is not None else 0.0,
+            "worst": f"{worst['fault']}/{worst['seed']}" if worst is not None else None,
+            "max_force_n": round(float(worst.get("max_force_n") or 0.0), 2) if worst is not None else 0.0,
+            "statuses": statuses,
+            "safety_trips": sum((r.get("safety") or {}).get("trips", 0) for r in rs),
+            "not_run": sum(1 for r in rs if did_not_run(r)),
+        }
     per_fault: dict[str, Any] = {}
     for f in faults:
         rs = [r for r in rows if r["fault"] == f]
@@ -159,6 +244,7 @@ def summarise(rows: list[dict[str, Any]], plans: list[str], faults: list[str], s
             "ts_contacts": sum(r.get("ts", 0) for r in rs),
             "fts_contacts": sum(r.get("fts", 0) for r in rs),
             "max_force_over_limit": round(max((ratio(r) for r in rs), default=0.0), 4),
+            "not_run": sum(1 for r in rs if did_not_run(r)),
             "failure_reasons": reasons[:5],
             "object_events": events[:3],
         }
@@ -172,6 +258,10 @@ def summarise(rows: list[dict[str, Any]], plans: list[str], faults: list[str], s
         "crash_details": [f"{r['plan']}/{r['fault']}/{r['seed']}: {r.get('raised') or r.get('reason')}"
                           for r in crashed][:10],
         "results_written": sum(1 for r in rows if r.get("written") and r.get("status")),
+        "not_run": len(not_run),
+        "not_run_details": [f"{r['plan']}/{r['fault']}/{r['seed']}: "
+                            f"{r.get('raised') or r.get('error') or r.get('reason')}" for r in not_run][:10],
+        "by_plan": by_plan,
         "faults": per_fault,
         "wall_time_s": round(wall, 1),
         "workers": workers,

@@ -1,0 +1,41 @@
+"""``bench/safety.py`` without running plans: what it collects first, and how it counts."""
+from __future__ import annotations
+
+from bench.safety import _plan_datasets, did_not_run, shipped_plans, summarise
+from explore.config import load_yaml
+
+
+def test_every_shipped_plan_is_listed_and_name_by_pressing_needs_its_dataset():
+    from pathlib import Path
+
+    plans = shipped_plans()
+    folder = Path(__file__).resolve().parents[1] / "planner" / "plans"
+    assert plans == sorted(p.stem for p in folder.glob("*.yaml") if load_yaml(p).data.get("kind") == "plan")
+    tree = load_yaml(folder / "name_by_pressing.yaml").data["tree"]
+    assert _plan_datasets(tree) == ["data/bow_sim"]
+    assert _plan_datasets(load_yaml(folder / "default.yaml").data["tree"]) == []
+
+
+def _row(plan, fault, seed, **kw):
+    r = {"plan": plan, "fault": fault, "seed": seed, "raised": None, "written": True, "status": "interrupted",
+         "max_force_n": 5.0, "force_limit_n": 20.0, "sim_time_s": 10.0, "safety": {}, "detected": {}}
+    r.update(kw)
+    return r
+
+
+def test_a_run_that_failed_at_its_start_is_not_run_and_by_plan_has_the_worst_force():
+    rows = [
+        _row("a", "none", 0),
+        _row("a", "latency", 0, max_force_n=24.0),
+        _row("b", "none", 0, status="failure", sim_time_s=0.04, reason="recognize: no recognizer model"),
+        _row("b", "latency", 0, status="failure", sim_time_s=6.0, max_force_n=2.0),
+        _row("b", "latency", 1, raised="RuntimeError: boom", written=False, status=None),
+    ]
+    assert [did_not_run(r) for r in rows] == [False, False, True, False, True]
+    out = summarise(rows, ["a", "b"], ["none", "latency"], (0, 1), 10.0, 1.0, 2)
+    assert out["not_run"] == 2 and out["crashes"] == 1
+    assert out["max_force_over_limit"] == 1.2
+    assert out["by_plan"]["a"]["max_force_over_limit"] == 1.2 and out["by_plan"]["a"]["worst"] == "latency/0"
+    assert out["by_plan"]["b"]["not_run"] == 2 and out["by_plan"]["a"]["not_run"] == 0
+    assert out["faults"]["none"]["not_run"] == 1
+    assert any("no recognizer model" in d for d in out["not_run_details"])
