@@ -136,6 +136,28 @@ def _world_filter(client: int, body: int) -> None:
         p.setCollisionFilterGroupMask(body, link, WORLD_GROUP, WORLD_MASK, physicsClientId=client)
 
 
+def read_obj_triangles(path: Path, scale: np.ndarray) -> tuple[np.ndarray, list[int]]:
+    """The triangles of an OBJ file: welded vertices (scaled, float64 ``(n, 3)``) and a flat
+    index list (polygons fanned into triangles). Shared vertices let PyBullet find each
+    triangle's neighbours (:data:`pybullet.GEOM_CONCAVE_INTERNAL_EDGE`)."""
+    verts: list[list[float]] = []
+    tris: list[int] = []
+    for line in Path(path).read_text().splitlines():
+        t = line.split()
+        if not t:
+            continue
+        if t[0] == "v":
+            verts.append([float(x) for x in t[1:4]])
+        elif t[0] == "f":
+            idx = [int(x.split("/")[0]) for x in t[1:]]
+            idx = [i - 1 if i > 0 else len(verts) + i for i in idx]
+            for k in range(1, len(idx) - 1):
+                tris += [idx[0], idx[k], idx[k + 1]]
+    V = np.asarray(verts, dtype=float).reshape(-1, 3) * np.asarray(scale, dtype=float)
+    V_u, inv = np.unique(np.round(V, 9), axis=0, return_inverse=True)
+    return V_u, np.asarray(inv).reshape(-1)[tris].tolist() if tris else []
+
+
 def _mesh_dir() -> Path:
     d = Path(tempfile.gettempdir()) / "explore-meshes"
     d.mkdir(parents=True, exist_ok=True)
@@ -318,8 +340,22 @@ def build_object(client: int, model: ObjectModel, pose: Pose, name: str | None =
         lo, hi = shape.local_bounds()
         inertia = _box_inertia(mass, hi - lo)
     elif isinstance(shape, MeshShape):
-        flags = p.GEOM_FORCE_CONCAVE_TRIMESH if shape.concave else 0
-        col, vis = mesh_shapes(Path(shape.file), flags, shape.scale3.tolist())
+        if shape.concave and Path(shape.file).suffix.lower() == ".obj":
+            # from the welded triangles (a vertex list), with internal-edge information. Loaded
+            # by file name, the pad pressed level on a bow_* relief (1.5 mm triangles) got
+            # contacts at its borders with normals along the relief's top (along the pad's
+            # sides) and 100-650 N for a tick or four: F/T saturation, 33.6 N filtered. The
+            # same triangles as a vertex list (with or without the internal-edge flag) gave
+            # <= 10 N sideways on the same presses (docs/safety.md)
+            V, idx = read_obj_triangles(Path(shape.file), shape.scale3)
+            col = p.createCollisionShape(p.GEOM_MESH, vertices=V.tolist(), indices=idx,
+                                         flags=p.GEOM_FORCE_CONCAVE_TRIMESH | p.GEOM_CONCAVE_INTERNAL_EDGE,
+                                         physicsClientId=client)
+            vis = p.createVisualShape(p.GEOM_MESH, fileName=str(shape.file), rgbaColor=rgba,
+                                      meshScale=shape.scale3.tolist(), physicsClientId=client)
+        else:
+            flags = p.GEOM_FORCE_CONCAVE_TRIMESH if shape.concave else 0
+            col, vis = mesh_shapes(Path(shape.file), flags, shape.scale3.tolist())
         b = shape.local_bounds()
         if b is not None:
             com = 0.5 * (b[0] + b[1])
