@@ -90,6 +90,7 @@ EXAMPLE_SKILLS: dict[str, SkillSpec] = {
         "region_center": _V("vec3", None, "m", description="centre of the region (world); null: below the pad"),
         "region_size": _V("vec3", [0.5, 0.5, 0.5], "m"),
         "approach": _V("vec3", [0.0, 0.0, -1.0], "", description="touch direction, world"),
+        "approach_auto": _V("bool", True),
         "edge_hint": _V("vec3", None, "", description="rough edge direction, world"),
         "step_m": _V("float", 0.02, "m", 0.005, 0.1),
         "force_n": _V("float", 3.0, "N", 0.5, 20.0),

@@ -91,6 +91,30 @@ def imprint_edge_w(f: TactileFeatures, pose: Pose) -> tuple[np.ndarray, np.ndarr
     return point, d / float(np.linalg.norm(d)), out / float(np.linalg.norm(out))
 
 
+def _around_base(start: Pose, target: Pose, base: np.ndarray, step_deg: float = 30.0) -> list[Pose]:
+    """Waypoints from ``start`` towards ``target`` around the robot's base (the vertical axis
+    through ``base``) instead of through it: the pad turns with the arm, its distance from the
+    axis and its height go linearly; none for a turn under ``step_deg``. A straight line
+    from in front of the arm to behind it passes the base column, where it cannot follow."""
+    a = start.position - base
+    b = target.position - base
+    ang_a, ang_b = math.atan2(a[1], a[0]), math.atan2(b[1], b[0])
+    turn = math.remainder(ang_b - ang_a, 2.0 * math.pi)
+    n = int(abs(math.degrees(turn)) // step_deg)
+    if n < 1:
+        return []
+    ra, rb = math.hypot(a[0], a[1]), math.hypot(b[0], b[1])
+    out = []
+    for k in range(1, n + 1):
+        f = k / (n + 1)
+        ang, r = ang_a + f * turn, ra + f * (rb - ra)
+        pos = base + np.array([r * math.cos(ang), r * math.sin(ang), a[2] + f * (b[2] - a[2])])
+        Rz = np.array([[math.cos(f * turn), -math.sin(f * turn), 0.0], [math.sin(f * turn), math.cos(f * turn), 0.0],
+                       [0.0, 0.0, 1.0]])
+        out.append(_pose_with(start, pos, Rz @ start.R))
+    return out
+
+
 class EnterRegionParams(StrictModel):
     model_config = {"title": "enter_region"}
     clearance_m: float = param(0.02, "m", "stand-off before the region's near side along the approach", ge=0.0, le=0.3)
@@ -108,10 +132,73 @@ class EnterRegion(_MoveTo):
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
         p = self.p
         now = ctx.controller.commanded_pose
-        z = unit(run.params.get("approach", (0.0, 0.0, -1.0)), "approach")
         centre, half = _region(run, ctx)
-        reach = float(np.abs(z) @ half)
         hint = run.params.get("edge_hint") or []
+        q0 = ctx.robot.joint_state().q
+        asked = unit(run.params.get("approach", (0.0, 0.0, -1.0)), "approach")
+        approaches = [asked]
+        if run.params.get("approach_auto", True):
+            # where the arm reaches no entry along the asked direction: down and away from
+            # the robot at 45 deg, then level away from it (the region seen from the base)
+            away = centre - np.asarray(run.params.get("toward", (0.0, 0.0, 0.0)), dtype=float)
+            away[2] = 0.0
+            if float(np.linalg.norm(away)) > 1e-6:
+                away /= float(np.linalg.norm(away))
+                for a in (unit(away - np.array([0.0, 0.0, 1.0]), "approach"), away):
+                    if float(a @ asked) < 0.99:
+                        approaches.append(a)
+        found, errors = None, []
+        for z in approaches:
+            try:
+                found = self._entry(ctx, now, z, centre, half, hint, q0)
+                break
+            except UnreachablePoseError as exc:
+                errors.append(str(exc))
+        if found is None:
+            raise UnreachablePoseError("enter_region: " + "; ".join(errors))
+        target, z, entry, reach = found
+        run.values["approach"] = [float(v) for v in z]
+        run.vars["touch_travel_m"] = float(min(1.0, entry + reach + p.clearance_m))
+        run.values["entry_m"] = float(entry)
+        run.scratch[_SCAN] = {"centre": centre, "half": half}
+        # transit: first back off along the approach to the entry level (the arm may start
+        # beside the object and below its top), then across and turned; where the arm cannot
+        # back off that far where it is, as far as it can (halfway, a quarter), else straight
+        level = float(target.position @ z)
+        poses = [target]
+        rise = float(now.position @ z) - level
+        for frac in (1.0, 0.5, 0.25):
+            if rise <= 1e-3:
+                break
+            up = _pose_with(now, now.position - frac * rise * z, None)
+            try:
+                ctx.model.ik(up, q0=q0, restarts=4)
+            except UnreachablePoseError:
+                continue
+            poses.insert(0, up)
+            break
+        base = np.asarray(run.params.get("toward", (0.0, 0.0, 0.0)), dtype=float)
+        around = _around_base(poses[-2] if len(poses) > 1 else now, target, base)
+        try:  # best effort: where the arm cannot go round, it goes straight
+            q = q0
+            for w in around:
+                q = ctx.model.ik(w, q0=q, restarts=2)
+            poses = poses[:-1] + around + [target]
+        except UnreachablePoseError:
+            pass
+        self.go_through(ctx, poses, p.speed_m_s, p.angular_speed_deg_s)
+        run.raise_event("entered")
+
+    def _entry(self, ctx: SkillContext, now: Pose, z: np.ndarray, centre: np.ndarray, half: np.ndarray,
+               hint: Any, q0: np.ndarray) -> tuple[Pose, np.ndarray, float, float]:
+        """(entry pose, approach, its distance before the centre, the region's half extent
+        along it) the arm reaches, or :class:`UnreachablePoseError`. The entry lies before the
+        region's near side; where the arm cannot reach that far, a nearer one on the same line,
+        down to above the object (a third of the region's extent about its centre, the prior's
+        3x) plus the prior's offset. The pad's turn about the approach is free (without
+        edge_hint): the arm may reach it turned."""
+        p = self.p
+        reach = float(np.abs(z) @ half)
         x = np.asarray(hint, dtype=float) if len(hint) == 3 else now.R[:, 0]
         x = x - float(x @ z) * z
         if float(np.linalg.norm(x)) < 1e-6:
@@ -119,34 +206,24 @@ class EnterRegion(_MoveTo):
         x = x / float(np.linalg.norm(x))
         if float(x @ now.R[:, 0]) < 0:
             x = -x
-        R = np.column_stack([x, np.cross(z, x), z])
-        # the entry before the region's near side; where the arm cannot reach that far, a
-        # nearer one on the same line, down to above the object (a third of the region's
-        # extent about its centre, the prior's 3x) plus the prior's offset
-        target, entry, tried = None, reach + p.clearance_m, []
+        turns = (0.0,) if len(hint) == 3 else (0.0, 90.0, -90.0, 180.0, 45.0, -45.0, 135.0, -135.0)
+        entry, tried = reach + p.clearance_m, []
         nearest = reach / 3.0 + 0.03 + p.clearance_m
         while entry >= nearest - 1e-9:
-            cand = _pose_with(now, centre - entry * z, R)
-            try:
-                ctx.model.ik(cand, q0=ctx.robot.joint_state().q)
-                target = cand
-                break
-            except UnreachablePoseError as exc:
-                tried.append(exc)
-                entry -= 0.05
-        if target is None:
-            raise tried[0]
-        run.vars["touch_travel_m"] = float(entry + reach + p.clearance_m)
-        run.values["entry_m"] = float(entry)
-        run.scratch[_SCAN] = {"centre": centre, "half": half}
-        # transit: first back off along the approach to the entry level (the arm may start
-        # beside the object and below its top), then across and turned
-        level = float(target.position @ z)
-        poses = [target]
-        if float(now.position @ z) > level + 1e-3:
-            poses.insert(0, _pose_with(now, now.position - (float(now.position @ z) - level) * z, None))
-        self.go_through(ctx, poses, p.speed_m_s, p.angular_speed_deg_s)
-        run.raise_event("entered")
+            for turn in turns:
+                c, s_ = math.cos(math.radians(turn)), math.sin(math.radians(turn))
+                xt = c * x + s_ * np.cross(z, x)
+                cand = _pose_with(now, centre - entry * z, np.column_stack([xt, np.cross(z, xt), z]))
+                try:
+                    ctx.model.ik(cand, q0=q0, restarts=4)
+                    return cand, z, entry, reach
+                except UnreachablePoseError as exc:
+                    tried.append(exc)
+            entry -= 0.05
+        raise UnreachablePoseError(
+            f"no entry along {[round(float(v), 2) for v in z]} (the pad {(reach + p.clearance_m):.2f} down to "
+            f"{nearest:.2f} m before the region's centre {[round(float(v), 3) for v in centre]}, turned "
+            f"{len(turns)} ways; the farthest: {tried[0] if tried else 'none tried'})")
 
 
 class ScanUpdateParams(StrictModel):

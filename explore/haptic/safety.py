@@ -29,6 +29,7 @@ trips again as soon as the monitor re-arms.
 """
 from __future__ import annotations
 
+import collections
 import logging
 import math
 from dataclasses import dataclass, field
@@ -53,6 +54,9 @@ log = logging.getLogger(__name__)
 DEFAULT_WORKSPACE_M: tuple[tuple[float, float, float], tuple[float, float, float]] = (
     (-1.3, -1.3, 0.0), (1.3, 1.3, 1.6))
 _MAX_TRIPS_KEPT = 100
+#: F/T samples older than this when they arrive are extrapolated at the force's rate (the
+#: sensor's 1 ms period plus a tick: only a latency fault or a slow sensor reaches it)
+LATE_SAMPLE_S = 0.003
 
 
 @numba.njit(cache=True, nogil=True)
@@ -192,6 +196,8 @@ class SafetyMonitor:
         self._p0 = np.zeros(3)
         self._p_now = np.zeros(3)
         self._last_normal: tuple[float, NDArray] | None = None
+        # (time, force) of the last ticks: the force's rate, to extrapolate late samples
+        self._force_hist: collections.deque[tuple[float, float]] = collections.deque(maxlen=6)
         self.trip_count = 0
         self.trips: list[Violation] = []
         self.peaks: dict[str, float] = {"force": 0.0, "torque": 0.0, "joint_velocity": 0.0,
@@ -271,9 +277,22 @@ class SafetyMonitor:
 
         v: Violation | None = None
         frac = L.trip_fraction
+        # a sample that arrives late (F/T latency) shows the force of ``age`` ago: while the
+        # force rises, judge what it is now, the reading extrapolated at its rate over the age
+        hist = self._force_hist
+        hist.append((now, f))
+        age = now - float(kin.time_s)
+        f_now = f
+        if age > LATE_SAMPLE_S and len(hist) == hist.maxlen and now > hist[0][0]:
+            rate = (f - hist[0][1]) / (now - hist[0][0])
+            if rate > 0.0:
+                f_now = f + rate * age
         if f >= frac * limit:
             v = Violation(now, "force", f"F/T force {f:.1f} N reached {frac:.0%} of the limit {limit:g} N",
                           f, limit)
+        elif f_now >= frac * limit:
+            v = Violation(now, "force", f"F/T force {f:.1f} N, {f_now:.1f} N now at its rate (samples "
+                          f"{1e3 * age:.0f} ms late), reached {frac:.0%} of the limit {limit:g} N", f_now, limit)
         elif tr >= frac:
             v = Violation(now, "torque", f"F/T torque {'xyz'[ti]} {torque[ti]:.2f} N·m reached "
                           f"{frac:.0%} of the range {L.torque_nm[ti]:g} N·m", float(abs(torque[ti])),

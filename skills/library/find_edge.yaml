@@ -19,6 +19,7 @@ params:
   region_center: {type: list, default: [], description: "centre [x, y, z] of the region the object is in (world, m); []: below the pad along the approach"}
   region_size: {type: vec3, unit: m, default: [0.5, 0.5, 0.5], description: "size of the region (an axis-aligned box in the world)"}
   approach: {type: vec3, nonzero: true, default: [0.0, 0.0, -1.0], description: "direction the object is touched along (world)"}
+  approach_auto: {type: bool, default: true, description: "where the arm reaches no entry along approach, try down-and-away from the robot at 45 deg, then level away from it"}
   edge_hint: {type: list, default: [], description: "rough direction [x, y, z] of the edge wanted (world); []: the face's edge towards the robot"}
   toward: {type: vec3, unit: m, default: [0.0, 0.0, 0.0], description: "without edge_hint, scan the face towards this world point (the robot base)"}
   step_m: {type: float, unit: m, default: 0.02, min: 0.005, max: 0.1, description: "step across the face between touches"}
@@ -35,7 +36,7 @@ outputs: [contacts, edge_prior]
 states:
   enter:
     do:
-      - enter_region: {clearance_m: $2 * clearance_m}
+      - enter_region: {clearance_m: $2 * clearance_m, speed_m_s: 0.05, angular_speed_deg_s: 30.0}
     transitions:
       - {when: failed, goto: failure}
       - {goto: touch}
