@@ -33,13 +33,15 @@ def test_poses_are_drawn_from_the_seed_within_the_stated_ranges(drawn):
         assert np.linalg.norm(np.array(pose["region_center"]) - box.pose.position) <= 0.03 + 1e-12
 
 
-def test_a_plan_that_cannot_take_the_prior_is_not_run_with_its_reason(drawn, tmp_path):
-    plan = tmp_path / "needs_find_edge.yaml"
-    plan.write_text("kind: plan\nname: needs_find_edge\nrobot: iiwa\nscene: box_edge_tilted\n"
+def test_a_plan_that_cannot_start_is_not_run_with_its_reason(drawn, tmp_path):
+    """A case that cannot run (its plan names a scene that is not there) is counted as
+    ``not_run`` with the loader's reason, not as a failure of the exploration."""
+    plan = tmp_path / "no_scene.yaml"
+    plan.write_text("kind: plan\nname: no_scene\nrobot: iiwa\nscene: no_such_scene\n"
                     "tree:\n  skill: find_edge\n  params: {region_center: [0.5, 0, 0.3], region_size: [0.3, 0.3, 0.3]}\n")
     r = run_case(str(plan), "iiwa", drawn["poses"][0], seed=0)
     assert r["status"] == "not_run" and r["prior_given"] is True
-    assert "find_edge" in r["reason"]
+    assert "no_such_scene" in r["reason"]
 
 
 def test_the_run_options_belong_to_edge_anywhere_only(capsys):

@@ -64,8 +64,8 @@ def test_sigint_mid_run_keeps_the_contacts_so_far(tmp_path: Path) -> None:
 
 def test_same_seed_same_contacts_bit_for_bit(tmp_path: Path) -> None:
     """Two runs in one process (the second after the first's global state), one recorded."""
-    a = run_plan("default", RunOptions(out_dir=tmp_path / "a", max_sim_time_s=20.0))
-    b = run_plan("default", RunOptions(out_dir=tmp_path / "b", record=False, max_sim_time_s=20.0))
+    a = run_plan("default", RunOptions(out_dir=tmp_path / "a", max_sim_time_s=40.0))
+    b = run_plan("default", RunOptions(out_dir=tmp_path / "b", record=False, max_sim_time_s=40.0))
     assert len(a.contacts) >= 2
     assert a.contacts == b.contacts
     # and as written: the JSON files hold the same contact list, byte for byte

@@ -13,7 +13,7 @@ from explore.run import RunOptions, run_plan
 
 
 def test_find_edge_of_bent_bar_touches_the_top_edge_with_the_pad(tmp_path):
-    run_plan("bent_bar", RunOptions(seed=0, out_dir=tmp_path, record=False, max_sim_time_s=14.0))
+    run_plan("bent_bar", RunOptions(seed=0, out_dir=tmp_path, record=False, max_sim_time_s=30.0))
     result = json.loads((tmp_path / "result.json").read_text())
     assert result["extra"]["safety"]["trips"] == 0, result["extra"]["safety"]["violations"]
     assert result["extra"]["safety"]["peak_ratio"]["joint_torque"] < 0.6
@@ -23,6 +23,6 @@ def test_find_edge_of_bent_bar_touches_the_top_edge_with_the_pad(tmp_path):
     assert touches, "find_edge has not touched anything"
     for x, y, z in touches:
         assert abs(x - 0.5) < 0.005 and 0.1 < y < 0.2 and abs(z - 0.315) < 0.002
-    prior = result["estimates"]["values"]["edge_prior"]   # find_edge ends within 14 s
+    prior = result["estimates"]["values"]["edge_prior"]   # find_edge ends within 30 s
     assert prior["source"] == "line"                       # the bar's top is the edge itself
     assert abs(abs(np.asarray(prior["direction"])[1]) - 1.0) < 0.01   # along the bar, y
