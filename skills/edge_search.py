@@ -155,7 +155,7 @@ class EnterRegion(_MoveTo):
             except UnreachablePoseError as exc:
                 errors.append(str(exc))
         if found is None:
-            raise UnreachablePoseError("enter_region: " + "; ".join(errors))
+            raise UnreachablePoseError("; ".join(errors))
         target, z, entry, reach = found
         run.values["approach"] = [float(v) for v in z]
         run.vars["touch_travel_m"] = float(min(1.0, entry + reach + p.clearance_m))
