@@ -309,6 +309,14 @@ class ScanUpdate(Primitive):
                 scan["normal"] = -tool.R[:, 2]
             run.raise_event("edge_seen")
             return PrimitiveStatus.DONE
+        if "face_point" in scan and f.contact_type in (ContactType.POINT, ContactType.EDGE) \
+                and f.edge_surface_normal is None and not c.features.get("border_bound"):
+            # a point or a sliver under the pad while scanning: only a corner or a strip of the
+            # face reaches under it, the face's border is that close: bracketed like a miss
+            scan["miss"] = pose.position.copy()
+            run.raise_event("miss")
+            self._bracket(run, scan)
+            return PrimitiveStatus.DONE
         bound = bool(c.features.get("border_bound"))
         if f.contact_type is ContactType.SURFACE or (bound and "face_point" in scan):
             if "normal" not in scan:
