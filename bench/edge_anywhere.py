@@ -9,7 +9,8 @@ the edge's middle lies 0.3-0.8 m from the base axis at any azimuth, 0.05-0.7 m h
 is rejected (and counted by reason) when a corner lies below the workspace floor (z = 0),
 the box comes within 8 cm of the base column or of the arm at its home pose, or an arm
 cannot hold the pad across the edge (normal against the faces' bisector, long side along
-the edge, or rolled 15° about it towards −z) at 5 points along it: IK of the kinematic URDF
+the edge, or rolled 15° about it towards −z), level and pitched ±25° along it (the plans'
+tracking tilts), at 5 points along it: IK of the kinematic URDF
 the simulator builds (``explore.testing.padded_urdf``, the URDF's joint limits) with
 :class:`explore.haptic.motion.ArmModel`, for *every* arm of the cases, so each pose is run
 by every case (paired).
@@ -68,6 +69,8 @@ REGION_SCALE = 3.0
 REGION_SHIFT_M = 0.03
 IK_POINTS = (0.1, 0.3, 0.5, 0.7, 0.9)
 IK_ROLLS_DEG = (0.0, 15.0)
+#: the pad pitched along the edge as the plans track it (tilt_deg 10-25 deg, either way)
+IK_PITCHES_DEG = (0.0, 25.0, -25.0)
 
 
 def _rotation(rpy_deg: Sequence[float]) -> np.ndarray:
@@ -98,24 +101,26 @@ class _Reach:
         from skills.testing import pose_over_edge
 
         inv = self.base.inverse()
-        q = self.home
-        for at in IK_POINTS:
-            ok = False
-            for roll in IK_ROLLS_DEG:
-                for s, t in ((a, b), (b, a)):
-                    pose = inv @ pose_over_edge(s, t, bisector, at=at, standoff_m=0.0, roll_deg=roll)
-                    if np.any(pose.position < self.ws[0]) or np.any(pose.position > self.ws[1]):
-                        continue
-                    try:
-                        q = self.arm.ik(pose, q0=q, restarts=4)
-                    except UnreachablePoseError:
-                        continue
-                    ok = True
-                    break
-                if ok:
-                    break
-            if not ok:
-                return False
+        for pitch in IK_PITCHES_DEG:
+            q = self.home
+            for at in IK_POINTS:
+                ok = False
+                for roll in IK_ROLLS_DEG:
+                    for s, t in ((a, b), (b, a)):
+                        pose = inv @ pose_over_edge(s, t, bisector, at=at, standoff_m=0.0, roll_deg=roll,
+                                                    pitch_deg=pitch)
+                        if np.any(pose.position < self.ws[0]) or np.any(pose.position > self.ws[1]):
+                            continue
+                        try:
+                            q = self.arm.ik(pose, q0=q, restarts=4)
+                        except UnreachablePoseError:
+                            continue
+                        ok = True
+                        break
+                    if ok:
+                        break
+                if not ok:
+                    return False
         return True
 
 

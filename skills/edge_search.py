@@ -37,6 +37,7 @@ from explore.types import Pose
 from skills.base import SkillContext
 from skills.expr import SkillRuntimeError
 from skills.geometry import tilt_about_y, unit
+from skills.transit import plan_transit
 from skills.primitives import Primitive, PrimitiveStatus, SkillRun, Vec3, _MoveTo, _pose_with, param, primitive
 
 __all__ = ["EnterRegion", "ScanUpdate", "ScanStep", "PlaceAcrossEdge", "imprint_edge_w"]
@@ -91,35 +92,13 @@ def imprint_edge_w(f: TactileFeatures, pose: Pose) -> tuple[np.ndarray, np.ndarr
     return point, d / float(np.linalg.norm(d)), out / float(np.linalg.norm(out))
 
 
-def _around_base(start: Pose, target: Pose, base: np.ndarray, step_deg: float = 30.0) -> list[Pose]:
-    """Waypoints from ``start`` towards ``target`` around the robot's base (the vertical axis
-    through ``base``) instead of through it: the pad turns with the arm, its distance from the
-    axis and its height go linearly; none for a turn under ``step_deg``. A straight line
-    from in front of the arm to behind it passes the base column, where it cannot follow."""
-    a = start.position - base
-    b = target.position - base
-    ang_a, ang_b = math.atan2(a[1], a[0]), math.atan2(b[1], b[0])
-    turn = math.remainder(ang_b - ang_a, 2.0 * math.pi)
-    n = int(abs(math.degrees(turn)) // step_deg)
-    if n < 1:
-        return []
-    ra, rb = math.hypot(a[0], a[1]), math.hypot(b[0], b[1])
-    out = []
-    for k in range(1, n + 1):
-        f = k / (n + 1)
-        ang, r = ang_a + f * turn, ra + f * (rb - ra)
-        pos = base + np.array([r * math.cos(ang), r * math.sin(ang), a[2] + f * (b[2] - a[2])])
-        Rz = np.array([[math.cos(f * turn), -math.sin(f * turn), 0.0], [math.sin(f * turn), math.cos(f * turn), 0.0],
-                       [0.0, 0.0, 1.0]])
-        out.append(_pose_with(start, pos, Rz @ start.R))
-    return out
-
-
 class EnterRegionParams(StrictModel):
     model_config = {"title": "enter_region"}
     clearance_m: float = param(0.02, "m", "stand-off before the region's near side along the approach", ge=0.0, le=0.3)
     speed_m_s: float = param(0.08, "m/s", "linear speed limit", gt=0.0, le=0.5)
     angular_speed_deg_s: float = param(40.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
+    joint_speed_rad_s: float = param(0.5, "rad/s", "speed of the fastest joint in the transit", gt=0.0, le=2.0)
+    joint_accel_rad_s2: float = param(1.0, "rad/s^2", "acceleration of the fastest joint in the transit", gt=0.0, le=10.0)
 
 
 @primitive("enter_region", EnterRegionParams, kind="movement", events=("entered",))
@@ -127,7 +106,13 @@ class EnterRegion(_MoveTo):
     """Put the pad ``clearance_m`` before the region (the skill's ``region_center``,
     ``region_size``), its normal along the skill's ``approach``, on the line through the
     region's centre; sets the skill variable ``touch_travel_m`` (the travel that crosses the
-    whole region). The pad's long side goes along ``edge_hint`` when one is given."""
+    whole region). The pad's long side goes along ``edge_hint`` when one is given.
+
+    The way there: back off along the approach first (when the pad is below the entry's
+    level), then a joint-space transit (:mod:`skills.transit`) to the IK solution nearest the
+    joints, away from their limits, whose joint line keeps the links off the object's likely
+    box (the region's middle third, as the prior's 3x, plus 3 cm); where it would not, to the
+    entry backed off along the approach and then straight in."""
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
         p = self.p
@@ -148,55 +133,94 @@ class EnterRegion(_MoveTo):
                     if float(a @ asked) < 0.99:
                         approaches.append(a)
         found, errors = None, []
-        for z in approaches:
-            try:
-                found = self._entry(ctx, now, z, centre, half, hint, q0)
+        # first an approach along which the arm also reaches the region's centre (the touch
+        # may go that deep: an arm that reaches only the entry folds onto a joint limit on the
+        # way down), then any it enters
+        for deep in (True, False):
+            for z in approaches:
+                try:
+                    found = self._entry(ctx, now, z, centre, half, hint, q0, deep)
+                    break
+                except UnreachablePoseError as exc:
+                    if not deep:
+                        errors.append(str(exc))
+            if found is not None:
                 break
-            except UnreachablePoseError as exc:
-                errors.append(str(exc))
         if found is None:
             raise UnreachablePoseError("; ".join(errors))
         target, z, entry, reach = found
         run.values["approach"] = [float(v) for v in z]
         run.vars["touch_travel_m"] = float(min(1.0, entry + reach + p.clearance_m))
         run.values["entry_m"] = float(entry)
-        run.scratch[_SCAN] = {"centre": centre, "half": half}
+        run.scratch[_SCAN] = {"centre": centre, "half": half, "entry_R": target.R.copy(), "approach": z.copy()}
         # transit: first back off along the approach to the entry level (the arm may start
-        # beside the object and below its top), then across and turned; where the arm cannot
-        # back off that far where it is, as far as it can (halfway, a quarter), else straight
+        # beside the object and below its top); where the arm cannot back off that far where
+        # it is, as far as it can (halfway, a quarter); then in joint space (class doc)
         level = float(target.position @ z)
-        poses = [target]
+        legs: list[tuple[str, Any]] = []
+        q_start = q0
         rise = float(now.position @ z) - level
         for frac in (1.0, 0.5, 0.25):
             if rise <= 1e-3:
                 break
             up = _pose_with(now, now.position - frac * rise * z, None)
             try:
-                ctx.model.ik(up, q0=q0, restarts=4)
+                q_start = ctx.model.ik(up, q0=q0, restarts=4)
             except UnreachablePoseError:
                 continue
-            poses.insert(0, up)
+            legs.append(("pose", up))
             break
-        base = np.asarray(run.params.get("toward", (0.0, 0.0, 0.0)), dtype=float)
-        around = _around_base(poses[-2] if len(poses) > 1 else now, target, base)
-        try:  # best effort: where the arm cannot go round, it goes straight
-            q = q0
-            for w in around:
-                q = ctx.model.ik(w, q0=q, restarts=2)
-            poses = poses[:-1] + around + [target]
-        except UnreachablePoseError:
-            pass
-        self.go_through(ctx, poses, p.speed_m_s, p.angular_speed_deg_s)
+        lo = centre - (half / 3.0 + 0.03)
+        hi = centre + (half / 3.0 + 0.03)
+        # the touch may go on to the region's centre: the arm must reach that on the way
+        deep = _pose_with(target, centre, None)
+        way = plan_transit(ctx.model, q_start, target, z, lo, hi, deep=deep)
+        legs.append(("joints", way.q_via))
+        if not way.direct:
+            legs.append(("pose", target))
+        run.values["transit"] = {"via_backoff": not way.direct, "clear": way.clear}
+        self._legs = legs
+        self._joint_leg = False
+        self.target = target
+        self._t0 = ctx.time_s()
+        self._next_leg(ctx)
         run.raise_event("entered")
 
+    def _next_leg(self, ctx: SkillContext) -> None:
+        kind, x = self._legs.pop(0)
+        if kind == "pose":
+            self._joint_leg = False
+            self.begin(ctx, x, self.p.speed_m_s, self.p.angular_speed_deg_s)
+        else:
+            self._joint_leg = True
+            self._t0 = ctx.time_s()
+            ctx.controller.set_joint_target(x, speed_rad_s=self.p.joint_speed_rad_s,
+                                            accel_rad_s2=self.p.joint_accel_rad_s2)
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        if self._joint_leg:
+            if ctx.controller.joint_move_active:
+                if ctx.time_s() - self._t0 > 60.0:
+                    ctx.controller.hold()
+                    return self.fail("the joint-space transit did not end within 60 s")
+                return PrimitiveStatus.RUNNING
+            st = PrimitiveStatus.DONE
+        else:
+            st = self._tick_leg(ctx)
+        if st is PrimitiveStatus.DONE and self._legs:
+            self._next_leg(ctx)
+            return PrimitiveStatus.RUNNING
+        return st
+
     def _entry(self, ctx: SkillContext, now: Pose, z: np.ndarray, centre: np.ndarray, half: np.ndarray,
-               hint: Any, q0: np.ndarray) -> tuple[Pose, np.ndarray, float, float]:
+               hint: Any, q0: np.ndarray, deep: bool = False) -> tuple[Pose, np.ndarray, float, float]:
         """(entry pose, approach, its distance before the centre, the region's half extent
         along it) the arm reaches, or :class:`UnreachablePoseError`. The entry lies before the
         region's near side; where the arm cannot reach that far, a nearer one on the same line,
         down to above the object (a third of the region's extent about its centre, the prior's
         3x) plus the prior's offset. The pad's turn about the approach is free (without
-        edge_hint): the arm may reach it turned."""
+        edge_hint): the arm may reach it turned. With ``deep`` the arm must reach the pad at the
+        region's centre too, turned the same way."""
         p = self.p
         reach = float(np.abs(z) @ half)
         x = np.asarray(hint, dtype=float) if len(hint) == 3 else now.R[:, 0]
@@ -215,7 +239,9 @@ class EnterRegion(_MoveTo):
                 xt = c * x + s_ * np.cross(z, x)
                 cand = _pose_with(now, centre - entry * z, np.column_stack([xt, np.cross(z, xt), z]))
                 try:
-                    ctx.model.ik(cand, q0=q0, restarts=4)
+                    q_c = ctx.model.ik(cand, q0=q0, restarts=4)
+                    if deep:  # the pad turned the same way at the region's centre
+                        ctx.model.ik(_pose_with(cand, centre, None), q0=q_c, restarts=2)
                     return cand, z, entry, reach
                 except UnreachablePoseError as exc:
                     tried.append(exc)
@@ -230,8 +256,33 @@ class ScanUpdateParams(StrictModel):
     model_config = {"title": "scan_update"}
 
 
+#: first touches that were no face, each followed by a touch beside it (then: not_face)
+RETOUCHES = 2
+
+
+def _retouch(run: SkillRun, ctx: SkillContext, scan: dict[str, Any], at: np.ndarray) -> bool:
+    """After a first touch that is no face (a line, a point, a border contact: the pad came
+    down on an edge or a corner), plan a touch beside it: ``0.6`` pad lengths away from
+    the robot across the approach, where one of the faces that meet there lies. False when
+    the retouches are used up."""
+    if scan.get("retouches", 0) >= RETOUCHES or "approach" not in scan:
+        return False
+    z = scan["approach"]
+    away = at - np.asarray(run.params.get("toward", (0.0, 0.0, 0.0)), dtype=float)
+    away = away - float(away @ z) * z
+    if float(np.linalg.norm(away)) < 1e-6:
+        away = scan["entry_R"][:, 1].copy()
+    away /= float(np.linalg.norm(away))
+    if scan.get("retouches", 0) == 1:  # the second: the other way round the first
+        away = -away
+    scan["retouch"] = at + 0.6 * run.pad_size_m[0] * away
+    scan["retouches"] = scan.get("retouches", 0) + 1
+    run.raise_event("retouch")
+    return True
+
+
 @primitive("scan_update", ScanUpdateParams, kind="domain",
-           events=("face", "edge_seen", "miss", "not_face", "bracketed", "recentre"))
+           events=("face", "edge_seen", "miss", "not_face", "bracketed", "recentre", "retouch"))
 class ScanUpdate(Primitive):
     """Read the last touch of the face scan (after ``record_contact``, or a guarded move that
     found nothing) and update the scan's bracket.
@@ -243,7 +294,8 @@ class ScanUpdate(Primitive):
       point, direction, outward) — the scan is done;
     - nothing within the travel → ``miss``: the pad is past the face's border;
     - any other first touch (a line or a point: the pad came down on an edge or a corner, or
-      the sensors did not localise it) → ``not_face``;
+      the sensors did not localise it) → ``retouch`` (a touch beside it, up to
+      :data:`RETOUCHES` times), then ``not_face``;
     - ``bracketed`` when the last face touch and the nearest miss are closer than a quarter
       of the pad's width: the edge lies between them.
     """
@@ -264,7 +316,9 @@ class ScanUpdate(Primitive):
         tool = run.last_tool_pose or ctx.robot.tool_pose()
         if c is None or not isinstance(f, TactileFeatures) or c.kind is not ContactKind.TS:
             run.values.setdefault("scan", []).append({"kind": c.kind.value if c else None, "type": None})
-            run.raise_event("not_face")
+            at = c.position_w if c is not None else tool.position
+            if "face_point" in scan or not _retouch(run, ctx, scan, np.asarray(at, dtype=float)):
+                run.raise_event("not_face")
             return PrimitiveStatus.DONE
         run.values.setdefault("scan", []).append({"kind": "TS", "type": f.contact_type.value,
                                                   "position": [float(v) for v in c.position_w]})
@@ -328,7 +382,8 @@ class ScanUpdate(Primitive):
             run.raise_event("face")
             self._bracket(run, scan)
             return PrimitiveStatus.DONE
-        run.raise_event("not_face")
+        if "face_point" in scan or not _retouch(run, ctx, scan, c.position_w):
+            run.raise_event("not_face")
         return PrimitiveStatus.DONE
 
     @staticmethod
@@ -360,6 +415,16 @@ class ScanStep(_MoveTo):
         scan = run.scratch.get(_SCAN)
         now = ctx.controller.commanded_pose
         lift = float(run.params.get("clearance_m", 0.01))
+        if scan and "retouch" in scan:  # beside a first touch that was no face: as entered
+            point, z = scan.pop("retouch"), scan["approach"]
+            self.skip = False
+            h = 3.0 * lift
+            up = now.position - h * z
+            above = point - (float((point - up) @ z)) * z   # at the level backed off to
+            R = scan["entry_R"]
+            self.go_through(ctx, [_pose_with(now, up, None), _pose_with(now, above, R)], p.speed_m_s, 30.0)
+            run.raise_event("stepped")
+            return
         if scan and "recentre" in scan:  # the pad centre over the first touch's imprint
             point, n = scan.pop("recentre"), scan["recentre_normal"]
             self.skip = False
@@ -495,17 +560,30 @@ class PlaceAcrossEdge(_MoveTo):
                 target, R = cand, Rc
                 break
             if target is not None:
-                run.values["across_deg"] = across
                 break
         if target is None or R is None:
             raise UnreachablePoseError(
                 f"place_across_edge: the arm cannot put the pad across the edge found at "
                 f"{[round(float(v), 4) for v in edge['point']]} (tried {sorted(set(tried))} deg over it, "
                 "either way round)")
+        run.values["across_deg"] = across
+        # the lifted way there (off the face, then in over the edge) as far as the arm reaches
+        # it: the full lift, half of it, none
+        lift_used = 0.0
+        for lift in (p.lift_m, 0.5 * p.lift_m):
+            if lift <= 0.0:
+                break
+            try:
+                q_up = ctx.model.ik(_pose_with(now, now.position + lift * n, None), q0=ctx.robot.joint_state().q)
+                ctx.model.ik(_pose_with(now, target.position - lift * R[:, 2], R), q0=q_up)
+            except UnreachablePoseError:
+                continue
+            lift_used = lift
+            break
         poses = []
-        if p.lift_m > 0:
-            poses.append(_pose_with(now, now.position + p.lift_m * n, None))
-            poses.append(_pose_with(now, target.position - p.lift_m * R[:, 2], R))
+        if lift_used > 0:
+            poses.append(_pose_with(now, now.position + lift_used * n, None))
+            poses.append(_pose_with(now, target.position - lift_used * R[:, 2], R))
         poses.append(target)
         run.values["edge_prior"] = {"point": [float(v) for v in edge["point"]], "direction": [float(v) for v in e],
                                     "face_normal": [float(v) for v in n], "outward": [float(v) for v in out] if edge["outward"] is not None else None,

@@ -631,11 +631,15 @@ class DepartParams(StrictModel):
 
 @primitive("depart", DepartParams, kind="movement")
 class Depart(_MoveTo):
-    """Back off from the object along −z of the pad (its normal) by a distance."""
+    """Back off from the object along −z of the pad (its normal) by a distance, from where
+    the pad is commanded; where the arm could not follow that command (a joint at its limit
+    while pressing: the IK residual above 2 mm), from where the pad is."""
 
     tol_m = 1e-3
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        if ctx.controller.ik_residual()[0] > 2e-3:
+            ctx.controller.reset()
         now = ctx.controller.commanded_pose
         target = now @ Pose(np.array([0.0, 0.0, -self.p.distance_m]))
         self.begin(ctx, target, self.p.speed_m_s, 30.0)

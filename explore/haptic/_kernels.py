@@ -79,6 +79,9 @@ P_F1, R_F1, P_SM, R_SM = 15, 16, 19, 20
 N_CART = 23
 # rows of ``joints``
 Q_CMD, DQ_CMD, Q_WORK, LOWER, UPPER, INV_VEL_STEP, POSTURE = 0, 1, 2, 3, 4, 5, 6
+#: deceleration (rad/s²) of a commanded joint towards its (margin-reduced) limit: it stops
+#: there instead of within one tick (see dls_iteration)
+LIMIT_BRAKE_RAD_S2 = 2.0
 N_JOINT_ROWS = 7
 # entries of ``params``
 PAR_VMAX_LIN, PAR_AMAX_LIN, PAR_VMAX_ANG, PAR_AMAX_ANG = 0, 1, 2, 3
@@ -582,7 +585,20 @@ def dls_iteration(J: np.ndarray, R: tuple, p: tuple, cart: np.ndarray, joints: n
         if a > m or a != a:  # max with NaN propagation, as abs(dq).max()
             m = a
         qk = q[k] + dq
+        # the limits (less the controller's margin), or the commanded joint where it is
+        # inside the margin already: never a step to the margin's edge in one tick; and a
+        # joint heading for a limit is braked to stop there (at LIMIT_BRAKE_RAD_S2): a
+        # command that stops at the limit within one tick is a torque step to the effort
+        qc = joints[Q_CMD, k]
         lo, hi = joints[LOWER, k], joints[UPPER, k]
+        if qc <= lo:
+            lo = qc
+        else:
+            lo = max(lo, qc - dt * math.sqrt(2.0 * LIMIT_BRAKE_RAD_S2 * (qc - lo)))
+        if qc >= hi:
+            hi = qc
+        else:
+            hi = min(hi, qc + dt * math.sqrt(2.0 * LIMIT_BRAKE_RAD_S2 * (hi - qc)))
         if qk < lo:  # clamp; NaN passes through as with np.maximum/np.minimum
             qk = lo
         if qk > hi:

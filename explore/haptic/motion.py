@@ -17,8 +17,9 @@ never imports the simulator.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Literal, Sequence
+from typing import Callable, Literal, Sequence
 
 import numpy as np
 import pinocchio as pin
@@ -33,6 +34,22 @@ __all__ = ["ArmModel", "CartesianController", "move_to", "pose_to_se3", "se3_to_
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 _LOCAL = pin.ReferenceFrame.LOCAL
+
+#: commanded joints and IK solutions keep this far (rad) inside the joint limits: a joint
+#: commanded onto its limit is held there by the simulator's (or the drive's) limit stop
+#: while the position servo pushes into it with its full effort — a one-tick step to the
+#: effort limit (an iiwa joint 3 at -120 deg read -300 N·m at a 1.6 N press)
+JOINT_LIMIT_MARGIN_RAD = 0.02
+
+
+def _inner_limits(lower: NDArray, upper: NDArray, margin: float) -> tuple[NDArray, NDArray]:
+    """``lower``/``upper`` moved ``margin`` inwards where the range is finite and wider than
+    four margins (a narrow range keeps its limits)."""
+    lo, hi = np.array(lower, dtype=float), np.array(upper, dtype=float)
+    ok = np.isfinite(lo) & np.isfinite(hi) & (hi - lo > 4.0 * margin)
+    lo[ok] += margin
+    hi[ok] -= margin
+    return lo, hi
 _warm = False  # the kernels have been called once in this process (see _warm_up)
 
 
@@ -138,6 +155,8 @@ class ArmModel:
         self.n_joints: int = model.nv
         self.lower = model.lowerPositionLimit.copy()
         self.upper = model.upperPositionLimit.copy()
+        #: the range IK solutions stay in (:data:`JOINT_LIMIT_MARGIN_RAD` inside the limits)
+        self.ik_lower, self.ik_upper = _inner_limits(self.lower, self.upper, JOINT_LIMIT_MARGIN_RAD)
         self.velocity_limit = model.velocityLimit.copy()
         self.effort_limit = model.effortLimit.copy()
         self._frame_ids: dict[str, int] = {}
@@ -227,7 +246,8 @@ class ArmModel:
     ) -> NDArray:
         """Joint positions that put ``frame`` (default: the tool) at ``target``.
 
-        Damped least squares on the ``log6`` error, clamped to the joint limits at every
+        Damped least squares on the ``log6`` error, clamped to the joint limits (less
+        :data:`JOINT_LIMIT_MARGIN_RAD`, where the controller keeps the joints) at every
         iteration, with a small null-space pull towards ``q0`` (the seed; mid-range if
         ``None``). If the seed does not converge, up to ``restarts`` further seeds drawn from
         a fixed-seed generator are tried (so the answer depends on the inputs only).
@@ -236,7 +256,8 @@ class ArmModel:
         fid = self.frame_id(frame)
         model, data = self.model, self.data
         goal = pose_to_se3(target)
-        q_rest = self.mid_range if q0 is None else self.clamp(self._q(q0))
+        lo, hi = self.ik_lower, self.ik_upper
+        q_rest = self.mid_range if q0 is None else np.clip(self._q(q0), lo, hi)
         lam2 = damping * damping
         best_err, best_score = (np.inf, np.inf), np.inf
         rng: np.random.Generator | None = None
@@ -245,8 +266,8 @@ class ArmModel:
                 q = q_rest.copy()
             else:
                 rng = rng or np.random.default_rng(0)
-                span = self.upper - self.lower
-                q = rng.uniform(self.lower + 0.05 * span, self.upper - 0.05 * span)
+                span = hi - lo
+                q = rng.uniform(lo + 0.05 * span, hi - 0.05 * span)
             history: list[float] = []
             for _ in range(max_iters):
                 J, M = _jacobian_and_placement(model, data, q, fid, _LOCAL)
@@ -269,7 +290,7 @@ class ArmModel:
                 m = float(np.max(np.abs(dq)))
                 if m > max_step_rad:
                     dq *= max_step_rad / m
-                q = self.clamp(q + dq)
+                q = np.clip(q + dq, lo, hi)
                 history.append(score)
                 if len(history) > 40 and score > 0.95 * history[-30]:
                     break  # stalled (limits or out of reach): try another seed
@@ -279,6 +300,26 @@ class ArmModel:
             f"(tolerance {tol_m * 1e3:.2f} mm / {np.rad2deg(tol_rad):.2f} deg) "
             f"for target {_fmt_pose(target)}"
         )
+
+
+@dataclass
+class _JointMove:
+    """State of a :meth:`CartesianController.set_joint_target` move: the path
+    ``start + s · delta``, ``s`` in [0, 1] at speed ``sd`` (1/s) within ``vmax``/``amax``,
+    and the two smoothing stages ``f1``/``sm`` of the commanded joints."""
+
+    start: NDArray
+    delta: NDArray
+    goal: NDArray
+    vmax: float
+    amax: float
+    f1: NDArray
+    sm: NDArray
+    s: float = 0.0
+    sd: float = 0.0
+    stopping: bool = False
+    done: bool = False
+    pending: Callable[[], None] | None = None   # a pose target or twist asked while moving
 
 
 class _Param:
@@ -334,6 +375,13 @@ class CartesianController:
     the arm by other means, call :meth:`reset` to re-synchronise with the measured state.
     A new null-space posture is approached at ``posture_rate_rad_s`` per joint.
 
+    Joint limits: the commanded joints stay ``joint_limit_margin_rad`` inside the limits (a
+    joint commanded onto its limit stop is pushed into it with the servo's full effort), and
+    the commanded joint speed within ``joint_speed_fraction`` of the velocity limits (the
+    servo's tracking overshoots a command at the limit itself, which the safety monitor
+    trips on). A joint that starts inside the margin is not pushed out of it in one tick:
+    it may stay, or move away from its limit.
+
     Gains (impedance mode): ``stiffness`` = (N/m for translation, N·m/rad for rotation),
     ``damping_ratio`` (1 = critical), ``nullspace_stiffness`` in N·m/rad. The fastest mode
     ``sqrt(K / I)`` must stay well below the control rate: with the iiwa's last link
@@ -367,6 +415,8 @@ class CartesianController:
         ik_step_tol_rad: float = 1e-3,
         posture_rate_rad_s: float = 0.25,
         smoothing_time_s: float = 0.005,
+        joint_limit_margin_rad: float = JOINT_LIMIT_MARGIN_RAD,
+        joint_speed_fraction: float = 0.9,
     ) -> None:
         if mode not in ("position", "impedance"):
             raise ValueError(f"mode must be 'position' or 'impedance', got {mode!r}")
@@ -422,9 +472,12 @@ class CartesianController:
         self._posture_step = float(posture_rate_rad_s) * float(robot.dt_s)
         self._posture_moving = False
         limits = robot.joint_limits
-        self._lower[:] = np.maximum(limits.lower, self.model.lower)
-        self._upper[:] = np.minimum(limits.upper, self.model.upper)
-        vel = np.asarray(limits.velocity, dtype=float)
+        if not 0.0 < joint_speed_fraction <= 1.0:
+            raise ValueError(f"joint_speed_fraction must be in (0, 1], got {joint_speed_fraction}")
+        lower = np.maximum(limits.lower, self.model.lower)
+        upper = np.minimum(limits.upper, self.model.upper)
+        self._lower[:], self._upper[:] = _inner_limits(lower, upper, joint_limit_margin_rad)
+        vel = np.asarray(limits.velocity, dtype=float) * float(joint_speed_fraction)
         self._vel_limit = np.where(vel > 0, vel, np.inf)
         joints[_k.INV_VEL_STEP] = 1.0 / (self._vel_limit * float(robot.dt_s))
         self._inv_vel_step = joints[_k.INV_VEL_STEP]
@@ -438,6 +491,7 @@ class CartesianController:
             self._posture[:] = np.asarray(posture, dtype=float)
             self._posture_goal[:] = self._posture
         self._twist: tuple[NDArray, NDArray, str] | None = None
+        self._jmove: _JointMove | None = None
         self.reset()
         self._warm_up()
 
@@ -449,6 +503,7 @@ class CartesianController:
         (the tool's twist clipped to the speed limits): an arm that moves is braked at the
         acceleration limits (:meth:`hold`), not stopped within one tick.
         """
+        self._jmove = None
         js = self.robot.joint_state()
         q = self.model.clamp(np.asarray(js.q, dtype=float))
         dq = np.asarray(js.dq, dtype=float)
@@ -529,7 +584,12 @@ class CartesianController:
         self._posture_moving = bool(np.any(self._posture_goal != self._posture))
 
     def set_target_pose(self, pose: Pose) -> None:
-        """Move (speed-limited) to ``pose`` of the tool frame in the world."""
+        """Move (speed-limited) to ``pose`` of the tool frame in the world (after a joint
+        move under way has braked to rest: its null-space motion cannot be continued)."""
+        if self._jmove is not None:
+            self._jmove.stopping = True
+            self._jmove.pending = lambda: self.set_target_pose(pose)
+            return
         self._p_tgt[:] = pose.position
         # quaternion → matrix in Eigen (~1 µs) instead of pose.R through scipy (~12 µs);
         # Pose keeps its quaternion normalised, equal to pose.R to ~1e-16
@@ -548,6 +608,10 @@ class CartesianController:
         """
         if frame not in ("world", "tool"):
             raise ValueError(f"frame must be 'world' or 'tool', got {frame!r}")
+        if self._jmove is not None:  # after the joint move has braked to rest
+            self._jmove.stopping = True
+            self._jmove.pending = lambda: self.set_twist(linear, angular, frame)
+            return
         v = np.asarray(linear, dtype=float).reshape(3).copy()
         w = np.asarray(angular, dtype=float).reshape(3).copy()
         nv, nw = np.linalg.norm(v), np.linalg.norm(w)
@@ -569,6 +633,10 @@ class CartesianController:
         ask the position servo for the deceleration of one physics step. At rest, the
         commanded pose is held as it is.
         """
+        if self._jmove is not None:  # brake along the joint path, then hold there
+            self._jmove.stopping = True
+            self._jmove.pending = None
+            return
         v, w = self._vel[:3], self._vel[3:]
         a_lin, a_ang = self.max_linear_accel_m_s2, self.max_angular_accel_rad_s2
         dt = float(self.robot.dt_s)
@@ -594,6 +662,10 @@ class CartesianController:
         when the monitor trips: at 90 % of the force limit the remaining 10 % must not be
         used up by a braking distance), never for a hand-over between primitives.
         """
+        if self._jmove is not None:
+            self._jmove = None
+            self._dq_cmd[:] = 0.0
+            self._sync_cartesian()
         for p_row, R_row in ((self._p_cmd, self._R_cmd), (self._p_f1, self._R_f1),
                              (self._p_tgt, self._R_tgt)):
             p_row[:] = self._p_sm
@@ -634,10 +706,118 @@ class CartesianController:
 
     def at_target(self, tol_m: float = 5e-4, tol_rad: float = float(np.deg2rad(0.5))) -> bool:
         """The commanded pose has arrived and the measured tool pose is within tolerance."""
-        if self._twist is not None or not self._arrived.all():
+        if self._twist is not None or self._jmove is not None or not self._arrived.all():
             return False
         e_m, e_rad = self.error()
         return e_m <= tol_m and e_rad <= tol_rad
+
+    # -- joint-space moves ---------------------------------------------------------------
+    def set_joint_target(self, q: NDArray | Sequence[float], speed_rad_s: float = 0.5,
+                         accel_rad_s2: float = 1.0) -> None:
+        """Move the joints to ``q`` along the straight line in joint space (position mode).
+
+        A free-space transit, where the tool's straight line is the wrong path: it may pass
+        the base column, a singularity or a joint limit, and turn the last joint by a full
+        turn; the joint line goes where the IK solution was checked. The path parameter
+        follows a speed- and acceleration-limited profile (every joint arrives at the same
+        time; the fastest at ``speed_rad_s``, within the joints' velocity limits, at most
+        ``accel_rad_s2``), smoothed like the Cartesian motion. The move starts from the
+        commanded joints: call it with the arm at rest (after :meth:`hold` has stopped it).
+        :meth:`hold` brakes along the path, :meth:`stop` ends the move at once, a new pose
+        target or twist brakes it along the path and starts from rest there. Done when :attr:`joint_move_active` is false;
+        then the commanded and target pose are the tool pose at ``q``, and the null-space
+        posture is the configuration reached (not pulled back to the one before).
+        """
+        if self.mode != "position":
+            raise ConfigError("set_joint_target needs position mode (the impedance controller "
+                              "follows a Cartesian pose)")
+        goal = np.asarray(q, dtype=float).reshape(-1)
+        if goal.shape[0] != self.model.n_joints:
+            raise ValueError(f"q has {goal.shape[0]} entries, the arm has {self.model.n_joints} joints")
+        if not (speed_rad_s > 0 and accel_rad_s2 > 0):
+            raise ValueError(f"speed and acceleration must be positive, got {speed_rad_s}, {accel_rad_s2}")
+        if np.any(goal < self._lower - 1e-9) or np.any(goal > self._upper + 1e-9):
+            k = int(np.argmax(np.maximum(self._lower - goal, goal - self._upper)))
+            raise UnreachablePoseError(
+                f"joint target {k} at {goal[k]:.3f} rad is outside [{self._lower[k]:.3f}, "
+                f"{self._upper[k]:.3f}] (the limits less the controller's margin)")
+        start = self._q_cmd.copy()
+        d = goal - start
+        span = float(np.max(np.abs(d)))
+        self._twist = None
+        self._e[:] = 0.0
+        if span < 1e-9:
+            self._jmove = None
+            self._sync_cartesian(goal)
+            return
+        vmax = min(float(np.min(np.where(np.abs(d) > 0, np.minimum(self._vel_limit, speed_rad_s) / np.maximum(np.abs(d), 1e-12), np.inf))),
+                   speed_rad_s / span)
+        self._jmove = _JointMove(start=start, delta=d, goal=goal, vmax=vmax, amax=accel_rad_s2 / span,
+                                 f1=start.copy(), sm=start.copy())
+        self._arrived[:] = False
+        goal_pose = self.model.placement(goal)
+        self._p_tgt[:] = goal_pose.translation
+        self._R_tgt[:] = goal_pose.rotation
+
+    @property
+    def joint_move_active(self) -> bool:
+        """A :meth:`set_joint_target` move is under way (braking included)."""
+        return self._jmove is not None
+
+    def _update_joint_move(self) -> None:
+        jm = self._jmove
+        assert jm is not None
+        dt = float(self.robot.dt_s)
+        if not jm.done:
+            if jm.stopping:
+                sd = max(0.0, jm.sd - jm.amax * dt)
+            else:
+                rest = max(0.0, 1.0 - jm.s)
+                sd = min(jm.sd + jm.amax * dt, jm.vmax, math.sqrt(2.0 * jm.amax * rest))
+            jm.s = min(1.0, jm.s + sd * dt)
+            jm.sd = sd
+            if jm.s >= 1.0 - 1e-12 or (jm.stopping and sd == 0.0):
+                jm.done = True
+                jm.sd = 0.0
+        raw = jm.start + jm.s * jm.delta
+        a = float(self._params[_k.PAR_SMOOTH])
+        jm.f1 += a * (raw - jm.f1)
+        q = jm.sm + a * (jm.f1 - jm.sm)
+        self._dq_cmd[:] = (q - self._q_cmd) / dt
+        self._q_cmd[:] = q
+        jm.sm = q
+        self.robot.command_joint_positions(self._q_cmd.copy(), self._dq_cmd.copy())
+        M = self.model.placement(q)  # the commanded pose is where the joints put the tool
+        for p_row, R_row in ((self._p_cmd, self._R_cmd), (self._p_f1, self._R_f1), (self._p_sm, self._R_sm)):
+            p_row[:] = M.translation
+            R_row[:] = M.rotation
+        if jm.done and float(np.max(np.abs(q - raw))) < 1e-7:
+            self._jmove = None
+            self._q_cmd[:] = raw
+            self._dq_cmd[:] = 0.0
+            self._sync_cartesian(raw)
+            if jm.pending is not None:
+                jm.pending()
+
+    def _adopt_posture(self) -> None:
+        """After a joint move the null-space posture is the configuration it went to: a pull
+        back to the old one would start at ``posture_gain`` times the whole move at once."""
+        self._posture[:] = self._q_cmd
+        self._posture_goal[:] = self._q_cmd
+        self._posture_moving = False
+        self._has_posture = True
+
+    def _sync_cartesian(self, q: NDArray | None = None) -> None:
+        """The commanded pose, its smoothing stages and the target become the tool pose at
+        ``q`` (default: the commanded joints), at rest."""
+        M = self.model.placement(self._q_cmd if q is None else q)
+        self._adopt_posture()
+        for p_row, R_row in ((self._p_cmd, self._R_cmd), (self._p_f1, self._R_f1),
+                             (self._p_sm, self._R_sm), (self._p_tgt, self._R_tgt)):
+            p_row[:] = M.translation
+            R_row[:] = M.rotation
+        self._vel[:] = 0.0
+        self._arrived[:] = True
 
     # -- the control tick ----------------------------------------------------------------
     # The arithmetic of a tick runs in compiled kernels (explore.haptic._kernels: readable
@@ -654,6 +834,9 @@ class CartesianController:
 
     def update(self) -> None:
         """One control tick: advance the commanded pose and send one command."""
+        if self._jmove is not None:
+            self._update_joint_move()
+            return
         mode = _k.MODE_TARGET if self._twist is None else self._pose_mode()
         if self._posture_moving:
             self._move_posture()

@@ -431,3 +431,77 @@ def test_set_posture_moves_the_pull_target_at_its_rate(padded) -> None:
     np.testing.assert_allclose(ctrl._posture, HOME + 0.25, atol=2e-3)
     _run(robot, ctrl, 1.2)
     np.testing.assert_allclose(ctrl._posture, goal, atol=1e-12)
+
+
+# --- CartesianController: joint-space moves and limits -----------------------------------
+
+
+def test_joint_move_arrives_on_every_joint_together_within_its_limits(padded) -> None:
+    robot = make_robot(padded)
+    ctrl = CartesianController(robot)
+    goal = HOME + np.deg2rad([120.0, -20.0, 30.0, 20.0, -40.0, 15.0, 90.0])
+    ctrl.set_joint_target(goal, speed_rad_s=0.8, accel_rad_s2=1.5)
+    assert ctrl.joint_move_active and not ctrl.at_target()
+    trace, ticks = [], 0
+    while ctrl.joint_move_active and ticks < 20000:
+        ctrl.update()
+        robot.step()
+        trace.append(ctrl._q_cmd.copy())
+        ticks += 1
+    q = np.asarray(trace)
+    np.testing.assert_allclose(q[-1], goal, atol=1e-9)
+    # along the joint line: every joint is the same fraction of the way at every tick
+    frac = (q - HOME) / (goal - HOME)
+    assert np.ptp(frac, axis=1).max() < 1e-6
+    dq = np.diff(q, axis=0) / robot.dt_s
+    assert np.abs(dq).max() <= 0.8 * (1 + 1e-6)  # the fastest joint at the asked speed
+    ddq = np.diff(dq, axis=0) / robot.dt_s
+    assert np.abs(ddq).max() <= 1.5 * 1.2  # the stopping profile's last ticks, smoothed
+    # the Cartesian side takes over where the joints went: the target is the pose there,
+    # the null-space posture too (it holds there, without a pull back to HOME)
+    assert ctrl.at_target()
+    np.testing.assert_allclose(ctrl._posture, goal, atol=1e-12)
+    _run(robot, ctrl, 0.5)
+    np.testing.assert_allclose(robot.joint_state().q, goal, atol=1e-6)
+    assert move_to(robot, ctrl, offset(robot.tool_pose(), (0.0, 0.0, 0.05), "x", 0.0), timeout_s=5.0)
+
+
+def test_joint_move_brakes_on_hold_and_hands_over_to_a_pose_target_without_a_step(padded) -> None:
+    robot = make_robot(padded)
+    ctrl = CartesianController(robot)
+    goal = HOME + np.deg2rad([90.0, 0.0, 0.0, 20.0, 0.0, 0.0, 0.0])
+    script = [
+        (0.8, lambda: ctrl.set_joint_target(goal, speed_rad_s=0.6, accel_rad_s2=1.0)),
+        (1.0, ctrl.hold),                                    # brakes along the joint line
+        (0.5, lambda: ctrl.set_joint_target(goal, speed_rad_s=0.6, accel_rad_s2=1.0)),
+        (1.0, lambda: ctrl.set_target_pose(offset(robot.tool_pose(), (0.05, 0.0, 0.0), "x", 0.0))),
+    ]
+    dq, _ = _joint_accel_trace(robot, ctrl, script)
+    ddq = np.diff(dq, axis=0) / robot.dt_s
+    assert np.abs(ddq).max() < 20.0, f"joint acceleration {np.abs(ddq).max():.1f} rad/s²"
+    assert not ctrl.joint_move_active
+    with pytest.raises(UnreachablePoseError, match="outside"):
+        ctrl.set_joint_target(np.asarray(robot.joint_limits.upper) + 0.1)
+    ctrl.set_mode("impedance")
+    with pytest.raises(ConfigError, match="position mode"):
+        ctrl.set_joint_target(HOME)
+
+
+def test_commanded_joints_stay_inside_the_limit_margin(padded) -> None:
+    """A target beyond a joint limit: the command stops the margin short of the limit (a
+    command on the limit stop is a push into it at full effort), and the IK keeps to the
+    same range."""
+    from explore.haptic.motion import JOINT_LIMIT_MARGIN_RAD
+
+    robot = make_robot(padded)
+    ctrl = CartesianController(robot)
+    lower, upper = robot.joint_limits.lower, robot.joint_limits.upper
+    far = offset(robot.tool_pose(), (-0.45, 0.0, -0.3), "x", 0.0)  # in at the base: folds the elbow
+    move_to(robot, ctrl, far, timeout_s=8.0)
+    q = ctrl._q_cmd
+    gap = np.minimum(q - lower, upper - q)
+    assert gap.min() >= JOINT_LIMIT_MARGIN_RAD - 1e-9
+    assert gap.min() < JOINT_LIMIT_MARGIN_RAD + 0.05  # it did go to the margin
+    model = ctrl.model
+    q_ik = model.ik(robot.tool_pose(), q0=HOME)
+    assert np.all(q_ik >= model.ik_lower - 1e-12) and np.all(q_ik <= model.ik_upper + 1e-12)

@@ -14,6 +14,7 @@ import pybullet as p
 import pytest
 
 from explore.run import RunOptions, run_plan
+from explore.types import Pose
 from skills import runtime as runtime_module
 from skills.testing import SceneSession
 
@@ -115,4 +116,69 @@ def test_mode_switches_while_pressing_are_bumpless(arm: str) -> None:
         assert min(forces) > 7.0 and max(forces) < 9.0, (min(forces), max(forces))
         step, tick, joint = log.worst_step()
         assert step <= STEP_LIMIT, f"{arm}: joint {joint} torque stepped by {step:.0%} of its effort at tick {tick}"
+        assert rt.safety.trip_count == 0
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_joint_transit_behind_the_robot_has_no_torque_steps(arm: str) -> None:
+    """A joint-space transit (the controller's set_joint_target) from home to a pad pose
+    behind the robot, turned round: every joint arrives together, no torque step, no trip,
+    and the null-space posture stays where the move went (a pull back to home afterwards
+    once tripped the Panda's joint 0)."""
+    from skills.transit import choose_solution, ik_choices
+
+    with SceneSession("default", seed=0, robot=arm) as s:
+        rt = s.runtime
+        c = rt.controller
+        target = Pose.from_xyz_rpy([-0.45, 0.2, 0.55], [np.pi, 0.0, np.pi / 2])
+        q_now = rt.robot.joint_state().q.copy()
+        q_goal = choose_solution(rt.ctx.model, ik_choices(rt.ctx.model, target, q_now), q_now)
+        log = TorqueLog(rt)
+        c.set_joint_target(q_goal, speed_rad_s=0.6, accel_rad_s2=1.0)
+        ticks = 0
+        while c.joint_move_active and ticks < 30000:
+            rt.tick()
+            ticks += 1
+        assert not c.joint_move_active
+        for _ in range(500):  # holding there: nothing drifts
+            rt.tick()
+        assert rt.robot.tool_pose().distance_to(target)[0] < 2e-3
+        np.testing.assert_allclose(rt.robot.joint_state().q, q_goal, atol=5e-3)
+        step, tick, joint = log.worst_step()
+        assert step <= STEP_LIMIT, f"{arm}: joint {joint} torque stepped by {step:.0%} of its effort at tick {tick}"
+        assert log.ratio() < 0.8
+        assert rt.safety.trip_count == 0
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_a_pose_move_onto_a_joint_limit_does_not_push_into_the_stop(arm: str) -> None:
+    """A Cartesian move the arm can only follow until a joint reaches its limit: the joint
+    stops short of the limit stop (the controller's margin), the torque stays far from the
+    effort limit (it stepped to the full effort, -300 N·m on the iiwa, when the command sat
+    on the stop), and the IK residual says the arm cannot follow."""
+    with SceneSession("default", seed=0, robot=arm) as s:
+        rt = s.runtime
+        c = rt.controller
+        lower = np.asarray(rt.robot.joint_limits.lower, dtype=float)
+        upper = np.asarray(rt.robot.joint_limits.upper, dtype=float)
+        now = rt.robot.tool_pose()
+        c.max_linear_speed_m_s = 0.1
+        log = TorqueLog(rt)
+        # the pad pulled in towards the base column and down: the elbow folds to its limit;
+        # the arm is held once it cannot follow (as the pose moves do)
+        c.set_target_pose(Pose(np.array([0.12, 0.0, 0.25]), now.quat_xyzw))
+        followed = True
+        for _ in range(8000):
+            rt.tick()
+            if c.ik_residual()[0] > 1e-3:
+                followed = False
+                c.hold()
+                break
+        for _ in range(500):
+            rt.tick()
+        assert not followed, f"{arm}: reached the pose: no joint came to its limit"
+        q = rt.robot.joint_state().q
+        gap = np.minimum(q - lower, upper - q)
+        assert float(gap.min()) > 0.01, f"{arm}: joint {int(np.argmin(gap))} on its limit stop"
+        assert log.ratio() < 0.8, f"{arm}: joint torque at {log.ratio():.0%} of its effort"
         assert rt.safety.trip_count == 0

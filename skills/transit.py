@@ -1,0 +1,170 @@
+"""Free-space transits in joint space: which IK solution to go to, and whether the way there
+keeps the arm off the object.
+
+A pad pose far from where the arm is (behind the robot, beside it, turned round) is a bad
+target for a straight line of the tool: that line may pass the base column, a singularity
+or a joint limit, and the last joint may have to turn by a whole turn on the way. A transit
+goes instead along the straight line in *joint* space
+(:meth:`explore.haptic.motion.CartesianController.set_joint_target`) to one IK solution of
+the target, chosen here:
+
+- :func:`ik_choices` collects solutions from several seeds (the joints now, joint 0 turned
+  towards the target, the model's default restarts) and :func:`choose_solution` takes the
+  one nearest the joints now, keeping away from the joint limits (the last Cartesian moves
+  near the object must not start at a limit);
+- :func:`path_clear` checks the joint line against a box the object is believed to be in
+  (points along the links, each with a radius): a transit that would sweep a link through
+  it goes through a via pose backed off along the approach instead (:func:`plan_transit`).
+
+Pure kinematics on the skill's :class:`~explore.haptic.motion.ArmModel`: no simulator.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import NDArray
+
+from explore.errors import UnreachablePoseError
+from explore.haptic.motion import ArmModel
+from explore.types import Pose
+
+__all__ = ["Transit", "choose_solution", "ik_choices", "link_points", "path_clear", "plan_transit"]
+
+#: radius kept around the arm's links (m): the iiwa's and the Panda's are 6-7 cm thick
+LINK_RADIUS_M = 0.07
+#: joints nearer than this to a limit (rad) make a solution worse (see choose_solution)
+LIMIT_COMFORT_RAD = math.radians(15.0)
+
+
+def ik_choices(model: ArmModel, target: Pose, q_now: NDArray, restarts: int = 4) -> list[NDArray]:
+    """Distinct IK solutions of ``target`` from a few seeds (may be empty)."""
+    seeds = [np.asarray(q_now, dtype=float)]
+    az = math.atan2(float(target.position[1]), float(target.position[0]))
+    turned = seeds[0].copy()
+    turned[0] = float(np.clip(az, model.ik_lower[0], model.ik_upper[0]))
+    seeds.append(turned)
+    seeds.append(model.mid_range)
+    out: list[NDArray] = []
+    for s in seeds:
+        try:
+            q = model.ik(target, q0=s, restarts=restarts)
+        except UnreachablePoseError:
+            continue
+        if all(float(np.max(np.abs(q - o))) > 1e-3 for o in out):
+            out.append(q)
+    return out
+
+
+def _limit_penalty(model: ArmModel, q: NDArray) -> float:
+    """Grows (quadratically, rad) as joints come inside the comfort band of their limits."""
+    near = np.minimum(q - model.ik_lower, model.ik_upper - q)
+    short = np.clip(LIMIT_COMFORT_RAD - near, 0.0, None)
+    return 20.0 * float(np.sum(short ** 2)) / LIMIT_COMFORT_RAD
+
+
+def _cost(model: ArmModel, q: NDArray, q_now: NDArray) -> float:
+    """Joint travel plus the limit penalty."""
+    return float(np.sum(np.abs(q - q_now))) + _limit_penalty(model, q)
+
+
+def choose_solution(model: ArmModel, solutions: list[NDArray], q_now: NDArray) -> NDArray:
+    """The solution with the least joint travel from ``q_now``, limits penalised."""
+    if not solutions:
+        raise ValueError("no IK solution to choose from")
+    return min(solutions, key=lambda q: _cost(model, q, q_now))
+
+
+def link_points(model: ArmModel, q: NDArray, per_segment: int = 3) -> NDArray:
+    """Points along the arm at ``q`` (world, m): the joint origins from the second joint on,
+    the tool frame, and ``per_segment`` points between consecutive ones."""
+    pin.forwardKinematics(model.model, model.data, np.asarray(q, dtype=float))
+    fid = model.tool_frame_id
+    tool = pin.updateFramePlacement(model.model, model.data, fid).translation.copy()
+    origins = [model.data.oMi[i].translation.copy() for i in range(2, model.model.njoints)] + [tool]
+    pts = [origins[0]]
+    for a, b in zip(origins[:-1], origins[1:]):
+        for k in range(1, per_segment + 1):
+            pts.append(a + (b - a) * (k / per_segment))
+    return np.asarray(pts)
+
+
+def _box_distance(points: NDArray, lo: NDArray, hi: NDArray) -> NDArray:
+    d = np.maximum(np.maximum(lo - points, points - hi), 0.0)
+    return np.sqrt(np.sum(d * d, axis=1))
+
+
+def path_clear(model: ArmModel, q_a: NDArray, q_b: NDArray, box_lo: NDArray, box_hi: NDArray,
+               radius_m: float = LINK_RADIUS_M, samples: int = 16) -> bool:
+    """Whether the joint line ``q_a`` → ``q_b`` keeps every link point ``radius_m`` off the
+    axis-aligned box ``[box_lo, box_hi]`` (world), checked at ``samples`` + 1 configurations;
+    where an end is nearer than that already (the arm starts beside the object), the path
+    must not come nearer than its ends."""
+    qa, qb = np.asarray(q_a, dtype=float), np.asarray(q_b, dtype=float)
+
+    def gap(q: NDArray) -> float:
+        return float(np.min(_box_distance(link_points(model, q), box_lo, box_hi)))
+
+    limit = min(radius_m, gap(qa) - 1e-3, gap(qb) - 1e-3)
+    for s in np.linspace(0.0, 1.0, samples + 1)[1:-1]:
+        if gap(qa + s * (qb - qa)) < limit:
+            return False
+    return True
+
+
+@dataclass(frozen=True)
+class Transit:
+    """A planned transit: a joint move to ``q_via`` (the pose ``via``), then, when ``via`` is
+    not the target, the straight tool line from ``via`` to the target. ``clear`` is false
+    when no way was found that keeps off the box (the direct one is given)."""
+
+    q_via: NDArray
+    via: Pose
+    direct: bool
+    clear: bool
+
+
+def plan_transit(model: ArmModel, q_now: NDArray, target: Pose, approach: NDArray,
+                 box_lo: NDArray, box_hi: NDArray, backoffs_m: tuple[float, ...] = (0.15, 0.3),
+                 deep: Pose | None = None) -> Transit:
+    """A way from ``q_now`` to ``target``: straight in joint space where the links keep off
+    the box; else a joint move to the target backed off along ``approach`` by one of
+    ``backoffs_m`` (then the tool's straight line along the approach). With ``deep`` (the
+    pad further along the approach, where the touch may end), the target's solution is taken
+    on the branch of the one that reaches ``deep`` best away from the limits: the straight
+    touch from the target then does not fold a joint onto its limit on the way. Raises
+    :class:`UnreachablePoseError` when the target has no IK solution."""
+    sols = ik_choices(model, target, q_now)
+    if not sols:
+        model.ik(target, q0=q_now)  # raises with the residual and the target
+    ref = None
+    if deep is not None:
+        deeps = ik_choices(model, deep, q_now)
+        if deeps:
+            ref = min(deeps, key=lambda q: _cost(model, q, q_now) + 10.0 * _limit_penalty(model, q))
+            try:
+                q_branch = model.ik(target, q0=ref, restarts=0)
+                if all(float(np.max(np.abs(q_branch - o))) > 1e-3 for o in sols):
+                    sols.append(q_branch)
+            except UnreachablePoseError:
+                pass
+    if ref is not None:
+        q_goal = min(sols, key=lambda q: _cost(model, q, q_now) + float(np.sum(np.abs(q - ref))))
+    else:
+        q_goal = choose_solution(model, sols, q_now)
+    if path_clear(model, q_now, q_goal, box_lo, box_hi):
+        return Transit(q_goal, target, True, True)
+    # the other solutions, then via poses backed off along the approach
+    for q in sorted(sols, key=lambda s: _cost(model, s, q_now)):
+        if q is not q_goal and path_clear(model, q_now, q, box_lo, box_hi):
+            return Transit(q, target, True, True)
+    z = np.asarray(approach, dtype=float)
+    for back in backoffs_m:
+        via = Pose(target.position - back * z, target.quat_xyzw)
+        vs = ik_choices(model, via, q_now)
+        for q in sorted(vs, key=lambda s: _cost(model, s, q_now)):
+            if path_clear(model, q_now, q, box_lo, box_hi):
+                return Transit(q, via, False, True)
+    return Transit(q_goal, target, True, False)
