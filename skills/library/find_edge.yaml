@@ -52,10 +52,10 @@ states:
       - scan_update: {}
     transitions:
       - {when: failed, goto: failure}
+      - {when: "'retouch' in events", goto: retouch}
       - {when: "not found", goto: failure, reason: "nothing in the region along the approach direction"}
       - {when: "'edge_seen' in events", goto: place}
       - {when: "'face' in events or 'recentre' in events", goto: scan}
-      - {when: "'retouch' in events", goto: retouch}
       - {goto: failure, reason: "the first touch and the touches beside it are no flush face (a line, a point or not localised): the pad came down on edges or corners"}
   retouch:
     # the first touch came down on an edge or a corner: touch again beside it, as entered
