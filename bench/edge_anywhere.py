@@ -10,7 +10,8 @@ is rejected (and counted by reason) when a corner lies below the workspace floor
 the box comes within 8 cm of the base column or of the arm at its home pose, or an arm
 cannot hold the pad across the edge (normal against the faces' bisector, long side along
 the edge, or rolled 15° about it towards −z), level and pitched ±25° along it (the plans'
-tracking tilts), at 5 points along it: IK of the kinematic URDF
+tracking tilts), 1 cm off it, at 5 points along it and 3 cm beyond either end (tracking passes
+the ends to find the corners): IK of the kinematic URDF
 the simulator builds (``explore.testing.padded_urdf``, the URDF's joint limits) with
 :class:`explore.haptic.motion.ArmModel`, for *every* arm of the cases, so each pose is run
 by every case (paired).
@@ -71,6 +72,10 @@ IK_POINTS = (0.1, 0.3, 0.5, 0.7, 0.9)
 IK_ROLLS_DEG = (0.0, 15.0)
 #: the pad pitched along the edge as the plans track it (tilt_deg 10-25 deg, either way)
 IK_PITCHES_DEG = (0.0, 25.0, -25.0)
+#: tracking passes each end by about half the pad's length (the corner shows when the pad
+#: leaves the edge) and steps with the pad lifted off it
+IK_BEYOND_END_M = 0.03
+IK_STANDOFF_M = 0.01
 
 
 def _rotation(rpy_deg: Sequence[float]) -> np.ndarray:
@@ -101,14 +106,17 @@ class _Reach:
         from skills.testing import pose_over_edge
 
         inv = self.base.inverse()
+        length = float(np.linalg.norm(b - a))
+        beyond = IK_BEYOND_END_M / max(length, 1e-9)
+        points = (-beyond,) + IK_POINTS + (1.0 + beyond,)
         for pitch in IK_PITCHES_DEG:
             q = self.home
-            for at in IK_POINTS:
+            for at in points:
                 ok = False
                 for roll in IK_ROLLS_DEG:
                     for s, t in ((a, b), (b, a)):
-                        pose = inv @ pose_over_edge(s, t, bisector, at=at, standoff_m=0.0, roll_deg=roll,
-                                                    pitch_deg=pitch)
+                        pose = inv @ pose_over_edge(s, t, bisector, at=at, standoff_m=IK_STANDOFF_M,
+                                                    roll_deg=roll, pitch_deg=pitch)
                         if np.any(pose.position < self.ws[0]) or np.any(pose.position > self.ws[1]):
                             continue
                         try:

@@ -40,6 +40,10 @@ log = logging.getLogger(__name__)
 
 #: The force loop backs off up to this many times faster than it presses (see force_rate).
 RETREAT_FACTOR = 3.0
+#: the arm does not follow the servo when the IK residual stays above these for FOLLOW_STUCK_S
+FOLLOW_RESIDUAL_M = 2e-3
+FOLLOW_RESIDUAL_RAD = math.radians(2.0)
+FOLLOW_STUCK_S = 0.2
 
 
 def _fold(a: float) -> float:
@@ -210,6 +214,7 @@ class ContinuousRunner(RunnerBase):
         t = self.skill.exprs.get(("controller", "phases", self.phase_index, "timeout_s"))
         self._phase_timeout = float(t.evaluate(self.params)) if t is not None else self.cascade.timeout
         p0 = ctx.robot.tool_pose().position.copy()
+        self._stuck_since: float | None = None
         self._last_p = p0
         self._path_m = 0.0
         self._since_sample_m = math.inf
@@ -335,6 +340,21 @@ class ContinuousRunner(RunnerBase):
                 run.add_contact(ctx, s.contact, True)
                 self._since_sample_m = 0.0
 
+        # the arm must follow the servo's command: where it cannot (a joint at its limit, out of
+        # reach), what the sensors see next (a contact lost, an imprint of the pad's end) says
+        # nothing about the edge, and an end found there would be a phantom
+        res_m, res_rad = ctx.controller.ik_residual()  # (position mode: the IK's own residual)
+        if ctx.controller.mode == "position" and (res_m > FOLLOW_RESIDUAL_M or res_rad > FOLLOW_RESIDUAL_RAD):
+            self._stuck_since = t if self._stuck_since is None else self._stuck_since
+            if t - self._stuck_since >= FOLLOW_STUCK_S:
+                self._stop_motion(ctx)
+                self._finish(ctx, SkillStatus.FAILURE,
+                             f"phase '{ph.name}': the arm cannot follow (IK residual {res_m * 1e3:.1f} mm, "
+                             f"{math.degrees(res_rad):.1f} deg at {np.round(p, 3).tolist()}: a joint limit or out "
+                             "of reach), the edge beyond is not measured")
+                return self.status
+        else:
+            self._stuck_since = None
         # stop conditions
         hits: set[str] = set()
         if touching:

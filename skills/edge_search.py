@@ -476,11 +476,40 @@ class ScanStep(_MoveTo):
         lift = float(run.params.get("clearance_m", 0.01))
         q = q - (float((q - plane) @ n) - lift) * n
         up = now.position - (float((now.position - plane) @ n) - lift) * n
-        poses = [_pose_with(now, q, scan["pad_R"])]
+        R = self._reachable_R(ctx, q, scan["pad_R"])
+        if R is None and "miss" not in scan and not scan.get("reversed"):
+            # the arm does not reach on across the face this way (either way round): scan
+            # for the face's opposite border, from the first face touch
+            scan["reversed"] = True
+            scan["direction"] = d = -d
+            scan["face_point"] = scan["start"].copy()
+            q = scan["start"] + p.step_m * d
+            q = q - (float((q - plane) @ n) - lift) * n
+            R = self._reachable_R(ctx, q, scan["pad_R"])
+            run.values["scan_reversed"] = True
+        if R is None:
+            raise UnreachablePoseError(
+                f"scan_step: the arm reaches the face no further at {np.round(q, 4).tolist()} (the pad "
+                "either way round, the scan both ways across the face)")
+        scan["pad_R"] = R
+        poses = [_pose_with(now, q, R)]
         if float((up - now.position) @ n) > 1e-3:
             poses.insert(0, _pose_with(now, up, None))
         self.go_through(ctx, poses, p.speed_m_s, 30.0)
         run.raise_event("stepped")
+
+    @staticmethod
+    def _reachable_R(ctx: SkillContext, q: np.ndarray, R: np.ndarray) -> np.ndarray | None:
+        """``R`` or ``R`` turned half round the normal (the short side still leads), the
+        first the arm reaches at ``q``; ``None`` if neither."""
+        for Rc in (R, R @ np.diag([-1.0, -1.0, 1.0])):
+            try:
+                ctx.model.ik(Pose(q, _pose_with(ctx.controller.commanded_pose, None, Rc).quat_xyzw),
+                             q0=ctx.robot.joint_state().q)
+                return Rc
+            except UnreachablePoseError:
+                continue
+        return None
 
     def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
         if self.skip:
@@ -501,7 +530,7 @@ class PlaceParams(StrictModel):
     model_config = {"title": "place_across_edge"}
     tilt_deg: float = param(0.0, "deg", "pitch of the pad about its y axis (the tracking skill's start)", ge=-45, le=45)
     across_deg: float = param(25.0, "deg", "the pad normal turned from the face's normal over the edge", ge=0, le=80)
-    clearance_m: float = param(0.012, "m", "stand-off of the pad centre from the edge along the pad normal", ge=0.0, le=0.1)
+    clearance_m: float = param(0.012, "m", "stand-off of the pad from the edge along the pad normal (of its nearest point: the pitched end, the turned side)", ge=0.0, le=0.1)
     speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
     lift_m: float = param(0.02, "m", "back off this much from the face first", ge=0.0, le=0.2)
 
@@ -543,6 +572,7 @@ class PlaceAcrossEdge(_MoveTo):
         out = out / float(np.linalg.norm(out))
         now = ctx.controller.commanded_pose
         target, R, tried = None, None, []
+        half_l, half_w = 0.5 * run.pad_size_m[0], 0.5 * run.pad_size_m[1]
         # the arm may not reach every way of lying across the edge: the asked one first, then
         # flatter and steeper ones, each with the pad turned either way round
         for across in angles:
@@ -551,7 +581,10 @@ class PlaceAcrossEdge(_MoveTo):
             for sign in (1.0, -1.0):
                 x = sign * (e if float(e @ now.R[:, 0]) >= 0 else -e)
                 Rc = tilt_about_y(np.column_stack([x, np.cross(z, x), z]), math.radians(p.tilt_deg))
-                cand = Pose(edge["point"] - p.clearance_m * Rc[:, 2], _pose_with(now, None, Rc).quat_xyzw)
+                # the stand-off is the pad's nearest point's: its pitched end and its turned
+                # side come closer to the edge than its centre
+                off = p.clearance_m + half_l * math.sin(math.radians(abs(p.tilt_deg))) + half_w * math.sin(b)
+                cand = Pose(edge["point"] - off * Rc[:, 2], _pose_with(now, None, Rc).quat_xyzw)
                 try:
                     ctx.model.ik(cand, q0=ctx.robot.joint_state().q)
                 except UnreachablePoseError:
