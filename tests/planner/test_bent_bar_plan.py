@@ -10,6 +10,7 @@ import json
 import numpy as np
 
 from explore.run import RunOptions, run_plan
+from sim.truth import SceneTruth
 
 
 def test_find_edge_of_bent_bar_touches_the_top_edge_with_the_pad(tmp_path):
@@ -17,12 +18,15 @@ def test_find_edge_of_bent_bar_touches_the_top_edge_with_the_pad(tmp_path):
     result = json.loads((tmp_path / "result.json").read_text())
     assert result["extra"]["safety"]["trips"] == 0, result["extra"]["safety"]["violations"]
     assert result["extra"]["safety"]["peak_ratio"]["joint_torque"] < 0.6
-    # find_edge's touches lie on the top (z 0.315 m) of the bar's first straight part
-    # (x 0.497-0.503 m, y 0.1-0.2 m)
+    # every touch (find_edge's, then the follow's, as far as it gets in 30 s) lies on the
+    # bar's top edge (z 0.315 m), judged against the scene's truth
+    truth = SceneTruth.load("bent_bar")
     touches = [c["position_w"] for c in result["contacts"]]
-    assert touches, "find_edge has not touched anything"
-    for x, y, z in touches:
-        assert abs(x - 0.5) < 0.005 and 0.1 < y < 0.2 and abs(z - 0.315) < 0.002
+    assert any((c.get("features") or {}).get("skill") == "find_edge" for c in result["contacts"]), \
+        "find_edge has not touched anything"
+    for pt in touches:
+        assert truth.bars[0].distance(np.asarray(pt)) < 0.002, pt
+        assert abs(pt[2] - 0.315) < 0.002, pt
     prior = result["estimates"]["values"]["edge_prior"]   # find_edge ends within 30 s
     assert prior["source"] == "line"                       # the bar's top is the edge itself
     assert abs(abs(np.asarray(prior["direction"])[1]) - 1.0) < 0.01   # along the bar, y
