@@ -37,7 +37,8 @@ plan's force limit); ``max_joint_torque_over_limit`` (``extra.max_joint_torque_o
 of result.json when present, else the safety monitor's ``peak_ratio.joint_torque``, else
 ``null``); ``safety_trips``; ``sim_time_s_median``; ``wall_s`` (overall: the bench's elapsed time;
 per case: the sum of its runs' wall times); ``statuses``; ``runs_without_prior``; and ``failures``: every
-failed or falsely successful run with its case, seed, pose, box size, status, reason, errors.
+failed or falsely successful run with its case, seed, pose, box size, status, reason, errors,
+its force and joint-torque ratios and trips.
 """
 from __future__ import annotations
 
@@ -342,7 +343,8 @@ def bench_edge_anywhere(seed: int = 0, runs: int = 40, workers: int | None = Non
                       for case in dict.fromkeys(r["case"] for r in results)}
     keys = ("case", "seed", "pose", "size", "xyz", "rpy_deg", "status", "reason", "false_success",
             "direction_error_deg", "endpoint_error_mm", "length_error_frac", "edges", "wrong_edges",
-            "contacts", "face_contacts", "error")
+            "contacts", "face_contacts", "max_force_over_limit", "max_joint_torque_over_limit",
+            "safety_trips", "error")
     out["failures"] = [{k: r.get(k) for k in keys if k in r} for r in results
                        if r["status"] != "success" or r.get("false_success")]
     return out
