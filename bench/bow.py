@@ -1,6 +1,6 @@
 """``explore bench bow``: the parameter study of seed 004 (sec. IV) on the simulated dataset.
 
-Data: the 18-object dataset of :mod:`sim.bow_collect` in ``data/bow_sim/`` (collected first
+Data: the 18-object dataset of :mod:`explore.batch.bow_dataset` (presses: :mod:`sim.bow_collect`) in ``data/bow_sim/`` (collected first
 if missing or incomplete; ``collection_s`` is then its wall time, else ``None``). Runs 0-3 of
 every object train, run 4 tests.
 
@@ -221,7 +221,7 @@ def bench_bow(data_dir: str | Path = "data/bow_sim", out_dir: str | Path = _OUT,
     from rich.progress import Progress
     from threadpoolctl import threadpool_limits
 
-    from sim.bow_collect import collect, dataset_ready
+    from explore.batch.bow_dataset import collect, dataset_ready
 
     collection_s = None
     if not dataset_ready(data_dir):

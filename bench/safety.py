@@ -99,7 +99,7 @@ def prepare_plans(plans: list[str], workers: int = WORKERS, progress: bool = Tru
             if (Path(ds) / "manifest.json").exists():
                 entry["collected"] = False
             else:
-                from sim.bow_collect import collect
+                from explore.batch.bow_dataset import collect
 
                 try:
                     summary = collect(ds, workers=workers, progress=progress)

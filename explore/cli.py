@@ -369,7 +369,8 @@ def _cmd_bench(args: argparse.Namespace) -> int:
 
 
 def _cmd_dataset_collect(args: argparse.Namespace) -> int:
-    from sim.bow_collect import BOW_OBJECT_NAMES, collect
+    from explore.batch.bow_dataset import collect
+    from sim.bow_collect import BOW_OBJECT_NAMES
 
     if args.presses < 1 or args.runs < 2:
         raise ConfigError("--presses must be >= 1 and --runs >= 2 (the last run is the test run)")

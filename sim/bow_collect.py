@@ -1,4 +1,4 @@
-"""Simulated collection of the bag-of-words tactile dataset (``explore dataset collect``).
+"""The presses of the simulated bag-of-words tactile dataset (``explore dataset collect``).
 
 Rig. The pad-only stand of :mod:`sim.testing_rig` (a pad on a lift, no arm): a press costs
 one physics step instead of a whole arm episode, and the WTS 0614 sensor model
@@ -23,16 +23,15 @@ Positions. Uniform over the object's bounding box, kept when the ray at the pad 
 the relief at least ``min_relief_m`` above the object's base top (so presses sample the
 object, not the empty slab around it): the uniform exploration of the paper (sec. II.E).
 
-Episodes. :func:`collect_run` (one object × one run → one ``.npz``, written atomically,
-returns a summary) is the episode function of :func:`explore.batch.executor.run_episodes`;
-:func:`collect` builds the episode list (one process per core by default, progress bar,
-resumable: finished runs are skipped) and writes the manifest.
+This module only presses (:func:`press_run`: the frames, pad poses and forces of one run
+as arrays). Writing them as a dataset — run files, the manifest, the parallel and resumable
+collection — is the application's (:mod:`explore.batch.bow_dataset`): the simulator imports
+no recognizer and no batch machinery.
 """
 from __future__ import annotations
 
 import math
-import time
-from collections.abc import Sequence
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -40,7 +39,6 @@ import numpy as np
 import pybullet as p
 from scipy.spatial.transform import Rotation
 
-from explore.recognize.dataset import TactileRun, read_manifest, run_file, write_manifest, write_run
 from explore.specs import load_sensor_file
 from explore.types import Pose
 from sim.objects import build_object
@@ -48,17 +46,16 @@ from sim.scene import load_object
 from sim.testing_rig import TestingRig
 from sim.world import WORLD_GROUP
 
-__all__ = ["BOW_OBJECT_NAMES", "DEFAULT_DATA_DIR", "collect", "collect_run", "run_seed"]
+__all__ = ["BOW_OBJECT_NAMES", "RUNS", "PressRun", "press_run", "run_seed"]
 
 _OBJECTS_DIR = Path(__file__).resolve().parent / "objects"
-DEFAULT_DATA_DIR = Path("data/bow_sim")
 #: the 18 objects (label = index), sim/objects/bow_*.yaml
 BOW_OBJECT_NAMES: tuple[str, ...] = (
     "bow_bar", "bow_cross", "bow_ring", "bow_disc", "bow_square_hole", "bow_dots", "bow_ridges",
     "bow_dome", "bow_triangle", "bow_l_bracket", "bow_comb", "bow_wave", "bow_holes", "bow_wedge",
     "bow_letter_e", "bow_wrench", "bow_star", "bow_half_cylinder",
 )
-_RUNS = 5  # seed 004, III: five exploration runs per object, the first four train, the last tests
+RUNS = 5  # seed 004, III: five exploration runs per object, the first four train, the last tests
 _RAY_STEP_M = 0.0015
 _SAFE_HEIGHT_M = 0.05
 _PRESS_STEPS = 2  # physics steps per press (the preloaded spring needs no settling)
@@ -77,12 +74,24 @@ def _down_rays(client: int, xy: np.ndarray, z_from: float = 0.1, z_to: float = -
     return np.array([r[3][2] if r[0] >= 0 else np.nan for r in res])
 
 
-def collect_run(object_name: str, label: int, run: int, out_path: str, *, n_presses: int = 80,
-                seed: int = 0, sensor: str = "wts0614",
-                force_n: float = 8.0, min_relief_m: float = 0.0005, split: str | None = None) -> dict[str, Any]:
-    """Press the pad ``n_presses`` times on ``object_name`` at random poses; write the run file
-    ``out_path`` (atomically) and return a summary (the batch episode function)."""
-    t0 = time.perf_counter()
+@dataclass(frozen=True)
+class PressRun:
+    """One run of presses on one object: ``frames`` (n, rows, cols) uint16 raw counts,
+    ``poses`` (n, 4) the pad's (x, y, z, yaw) in the object frame, ``force_n`` (n,) the F/T
+    normal force of each press, ``seed`` the run's own seed, ``meta`` how it was pressed."""
+
+    object: str
+    frames: np.ndarray
+    poses: np.ndarray
+    force_n: np.ndarray
+    seed: int
+    rejected_positions: int
+    meta: dict[str, Any]
+
+
+def press_run(object_name: str, label: int, run: int, *, n_presses: int = 80, seed: int = 0,
+              sensor: str = "wts0614", force_n: float = 8.0, min_relief_m: float = 0.0005) -> PressRun:
+    """Press the pad ``n_presses`` times on ``object_name`` at random poses (module doc)."""
     spec = load_sensor_file(sensor).tactile
     if spec is None:
         raise ValueError(f"sensor {sensor!r} has no tactile array")
@@ -134,63 +143,8 @@ def collect_run(object_name: str, label: int, run: int, out_path: str, *, n_pres
             frames.append(frame.counts.astype(np.uint16))
             poses.append((x, y, z, math.remainder(-psi, 2.0 * math.pi)))
             forces.append(f)
-    split = split or ("test" if run == _RUNS - 1 else "train")
-    result = TactileRun(object=model.name or object_name, label=label, run=run, frames=np.stack(frames),
-                        poses=np.array(poses), force_n=np.array(forces), split=split, sensor=sensor, seed=rs,
-                        meta={"rig": "sim.testing_rig (pad-only, level pad)", "recess_m": spec.contact_recess_m, "force_n": force_n,
-                              "min_relief_m": min_relief_m, "rejected_positions": rejected,
-                              "collection_seed": seed})
-    write_run(out_path, result)
-    f = np.array(forces)
-    return {"object": result.object, "label": label, "run": run, "split": split, "n_frames": len(frames),
-            "file": str(out_path), "force_n_median": float(np.median(f)), "force_n_min": float(f.min()),
-            "force_n_max": float(f.max()), "rejected_positions": rejected,
-            "wall_s": time.perf_counter() - t0}
-
-
-def collect(out_dir: str | Path = DEFAULT_DATA_DIR, *, objects: Sequence[str] = BOW_OBJECT_NAMES,
-            runs: int = _RUNS, n_presses: int = 80, seed: int = 0, sensor: str = "wts0614",
-            workers: int | None = None, progress: bool = True,
-            ray_address: str | None = None) -> dict[str, Any]:
-    """Collect ``runs`` runs of ``n_presses`` presses for every object into ``out_dir`` in
-    parallel (resumable) and write the manifest; returns a summary (time, frames, failures)."""
-    from explore.batch.executor import Episode, run_episodes
-
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    episodes = []
-    for label, name in enumerate(objects):
-        for r in range(runs):
-            split = "test" if r == runs - 1 else "train"
-            episodes.append(Episode(
-                id=f"{name}-run{r}", fn="sim.bow_collect:collect_run",
-                kwargs={"object_name": name, "label": label, "run": r, "out_path": str(out / run_file(name, r)),
-                        "n_presses": n_presses, "seed": seed, "sensor": sensor, "split": split},
-                tags={"object": name, "run": r}))
-    t0 = time.perf_counter()
-    records = run_episodes(episodes, out / "batch", workers=workers, ray_address=ray_address, progress=progress)
-    wall = time.perf_counter() - t0
-    failed = [r.id for r in records if not r.ok]
-    if failed:
-        raise RuntimeError(f"collection: {len(failed)} runs failed ({', '.join(failed[:5])}); "
-                           f"see {out / 'batch' / 'episodes'}; run again to retry them")
-    summaries = [r.result for r in records if r.result is not None]
-    spec = load_sensor_file(sensor).tactile
-    assert spec is not None
-    run_wall = sum(float(r.result["wall_s"]) for r in records if r.result is not None and not r.skipped)
-    info = {"collector": "sim.bow_collect", "seed": seed, "n_presses": n_presses, "runs_per_object": runs,
-            "recess_m": spec.contact_recess_m, "episode_wall_s_sum": run_wall}
-    write_manifest(out, summaries, sensor=sensor, rows=spec.rows, cols=spec.cols, info=info)
-    return {"folder": str(out), "runs": len(records), "frames": int(sum(s["n_frames"] for s in summaries)),
-            "skipped": sum(1 for r in records if r.skipped), "wall_s": wall}
-
-
-def dataset_ready(out_dir: str | Path, objects: Sequence[str] = BOW_OBJECT_NAMES, runs: int = _RUNS) -> bool:
-    """Whether ``out_dir`` holds a complete manifest for these objects and runs."""
-    try:
-        doc = read_manifest(out_dir)
-    except Exception:
-        return False
-    have = {(e["object"], e["run"]) for e in doc["runs"]}
-    return all((o, r) in have for o in objects for r in range(runs)) and all(
-        (Path(out_dir) / run_file(o, r)).is_file() for o in objects for r in range(runs))
+    return PressRun(object=model.name or object_name, frames=np.stack(frames), poses=np.array(poses),
+                    force_n=np.array(forces), seed=rs, rejected_positions=rejected,
+                    meta={"rig": "sim.testing_rig (pad-only, level pad)", "recess_m": spec.contact_recess_m,
+                          "force_n": force_n, "min_relief_m": min_relief_m, "rejected_positions": rejected,
+                          "collection_seed": seed})

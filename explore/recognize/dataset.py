@@ -1,7 +1,7 @@
 """Tactile datasets on disk: one ``.npz`` per exploration run plus a JSON manifest.
 
 The format (``docs/datasets.md``) is the same for simulated collections
-(``explore dataset collect``, :mod:`sim.bow_collect`) and real recordings
+(``explore dataset collect``, :mod:`explore.batch.bow_dataset`) and real recordings
 (:class:`RunRecorder`): a folder with ``manifest.json`` and one file per (object, run)::
 
     manifest.json
