@@ -132,20 +132,18 @@ class EnterRegion(_MoveTo):
                 for a in (unit(away - np.array([0.0, 0.0, 1.0]), "approach"), away):
                     if float(a @ asked) < 0.99:
                         approaches.append(a)
-        found, errors = None, []
-        # first an approach along which the arm also reaches the region's centre (the touch
+        # the first approach along which the arm also reaches the region's centre (the touch
         # may go that deep: an arm that reaches only the entry folds onto a joint limit on the
-        # way down), then any it enters
-        for deep in (True, False):
-            for z in approaches:
-                try:
-                    found = self._entry(ctx, now, z, centre, half, hint, q0, deep)
-                    break
-                except UnreachablePoseError as exc:
-                    if not deep:
-                        errors.append(str(exc))
-            if found is not None:
+        # way down); else the first entry it reaches at all
+        found, reachable, errors = None, [], []
+        for z in approaches:
+            try:
+                found = self._entry(ctx, now, z, centre, half, hint, q0, reachable)
                 break
+            except UnreachablePoseError as exc:
+                errors.append(str(exc))
+        if found is None and reachable:
+            found = reachable[0]
         if found is None:
             raise UnreachablePoseError("; ".join(errors))
         target, z, entry, reach = found
@@ -182,7 +180,6 @@ class EnterRegion(_MoveTo):
         self._legs = legs
         self._joint_leg = False
         self.target = target
-        self._t0 = ctx.time_s()
         self._next_leg(ctx)
         run.raise_event("entered")
 
@@ -213,14 +210,15 @@ class EnterRegion(_MoveTo):
         return st
 
     def _entry(self, ctx: SkillContext, now: Pose, z: np.ndarray, centre: np.ndarray, half: np.ndarray,
-               hint: Any, q0: np.ndarray, deep: bool = False) -> tuple[Pose, np.ndarray, float, float]:
+               hint: Any, q0: np.ndarray, reachable: list) -> tuple[Pose, np.ndarray, float, float]:
         """(entry pose, approach, its distance before the centre, the region's half extent
         along it) the arm reaches, or :class:`UnreachablePoseError`. The entry lies before the
         region's near side; where the arm cannot reach that far, a nearer one on the same line,
         down to above the object (a third of the region's extent about its centre, the prior's
         3x) plus the prior's offset. The pad's turn about the approach is free (without
-        edge_hint): the arm may reach it turned. With ``deep`` the arm must reach the pad at the
-        region's centre too, turned the same way."""
+        edge_hint): the arm may reach it turned. The arm must reach the pad at the region's
+        centre too, turned the same way; the first entry it reaches without that is appended
+        to ``reachable`` (the caller's fallback) and the search goes on."""
         p = self.p
         reach = float(np.abs(z) @ half)
         x = np.asarray(hint, dtype=float) if len(hint) == 3 else now.R[:, 0]
@@ -240,11 +238,15 @@ class EnterRegion(_MoveTo):
                 cand = _pose_with(now, centre - entry * z, np.column_stack([xt, np.cross(z, xt), z]))
                 try:
                     q_c = ctx.model.ik(cand, q0=q0, restarts=4)
-                    if deep:  # the pad turned the same way at the region's centre
-                        ctx.model.ik(_pose_with(cand, centre, None), q0=q_c, restarts=2)
-                    return cand, z, entry, reach
                 except UnreachablePoseError as exc:
                     tried.append(exc)
+                    continue
+                try:  # the pad turned the same way at the region's centre
+                    ctx.model.ik(_pose_with(cand, centre, None), q0=q_c, restarts=2)
+                    return cand, z, entry, reach
+                except UnreachablePoseError:
+                    if not reachable:
+                        reachable.append((cand, z, entry, reach))
             entry -= 0.05
         raise UnreachablePoseError(
             f"no entry along {[round(float(v), 2) for v in z]} (the pad {(reach + p.clearance_m):.2f} down to "
@@ -260,7 +262,7 @@ class ScanUpdateParams(StrictModel):
 RETOUCHES = 2
 
 
-def _retouch(run: SkillRun, ctx: SkillContext, scan: dict[str, Any], at: np.ndarray) -> bool:
+def _retouch(run: SkillRun, scan: dict[str, Any], at: np.ndarray) -> bool:
     """After a first touch that is no face (a line, a point, a border contact: the pad came
     down on an edge or a corner), plan a touch beside it: ``0.6`` pad lengths away from
     the robot across the approach, where one of the faces that meet there lies. False when
@@ -317,7 +319,7 @@ class ScanUpdate(Primitive):
         if c is None or not isinstance(f, TactileFeatures) or c.kind is not ContactKind.TS:
             run.values.setdefault("scan", []).append({"kind": c.kind.value if c else None, "type": None})
             at = c.position_w if c is not None else tool.position
-            if "face_point" in scan or not _retouch(run, ctx, scan, np.asarray(at, dtype=float)):
+            if "face_point" in scan or not _retouch(run, scan, np.asarray(at, dtype=float)):
                 run.raise_event("not_face")
             return PrimitiveStatus.DONE
         run.values.setdefault("scan", []).append({"kind": "TS", "type": f.contact_type.value,
@@ -382,7 +384,7 @@ class ScanUpdate(Primitive):
             run.raise_event("face")
             self._bracket(run, scan)
             return PrimitiveStatus.DONE
-        if "face_point" in scan or not _retouch(run, ctx, scan, c.position_w):
+        if "face_point" in scan or not _retouch(run, scan, c.position_w):
             run.raise_event("not_face")
         return PrimitiveStatus.DONE
 

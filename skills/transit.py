@@ -50,12 +50,16 @@ def ik_choices(model: ArmModel, target: Pose, q_now: NDArray, restarts: int = 4)
     out: list[NDArray] = []
     for s in seeds:
         try:
-            q = model.ik(target, q0=s, restarts=restarts)
+            _add_distinct(out, model.ik(target, q0=s, restarts=restarts))
         except UnreachablePoseError:
             continue
-        if all(float(np.max(np.abs(q - o))) > 1e-3 for o in out):
-            out.append(q)
     return out
+
+
+def _add_distinct(solutions: list[NDArray], q: NDArray) -> None:
+    """Append ``q`` unless a solution within 1 mrad on every joint is there already."""
+    if all(float(np.max(np.abs(q - o))) > 1e-3 for o in solutions):
+        solutions.append(q)
 
 
 def _limit_penalty(model: ArmModel, q: NDArray) -> float:
@@ -145,9 +149,7 @@ def plan_transit(model: ArmModel, q_now: NDArray, target: Pose, approach: NDArra
         if deeps:
             ref = min(deeps, key=lambda q: _cost(model, q, q_now) + 10.0 * _limit_penalty(model, q))
             try:
-                q_branch = model.ik(target, q0=ref, restarts=0)
-                if all(float(np.max(np.abs(q_branch - o))) > 1e-3 for o in sols):
-                    sols.append(q_branch)
+                _add_distinct(sols, model.ik(target, q0=ref, restarts=0))
             except UnreachablePoseError:
                 pass
     if ref is not None:

@@ -79,10 +79,10 @@ P_F1, R_F1, P_SM, R_SM = 15, 16, 19, 20
 N_CART = 23
 # rows of ``joints``
 Q_CMD, DQ_CMD, Q_WORK, LOWER, UPPER, INV_VEL_STEP, POSTURE = 0, 1, 2, 3, 4, 5, 6
+N_JOINT_ROWS = 7
 #: deceleration (rad/s²) of a commanded joint towards its (margin-reduced) limit: it stops
 #: there instead of within one tick (see dls_iteration)
 LIMIT_BRAKE_RAD_S2 = 2.0
-N_JOINT_ROWS = 7
 # entries of ``params``
 PAR_VMAX_LIN, PAR_AMAX_LIN, PAR_VMAX_ANG, PAR_AMAX_ANG = 0, 1, 2, 3
 PAR_LAM2, PAR_POSTURE_GAIN, PAR_STEP_TOL, PAR_N_ITER = 4, 5, 6, 7

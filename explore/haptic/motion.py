@@ -50,6 +50,8 @@ def _inner_limits(lower: NDArray, upper: NDArray, margin: float) -> tuple[NDArra
     lo[ok] += margin
     hi[ok] -= margin
     return lo, hi
+
+
 _warm = False  # the kernels have been called once in this process (see _warm_up)
 
 
@@ -310,7 +312,6 @@ class _JointMove:
 
     start: NDArray
     delta: NDArray
-    goal: NDArray
     vmax: float
     amax: float
     f1: NDArray
@@ -680,6 +681,8 @@ class CartesianController:
 
     @property
     def commanded_pose(self) -> Pose:
+        if self._jmove is not None:  # where the commanded joints put the tool
+            return se3_to_pose(self.model.placement(self._q_cmd))
         return se3_to_pose(pin.SE3(self._R_cmd, self._p_cmd))
 
     @property
@@ -750,9 +753,10 @@ class CartesianController:
             self._jmove = None
             self._sync_cartesian(goal)
             return
-        vmax = min(float(np.min(np.where(np.abs(d) > 0, np.minimum(self._vel_limit, speed_rad_s) / np.maximum(np.abs(d), 1e-12), np.inf))),
-                   speed_rad_s / span)
-        self._jmove = _JointMove(start=start, delta=d, goal=goal, vmax=vmax, amax=accel_rad_s2 / span,
+        # the path speed (1/s) at which the fastest joint moves at speed_rad_s, and no joint
+        # beyond its velocity limit
+        vmax = min(speed_rad_s / span, float(np.min(self._vel_limit / np.maximum(np.abs(d), 1e-12))))
+        self._jmove = _JointMove(start=start, delta=d, vmax=vmax, amax=accel_rad_s2 / span,
                                  f1=start.copy(), sm=start.copy())
         self._arrived[:] = False
         goal_pose = self.model.placement(goal)
@@ -787,10 +791,6 @@ class CartesianController:
         self._q_cmd[:] = q
         jm.sm = q
         self.robot.command_joint_positions(self._q_cmd.copy(), self._dq_cmd.copy())
-        M = self.model.placement(q)  # the commanded pose is where the joints put the tool
-        for p_row, R_row in ((self._p_cmd, self._R_cmd), (self._p_f1, self._R_f1), (self._p_sm, self._R_sm)):
-            p_row[:] = M.translation
-            R_row[:] = M.rotation
         if jm.done and float(np.max(np.abs(q - raw))) < 1e-7:
             self._jmove = None
             self._q_cmd[:] = raw

@@ -49,3 +49,20 @@ def test_the_run_options_belong_to_edge_anywhere_only(capsys):
     assert "apply to 'explore bench edge_anywhere'" in capsys.readouterr().err
     assert main(["bench", "edge_anywhere", "--runs", "0"]) == 2
     assert "--runs must be >= 1" in capsys.readouterr().err
+
+
+def test_the_readme_command_prints_every_key_per_case(capsys):
+    """``explore bench edge_anywhere --json`` as the README shows it, with short settings
+    (one pose, 3 s of simulated time a run: the runs end on the time cap)."""
+    import json
+
+    assert main(["bench", "edge_anywhere", "--json", "--runs", "1", "--workers", "1", "--max-sim-time", "3"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    keys = {"runs", "success_rate", "false_success", "direction_error_deg_p90", "endpoint_error_mm_p90",
+            "max_force_over_limit", "max_joint_torque_over_limit", "safety_trips", "sim_time_s_median", "wall_s"}
+    assert keys <= set(out) and out["runs"] == 6 and out["poses"] == 1
+    assert set(out["by_case"]) == {f"{p}/{r}" for p in ("edge_discrete", "combined_25deg", "edge_continuous")
+                                   for r in ("iiwa", "panda")}
+    assert all(keys <= set(c) and c["runs"] == 1 for c in out["by_case"].values())
+    # nothing succeeds in 3 s: every run is listed as a failure with its status and reason
+    assert len(out["failures"]) == 6 and all(f["status"] == "interrupted" for f in out["failures"])

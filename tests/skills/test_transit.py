@@ -1,0 +1,59 @@
+"""Joint-space transits (skills.transit): the IK solution chosen and the swept-link check,
+on the kinematic iiwa model (no simulator)."""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from explore.haptic.motion import ArmModel
+from explore.testing import padded_urdf
+from explore.types import Pose
+from skills.transit import choose_solution, ik_choices, link_points, path_clear, plan_transit
+
+HOME = np.radians([0.0, 45.0, 0.0, -75.0, 0.0, 60.0, 0.0])
+DOWN = Pose.from_xyz_rpy([0, 0, 0], [np.pi, 0.0, 0.0]).quat_xyzw
+
+
+@pytest.fixture(scope="module")
+def arm() -> ArmModel:
+    urdf, _ = padded_urdf("iiwa")
+    return ArmModel(urdf, "pad_surface")
+
+
+def test_a_box_on_the_joint_line_blocks_it_and_one_off_it_does_not(arm: ArmModel) -> None:
+    q_b = HOME.copy()
+    q_b[0] += np.pi  # the arm swung round behind the base
+    mid = link_points(arm, 0.5 * (HOME + q_b))  # the links halfway: the elbow beside the base
+    p = mid[len(mid) // 2]
+    assert not path_clear(arm, HOME, q_b, p - 0.05, p + 0.05)
+    far = np.array([0.0, 0.0, -2.0])
+    assert path_clear(arm, HOME, q_b, far - 0.05, far + 0.05)
+
+
+def test_the_chosen_solution_reaches_the_target_within_the_margin(arm: ArmModel) -> None:
+    target = Pose(np.array([-0.45, 0.2, 0.55]), DOWN)
+    sols = ik_choices(arm, target, HOME)
+    assert sols
+    q = choose_solution(arm, sols, HOME)
+    assert arm.fk(q).distance_to(target)[0] < 1e-3
+    assert np.all(q >= arm.ik_lower - 1e-12) and np.all(q <= arm.ik_upper + 1e-12)
+
+
+def test_a_blocked_transit_goes_round_the_box(arm: ArmModel) -> None:
+    target = Pose(np.array([-0.45, 0.2, 0.45]), DOWN)
+    # the object below the target, and a box on the direct joint line
+    direct = plan_transit(arm, HOME, target, np.array([0.0, 0.0, -1.0]),
+                          np.array([-0.5, 0.15, 0.0]), np.array([-0.4, 0.25, 0.35]))
+    assert direct.clear and direct.direct
+    assert arm.fk(direct.q_via).distance_to(target)[0] < 1e-3
+    q_mid = 0.5 * (HOME + direct.q_via)
+    p = link_points(arm, q_mid)[4]
+    lo, hi = p - 0.04, p + 0.04
+    assert not path_clear(arm, HOME, direct.q_via, lo, hi)
+    way = plan_transit(arm, HOME, target, np.array([0.0, 0.0, -1.0]), lo, hi)
+    # another IK solution (or a via pose backed off along the approach) whose joint line
+    # keeps off the box
+    assert way.clear
+    assert float(np.max(np.abs(way.q_via - direct.q_via))) > 1e-2
+    assert path_clear(arm, HOME, way.q_via, lo, hi)
+    assert arm.fk(way.q_via).distance_to(way.via)[0] < 1e-3
