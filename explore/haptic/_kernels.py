@@ -14,9 +14,11 @@ one ``njit`` call, :func:`position_tick`:
      from the model's joint placements, see ``CartesianController`` for how the
      description is taken from the ``pin.Model``),
    - the pose error ``[p_cmd - p; log3(R_cmd Rᵀ)]``, a null-space posture pull on the first
-     step, the 6×6 ``(J Jᵀ + λ²I) x = b`` solved by Cholesky, and the joint-limit clamp
-     (:func:`dls_iteration`);
-3. the joint-speed limit and the commanded joint velocity (:func:`finish_position_step`).
+     step, the 6×6 ``(J Jᵀ + λ²I) x = b`` solved by Cholesky, and the joint ranges (a joint
+     that would leave its range is held at its edge and the others take the rest;
+     :func:`dls_iteration`);
+3. the joint-speed and joint-acceleration limits and the commanded joint velocity
+   (:func:`finish_position_step`).
 
 Every function is plain Python over scalars, tuples and small arrays, so it reads as the
 reference: ``NUMBA_DISABLE_JIT=1`` runs exactly this code uncompiled, and each dispatcher's
@@ -32,19 +34,25 @@ reassociation.
 State layout (views of these arrays are the controller's attributes, see
 ``CartesianController.__init__``):
 
-- ``cart`` (23, 3): rows ``P_CMD``, ``R_CMD:R_CMD+3``, ``P_TGT``, ``R_TGT:R_TGT+3``,
+- ``cart`` (26, 3): rows ``P_CMD``, ``R_CMD:R_CMD+3``, ``P_TGT``, ``R_TGT:R_TGT+3``,
   ``VEL_LIN``, ``VEL_ANG`` (commanded twist, world axes), ``ERR_LIN``, ``ERR_ANG`` (the
   last IK step's pose error), ``TWIST_LIN``, ``TWIST_ANG`` (velocity-mode set point),
   ``ARRIVED`` (1.0 / 0.0: the commanded pose is at the target, linear and angular),
   ``P_F1``, ``R_F1:R_F1+3`` (first smoothing stage), ``P_SM``, ``R_SM:R_SM+3`` (the
-  smoothed commanded pose the IK tracks, :func:`smooth_commanded_pose`);
-- ``joints`` (7, n): rows ``Q_CMD``, ``DQ_CMD``, ``Q_WORK`` (the IK iterate), ``LOWER``,
-  ``UPPER``, ``INV_VEL_STEP`` (1 / (velocity limit · dt)), ``POSTURE``;
-- ``params`` (8,): the controller's tunables, ``PAR_VMAX_LIN``, ``PAR_AMAX_LIN``,
+  smoothed commanded pose the IK tracks, :func:`smooth_commanded_pose`), ``EIG_U:EIG_U+2``
+  and ``SIGMA2`` (the inverse iteration's vector and its estimate of σ_min², see
+  :func:`dls_iteration`);
+- ``joints`` (8, n): rows ``Q_CMD``, ``DQ_CMD``, ``Q_WORK`` (the IK iterate), ``LOWER``,
+  ``UPPER``, ``INV_VEL_STEP`` (1 / (velocity limit · dt)), ``POSTURE``, ``ACC_STEP``
+  (acceleration limit · dt², inf: none);
+- ``params`` (12,): the controller's tunables, ``PAR_VMAX_LIN``, ``PAR_AMAX_LIN``,
   ``PAR_VMAX_ANG``, ``PAR_AMAX_ANG`` (speed and acceleration limits of the commanded pose),
   ``PAR_LAM2`` (DLS damping²), ``PAR_POSTURE_GAIN``, ``PAR_STEP_TOL`` (rad),
   ``PAR_N_ITER`` (IK steps per tick, as a float), ``PAR_SMOOTH`` (the smoothing stages'
-  gain per tick, 1 − exp(−dt/τ); 1: none);
+  gain per tick, 1 − exp(−dt/τ); 1: none), ``PAR_ERR_TICKS`` (the pose error an IK step
+  corrects is capped at this many ticks of motion at the speed limits; 0: no cap),
+  ``PAR_SING_EPS``, ``PAR_SING_LAM2`` (singularity-robust damping: below this smallest
+  singular value of the Jacobian the damping² grows to this at σ = 0; 0: none);
 - kinematics: ``kin`` (n + 1, 5, 3) float, ``kin_idx`` (n + 1, 2) int. For joint ``j``:
   ``kin[j, 0:3]`` the rotation and ``kin[j, 3]`` the translation of its placement in its
   parent joint, ``kin[j, 4]`` its unit axis; ``kin_idx[j] = (parent joint or -1, kind)``
@@ -63,31 +71,37 @@ __all__ = [
     "P_CMD", "R_CMD", "P_TGT", "R_TGT", "VEL_LIN", "VEL_ANG", "ERR_LIN", "ERR_ANG",
     "TWIST_LIN", "TWIST_ANG", "ARRIVED", "P_F1", "R_F1", "P_SM", "R_SM", "N_CART", "Q_CMD",
     "DQ_CMD", "Q_WORK", "LOWER",
-    "UPPER", "INV_VEL_STEP", "POSTURE", "N_JOINT_ROWS", "PAR_VMAX_LIN", "PAR_AMAX_LIN",
+    "UPPER", "INV_VEL_STEP", "POSTURE", "ACC_STEP", "N_JOINT_ROWS", "PAR_VMAX_LIN",
+    "PAR_AMAX_LIN",
     "PAR_VMAX_ANG", "PAR_AMAX_ANG", "PAR_LAM2", "PAR_POSTURE_GAIN", "PAR_STEP_TOL",
-    "PAR_N_ITER", "PAR_SMOOTH", "N_PARAMS", "smooth_commanded_pose", "MODE_TARGET",
+    "PAR_N_ITER", "PAR_SMOOTH", "PAR_ERR_TICKS", "PAR_SING_EPS", "PAR_SING_LAM2", "N_PARAMS",
+    "EIG_U", "SIGMA2", "chol6", "chol_solve6", "smooth_commanded_pose",
+    "MODE_TARGET",
     "MODE_TWIST_WORLD",
     "MODE_TWIST_TOOL", "KIND_RX", "KIND_RY", "KIND_RZ", "KIND_REVOLUTE", "KIND_PRISMATIC",
     "log3", "exp3", "spd_solve6", "frame_kinematics", "advance_commanded_pose",
-    "dls_iteration", "finish_position_step", "position_tick", "advance", "tool_kinematics",
+    "dls_iteration", "finish_position_step", "sync_commanded_pose", "joint_bounds", "position_tick", "advance", "tool_kinematics",
 ]
 
 # rows of ``cart``
 P_CMD, R_CMD, P_TGT, R_TGT = 0, 1, 4, 5
 VEL_LIN, VEL_ANG, ERR_LIN, ERR_ANG, TWIST_LIN, TWIST_ANG, ARRIVED = 8, 9, 10, 11, 12, 13, 14
 P_F1, R_F1, P_SM, R_SM = 15, 16, 19, 20
-N_CART = 23
+#: two rows: the unit 6-vector of the inverse iteration for J Jᵀ's smallest eigenvalue
+#: (warm-started from tick to tick); then its estimate, σ_min² (column 0)
+EIG_U, SIGMA2 = 23, 25
+N_CART = 26
 # rows of ``joints``
-Q_CMD, DQ_CMD, Q_WORK, LOWER, UPPER, INV_VEL_STEP, POSTURE = 0, 1, 2, 3, 4, 5, 6
-N_JOINT_ROWS = 7
+Q_CMD, DQ_CMD, Q_WORK, LOWER, UPPER, INV_VEL_STEP, POSTURE, ACC_STEP = 0, 1, 2, 3, 4, 5, 6, 7
+N_JOINT_ROWS = 8
 #: deceleration (rad/s²) of a commanded joint towards its (margin-reduced) limit: it stops
 #: there instead of within one tick (see dls_iteration)
 LIMIT_BRAKE_RAD_S2 = 2.0
 # entries of ``params``
 PAR_VMAX_LIN, PAR_AMAX_LIN, PAR_VMAX_ANG, PAR_AMAX_ANG = 0, 1, 2, 3
 PAR_LAM2, PAR_POSTURE_GAIN, PAR_STEP_TOL, PAR_N_ITER = 4, 5, 6, 7
-PAR_SMOOTH = 8
-N_PARAMS = 9
+PAR_SMOOTH, PAR_ERR_TICKS, PAR_SING_EPS, PAR_SING_LAM2 = 8, 9, 10, 11
+N_PARAMS = 12
 # how the commanded pose moves
 MODE_TARGET, MODE_TWIST_WORLD, MODE_TWIST_TOOL = 0, 1, 2
 # joint kinds in ``kin_idx``
@@ -253,20 +267,16 @@ def exp3(v: tuple) -> tuple:
 
 # -- linear algebra ----------------------------------------------------------------------
 @_jit_inline
-def spd_solve6(A: np.ndarray, b: np.ndarray, x: np.ndarray, L: np.ndarray) -> None:
-    """``x = A⁻¹ b`` for a symmetric positive-definite 6×6 ``A`` (Cholesky ``A = L Lᵀ``
-    into the scratch ``L``, as LAPACK's ``dposv``). Falls back to LU with partial pivoting
-    (as ``np.linalg.solve``; ``A`` is overwritten then) if ``A`` is not positive definite;
-    raises ``LinAlgError`` if it is exactly singular."""
+def chol6(A: np.ndarray, L: np.ndarray) -> bool:
+    """Cholesky ``A = L Lᵀ`` of a symmetric 6×6 ``A`` (its lower triangle) into ``L``;
+    ``False`` if ``A`` is not positive definite (also NaN, as LAPACK's ``dpotrf``)."""
     n = 6
-    ok = True
     for j in range(n):
         s = A[j, j]
         for k in range(j):
             s -= L[j, k] * L[j, k]
-        if not s > 0.0:  # also NaN: dpotrf reports it as not positive definite
-            ok = False
-            break
+        if not s > 0.0:
+            return False
         d = math.sqrt(s)
         L[j, j] = d
         for i in range(j + 1, n):
@@ -274,17 +284,34 @@ def spd_solve6(A: np.ndarray, b: np.ndarray, x: np.ndarray, L: np.ndarray) -> No
             for k in range(j):
                 s -= L[i, k] * L[j, k]
             L[i, j] = s / d
-    if ok:
-        for i in range(n):  # L y = b
-            s = b[i]
-            for k in range(i):
-                s -= L[i, k] * x[k]
-            x[i] = s / L[i, i]
-        for i in range(n - 1, -1, -1):  # Lᵀ x = y
-            s = x[i]
-            for k in range(i + 1, n):
-                s -= L[k, i] * x[k]
-            x[i] = s / L[i, i]
+    return True
+
+
+@_jit_inline
+def chol_solve6(L: np.ndarray, b: np.ndarray, x: np.ndarray) -> None:
+    """``x = (L Lᵀ)⁻¹ b`` for the lower-triangular 6×6 Cholesky factor ``L``."""
+    n = 6
+    for i in range(n):  # L y = b
+        s = b[i]
+        for k in range(i):
+            s -= L[i, k] * x[k]
+        x[i] = s / L[i, i]
+    for i in range(n - 1, -1, -1):  # Lᵀ x = y
+        s = x[i]
+        for k in range(i + 1, n):
+            s -= L[k, i] * x[k]
+        x[i] = s / L[i, i]
+
+
+@_jit_inline
+def spd_solve6(A: np.ndarray, b: np.ndarray, x: np.ndarray, L: np.ndarray) -> None:
+    """``x = A⁻¹ b`` for a symmetric positive-definite 6×6 ``A`` (Cholesky ``A = L Lᵀ``
+    into the scratch ``L``, as LAPACK's ``dposv``). Falls back to LU with partial pivoting
+    (as ``np.linalg.solve``; ``A`` is overwritten then) if ``A`` is not positive definite;
+    raises ``LinAlgError`` if it is exactly singular."""
+    n = 6
+    if chol6(A, L):
+        chol_solve6(L, b, x)
         return
     # LU with partial pivoting on A | b (zero damping at a singularity)
     for i in range(n):
@@ -532,8 +559,40 @@ def smooth_commanded_pose(cart: np.ndarray, alpha: float) -> None:
 
 # -- differential IK ---------------------------------------------------------------------
 @_jit_inline
+def joint_bounds(joints: np.ndarray, k: int, dt: float) -> tuple:
+    """The range joint ``k`` may be commanded to this tick: its limits (less the
+    controller's margin), or the commanded joint where it is inside the margin already —
+    never a step to the margin's edge in one tick — and, for a joint heading for a limit,
+    no closer than it can stop from at ``LIMIT_BRAKE_RAD_S2``: a command that stops at the
+    limit within one tick is a torque step to the effort limit."""
+    qc = joints[Q_CMD, k]
+    lo, hi = joints[LOWER, k], joints[UPPER, k]
+    if qc <= lo:
+        lo = qc
+    else:
+        lo = max(lo, qc - dt * math.sqrt(2.0 * LIMIT_BRAKE_RAD_S2 * (qc - lo)))
+    if qc >= hi:
+        hi = qc
+    else:
+        hi = min(hi, qc + dt * math.sqrt(2.0 * LIMIT_BRAKE_RAD_S2 * (hi - qc)))
+    return lo, hi
+
+
+@_jit_inline
+def _clamp_norm3(e: np.ndarray, i0: int, cap: float) -> None:
+    if cap > 0.0:
+        s = math.sqrt(e[i0] * e[i0] + e[i0 + 1] * e[i0 + 1] + e[i0 + 2] * e[i0 + 2])
+        if s > cap:
+            f = cap / s
+            e[i0] *= f
+            e[i0 + 1] *= f
+            e[i0 + 2] *= f
+
+
+@_jit_inline
 def dls_iteration(J: np.ndarray, R: tuple, p: tuple, cart: np.ndarray, joints: np.ndarray,
                   first: bool, dt: float, lam2: float, posture_gain: float,
+                  err_lin: float, err_ang: float, sing_eps: float, sing_lam2: float,
                   S: np.ndarray, w: np.ndarray) -> float:
     """One damped-least-squares step of ``joints[Q_WORK]`` towards the smoothed commanded
     pose (``P_SM``, ``R_SM``).
@@ -541,12 +600,19 @@ def dls_iteration(J: np.ndarray, R: tuple, p: tuple, cart: np.ndarray, joints: n
     ``J`` (6, n) and ``(R, p)`` are the tool Jacobian (world-aligned, ``[v; ω]``) and
     placement at ``joints[Q_WORK]``. Writes the pose error (world axes) into
     ``cart[ERR_LIN], cart[ERR_ANG]`` and returns ``max |dq|`` of the step. Scratch:
-    ``S`` (2, 6, 6), ``w`` (3, ≥ max(6, n)).
+    ``S`` (2, 6, 6), ``w`` (8, ≥ max(6, n)).
+
+    The error the step corrects is capped at ``err_lin`` (m) and ``err_ang`` (rad) (0: no
+    cap): an arm held back by its joint limits, speed or acceleration falls behind its
+    commanded pose, and one linearised step towards a far pose is a large, wrongly directed
+    joint motion. A joint whose step would leave its range this tick (:func:`joint_bounds`)
+    is held at the range's edge and drops out of the solve; the other joints take the rest
+    of the error (repeated until no joint leaves its range).
     """
     n = J.shape[1]
     q = joints[Q_WORK]
     A, L = S[0], S[1]
-    e, x, z = w[0], w[1], w[2]
+    e, x, z, dq, lo_b, hi_b = w[0], w[1], w[2], w[3], w[4], w[5]
     p_cmd = _vec(cart, P_SM)  # the smoothed commanded pose
     e[0], e[1], e[2] = p_cmd[0] - p[0], p_cmd[1] - p[1], p_cmd[2] - p[2]
     # rotation error in world axes: R log3(Rᵀ R_cmd) = log3(R_cmd Rᵀ)
@@ -554,16 +620,14 @@ def dls_iteration(J: np.ndarray, R: tuple, p: tuple, cart: np.ndarray, joints: n
     e[3], e[4], e[5] = r[0], r[1], r[2]
     _put_vec(cart, ERR_LIN, (e[0], e[1], e[2]))
     _put_vec(cart, ERR_ANG, r)
-    for i in range(6):  # A = J Jᵀ + λ² I
-        for j in range(i, 6):
-            s = 0.0
-            for k in range(n):
-                s += J[i, k] * J[j, k]
-            A[i, j] = s
-            A[j, i] = s
-        A[i, i] += lam2
+    _clamp_norm3(e, 0, err_lin)
+    _clamp_norm3(e, 3, err_ang)
     for k in range(n):
         z[k] = 0.0
+        lo_b[k], hi_b[k] = joint_bounds(joints, k, dt)
+        lo_b[k] -= q[k]  # as bounds of this step
+        hi_b[k] -= q[k]
+        dq[k] = math.nan  # NaN: free; a number: held at the range's edge
     if first and posture_gain > 0.0:
         # null-space posture pull: dq = z + Jᵀ A⁻¹ (e - J z)
         g = posture_gain * dt
@@ -574,56 +638,171 @@ def dls_iteration(J: np.ndarray, R: tuple, p: tuple, cart: np.ndarray, joints: n
             for k in range(n):
                 s += J[i, k] * z[k]
             e[i] -= s
-    spd_solve6(A, e, x, L)
+    for _ in range(n + 1):
+        for i in range(6):  # A = J Jᵀ + λ² I over the free joints
+            for j in range(i, 6):
+                s = 0.0
+                for k in range(n):
+                    if dq[k] != dq[k]:
+                        s += J[i, k] * J[j, k]
+                A[i, j] = s
+                A[j, i] = s
+            A[i, i] += lam2
+        # singularity-robust damping: one step of inverse iteration (from the last
+        # tick's vector) estimates A's smallest eigenvalue, σ_min² + λ²; below
+        # σ_min = sing_eps the damping grows to sing_lam2 at σ_min = 0 (Nakamura &
+        # Hanafusa; Chiaverini): the step along a near-singular direction stays bounded
+        u, y = w[6], w[7]
+        nu = 0.0
+        for i in range(6):
+            u[i] = cart[EIG_U + i // 3, i % 3]
+            nu += u[i] * u[i]
+        if not nu > 0.0:
+            for i in range(6):
+                u[i] = 1.0 / math.sqrt(6.0)
+        ok = chol6(A, L)
+        if ok:
+            chol_solve6(L, u, y)
+            yy, uy = 0.0, 0.0
+            for i in range(6):
+                yy += y[i] * y[i]
+                uy += u[i] * y[i]
+            s2 = uy / yy - lam2  # the Rayleigh quotient of A at y, less λ²
+            if not s2 > 0.0:
+                s2 = 0.0
+            ny = math.sqrt(yy)
+            if ny == ny:
+                for i in range(6):
+                    cart[EIG_U + i // 3, i % 3] = y[i] / ny
+            cart[SIGMA2, 0] = s2
+            if sing_eps > 0.0 and s2 < sing_eps * sing_eps:
+                extra = sing_lam2 * (1.0 - s2 / (sing_eps * sing_eps))
+                for i in range(6):
+                    A[i, i] += extra
+                ok = chol6(A, L)
+        if ok:
+            chol_solve6(L, e, x)
+        else:  # not positive definite (no damping, NaN): LU, as np.linalg.solve
+            spd_solve6(A, e, x, L)
+        held = 0
+        for k in range(n):
+            if dq[k] == dq[k]:
+                continue
+            s = z[k]
+            for i in range(6):
+                s += J[i, k] * x[i]
+            if s < lo_b[k] or s > hi_b[k]:
+                # hold it at the edge; its motion there is part of the task motion
+                d = lo_b[k] if s < lo_b[k] else hi_b[k]
+                dq[k] = d
+                for i in range(6):
+                    e[i] -= J[i, k] * (d - z[k])
+                held += 1
+        if held == 0:
+            break
     m = 0.0
     for k in range(n):
-        s = 0.0
-        for i in range(6):
-            s += J[i, k] * x[i]
-        dq = z[k] + s
-        a = abs(dq)
+        d = dq[k]
+        if d != d:  # free: its step in the last solve
+            d = z[k]
+            for i in range(6):
+                d += J[i, k] * x[i]
+            if d < lo_b[k]:  # NaN (from a NaN pose) passes through, as before
+                d = lo_b[k]
+            if d > hi_b[k]:
+                d = hi_b[k]
+        a = abs(d)
         if a > m or a != a:  # max with NaN propagation, as abs(dq).max()
             m = a
-        qk = q[k] + dq
-        # the limits (less the controller's margin), or the commanded joint where it is
-        # inside the margin already: never a step to the margin's edge in one tick; and a
-        # joint heading for a limit is braked to stop there (at LIMIT_BRAKE_RAD_S2): a
-        # command that stops at the limit within one tick is a torque step to the effort
-        qc = joints[Q_CMD, k]
-        lo, hi = joints[LOWER, k], joints[UPPER, k]
-        if qc <= lo:
-            lo = qc
-        else:
-            lo = max(lo, qc - dt * math.sqrt(2.0 * LIMIT_BRAKE_RAD_S2 * (qc - lo)))
-        if qc >= hi:
-            hi = qc
-        else:
-            hi = min(hi, qc + dt * math.sqrt(2.0 * LIMIT_BRAKE_RAD_S2 * (hi - qc)))
-        if qk < lo:  # clamp; NaN passes through as with np.maximum/np.minimum
-            qk = lo
-        if qk > hi:
-            qk = hi
-        q[k] = qk
+        q[k] = q[k] + d
     return m
 
 
 @_jit_inline
-def finish_position_step(joints: np.ndarray, dt: float) -> None:
-    """``Q_WORK`` → ``Q_CMD``/``DQ_CMD`` under the joint-speed limit (uniform slow-down; the
-    rest is caught up on the next ticks)."""
+def finish_position_step(joints: np.ndarray, dt: float) -> bool:
+    """``Q_WORK`` → ``Q_CMD``/``DQ_CMD`` under the joint-speed limit, then the joint
+    acceleration limit (``ACC_STEP``: the largest change of a joint's step from the last
+    tick's), each by a uniform slow-down of the step (the rest is caught up on the next
+    ticks). The accelerated step lies between the last tick's and the speed-limited one, so
+    both limits hold; then the joint ranges of :func:`joint_bounds`. Returns whether the
+    acceleration limit held the step back.
+
+    A jump of the commanded joint velocity is a jump of joint torque: the position servo
+    makes it within one physics step.
+    """
     n = joints.shape[1]
     ratio = -np.inf
     for k in range(n):
         r = abs(joints[Q_WORK, k] - joints[Q_CMD, k]) * joints[INV_VEL_STEP, k]
         if r > ratio or r != r:
             ratio = r
+    acc = 0.0
     for k in range(n):
         step = joints[Q_WORK, k] - joints[Q_CMD, k]
         if ratio > 1.0:
             step = step / ratio
-            joints[Q_WORK, k] = joints[Q_CMD, k] + step
-        joints[DQ_CMD, k] = step / dt
-        joints[Q_CMD, k] = joints[Q_WORK, k]
+        joints[Q_WORK, k] = step  # the step, for now
+        r = abs(step - joints[DQ_CMD, k] * dt) / joints[ACC_STEP, k]
+        if r > acc or r != r:
+            acc = r
+    for k in range(n):
+        step = joints[Q_WORK, k]
+        if acc > 1.0:
+            last = joints[DQ_CMD, k] * dt
+            step = last + (step - last) / acc
+        lo, hi = joint_bounds(joints, k, dt)
+        qk = joints[Q_CMD, k] + step
+        if qk < lo:
+            qk = lo
+        if qk > hi:
+            qk = hi
+        joints[DQ_CMD, k] = (qk - joints[Q_CMD, k]) / dt
+        joints[Q_CMD, k] = qk
+        joints[Q_WORK, k] = qk
+    return acc > 1.0
+
+
+@_jit_inline
+def sync_commanded_pose(cart: np.ndarray, joints: np.ndarray, kin: np.ndarray,
+                        kin_idx: np.ndarray, T: np.ndarray, J: np.ndarray, alpha: float,
+                        dt: float, vmax_lin: float, vmax_ang: float) -> None:
+    """The commanded pose, its smoothing stages and its twist become the arm's: the tool
+    pose and twist ``J dq`` at the commanded joints, with the stages leading one another
+    as in a steady motion at that twist (each by ``dt (1 − α) / α`` times it).
+
+    After the acceleration limit held the joints back: the IK would otherwise ask for the
+    lag on the next ticks at once, and an arm whose joint velocity can change only so fast
+    overshoots a demand that comes all at once, then reverses — a limit cycle. From the
+    arm's own pose and twist the commanded pose goes on towards its target (or along its
+    twist) at the Cartesian acceleration limits: near a singularity the arm slows down
+    instead of being whipped.
+    """
+    R, p = frame_kinematics(kin, kin_idx, joints[Q_CMD], T, J)
+    n = J.shape[1]
+    tw = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
+    for i in range(6):
+        s = 0.0
+        for k in range(n):
+            s += J[i, k] * joints[DQ_CMD, k]
+        tw[i] = s
+    v, w = (tw[0], tw[1], tw[2]), (tw[3], tw[4], tw[5])
+    sv, sw = _norm(v), _norm(w)
+    if sv > vmax_lin:
+        v = (v[0] * vmax_lin / sv, v[1] * vmax_lin / sv, v[2] * vmax_lin / sv)
+    if sw > vmax_ang:
+        w = (w[0] * vmax_ang / sw, w[1] * vmax_ang / sw, w[2] * vmax_ang / sw)
+    lag = dt * (1.0 - alpha) / alpha if alpha < 1.0 else 0.0
+    _put_vec(cart, P_SM, p)
+    _put_mat(cart, R_SM, R)
+    _put_vec(cart, P_F1, (p[0] + lag * v[0], p[1] + lag * v[1], p[2] + lag * v[2]))
+    _put_mat(cart, R_F1, _mm(exp3((lag * w[0], lag * w[1], lag * w[2])), R))
+    lag2 = 2.0 * lag
+    _put_vec(cart, P_CMD, (p[0] + lag2 * v[0], p[1] + lag2 * v[1], p[2] + lag2 * v[2]))
+    _put_mat(cart, R_CMD, _mm(exp3((lag2 * w[0], lag2 * w[1], lag2 * w[2])), R))
+    _put_vec(cart, VEL_LIN, v)
+    _put_vec(cart, VEL_ANG, w)
+    cart[ARRIVED, 0] = 0.0
+    cart[ARRIVED, 1] = 0.0
 
 
 @_jit
@@ -637,11 +816,13 @@ def position_tick(cart: np.ndarray, joints: np.ndarray, kin: np.ndarray,
     vmax_ang, amax_ang = params[PAR_VMAX_ANG], params[PAR_AMAX_ANG]
     lam2, posture_gain = params[PAR_LAM2], params[PAR_POSTURE_GAIN]
     step_tol, n_iter = params[PAR_STEP_TOL], int(params[PAR_N_ITER])
+    # the error an IK step corrects: at most PAR_ERR_TICKS ticks of motion at the speed limits
+    err_lin, err_ang = params[PAR_ERR_TICKS] * vmax_lin * dt, params[PAR_ERR_TICKS] * vmax_ang * dt
     n = joints.shape[1]
     J = np.empty((6, n))  # scratch
     T = np.empty((n, 4, 3))
     S = np.empty((2, 6, 6))
-    w = np.empty((3, max(6, n)))
+    w = np.empty((8, max(6, n)))
     advance_commanded_pose(cart, mode, dt, vmax_lin, amax_lin, vmax_ang, amax_ang)
     smooth_commanded_pose(cart, params[PAR_SMOOTH])
     for k in range(n):
@@ -649,11 +830,14 @@ def position_tick(cart: np.ndarray, joints: np.ndarray, kin: np.ndarray,
     it = 0
     while it < n_iter:
         R, p = frame_kinematics(kin, kin_idx, joints[Q_WORK], T, J)
-        m = dls_iteration(J, R, p, cart, joints, it == 0, dt, lam2, posture_gain, S, w)
+        m = dls_iteration(J, R, p, cart, joints, it == 0, dt, lam2, posture_gain, err_lin,
+                          err_ang, params[PAR_SING_EPS], params[PAR_SING_LAM2], S, w)
         it += 1
         if m < step_tol:
             break
-    finish_position_step(joints, dt)
+    if finish_position_step(joints, dt):
+        sync_commanded_pose(cart, joints, kin, kin_idx, T, J, params[PAR_SMOOTH], dt, vmax_lin,
+                            vmax_ang)
     return it
 
 

@@ -381,7 +381,17 @@ class CartesianController:
     the commanded joint speed within ``joint_speed_fraction`` of the velocity limits (the
     servo's tracking overshoots a command at the limit itself, which the safety monitor
     trips on). A joint that starts inside the margin is not pushed out of it in one tick:
-    it may stay, or move away from its limit.
+    it may stay, or move away from its limit. A joint that reaches its range is held there
+    and the other joints take over its share of the motion (position mode). The commanded
+    joint velocity changes by at most ``joint_accel_limit_rad_s2 · dt`` per tick (``None``:
+    no limit): a velocity step is a torque step of the servo, and near a singularity, a
+    joint limit or a new target the IK asks for exactly such steps; the commanded pose is
+    then caught up over the next ticks, each IK step correcting at most ``ik_error_ticks``
+    ticks of motion at the speed limits (0: the whole error at once). Near a singularity
+    (the Jacobian's smallest singular value below ``singular_value_threshold``, estimated
+    every tick) the IK's damping grows to ``singular_damping`` (singularity-robust
+    inverse): the joints do not whip round to make a motion the arm can hardly make;
+    :attr:`singular_value` reads the estimate.
 
     Gains (impedance mode): ``stiffness`` = (N/m for translation, N·m/rad for rotation),
     ``damping_ratio`` (1 = critical), ``nullspace_stiffness`` in N·m/rad. The fastest mode
@@ -418,6 +428,10 @@ class CartesianController:
         smoothing_time_s: float = 0.005,
         joint_limit_margin_rad: float = JOINT_LIMIT_MARGIN_RAD,
         joint_speed_fraction: float = 0.9,
+        joint_accel_limit_rad_s2: float | None = 30.0,
+        ik_error_ticks: float = 2.0,
+        singular_value_threshold: float = 0.1,
+        singular_damping: float = 0.1,
     ) -> None:
         if mode not in ("position", "impedance"):
             raise ValueError(f"mode must be 'position' or 'impedance', got {mode!r}")
@@ -448,6 +462,15 @@ class CartesianController:
         self.ik_step_tol_rad = ik_step_tol_rad
         self._lam2 = float(ik_damping) ** 2
         self._params[_k.PAR_LAM2] = self._lam2
+        if not ik_error_ticks >= 0:
+            raise ValueError(f"ik_error_ticks must be >= 0, got {ik_error_ticks}")
+        self._params[_k.PAR_ERR_TICKS] = float(ik_error_ticks)
+        if not (singular_value_threshold >= 0 and singular_damping >= 0):
+            raise ValueError("singular_value_threshold and singular_damping must be >= 0, got "
+                             f"{singular_value_threshold}, {singular_damping}")
+        self.singular_value_threshold = float(singular_value_threshold)
+        self._params[_k.PAR_SING_EPS] = float(singular_value_threshold)
+        self._params[_k.PAR_SING_LAM2] = float(singular_damping) ** 2
         if not smoothing_time_s >= 0:
             raise ValueError(f"smoothing_time_s must be >= 0, got {smoothing_time_s}")
         self.smoothing_time_s = float(smoothing_time_s)
@@ -482,6 +505,11 @@ class CartesianController:
         self._vel_limit = np.where(vel > 0, vel, np.inf)
         joints[_k.INV_VEL_STEP] = 1.0 / (self._vel_limit * float(robot.dt_s))
         self._inv_vel_step = joints[_k.INV_VEL_STEP]
+        if joint_accel_limit_rad_s2 is not None and not joint_accel_limit_rad_s2 > 0:
+            raise ValueError(f"joint_accel_limit_rad_s2 must be positive or None, got {joint_accel_limit_rad_s2}")
+        self.joint_accel_limit_rad_s2 = joint_accel_limit_rad_s2
+        joints[_k.ACC_STEP] = (np.inf if joint_accel_limit_rad_s2 is None
+                               else float(joint_accel_limit_rad_s2) * float(robot.dt_s) ** 2)
         self._effort = np.where(limits.effort > 0, limits.effort, np.inf)
         self._fid = self.model.tool_frame_id
         # the kinematic chain to the tool, taken from the Pinocchio model once, for the
@@ -663,9 +691,9 @@ class CartesianController:
         when the monitor trips: at 90 % of the force limit the remaining 10 % must not be
         used up by a braking distance), never for a hand-over between primitives.
         """
+        self._dq_cmd[:] = 0.0  # no acceleration limit carries the motion on
         if self._jmove is not None:
             self._jmove = None
-            self._dq_cmd[:] = 0.0
             self._sync_cartesian()
         for p_row, R_row in ((self._p_cmd, self._R_cmd), (self._p_f1, self._R_f1),
                              (self._p_tgt, self._R_tgt)):
@@ -674,6 +702,13 @@ class CartesianController:
         self._twist = None
         self._vel[:] = 0.0
         self._arrived[:] = True
+
+    @property
+    def singular_value(self) -> float:
+        """The estimate of the tool Jacobian's smallest singular value at the last IK step
+        (position mode; one step of inverse iteration per IK step, warm-started: it follows
+        the arm's motion within a few ticks)."""
+        return math.sqrt(float(self._cart[_k.SIGMA2, 0]))
 
     @property
     def target_pose(self) -> Pose:

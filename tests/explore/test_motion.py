@@ -282,9 +282,23 @@ def test_an_unreachable_target_saturates_safely_and_shows_in_the_ik_residual(pad
     assert np.all(q >= robot.joint_limits.lower) and np.all(q <= robot.joint_limits.upper)
     assert ctrl.ik_residual()[0] > 0.05
     assert ctrl.error()[0] > 0.05
+    # stretched out, at the singularity: the joints rest (no whipping about the singular
+    # direction), and the controller's estimate of the smallest singular value is right
+    dq = []
+    for _ in range(500):
+        ctrl.update()
+        robot.step()
+        dq.append(np.abs(ctrl._dq_cmd).max())
+    assert max(dq) < 0.05
+    sigma = np.linalg.svd(ctrl.model.jacobian(ctrl.commanded_q), compute_uv=False)[-1]
+    assert sigma < ctrl.singular_value_threshold
+    assert ctrl.singular_value == pytest.approx(sigma, rel=0.05)
     # and it comes back
     ctrl.reset()
     assert move_to(robot, ctrl, offset(robot.tool_pose(), (-0.1, 0.0, -0.1), "x", 0.0), timeout_s=5.0)
+    # the arm, held back by its acceleration limit on the way out of the stretched pose,
+    # catches up with the commanded pose once it is at rest
+    _run(robot, ctrl, 0.5)
     assert ctrl.ik_residual()[0] < 1e-5
 
 
@@ -505,3 +519,43 @@ def test_commanded_joints_stay_inside_the_limit_margin(padded) -> None:
     model = ctrl.model
     q_ik = model.ik(robot.tool_pose(), q0=HOME)
     assert np.all(q_ik >= model.ik_lower - 1e-12) and np.all(q_ik <= model.ik_upper + 1e-12)
+
+
+def test_the_commanded_joint_velocity_changes_at_most_at_the_joint_acceleration_limit(padded) -> None:
+    """A fast move with a turn: the IK asks for joint-velocity steps larger than the limit
+    (checked without it), the command keeps to the limit and the commanded pose continues
+    from where the arm is (no overshoot and reversal of a lagging arm): the move arrives."""
+    def trace(limit: float | None) -> tuple[np.ndarray, bool]:
+        robot = make_robot(padded)
+        ctrl = CartesianController(robot, max_linear_speed_m_s=0.5, max_linear_accel_m_s2=20.0,
+                                   max_angular_accel_rad_s2=50.0, joint_accel_limit_rad_s2=limit)
+        target = offset(robot.tool_pose(), (0.05, -0.05, 0.03), "y", 15.0)
+        dq, _ = _joint_accel_trace(robot, ctrl, [(0.8, lambda: ctrl.set_target_pose(target)), (1.5, None)])
+        return np.abs(np.diff(dq, axis=0)).max() / robot.dt_s, ctrl.at_target()
+
+    free, _ = trace(None)
+    assert free > 30.0  # the scenario does ask for more
+    limited, arrived = trace(30.0)
+    assert limited <= 30.0 * (1 + 1e-9)
+    assert arrived
+
+
+def test_a_joint_at_the_edge_of_its_range_hands_its_share_of_the_motion_to_the_others(padded) -> None:
+    """Joint 1 frozen (its range one value wide): a 6 cm move sideways is tracked by the
+    other six joints tick by tick, not caught up after the clamp took joint 1's share."""
+    robot = make_robot(padded)
+    ctrl = CartesianController(robot)
+    ctrl._lower[0] = ctrl._upper[0] = HOME[0]
+    ctrl.reset()
+    target = offset(robot.tool_pose(), (0.0, 0.06, 0.0), "x", 0.0)
+    ctrl.set_target_pose(target)
+    worst = 0.0
+    for _ in range(1500):
+        ctrl.update()
+        robot.step()
+        worst = max(worst, ctrl.ik_residual()[0])
+    assert robot.joint_state().q[0] == pytest.approx(HOME[0], abs=1e-12)
+    assert ctrl.at_target()
+    assert robot.tool_pose().distance_to(target)[0] < TOL_M
+    # the residual is the IK step's error before the step: one tick of motion at 0.1 m/s
+    assert worst < 2.5e-4, f"the tool fell {worst * 1e3:.2f} mm behind its commanded pose"
