@@ -80,7 +80,7 @@ __all__ = [
     "MODE_TWIST_WORLD",
     "MODE_TWIST_TOOL", "KIND_RX", "KIND_RY", "KIND_RZ", "KIND_REVOLUTE", "KIND_PRISMATIC",
     "log3", "exp3", "spd_solve6", "frame_kinematics", "advance_commanded_pose",
-    "dls_iteration", "finish_position_step", "sync_commanded_pose", "joint_bounds", "position_tick", "advance", "tool_kinematics",
+    "dls_iteration", "finish_position_step", "joint_bounds", "position_tick", "advance", "tool_kinematics",
 ]
 
 # rows of ``cart``
@@ -649,9 +649,10 @@ def dls_iteration(J: np.ndarray, R: tuple, p: tuple, cart: np.ndarray, joints: n
                 A[j, i] = s
             A[i, i] += lam2
         # singularity-robust damping: one step of inverse iteration (from the last
-        # tick's vector) estimates A's smallest eigenvalue, σ_min² + λ²; below
-        # σ_min = sing_eps the damping grows to sing_lam2 at σ_min = 0 (Nakamura &
-        # Hanafusa; Chiaverini): the step along a near-singular direction stays bounded
+        # tick's vector) estimates A's smallest eigenvalue, σ_min² + λ², and its
+        # direction; below σ_min = sing_eps the damping along it grows to sing_lam2 at
+        # σ_min = 0 (Nakamura & Hanafusa; Chiaverini): the step along a near-singular
+        # direction stays bounded
         u, y = w[6], w[7]
         nu = 0.0
         for i in range(6):
@@ -675,10 +676,13 @@ def dls_iteration(J: np.ndarray, R: tuple, p: tuple, cart: np.ndarray, joints: n
                 for i in range(6):
                     cart[EIG_U + i // 3, i % 3] = y[i] / ny
             cart[SIGMA2, 0] = s2
-            if sing_eps > 0.0 and s2 < sing_eps * sing_eps:
-                extra = sing_lam2 * (1.0 - s2 / (sing_eps * sing_eps))
+            if sing_eps > 0.0 and s2 < sing_eps * sing_eps and ny == ny and ny > 0.0:
+                # damped along the near-singular direction only (numerical filtering,
+                # Maciejewski & Klein): the other directions keep their exact solution
+                extra = sing_lam2 * (1.0 - s2 / (sing_eps * sing_eps)) / yy
                 for i in range(6):
-                    A[i, i] += extra
+                    for j in range(6):
+                        A[i, j] += extra * y[i] * y[j]
                 ok = chol6(A, L)
         if ok:
             chol_solve6(L, e, x)
@@ -719,13 +723,12 @@ def dls_iteration(J: np.ndarray, R: tuple, p: tuple, cart: np.ndarray, joints: n
 
 
 @_jit_inline
-def finish_position_step(joints: np.ndarray, dt: float) -> bool:
+def finish_position_step(joints: np.ndarray, dt: float) -> None:
     """``Q_WORK`` → ``Q_CMD``/``DQ_CMD`` under the joint-speed limit, then the joint
     acceleration limit (``ACC_STEP``: the largest change of a joint's step from the last
     tick's), each by a uniform slow-down of the step (the rest is caught up on the next
     ticks). The accelerated step lies between the last tick's and the speed-limited one, so
-    both limits hold; then the joint ranges of :func:`joint_bounds`. Returns whether the
-    acceleration limit held the step back.
+    both limits hold; then the joint ranges of :func:`joint_bounds`.
 
     A jump of the commanded joint velocity is a jump of joint torque: the position servo
     makes it within one physics step.
@@ -759,50 +762,6 @@ def finish_position_step(joints: np.ndarray, dt: float) -> bool:
         joints[DQ_CMD, k] = (qk - joints[Q_CMD, k]) / dt
         joints[Q_CMD, k] = qk
         joints[Q_WORK, k] = qk
-    return acc > 1.0
-
-
-@_jit_inline
-def sync_commanded_pose(cart: np.ndarray, joints: np.ndarray, kin: np.ndarray,
-                        kin_idx: np.ndarray, T: np.ndarray, J: np.ndarray, alpha: float,
-                        dt: float, vmax_lin: float, vmax_ang: float) -> None:
-    """The commanded pose, its smoothing stages and its twist become the arm's: the tool
-    pose and twist ``J dq`` at the commanded joints, with the stages leading one another
-    as in a steady motion at that twist (each by ``dt (1 − α) / α`` times it).
-
-    After the acceleration limit held the joints back: the IK would otherwise ask for the
-    lag on the next ticks at once, and an arm whose joint velocity can change only so fast
-    overshoots a demand that comes all at once, then reverses — a limit cycle. From the
-    arm's own pose and twist the commanded pose goes on towards its target (or along its
-    twist) at the Cartesian acceleration limits: near a singularity the arm slows down
-    instead of being whipped.
-    """
-    R, p = frame_kinematics(kin, kin_idx, joints[Q_CMD], T, J)
-    n = J.shape[1]
-    tw = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
-    for i in range(6):
-        s = 0.0
-        for k in range(n):
-            s += J[i, k] * joints[DQ_CMD, k]
-        tw[i] = s
-    v, w = (tw[0], tw[1], tw[2]), (tw[3], tw[4], tw[5])
-    sv, sw = _norm(v), _norm(w)
-    if sv > vmax_lin:
-        v = (v[0] * vmax_lin / sv, v[1] * vmax_lin / sv, v[2] * vmax_lin / sv)
-    if sw > vmax_ang:
-        w = (w[0] * vmax_ang / sw, w[1] * vmax_ang / sw, w[2] * vmax_ang / sw)
-    lag = dt * (1.0 - alpha) / alpha if alpha < 1.0 else 0.0
-    _put_vec(cart, P_SM, p)
-    _put_mat(cart, R_SM, R)
-    _put_vec(cart, P_F1, (p[0] + lag * v[0], p[1] + lag * v[1], p[2] + lag * v[2]))
-    _put_mat(cart, R_F1, _mm(exp3((lag * w[0], lag * w[1], lag * w[2])), R))
-    lag2 = 2.0 * lag
-    _put_vec(cart, P_CMD, (p[0] + lag2 * v[0], p[1] + lag2 * v[1], p[2] + lag2 * v[2]))
-    _put_mat(cart, R_CMD, _mm(exp3((lag2 * w[0], lag2 * w[1], lag2 * w[2])), R))
-    _put_vec(cart, VEL_LIN, v)
-    _put_vec(cart, VEL_ANG, w)
-    cart[ARRIVED, 0] = 0.0
-    cart[ARRIVED, 1] = 0.0
 
 
 @_jit
@@ -835,9 +794,7 @@ def position_tick(cart: np.ndarray, joints: np.ndarray, kin: np.ndarray,
         it += 1
         if m < step_tol:
             break
-    if finish_position_step(joints, dt):
-        sync_commanded_pose(cart, joints, kin, kin_idx, T, J, params[PAR_SMOOTH], dt, vmax_lin,
-                            vmax_ang)
+    finish_position_step(joints, dt)
     return it
 
 

@@ -430,8 +430,8 @@ class CartesianController:
         joint_speed_fraction: float = 0.9,
         joint_accel_limit_rad_s2: float | None = 30.0,
         ik_error_ticks: float = 2.0,
-        singular_value_threshold: float = 0.1,
-        singular_damping: float = 0.1,
+        singular_value_threshold: float = 0.06,
+        singular_damping: float = 0.04,
     ) -> None:
         if mode not in ("position", "impedance"):
             raise ValueError(f"mode must be 'position' or 'impedance', got {mode!r}")

@@ -31,7 +31,7 @@ from explore.recognize.models import RecognitionModel
 from explore.recognize.touch import Touch, TouchModel, touches_placed
 
 __all__ = ["ActiveConfig", "TouchChoice", "particles", "hypotheses", "candidate_touches", "choose_touch",
-           "random_touch", "annulus_reach", "Reach"]
+           "same_touch", "random_touch", "annulus_reach", "Reach"]
 
 Reach = Callable[[Touch], bool]
 
@@ -120,6 +120,17 @@ def candidate_touches(parts: Sequence[tuple[int, int, NDArray, float]], models: 
     return out
 
 
+def same_touch(a: Touch, b: Touch, pad_width_m: float, cfg: ActiveConfig = ActiveConfig()) -> bool:
+    """``a`` repeats ``b``: its direction within half the candidates' angular step and its
+    line within a quarter pad width of ``b``'s, so the pad meets the same place the same
+    way (the pad spans both lines)."""
+    if float(np.dot(a.direction, b.direction)) < math.cos(math.pi / cfg.n_directions):
+        return False
+    d = np.asarray(b.direction, float)
+    r = np.asarray(a.origin, float) - np.asarray(b.origin, float)
+    return abs(float(r[0] * d[1] - r[1] * d[0])) < 0.25 * pad_width_m
+
+
 def choose_touch(its: Sequence[Interpretation], models: Sequence[RecognitionModel],
                  reach: Reach | None = None, cfg: ActiveConfig = ActiveConfig(),
                  touch_model: TouchModel | None = None,
@@ -127,8 +138,10 @@ def choose_touch(its: Sequence[Interpretation], models: Sequence[RecognitionMode
     """The candidate touch expected to leave the fewest interpretations (``None`` if no
     candidate is reachable or there is nothing to decide).
 
-    Touches in ``exclude`` (made before) are skipped: when a touch taught nothing, the
-    interpretations — and so the choice — would repeat. Outcomes without a feature are
+    Touches in ``exclude`` (made before) are skipped, and so is any candidate that is the
+    same touch (:func:`same_touch`): when a touch taught nothing, the interpretations — and
+    so the choice — would repeat, and the candidates, laid out round the particles' centre,
+    move with every sub-millimetre change of the estimates. Outcomes without a feature are
     penalised by ``no_feature_penalty`` × (number of interpretations): a miss only adds free
     space, which prunes less than the prediction assumes."""
     tm = touch_model or TouchModel(pad_width_m=models[0].config.pad_width_m)
@@ -138,8 +151,7 @@ def choose_touch(its: Sequence[Interpretation], models: Sequence[RecognitionMode
     hyp = hypotheses(parts, cfg.pose_tol_m, cfg.pose_tol_rad)
     n_its = int(hyp.max()) + 1
     def seen(t: Touch) -> bool:
-        return any(np.allclose(t.origin, e.origin, atol=1e-6) and np.allclose(t.direction, e.direction, atol=1e-9)
-                   for e in exclude)
+        return any(same_touch(t, e, tm.pad_width_m, cfg) for e in exclude)
 
     touches = [t for t in candidate_touches(parts, models, cfg) if (reach is None or reach(t)) and not seen(t)]
     if not touches:

@@ -522,19 +522,18 @@ def test_commanded_joints_stay_inside_the_limit_margin(padded) -> None:
 
 
 def test_the_commanded_joint_velocity_changes_at_most_at_the_joint_acceleration_limit(padded) -> None:
-    """A fast move with a turn: the IK asks for joint-velocity steps larger than the limit
-    (checked without it), the command keeps to the limit and the commanded pose continues
-    from where the arm is (no overshoot and reversal of a lagging arm): the move arrives."""
-    def trace(limit: float | None) -> tuple[np.ndarray, bool]:
+    """A move at the default speeds through a configuration where the IK asks for a
+    joint-velocity step of thousands of rad/s² in one tick (checked without the limit):
+    the command keeps to the limit and the move arrives all the same."""
+    def trace(limit: float | None) -> tuple[float, bool]:
         robot = make_robot(padded)
-        ctrl = CartesianController(robot, max_linear_speed_m_s=0.5, max_linear_accel_m_s2=20.0,
-                                   max_angular_accel_rad_s2=50.0, joint_accel_limit_rad_s2=limit)
-        target = offset(robot.tool_pose(), (0.05, -0.05, 0.03), "y", 15.0)
-        dq, _ = _joint_accel_trace(robot, ctrl, [(0.8, lambda: ctrl.set_target_pose(target)), (1.5, None)])
-        return np.abs(np.diff(dq, axis=0)).max() / robot.dt_s, ctrl.at_target()
+        ctrl = CartesianController(robot, joint_accel_limit_rad_s2=limit)
+        target = offset(robot.tool_pose(), (0.1, -0.1, 0.05), "y", 20.0)
+        dq, _ = _joint_accel_trace(robot, ctrl, [(0.1, lambda: ctrl.set_target_pose(target)), (4.0, None)])
+        return float(np.abs(np.diff(dq, axis=0)).max()) / robot.dt_s, ctrl.at_target()
 
     free, _ = trace(None)
-    assert free > 30.0  # the scenario does ask for more
+    assert free > 1000.0  # the scenario does ask for it
     limited, arrived = trace(30.0)
     assert limited <= 30.0 * (1 + 1e-9)
     assert arrived

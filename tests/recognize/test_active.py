@@ -116,3 +116,27 @@ def replace_sigma(f):
     from dataclasses import replace
 
     return replace(f, **SIG)
+
+
+def test_a_touch_made_before_is_not_chosen_again_when_the_candidates_move(models):
+    """The candidates are laid out round the particles' centre, which moves with every
+    sub-millimetre change of the estimates: a touch 1 mm beside one made before (same
+    direction) is the same touch and is skipped; one from another direction is not."""
+    from explore.recognize.active import same_touch
+    from explore.recognize.touch import Touch
+
+    it = Interpreter(models)
+    it.add(TactileFeature(FeatureKind.CORNER, 0.3, 0.55, 0.0, **SIG))
+    its = it.interpretations()
+    first = choose_touch(its, models)
+    assert first is not None
+    t = first.touch
+    u = np.array([t.direction[1], -t.direction[0]])
+    beside = Touch(t.origin + 1e-3 * u + 0.02 * t.direction, t.direction)
+    W = models[0].config.pad_width_m
+    assert same_touch(beside, t, W)
+    turned = Touch(t.origin, np.array([t.direction[1], -t.direction[0]]))
+    assert not same_touch(turned, t, W)
+    assert not same_touch(Touch(t.origin + 0.02 * u, t.direction), t, W)
+    again = choose_touch(its, models, exclude=[beside])
+    assert again is not None and not same_touch(again.touch, t, W)
