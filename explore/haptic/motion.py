@@ -283,12 +283,11 @@ class ArmModel:
                 if e_pos <= tol_m and e_rot <= tol_rad:
                     return q
                 A = pin.Jlog6(dM.inverse()) @ J
-                AAt = A @ A.T
                 # Levenberg-Marquardt-style: damp far from the goal, Gauss-Newton near it
-                AAt[np.diag_indices(6)] += lam2 * min(1.0, float(err @ err))
+                mu = lam2 * min(1.0, float(err @ err))
                 # null-space pull towards the seed while far (the damped projector leaks)
                 z = nullspace_gain * (q_rest - q) if score > 100.0 else np.zeros_like(q)
-                dq = z + A.T @ np.linalg.solve(AAt, err - A @ z)
+                dq = _bounded_dls_step(A, err, z, mu, lo - q, hi - q)
                 m = float(np.max(np.abs(dq)))
                 if m > max_step_rad:
                     dq *= max_step_rad / m
@@ -302,6 +301,33 @@ class ArmModel:
             f"(tolerance {tol_m * 1e3:.2f} mm / {np.rad2deg(tol_rad):.2f} deg) "
             f"for target {_fmt_pose(target)}"
         )
+
+
+def _bounded_dls_step(A: NDArray, err: NDArray, z: NDArray, mu: float, lo: NDArray,
+                      hi: NDArray) -> NDArray:
+    """``dq = z + Aᵀ (A Aᵀ + μ I)⁻¹ (err − A z)`` with the joints whose step would leave
+    ``[lo, hi]`` held at that bound and the rest solved again without them (the other
+    joints take their share; a plain clamp of the step leaves the error of the clamped
+    joints to later iterations, which then creep). As the controller's tick
+    (:func:`explore.haptic._kernels.dls_iteration`)."""
+    n = A.shape[1]
+    free = np.ones(n, dtype=bool)
+    dq = np.zeros(n)
+    rhs = err.copy()
+    for _ in range(n):
+        Af = A[:, free]
+        AAt = Af @ Af.T
+        AAt[np.diag_indices(AAt.shape[0])] += mu
+        dq[free] = z[free] + Af.T @ np.linalg.solve(AAt, rhs - Af @ z[free])
+        out = free & ((dq < lo) | (dq > hi))
+        if not out.any():
+            break
+        dq[out] = np.clip(dq[out], lo[out], hi[out])
+        rhs -= A[:, out] @ dq[out]
+        free &= ~out
+        if not free.any():
+            break
+    return dq
 
 
 @dataclass

@@ -165,6 +165,28 @@ def test_ik_reaches_random_reachable_targets(padded, tool: str) -> None:
         assert e_m < TOL_M and e_rad < TOL_RAD
 
 
+@pytest.mark.parametrize("arm, trial, direction", [("iiwa", 0, 0), ("iiwa", 7, 3), ("panda", 0, 1),
+                                                  ("panda", 9, 2)])
+def test_ik_from_a_joint_at_its_bound_moves_the_others(arm: str, trial: int, direction: int) -> None:
+    """A pose 2 cm from a configuration with one joint at its IK bound, from that seed and
+    no restarts (as a move's reach check seeds from where the arm is): the joint stays at
+    its bound, the others make the move. (With the step clamped after the solve, these
+    stalled at 0.1–1 mm: 'depart: IK did not converge' at a few cm from where the arm was.)"""
+    model = ArmModel(padded_urdf(arm)[0], "pad_surface")
+    rng = np.random.default_rng(1)
+    for t in range(trial + 1):  # the draws of the survey these cases come from
+        q = rng.uniform(model.ik_lower, model.ik_upper)
+        k = t % model.n_joints
+        q[k] = model.ik_lower[k] if t % 2 else model.ik_upper[k]
+    P = model.fk(q)
+    dp = (np.eye(3).tolist() + (-np.eye(3)).tolist())[direction]
+    target = Pose(P.position + 0.02 * np.array(dp), P.quat_xyzw)
+    sol = model.ik(target, q0=q, restarts=0)
+    e_m, e_rad = model.fk(sol).distance_to(target)
+    assert e_m < 1e-4 and e_rad < 1e-3
+    assert np.all(sol >= model.ik_lower) and np.all(sol <= model.ik_upper)
+
+
 def test_ik_of_an_unreachable_target_says_how_far_off_it_is(padded) -> None:
     model = ArmModel(padded[0], "pad_surface")
     target = Pose(model.fk(HOME).position + np.array([2.0, 0.0, 0.0]))
