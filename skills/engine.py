@@ -20,6 +20,7 @@ from explore.errors import ExploreError
 from explore.haptic.fusion import AlignmentTracker, ContactKind
 from skills.base import SkillContext, SkillOutputs, SkillStatus
 from skills.expr import SkillRuntimeError, resolve
+from skills.guards import OutsideContactGuard
 from skills.primitives import Depart, DepartParams, Primitive, PrimitiveStatus, SkillRun, contact_view
 from skills.spec import CallSpec, CompiledSkill
 
@@ -115,6 +116,7 @@ class RunnerBase:
         self._pending_failure: str | None = None
         self._mode0: str | None = None
         self._started = False
+        self._outside: OutsideContactGuard | None = None
 
     # -- protocol -------------------------------------------------------------------------
     @property
@@ -129,6 +131,7 @@ class RunnerBase:
         self.run = SkillRun(self.name, self.params, self._outputs, tracker, tuple(ctx.robot.pad.size_m), t, ctx=ctx)
         self.run.vars = self._initial_vars()
         self._mode0 = ctx.haptic.sensors
+        self._outside = OutsideContactGuard(ctx.robot, ctx.model)
         self._started = True
         self.status = SkillStatus.RUNNING
         ctx.controller.hold()
@@ -172,6 +175,15 @@ class RunnerBase:
             where = f" in {run.state_name}" if run.state_name else ""
             self._begin_retract(ctx, f"force {f:.1f} N above the limit {limit:g} N{where}")
             return SkillStatus.RUNNING
+        if self._outside is not None:
+            R = s.tool_pose.R
+            w = s.kinesthetic.contact_wrench
+            why = self._outside.check(R @ np.asarray(w.force, float), R @ np.asarray(w.torque, float))
+            if why is not None:
+                self._stop_motion(ctx)
+                where = f" in {run.state_name}" if run.state_name else ""
+                self._begin_retract(ctx, why + where)
+                return SkillStatus.RUNNING
         if ctx.time_s() - run.start_time_s > float(self.params["timeout_s"]):
             self._stop_motion(ctx)
             self._begin_retract(ctx, f"timed out after {self.params['timeout_s']:g} s{' in ' + run.state_name if run.state_name else ''}")
@@ -204,6 +216,9 @@ class RunnerBase:
                 out.values[name] = _copy(run.vars[name])
         if self._mode0 is not None:
             ctx.haptic.sensors = self._mode0  # type: ignore[assignment]
+        if self._outside is not None:
+            log.info("%s: unexplained joint torque peaked at %.3f of the effort limit", self.name,
+                     self._outside.peak_ratio)
         ctx.controller.hold()
 
     def _names(self, ctx: SkillContext) -> dict[str, Any]:
