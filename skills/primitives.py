@@ -1321,6 +1321,30 @@ def _travel_order(P: np.ndarray) -> np.ndarray:
     return np.array(order, dtype=int)
 
 
+#: a contact this far (m) past a corner the tactile image saw lies beyond the edge's end
+BEYOND_CORNER_M = 0.003
+
+
+def _beyond_tactile_corners(run: SkillRun, c: np.ndarray, d: np.ndarray, located: list[Contact]) -> list[int]:
+    """Indices of ``located`` that project more than ``BEYOND_CORNER_M`` past a corner the
+    tactile sensor saw (``corner_sources`` ``ts``) on the line ``c + t d``, on that corner's
+    side of the contacts' median."""
+    sources = list(run.values.get("corner_sources", []))
+    ts = [np.asarray(k, float) for k, src in zip(run.outputs.corners, sources) if src == "ts"]
+    if not ts or not located:
+        return []
+    t = np.array([float((np.asarray(k.position_w) - c) @ d) for k in located])
+    mid = float(np.median(t))
+    lo, hi = -np.inf, np.inf
+    for k in ts:
+        tc = float((k - c) @ d)
+        if tc >= mid:
+            hi = min(hi, tc)
+        else:
+            lo = max(lo, tc)
+    return [i for i, ti in enumerate(t) if ti > hi + BEYOND_CORNER_M or ti < lo - BEYOND_CORNER_M]
+
+
 @primitive("fit_edge", FitEdgeParams, kind="domain", events=("edge", "no_edge"))
 class FitEdge(Primitive):
     """Fit the line through the edge contacts (weighted by 1/σ²) and publish the segment
@@ -1346,6 +1370,26 @@ class FitEdge(Primitive):
         c, d = line
         if run.edge_axis_w is not None and float(d @ run.edge_axis_w) < 0:
             d = -d
+        beyond = _beyond_tactile_corners(run, c, d, located) if p.use_corners and p.model == "line" else []
+        if beyond:
+            # the tactile image saw the edge end there: what lies past it is not this edge
+            # (at a box's corner the pad's border presses the next edge: FTS-contacts in line
+            # with this one within millimetres); fit again without them
+            located = [k for i, k in enumerate(located) if i not in beyond]
+            run.values["beyond_corner_contacts"] = len(beyond)
+            if len(located) < p.min_contacts:
+                run.raise_event("no_edge")
+                return self.fail(f"{len(located)} edge contacts left between the tactile corners "
+                                 f"({len(beyond)} lay beyond them): too few for an edge")
+            s = np.array([k.sigma_m for k in located], dtype=float)
+            s = np.where(np.isfinite(s) & (s > 0), s, 0.003)
+            line = fit_line([k.position_w for k in located], 1.0 / s ** 2)
+            if line is None:
+                run.raise_event("no_edge")
+                return self.fail("the edge contacts between the tactile corners lie on one point: no direction")
+            c, d = line
+            if run.edge_axis_w is not None and float(d @ run.edge_axis_w) < 0:
+                d = -d
         P = np.array([k.position_w for k in located])
         dev = (P - c) - np.outer((P - c) @ d, d)
         rms = float(np.sqrt(np.mean(np.sum(dev * dev, axis=1))))
@@ -1377,6 +1421,7 @@ class FitEdge(Primitive):
             t = (k.features.get("tactile") or {}).get("contact_type", "border") if k.kind is ContactKind.TS else "border"
             types[t] = types.get(t, 0) + 1
         evidence = {"contacts": kinds, "types": types, "bounds": ev.count("bound"), "face_contacts": faces,
+                    "beyond_corners": int(run.values.get("beyond_corner_contacts", 0)),
                     "rms_m": rms, "max_rms_m": p.max_rms_m,
                     "corner_sources": list(run.values.get("corner_sources", []))}
         edge = {"start": a.tolist(), "end": b.tolist(), "direction": d.tolist(),

@@ -1,0 +1,57 @@
+"""fit_edge: the segment and its contacts end at a corner the tactile image saw."""
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from explore.haptic.fusion import AlignmentTracker, Contact, ContactKind
+from skills.base import ShapeEstimate, SkillOutputs
+from skills.primitives import FitEdge, FitEdgeParams, PrimitiveStatus, SkillRun
+
+PAD = (0.0536, 0.0264)
+
+
+def _contact(x: float, kind: ContactKind, y: float = 0.0) -> Contact:
+    feats = {} if kind is ContactKind.FTS else {"tactile": {"contact_type": "edge", "edge_direction": [1.0, 0.0]}}
+    return Contact(0.0, kind, np.array([x, y, 0.2]), np.array([0.0, 0.0, 1.0]), 5.0, np.zeros(2), 0.001,
+                   True, feats)
+
+
+def _run(contacts: list[Contact]) -> tuple[SkillRun, SimpleNamespace]:
+    out = SkillOutputs()
+    run = SkillRun("t", {}, out, AlignmentTracker(PAD, accept_unsafe=False), PAD, 0.0)
+    ctx = SimpleNamespace(estimate=ShapeEstimate())
+    for c in contacts:
+        out.contacts.append(c)
+        run.edge_contacts.append(c)
+    return run, ctx
+
+
+@pytest.mark.parametrize("use_corners", [True, False])
+def test_contacts_past_a_tactile_corner_are_not_this_edge(use_corners: bool) -> None:
+    """An edge from x = 0 to 0.15 m, both ends seen by the tactile sensor; two FTS-contacts
+    in line with it 8 and 15 mm past its far end (the pad's border on the next edge at the
+    box's corner). With the corners they are dropped and the segment ends at the corner;
+    a corner that is no tactile observation (the contact was lost) does not cut."""
+    cs = [_contact(x, ContactKind.TS, y=0.0005 * (-1) ** i) for i, x in enumerate(np.arange(0.01, 0.15, 0.02))]
+    cs += [_contact(0.158, ContactKind.FTS), _contact(0.165, ContactKind.FTS)]
+    run, ctx = _run(cs)
+    run.add_corner(ctx, np.array([0.0, 0.0, 0.2]), "ts")
+    run.add_corner(ctx, np.array([0.15, 0.0, 0.2]), "ts")
+    prim = FitEdge(FitEdgeParams(use_corners=use_corners))
+    assert prim.tick(ctx, run) is PrimitiveStatus.DONE
+    e = run.outputs.edges[-1]
+    ends = sorted([e["start"][0], e["end"][0]])
+    if use_corners:
+        assert ends == pytest.approx([0.0, 0.15], abs=1e-3)
+        assert e["n_contacts"] == len(cs) - 2 and e["evidence"]["beyond_corners"] == 2
+    else:
+        assert ends[1] == pytest.approx(0.165, abs=1e-3)
+        assert e["evidence"]["beyond_corners"] == 0
+    # the same far end marked where the contact was lost is no observation of the end
+    run2, ctx2 = _run(cs)
+    run2.add_corner(ctx2, np.array([0.15, 0.0, 0.2]), "no_contact")
+    assert FitEdge(FitEdgeParams()).tick(ctx2, run2) is PrimitiveStatus.DONE
+    assert max(run2.outputs.edges[-1]["start"][0], run2.outputs.edges[-1]["end"][0]) == pytest.approx(0.165, abs=1e-3)
