@@ -42,7 +42,7 @@ from pydantic import AfterValidator, Field
 from scipy.spatial.transform import Rotation
 
 from explore.config import StrictModel
-from explore.errors import ConfigError, Location, did_you_mean
+from explore.errors import ConfigError, Location, UnreachablePoseError, did_you_mean
 from explore.haptic.fusion import AlignmentTracker, Contact, ContactKind, as_border_bound
 from explore.haptic.tactile import ContactType, TactileFeatures, truncated_side
 from explore.types import Pose
@@ -1173,6 +1173,10 @@ class StepParams(StrictModel):
     angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
 
 
+#: rolls (deg) about the edge tried for a step the arm cannot reach as it is (StepAlongEdge)
+STEP_ROLLS_DEG = (0.0, 10.0, -10.0, 20.0, -20.0)
+
+
 @primitive("step_along_edge", StepParams, kind="domain", events=("stepped", "stalled"))
 class StepAlongEdge(_MoveTo):
     """Move the pad, aligned with the edge estimate (the correction), one step beyond the
@@ -1231,7 +1235,7 @@ class StepAlongEdge(_MoveTo):
             shift = self._bound_shift(run, R, q)
             if shift is not None:
                 q = q + shift
-        target = pad_pose_touching(R, point, q, p.clearance_m)
+        target = self._reachable(ctx, run, R, point, q, d)
         # progress check: the front along the travel direction, per step, in this direction
         hist = run.scratch.setdefault("front_history", [])
         if hist and hist[-1][0] != run.direction:
@@ -1247,6 +1251,33 @@ class StepAlongEdge(_MoveTo):
         else:
             self._go(ctx, [target])
         run.raise_event("stepped")
+
+    def _reachable(self, ctx: SkillContext, run: SkillRun, R: np.ndarray, point: np.ndarray,
+                   q: np.ndarray, d: np.ndarray) -> Pose:
+        """The step's pad pose, or where the arm cannot reach it (an edge running out of the
+        arm's reach), the same pose rolled about the edge by ``STEP_ROLLS_DEG``: the pad
+        still lies along the edge and only the edge line touches it (a box edge's faces are
+        90° apart, the pad lies ``across_deg`` over it), approached from a little to one
+        side. A roll that reaches is kept for the next steps (the approach turns with it);
+        none: the arm's reach ends the edge here (``UnreachablePoseError``, as before)."""
+        from scipy.spatial.transform import Rotation
+
+        q_now = ctx.robot.joint_state().q
+        first: UnreachablePoseError | None = None
+        for roll in STEP_ROLLS_DEG:
+            Rr = Rotation.from_rotvec(math.radians(roll) * d).as_matrix() @ R if roll else R
+            cand = pad_pose_touching(Rr, point, q, self.p.clearance_m)
+            try:
+                ctx.model.ik(cand, q0=q_now)
+            except UnreachablePoseError as exc:
+                first = first or exc
+                continue
+            if roll:
+                run.approach_w = Rr[:, 2].copy()
+                run.values.setdefault("step_rolls_deg", []).append(roll)
+            return cand
+        assert first is not None
+        raise UnreachablePoseError(f"{first} (also rolled {list(STEP_ROLLS_DEG[1:])} deg about the edge)")
 
     def _bound_shift(self, run: SkillRun, R: np.ndarray, centre: np.ndarray) -> np.ndarray | None:
         """World shift, along the new pad's y axis ``R[:, 1]``, that puts the pad centre
