@@ -1,4 +1,5 @@
-"""fit_edge: the segment and its contacts end at a corner the tactile image saw."""
+"""Edge primitives: fit_edge ends at a corner the tactile image saw; step_along_edge rolls
+a step the arm cannot reach about the edge."""
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -55,3 +56,35 @@ def test_contacts_past_a_tactile_corner_are_not_this_edge(use_corners: bool) -> 
     run2.add_corner(ctx2, np.array([0.15, 0.0, 0.2]), "no_contact")
     assert FitEdge(FitEdgeParams()).tick(ctx2, run2) is PrimitiveStatus.DONE
     assert max(run2.outputs.edges[-1]["start"][0], run2.outputs.edges[-1]["end"][0]) == pytest.approx(0.165, abs=1e-3)
+
+
+def test_a_step_out_of_reach_is_taken_rolled_about_the_edge_and_the_roll_is_kept() -> None:
+    """An edge along y at x = 0.83 m, pad face down: the iiwa cannot put the pad there
+    level, but rolled 10° about the edge (the normal tipped towards the robot) it can; the
+    step takes that pose and later steps approach along its normal. At 0.9 m no roll
+    reaches: the error names the rolls tried."""
+    import math
+
+    from explore.errors import UnreachablePoseError
+    from explore.haptic.motion import ArmModel
+    from explore.testing import padded_urdf
+    from skills.geometry import pad_pose_touching
+    from skills.primitives import STEP_ROLLS_DEG, StepAlongEdge, StepParams
+
+    model = ArmModel(padded_urdf("iiwa")[0], "pad_surface")
+    q0 = np.deg2rad([0.0, 45.0, 0.0, -75.0, 0.0, 60.0, 0.0])
+    ctx = SimpleNamespace(model=model, robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=q0)))
+    d = np.array([0.0, 1.0, 0.0])
+    R = np.column_stack([d, np.cross([0.0, 0.0, -1.0], d), [0.0, 0.0, -1.0]])
+    prim = StepAlongEdge(StepParams())
+    run, _ = _run([])
+    with pytest.raises(UnreachablePoseError):  # the level pose itself is out of reach
+        model.ik(pad_pose_touching(R, np.zeros(2), [0.83, 0.0, 0.25], prim.p.clearance_m), q0=q0)
+    pose = prim._reachable(ctx, run, R, np.zeros(2), np.array([0.83, 0.0, 0.25]), d)
+    tilt = math.degrees(math.acos(float(np.clip(-pose.R[2, 2], -1.0, 1.0))))
+    assert tilt == pytest.approx(10.0, abs=1e-6)
+    assert run.approach_w is not None and np.allclose(run.approach_w, pose.R[:, 2])
+    assert run.values["step_rolls_deg"] and abs(run.values["step_rolls_deg"][0]) == 10.0
+    with pytest.raises(UnreachablePoseError, match="also rolled"):
+        prim._reachable(ctx, run, R, np.zeros(2), np.array([0.9, 0.0, 0.25]), d)
+    assert STEP_ROLLS_DEG[0] == 0.0
