@@ -37,7 +37,7 @@ from explore.types import Pose
 from skills.base import SkillContext
 from skills.expr import SkillRuntimeError
 from skills.geometry import tilt_about_y, unit
-from skills.transit import plan_transit
+from skills.transit import LINK_RADIUS_M, plan_transit, pose_path_gap
 from skills.primitives import Primitive, PrimitiveStatus, SkillRun, Vec3, _MoveTo, _pose_with, param, primitive
 
 __all__ = ["EnterRegion", "ScanUpdate", "ScanStep", "PlaceAcrossEdge", "imprint_edge_w"]
@@ -573,10 +573,18 @@ class PlaceAcrossEdge(_MoveTo):
             angles = _across_candidates(p.across_deg)
         out = out / float(np.linalg.norm(out))
         now = ctx.controller.commanded_pose
-        target, R, tried = None, None, []
+        q_now = ctx.robot.joint_state().q
+        tried: list[float] = []
         half_l, half_w = 0.5 * run.pad_size_m[0], 0.5 * run.pad_size_m[1]
+        centre, half = _region(run, ctx)
+        lo, hi = centre - (half / 3.0 + 0.03), centre + (half / 3.0 + 0.03)  # as enter_region's transit
         # the arm may not reach every way of lying across the edge: the asked one first, then
-        # flatter and steeper ones, each with the pad turned either way round
+        # flatter and steeper ones, each with the pad turned either way round; of those it
+        # reaches, the first whose way there keeps the links (all but the wrist and the
+        # sensor) LINK_RADIUS_M above the face's plane where they are over the object's likely
+        # box (the object lies behind its face), else the one that comes closest to it (a link swept into the object at speed is a one-tick impulse of
+        # hundreds of newtons: a safety trip, not a force the guards can stop)
+        best: tuple[float, float, Pose, np.ndarray, list[Pose]] | None = None
         for across in angles:
             b = math.radians(across)
             z = -(math.cos(b) * n + math.sin(b) * out)
@@ -588,40 +596,50 @@ class PlaceAcrossEdge(_MoveTo):
                 off = p.clearance_m + half_l * math.sin(math.radians(abs(p.tilt_deg))) + half_w * math.sin(b)
                 cand = Pose(edge["point"] - off * Rc[:, 2], _pose_with(now, None, Rc).quat_xyzw)
                 try:
-                    ctx.model.ik(cand, q0=ctx.robot.joint_state().q)
+                    ctx.model.ik(cand, q0=q_now)
                 except UnreachablePoseError:
                     tried.append(across)
                     continue
-                target, R = cand, Rc
+                poses = self._way(ctx, now, n, cand, Rc, q_now)
+                try:
+                    g0, g = pose_path_gap(ctx.model, q_now, poses, lo, hi, face=(edge["point"], n))
+                except UnreachablePoseError:
+                    g0, g = np.inf, -np.inf  # a pose on the way did not solve from the last: last choice
+                clear = g >= min(LINK_RADIUS_M, g0 - 1e-3)
+                score = (1.0 if clear else 0.0, g)
+                if best is None or score > (best[0], best[1]):
+                    best = (score[0], g, cand, Rc, poses)
+                    run.values["across_deg"] = across
+                if clear:
+                    break
+            if best is not None and best[0] > 0:
                 break
-            if target is not None:
-                break
-        if target is None or R is None:
+        if best is None:
             raise UnreachablePoseError(
                 f"place_across_edge: the arm cannot put the pad across the edge found at "
                 f"{[round(float(v), 4) for v in edge['point']]} (tried {sorted(set(tried))} deg over it, "
                 "either way round)")
-        run.values["across_deg"] = across
-        # the lifted way there (off the face, then in over the edge) as far as the arm reaches
-        # it: the full lift, half of it, none
-        lift_used = 0.0
-        for lift in (p.lift_m, 0.5 * p.lift_m):
-            if lift <= 0.0:
-                break
-            try:
-                q_up = ctx.model.ik(_pose_with(now, now.position + lift * n, None), q0=ctx.robot.joint_state().q)
-                ctx.model.ik(_pose_with(now, target.position - lift * R[:, 2], R), q0=q_up)
-            except UnreachablePoseError:
-                continue
-            lift_used = lift
-            break
-        poses = []
-        if lift_used > 0:
-            poses.append(_pose_with(now, now.position + lift_used * n, None))
-            poses.append(_pose_with(now, target.position - lift_used * R[:, 2], R))
-        poses.append(target)
+        _, gap, target, R, poses = best
+        run.values["place_link_gap_m"] = round(float(gap), 4) if math.isfinite(gap) else None
         run.values["edge_prior"] = {"point": [float(v) for v in edge["point"]], "direction": [float(v) for v in e],
                                     "face_normal": [float(v) for v in n], "outward": [float(v) for v in out] if edge["outward"] is not None else None,
                                     "source": edge["source"]}
         self.go_through(ctx, poses, p.speed_m_s, 40.0)
         run.raise_event("placed")
+
+    def _way(self, ctx: SkillContext, now: Pose, n: np.ndarray, target: Pose, R: np.ndarray,
+             q_now: np.ndarray) -> list[Pose]:
+        """The lifted way to ``target`` (off the face along ``n``, then in over the edge) as
+        far as the arm reaches it: the full lift, half of it, none."""
+        p = self.p
+        for lift in (p.lift_m, 0.5 * p.lift_m):
+            if lift <= 0.0:
+                break
+            try:
+                q_up = ctx.model.ik(_pose_with(now, now.position + lift * n, None), q0=q_now)
+                ctx.model.ik(_pose_with(now, target.position - lift * R[:, 2], R), q0=q_up)
+            except UnreachablePoseError:
+                continue
+            return [_pose_with(now, now.position + lift * n, None),
+                    _pose_with(now, target.position - lift * R[:, 2], R), target]
+        return [target]

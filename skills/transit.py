@@ -31,7 +31,8 @@ from explore.errors import UnreachablePoseError
 from explore.haptic.motion import ArmModel
 from explore.types import Pose
 
-__all__ = ["Transit", "choose_solution", "ik_choices", "link_points", "path_clear", "plan_transit"]
+__all__ = ["Transit", "choose_solution", "ik_choices", "link_points", "path_clear", "plan_transit",
+           "pose_path_gap"]
 
 #: radius kept around the arm's links (m): the iiwa's and the Panda's are 6-7 cm thick
 LINK_RADIUS_M = 0.07
@@ -98,6 +99,48 @@ def link_points(model: ArmModel, q: NDArray, per_segment: int = 3) -> NDArray:
 def _box_distance(points: NDArray, lo: NDArray, hi: NDArray) -> NDArray:
     d = np.maximum(np.maximum(lo - points, points - hi), 0.0)
     return np.sqrt(np.sum(d * d, axis=1))
+
+
+def pose_path_gap(model: ArmModel, q_now: NDArray, poses: list[Pose], box_lo: NDArray, box_hi: NDArray,
+                  face: tuple[NDArray, NDArray] | None = None, skip_near_tool_m: float = 0.2,
+                  samples_per_leg: int = 6, radius_m: float = LINK_RADIUS_M) -> tuple[float, float]:
+    """How close the links come to the box ``[box_lo, box_hi]`` on the way through ``poses``
+    (tool moves from where the arm is, one after the other), as ``(at the start, on the
+    way)`` in m: the configurations along each leg (``samples_per_leg`` poses interpolated,
+    the IK seeded from the last: the path a differential controller follows), the link
+    points (:func:`link_points`) farther than ``skip_near_tool_m`` from the tool — the wrist
+    and the sensor are near the object on purpose; what they meet the outside-contact guard
+    feels. With ``face`` (a point on a face of the object and its outward normal) a link
+    point's gap is its height over that face's plane where it lies within ``radius_m`` of
+    the box (a convex object lies behind each of its faces; beside the box a link may pass
+    below the face's level), else inf. Raises ``UnreachablePoseError`` where a pose on the
+    way is out of reach."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    def gap(q: NDArray) -> float:
+        pts = link_points(model, q)
+        pts = pts[np.linalg.norm(pts - pts[-1], axis=1) > skip_near_tool_m]
+        if not len(pts):
+            return np.inf
+        d = _box_distance(pts, box_lo, box_hi)
+        if face is None:
+            return float(np.min(d))
+        h = (pts - np.asarray(face[0], dtype=float)) @ np.asarray(face[1], dtype=float)
+        h = np.where(d <= radius_m, h, np.inf)
+        return float(np.min(h))
+
+    q = np.asarray(q_now, dtype=float)
+    start = gap(q)
+    worst = np.inf
+    a = model.fk(q)
+    for b in poses:
+        slerp = Slerp([0.0, 1.0], Rotation.from_quat([a.quat_xyzw, b.quat_xyzw]))
+        for s in np.linspace(0.0, 1.0, samples_per_leg + 1)[1:]:
+            pose = Pose(a.position + s * (b.position - a.position), slerp([s])[0].as_quat())
+            q = model.ik(pose, q0=q, restarts=0)
+            worst = min(worst, gap(q))
+        a = b
+    return start, worst
 
 
 def path_clear(model: ArmModel, q_a: NDArray, q_b: NDArray, box_lo: NDArray, box_hi: NDArray,

@@ -57,3 +57,28 @@ def test_a_blocked_transit_goes_round_the_box(arm: ArmModel) -> None:
     assert float(np.max(np.abs(way.q_via - direct.q_via))) > 1e-2
     assert path_clear(arm, HOME, way.q_via, lo, hi)
     assert arm.fk(way.q_via).distance_to(way.via)[0] < 1e-3
+
+
+def test_pose_path_gap_measures_the_links_over_the_face_where_they_are_over_the_object(arm: ArmModel) -> None:
+    model = arm
+    """The gap of a Cartesian way is the links' height over the face's plane (all but the
+    wrist and the sensor), counted only over the object's likely box: the elbow 5 cm under
+    a face through a point above it reads -5 cm; the same face with the box elsewhere
+    (the elbow beside the object) reads nothing."""
+    from skills.transit import pose_path_gap
+
+    pts = link_points(model, HOME)
+    tool = pts[-1]
+    far = pts[np.linalg.norm(pts - tool, axis=1) > 0.2]
+    low = far[np.argmin(far[:, 2])]  # the lowest link point that counts
+    face = (low + np.array([0.0, 0.0, 0.05]), np.array([0.0, 0.0, 1.0]))
+    start = model.fk(HOME)
+    way = [Pose(start.position + np.array([0.0, 0.01, 0.0]), start.quat_xyzw)]
+    g0, g = pose_path_gap(model, HOME, way, low - 0.02, low + 0.02, face=face)
+    assert g0 == pytest.approx(-0.05, abs=1e-6)
+    assert g == pytest.approx(-0.05, abs=0.01)
+    g0, g = pose_path_gap(model, HOME, way, low + 1.0, low + 1.1, face=face)
+    assert g0 == np.inf and g == np.inf
+    # without a face: the distance to the box
+    g0, _ = pose_path_gap(model, HOME, way, low + np.array([0.0, 0.0, -0.4]), low + np.array([0.1, 0.1, -0.3]))
+    assert g0 == pytest.approx(0.3, abs=1e-6)
