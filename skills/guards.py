@@ -13,7 +13,9 @@ frame's world-aligned Jacobian, ``ddq`` the measured joint velocity's difference
 Where the measured torque departs from it by more than ``fraction`` of a joint's effort
 limit for ``hold_s``, something else pushes on the arm: the skill stops with that reason —
 a failure the plan can react to, before the effort limit is a safety trip. (A momentum
-observer would not need ``ddq``; in simulation the measured velocities are clean.)
+observer would not need ``ddq``; in simulation the measured velocities are clean.) A robot
+that measures no joint torques reports them as NaN (``JointState.tau``): then this guard
+never stops anything.
 """
 from __future__ import annotations
 
