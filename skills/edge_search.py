@@ -58,6 +58,13 @@ def _region(run: SkillRun, ctx: SkillContext) -> tuple[np.ndarray, np.ndarray]:
     return centre, 0.5 * size
 
 
+def _object_box(run: SkillRun, ctx: SkillContext) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) corners of the box the object is believed to be in: the region's middle
+    third (the prior is the object's size × 3) plus 3 cm."""
+    centre, half = _region(run, ctx)
+    return centre - (half / 3.0 + 0.03), centre + (half / 3.0 + 0.03)
+
+
 def _strip(f: TactileFeatures) -> bool:
     """A pressed surface bounded by an edge that does not reach the array's side beyond it
     (towards the surface): a face narrower than the pad (a bar's top), not a face's border."""
@@ -168,8 +175,7 @@ class EnterRegion(_MoveTo):
                 continue
             legs.append(("pose", up))
             break
-        lo = centre - (half / 3.0 + 0.03)
-        hi = centre + (half / 3.0 + 0.03)
+        lo, hi = _object_box(run, ctx)
         # the touch may go on to the region's centre: the arm must reach that on the way
         deep = _pose_with(target, centre, None)
         way = plan_transit(ctx.model, q_start, target, z, lo, hi, deep=deep)
@@ -576,15 +582,15 @@ class PlaceAcrossEdge(_MoveTo):
         q_now = ctx.robot.joint_state().q
         tried: list[float] = []
         half_l, half_w = 0.5 * run.pad_size_m[0], 0.5 * run.pad_size_m[1]
-        centre, half = _region(run, ctx)
-        lo, hi = centre - (half / 3.0 + 0.03), centre + (half / 3.0 + 0.03)  # as enter_region's transit
+        lo, hi = _object_box(run, ctx)
         # the arm may not reach every way of lying across the edge: the asked one first, then
         # flatter and steeper ones, each with the pad turned either way round; of those it
         # reaches, the first whose way there keeps the links (all but the wrist and the
         # sensor) LINK_RADIUS_M above the face's plane where they are over the object's likely
-        # box (the object lies behind its face), else the one that comes closest to it (a link swept into the object at speed is a one-tick impulse of
-        # hundreds of newtons: a safety trip, not a force the guards can stop)
-        best: tuple[float, float, Pose, np.ndarray, list[Pose]] | None = None
+        # box (the object lies behind its face), else the one that comes closest to it (a
+        # link swept into the object at speed is a one-tick impulse of hundreds of newtons:
+        # a safety trip, not a force the guards can stop)
+        best: tuple[tuple[bool, float], list[Pose]] | None = None
         for across in angles:
             b = math.radians(across)
             z = -(math.cos(b) * n + math.sin(b) * out)
@@ -606,20 +612,19 @@ class PlaceAcrossEdge(_MoveTo):
                 except UnreachablePoseError:
                     g0, g = np.inf, -np.inf  # a pose on the way did not solve from the last: last choice
                 clear = g >= min(LINK_RADIUS_M, g0 - 1e-3)
-                score = (1.0 if clear else 0.0, g)
-                if best is None or score > (best[0], best[1]):
-                    best = (score[0], g, cand, Rc, poses)
+                if best is None or (clear, g) > best[0]:
+                    best = ((clear, g), poses)
                     run.values["across_deg"] = across
                 if clear:
                     break
-            if best is not None and best[0] > 0:
+            if best is not None and best[0][0]:
                 break
         if best is None:
             raise UnreachablePoseError(
                 f"place_across_edge: the arm cannot put the pad across the edge found at "
                 f"{[round(float(v), 4) for v in edge['point']]} (tried {sorted(set(tried))} deg over it, "
                 "either way round)")
-        _, gap, target, R, poses = best
+        (_, gap), poses = best
         run.values["place_link_gap_m"] = round(float(gap), 4) if math.isfinite(gap) else None
         run.values["edge_prior"] = {"point": [float(v) for v in edge["point"]], "direction": [float(v) for v in e],
                                     "face_normal": [float(v) for v in n], "outward": [float(v) for v in out] if edge["outward"] is not None else None,

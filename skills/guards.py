@@ -45,7 +45,8 @@ class OutsideContactGuard:
                  hold_s: float = OUTSIDE_CONTACT_HOLD_S) -> None:
         self.robot, self.model = robot, model
         effort = np.asarray(robot.joint_limits.effort, dtype=float)
-        self._scale = np.where(effort > 0, 1.0 / (fraction * np.where(effort > 0, effort, 1.0)), 0.0)
+        # |r| · scale > 1: above the threshold (a joint without an effort limit never is)
+        self._scale = np.divide(1.0, fraction * effort, out=np.zeros_like(effort), where=effort > 0)
         self.fraction = float(fraction)
         self.hold_s = float(hold_s)
         self._fid = model.tool_frame_id

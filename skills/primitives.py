@@ -92,6 +92,14 @@ def param(default: Any = ..., unit: str | None = None, description: str = "", **
 
 
 # ------------------------------------------------------------------------- the run state
+def weighted_line(contacts: Sequence[Contact]) -> tuple[np.ndarray, np.ndarray] | None:
+    """The line through the contacts' positions weighted by 1/σ² (σ 3 mm where unknown);
+    ``None`` when they lie on one point."""
+    s = np.array([c.sigma_m for c in contacts], dtype=float)
+    s = np.where(np.isfinite(s) & (s > 0), s, 0.003)
+    return fit_line([c.position_w for c in contacts], 1.0 / s ** 2)
+
+
 @dataclass
 class SkillRun:
     """The scratch state of one skill execution, shared by its primitives and its engine.
@@ -180,9 +188,7 @@ class SkillRun:
                 elif len(located) == 1:
                     line = _imprint_line(located[0])
             if line is None:
-                s = np.array([c.sigma_m for c in use], dtype=float)
-                s = np.where(np.isfinite(s) & (s > 0), s, 0.003)
-                line = fit_line([c.position_w for c in use], 1.0 / s ** 2)
+                line = weighted_line(use)
             if line is None:
                 return None
         c, d = line
@@ -1356,6 +1362,17 @@ def _travel_order(P: np.ndarray) -> np.ndarray:
 BEYOND_CORNER_M = 0.003
 
 
+def _fit_contacts(run: SkillRun, located: list[Contact]) -> tuple[np.ndarray, np.ndarray] | None:
+    """:func:`weighted_line` through ``located``, its direction along the run's edge axis."""
+    line = weighted_line(located)
+    if line is None:
+        return None
+    c, d = line
+    if run.edge_axis_w is not None and float(d @ run.edge_axis_w) < 0:
+        d = -d
+    return c, d
+
+
 def _beyond_tactile_corners(run: SkillRun, c: np.ndarray, d: np.ndarray, located: list[Contact]) -> list[int]:
     """Indices of ``located`` that project more than ``BEYOND_CORNER_M`` past a corner the
     tactile sensor saw (``corner_sources`` ``ts``) on the line ``c + t d``, on that corner's
@@ -1388,39 +1405,28 @@ class FitEdge(Primitive):
         faces = sum(1 for k in run.outputs.contacts if k.features.get("evidence") == FACE) \
             + sum(1 for e in ev if e == FACE)
         located = [k for k, e in zip(cs, ev) if e in ("edge", "border")]
-        if len(located) < p.min_contacts:
-            run.raise_event("no_edge")
-            return self.fail(f"{len(located)} of {len(run.outputs.contacts)} contacts are edge evidence "
-                             f"({faces} face contacts, {ev.count('bound')} bounds): too few for an edge")
-        s = np.array([k.sigma_m for k in located], dtype=float)
-        s = np.where(np.isfinite(s) & (s > 0), s, 0.003)
-        line = fit_line([k.position_w for k in located], 1.0 / s ** 2)
-        if line is None:
-            run.raise_event("no_edge")
-            return self.fail("the edge contacts lie on one point: no direction")
-        c, d = line
-        if run.edge_axis_w is not None and float(d @ run.edge_axis_w) < 0:
-            d = -d
-        beyond = _beyond_tactile_corners(run, c, d, located) if p.use_corners and p.model == "line" else []
-        if beyond:
-            # the tactile image saw the edge end there: what lies past it is not this edge
-            # (at a box's corner the pad's border presses the next edge: FTS-contacts in line
-            # with this one within millimetres); fit again without them
-            located = [k for i, k in enumerate(located) if i not in beyond]
-            run.values["beyond_corner_contacts"] = len(beyond)
+        n_beyond = 0
+        while True:
+            # the second pass: without the contacts past a corner the tactile image saw (the
+            # edge ends there; at a box's corner the pad's border presses the next edge:
+            # FTS-contacts in line with this one within millimetres)
+            where = f" between the tactile corners ({n_beyond} lay beyond them)" if n_beyond else ""
             if len(located) < p.min_contacts:
                 run.raise_event("no_edge")
-                return self.fail(f"{len(located)} edge contacts left between the tactile corners "
-                                 f"({len(beyond)} lay beyond them): too few for an edge")
-            s = np.array([k.sigma_m for k in located], dtype=float)
-            s = np.where(np.isfinite(s) & (s > 0), s, 0.003)
-            line = fit_line([k.position_w for k in located], 1.0 / s ** 2)
+                return self.fail(f"{len(located)} of {len(run.outputs.contacts)} contacts are edge evidence{where} "
+                                 f"({faces} face contacts, {ev.count('bound')} bounds): too few for an edge")
+            line = _fit_contacts(run, located)
             if line is None:
                 run.raise_event("no_edge")
-                return self.fail("the edge contacts between the tactile corners lie on one point: no direction")
+                return self.fail(f"the edge contacts{where} lie on one point: no direction")
             c, d = line
-            if run.edge_axis_w is not None and float(d @ run.edge_axis_w) < 0:
-                d = -d
+            beyond = _beyond_tactile_corners(run, c, d, located) if p.use_corners and p.model == "line" \
+                and not n_beyond else []
+            if not beyond:
+                break
+            located = [k for i, k in enumerate(located) if i not in beyond]
+            n_beyond = len(beyond)
+            run.values["beyond_corner_contacts"] = n_beyond
         P = np.array([k.position_w for k in located])
         dev = (P - c) - np.outer((P - c) @ d, d)
         rms = float(np.sqrt(np.mean(np.sum(dev * dev, axis=1))))

@@ -69,7 +69,7 @@ def test_a_step_out_of_reach_is_taken_rolled_about_the_edge_and_the_roll_is_kept
     from explore.haptic.motion import ArmModel
     from explore.testing import padded_urdf
     from skills.geometry import pad_pose_touching
-    from skills.primitives import STEP_ROLLS_DEG, StepAlongEdge, StepParams
+    from skills.primitives import StepAlongEdge, StepParams
 
     model = ArmModel(padded_urdf("iiwa")[0], "pad_surface")
     q0 = np.deg2rad([0.0, 45.0, 0.0, -75.0, 0.0, 60.0, 0.0])
@@ -87,4 +87,3 @@ def test_a_step_out_of_reach_is_taken_rolled_about_the_edge_and_the_roll_is_kept
     assert run.values["step_rolls_deg"] and abs(run.values["step_rolls_deg"][0]) == 10.0
     with pytest.raises(UnreachablePoseError, match="also rolled"):
         prim._reachable(ctx, run, R, np.zeros(2), np.array([0.9, 0.0, 0.25]), d)
-    assert STEP_ROLLS_DEG[0] == 0.0
