@@ -7,7 +7,8 @@ is rolled about that edge by 0-90° (both faces look upwards or sideways), pitch
 edge leaves the table plane by 0-35° (either way) and turned by 0-360° about the vertical;
 the edge's middle lies 0.3-0.8 m from the base axis at any azimuth, 0.05-0.7 m high. A draw
 is rejected (and counted by reason) when a corner lies below the workspace floor (z = 0),
-the box comes within 8 cm of the base column or of the arm at its home pose, or an arm
+the box comes within 8 cm of the base column or of the arm at its home pose (its
+links' centre lines, sampled every 2 cm), or an arm
 cannot hold the pad across the edge (normal against the faces' bisector, long side along
 the edge, or rolled 15° about it towards −z), level and pitched ±25° along it (the plans'
 tracking tilts), 1 cm off it, at 5 points along it and 3 cm beyond either end (tracking passes
@@ -99,8 +100,28 @@ class _Reach:
         self.base = rf.base.to_pose()
         self.home = np.radians(np.asarray(rf.home_q_deg, dtype=float))
         self.ws = (np.asarray(rf.workspace.min_m), np.asarray(rf.workspace.max_m))
-        self.home_points = np.array([self.base.transform_point(self.arm.fk(self.home, f.name).position)
-                                     for f in self.arm.model.frames])
+        self.home_points = self._link_points(self.home)
+
+    def _link_points(self, q: np.ndarray, spacing_m: float = 0.02) -> np.ndarray:
+        """World points along the arm's links at ``q``: every frame origin, and points every
+        ``spacing_m`` on the segment from each frame to its parent joint's origin (a link's
+        body lies between its joints; the frame origins alone miss a long link's middle)."""
+        import pinocchio as pin
+
+        model, data = self.arm.model, self.arm.model.createData()
+        pin.forwardKinematics(model, data, q)
+        pin.updateFramePlacements(model, data)
+        points = []
+        for f, frame in enumerate(model.frames):
+            a = data.oMf[f].translation
+            b = data.oMi[frame.parentJoint].translation
+            n = max(1, int(math.ceil(float(np.linalg.norm(a - b)) / spacing_m)))
+            points.extend(b + (a - b) * t for t in np.linspace(0.0, 1.0, n + 1))
+        for j in range(1, model.njoints):
+            a, b = data.oMi[j].translation, data.oMi[model.parents[j]].translation
+            n = max(1, int(math.ceil(float(np.linalg.norm(a - b)) / spacing_m)))
+            points.extend(b + (a - b) * t for t in np.linspace(0.0, 1.0, n + 1))
+        return np.array([self.base.transform_point(p) for p in points])
 
     def reaches(self, a: np.ndarray, b: np.ndarray, bisector: np.ndarray) -> bool:
         from explore.errors import UnreachablePoseError

@@ -40,7 +40,7 @@ from skills.geometry import tilt_about_y, unit
 from skills.transit import LINK_RADIUS_M, plan_transit, pose_path_gap
 from skills.primitives import Primitive, PrimitiveStatus, SkillRun, Vec3, _MoveTo, _pose_with, param, primitive
 
-__all__ = ["EnterRegion", "ScanUpdate", "ScanStep", "PlaceAcrossEdge", "imprint_edge_w"]
+__all__ = ["EnterRegion", "ScanUpdate", "ScanStep", "PlaceAcrossEdge", "TurnOverEdge", "imprint_edge_w"]
 
 _SCAN = "edge_scan"   # run.scratch key of the scan's state
 
@@ -301,6 +301,9 @@ class ScanUpdate(Primitive):
     - an imprint of a surface bounded by an edge → ``edge_seen`` (the edge in the world:
       point, direction, outward) — the scan is done;
     - nothing within the travel → ``miss``: the pad is past the face's border;
+    - after a face touch, an FTS-contact on the pad's trailing border (the tactile array
+      beyond the face, its blind border on the face's border) → ``edge_seen`` there
+      (source ``border``: across the scan direction, at the F/T-localised contact);
     - any other first touch (a line or a point: the pad came down on an edge or a corner, or
       the sensors did not localise it) → ``retouch`` (a touch beside it, up to
       :data:`RETOUCHES` times), then ``not_face``;
@@ -324,6 +327,18 @@ class ScanUpdate(Primitive):
         tool = run.last_tool_pose or ctx.robot.tool_pose()
         if c is None or not isinstance(f, TactileFeatures) or c.kind is not ContactKind.TS:
             run.values.setdefault("scan", []).append({"kind": c.kind.value if c else None, "type": None})
+            d = scan.get("direction")
+            if c is not None and c.kind is ContactKind.FTS and "face_point" in scan and d is not None \
+                    and float((c.position_w - tool.position) @ d) < -0.25 * run.pad_size_m[1]:
+                # past a face touch, only the pad's trailing blind border (the side towards
+                # the face) met something: the face's border lies under it, where the F/T
+                # sensor localised the contact (the pad is over the edge, the array beside it)
+                n = scan["normal"]
+                point = c.position_w - float((c.position_w - scan["face_contacts"][-1]) @ n) * n
+                scan["edge"] = {"point": point, "direction": unit(np.cross(n, d), "edge"), "outward": d.copy(),
+                                "source": "border"}
+                run.raise_event("edge_seen")
+                return PrimitiveStatus.DONE
             at = c.position_w if c is not None else tool.position
             if "face_point" in scan or not _retouch(run, scan, np.asarray(at, dtype=float)):
                 run.raise_event("not_face")
@@ -648,3 +663,64 @@ class PlaceAcrossEdge(_MoveTo):
             return [_pose_with(now, now.position + lift * n, None),
                     _pose_with(now, target.position - lift * R[:, 2], R), target]
         return [target]
+
+
+class TurnOverEdgeParams(StrictModel):
+    model_config = {"title": "turn_over_edge"}
+    angle_deg: float = param(15.0, "deg", "turn of the pad about the edge, away from the face", gt=0.0, le=60.0)
+    clearance_m: float = param(0.01, "m", "stand-off of the pad's nearest point from the edge", ge=0.0, le=0.1)
+    speed_m_s: float = param(0.03, "m/s", "linear speed limit", gt=0.0, le=0.5)
+
+
+@primitive("turn_over_edge", TurnOverEdgeParams, kind="movement", events=("turned", "no_edge_seen", "unreachable"))
+class TurnOverEdge(_MoveTo):
+    """After a contact that pressed a face beside an edge (the imprint of the last recorded
+    contact: a pressed surface bounded by the edge, inside the pad: the pad lies too flat on
+    the face), turn the pad ``angle_deg`` about that edge, away from the face (its normal
+    towards the outward side), its centre line over the edge and ``clearance_m`` off it: the
+    next touch meets the edge line, not the face. The pad's pitch along the edge is kept, and
+    the turned normal becomes the skill's approach (``SkillRun.approach_w``: the steps along
+    the edge keep it). Raises ``turned``; ``no_edge_seen`` (and does not move) when the last
+    imprint shows no face boundary (a flush face, a line, no tactile contact): nothing to turn
+    over; ``unreachable`` (and does not move) when the arm does not reach the turned pose."""
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        from scipy.spatial.transform import Rotation
+
+        p = self.p
+        now = ctx.controller.commanded_pose
+        f, pose = run.last_tactile, run.last_tool_pose
+        seen = imprint_edge_w(f, pose) if isinstance(f, TactileFeatures) and pose is not None else None
+        if seen is None:
+            self.target, self.skip = now, True
+            run.raise_event("no_edge_seen")
+            return
+        self.skip = False
+        point, e, out = seen
+        z = pose.R[:, 2]
+        out = out - float(out @ z) * z - float(out @ e) * e
+        out = out / float(np.linalg.norm(out))
+        # turn about the edge so that the pad normal (-z) moves towards the outward side
+        sign = 1.0 if float(np.cross(e, z) @ -out) > 0 else -1.0
+        R = Rotation.from_rotvec(sign * math.radians(p.angle_deg) * e).as_matrix() @ now.R
+        centre = point + float((now.position - point) @ e) * e   # the pad centre's place on the edge
+        half_l, half_w = 0.5 * run.pad_size_m[0], 0.5 * run.pad_size_m[1]
+        tilt = math.asin(min(1.0, abs(float(R[:, 2] @ e))))   # the pad pitched along the edge
+        off = p.clearance_m + half_w * math.sin(math.radians(p.angle_deg)) + half_l * math.sin(tilt)
+        target = Pose(centre - off * R[:, 2], _pose_with(now, None, R).quat_xyzw)
+        try:
+            self.go_through(ctx, [target], p.speed_m_s, 30.0)
+        except UnreachablePoseError as exc:
+            self.target, self.skip = now, True
+            run.values["turn_over_edge_unreachable"] = str(exc)[:200]
+            run.raise_event("unreachable")
+            return
+        # the steps that follow keep this approach (the first contact fixed the flat one)
+        run.approach_w = R[:, 2].copy()
+        run.values["turned_over_edge_deg"] = float(run.values.get("turned_over_edge_deg", 0.0)) + p.angle_deg
+        run.raise_event("turned")
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        if self.skip:
+            return PrimitiveStatus.DONE
+        return super().tick(ctx, run)

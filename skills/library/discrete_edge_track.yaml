@@ -2,7 +2,10 @@ kind: skill
 name: discrete_edge_track
 description: >
   Track an edge point by point (seed 003, 4.2, Fig. 7), four main states: (1) first contact
-  and contact side — move along the pad normal until contact, press, record, depart;
+  and contact side — move along the pad normal until contact, press, record, depart (a
+  first contact that presses the face beside the edge, its imprint bounded by the edge, is
+  no edge point: the pad turns over that edge by turn_deg and touches again; a later one
+  turns the approach of the following steps the same way);
   (2) align the pad's long side with the edge (the tactile imprint's angle; with two
   contacts, the line through them); (3) repeat collect / depart / evaluate / correct — step
   along the edge estimate (the correction), approach, press, collect the contact with its
@@ -34,9 +37,12 @@ params:
   window: {type: int, default: 0, min: 0, max: 1000, description: "local edge estimate over the last n contacts (0: all)"}
   partial_ok: {type: bool, default: false, description: "reaching max_contacts before the edge's ends is a success (a partial edge: e.g. two contacts to align on); else a failure that still publishes the segment"}
   max_face_contacts: {type: int, default: 2, min: 1, max: 100, description: "fail after this many face contacts in a row (the pad left the edge)"}
+  max_turns: {type: int, default: 2, min: 0, max: 5, description: "a contact that presses the face beside the edge (its imprint bounded by the edge) turns the pad over the edge by turn_deg (the first contact then touches again), at most this often in the whole track"}
+  turn_deg: {type: float, unit: deg, default: 15.0, min: 1.0, max: 45.0, description: "turn of the pad over the edge after such a face contact"}
   max_rms_m: {type: float, unit: m, default: 0.005, min: 0.0005, max: 0.05, description: "the edge contacts must lie on one line within this rms (F/T-only tracking: twice this)"}
 vars:
   tilt: 0.0
+  turns: 0
   face_run: 0
 outputs: [contacts, edges, corners, scores]
 states:
@@ -52,9 +58,22 @@ states:
     transitions:
       - {when: failed, goto: failure}
       - {when: "not found", goto: failure, reason: "no contact within max_travel_m"}
+      - {when: "'face_contact' in events and turns < max_turns", goto: turn_over}
       - {when: "'face_contact' in events", goto: failure, reason: "the first contact is a face contact, not an edge (put the pad across an edge first: find_edge)"}
       - {when: "n_contacts == 0", goto: failure, reason: "the object was felt but no sensor localised the contact"}
       - {goto: align}
+  turn_over:
+    # the pad lay too flat on the face beside the edge: turn it over the edge its imprint
+    # showed, and touch again (the face contact stays a face contact, never an edge point)
+    do:
+      - turn_over_edge: {angle_deg: $turn_deg, clearance_m: $depart_m}
+    set:
+      turns: "turns + 1"
+    transitions:
+      - {when: failed, goto: failure}
+      - {when: "'no_edge_seen' in events", goto: failure, reason: "the first contact is a face contact, not an edge (put the pad across an edge first: find_edge)"}
+      - {when: "'unreachable' in events", goto: failure, reason: "the first contact is a face contact beside the edge, and the arm cannot turn the pad over the edge there"}
+      - {goto: first_contact}
   align:
     do:
       - align_to_edge_estimate: {tilt_deg: $tilt, window: $window}
@@ -69,8 +88,11 @@ states:
       - {record_contact: {evidence: true}, if: "found and 'oblique' not in events"}
       - {detect_corner: {}, if: "found and sensors != 'fts' and 'face_contact' not in events"}
       - depart: {distance_m: $depart_m}
+      # pressing the face beside the edge: turn the pad over the edge its imprint shows
+      - {turn_over_edge: {angle_deg: $turn_deg, clearance_m: $depart_m}, if: "'face_contact' in events and turns < max_turns"}
     set:
       face_run: "face_run + 1 if 'face_contact' in events else 0"
+      turns: "turns + 1 if 'turned' in events else turns"
     transitions:
       - {when: failed, goto: failure}
       - {when: "face_run >= max_face_contacts", goto: failure, reason: "the pad pressed a face, not the edge, max_face_contacts times in a row: it left the edge"}

@@ -13,7 +13,8 @@ description: >
   pitch it by tilt_deg for the tracking skill. Fails with its reason when the region holds
   nothing along the approach, the first touch is no face, or the scan leaves the region
   with the face still under the pad. The edge found is output as edge_prior (point,
-  direction, face normal, outward, source: imprint or bracket): a start, not an estimate.
+  direction, face normal, outward, source: imprint, line, border or bracket): a start, not an
+  estimate.
 type: discrete
 params:
   region_center: {type: list, default: [], description: "centre [x, y, z] of the region the object is in (world, m); []: below the pad along the approach"}
@@ -28,6 +29,7 @@ params:
   clearance_m: {type: float, unit: m, default: 0.01, min: 0.003, max: 0.05, description: "stand-off between touches"}
   tilt_deg: {type: float, unit: deg, default: 0.0, min: -45, max: 45, description: "pitch of the pad across the edge (the tracking skill's start)"}
   across_deg: {type: float, unit: deg, default: 25.0, min: 0, max: 80, description: "the pad normal turned over the edge from the face's normal"}
+  miss_depth_m: {type: float, unit: m, default: 0.006, min: 0.001, max: 0.05, description: "a scan touch that finds nothing this far past the face's plane is a miss; keep it below the sensor housing's stand-off behind the pad surface (12 mm on the shipped arms): the housing is wider than the pad and, past the face's border, still above the face"}
   max_touches: {type: int, default: 40, min: 2, max: 500, description: "give up after this many touches of the scan"}
 vars:
   touch_travel_m: 0.3
@@ -69,7 +71,7 @@ states:
     do:
       - depart: {distance_m: $clearance_m}
       - scan_step: {step_m: $step_m, toward: $toward}
-      - {guarded_move: {max_travel_m: $3 * clearance_m, speed_m_s: 0.02}, if: "'left_region' not in events"}
+      - {guarded_move: {max_travel_m: $clearance_m + miss_depth_m, speed_m_s: 0.02}, if: "'left_region' not in events"}
       - {press_to_force: {force_n: $force_n}, if: "found and 'left_region' not in events"}
       - {record_contact: {edge: false, settle_frames: 3}, if: "found and 'left_region' not in events"}
       - {scan_update: {}, if: "'left_region' not in events"}

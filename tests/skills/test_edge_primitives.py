@@ -87,3 +87,31 @@ def test_a_step_out_of_reach_is_taken_rolled_about_the_edge_and_the_roll_is_kept
     assert run.values["step_rolls_deg"] and abs(run.values["step_rolls_deg"][0]) == 10.0
     with pytest.raises(UnreachablePoseError, match="also rolled"):
         prim._reachable(ctx, run, R, np.zeros(2), np.array([0.9, 0.0, 0.25]), d)
+
+
+@pytest.mark.parametrize("offset_y,expected", [(-0.013, "edge_seen"), (0.013, "not_face")])
+def test_a_scan_touch_on_the_pads_trailing_border_is_the_faces_border(offset_y: float, expected: str) -> None:
+    """The scan runs along +y over a face at z = 0.2 (normal +z); after a face touch the pad
+    moves on past the border and only its blind border meets something: on the trailing
+    border (towards the face) that is the face's border, the edge there, across the scan;
+    on the leading border it is no face and no miss."""
+    from explore.types import Pose
+    from skills.edge_search import _SCAN, ScanUpdate, ScanUpdateParams
+
+    run, _ = _run([])
+    d, n = np.array([0.0, 1.0, 0.0]), np.array([0.0, 0.0, 1.0])
+    pad = Pose(np.array([0.3, 0.05, 0.2]), np.array([1.0, 0.0, 0.0, 0.0]))   # normal down
+    run.scratch[_SCAN] = {"normal": n, "direction": d, "face_point": np.array([0.3, 0.03, 0.21]),
+                          "face_contacts": [np.array([0.3, 0.03, 0.2])], "start": np.array([0.3, 0.0, 0.21])}
+    run.last_found = True
+    run.contact = Contact(0.0, ContactKind.FTS, np.array([0.3, 0.05 + offset_y, 0.2005]), -n, 2.0,
+                          np.array([0.0, offset_y]), 0.002, True, {"side": "+y"})
+    run.last_tool_pose = pad
+    ctx = SimpleNamespace(controller=SimpleNamespace(commanded_pose=pad))
+    assert ScanUpdate(ScanUpdateParams()).tick(ctx, run) is PrimitiveStatus.DONE
+    assert expected in run.events
+    if expected == "edge_seen":
+        edge = run.scratch[_SCAN]["edge"]
+        assert edge["source"] == "border"
+        assert edge["point"] == pytest.approx([0.3, 0.037, 0.2], abs=1e-9)   # on the face's plane
+        assert abs(float(edge["direction"] @ d)) < 1e-9 and edge["outward"] @ d == pytest.approx(1.0)

@@ -125,3 +125,28 @@ def test_edge_evidence_of_tactile_imprints(typ, extra, expected) -> None:
     c = Contact(0.0, ContactKind.TS, np.zeros(3), np.array([0.0, 0.0, 1.0]), 5.0, np.zeros(2), 0.001, True,
                 {"tactile": {"contact_type": typ, **extra}})
     assert edge_evidence(c) == expected
+
+
+def test_a_pad_flat_on_the_face_beside_the_edge_turns_over_it(run_skill_on_scene) -> None:
+    """The pad across the edge but turned 43 deg from the faces' bisector: 2 deg off the top
+    face, so its press lies on the face beside the edge (an imprint bounded by the edge). That
+    contact is a face contact, never an edge point; the skill turns the pad over the edge the
+    imprint shows and the next touch meets the edge line."""
+    from skills.testing import SceneTruth, distance_to_segment, pose_over_edge
+
+    a, b, out = SceneTruth.load("box_edge_tilted").highest_long_edge()
+    start = pose_over_edge(a, b, out, roll_deg=43.0)
+    tr = run_skill_on_scene("discrete_edge_track", "box_edge_tilted",
+                            {"sensors": "ts", "step_m": 0.03, "both_directions": False, "max_contacts": 4,
+                             "partial_ok": True}, seed=1, start_pose=start)
+    assert tr.status is SkillStatus.SUCCESS, tr.failure
+    assert tr.state_sequence()[:3] == ["first_contact", "turn_over", "first_contact"]
+    first, second = tr.contacts[0], tr.contacts[1]
+    assert first.features.get("evidence") == "face"
+    assert second.features.get("evidence") is None            # an edge point
+    assert distance_to_segment(second.position_w, a, b) < 0.003
+    edge = tr.outputs.edges[-1]
+    d = (b - a) / np.linalg.norm(b - a)
+    assert math.degrees(math.acos(min(1.0, abs(float(np.dot(edge["direction"], d)))))) < 3.0
+    assert edge["evidence"]["face_contacts"] == 1 and edge["n_contacts"] <= len(tr.contacts) - 1
+    assert tr.values["turned_over_edge_deg"] == pytest.approx(15.0)
