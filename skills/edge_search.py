@@ -289,8 +289,29 @@ def _retouch(run: SkillRun, scan: dict[str, Any], at: np.ndarray) -> bool:
     return True
 
 
+#: imprint edges a scan checks by a second touch (each one that does not stay put is dropped)
+MAX_CANDIDATES = 3
+#: a second look at an imprint edge confirms it within this distance and angle
+CONFIRM_M, CONFIRM_DEG = 0.003, 8.0
+#: how far the pad moves across an imprint edge for the second look
+CONFIRM_SHIFT_M = 0.006
+
+
+def _same_line(cand: dict[str, Any], point: np.ndarray, d: np.ndarray) -> bool:
+    """The boundary seen now lies on the candidate's line: the same edge of the world."""
+    e = cand["direction"]
+    off = point - cand["point"]
+    off = off - float(off @ e) * e
+    angle = math.degrees(math.acos(min(1.0, abs(float(e @ d)))))
+    return float(np.linalg.norm(off)) < CONFIRM_M and angle < CONFIRM_DEG
+
+
+def _rejected(run: SkillRun, scan: dict[str, Any]) -> None:
+    run.values["scan_rejected_imprints"] = int(run.values.get("scan_rejected_imprints", 0)) + 1
+
+
 @primitive("scan_update", ScanUpdateParams, kind="domain",
-           events=("face", "edge_seen", "miss", "not_face", "bracketed", "recentre", "retouch"))
+           events=("face", "edge_seen", "miss", "not_face", "bracketed", "recentre", "retouch", "confirm"))
 class ScanUpdate(Primitive):
     """Read the last touch of the face scan (after ``record_contact``, or a guarded move that
     found nothing) and update the scan's bracket.
@@ -298,8 +319,14 @@ class ScanUpdate(Primitive):
     - a flush face (TS ``surface`` imprint, or a bound: the face under the array's outermost
       row) → ``face``: the pad centre is the last known point over the face; the first one
       also fixes the face's plane (the pad's normal, levelled by zero-force alignment);
-    - an imprint of a surface bounded by an edge → ``edge_seen`` (the edge in the world:
-      point, direction, outward) — the scan is done;
+    - an imprint of a surface bounded by an edge → ``confirm``: a candidate, touched again
+      with the pad moved :data:`CONFIRM_SHIFT_M` across it (``scan_step``); the same line of
+      the world seen again (within
+      :data:`CONFIRM_M`, :data:`CONFIRM_DEG`) → ``edge_seen`` (the edge in the world: point,
+      direction, outward) — the scan is done. A pad that is not flush on the face presses a
+      band of it bounded by a straight line that moves with the pad: a second look elsewhere,
+      a flush face or a miss drops the candidate (counted in ``scan_rejected_imprints``;
+      after :data:`MAX_CANDIDATES` the touch counts as the face's);
     - nothing within the travel → ``miss``: the pad is past the face's border;
     - after a face touch, an FTS-contact on the pad's trailing border (the tactile array
       beyond the face, its blind border on the face's border) → ``edge_seen`` there
@@ -315,6 +342,8 @@ class ScanUpdate(Primitive):
         scan = run.scratch.setdefault(_SCAN, {})
         pose = ctx.controller.commanded_pose
         if not run.last_found:
+            if scan.pop("candidate", None) is not None:
+                _rejected(run, scan)
             if "face_point" not in scan:
                 run.raise_event("not_face")
                 return PrimitiveStatus.DONE
@@ -381,10 +410,36 @@ class ScanUpdate(Primitive):
         seen = imprint_edge_w(f, tool)
         if seen is not None:
             point, d, out = seen
-            scan["edge"] = {"point": point, "direction": d, "outward": out, "source": "imprint"}
-            if "normal" not in scan:
-                scan["normal"] = -tool.R[:, 2]
-            run.raise_event("edge_seen")
+            cand = scan.pop("candidate", None)
+            if cand is not None and _same_line(cand, point, d):
+                scan["edge"] = {"point": point, "direction": d, "outward": out, "source": "imprint"}
+                if "normal" not in scan:
+                    scan["normal"] = -tool.R[:, 2]
+                run.raise_event("edge_seen")
+                return PrimitiveStatus.DONE
+            if cand is not None:
+                _rejected(run, scan)
+            if scan.get("candidates", 0) < MAX_CANDIDATES:
+                # an edge is a place in the world, a pressure boundary of a pad not flush on
+                # the face moves with the pad: touch again with the pad's centre line on it
+                scan["candidate"] = {"point": point, "direction": d, "outward": out}
+                # move the pad CONFIRM_SHIFT_M across the line (towards it, or over it when it
+                # lies under the pad's centre): a border stays where it is in the world, so
+                # it moves by as much in the pad; a pressure boundary moves with the pad
+                o = float((point - tool.position) @ out)
+                shift = CONFIRM_SHIFT_M * (1.0 if o >= 0.0 else -1.0) * out
+                scan["confirm"] = {"shift": shift, "normal": scan.get("normal", -tool.R[:, 2]), "point": point}
+                scan["candidates"] = scan.get("candidates", 0) + 1
+                run.raise_event("confirm")
+                return PrimitiveStatus.DONE
+            if "face_point" not in scan:
+                run.raise_event("not_face")
+                return PrimitiveStatus.DONE
+            # candidates used up: this touch counts as the face's, the scan goes on
+            scan["face_point"] = pose.position.copy()
+            scan.setdefault("face_contacts", []).append(c.position_w.copy())
+            run.raise_event("face")
+            self._bracket(run, scan)
             return PrimitiveStatus.DONE
         if "face_point" in scan and f.contact_type in (ContactType.POINT, ContactType.EDGE) \
                 and f.edge_surface_normal is None and not c.features.get("border_bound"):
@@ -395,6 +450,9 @@ class ScanUpdate(Primitive):
             self._bracket(run, scan)
             return PrimitiveStatus.DONE
         bound = bool(c.features.get("border_bound"))
+        if "candidate" in scan:
+            scan.pop("candidate")
+            _rejected(run, scan)
         if f.contact_type is ContactType.SURFACE or (bound and "face_point" in scan):
             if "normal" not in scan:
                 scan["normal"] = -tool.R[:, 2].copy()
@@ -427,7 +485,8 @@ class ScanStepParams(StrictModel):
 @primitive("scan_step", ScanStepParams, kind="movement", events=("stepped", "left_region"))
 class ScanStep(_MoveTo):
     """Move the pad (still ``clearance`` off the face, its orientation kept) to the next
-    point of the face scan: ``step_m`` on from the last face touch along the scan direction
+    point of the face scan (or, to confirm an imprint edge, moved across it as
+    :class:`ScanUpdate` asked): ``step_m`` on from the last face touch along the scan direction
     (the face's plane, across ``edge_hint`` or towards ``toward``, the pad's short side
     first), or, once a touch missed the face, halfway between the last face touch and that
     miss. Raises ``left_region`` (and does not move) when the next point would take the pad
@@ -446,6 +505,18 @@ class ScanStep(_MoveTo):
             above = point - (float((point - up) @ z)) * z   # at the level backed off to
             R = scan["entry_R"]
             self.go_through(ctx, [_pose_with(now, up, None), _pose_with(now, above, R)], p.speed_m_s, 30.0)
+            run.raise_event("stepped")
+            return
+        if scan and "confirm" in scan:  # the pad moved across an imprint edge, as it is turned
+            c = scan.pop("confirm")
+            self.skip = False
+            n, point = c["normal"], c["point"]
+            up = now.position - (float((now.position - point) @ n) - lift) * n
+            q = up + c["shift"]
+            poses = [_pose_with(now, q, None)]
+            if float((up - now.position) @ n) > 1e-3:
+                poses.insert(0, _pose_with(now, up, None))
+            self.go_through(ctx, poses, p.speed_m_s, 30.0)
             run.raise_event("stepped")
             return
         if scan and "recentre" in scan:  # the pad centre over the first touch's imprint
@@ -512,7 +583,7 @@ class ScanStep(_MoveTo):
             run.values["scan_reversed"] = True
         if R is None:
             raise UnreachablePoseError(
-                f"scan_step: the arm reaches the face no further at {np.round(q, 4).tolist()} (the pad "
+                f"the arm reaches the face no further at {np.round(q, 4).tolist()} (the pad "
                 "either way round, the scan both ways across the face)")
         scan["pad_R"] = R
         poses = [_pose_with(now, q, R)]
@@ -524,14 +595,23 @@ class ScanStep(_MoveTo):
     @staticmethod
     def _reachable_R(ctx: SkillContext, q: np.ndarray, R: np.ndarray) -> np.ndarray | None:
         """``R`` or ``R`` turned half round the normal (the short side still leads), the
-        first the arm reaches at ``q``; ``None`` if neither."""
-        for Rc in (R, R @ np.diag([-1.0, -1.0, 1.0])):
-            try:
-                ctx.model.ik(Pose(q, _pose_with(ctx.controller.commanded_pose, None, Rc).quat_xyzw),
-                             q0=ctx.robot.joint_state().q)
-                return Rc
-            except UnreachablePoseError:
-                continue
+        nearer to the pad's orientation now first; of those, the first the arm reaches at
+        ``q`` from its joints now (a local solution: the path the controller follows), else
+        the first it reaches at all (IK restarts: another configuration, which the
+        controller may reach only by winding a joint onto its limit and the others through
+        a singularity); ``None`` if neither."""
+        now = ctx.controller.commanded_pose
+        cands = sorted((R, R @ np.diag([-1.0, -1.0, 1.0])),
+                       key=lambda Rc: -float(np.trace(now.R.T @ Rc)))   # the smaller turn first
+        q0 = ctx.robot.joint_state().q
+        for restarts in (0, None):
+            for Rc in cands:
+                try:
+                    kw = {} if restarts is None else {"restarts": restarts}
+                    ctx.model.ik(Pose(q, _pose_with(now, None, Rc).quat_xyzw), q0=q0, **kw)
+                    return Rc
+                except UnreachablePoseError:
+                    continue
         return None
 
     def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:

@@ -635,11 +635,20 @@ class DepartParams(StrictModel):
     speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
 
 
+#: where the arm does not reach straight back: the departure tilted this far from the pad
+#: normal (it still leaves the surface at once: its part along the normal is cos of it)
+DEPART_TILTS_DEG = (30.0, 60.0)
+
+
 @primitive("depart", DepartParams, kind="movement")
 class Depart(_MoveTo):
     """Back off from the object along −z of the pad (its normal) by a distance, from where
     the pad is commanded; where the arm could not follow that command (a joint at its limit
-    while pressing: the IK residual above 2 mm), from where the pad is."""
+    while pressing: the IK residual above 2 mm), from where the pad is. Where the arm does not
+    reach straight back (stretched at the edge of its workspace, pressing outwards), the
+    departure is tilted from the normal by :data:`DEPART_TILTS_DEG` (first towards the world
+    origin, where the shipped arms stand, then the other ways round), the first it reaches;
+    else the skill fails with the straight target's IK error."""
 
     tol_m = 1e-3
 
@@ -648,7 +657,29 @@ class Depart(_MoveTo):
             ctx.controller.reset()
         now = ctx.controller.commanded_pose
         target = now @ Pose(np.array([0.0, 0.0, -self.p.distance_m]))
-        self.begin(ctx, target, self.p.speed_m_s, 30.0)
+        try:
+            self.begin(ctx, target, self.p.speed_m_s, 30.0)
+            return
+        except UnreachablePoseError as exc:
+            error = exc
+        z = now.R[:, 2]
+        u = -now.position - float(-now.position @ z) * z
+        u = u / float(np.linalg.norm(u)) if float(np.linalg.norm(u)) > 1e-6 else now.R[:, 0]
+        q = ctx.robot.joint_state().q
+        for tilt in DEPART_TILTS_DEG:
+            a = math.radians(tilt)
+            for turn in (0.0, 90.0, -90.0, 180.0):
+                ut = Rotation.from_rotvec(math.radians(turn) * z).apply(u)
+                w = -math.cos(a) * z + math.sin(a) * ut
+                cand = Pose(now.position + self.p.distance_m * w, now.quat_xyzw)
+                try:
+                    ctx.model.ik(cand, q0=q)
+                except UnreachablePoseError:
+                    continue
+                run.values["depart_tilted_deg"] = tilt
+                self.begin(ctx, cand, self.p.speed_m_s, 30.0)
+                return
+        raise error
 
 
 # ------------------------------------------------------------------------- control

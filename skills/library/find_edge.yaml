@@ -7,7 +7,9 @@ description: >
   press and level the pad flush on the face (zero-force alignment: the face's normal), then
   palpate across the face (its plane, towards the robot, or across edge_hint) until the
   tactile image shows the face's boundary inside the pad (a pressed surface bounded by an
-  edge: seed 000's edge feature) or a touch misses the face (then the step is halved
+  edge: seed 000's edge feature; confirmed by a second touch with the pad moved 6 mm across
+  it, since a pad not flush on the face presses a band bounded by a line that moves with the
+  pad) or a touch misses the face (then the step is halved
   between the last face touch and the miss). Finally turn the pad's long side along the
   edge, its normal across_deg over the edge from the face (only the edge line touches), and
   pitch it by tilt_deg for the tracking skill. Fails with its reason when the region holds
@@ -57,7 +59,7 @@ states:
       - {when: "'retouch' in events", goto: retouch}
       - {when: "not found", goto: failure, reason: "nothing in the region along the approach direction"}
       - {when: "'edge_seen' in events", goto: place}
-      - {when: "'face' in events or 'recentre' in events", goto: scan}
+      - {when: "'face' in events or 'recentre' in events or 'confirm' in events", goto: scan}
       - {goto: failure, reason: "the first touch and the touches beside it are no flush face (a line, a point or not localised): the pad came down on edges or corners"}
   retouch:
     # the first touch came down on an edge or a corner: touch again beside it, as entered
@@ -82,7 +84,7 @@ states:
       - {when: "'left_region' in events", goto: failure, reason: "no edge within the region: the face went on to the region's border"}
       - {when: "'edge_seen' in events or 'bracketed' in events", goto: place}
       - {when: "touches >= max_touches", goto: failure, reason: "no edge after max_touches touches"}
-      - {when: "'face' in events or 'miss' in events", goto: scan}
+      - {when: "'face' in events or 'miss' in events or 'confirm' in events", goto: scan}
       - {when: "'not_face' in events and touches == 1", goto: failure, reason: "the touch centred on the first imprint is no face, no edge and no strip"}
       - {goto: failure, reason: "a scan touch was neither the face nor a miss (a line or a point imprint): something else is on the face"}
   place:

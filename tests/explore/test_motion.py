@@ -580,3 +580,22 @@ def test_a_joint_at_the_edge_of_its_range_hands_its_share_of_the_motion_to_the_o
     assert robot.tool_pose().distance_to(target)[0] < TOL_M
     # the residual is the IK step's error before the step: one tick of motion at 0.1 m/s
     assert worst < 2.5e-4, f"the tool fell {worst * 1e3:.2f} mm behind its commanded pose"
+
+
+def test_the_posture_pull_never_moves_the_tool_near_a_singularity(padded) -> None:
+    """Near a singularity (σ below the damping threshold, so the IK is damped along the
+    near-singular direction) the null-space posture pull keeps the tool where it is: held at
+    a pose with σ ≈ 0.04 (a drawn box pose's scan) and pulled towards that run's posture,
+    the joints move and the tool does not."""
+    q0 = np.array([1.179, -0.144, 1.53, -1.625, 0.514, 1.513, 2.707])
+    robot = make_robot(padded, q0=q0)
+    ctrl = CartesianController(robot)
+    start = robot.tool_pose()
+    ctrl.update()
+    assert ctrl.singular_value < ctrl.singular_value_threshold
+    ctrl.set_posture(np.array([0.832, -0.308, 1.74, -1.082, 0.333, 1.985, 2.718]))   # that run's
+    poses = _run(robot, ctrl, 2.0)
+    drift = max(start.distance_to(p)[0] for p in poses)
+    turn = max(start.distance_to(p)[1] for p in poses)
+    assert drift < 2e-4 and turn < np.deg2rad(0.05), (drift, np.rad2deg(turn))
+    assert np.abs(robot.joint_state().q - q0).max() > 0.01    # the pull did move the joints

@@ -1,5 +1,6 @@
 """Edge primitives: fit_edge ends at a corner the tactile image saw; step_along_edge rolls
-a step the arm cannot reach about the edge."""
+a step the arm cannot reach about the edge; a scan touch on the pad's trailing border is the
+face's border; depart tilts where the arm does not reach straight back."""
 from __future__ import annotations
 
 from types import SimpleNamespace
@@ -115,3 +116,93 @@ def test_a_scan_touch_on_the_pads_trailing_border_is_the_faces_border(offset_y: 
         assert edge["source"] == "border"
         assert edge["point"] == pytest.approx([0.3, 0.037, 0.2], abs=1e-9)   # on the face's plane
         assert abs(float(edge["direction"] @ d)) < 1e-9 and edge["outward"] @ d == pytest.approx(1.0)
+
+
+def _depart_ctx(reach_x_max: float):
+    """A controller at a pad pose pressing along +x (the pad's z), and an arm model that
+    never reaches the straight line back from it and nothing farther than ``reach_x_max``
+    from the origin."""
+    from explore.errors import UnreachablePoseError
+    from explore.types import Pose
+
+    pad = Pose(np.array([0.8, 0.0, 0.3]), np.array([0.0, 0.7071068, 0.0, 0.7071068]))  # z along +x
+    set_to: list = []
+
+    class Model:
+        calls = 0
+
+        def ik(self, pose, q0=None, **kw):
+            Model.calls += 1
+            r = float(np.linalg.norm(pose.position))
+            if abs(pose.position[1]) < 1e-6 and abs(pose.position[2] - 0.3) < 1e-6 and pose.position[0] < 0.8:
+                raise UnreachablePoseError("straight back: out of reach")
+            if r > reach_x_max:
+                raise UnreachablePoseError("too far")
+            return np.zeros(7)
+
+    controller = SimpleNamespace(commanded_pose=pad, ik_residual=lambda: (0.0, 0.0), max_linear_speed_m_s=0.1,
+                                 max_angular_speed_rad_s=1.0, set_target_pose=set_to.append)
+    ctx = SimpleNamespace(controller=controller, model=Model(), robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.zeros(7))),
+                          time_s=lambda: 0.0)
+    return ctx, pad, set_to
+
+
+def test_depart_tilts_where_the_arm_does_not_reach_straight_back() -> None:
+    """Straight back along the pad normal is out of reach: the departure tilts 30 deg from
+    it (towards the origin first), still leaving the surface by cos 30 of the distance."""
+    from skills.primitives import Depart, DepartParams
+
+    ctx, pad, set_to = _depart_ctx(reach_x_max=10.0)
+    run, _ = _run([])
+    Depart(DepartParams(distance_m=0.01)).start(ctx, run)
+    target = set_to[-1]
+    step = target.position - pad.position
+    assert np.linalg.norm(step) == pytest.approx(0.01)
+    assert float(step @ -pad.R[:, 2]) == pytest.approx(0.01 * np.cos(np.radians(30.0)))
+    assert run.values["depart_tilted_deg"] == 30.0
+    assert np.allclose(target.quat_xyzw, pad.quat_xyzw)
+
+
+def test_depart_fails_with_the_straight_error_where_no_way_back_is_reached() -> None:
+    from explore.errors import UnreachablePoseError
+    from skills.primitives import Depart, DepartParams
+
+    ctx, _, _ = _depart_ctx(reach_x_max=0.0)
+    run, _ = _run([])
+    with pytest.raises(UnreachablePoseError, match="straight back"):
+        Depart(DepartParams(distance_m=0.01)).start(ctx, run)
+
+
+def test_a_scan_step_keeps_the_smaller_turn_and_a_local_solution() -> None:
+    """The scan's pad orientation may be either way round its normal: the one nearer the
+    pad's orientation now comes first, and one the arm reaches from its joints now (no IK
+    restarts: the path the controller follows) beats one reached only in another
+    configuration (on a drawn box pose: joint 7 wound onto its limit, the arm went through
+    a singularity and pushed the pad into the face)."""
+    from explore.errors import UnreachablePoseError
+    from explore.types import Pose
+    from skills.edge_search import ScanStep
+
+    now = Pose(np.array([0.5, 0.0, 0.3]), np.array([1.0, 0.0, 0.0, 0.0]))   # normal down
+    flipped = now.R @ np.diag([-1.0, -1.0, 1.0])
+    seen: list = []
+
+    def ctx_with(local_ok):
+        def ik(pose, q0=None, restarts=20):
+            seen.append(restarts)
+            near = float(np.trace(pose.R.T @ now.R)) > 0
+            if restarts == 0 and not local_ok(near):
+                raise UnreachablePoseError("not from here")
+            return np.zeros(7)
+        return SimpleNamespace(controller=SimpleNamespace(commanded_pose=now), model=SimpleNamespace(ik=ik),
+                               robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.zeros(7))))
+
+    q = np.array([0.52, 0.0, 0.3])
+    # asked for the half-turned orientation: the one as the pad is now comes first
+    R = ScanStep._reachable_R(ctx_with(lambda near: True), q, flipped)
+    np.testing.assert_allclose(R, now.R, atol=1e-12)
+    # the nearer one is reached only with restarts, the other from here: the local one
+    seen.clear()
+    R = ScanStep._reachable_R(ctx_with(lambda near: not near), q, flipped)
+    np.testing.assert_allclose(R, flipped, atol=1e-12)
+    assert seen == [0, 0]
