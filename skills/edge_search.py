@@ -311,7 +311,8 @@ def _rejected(run: SkillRun, scan: dict[str, Any]) -> None:
 
 
 @primitive("scan_update", ScanUpdateParams, kind="domain",
-           events=("face", "edge_seen", "miss", "not_face", "bracketed", "recentre", "retouch", "confirm"))
+           events=("face", "edge_seen", "miss", "not_face", "bracketed", "recentre", "retouch", "confirm",
+                   "unconfirmed"))
 class ScanUpdate(Primitive):
     """Read the last touch of the face scan (after ``record_contact``, or a guarded move that
     found nothing) and update the scan's bracket.
@@ -326,7 +327,8 @@ class ScanUpdate(Primitive):
       direction, outward) — the scan is done. A pad that is not flush on the face presses a
       band of it bounded by a straight line that moves with the pad: a second look elsewhere,
       a flush face or a miss drops the candidate (counted in ``scan_rejected_imprints``;
-      after :data:`MAX_CANDIDATES` the touch counts as the face's);
+      after :data:`MAX_CANDIDATES` the touch counts as the face's, or, with no face touch
+      yet, ``unconfirmed``);
     - nothing within the travel → ``miss``: the pad is past the face's border;
     - after a face touch, an FTS-contact on the pad's trailing border (the tactile array
       beyond the face, its blind border on the face's border) → ``edge_seen`` there
@@ -433,7 +435,7 @@ class ScanUpdate(Primitive):
                 run.raise_event("confirm")
                 return PrimitiveStatus.DONE
             if "face_point" not in scan:
-                run.raise_event("not_face")
+                run.raise_event("unconfirmed")
                 return PrimitiveStatus.DONE
             # candidates used up: this touch counts as the face's, the scan goes on
             scan["face_point"] = pose.position.copy()

@@ -58,6 +58,7 @@ states:
       - {when: failed, goto: failure}
       - {when: "'retouch' in events", goto: retouch}
       - {when: "not found", goto: failure, reason: "nothing in the region along the approach direction"}
+      - {when: "'unconfirmed' in events", goto: failure, reason: "the imprint edges the touches showed moved with the pad (the pad pressed the face without lying flush on it): no face border confirmed"}
       - {when: "'edge_seen' in events", goto: place}
       - {when: "'face' in events or 'recentre' in events or 'confirm' in events", goto: scan}
       - {goto: failure, reason: "the first touch and the touches beside it are no flush face (a line, a point or not localised): the pad came down on edges or corners"}
@@ -82,6 +83,7 @@ states:
     transitions:
       - {when: failed, goto: failure}
       - {when: "'left_region' in events", goto: failure, reason: "no edge within the region: the face went on to the region's border"}
+      - {when: "'unconfirmed' in events", goto: failure, reason: "the imprint edges the touches showed moved with the pad (the pad pressed the face without lying flush on it): no face border confirmed"}
       - {when: "'edge_seen' in events or 'bracketed' in events", goto: place}
       - {when: "touches >= max_touches", goto: failure, reason: "no edge after max_touches touches"}
       - {when: "'face' in events or 'miss' in events or 'confirm' in events", goto: scan}

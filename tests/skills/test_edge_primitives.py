@@ -206,3 +206,61 @@ def test_a_scan_step_keeps_the_smaller_turn_and_a_local_solution() -> None:
     R = ScanStep._reachable_R(ctx_with(lambda near: not near), q, flipped)
     np.testing.assert_allclose(R, flipped, atol=1e-12)
     assert seen == [0, 0]
+
+
+def _imprint(edge_y: float):
+    """Tactile features of a pressed surface on the pad's +y side bounded by a straight edge
+    along x at ``edge_y`` (pad frame)."""
+    from explore.haptic.tactile import ContactType, TactileFeatures
+
+    class Imprint(TactileFeatures):
+        boundary_edges = ()      # one straight edge, as the fields say
+
+    f = object.__new__(Imprint)
+    for k, v in dict(in_contact=True, contact_type=ContactType.EDGE, edge_direction=np.array([1.0, 0.0]),
+                     edge_surface_normal=np.array([0.0, 1.0]), edge_point_m=np.array([0.0, edge_y]),
+                     sides=np.ones(4, dtype=bool), corner_m=None).items():
+        setattr(f, k, v)
+    return f
+
+
+@pytest.mark.parametrize("stays", [True, False])
+def test_an_imprint_edge_counts_only_where_it_stays_put_in_the_world(stays: bool) -> None:
+    """After a face touch the pad (normal down, over a face at z = 0.2) sees a boundary 4 mm
+    to its −y side; it moves 6 mm towards it for a second look: a border of the world is then
+    seen 6 mm further along the pad's y, on the same world line (edge_seen); a boundary that
+    moved with the pad (a pad not flush on the face) is dropped, and the second look becomes
+    the next candidate."""
+    from explore.types import Pose
+    from skills.edge_search import _SCAN, CONFIRM_SHIFT_M, ScanUpdate, ScanUpdateParams
+
+    run, _ = _run([])
+    n = np.array([0.0, 0.0, 1.0])
+    R_down = np.array([1.0, 0.0, 0.0, 0.0])              # pad x = world x, pad y = −world y
+    pad = Pose(np.array([0.3, 0.05, 0.2]), R_down)
+    run.scratch[_SCAN] = {"normal": n, "direction": np.array([0.0, -1.0, 0.0]), "face_point": pad.position + 0.01 * n,
+                          "face_contacts": [np.array([0.3, 0.05, 0.2])], "start": pad.position.copy()}
+    ctx = SimpleNamespace(controller=SimpleNamespace(commanded_pose=pad))
+
+    def touch(pose: Pose, edge_y: float) -> list[str]:
+        run.events.clear()
+        run.last_found = True
+        run.contact = Contact(0.0, ContactKind.TS, pose.position.copy(), -n, 3.0, np.zeros(2), 0.001, True, {})
+        run.last_tactile, run.last_tool_pose = _imprint(edge_y), pose
+        ctx.controller.commanded_pose = pose
+        assert ScanUpdate(ScanUpdateParams()).tick(ctx, run) is PrimitiveStatus.DONE
+        return list(run.events)
+
+    assert touch(pad, -0.004) == ["confirm"]               # the boundary 4 mm to the pad's −y
+    shift = run.scratch[_SCAN]["confirm"]["shift"]
+    np.testing.assert_allclose(shift, [0.0, CONFIRM_SHIFT_M, 0.0], atol=1e-12)   # towards it (world +y)
+    moved = Pose(pad.position + shift, R_down)
+    second = -0.004 + CONFIRM_SHIFT_M if stays else -0.004
+    events = touch(moved, second)
+    if stays:
+        assert events == ["edge_seen"]
+        edge = run.scratch[_SCAN]["edge"]
+        assert edge["source"] == "imprint"
+        assert edge["point"][1] == pytest.approx(0.054, abs=1e-9)   # the world line y = 0.054
+    else:
+        assert events == ["confirm"] and run.values["scan_rejected_imprints"] == 1
