@@ -760,7 +760,9 @@ class TurnOverEdge(_MoveTo):
     contact: a pressed surface bounded by the edge, inside the pad: the pad lies too flat on
     the face), turn the pad ``angle_deg`` about that edge, away from the face (its normal
     towards the outward side), its centre line over the edge and ``clearance_m`` off it: the
-    next touch meets the edge line, not the face. The pad's pitch along the edge is kept, and
+    next touch meets the edge line, not the face (where the arm does not reach that, the pad
+    turned half round its normal, then two thirds of the turn). The pad's pitch along the
+    edge is kept, and
     the turned normal becomes the skill's approach (``SkillRun.approach_w``: the steps along
     the edge keep it). Raises ``turned``; ``no_edge_seen`` (and does not move) when the last
     imprint shows no face boundary (a flush face, a line, no tactile contact): nothing to turn
@@ -784,22 +786,35 @@ class TurnOverEdge(_MoveTo):
         out = out / float(np.linalg.norm(out))
         # turn about the edge so that the pad normal (-z) moves towards the outward side
         sign = 1.0 if float(np.cross(e, z) @ -out) > 0 else -1.0
-        R = Rotation.from_rotvec(sign * math.radians(p.angle_deg) * e).as_matrix() @ now.R
         centre = point + float((now.position - point) @ e) * e   # the pad centre's place on the edge
         half_l, half_w = 0.5 * run.pad_size_m[0], 0.5 * run.pad_size_m[1]
-        tilt = math.asin(min(1.0, abs(float(R[:, 2] @ e))))   # the pad pitched along the edge
-        off = p.clearance_m + half_w * math.sin(math.radians(p.angle_deg)) + half_l * math.sin(tilt)
-        target = Pose(centre - off * R[:, 2], _pose_with(now, None, R).quat_xyzw)
-        try:
-            self.go_through(ctx, [target], p.speed_m_s, 30.0)
-        except UnreachablePoseError as exc:
+        # the turned pad as it lies, else turned half round its normal (the same pad on the
+        # edge; the arm may reach only one), else turned two thirds as far
+        q0, error, target = ctx.robot.joint_state().q, None, None
+        for angle, flip in ((p.angle_deg, False), (p.angle_deg, True), (2.0 * p.angle_deg / 3.0, False),
+                            (2.0 * p.angle_deg / 3.0, True)):
+            R = Rotation.from_rotvec(sign * math.radians(angle) * e).as_matrix() @ now.R
+            if flip:
+                R = R @ np.diag([-1.0, -1.0, 1.0])
+            tilt = math.asin(min(1.0, abs(float(R[:, 2] @ e))))   # the pad pitched along the edge
+            off = p.clearance_m + half_w * math.sin(math.radians(angle)) + half_l * math.sin(tilt)
+            cand = Pose(centre - off * R[:, 2], _pose_with(now, None, R).quat_xyzw)
+            try:
+                ctx.model.ik(cand, q0=q0)
+            except UnreachablePoseError as exc:
+                error = error or exc
+                continue
+            target = cand
+            break
+        if target is None:
             self.target, self.skip = now, True
-            run.values["turn_over_edge_unreachable"] = str(exc)[:200]
+            run.values["turn_over_edge_unreachable"] = str(error)[:200]
             run.raise_event("unreachable")
             return
+        self.go_through(ctx, [target], p.speed_m_s, 30.0)
         # the steps that follow keep this approach (the first contact fixed the flat one)
         run.approach_w = R[:, 2].copy()
-        run.values["turned_over_edge_deg"] = float(run.values.get("turned_over_edge_deg", 0.0)) + p.angle_deg
+        run.values["turned_over_edge_deg"] = float(run.values.get("turned_over_edge_deg", 0.0)) + angle
         run.raise_event("turned")
 
     def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:

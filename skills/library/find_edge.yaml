@@ -27,7 +27,7 @@ params:
   toward: {type: vec3, unit: m, default: [0.0, 0.0, 0.0], description: "without edge_hint, scan the face towards this world point (the robot base)"}
   step_m: {type: float, unit: m, default: 0.02, min: 0.005, max: 0.1, description: "step across the face between touches"}
   force_n: {type: float, unit: N, default: 3.0, min: 0.5, max: 20.0, description: "press force of a touch"}
-  align_time_s: {type: float, unit: s, default: 4.0, min: 0.5, max: 20.0, description: "zero-force alignment on the face: give up after this long"}
+  align_time_s: {type: float, unit: s, default: 10.0, min: 0.5, max: 30.0, description: "zero-force alignment on the face: give up after this long (the pad levels at 5-10 deg/s: a face 35 deg off the approach takes 5-7 s)"}
   clearance_m: {type: float, unit: m, default: 0.01, min: 0.003, max: 0.05, description: "stand-off between touches"}
   tilt_deg: {type: float, unit: deg, default: 0.0, min: -45, max: 45, description: "pitch of the pad across the edge (the tracking skill's start)"}
   across_deg: {type: float, unit: deg, default: 25.0, min: 0, max: 80, description: "the pad normal turned over the edge from the face's normal"}
@@ -51,7 +51,11 @@ states:
       - {record_contact: {edge: false, settle_frames: 3}, if: found}
       # level the pad on a face (a flush or a blind, pitched touch); a line under the pad
       # (an edge, a bar) is no face to level on
-      - {zero_force_align: {force_n: $force_n, max_time_s: $align_time_s, torque_tol_nm: 0.004}, if: "found and not (contact and contact.type == 'edge')"}
+      # levelled to 0.01 N m about the pad centre (a 3 mm CoP at the 3 N touch, about 0.3 deg of
+      # the pad on its foam), clear of the F/T torque noise (0.004 N m a sample, about 0.002
+      # after the median filter, more with the arm's jitter): at 0.004 a pad flush on the face
+      # (the tactile image a centred surface) did not settle on the Panda in 10 s
+      - {zero_force_align: {force_n: $force_n, max_time_s: $align_time_s, torque_tol_nm: 0.01}, if: "found and not (contact and contact.type == 'edge')"}
       - {record_contact: {edge: false, settle_frames: 3}, if: "found and not (contact and contact.type == 'edge')"}
       - scan_update: {}
     transitions:
@@ -85,6 +89,9 @@ states:
       - {when: "'left_region' in events", goto: failure, reason: "no edge within the region: the face went on to the region's border"}
       - {when: "'unconfirmed' in events", goto: failure, reason: "the imprint edges the touches showed moved with the pad (the pad pressed the face without lying flush on it): no face border confirmed"}
       - {when: "'edge_seen' in events or 'bracketed' in events", goto: place}
+      # a touch re-centred or confirming before any flush face came down on an edge or a
+      # corner again: touch beside it, as from the first touch
+      - {when: "'retouch' in events", goto: retouch}
       - {when: "touches >= max_touches", goto: failure, reason: "no edge after max_touches touches"}
       - {when: "'face' in events or 'miss' in events or 'confirm' in events", goto: scan}
       - {when: "'not_face' in events and touches == 1", goto: failure, reason: "the touch centred on the first imprint is no face, no edge and no strip"}
