@@ -217,7 +217,8 @@ def _bent_bar(seed: int, ft_sensor: str = FT_SENSOR) -> dict[str, Any]:
     start = Pose(top[0] + 0.03 * d0 + np.array([0.0, 0.0, 0.015]), Rotation.from_matrix(R).as_quat())
     with SceneSession("bent_bar", seed=seed, ft_sensor=ft_sensor) as s:
         s.place_pad(start)
-        tr = s.run("continuous_edge_follow", {"both_directions": False, "max_length_m": 0.6}, timeout_s=600.0)
+        tr = s.run("continuous_edge_follow", {"both_directions": False, "max_length_m": 0.6, "edge_model": "curve"},
+                   timeout_s=600.0)   # a bent bar: its contacts lie on a curve, not on one line
     pts = np.array([c.position_w for c in tr.contacts]) if tr.contacts else np.zeros((0, 3))
     dists = [min(distance_to_segment(p, top[i], top[i + 1]) for i in range(len(top) - 1)) for p in pts]
     scores = [x for x in tr.values.get("scores", []) if x.get("z_2point") is not None]
