@@ -51,12 +51,11 @@ states:
       - {record_contact: {edge: false, settle_frames: 3}, if: found}
       # level the pad on a face (a flush or a blind, pitched touch); a line under the pad
       # (an edge, a bar) is no face to level on
-      # levelled to 0.004 N m about the pad centre (about 0.1 deg of the pad on its foam): at
-      # the 3 N touch the foam gives 0.25 mm, and a pad 0.3 deg off (0.01 N m) already presses
-      # only a band of the face, bounded by a line that moves with the pad (find_edge's
-      # second look rejects it, the scan finds no border). Near the F/T torque noise: a flush
-      # pad may not settle and the alignment runs to align_time_s, flush
-      - {zero_force_align: {force_n: $force_n, max_time_s: $align_time_s, torque_tol_nm: 0.004}, if: "found and not (contact and contact.type == 'edge')"}
+      # levelled to 0.01 N m about the pad centre (a 3 mm CoP at the 3 N touch, about 0.3 deg of
+      # the pad on its foam), clear of the F/T torque noise (0.004 N m a sample, about 0.002
+      # after the median filter, more with the arm's jitter): at 0.004 a pad flush on the face
+      # (the tactile image a centred surface) did not settle on the Panda in 10 s
+      - {zero_force_align: {force_n: $force_n, max_time_s: $align_time_s, torque_tol_nm: 0.01}, if: "found and not (contact and contact.type == 'edge')"}
       - {record_contact: {edge: false, settle_frames: 3}, if: "found and not (contact and contact.type == 'edge')"}
       - scan_update: {}
     transitions:
