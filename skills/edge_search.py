@@ -28,6 +28,7 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from explore.config import StrictModel
 from explore.errors import UnreachablePoseError
@@ -306,7 +307,7 @@ def _same_line(cand: dict[str, Any], point: np.ndarray, d: np.ndarray) -> bool:
     return float(np.linalg.norm(off)) < CONFIRM_M and angle < CONFIRM_DEG
 
 
-def _rejected(run: SkillRun, scan: dict[str, Any]) -> None:
+def _rejected(run: SkillRun) -> None:
     run.values["scan_rejected_imprints"] = int(run.values.get("scan_rejected_imprints", 0)) + 1
 
 
@@ -345,7 +346,7 @@ class ScanUpdate(Primitive):
         pose = ctx.controller.commanded_pose
         if not run.last_found:
             if scan.pop("candidate", None) is not None:
-                _rejected(run, scan)
+                _rejected(run)
             if "face_point" not in scan:
                 run.raise_event("not_face")
                 return PrimitiveStatus.DONE
@@ -420,7 +421,7 @@ class ScanUpdate(Primitive):
                 run.raise_event("edge_seen")
                 return PrimitiveStatus.DONE
             if cand is not None:
-                _rejected(run, scan)
+                _rejected(run)
             if scan.get("candidates", 0) < MAX_CANDIDATES:
                 # an edge is a place in the world, a pressure boundary of a pad not flush on
                 # the face moves with the pad: touch again with the pad's centre line on it
@@ -454,7 +455,7 @@ class ScanUpdate(Primitive):
         bound = bool(c.features.get("border_bound"))
         if "candidate" in scan:
             scan.pop("candidate")
-            _rejected(run, scan)
+            _rejected(run)
         if f.contact_type is ContactType.SURFACE or (bound and "face_point" in scan):
             if "normal" not in scan:
                 scan["normal"] = -tool.R[:, 2].copy()
@@ -769,8 +770,6 @@ class TurnOverEdge(_MoveTo):
     over; ``unreachable`` (and does not move) when the arm does not reach the turned pose."""
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
-        from scipy.spatial.transform import Rotation
-
         p = self.p
         now = ctx.controller.commanded_pose
         f, pose = run.last_tactile, run.last_tool_pose
