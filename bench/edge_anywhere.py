@@ -9,10 +9,12 @@ the edge's middle lies 0.3-0.8 m from the base axis at any azimuth, 0.05-0.7 m h
 is rejected (and counted by reason) when a corner lies below the workspace floor (z = 0),
 the box comes within 8 cm of the base column or of the arm at its home pose (its
 links' centre lines, sampled every 2 cm), or an arm
-cannot hold the pad across the edge (normal against the faces' bisector, long side along
-the edge, or rolled 15° about it towards −z), level and pitched ±25° along it (the plans'
+cannot hold the pad across the edge (long side along the edge, normal against the faces'
+bisector or rolled ±20° about the edge from it: 25° over either face, the plans' across
+angle; either way round at the same point), level and pitched ±25° along it (the plans'
 tracking tilts), 1 cm off it, at 5 points along it and 3 cm beyond either end (tracking passes
-the ends to find the corners): IK of the kinematic URDF
+the ends to find the corners): IK of the kinematic URDF (from the last point's solution, else
+from the home pose with 20 restarts)
 the simulator builds (``explore.testing.padded_urdf``, the URDF's joint limits) with
 :class:`explore.haptic.motion.ArmModel`, for *every* arm of the cases, so each pose is run
 by every case (paired).
@@ -71,7 +73,9 @@ BASE_COLUMN_M = 0.35
 REGION_SCALE = 3.0
 REGION_SHIFT_M = 0.03
 IK_POINTS = (0.1, 0.3, 0.5, 0.7, 0.9)
-IK_ROLLS_DEG = (0.0, 15.0)
+#: the pad's normal rolled about the edge from the faces' bisector: 25° over either face of
+#: a box's 90° edge (the plans' across_deg)
+IK_ROLLS_DEG = (0.0, 20.0, -20.0)
 #: the pad pitched along the edge as the plans track it (tilt_deg 10-25 deg, either way)
 IK_PITCHES_DEG = (0.0, 25.0, -25.0)
 #: tracking passes each end by about half the pad's length (the corner shows when the pad
@@ -123,6 +127,16 @@ class _Reach:
             points.extend(b + (a - b) * t for t in np.linspace(0.0, 1.0, n + 1))
         return np.array([self.base.transform_point(p) for p in points])
 
+    def _ik(self, pose: Any, q: np.ndarray) -> np.ndarray:
+        """IK from the last point's solution (4 restarts), else from the home pose with the
+        skills' 20 restarts (a chain can get stuck where another configuration reaches)."""
+        from explore.errors import UnreachablePoseError
+
+        try:
+            return self.arm.ik(pose, q0=q, restarts=4)
+        except UnreachablePoseError:
+            return self.arm.ik(pose, q0=self.home, restarts=20)
+
     def reaches(self, a: np.ndarray, b: np.ndarray, bisector: np.ndarray) -> bool:
         from explore.errors import UnreachablePoseError
         from skills.testing import pose_over_edge
@@ -136,13 +150,14 @@ class _Reach:
             for at in points:
                 ok = False
                 for roll in IK_ROLLS_DEG:
-                    for s, t in ((a, b), (b, a)):
-                        pose = inv @ pose_over_edge(s, t, bisector, at=at, standoff_m=IK_STANDOFF_M,
+                    # the pad either way round at the same point (from b, the point is 1 - at)
+                    for s, t, f in ((a, b, at), (b, a, 1.0 - at)):
+                        pose = inv @ pose_over_edge(s, t, bisector, at=f, standoff_m=IK_STANDOFF_M,
                                                     roll_deg=roll, pitch_deg=pitch)
                         if np.any(pose.position < self.ws[0]) or np.any(pose.position > self.ws[1]):
                             continue
                         try:
-                            q = self.arm.ik(pose, q0=q, restarts=4)
+                            q = self._ik(pose, q)
                         except UnreachablePoseError:
                             continue
                         ok = True

@@ -163,7 +163,7 @@ class EnterRegion(_MoveTo):
         # beside the object and below its top); where the arm cannot back off that far where
         # it is, as far as it can (halfway, a quarter); then in joint space (class doc)
         level = float(target.position @ z)
-        legs: list[tuple[str, Any]] = []
+        legs: list[Pose | np.ndarray] = []
         q_start = q0
         rise = float(now.position @ z) - level
         for frac in (1.0, 0.5, 0.25):
@@ -174,47 +174,22 @@ class EnterRegion(_MoveTo):
                 q_start = ctx.model.ik(up, q0=q0, restarts=4)
             except UnreachablePoseError:
                 continue
-            legs.append(("pose", up))
+            legs.append(up)
             break
         lo, hi = _object_box(run, ctx)
         # the touch may go on to the region's centre: the arm must reach that on the way
         deep = _pose_with(target, centre, None)
         way = plan_transit(ctx.model, q_start, target, z, lo, hi, deep=deep)
-        legs.append(("joints", way.q_via))
+        legs.append(way.q_via)
         if not way.direct:
-            legs.append(("pose", target))
+            legs.append(target)
         run.values["transit"] = {"via_backoff": not way.direct, "clear": way.clear}
-        self._legs = legs
-        self._joint_leg = False
         self.target = target
-        self._next_leg(ctx)
+        self.joint_speed_rad_s, self.joint_accel_rad_s2 = p.joint_speed_rad_s, p.joint_accel_rad_s2
+        self._leg_speeds = (p.speed_m_s, p.angular_speed_deg_s)
+        self.waypoints = tuple(legs[1:])
+        self._start_leg(ctx, legs[0])
         run.raise_event("entered")
-
-    def _next_leg(self, ctx: SkillContext) -> None:
-        kind, x = self._legs.pop(0)
-        if kind == "pose":
-            self._joint_leg = False
-            self.begin(ctx, x, self.p.speed_m_s, self.p.angular_speed_deg_s)
-        else:
-            self._joint_leg = True
-            self._t0 = ctx.time_s()
-            ctx.controller.set_joint_target(x, speed_rad_s=self.p.joint_speed_rad_s,
-                                            accel_rad_s2=self.p.joint_accel_rad_s2)
-
-    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
-        if self._joint_leg:
-            if ctx.controller.joint_move_active:
-                if ctx.time_s() - self._t0 > 60.0:
-                    ctx.controller.hold()
-                    return self.fail("the joint-space transit did not end within 60 s")
-                return PrimitiveStatus.RUNNING
-            st = PrimitiveStatus.DONE
-        else:
-            st = self._tick_leg(ctx)
-        if st is PrimitiveStatus.DONE and self._legs:
-            self._next_leg(ctx)
-            return PrimitiveStatus.RUNNING
-        return st
 
     def _entry(self, ctx: SkillContext, now: Pose, z: np.ndarray, centre: np.ndarray, half: np.ndarray,
                hint: Any, q0: np.ndarray, reachable: list) -> tuple[Pose, np.ndarray, float, float]:
@@ -519,7 +494,7 @@ class ScanStep(_MoveTo):
             poses = [_pose_with(now, q, None)]
             if float((up - now.position) @ n) > 1e-3:
                 poses.insert(0, _pose_with(now, up, None))
-            self.go_through(ctx, poses, p.speed_m_s, 30.0)
+            self.go_through(ctx, poses, p.speed_m_s, 30.0, surface=(point, n), box=_object_box(run, ctx), run=run)
             run.raise_event("stepped")
             return
         if scan and "recentre" in scan:  # the pad centre over the first touch's imprint
@@ -527,7 +502,8 @@ class ScanStep(_MoveTo):
             self.skip = False
             up = now.position - (float((now.position - point) @ n) - lift) * n
             q = point + lift * n
-            self.go_through(ctx, [_pose_with(now, up, None), _pose_with(now, q, None)], p.speed_m_s, 30.0)
+            self.go_through(ctx, [_pose_with(now, up, None), _pose_with(now, q, None)], p.speed_m_s, 30.0,
+                            surface=(point, n), box=_object_box(run, ctx), run=run)
             run.raise_event("stepped")
             return
         if not scan or "face_point" not in scan:
@@ -592,7 +568,7 @@ class ScanStep(_MoveTo):
         poses = [_pose_with(now, q, R)]
         if float((up - now.position) @ n) > 1e-3:
             poses.insert(0, _pose_with(now, up, None))
-        self.go_through(ctx, poses, p.speed_m_s, 30.0)
+        self.go_through(ctx, poses, p.speed_m_s, 30.0, surface=(plane, n), box=_object_box(run, ctx), run=run)
         run.raise_event("stepped")
 
     @staticmethod
@@ -727,7 +703,7 @@ class PlaceAcrossEdge(_MoveTo):
         run.values["edge_prior"] = {"point": [float(v) for v in edge["point"]], "direction": [float(v) for v in e],
                                     "face_normal": [float(v) for v in n], "outward": [float(v) for v in out] if edge["outward"] is not None else None,
                                     "source": edge["source"]}
-        self.go_through(ctx, poses, p.speed_m_s, 40.0)
+        self.go_through(ctx, poses, p.speed_m_s, 40.0, surface=(edge["point"], n), box=(lo, hi), run=run)
         run.raise_event("placed")
 
     def _way(self, ctx: SkillContext, now: Pose, n: np.ndarray, target: Pose, R: np.ndarray,

@@ -35,9 +35,10 @@ import math
 import types
 import typing
 from dataclasses import dataclass, field
-from typing import Annotated, Any, Callable, ClassVar, Literal, Sequence
+from typing import Annotated, Any, Callable, ClassVar, Iterator, Literal, Sequence
 
 import numpy as np
+from numpy.typing import NDArray
 from pydantic import AfterValidator, Field
 from scipy.spatial.transform import Rotation
 
@@ -48,6 +49,7 @@ from explore.haptic.tactile import ContactType, TactileFeatures, truncated_side
 from explore.types import Pose
 from skills.base import SkillContext, SkillOutputs
 from skills.expr import SkillRuntimeError
+from skills.transit import followable, lifted_way
 from skills.geometry import (aligned_rotation, fit_line, imprint_end, pad_pose_touching, segment_on_line,
                              tilt_about_y, unit)
 
@@ -393,25 +395,63 @@ def _touching(ctx: SkillContext, force_n: float, tactile: bool = True) -> bool:
 
 class _MoveTo(Primitive):
     """Shared logic of the pose moves: go to ``self.target`` at the speed limits, done when
-    the measured pose is within tolerance; fails when the arm cannot follow."""
+    the measured pose is within tolerance; fails when the arm cannot follow. A move may go
+    through legs: further poses (tool lines) and joint vectors (joint-space moves)."""
 
     target: Pose
     tol_m: float = 5e-4
     tol_deg: float = 0.5
     timeout_s: float = 20.0
-    waypoints: tuple[Pose, ...] = ()   # poses still to visit after ``target`` (go_through)
+    waypoints: tuple[Pose | NDArray, ...] = ()   # legs still to go after ``target`` (go_through)
+    joint_speed_rad_s: float = 0.5      # the fastest joint of a joint-space leg
+    joint_accel_rad_s2: float = 1.0
+    _joint_leg: bool = False
 
     def go_through(self, ctx: SkillContext, poses: list[Pose], speed_m_s: float,
-                   angular_speed_deg_s: float) -> None:
+                   angular_speed_deg_s: float, surface: tuple[NDArray, NDArray] | None = None,
+                   box: tuple[NDArray, NDArray] | None = None, run: SkillRun | None = None) -> None:
         """Visit ``poses`` in order at the speed limits; done when the last is reached. Every
         pose is checked for reach before the arm moves (an unreachable one fails the skill
-        with the IK residual and the target, at once)."""
-        q = ctx.robot.joint_state().q
+        with the IK residual and the target, at once).
+
+        Near a surface (``surface``: a point on it and its outward normal, a face of a convex
+        object; ``box``: where the object is believed to be), a way whose tool lines the arm
+        cannot follow (:func:`skills.transit.followable`: the local IK jumps to another
+        branch on the way, e.g. the last joint reaches its limit while the pad turns) goes
+        instead lifted off the surface where the arm can lift there, in joint space to the
+        last pose lifted the same, and straight in, the pad's corners kept above the
+        surface's plane (:func:`skills.transit.lifted_way`; counted in
+        ``run.values['joint_transits']``). Where no such way is found the lines are kept (the
+        arm then fails to follow, with the residual)."""
+        q_now = ctx.robot.joint_state().q
+        q = q_now
         for pose in poses[1:]:
             q = ctx.model.ik(pose, q0=q)
-        self.waypoints = tuple(poses[1:])
+        legs: list[Pose | NDArray] = list(poses)
+        if surface is not None and box is not None:
+            now = ctx.controller.commanded_pose
+            sing = float(getattr(ctx.controller, "singular_value_threshold", 0.0))
+            if not followable(ctx.model, q_now, now, poses, min_singular=sing):
+                half = (0.5 * run.pad_size_m[0], 0.5 * run.pad_size_m[1]) if run is not None else (0.0, 0.0)
+                way = lifted_way(ctx.model, q_now, now, poses[-1], surface, box[0], box[1], pad_half_m=half,
+                                 min_singular=sing)
+                if way is not None:
+                    legs = way
+                    if run is not None:
+                        run.values["joint_transits"] = int(run.values.get("joint_transits", 0)) + 1
+        self.waypoints = tuple(legs[1:])
         self._leg_speeds = (speed_m_s, angular_speed_deg_s)
-        self.begin(ctx, poses[0], speed_m_s, angular_speed_deg_s)
+        self._start_leg(ctx, legs[0])
+
+    def _start_leg(self, ctx: SkillContext, leg: Pose | NDArray) -> None:
+        if isinstance(leg, Pose):
+            self._joint_leg = False
+            self.begin(ctx, leg, *self._leg_speeds)
+        else:
+            self._joint_leg = True
+            self._t0 = ctx.time_s()
+            ctx.controller.set_joint_target(leg, speed_rad_s=self.joint_speed_rad_s,
+                                            accel_rad_s2=self.joint_accel_rad_s2)
 
     def begin(self, ctx: SkillContext, target: Pose, speed_m_s: float, angular_speed_deg_s: float) -> None:
         # a pose no joint configuration reaches fails the skill with an UnreachablePoseError
@@ -424,10 +464,18 @@ class _MoveTo(Primitive):
         self._stuck_since: float | None = None
 
     def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
-        st = self._tick_leg(ctx)
+        if self._joint_leg:
+            if ctx.controller.joint_move_active:
+                if ctx.time_s() - self._t0 > 60.0:
+                    ctx.controller.hold()
+                    return self.fail("the joint-space transit did not end within 60 s")
+                return PrimitiveStatus.RUNNING
+            st = PrimitiveStatus.DONE
+        else:
+            st = self._tick_leg(ctx)
         if st is PrimitiveStatus.DONE and self.waypoints:
             nxt, self.waypoints = self.waypoints[0], self.waypoints[1:]
-            self.begin(ctx, nxt, *self._leg_speeds)
+            self._start_leg(ctx, nxt)
             return PrimitiveStatus.RUNNING
         return st
 
@@ -1145,10 +1193,12 @@ class AlignParams(StrictModel):
     angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
 
 
-def _edge_frame(ctx: SkillContext, run: SkillRun, d: np.ndarray, tilt_deg: float, now: Pose) -> tuple[np.ndarray, np.ndarray]:
-    """(rotation, pad point that touches first) for a pad along ``d``, optionally pitched."""
+def _edge_frame(ctx: SkillContext, run: SkillRun, d: np.ndarray, tilt_deg: float, now: Pose,
+                flip: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """(rotation, pad point that touches first) for a pad along ``d``, optionally pitched;
+    its x axis the way of the pad's now (``flip``: the other way, the pad turned round)."""
     approach = run.approach_w if run.approach_w is not None else now.R[:, 2]
-    R = aligned_rotation(d, approach, now.R[:, 0])
+    R = aligned_rotation(d, approach, -now.R[:, 0] if flip else now.R[:, 0])
     lead = 1.0 if float((run.direction * d) @ R[:, 0]) >= 0 else -1.0
     point = np.zeros(2)
     if tilt_deg > 0:
@@ -1208,10 +1258,11 @@ class StepParams(StrictModel):
     bound_margin_m: float = param(0.0, "m", "after a contact cut off by the taxel array's side (a bound), move the pad centre this far beyond that side's old border line", ge=0.0, le=0.05)
     speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
     angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
+    turn_round: bool = param(True, description="where the arm reaches the step's pose at no roll, try the pad turned round (its long side the other way along the edge)")
 
 
 #: rolls (deg) about the edge tried for a step the arm cannot reach as it is (StepAlongEdge)
-STEP_ROLLS_DEG = (0.0, 10.0, -10.0, 20.0, -20.0)
+STEP_ROLLS_DEG = (0.0, 10.0, -10.0, 20.0, -20.0, 30.0, -30.0)
 
 
 @primitive("step_along_edge", StepParams, kind="domain", events=("stepped", "stalled"))
@@ -1281,12 +1332,19 @@ class StepAlongEdge(_MoveTo):
         if len(hist) > p.stall_steps and float((ref - hist[-1 - p.stall_steps][1]) @ travel) < 0.25 * p.step_m:
             run.raise_event("stalled")
         turn = now.distance_to(target)[1] > math.radians(5.0)
+        # the plane through the edge facing the pad (its normal across the edge, between the
+        # faces' normals) has a convex object behind it: a way the arm cannot follow goes
+        # over it in joint space (go_through); the links keep off the contacts' box
+        out = -target.R[:, 2] + float(target.R[:, 2] @ d) * d
+        pts = np.array([k.position_w for k in run.edge_contacts])
+        way = dict(surface=(c, out / float(np.linalg.norm(out))),
+                   box=(pts.min(axis=0) - 0.03, pts.max(axis=0) + 0.03), run=run)
         if turn and p.lift_m > 0:
             up = now @ Pose(np.array([0.0, 0.0, -p.lift_m]))
             over = target @ Pose(np.array([0.0, 0.0, -p.lift_m]))
-            self._go(ctx, [up, over, target])
+            self.go_through(ctx, [up, over, target], p.speed_m_s, p.angular_speed_deg_s, **way)
         else:
-            self._go(ctx, [target])
+            self.go_through(ctx, [target], p.speed_m_s, p.angular_speed_deg_s, **way)
         run.raise_event("stepped")
 
     def _reachable(self, ctx: SkillContext, run: SkillRun, R: np.ndarray, point: np.ndarray,
@@ -1295,26 +1353,41 @@ class StepAlongEdge(_MoveTo):
         arm's reach), the same pose rolled about the edge by ``STEP_ROLLS_DEG``: the pad
         still lies along the edge and only the edge line touches it (a box edge's faces are
         90° apart, the pad lies ``across_deg`` over it), approached from a little to one
-        side. A roll that reaches is kept for the next steps (the approach turns with it);
-        none: the arm's reach ends the edge here (``UnreachablePoseError``, as before)."""
+        side; then the pad turned round (its x the other way along the edge: an arm may
+        reach the pad across an edge one way round only), rolled the same. A roll that
+        reaches is kept for the next steps (the approach turns with it), and so is a turn
+        (the next steps start from the pad as it is; the move there goes in joint space
+        where the arm cannot turn the pad on the way, see ``go_through``); none: the arm's
+        reach ends the edge here (``UnreachablePoseError``, as before)."""
         from scipy.spatial.transform import Rotation
 
         q_now = ctx.robot.joint_state().q
         first: UnreachablePoseError | None = None
-        for roll in STEP_ROLLS_DEG:
-            Rr = Rotation.from_rotvec(math.radians(roll) * d).as_matrix() @ R if roll else R
-            cand = pad_pose_touching(Rr, point, q, self.p.clearance_m)
-            try:
-                ctx.model.ik(cand, q0=q_now)
-            except UnreachablePoseError as exc:
-                first = first or exc
-                continue
-            if roll:
-                run.approach_w = Rr[:, 2].copy()
-                run.values.setdefault("step_rolls_deg", []).append(roll)
-            return cand
+
+        def frames() -> Iterator[tuple[np.ndarray, np.ndarray, bool]]:
+            yield R, point, False
+            if self.p.turn_round:
+                Rf, pf = _edge_frame(ctx, run, d, self.p.tilt_deg, ctx.controller.commanded_pose, flip=True)
+                yield Rf, pf, True
+
+        for Rb, pt, flipped in frames():
+            for roll in STEP_ROLLS_DEG:
+                Rr = Rotation.from_rotvec(math.radians(roll) * d).as_matrix() @ Rb if roll else Rb
+                cand = pad_pose_touching(Rr, pt, q, self.p.clearance_m)
+                try:
+                    ctx.model.ik(cand, q0=q_now)
+                except UnreachablePoseError as exc:
+                    first = first or exc
+                    continue
+                if roll:
+                    run.approach_w = Rr[:, 2].copy()
+                    run.values.setdefault("step_rolls_deg", []).append(roll)
+                if flipped:
+                    run.values["step_turns"] = int(run.values.get("step_turns", 0)) + 1
+                return cand
         assert first is not None
-        raise UnreachablePoseError(f"{first} (also rolled {list(STEP_ROLLS_DEG[1:])} deg about the edge)")
+        turned = ", either way round" if self.p.turn_round else ""
+        raise UnreachablePoseError(f"{first} (also rolled {list(STEP_ROLLS_DEG[1:])} deg about the edge{turned})")
 
     def _bound_shift(self, run: SkillRun, R: np.ndarray, centre: np.ndarray) -> np.ndarray | None:
         """World shift, along the new pad's y axis ``R[:, 1]``, that puts the pad centre

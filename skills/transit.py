@@ -31,13 +31,23 @@ from explore.errors import UnreachablePoseError
 from explore.haptic.motion import ArmModel
 from explore.types import Pose
 
-__all__ = ["Transit", "choose_solution", "ik_choices", "link_points", "path_clear", "plan_transit",
-           "pose_path_gap"]
+__all__ = ["Transit", "choose_solution", "followable", "ik_choices", "lifted_way", "link_points",
+           "path_clear", "plan_transit", "pose_path_gap"]
 
 #: radius kept around the arm's links (m): the iiwa's and the Panda's are 6-7 cm thick
 LINK_RADIUS_M = 0.07
 #: joints nearer than this to a limit (rad) make a solution worse (see choose_solution)
 LIMIT_COMFORT_RAD = math.radians(15.0)
+#: the steps of the tool's path at which followable() checks it, and the largest joint
+#: change between two of them that counts as following (a bigger one is a switch of branch)
+FOLLOW_STEP_M = 0.005
+FOLLOW_STEP_RAD = math.radians(5.0)
+FOLLOW_MAX_JOINT_STEP_RAD = 0.25
+#: how far lifted_way lifts the pad off the surface for a joint-space transit (m): the
+#: first the arm reaches and follows (0: the joint move from where the pad is)
+LIFTS_M = (0.04, 0.02, 0.0)
+#: how far above the surface's plane lifted_way keeps the pad's corners on a joint move (m)
+SURFACE_MARGIN_M = 0.003
 
 
 def ik_choices(model: ArmModel, target: Pose, q_now: NDArray, restarts: int = 4) -> list[NDArray]:
@@ -213,3 +223,97 @@ def plan_transit(model: ArmModel, q_now: NDArray, target: Pose, approach: NDArra
             if path_clear(model, q_now, q, box_lo, box_hi):
                 return Transit(q, via, False, True)
     return Transit(q_goal, target, True, False)
+
+
+def followable(model: ArmModel, q_now: NDArray, start: Pose, poses: list[Pose],
+               step_m: float = FOLLOW_STEP_M, step_rad: float = FOLLOW_STEP_RAD,
+               max_joint_step_rad: float = FOLLOW_MAX_JOINT_STEP_RAD, min_singular: float = 0.0) -> bool:
+    """Whether a differential controller can follow the tool's straight lines from ``start``
+    (the arm at ``q_now``) through ``poses``: positions on the line, orientations slerped,
+    sampled at most ``step_m`` and ``step_rad`` apart, each solved by the IK from the last
+    solution without restarts (the local solution the controller's tick moves to). False
+    where a sample does not solve, or a joint changes by more than ``max_joint_step_rad``
+    between two samples: the local IK jumped to another branch, which the controller reaches
+    only through a joint limit or a singularity (the IK check of the end pose alone passes
+    such a way: a turn of the pad by half a turn about its normal, the last joint a few
+    tenths of a radian from its limit). With ``min_singular`` (the controller's
+    ``singular_value_threshold``) also false where, at a sample on the way, the Jacobian of
+    the joints not at a limit has a singular value below it: the controller damps the motion
+    there and falls behind (a joint held at its limit takes a rank from the others)."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    lo, hi = model.ik_lower + 1e-3, model.ik_upper - 1e-3
+
+    q = np.asarray(q_now, dtype=float)
+    a = start
+    for b in poses:
+        d_m, d_rad = a.distance_to(b)
+        n = max(1, int(math.ceil(max(d_m / step_m, d_rad / step_rad))))
+        slerp = Slerp([0.0, 1.0], Rotation.from_quat([a.quat_xyzw, b.quat_xyzw]))
+        for s in np.linspace(0.0, 1.0, n + 1)[1:]:
+            pose = Pose(a.position + s * (b.position - a.position), slerp([s])[0].as_quat())
+            try:
+                q_next = model.ik(pose, q0=q, restarts=0)
+            except UnreachablePoseError:
+                return False
+            if float(np.max(np.abs(q_next - q))) > max_joint_step_rad:
+                return False
+            if min_singular > 0.0:
+                free = (q_next > lo) & (q_next < hi)
+                J = model.jacobian(q_next)[:, free]
+                if J.shape[1] < 6 or float(np.linalg.svd(J, compute_uv=False)[-1]) < min_singular:
+                    return False
+            q = q_next
+        a = b
+    return True
+
+
+def lifted_way(model: ArmModel, q_now: NDArray, now: Pose, target: Pose,
+               surface: tuple[NDArray, NDArray], box_lo: NDArray, box_hi: NDArray,
+               pad_half_m: tuple[float, float] = (0.0, 0.0), margin_m: float = SURFACE_MARGIN_M,
+               lifts_m: tuple[float, ...] = LIFTS_M, min_singular: float = 0.0) -> list[Pose | NDArray] | None:
+    """A way from ``now`` (the arm at ``q_now``) to ``target`` near a surface whose straight
+    tool line the arm cannot follow (:func:`followable`). ``surface`` is a point on the
+    surface and its outward normal: for a convex object, a face's plane, which the object
+    lies behind. Lift the pad along the normal by the first of ``lifts_m`` the arm reaches
+    and follows (0: no lift), a joint-space move to an IK solution of ``target`` lifted the
+    same (one of :func:`ik_choices`, the least joint travel first, whose joint line keeps the
+    links off the box ``[box_lo, box_hi]`` (:func:`path_clear`) and the pad's corners
+    (``pad_half_m``: half its length and width) ``margin_m`` above the surface's plane, or
+    where an end is lower, no lower than the ends less 2 mm: the pad, turned and swung on a
+    joint line, does not dip into the surface), then straight in to ``target`` (the lift and
+    the way in checked by :func:`followable` with ``min_singular``). As legs:
+    poses (tool lines) and joint vectors (joint moves); ``None`` when no lift, solution or
+    clear line is found."""
+    p0, z = np.asarray(surface[0], dtype=float), np.asarray(surface[1], dtype=float)
+    hx, hy = pad_half_m
+    corners = np.array([[sx * hx, sy * hy, 0.0] for sx in (-1.0, 1.0) for sy in (-1.0, 1.0)])
+
+    def low(q: NDArray) -> float:
+        pose = model.fk(q)
+        return float(np.min((corners @ pose.R.T + pose.position - p0) @ z))
+
+    def pad_clear(qa: NDArray, qb: NDArray, samples: int = 16) -> bool:
+        floor = min(margin_m, low(qa) - 0.002, low(qb) - 0.002)
+        return all(low(qa + s * (qb - qa)) >= floor for s in np.linspace(0.0, 1.0, samples + 1)[1:-1])
+
+    for h in lifts_m:
+        up = Pose(now.position + h * z, now.quat_xyzw)
+        over = Pose(target.position + h * z, target.quat_xyzw)
+        if h > 0.0:
+            try:
+                q_up = model.ik(up, q0=q_now, restarts=0)
+            except UnreachablePoseError:
+                continue
+            if not followable(model, q_now, now, [up], min_singular=min_singular):
+                continue
+        else:
+            q_up = np.asarray(q_now, dtype=float)
+        for q_over in sorted(ik_choices(model, over, q_up), key=lambda s: _cost(model, s, q_up)):
+            if not (path_clear(model, q_up, q_over, box_lo, box_hi) and pad_clear(q_up, q_over)):
+                continue
+            if h == 0.0:
+                return [q_over]
+            if followable(model, q_over, over, [target], min_singular=min_singular):
+                return [up, q_over, target]
+    return None

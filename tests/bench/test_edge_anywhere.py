@@ -66,3 +66,18 @@ def test_the_readme_command_prints_every_key_per_case(capsys):
     assert all(keys <= set(c) and c["runs"] == 1 for c in out["by_case"].values())
     # nothing succeeds in 3 s: every run is listed as a failure with its status and reason
     assert len(out["failures"]) == 6 and all(f["status"] == "interrupted" for f in out["failures"])
+
+
+def test_the_reach_check_needs_every_point_of_the_edge_not_its_mirror_image():
+    """An edge from 0.6 to 0.95 m out, pad face down: the check asks for the pad across
+    the edge at each point (either way round at that point), and the iiwa does not reach the
+    far end. (The check that tried the pad turned round at the mirrored point, 1 - at,
+    passed it: only the near half of such an edge was checked.)"""
+    import numpy as np
+
+    from bench.edge_anywhere import _Reach
+
+    rc = _Reach("iiwa")
+    up = np.array([0.0, 0.0, 1.0])
+    assert rc.reaches(np.array([0.5, 0.0, 0.3]), np.array([0.65, 0.0, 0.3]), up)
+    assert not rc.reaches(np.array([0.6, 0.0, 0.3]), np.array([0.95, 0.0, 0.3]), up)

@@ -62,8 +62,8 @@ def test_contacts_past_a_tactile_corner_are_not_this_edge(use_corners: bool) -> 
 def test_a_step_out_of_reach_is_taken_rolled_about_the_edge_and_the_roll_is_kept() -> None:
     """An edge along y at x = 0.83 m, pad face down: the iiwa cannot put the pad there
     level, but rolled 10° about the edge (the normal tipped towards the robot) it can; the
-    step takes that pose and later steps approach along its normal. At 0.9 m no roll
-    reaches: the error names the rolls tried."""
+    step takes that pose and later steps approach along its normal. At 1 m no roll
+    reaches, the pad either way round: the error names the rolls tried."""
     import math
 
     from explore.errors import UnreachablePoseError
@@ -74,9 +74,10 @@ def test_a_step_out_of_reach_is_taken_rolled_about_the_edge_and_the_roll_is_kept
 
     model = ArmModel(padded_urdf("iiwa")[0], "pad_surface")
     q0 = np.deg2rad([0.0, 45.0, 0.0, -75.0, 0.0, 60.0, 0.0])
-    ctx = SimpleNamespace(model=model, robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=q0)))
     d = np.array([0.0, 1.0, 0.0])
     R = np.column_stack([d, np.cross([0.0, 0.0, -1.0], d), [0.0, 0.0, -1.0]])
+    ctx = SimpleNamespace(model=model, robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=q0)),
+                          controller=SimpleNamespace(commanded_pose=model.fk(q0)))
     prim = StepAlongEdge(StepParams())
     run, _ = _run([])
     with pytest.raises(UnreachablePoseError):  # the level pose itself is out of reach
@@ -86,8 +87,8 @@ def test_a_step_out_of_reach_is_taken_rolled_about_the_edge_and_the_roll_is_kept
     assert tilt == pytest.approx(10.0, abs=1e-6)
     assert run.approach_w is not None and np.allclose(run.approach_w, pose.R[:, 2])
     assert run.values["step_rolls_deg"] and abs(run.values["step_rolls_deg"][0]) == 10.0
-    with pytest.raises(UnreachablePoseError, match="also rolled"):
-        prim._reachable(ctx, run, R, np.zeros(2), np.array([0.9, 0.0, 0.25]), d)
+    with pytest.raises(UnreachablePoseError, match="also rolled .* either way round"):
+        prim._reachable(ctx, run, R, np.zeros(2), np.array([1.0, 0.0, 0.25]), d)
 
 
 @pytest.mark.parametrize("offset_y,expected", [(-0.013, "edge_seen"), (0.013, "not_face")])

@@ -8,7 +8,8 @@ import pytest
 from explore.haptic.motion import ArmModel
 from explore.testing import padded_urdf
 from explore.types import Pose
-from skills.transit import choose_solution, ik_choices, link_points, path_clear, plan_transit
+from skills.transit import (choose_solution, followable, ik_choices, lifted_way, link_points, path_clear,
+                            plan_transit)
 
 HOME = np.radians([0.0, 45.0, 0.0, -75.0, 0.0, 60.0, 0.0])
 DOWN = Pose.from_xyz_rpy([0, 0, 0], [np.pi, 0.0, 0.0]).quat_xyzw
@@ -82,3 +83,56 @@ def test_pose_path_gap_measures_the_links_over_the_face_where_they_are_over_the_
     # without a face: the distance to the box
     g0, _ = pose_path_gap(model, HOME, way, low + np.array([0.0, 0.0, -0.4]), low + np.array([0.1, 0.1, -0.3]))
     assert g0 == pytest.approx(0.3, abs=1e-6)
+
+
+def _turned(pose: Pose, deg: float) -> Pose:
+    """``pose`` turned about its own z axis (the pad's normal) by ``deg``."""
+    return pose @ Pose.from_xyz_rpy([0, 0, 0], [0.0, 0.0, np.radians(deg)])
+
+
+def test_a_pad_turn_that_winds_the_last_joint_onto_its_limit_is_not_followable(arm: ArmModel) -> None:
+    q = HOME.copy()
+    q[6] = arm.ik_upper[6] - 0.3          # the last joint 0.3 rad from its limit
+    now = arm.fk(q)
+    # turning the pad a quarter turn about its normal: one way the last joint has 0.3 rad
+    # left, and the others cannot make up the rest on the way
+    ways = {deg: followable(arm, q, now, [_turned(now, deg)]) for deg in (90.0, -90.0)}
+    assert sorted(ways.values()) == [False, True]
+    # both end poses have an IK solution: a check of the end pose alone passes both
+    for deg in ways:
+        arm.ik(_turned(now, deg), q0=q)
+    # a short straight move is followable; one through a singular posture (the free joints'
+    # Jacobian below the threshold) is not, with the threshold
+    assert followable(arm, q, now, [Pose(now.position + [0.0, 0.01, 0.0], now.quat_xyzw)])
+    assert not followable(arm, q, now, [Pose(now.position + [0.0, 0.01, 0.0], now.quat_xyzw)],
+                          min_singular=10.0)
+
+
+def test_the_lifted_way_turns_the_pad_in_joint_space_above_the_surface(arm: ArmModel) -> None:
+    q = HOME.copy()
+    q[6] = arm.ik_upper[6] - 0.3
+    now = arm.fk(q)
+    blocked = next(_turned(now, d) for d in (90.0, -90.0) if not followable(arm, q, now, [_turned(now, d)]))
+    target = Pose(blocked.position + 0.01 * blocked.R[:, 0], blocked.quat_xyzw)
+    n = -now.R[:, 2]                      # the surface faces the pad, 1 cm below it
+    surface = (now.position - 0.01 * n, n)
+    far = np.array([0.0, 0.0, -2.0])
+    way = lifted_way(arm, q, now, target, surface, far - 0.05, far + 0.05, pad_half_m=(0.027, 0.013))
+    assert way is not None
+    joints = [leg for leg in way if not isinstance(leg, Pose)]
+    assert len(joints) == 1
+    q_joint = joints[0]
+    # the joint leg ends where the pad is over the target (lifted, or at it)
+    end = arm.fk(q_joint)
+    off = end.position - target.position
+    assert np.linalg.norm(off - float(off @ n) * n) < 1e-3 and float(off @ n) >= -1e-4
+    assert end.distance_to(target)[1] < 1e-3
+    if isinstance(way[-1], Pose):
+        assert way[-1].distance_to(target)[0] < 1e-9
+    # along the joint line the pad's corners stay above the surface
+    corners = np.array([[x, y, 0.0] for x in (-0.027, 0.027) for y in (-0.013, 0.013)])
+    q_from = arm.ik(way[0], q0=q, restarts=0) if isinstance(way[0], Pose) else q
+    for s in np.linspace(0.0, 1.0, 21):
+        pose = arm.fk(q_from + s * (q_joint - q_from))
+        heights = (corners @ pose.R.T + pose.position - surface[0]) @ n
+        assert float(np.min(heights)) > 0.0
