@@ -35,7 +35,7 @@ import math
 import types
 import typing
 from dataclasses import dataclass, field
-from typing import Annotated, Any, Callable, ClassVar, Iterator, Literal, Sequence
+from typing import Annotated, Any, Callable, ClassVar, Literal, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -1193,12 +1193,10 @@ class AlignParams(StrictModel):
     angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
 
 
-def _edge_frame(ctx: SkillContext, run: SkillRun, d: np.ndarray, tilt_deg: float, now: Pose,
-                flip: bool = False) -> tuple[np.ndarray, np.ndarray]:
-    """(rotation, pad point that touches first) for a pad along ``d``, optionally pitched;
-    its x axis the way of the pad's now (``flip``: the other way, the pad turned round)."""
+def _edge_frame(ctx: SkillContext, run: SkillRun, d: np.ndarray, tilt_deg: float, now: Pose) -> tuple[np.ndarray, np.ndarray]:
+    """(rotation, pad point that touches first) for a pad along ``d``, optionally pitched."""
     approach = run.approach_w if run.approach_w is not None else now.R[:, 2]
-    R = aligned_rotation(d, approach, -now.R[:, 0] if flip else now.R[:, 0])
+    R = aligned_rotation(d, approach, now.R[:, 0])
     lead = 1.0 if float((run.direction * d) @ R[:, 0]) >= 0 else -1.0
     point = np.zeros(2)
     if tilt_deg > 0:
@@ -1258,7 +1256,6 @@ class StepParams(StrictModel):
     bound_margin_m: float = param(0.0, "m", "after a contact cut off by the taxel array's side (a bound), move the pad centre this far beyond that side's old border line", ge=0.0, le=0.05)
     speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
     angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
-    turn_round: bool = param(True, description="where the arm reaches the step's pose at no roll, try the pad turned round (its long side the other way along the edge)")
 
 
 #: rolls (deg) about the edge tried for a step the arm cannot reach as it is (StepAlongEdge)
@@ -1353,41 +1350,26 @@ class StepAlongEdge(_MoveTo):
         arm's reach), the same pose rolled about the edge by ``STEP_ROLLS_DEG``: the pad
         still lies along the edge and only the edge line touches it (a box edge's faces are
         90° apart, the pad lies ``across_deg`` over it), approached from a little to one
-        side; then the pad turned round (its x the other way along the edge: an arm may
-        reach the pad across an edge one way round only), rolled the same. A roll that
-        reaches is kept for the next steps (the approach turns with it), and so is a turn
-        (the next steps start from the pad as it is; the move there goes in joint space
-        where the arm cannot turn the pad on the way, see ``go_through``); none: the arm's
-        reach ends the edge here (``UnreachablePoseError``, as before)."""
+        side. A roll that reaches is kept for the next steps (the approach turns with it);
+        none: the arm's reach ends the edge here (``UnreachablePoseError``, as before)."""
         from scipy.spatial.transform import Rotation
 
         q_now = ctx.robot.joint_state().q
         first: UnreachablePoseError | None = None
-
-        def frames() -> Iterator[tuple[np.ndarray, np.ndarray, bool]]:
-            yield R, point, False
-            if self.p.turn_round:
-                Rf, pf = _edge_frame(ctx, run, d, self.p.tilt_deg, ctx.controller.commanded_pose, flip=True)
-                yield Rf, pf, True
-
-        for Rb, pt, flipped in frames():
-            for roll in STEP_ROLLS_DEG:
-                Rr = Rotation.from_rotvec(math.radians(roll) * d).as_matrix() @ Rb if roll else Rb
-                cand = pad_pose_touching(Rr, pt, q, self.p.clearance_m)
-                try:
-                    ctx.model.ik(cand, q0=q_now)
-                except UnreachablePoseError as exc:
-                    first = first or exc
-                    continue
-                if roll:
-                    run.approach_w = Rr[:, 2].copy()
-                    run.values.setdefault("step_rolls_deg", []).append(roll)
-                if flipped:
-                    run.values["step_turns"] = int(run.values.get("step_turns", 0)) + 1
-                return cand
+        for roll in STEP_ROLLS_DEG:
+            Rr = Rotation.from_rotvec(math.radians(roll) * d).as_matrix() @ R if roll else R
+            cand = pad_pose_touching(Rr, point, q, self.p.clearance_m)
+            try:
+                ctx.model.ik(cand, q0=q_now)
+            except UnreachablePoseError as exc:
+                first = first or exc
+                continue
+            if roll:
+                run.approach_w = Rr[:, 2].copy()
+                run.values.setdefault("step_rolls_deg", []).append(roll)
+            return cand
         assert first is not None
-        turned = ", either way round" if self.p.turn_round else ""
-        raise UnreachablePoseError(f"{first} (also rolled {list(STEP_ROLLS_DEG[1:])} deg about the edge{turned})")
+        raise UnreachablePoseError(f"{first} (also rolled {list(STEP_ROLLS_DEG[1:])} deg about the edge)")
 
     def _bound_shift(self, run: SkillRun, R: np.ndarray, centre: np.ndarray) -> np.ndarray | None:
         """World shift, along the new pad's y axis ``R[:, 1]``, that puts the pad centre

@@ -63,7 +63,7 @@ def test_a_step_out_of_reach_is_taken_rolled_about_the_edge_and_the_roll_is_kept
     """An edge along y at x = 0.83 m, pad face down: the iiwa cannot put the pad there
     level, but rolled 10° about the edge (the normal tipped towards the robot) it can; the
     step takes that pose and later steps approach along its normal. At 1 m no roll
-    reaches, the pad either way round: the error names the rolls tried."""
+    reaches: the error names the rolls tried."""
     import math
 
     from explore.errors import UnreachablePoseError
@@ -87,7 +87,7 @@ def test_a_step_out_of_reach_is_taken_rolled_about_the_edge_and_the_roll_is_kept
     assert tilt == pytest.approx(10.0, abs=1e-6)
     assert run.approach_w is not None and np.allclose(run.approach_w, pose.R[:, 2])
     assert run.values["step_rolls_deg"] and abs(run.values["step_rolls_deg"][0]) == 10.0
-    with pytest.raises(UnreachablePoseError, match="also rolled .* either way round"):
+    with pytest.raises(UnreachablePoseError, match="also rolled"):
         prim._reachable(ctx, run, R, np.zeros(2), np.array([1.0, 0.0, 0.25]), d)
 
 
