@@ -142,7 +142,8 @@ class ImprintEnd:
     in the pad frame (its length from the trailing side of the active area, taken as the sum
     of the column loads over the plateau load of a fully covered column: the foam's spread
     conserves load, so a partly covered column counts by its covered fraction);
-    ``y_m``: the CoP's y; ``columns``: columns carrying at least half the plateau load.
+    ``y_m``: the CoP's y; ``columns``: columns carrying at least half the plateau load;
+    ``leading_frac``: the outermost leading column's load over the plateau load.
     """
 
     reaches_trailing: bool
@@ -151,6 +152,7 @@ class ImprintEnd:
     y_m: float
     columns: int
     length_m: float
+    leading_frac: float = 0.0
 
 
 def imprint_end(pressure_pa: ArrayLike, spec: TactileSensorSpec, lead_sign: float,
@@ -179,4 +181,5 @@ def imprint_end(pressure_pa: ArrayLike, spec: TactileSensorSpec, lead_sign: floa
         y_m=float(y_m),
         columns=int(np.count_nonzero(frac >= 0.5)),
         length_m=length,
+        leading_frac=float(frac[-1]),
     )

@@ -1093,15 +1093,21 @@ class DetectCornerParams(StrictModel):
                                  le=90.0)
 
 
+#: the largest load, over a covered column's, that the leading column may carry where the
+#: imprint ends on the pad (tactile_corner)
+LEADING_RESIDUAL = 0.25
+
+
 def tactile_corner(features: TactileFeatures, pose: Pose, spec: Any, lead_sign: float,
                    min_columns: int, margin_taxels: float, zmp_tol_m: float,
                    max_angle_rad: float = math.radians(10.0)) -> np.ndarray | None:
     """World point where a line imprint along the pad's x axis ends on the pad (the edge's
     end, a corner of the object), or ``None``: the imprint must run within ``max_angle_rad``
     of the x axis (a line crossing the pad obliquely leaves it through a long side, which is
-    not an end), start at the trailing side, stop ``margin_taxels`` before the leading side,
-    span ``min_columns`` and press evenly (``|ZMP_x| ≤ zmp_tol_m``: a pad pitched against the
-    edge presses unevenly)."""
+    not an end), start at the trailing side, stop ``margin_taxels`` before the leading side
+    with the leading column unloaded (at most ``LEADING_RESIDUAL`` of a covered column's
+    load), span ``min_columns`` and press evenly (``|ZMP_x| ≤ zmp_tol_m``: a pad pitched
+    against the edge presses unevenly)."""
     if not features.in_contact or features.pressure_pa is None:
         return None
     # a point imprint is no end: a pad still pitched against the edge touches it only at its
@@ -1113,6 +1119,12 @@ def tactile_corner(features: TactileFeatures, pose: Pose, spec: Any, lead_sign: 
         return None
     end = imprint_end(features.pressure_pa, spec, lead_sign, float(features.cop_m[1]))
     if end is None or not end.reaches_trailing or end.reaches_leading or end.columns < min_columns:
+        return None
+    # an end is a drop to the foam's spread: a column past it carries at most Φ(-½ pitch / σ)
+    # of a covered column's load (13 % at the WTS's 3.4 mm pitch, σ 1.5 mm). A line whose load
+    # only tapers towards the leading side (the pad pressing its trailing half harder) still
+    # presses the leading column: it runs on beyond the pad
+    if end.leading_frac > LEADING_RESIDUAL:
         return None
     active_len = spec.cols * spec.pitch_m
     if end.length_m > active_len - margin_taxels * spec.pitch_m:

@@ -265,3 +265,43 @@ def test_an_imprint_edge_counts_only_where_it_stays_put_in_the_world(stays: bool
         assert edge["point"][1] == pytest.approx(0.054, abs=1e-9)   # the world line y = 0.054
     else:
         assert events == ["confirm"] and run.values["scan_rejected_imprints"] == 1
+
+
+# two tactile images traced on a drawn pose (bench edge_anywhere, seed 0, pose 13, iiwa; kPa,
+# rows along y, columns along x, travel towards +x): a line whose load tapers towards the
+# leading side (the pad pressing its trailing half harder, the imprint crossing from row 3 to
+# row 4) and a line that ends on the pad (the box's corner: nothing past column 8)
+_TAPERED_KPA = [
+    [0.0] * 14,
+    [0.0] * 14,
+    [3.8, 3.4, 2.9, 2.2, 1.5, 0.7, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0],
+    [48.9, 44.2, 37.6, 30.5, 21.3, 10.5, 3.2, 2.9, 3.0, 2.9, 2.7, 2.4, 2.0, 1.5],
+    [3.7, 3.4, 3.9, 18.3, 25.9, 31.2, 34.9, 37.6, 38.6, 37.8, 35.3, 31.3, 25.6, 19.0],
+    [0.0, 0.0, 0.0, 1.2, 1.9, 2.3, 2.7, 2.9, 2.9, 2.9, 2.8, 2.4, 1.9, 1.4],
+]
+_ENDING_KPA = [row[::-1] for row in [
+    [0.0] * 14,
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 4.3, 4.3, 4.0, 3.7, 3.3],
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 4.3, 60.1, 60.5, 56.2, 51.8, 47.6],
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3.4, 48.8, 53.0, 53.9, 54.5, 55.2],
+    [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 3.4, 3.7, 3.8, 3.9, 4.0],
+    [0.0] * 14,
+]]
+
+
+@pytest.mark.parametrize("image,is_corner", [(_TAPERED_KPA, False), (_ENDING_KPA, True)])
+def test_a_corner_needs_the_line_to_end_on_the_pad_not_to_taper(image, is_corner) -> None:
+    """A line whose load falls towards the leading side to 40 % of the trailing side's is
+    no corner (it runs on past the pad: the false corner of a reported edge 48 mm long on a
+    319 mm edge); one that drops to nothing inside the pad is."""
+    from explore.haptic.tactile import features_from_pressure
+    from explore.specs import load_sensor_file
+    from explore.types import Pose
+    from skills.primitives import tactile_corner
+
+    spec = load_sensor_file("wts0614").tactile
+    f = features_from_pressure(1e3 * np.asarray(image), spec)
+    pt = tactile_corner(f, Pose(np.zeros(3)), spec, 1.0, min_columns=3, margin_taxels=1.0, zmp_tol_m=0.0025)
+    assert (pt is not None) is is_corner
+    if is_corner:  # five covered columns from the trailing side: the end 7 mm before the centre
+        assert float(pt[0]) == pytest.approx(-0.5 * spec.cols * spec.pitch_m + 5 * spec.pitch_m, abs=0.002)
