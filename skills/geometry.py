@@ -152,7 +152,7 @@ class ImprintEnd:
     y_m: float
     columns: int
     length_m: float
-    leading_frac: float = 0.0
+    leading_frac: float
 
 
 def imprint_end(pressure_pa: ArrayLike, spec: TactileSensorSpec, lead_sign: float,

@@ -430,7 +430,7 @@ class _MoveTo(Primitive):
         legs: list[Pose | NDArray] = list(poses)
         if surface is not None and box is not None:
             now = ctx.controller.commanded_pose
-            sing = float(getattr(ctx.controller, "singular_value_threshold", 0.0))
+            sing = float(ctx.controller.singular_value_threshold)
             if not followable(ctx.model, q_now, now, poses, min_singular=sing):
                 half = (0.5 * run.pad_size_m[0], 0.5 * run.pad_size_m[1]) if run is not None else (0.0, 0.0)
                 way = lifted_way(ctx.model, q_now, now, poses[-1], surface, box[0], box[1], pad_half_m=half,
@@ -1351,9 +1351,9 @@ class StepAlongEdge(_MoveTo):
         if turn and p.lift_m > 0:
             up = now @ Pose(np.array([0.0, 0.0, -p.lift_m]))
             over = target @ Pose(np.array([0.0, 0.0, -p.lift_m]))
-            self.go_through(ctx, [up, over, target], p.speed_m_s, p.angular_speed_deg_s, **way)
+            self._go(ctx, [up, over, target], **way)
         else:
-            self.go_through(ctx, [target], p.speed_m_s, p.angular_speed_deg_s, **way)
+            self._go(ctx, [target], **way)
         run.raise_event("stepped")
 
     def _reachable(self, ctx: SkillContext, run: SkillRun, R: np.ndarray, point: np.ndarray,
@@ -1405,8 +1405,8 @@ class StepAlongEdge(_MoveTo):
         run.values["bound_shifts"] = int(run.values.get("bound_shifts", 0)) + 1
         return short * u
 
-    def _go(self, ctx: SkillContext, poses: list[Pose]) -> None:
-        self.go_through(ctx, poses, self.p.speed_m_s, self.p.angular_speed_deg_s)
+    def _go(self, ctx: SkillContext, poses: list[Pose], **near: Any) -> None:
+        self.go_through(ctx, poses, self.p.speed_m_s, self.p.angular_speed_deg_s, **near)
 
 
 class ReverseParams(StrictModel):

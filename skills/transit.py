@@ -111,6 +111,16 @@ def _box_distance(points: NDArray, lo: NDArray, hi: NDArray) -> NDArray:
     return np.sqrt(np.sum(d * d, axis=1))
 
 
+def _tool_line(a: Pose, b: Pose, n: int) -> list[Pose]:
+    """``n`` poses on the tool's straight line from ``a`` to ``b`` (its end included, its
+    start not): positions on the segment, orientations slerped."""
+    from scipy.spatial.transform import Rotation, Slerp
+
+    slerp = Slerp([0.0, 1.0], Rotation.from_quat([a.quat_xyzw, b.quat_xyzw]))
+    return [Pose(a.position + s * (b.position - a.position), slerp([s])[0].as_quat())
+            for s in np.linspace(0.0, 1.0, n + 1)[1:]]
+
+
 def pose_path_gap(model: ArmModel, q_now: NDArray, poses: list[Pose], box_lo: NDArray, box_hi: NDArray,
                   face: tuple[NDArray, NDArray] | None = None, skip_near_tool_m: float = 0.2,
                   samples_per_leg: int = 6, radius_m: float = LINK_RADIUS_M) -> tuple[float, float]:
@@ -125,8 +135,6 @@ def pose_path_gap(model: ArmModel, q_now: NDArray, poses: list[Pose], box_lo: ND
     the box (a convex object lies behind each of its faces; beside the box a link may pass
     below the face's level), else inf. Raises ``UnreachablePoseError`` where a pose on the
     way is out of reach."""
-    from scipy.spatial.transform import Rotation, Slerp
-
     def gap(q: NDArray) -> float:
         pts = link_points(model, q)
         pts = pts[np.linalg.norm(pts - pts[-1], axis=1) > skip_near_tool_m]
@@ -144,9 +152,7 @@ def pose_path_gap(model: ArmModel, q_now: NDArray, poses: list[Pose], box_lo: ND
     worst = np.inf
     a = model.fk(q)
     for b in poses:
-        slerp = Slerp([0.0, 1.0], Rotation.from_quat([a.quat_xyzw, b.quat_xyzw]))
-        for s in np.linspace(0.0, 1.0, samples_per_leg + 1)[1:]:
-            pose = Pose(a.position + s * (b.position - a.position), slerp([s])[0].as_quat())
+        for pose in _tool_line(a, b, samples_per_leg):
             q = model.ik(pose, q0=q, restarts=0)
             worst = min(worst, gap(q))
         a = b
@@ -240,8 +246,6 @@ def followable(model: ArmModel, q_now: NDArray, start: Pose, poses: list[Pose],
     ``singular_value_threshold``) also false where, at a sample on the way, the Jacobian of
     the joints not at a limit has a singular value below it: the controller damps the motion
     there and falls behind (a joint held at its limit takes a rank from the others)."""
-    from scipy.spatial.transform import Rotation, Slerp
-
     lo, hi = model.ik_lower + 1e-3, model.ik_upper - 1e-3
 
     q = np.asarray(q_now, dtype=float)
@@ -249,9 +253,7 @@ def followable(model: ArmModel, q_now: NDArray, start: Pose, poses: list[Pose],
     for b in poses:
         d_m, d_rad = a.distance_to(b)
         n = max(1, int(math.ceil(max(d_m / step_m, d_rad / step_rad))))
-        slerp = Slerp([0.0, 1.0], Rotation.from_quat([a.quat_xyzw, b.quat_xyzw]))
-        for s in np.linspace(0.0, 1.0, n + 1)[1:]:
-            pose = Pose(a.position + s * (b.position - a.position), slerp([s])[0].as_quat())
+        for pose in _tool_line(a, b, n):
             try:
                 q_next = model.ik(pose, q0=q, restarts=0)
             except UnreachablePoseError:
