@@ -28,6 +28,7 @@ import math
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 from scipy.spatial.transform import Rotation
 
 from explore.config import StrictModel
@@ -38,10 +39,10 @@ from explore.types import Pose
 from skills.base import SkillContext
 from skills.expr import SkillRuntimeError
 from skills.geometry import tilt_about_y, unit
-from skills.transit import LINK_RADIUS_M, plan_transit, pose_path_gap
+from skills.transit import LINK_RADIUS_M, followable, lifted_way, plan_transit, pose_path_gap
 from skills.primitives import Primitive, PrimitiveStatus, SkillRun, Vec3, _MoveTo, _pose_with, param, primitive
 
-__all__ = ["EnterRegion", "ScanUpdate", "ScanStep", "PlaceAcrossEdge", "TurnOverEdge", "imprint_edge_w"]
+__all__ = ["EnterRegion", "Reconfigure", "ScanUpdate", "ScanStep", "PlaceAcrossEdge", "TurnOverEdge", "imprint_edge_w"]
 
 _SCAN = "edge_scan"   # run.scratch key of the scan's state
 
@@ -98,6 +99,87 @@ def imprint_edge_w(f: TactileFeatures, pose: Pose) -> tuple[np.ndarray, np.ndarr
     d = R @ np.array([float(dr[0]), float(dr[1]), 0.0])
     out = -(R @ np.array([float(esn[0]), float(esn[1]), 0.0]))
     return point, d / float(np.linalg.norm(d)), out / float(np.linalg.norm(out))
+
+
+#: how far reconfigure makes room to tilt the pad (about the turn a blocked alignment was
+#: making): the first touch levels the pad on a face tilted up to that much from the approach
+#: (the bench's box edges tilt 0-35 deg out of the table plane, their faces more seen from an
+#: arbitrary yaw)
+ALIGN_ROOM_DEG = 40.0
+
+
+def _tilt_room(ctx: SkillContext, q: NDArray, pose: Pose, turning: NDArray | None = None) -> bool:
+    """Whether the arm at ``q`` (the pad at ``pose``) can tilt the pad by
+    :data:`ALIGN_ROOM_DEG` either way about its x and y axes through its centre (with
+    ``turning``, a world angular velocity: on about that axis only), each way followed by
+    the controller (:func:`skills.transit.followable`: no branch switch, no singular value
+    below the controller's threshold)."""
+    sing = float(ctx.controller.singular_value_threshold)
+    if turning is not None and float(np.linalg.norm(turning)) > 1e-6:
+        turns = [np.asarray(turning, dtype=float) / float(np.linalg.norm(turning))]
+    else:
+        turns = [sign * axis for axis in (pose.R[:, 0], pose.R[:, 1]) for sign in (1.0, -1.0)]
+    for axis in turns:
+        dR = Rotation.from_rotvec(math.radians(ALIGN_ROOM_DEG) * axis)
+        tilted = Pose(pose.position, (dR * pose.rotation).as_quat())
+        if not followable(ctx.model, q, pose, [tilted], min_singular=sing):
+            return False
+    return True
+
+
+#: other configurations of the arm reconfigure draws IK seeds for (besides ik_choices')
+RECONFIGURE_SEEDS = 24
+#: how far reconfigure lifts the pad off the face for the joint move (m), the first that works
+RECONFIGURE_LIFTS_M = (0.04, 0.02)
+
+
+class ReconfigureParams(StrictModel):
+    model_config = {"title": "reconfigure"}
+    speed_m_s: float = param(0.03, "m/s", "linear speed limit of the lift and the way back", gt=0.0, le=0.5)
+    angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
+    joint_speed_rad_s: float = param(0.5, "rad/s", "speed of the fastest joint in the joint move", gt=0.0, le=2.0)
+    joint_accel_rad_s2: float = param(1.0, "rad/s^2", "acceleration of the fastest joint", gt=0.0, le=10.0)
+
+
+@primitive("reconfigure", ReconfigureParams, kind="movement", events=("reconfigured",))
+class Reconfigure(_MoveTo):
+    """Another configuration of the arm with the pad where it is (commanded), one with room
+    to level the pad (:func:`_tilt_room`), for a zero-force alignment that met a joint limit
+    or a singularity (``align_blocked``): the elbow of a redundant arm (the iiwa's, the
+    Panda's) or another branch often leaves a wrist joint room the first did not. The way:
+    lift the pad off the face (:data:`RECONFIGURE_LIFTS_M`, along the pad's normal: the face
+    it pressed lies behind the pad's plane but for the tilt the alignment had left), a joint
+    move to a solution among :func:`skills.transit.ik_choices` and :data:`RECONFIGURE_SEEDS`
+    seeded ones, the least joint travel first, whose joint line keeps the links off the
+    object's likely box and the pad's corners above that plane
+    (:func:`skills.transit.lifted_way`), and straight back. Fails with its reason when there
+    is none."""
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        now = ctx.controller.commanded_pose
+        q_now = ctx.robot.joint_state().q
+        at = run.contact.position_w if run.contact is not None else now.position + 0.01 * now.R[:, 2]
+        surface = (np.asarray(at, dtype=float), -now.R[:, 2])
+        lo, hi = _object_box(run, ctx)
+        sing = float(ctx.controller.singular_value_threshold)
+        half = (0.5 * run.pad_size_m[0], 0.5 * run.pad_size_m[1])
+        blocked = run.values.get("align_blocked") or {}
+        turning = np.asarray(blocked["turning"], dtype=float) if "turning" in blocked else None
+        way = lifted_way(ctx.model, q_now, now, now, surface, lo, hi, pad_half_m=half,
+                         lifts_m=RECONFIGURE_LIFTS_M, min_singular=sing,
+                         accept=lambda q, pose: _tilt_room(ctx, q, pose, turning), extra_seeds=RECONFIGURE_SEEDS)
+        if way is None:
+            raise UnreachablePoseError(
+                "reconfigure: no other configuration of the arm with the pad here leaves room to level it "
+                f"by {ALIGN_ROOM_DEG:.0f} deg (a joint limit or a singularity at "
+                f"{[round(float(v), 3) for v in now.position]})")
+        run.values["reconfigured"] = int(run.values.get("reconfigured", 0)) + 1
+        self.joint_speed_rad_s, self.joint_accel_rad_s2 = p.joint_speed_rad_s, p.joint_accel_rad_s2
+        self._leg_speeds = (p.speed_m_s, p.angular_speed_deg_s)
+        self.waypoints = tuple(way[1:])
+        self._start_leg(ctx, way[0])
+        run.raise_event("reconfigured")
 
 
 class EnterRegionParams(StrictModel):

@@ -889,13 +889,31 @@ class ZeroForceAlignParams(StrictModel):
     max_speed_m_s: float = param(0.01, "m/s", "speed limit along the normal", gt=0.0)
 
 
-@primitive("zero_force_align", ZeroForceAlignParams, kind="control", events=("aligned", "not_aligned"))
+#: zero_force_align stops where its force loop has lost the arm: the force above
+#: ALIGN_BLOCKED_FORCE times the set force while the arm does not follow its command (the
+#: IK's residual above ALIGN_FOLLOW_M (m) or ALIGN_FOLLOW_RAD, or the Jacobian's smallest
+#: singular value below the controller's threshold: a joint at its limit or a singularity on
+#: the way to level). Pressing on through such an arm drove the pad, held at 3 N, into the
+#: face at 18 N within 0.12 s (the safety monitor's trip); a lag alone is no reason (an iiwa
+#: passing its wrist singularity while levelling lagged 1.6 mm at 4.7 N and went on to a good
+#: edge). It holds (braking), not re-synchronising the command with the arm: that is a step
+#: of the position servo's command, a joint-torque step (the Panda's joint 5 at its 12 N·m)
+ALIGN_FOLLOW_M, ALIGN_FOLLOW_RAD = 5e-4, math.radians(0.5)
+ALIGN_BLOCKED_FORCE = 2.0
+
+
+@primitive("zero_force_align", ZeroForceAlignParams, kind="control",
+           events=("aligned", "not_aligned", "align_blocked"))
 class ZeroForceAlign(Primitive):
     """Rotate the pad, pressing at a force, until the F/T torques about its centre vanish.
 
     Zero-force (zero-torque) control: the centre of pressure (x, y) measured by the F/T sensor
     drives the rotation ``ω_y = k·x``, ``ω_x = −k·y`` that lifts the pressed side, so the pad
-    settles flush on a surface (or level along an edge with ``axes: [y]``).
+    settles flush on a surface (or level along an edge with ``axes: [y]``). Where the force
+    loop has lost the arm (:data:`ALIGN_BLOCKED_FORCE`: the force twice the set force while
+    the arm does not follow its command) it holds and raises ``not_aligned`` and
+    ``align_blocked``
+    (``values.align_blocked``: when, the residual, the turn it was making, where).
     """
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
@@ -907,6 +925,24 @@ class ZeroForceAlign(Primitive):
         t = ctx.time_s()
         s = ctx.haptic.state
         f = s.normal_force_n
+        c = ctx.controller
+        if c.mode == "position" and f > ALIGN_BLOCKED_FORCE * p.force_n:
+            res_m, res_rad = c.ik_residual()
+            lost = res_m > ALIGN_FOLLOW_M or res_rad > ALIGN_FOLLOW_RAD or \
+                c.singular_value < c.singular_value_threshold
+        else:
+            lost = False
+        if lost:
+            w = c.commanded_twist[3:]
+            c.hold()
+            run.values["align_blocked"] = {
+                "t_s": round(t, 3), "force_n": round(float(f), 2), "ik_residual_mm": round(res_m * 1e3, 2),
+                "ik_residual_deg": round(math.degrees(res_rad), 2), "singular_value": round(float(c.singular_value), 4),
+                "turning": [round(float(v), 4) for v in w],
+                "position": [round(float(v), 4) for v in ctx.robot.tool_pose().position]}
+            run.raise_event("not_aligned")
+            run.raise_event("align_blocked")
+            return PrimitiveStatus.DONE
         v = force_rate(p.force_n - f, p.force_gain_m_s_per_n, p.max_speed_m_s, 5.0 * p.max_speed_m_s,
                        s.kinesthetic.force_n, force_limit_n(ctx, run), p.force_n)
         w = np.zeros(3)

@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -50,18 +51,25 @@ LIFTS_M = (0.04, 0.02, 0.0)
 SURFACE_MARGIN_M = 0.003
 
 
-def ik_choices(model: ArmModel, target: Pose, q_now: NDArray, restarts: int = 4) -> list[NDArray]:
-    """Distinct IK solutions of ``target`` from a few seeds (may be empty)."""
+def ik_choices(model: ArmModel, target: Pose, q_now: NDArray, restarts: int = 4,
+               extra_seeds: int = 0) -> list[NDArray]:
+    """Distinct IK solutions of ``target`` from a few seeds (may be empty): the joints now,
+    joint 0 turned towards the target, mid-range, and ``extra_seeds`` drawn uniformly inside
+    the limits from a fixed-seed generator (other branches and elbow positions of a
+    redundant arm; the answer depends on the inputs only)."""
     seeds = [np.asarray(q_now, dtype=float)]
     az = math.atan2(float(target.position[1]), float(target.position[0]))
     turned = seeds[0].copy()
     turned[0] = float(np.clip(az, model.ik_lower[0], model.ik_upper[0]))
     seeds.append(turned)
     seeds.append(model.mid_range)
+    if extra_seeds:
+        rng = np.random.default_rng(0)
+        seeds.extend(rng.uniform(model.ik_lower, model.ik_upper) for _ in range(extra_seeds))
     out: list[NDArray] = []
-    for s in seeds:
+    for k, s in enumerate(seeds):
         try:
-            _add_distinct(out, model.ik(target, q0=s, restarts=restarts))
+            _add_distinct(out, model.ik(target, q0=s, restarts=restarts if k < 3 else 0))
         except UnreachablePoseError:
             continue
     return out
@@ -273,7 +281,9 @@ def followable(model: ArmModel, q_now: NDArray, start: Pose, poses: list[Pose],
 def lifted_way(model: ArmModel, q_now: NDArray, now: Pose, target: Pose,
                surface: tuple[NDArray, NDArray], box_lo: NDArray, box_hi: NDArray,
                pad_half_m: tuple[float, float] = (0.0, 0.0), margin_m: float = SURFACE_MARGIN_M,
-               lifts_m: tuple[float, ...] = LIFTS_M, min_singular: float = 0.0) -> list[Pose | NDArray] | None:
+               lifts_m: tuple[float, ...] = LIFTS_M, min_singular: float = 0.0,
+               accept: Callable[[NDArray, Pose], bool] | None = None,
+               extra_seeds: int = 0) -> list[Pose | NDArray] | None:
     """A way from ``now`` (the arm at ``q_now``) to ``target`` near a surface whose straight
     tool line the arm cannot follow (:func:`followable`). ``surface`` is a point on the
     surface and its outward normal: for a convex object, a face's plane, which the object
@@ -284,7 +294,10 @@ def lifted_way(model: ArmModel, q_now: NDArray, now: Pose, target: Pose,
     (``pad_half_m``: half its length and width) ``margin_m`` above the surface's plane, or
     where an end is lower, no lower than the ends less 2 mm: the pad, turned and swung on a
     joint line, does not dip into the surface), then straight in to ``target`` (the lift and
-    the way in checked by :func:`followable` with ``min_singular``). As legs:
+    the way in checked by :func:`followable` with ``min_singular``). With ``accept`` only
+    solutions ``q`` of the lifted target (``over``) for which ``accept(q, over)`` holds, from
+    :func:`ik_choices` with ``extra_seeds`` (a way to another configuration of the arm with
+    the pad where it is: ``target`` = ``now``). As legs:
     poses (tool lines) and joint vectors (joint moves); ``None`` when no lift, solution or
     clear line is found."""
     p0, z = np.asarray(surface[0], dtype=float), np.asarray(surface[1], dtype=float)
@@ -311,7 +324,10 @@ def lifted_way(model: ArmModel, q_now: NDArray, now: Pose, target: Pose,
                 continue
         else:
             q_up = np.asarray(q_now, dtype=float)
-        for q_over in sorted(ik_choices(model, over, q_up), key=lambda s: _cost(model, s, q_up)):
+        for q_over in sorted(ik_choices(model, over, q_up, extra_seeds=extra_seeds),
+                             key=lambda s: _cost(model, s, q_up)):
+            if accept is not None and not accept(q_over, over):
+                continue
             if not (path_clear(model, q_up, q_over, box_lo, box_hi) and pad_clear(q_up, q_over)):
                 continue
             if h == 0.0:

@@ -36,6 +36,7 @@ params:
 vars:
   touch_travel_m: 0.3
   touches: 0
+  reconfigs: 0
 outputs: [contacts, edge_prior]
 states:
   enter:
@@ -56,16 +57,29 @@ states:
       # after the median filter, more with the arm's jitter): at 0.004 a pad flush on the face
       # (the tactile image a centred surface) did not settle on the Panda in 10 s
       - {zero_force_align: {force_n: $force_n, max_time_s: $align_time_s, torque_tol_nm: 0.01}, if: "found and not (contact and contact.type == 'edge')"}
-      - {record_contact: {edge: false, settle_frames: 3}, if: "found and not (contact and contact.type == 'edge')"}
-      - scan_update: {}
+      - {record_contact: {edge: false, settle_frames: 3}, if: "found and not (contact and contact.type == 'edge') and 'align_blocked' not in events"}
+      - {scan_update: {}, if: "'align_blocked' not in events"}
     transitions:
       - {when: failed, goto: failure}
+      - {when: "'align_blocked' in events and reconfigs < 1", goto: reconfigure}
+      - {when: "'align_blocked' in events", goto: failure, reason: "the arm cannot level the pad on the face it touched (a joint limit or a singularity on the way: values.align_blocked)"}
       - {when: "'retouch' in events", goto: retouch}
       - {when: "not found", goto: failure, reason: "nothing in the region along the approach direction"}
       - {when: "'unconfirmed' in events", goto: failure, reason: "the imprint edges the touches showed moved with the pad (the pad pressed the face without lying flush on it): no face border confirmed"}
       - {when: "'edge_seen' in events", goto: place}
       - {when: "'face' in events or 'recentre' in events or 'confirm' in events", goto: scan}
       - {goto: failure, reason: "the first touch and the touches beside it are no flush face (a line, a point or not localised): the pad came down on edges or corners"}
+  reconfigure:
+    # levelling the pad met a joint limit or a singularity: the same pad pose with the arm
+    # in another configuration that leaves room to level it, then touch again
+    do:
+      - depart: {distance_m: $clearance_m}
+      - reconfigure: {}
+    set:
+      reconfigs: "reconfigs + 1"
+    transitions:
+      - {when: failed, goto: failure}
+      - {goto: touch}
   retouch:
     # the first touch came down on an edge or a corner: touch again beside it, as entered
     do:

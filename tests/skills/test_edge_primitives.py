@@ -305,3 +305,49 @@ def test_a_corner_needs_the_line_to_end_on_the_pad_not_to_taper(image, is_corner
     assert (pt is not None) is is_corner
     if is_corner:  # five covered columns from the trailing side: the end 7 mm before the centre
         assert float(pt[0]) == pytest.approx(-0.5 * spec.cols * spec.pitch_m + 5 * spec.pitch_m, abs=0.002)
+
+
+def test_zero_force_align_stops_where_its_force_loop_has_lost_the_arm() -> None:
+    """The force past twice the set force while the arm does not follow its command (the IK's
+    residual above 0.5 mm, or the Jacobian's smallest singular value below the controller's
+    threshold: a joint at its limit, a singularity on the way to level): the alignment holds
+    at once, raises not_aligned and align_blocked and says where and which way it was
+    turning. A lag alone (a singularity passed at the set force) or the force alone (the arm
+    following, the loop backing off) does not stop it."""
+    from skills.primitives import ZeroForceAlign, ZeroForceAlignParams
+
+    def align(residual, force, sigma=0.1, ticks=50):
+        clock = {"t": 0.0}
+        calls: list[str] = []
+        kin = SimpleNamespace(force_n=force(0.0), contact_wrench=SimpleNamespace(torque=np.array([0.02, 0.0, 0.0])),
+                              cop_m=np.array([0.0, 0.004]), in_contact=True)
+        state = SimpleNamespace(normal_force_n=force(0.0), kinesthetic=kin)
+        controller = SimpleNamespace(
+            mode="position", ik_residual=lambda: residual(clock["t"]), singular_value=sigma,
+            singular_value_threshold=0.06, commanded_twist=np.array([0, 0, 0, 0.1, 0, 0.0]),
+            reset=lambda: calls.append("reset"), hold=lambda: calls.append("hold"),
+            set_twist=lambda *a, **k: calls.append("twist"))
+        ctx = SimpleNamespace(controller=controller, time_s=lambda: clock["t"], force_limit_n=20.0,
+                              haptic=SimpleNamespace(state=state),
+                              robot=SimpleNamespace(tool_pose=lambda: SimpleNamespace(position=np.array([0.5, 0.0, 0.2]))))
+        run, _ = _run([])
+        prim = ZeroForceAlign(ZeroForceAlignParams(force_n=3.0, max_time_s=5.0))
+        prim.start(ctx, run)
+        for _ in range(ticks):
+            state.normal_force_n = kin.force_n = force(clock["t"])
+            if prim.tick(ctx, run) is PrimitiveStatus.DONE:
+                break
+            clock["t"] += 0.001
+        return run, clock["t"], calls
+
+    rising = lambda t: 3.0 + 400.0 * t  # noqa: E731  (3 N, then 0.4 N per ms)
+    for residual, sigma in ((lambda t: (1e-3, 0.0), 0.1), (lambda t: (0.0, 0.0), 0.01)):
+        run, t, calls = align(residual, rising, sigma)
+        assert "align_blocked" in run.events and "not_aligned" in run.events
+        assert t == pytest.approx(0.0075, abs=1.1e-3) and calls[-1] == "hold"  # the first tick above 6 N
+        blocked = run.values["align_blocked"]
+        assert blocked["force_n"] > 6.0 and blocked["turning"] == pytest.approx([0.1, 0.0, 0.0])
+    assert run.values["align_blocked"]["singular_value"] == pytest.approx(0.01)
+    for residual, force in ((lambda t: (2e-3, 0.0), lambda t: 3.0), (lambda t: (0.0, 0.0), rising)):
+        run, t, calls = align(residual, force)
+        assert "align_blocked" not in run.events and "hold" not in calls and t > 0.045

@@ -136,3 +136,49 @@ def test_the_lifted_way_turns_the_pad_in_joint_space_above_the_surface(arm: ArmM
         pose = arm.fk(q_from + s * (q_joint - q_from))
         heights = (corners @ pose.R.T + pose.position - surface[0]) @ n
         assert float(np.min(heights)) > 0.0
+
+
+def test_lifted_way_to_the_same_pose_puts_the_arm_into_an_accepted_configuration(arm: ArmModel) -> None:
+    """reconfigure's way: the pad stays where it is, the arm goes (lifted off the face, in
+    joint space) into another IK solution that the predicate accepts — here one whose wrist
+    (joint 6) is well off the limit the arm's solution sits near (1.97 of 2.07 rad); none
+    when the predicate accepts nothing."""
+    now = arm.fk(HOME)
+    q = arm.ik(now, q0=np.array([-0.57, 1.71, -1.11, 1.31, 1.3, 1.97, 0.65]), restarts=0)
+    assert q[5] > 1.9
+    surface = (now.position + 0.01 * now.R[:, 2], -now.R[:, 2])
+    far = np.array([0.0, 0.0, -2.0])
+
+    def roomy(qs: np.ndarray, pose: Pose) -> bool:
+        return bool(abs(qs[5]) < 1.5)
+
+    args = (arm, q, now, now, surface, far - 0.05, far + 0.05)
+    assert lifted_way(*args, pad_half_m=(0.027, 0.013), lifts_m=(0.04,), accept=lambda qs, pose: False,
+                      extra_seeds=24) is None
+    way = lifted_way(*args, pad_half_m=(0.027, 0.013), lifts_m=(0.04,), accept=roomy, extra_seeds=24)
+    assert way is not None and len(way) == 3
+    up, q_over, back = way
+    assert isinstance(q_over, np.ndarray) and roomy(q_over, up)
+    assert float((up.position - now.position) @ surface[1]) == pytest.approx(0.04)
+    assert arm.fk(q_over).distance_to(up)[0] < 1e-3 and back.distance_to(now)[0] < 1e-9
+
+
+def test_room_to_level_the_pad_is_missing_where_the_wrist_sits_near_its_limit(arm: ArmModel) -> None:
+    """reconfigure asks whether the arm can tilt the pad 40 deg about its axes where it levels
+    the pad (skills.edge_search._tilt_room): at the home posture it can;
+    with the pad in the same pose but the arm on a branch whose wrist (joint 6) sits 0.1 rad
+    from its limit, one of the four tilts runs the wrist into it — and only that one counts
+    when the turn asked for is the others."""
+    from types import SimpleNamespace
+
+    from skills.edge_search import _tilt_room
+
+    ctx = SimpleNamespace(model=arm, controller=SimpleNamespace(singular_value_threshold=0.06))
+    now = arm.fk(HOME)
+    assert _tilt_room(ctx, HOME, now)
+    q = arm.ik(now, q0=np.array([-0.57, 1.71, -1.11, 1.31, 1.3, 1.97, 0.65]), restarts=0)
+    assert arm.ik_upper[5] - q[5] < 0.15
+    assert not _tilt_room(ctx, q, now)
+    blocked = [t for t in ([0, 1.0, 0], [0, -1.0, 0], [1.0, 0, 0], [-1.0, 0, 0])
+               if not _tilt_room(ctx, q, now, turning=np.array(t))]
+    assert len(blocked) == 1
