@@ -662,7 +662,9 @@ def test_bench_reports_the_worst_realistic_family():
         assert out[f"worst_family_{tag}"] in FAMILIES
         assert fam[out[f"worst_family_{tag}"]] == out[f"us_per_frame_{tag}_worst"]
         rate = out["sensor_rate_hz"]
-        assert out[f"speed_over_rate_{tag}_worst"] == pytest.approx(1e6 / out[f"us_per_frame_{tag}_worst"] / rate, rel=0.01)
+        # reported to 0.1 (on a loaded machine the worst case reads ~3, where 1 % is below that)
+        assert out[f"speed_over_rate_{tag}_worst"] == pytest.approx(1e6 / out[f"us_per_frame_{tag}_worst"] / rate,
+                                                                    rel=0.01, abs=0.051)
         for key in ("us_per_frame_{t}", "us_per_frame_{t}_boundary_frames", "us_per_frame_{t}_with_boundary_edges",
                     "speed_over_rate_{t}", "contact_types_{t}"):
             assert key.format(t=tag) in out  # the earlier keys stay
