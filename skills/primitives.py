@@ -912,8 +912,8 @@ class ZeroForceAlign(Primitive):
     settles flush on a surface (or level along an edge with ``axes: [y]``). Where the force
     loop has lost the arm (:data:`ALIGN_BLOCKED_FORCE`: the force twice the set force while
     the arm does not follow its command) it holds and raises ``not_aligned`` and
-    ``align_blocked``
-    (``values.align_blocked``: when, the residual, the turn it was making, where).
+    ``align_blocked`` (``values.align_blocked``: when, the force, the residual, σ, the turn
+    it was making, where).
     """
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
@@ -933,12 +933,12 @@ class ZeroForceAlign(Primitive):
         else:
             lost = False
         if lost:
-            w = c.commanded_twist[3:]
+            turning = c.commanded_twist[3:]  # read before hold() brakes it
             c.hold()
             run.values["align_blocked"] = {
                 "t_s": round(t, 3), "force_n": round(float(f), 2), "ik_residual_mm": round(res_m * 1e3, 2),
                 "ik_residual_deg": round(math.degrees(res_rad), 2), "singular_value": round(float(c.singular_value), 4),
-                "turning": [round(float(v), 4) for v in w],
+                "turning": [round(float(v), 4) for v in turning],
                 "position": [round(float(v), 4) for v in ctx.robot.tool_pose().position]}
             run.raise_event("not_aligned")
             run.raise_event("align_blocked")
