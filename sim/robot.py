@@ -238,7 +238,13 @@ class SimRobot:
         states = p.getJointStates(self.body, self._movable, physicsClientId=self.client)
         q = np.fromiter((s[0] for s in states), float, len(states))
         dq = np.fromiter((s[1] for s in states), float, len(states))
-        tau = np.fromiter((s[3] for s in states), float, len(states))
+        if self._mode == "torque":
+            # PyBullet reports a TORQUE_CONTROL joint's applied torque as that of its
+            # (disabled) velocity motor, not the torque it applies: the joints carry what
+            # was commanded (clipped to the effort limits)
+            tau = self._tau_cmd.copy()
+        else:
+            tau = np.fromiter((s[3] for s in states), float, len(states))
         return JointState(q, dq, tau, self.world.time_s)
 
     def _link_pose(self, link: int) -> Pose:
@@ -306,6 +312,7 @@ class SimRobot:
                                         forces=[0.0] * self.n_joints, physicsClientId=self.client)
             self._mode = "torque"
         tau = np.clip(tau, -self._limits.effort, self._limits.effort)
+        self._tau_cmd = tau
         p.setJointMotorControlArray(self.body, self._movable, p.TORQUE_CONTROL, forces=tau.tolist(),
                                     physicsClientId=self.client)
 

@@ -216,3 +216,36 @@ def test_a_robot_whose_home_is_inside_an_object_is_refused() -> None:
         shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=[0.05, 0.05, 0.05], physicsClientId=world.client)
         p.createMultiBody(0, shape, -1, [0.643, 0.0, 0.15], physicsClientId=world.client)
         SimRobot(world, "iiwa")
+
+
+@pytest.mark.parametrize("arm", ["iiwa", "panda"])
+def test_under_torque_control_the_measured_joint_torques_are_those_applied(arm: str) -> None:
+    """PyBullet reports a TORQUE_CONTROL joint's applied torque as that of its disabled
+    velocity motor (about 0): the measured torques must be what the joints carry, so that the
+    arm's dynamics (Pinocchio's RNEA on the measured motion) explain them and the outside-pad
+    check and the safety monitor read the truth under impedance control too."""
+    import pinocchio as pin
+
+    from explore.haptic.motion import ArmModel
+
+    with World(seed=0) as world:
+        robot = SimRobot(world, arm)
+        model = ArmModel.from_robot(robot)
+        push = np.zeros(robot.n_joints)
+        push[1], push[3] = 0.5, 0.3
+        prev = robot.joint_state()
+        worst = 0.0
+        for i in range(600):
+            js = robot.joint_state()
+            tau = pin.rnea(model.model, model.data, js.q, js.dq, np.zeros(robot.n_joints)) + (push if i < 200 else 0.0)
+            robot.command_joint_torques(tau)
+            robot.step()
+            now = robot.joint_state()
+            assert np.allclose(now.tau, np.clip(tau, -robot.joint_limits.effort, robot.joint_limits.effort))
+            ddq = (now.dq - js.dq) / robot.dt_s
+            explained = pin.rnea(model.model, model.data, now.q, now.dq, ddq)
+            if i > 0:
+                worst = max(worst, float(np.max(np.abs(now.tau - explained) / robot.joint_limits.effort)))
+            prev = now
+        assert np.abs(prev.dq).max() > 1e-3  # the push moved the arm
+        assert worst < 0.01, worst

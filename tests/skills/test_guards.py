@@ -66,3 +66,29 @@ def test_a_press_on_the_pad_while_moving_is_explained_and_a_push_on_a_link_is_no
     assert why is not None and "joint 3" in why and "outside the pad" in why
     assert ticks * robot.dt_s >= guard.hold_s  # not on the first tick
     assert ticks * robot.dt_s <= guard.hold_s + 3 * robot.dt_s
+
+
+@pytest.mark.parametrize("arm", ["iiwa", "panda"])
+def test_under_impedance_control_free_motion_is_explained(arm: str) -> None:
+    """The outside-pad check on the simulated arm in the controller's impedance mode: the
+    joint torques it applies are the ones measured (sim.robot), so a free motion leaves
+    nothing unexplained (it drifted to 10 % of the iiwa's joint 1 effort in 13 s while the
+    reading was PyBullet's disabled velocity motor's)."""
+    from explore.haptic.motion import ArmModel
+    from sim.robot import SimRobot
+    from sim.world import World
+
+    with World(seed=0) as world:
+        robot = SimRobot(world, arm)
+        model = ArmModel.from_robot(robot)
+        ctrl = CartesianController(robot, model)
+        guard = OutsideContactGuard(robot, model)
+        ctrl.set_mode("impedance")
+        ctrl.set_twist([0.0, 0.015, -0.015])
+        start = robot.tool_pose().position
+        for _ in range(3000):
+            ctrl.update()
+            robot.step()
+            assert guard.check(np.zeros(3), np.zeros(3)) is None
+        assert guard.peak_ratio < 0.02, guard.peak_ratio
+        assert np.linalg.norm(robot.tool_pose().position - start) > 0.05  # it moved
