@@ -40,6 +40,8 @@ _LOCAL = pin.ReferenceFrame.LOCAL
 #: while the position servo pushes into it with its full effort — a one-tick step to the
 #: effort limit (an iiwa joint 3 at -120 deg read -300 N·m at a 1.6 N press)
 JOINT_LIMIT_MARGIN_RAD = 0.02
+#: impedance mode: the limit spring's torque at the joint limit, a fraction of the effort
+LIMIT_SPRING_FRACTION = 0.5
 
 
 def _inner_limits(lower: NDArray, upper: NDArray, margin: float) -> tuple[NDArray, NDArray]:
@@ -391,7 +393,8 @@ class CartesianController:
       then ``robot.command_joint_positions(q, dq)``. The measured state is read only by
       :meth:`reset`.
     - ``mode="impedance"``: ``tau = J^T K e + N^T k_n (q_posture - q) - D (dq - J^+ v_cmd)
-      + g(q)`` with ``e`` the measured-to-commanded pose error (world axes, ``[p; rotvec]``),
+      + g(q)`` (+ a spring pushing a joint back out of ``joint_limit_margin_rad`` inside its
+      limits) with ``e`` the measured-to-commanded pose error (world axes, ``[p; rotvec]``),
       ``N`` the null-space projector and ``D`` chosen every tick for a constant damping
       ratio on every mode of the linearised loop (so the light last link and the heavy
       shoulder are both damped without a per-arm tuning), then
@@ -547,6 +550,7 @@ class CartesianController:
             self._posture_goal[:] = self._posture
         self._twist: tuple[NDArray, NDArray, str] | None = None
         self._jmove: _JointMove | None = None
+        self._posture_goal_saved: NDArray | None = None  # set_mode's, for the way back
         self.reset()
         self._warm_up()
 
@@ -603,7 +607,21 @@ class CartesianController:
             self.mode = mode
             self.reset()
             if mode == "impedance":
+                # the null space held where the servo held it: a pull towards another posture
+                # is a null-space motion the Cartesian twist does not carry, which the servo,
+                # handed the arm back, would stop within one tick (a joint-torque step: 1.3
+                # N m, 11 % of the Panda's wrist effort, at 0.01 rad/s)
+                self._posture_goal_saved = self._posture_goal.copy()
+                q = self._q_cmd
+                self._posture[:] = q
+                self._posture_goal[:] = q
+                self._posture_moving = False
                 self._offset_for_measured_load()
+            elif self._posture_goal_saved is not None:
+                # back to the posture the servo pulled to, from where the arm is, at the rate
+                self._posture[:] = self._q_cmd
+                self.set_posture(self._posture_goal_saved)
+                self._posture_goal_saved = None
 
     def _offset_for_measured_load(self) -> None:
         """Offset the commanded (and smoothed) pose so that ``J^T K e`` is the measured
@@ -952,6 +970,16 @@ class CartesianController:
         dq_ref = Jpinv @ self._vel  # follow the commanded pose's velocity
         tau -= Dq @ (dq - dq_ref)
         tau += pin.computeGeneralizedGravity(model, data, q)
+        # the joint limits: a torque controller knows no limit stop, and a joint pressed
+        # into its stop carries a torque nothing in the model explains (the Panda's joint 2
+        # held 15 N m there after a touch); within the margin a spring pushes the joint back,
+        # half its effort at the limit itself, damped critically on its own inertia
+        lo, hi = self._lower, self._upper
+        into = np.where(q < lo, lo - q, np.where(q > hi, hi - q, 0.0))
+        if into.any():
+            k = np.where(np.isfinite(self._effort), LIMIT_SPRING_FRACTION * self._effort, 100.0) / JOINT_LIMIT_MARGIN_RAD
+            d = 2.0 * np.sqrt(k * np.diag(Mq))
+            tau += np.where(into != 0.0, k * into - d * dq, 0.0)
         np.clip(tau, -self._effort, self._effort, out=tau)
         self._q_cmd[:] = q
         self.robot.command_joint_torques(tau)

@@ -379,6 +379,57 @@ def test_mode_switch_keeps_the_pose(padded) -> None:
         ctrl.set_mode("velocity")  # type: ignore[arg-type]
 
 
+def test_into_impedance_the_null_space_stays_where_the_servo_held_it(padded) -> None:
+    """A posture pull under way in position mode does not become a null-space motion under
+    impedance (which the servo would stop within one tick on the way back); back in position
+    mode the posture goes on to the one set before, at the posture rate."""
+    robot = make_robot(padded)
+    ctrl = CartesianController(robot)
+    q0 = robot.joint_state().q.copy()
+    goal = q0.copy()
+    goal[2] += 0.3  # the iiwa's elbow: a null-space direction at this pose
+    ctrl.set_posture(goal)
+    _run(robot, ctrl, 0.2)  # the pull has started
+    start = robot.tool_pose()
+    ctrl.set_mode("impedance")
+    held = robot.joint_state().q.copy()
+    _run(robot, ctrl, 1.0)
+    assert np.abs(robot.joint_state().q - held).max() < 2e-3  # no null-space motion
+    assert robot.tool_pose().distance_to(start)[0] < 1e-3
+    ctrl.set_mode("position")
+    _run(robot, ctrl, 3.0)
+    assert robot.joint_state().q[2] > held[2] + 0.05  # on towards the posture set before
+    assert robot.tool_pose().distance_to(start)[0] < 1e-3
+
+
+def test_impedance_mode_pushes_a_joint_back_out_of_its_limit_margin(padded) -> None:
+    """A torque controller knows no limit stop: within ``JOINT_LIMIT_MARGIN_RAD`` of a limit
+    a spring pushes the joint back (half its effort at the limit), so the arm is not held
+    against its own stop (a torque the model cannot explain)."""
+    from explore.haptic.motion import JOINT_LIMIT_MARGIN_RAD, LIMIT_SPRING_FRACTION
+
+    robot0 = make_robot(padded)
+    upper = robot0.joint_limits.upper
+    effort = robot0.joint_limits.effort
+    q0 = HOME.copy()
+    q0[3] = -np.deg2rad(30.0)
+    into = 0.25 * JOINT_LIMIT_MARGIN_RAD
+    q0[1] = upper[1] - JOINT_LIMIT_MARGIN_RAD + into  # a quarter into joint 1's margin
+    robot = make_robot(padded, q0=q0)
+    ctrl = CartesianController(robot, mode="impedance")
+    ctrl.update()
+    robot.step()  # the measured torques are the commanded ones from the step on
+    js = robot.joint_state()
+    g = ArmModel.from_robot(robot).gravity_torques(q0)
+    push = float(js.tau[1] - g[1])
+    expected = -LIMIT_SPRING_FRACTION * effort[1] * into / JOINT_LIMIT_MARGIN_RAD
+    assert push == pytest.approx(expected, rel=0.1)
+    for _ in range(500):  # holding the pose, the joint leaves the band; the others take over
+        ctrl.update()
+        robot.step()
+    assert robot.joint_state().q[1] <= upper[1] - JOINT_LIMIT_MARGIN_RAD + 0.002
+
+
 def test_runs_are_bit_identical(padded) -> None:
     def run() -> np.ndarray:
         robot = make_robot(padded)
