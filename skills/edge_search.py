@@ -182,6 +182,38 @@ class Reconfigure(_MoveTo):
         run.raise_event("reconfigured")
 
 
+class SidestepParams(StrictModel):
+    model_config = {"title": "sidestep"}
+    distance_m: float = param(0.035, "m", "how far across the approach the pad moves towards what blocked it: the sensor housing reaches its radius beside the pad axis, and the pad should land a half-width inside the face (shipped arms: 25 mm + 10 mm)", gt=0.0, le=0.1)
+    speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
+
+
+@primitive("sidestep", SidestepParams, kind="movement", events=("sidestepped",))
+class Sidestep(_MoveTo):
+    """After a compliant touch was blocked outside the pad (``guarded_move`` with
+    ``compliant``: ``values.blocked``), touch again ``distance_m`` across the approach
+    towards the side the obstacle lies (``toward``): the sensor housing, wider than the pad,
+    met the object beside the pad, so its face lies that way, under the housing's overhang.
+    The way: back along the touch's own line to where it started (the way it came is free;
+    below, the pad may hang beside the face it missed), then across at that level. Fails with
+    its reason when the push gave no side or the poses are out of reach."""
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        blocked = run.values.get("blocked") or {}
+        toward = blocked.get("toward")
+        if toward is None or "from" not in blocked:
+            raise SkillRuntimeError(
+                "sidestep: the push that blocked the touch tells no side to step to (values.blocked: "
+                f"{blocked or 'none'})")
+        now = ctx.controller.commanded_pose
+        back = Pose(np.asarray(blocked["from"], dtype=float), now.quat_xyzw)
+        aside = Pose(back.position + p.distance_m * np.asarray(toward, dtype=float), now.quat_xyzw)
+        self.go_through(ctx, [back, aside], p.speed_m_s, 30.0, run=run)
+        run.values["sidesteps"] = int(run.values.get("sidesteps", 0)) + 1
+        run.raise_event("sidestepped")
+
+
 class EnterRegionParams(StrictModel):
     model_config = {"title": "enter_region"}
     clearance_m: float = param(0.02, "m", "stand-off before the region's near side along the approach", ge=0.0, le=0.3)

@@ -132,6 +132,7 @@ class RunnerBase:
         self.run.vars = self._initial_vars()
         self._mode0 = ctx.haptic.sensors
         self._outside = OutsideContactGuard(ctx.robot, ctx.model)
+        self.run.scratch["outside_guard"] = self._outside
         self._started = True
         self.status = SkillStatus.RUNNING
         ctx.controller.hold()

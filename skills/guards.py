@@ -54,10 +54,27 @@ class OutsideContactGuard:
         self._since: float | None = None
         #: the largest unexplained torque seen, as a fraction of the effort limit
         self.peak_ratio = 0.0
+        #: the unexplained joint torque (N·m) of the last check, ``None`` before the second
+        self.last_residual: np.ndarray | None = None
 
     def reset(self) -> None:
         self._last = None
         self._since = None
+        self.last_residual = None
+
+    def outside_wrench_w(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray] | None:
+        """The wrench on the arm that the last check's unexplained torque is best explained
+        by, as one wrench at the pad surface frame (least squares, ``J_padᵀ w = −r``): force
+        (world, N) and torque about the pad surface frame's origin (N·m), saying from where
+        something outside the pad pushes. ``None`` before the second check."""
+        r = self.last_residual
+        if r is None:
+            return None
+        J = pin.computeFrameJacobian(self.model.model, self.model.data, np.asarray(q, dtype=float),
+                                     self._fid, _LWA)
+        # measured − explained = τ_cmd − (M q̈ + h) = −Jᵀ w for a push w on the arm
+        w, *_ = np.linalg.lstsq(J.T, -r, rcond=1e-3)
+        return np.asarray(w[:3], dtype=float), np.asarray(w[3:], dtype=float)
 
     def unexplained(self, contact_force_w: np.ndarray, contact_torque_w: np.ndarray) -> np.ndarray | None:
         """Measured minus explained joint torque (N·m) at this tick; ``None`` on the first."""
@@ -79,6 +96,7 @@ class OutsideContactGuard:
         """The reason to stop, once the unexplained torque has been above the threshold
         for ``hold_s``; else ``None``."""
         r = self.unexplained(contact_force_w, contact_torque_w)
+        self.last_residual = r
         if r is None:
             return None
         ratio = np.abs(r) * self._scale

@@ -393,6 +393,12 @@ def _touching(ctx: SkillContext, force_n: float, tactile: bool = True) -> bool:
     return bool(tactile and ctx.haptic.sensors != "fts" and s.tactile.in_contact)
 
 
+#: a joint-space leg of a move starts once every joint is slower than this (rad/s), or after
+#: REST_WAIT_S (s) held at the leg before
+REST_JOINT_SPEED_RAD_S = 0.002
+REST_WAIT_S = 0.5
+
+
 class _MoveTo(Primitive):
     """Shared logic of the pose moves: go to ``self.target`` at the speed limits, done when
     the measured pose is within tolerance; fails when the arm cannot follow. A move may go
@@ -406,6 +412,7 @@ class _MoveTo(Primitive):
     joint_speed_rad_s: float = 0.5      # the fastest joint of a joint-space leg
     joint_accel_rad_s2: float = 1.0
     _joint_leg: bool = False
+    _rest_since: float | None = None
 
     def go_through(self, ctx: SkillContext, poses: list[Pose], speed_m_s: float,
                    angular_speed_deg_s: float, surface: tuple[NDArray, NDArray] | None = None,
@@ -474,10 +481,30 @@ class _MoveTo(Primitive):
         else:
             st = self._tick_leg(ctx)
         if st is PrimitiveStatus.DONE and self.waypoints:
-            nxt, self.waypoints = self.waypoints[0], self.waypoints[1:]
+            nxt = self.waypoints[0]
+            if not isinstance(nxt, Pose) and not self._at_rest(ctx):
+                return PrimitiveStatus.RUNNING  # a joint move starts from rest (held here)
+            self.waypoints = self.waypoints[1:]
             self._start_leg(ctx, nxt)
             return PrimitiveStatus.RUNNING
         return st
+
+    def _at_rest(self, ctx: SkillContext) -> bool:
+        """Every joint slower than :data:`REST_JOINT_SPEED_RAD_S`, or held for
+        :data:`REST_WAIT_S` since the leg arrived. A pose leg arrives when the tool is within
+        tolerance of its target, which the position servo's lag passes with the arm still
+        moving (11 mm/s on the iiwa's lift before the find_edge entry); a joint move starts
+        from the commanded joints at rest, so the servo would stop that motion within one
+        tick (a step of 11 % of the iiwa's joint 1 effort)."""
+        t = ctx.time_s()
+        if self._rest_since is None:
+            self._rest_since = t
+            ctx.controller.hold()
+        still = float(np.abs(ctx.robot.joint_state().dq).max()) < REST_JOINT_SPEED_RAD_S
+        if still or t - self._rest_since >= REST_WAIT_S:
+            self._rest_since = None
+            return True
+        return False
 
     def _tick_leg(self, ctx: SkillContext) -> PrimitiveStatus:
         c = ctx.controller
@@ -635,14 +662,44 @@ class GuardedMoveParams(StrictModel):
     speed_m_s: float = param(0.02, "m/s", "approach speed", gt=0.0, le=0.1)
     stop_force_n: float = param(1.0, "N", "stop when the F/T force reaches this", gt=0.0, le=50.0)
     stop_on_tactile: bool = param(True, description="also stop on any tactile contact")
+    compliant: bool = param(False, description="move under impedance control: something met outside the pad (the sensor housing, a link) is pressed by the controller's spring, not by the position servo's effort; the move stops blocked when the arm lags its command by block_m")
+    block_m: float = param(0.003, "m", "compliant: the lag behind the commanded motion that stops the move as blocked", gt=0.0, le=0.05)
 
 
-@primitive("guarded_move", GuardedMoveParams, kind="movement", events=("contact", "no_contact"))
+#: where a compliant guarded move is blocked, the side of the obstacle: the estimated push's
+#: line of action passes this far from the pad centre across the move (the housing's rim or
+#: a link beside the pad), else the push has this fraction of its size across the move
+BLOCKED_SIDE_OFFSET_M = 0.005
+BLOCKED_SIDE_FRACTION = 0.25
+#: a compliant guarded move's hand-over to the position servo: once every joint is slower
+#: than this (rad/s), at least SETTLE_MIN_S and at most SETTLE_MAX_S after the stop
+SETTLE_JOINT_SPEED_RAD_S = 0.002
+SETTLE_MIN_S = 0.01
+SETTLE_MAX_S = 0.5
+
+
+@primitive("guarded_move", GuardedMoveParams, kind="movement", events=("contact", "no_contact", "blocked"))
 class GuardedMove(Primitive):
     """Move along a direction until contact (F/T force or tactile) or a maximum travel.
 
     Sets ``travel_m`` and ``found``; raises ``contact`` (and ``contact`` holds the fused
     contact at the stop, if the sensors localise one) or ``no_contact``.
+
+    ``compliant``: the move runs in the controller's impedance mode (switched to at its start;
+    after the stop the arm brakes under impedance and is handed back to the position servo at
+    rest, :meth:`_settled`). A position servo driven into a rigid contact that the F/T sensor does
+    not feel — the sensor housing, wider than the pad, on a ridge beside it — meets it with
+    the arm's momentum and then the servo's effort (470 N in the first tick at 25 mm/s on
+    the iiwa, then the joint at its effort limit: a safety trip); under impedance the arm
+    meets it with the spring's ``K · lag`` (a few N). When the pad lags the commanded motion
+    by ``block_m`` with neither sensor touching, the move stops and raises ``blocked``;
+    ``values.blocked`` holds the time, the lag, the position, where the move started
+    (``from``) and its ``direction`` and, from the joint torques the
+    arm's dynamics do not explain (``skills.guards.OutsideContactGuard``), the estimated push,
+    the point of its line of action nearest the pad centre (``at_m``, relative to it) and
+    ``toward`` — the unit direction across the move in which the obstacle lies: towards that
+    point where it lies beside the pad's axis, else against the push's part across the move
+    (``None`` when neither tells a side).
     """
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
@@ -653,28 +710,106 @@ class GuardedMove(Primitive):
         else:
             self.dir_w = pose.R @ unit(p.direction_tool, "direction_tool")
         self.p0 = pose.position.copy()
+        self._lag0: float | None = None
+        self._settle_t0: float | None = None
+        self._outcome: str | None = None
+        if p.compliant:
+            ctx.controller.set_mode("impedance")
         ctx.controller.set_twist(self.dir_w * p.speed_m_s, frame="world")
         self._t0 = ctx.time_s()
 
+    def _stop(self, ctx: SkillContext) -> PrimitiveStatus:
+        ctx.controller.hold()
+        if self.p.compliant:
+            self._settle_t0 = ctx.time_s()  # back to the position servo once at rest
+            return PrimitiveStatus.RUNNING
+        return PrimitiveStatus.DONE
+
+    def _settled(self, ctx: SkillContext) -> PrimitiveStatus:
+        """Braked under impedance: hand over to the position servo once the joints are at
+        rest (a servo switched on while the arm still moves steps its torque: 55 N m on the
+        Panda's joint 1 from a touch at 20 mm/s), at most SETTLE_MAX_S after the stop."""
+        dt = ctx.time_s() - self._settle_t0
+        still = float(np.abs(ctx.robot.joint_state().dq).max()) < SETTLE_JOINT_SPEED_RAD_S
+        if (still and dt >= SETTLE_MIN_S) or dt >= SETTLE_MAX_S:
+            ctx.controller.set_mode("position")  # holds the measured pose, with its load
+            ctx.controller.hold()
+            self._settle_t0 = None
+            return PrimitiveStatus.DONE
+        return PrimitiveStatus.RUNNING
+
+    def _lag_m(self, ctx: SkillContext) -> float:
+        """How far the pad is behind the commanded motion, and has fallen behind since the
+        start (the smaller: the spring starts offset by the load it took over at the switch,
+        and the arm may settle towards it, which is no block)."""
+        lag = float((ctx.controller.commanded_pose.position - ctx.robot.tool_pose().position) @ self.dir_w)
+        if self._lag0 is None:
+            self._lag0 = lag
+        return min(lag, lag - self._lag0)
+
+    def _blocked(self, ctx: SkillContext, run: SkillRun, lag: float) -> None:
+        q = ctx.robot.joint_state().q
+        guard = run.scratch.get("outside_guard")
+        wrench = guard.outside_wrench_w(q) if guard is not None else None
+        toward, point = None, None
+        if wrench is not None:
+            f, m = wrench
+            f2 = float(f @ f)
+            d = self.dir_w
+            if f2 > 0.0:
+                # the push's line of action: its point nearest the pad centre (f × m / |f|²),
+                # across the move — where the obstacle touches the arm beside the pad
+                point = np.cross(f, m) / f2
+                across = point - float(point @ d) * d
+                n = float(np.linalg.norm(across))
+                if n > BLOCKED_SIDE_OFFSET_M:
+                    toward = (across / n).tolist()
+                else:  # on the pad's axis: the side the push comes from, if it has one
+                    across = f - float(f @ d) * d
+                    n = float(np.linalg.norm(across))
+                    if n > BLOCKED_SIDE_FRACTION * math.sqrt(f2):
+                        toward = (-across / n).tolist()  # the obstacle pushes away from itself
+        run.values["blocked"] = {
+            "time_s": round(ctx.time_s(), 4), "lag_m": round(lag, 5),
+            "position": [round(float(v), 5) for v in ctx.robot.tool_pose().position],
+            "from": [float(v) for v in self.p0], "direction": [float(v) for v in self.dir_w],
+            "push_n": None if wrench is None else [round(float(v), 3) for v in wrench[0]],
+            "at_m": None if point is None else [round(float(v), 4) for v in point],
+            "toward": toward}
+        run.raise_event("blocked")
+
     def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
         p = self.p
+        if self._settle_t0 is not None:
+            return self._settled(ctx)
         travel = float((ctx.robot.tool_pose().position - self.p0) @ self.dir_w)
         run.last_travel_m = travel
         if _touching(ctx, p.stop_force_n, p.stop_on_tactile):
-            ctx.controller.hold()
             run.last_found = True
             run.contact = ctx.haptic.state.contact
             run.raise_event("contact")
-            return PrimitiveStatus.DONE
+            return self._stop(ctx)
+        if p.compliant:
+            lag = self._lag_m(ctx)
+            if lag > p.block_m:
+                self._blocked(ctx, run, lag)
+                run.last_found = False
+                return self._stop(ctx)
         if travel >= p.max_travel_m:
-            ctx.controller.hold()
             run.last_found = False
             run.raise_event("no_contact")
-            return PrimitiveStatus.DONE
+            return self._stop(ctx)
         if ctx.time_s() - self._t0 > 3.0 * p.max_travel_m / p.speed_m_s + 2.0:
-            ctx.controller.hold()
+            self._stop(ctx)
+            if p.compliant:
+                ctx.controller.set_mode("position")
             return self.fail(f"moved only {travel * 1e3:.1f} mm of {p.max_travel_m * 1e3:.0f} mm: blocked?")
         return PrimitiveStatus.RUNNING
+
+    def end(self, ctx: SkillContext, run: SkillRun) -> None:
+        if self.p.compliant and ctx.controller.mode != "position":
+            ctx.controller.set_mode("position")  # halted or stopped by a guard mid-move
+        super().end(ctx, run)
 
 
 class DepartParams(StrictModel):

@@ -12,7 +12,10 @@ description: >
   pad) or a touch misses the face (then the step is halved
   between the last face touch and the miss). Finally turn the pad's long side along the
   edge, its normal across_deg over the edge from the face (only the edge line touches), and
-  pitch it by tilt_deg for the tracking skill. Fails with its reason when the region holds
+  pitch it by tilt_deg for the tracking skill. The first touch is compliant (impedance):
+  where the sensor housing, wider than the pad, meets the object beside the pad it stops
+  blocked at a few N and is made again beside it, on the side the push came from (sidestep,
+  twice at most). Fails with its reason when the region holds
   nothing along the approach, the first touch is no face, or the scan leaves the region
   with the face still under the pad. The edge found is output as edge_prior (point,
   direction, face normal, outward, source: imprint, line, border or bracket): a start, not an
@@ -37,6 +40,7 @@ vars:
   touch_travel_m: 0.3
   touches: 0
   reconfigs: 0
+  sidesteps: 0
 outputs: [contacts, edge_prior]
 states:
   enter:
@@ -47,7 +51,9 @@ states:
       - {goto: touch}
   touch:
     do:
-      - guarded_move: {max_travel_m: $touch_travel_m, speed_m_s: 0.025}
+      # compliant (impedance): the sensor housing, wider than the pad, meeting a ridge beside
+      # it is pressed by a spring of a few N, not driven into by the servo's effort
+      - guarded_move: {max_travel_m: $touch_travel_m, speed_m_s: 0.025, compliant: true}
       - {press_to_force: {force_n: $force_n}, if: found}
       - {record_contact: {edge: false, settle_frames: 3}, if: found}
       # level the pad on a face (a flush or a blind, pitched touch); a line under the pad
@@ -61,6 +67,8 @@ states:
       - {scan_update: {}, if: "'align_blocked' not in events"}
     transitions:
       - {when: failed, goto: failure}
+      - {when: "'blocked' in events and sidesteps < 2", goto: sidestep}
+      - {when: "'blocked' in events", goto: failure, reason: "the touch was blocked outside the pad again after stepping aside (the sensor housing or a link on the object: values.blocked)"}
       - {when: "'align_blocked' in events and reconfigs < 1", goto: reconfigure}
       - {when: "'align_blocked' in events", goto: failure, reason: "the arm cannot level the pad on the face it touched (a joint limit or a singularity on the way: values.align_blocked)"}
       - {when: "'retouch' in events", goto: retouch}
@@ -69,6 +77,16 @@ states:
       - {when: "'edge_seen' in events", goto: place}
       - {when: "'face' in events or 'recentre' in events or 'confirm' in events", goto: scan}
       - {goto: failure, reason: "the first touch and the touches beside it are no flush face (a line, a point or not localised): the pad came down on edges or corners"}
+  sidestep:
+    # the sensor housing met the object beside the pad: its face is under the housing's
+    # overhang, on the side the push came from; back the way the touch came, step that way
+    do:
+      - sidestep: {}
+    set:
+      sidesteps: "sidesteps + 1"
+    transitions:
+      - {when: failed, goto: failure}
+      - {goto: touch}
   reconfigure:
     # levelling the pad met a joint limit or a singularity: the same pad pose with the arm
     # in another configuration that leaves room to level it, then touch again

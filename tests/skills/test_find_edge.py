@@ -74,6 +74,23 @@ def test_find_edge_from_the_side(run_skill_on_scene, tmp_path: Path) -> None:
     assert abs(tr.values["edge_prior"]["face_normal"][0] + 1.0) < 0.05  # the face looks at the robot
 
 
+def test_find_edge_steps_aside_where_the_sensor_housing_meets_the_face(run_skill_on_scene, tmp_path: Path) -> None:
+    """The touch line 16 mm beyond the box's long top edge: the pad (short side across it)
+    misses the face and the F/T sensor's housing, wider than the pad and behind it, comes down
+    on the face. Under the position servo the arm drove into it at its effort limit (a safety
+    trip: joint 1 at 300 N m); the compliant touch is blocked at a few N, tells the side the
+    push came from, and touches again beside it: on the face."""
+    scene = _scene(tmp_path, [0.6, 0.0, 0.075], [0, 0, 0])
+    tr = run_skill_on_scene("find_edge", scene, {"region_center": [0.6, 0.166, 0.2], "region_size": [0.4, 0.9, 0.45]})
+    _check_prior(tr)
+    assert tr.values["sidesteps"] == 1
+    blocked = tr.values["blocked"]
+    assert 0.125 < blocked["position"][2] < 0.15  # the pad below the top face (z 0.15): the housing on it
+    assert blocked["toward"][1] < -0.5  # the side the box is on
+    assert np.linalg.norm(blocked["push_n"]) < 15.0
+    assert tr.max_force_n < 10.0
+
+
 def test_find_edge_fails_with_its_reason_when_the_region_is_empty(run_skill_on_scene) -> None:
     tr = run_skill_on_scene("find_edge", "default",
                             {"region_center": [0.45, -0.35, 0.3], "region_size": [0.1, 0.1, 0.2]})

@@ -182,3 +182,18 @@ def test_a_pose_move_onto_a_joint_limit_does_not_push_into_the_stop(arm: str) ->
         assert float(gap.min()) > 0.01, f"{arm}: joint {int(np.argmin(gap))} on its limit stop"
         assert log.ratio() < 0.8, f"{arm}: joint torque at {log.ratio():.0%} of its effort"
         assert rt.safety.trip_count == 0
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_find_edge_compliant_touches_hand_over_without_torque_steps(arm: str) -> None:
+    """find_edge touches under impedance control (guarded_move compliant) and presses,
+    levels and scans under the position servo: every switch, on contact and between scan
+    touches, is bumpless on both arms."""
+    with SceneSession("default", seed=0, robot=arm) as s:
+        log = TorqueLog(s.runtime)
+        trace = s.run("find_edge", {"region_center": [0.57, 0.03, 0.2], "region_size": [0.45, 0.9, 0.45]})
+        assert trace.status.value == "SUCCESS", trace.failure
+        assert len(trace.values["scan"]) >= 2  # a touch and scan touches: compliant moves ended on contact
+        assert s.runtime.safety.trip_count == 0
+        step, tick, joint = log.worst_step()
+        assert step <= STEP_LIMIT, f"{arm}: joint {joint} torque stepped by {step:.0%} of its effort at tick {tick}"
