@@ -971,7 +971,7 @@ class CartesianController:
         tau -= Dq @ (dq - dq_ref)
         tau += pin.computeGeneralizedGravity(model, data, q)
         # the joint limits: a torque controller knows no limit stop, and a joint pressed
-        # into its stop carries a torque nothing in the model explains (the Panda's joint 2
+        # into its stop carries a torque nothing in the model explains (the Panda's panda_joint2
         # held 15 N m there after a touch); within the margin a spring pushes the joint back,
         # half its effort at the limit itself, damped critically on its own inertia
         lo, hi = self._lower, self._upper
