@@ -42,6 +42,15 @@ _LOCAL = pin.ReferenceFrame.LOCAL
 JOINT_LIMIT_MARGIN_RAD = 0.02
 #: impedance mode: the limit spring's torque at the joint limit, a fraction of the effort
 LIMIT_SPRING_FRACTION = 0.5
+#: impedance mode: the limit spring's natural frequency on the joint's own inertia at most
+#: this fraction of the control rate (rad per tick): the torque is explicit, computed from
+#: the state at the tick's start, and a spring with ``ω·dt`` near 1 (critically damped:
+#: ``d·dt/M = 2ω·dt``) drives the joint further than it took it — the iiwa's last joint
+#: (``M ≈ 1e-3 kg m²``, 20 N m at the limit over 0.02 rad: ``ω·dt = 1``) was kicked to
+#: 6.7 rad/s every few ticks
+LIMIT_SPRING_OMEGA_DT = 0.3
+#: brake_posture: the null-space pull ramped down over this long (s)
+POSTURE_BRAKE_S = 0.2
 
 
 def _inner_limits(lower: NDArray, upper: NDArray, margin: float) -> tuple[NDArray, NDArray]:
@@ -551,6 +560,7 @@ class CartesianController:
         self._twist: tuple[NDArray, NDArray, str] | None = None
         self._jmove: _JointMove | None = None
         self._posture_goal_saved: NDArray | None = None  # set_mode's, for the way back
+        self._posture_brake: tuple[float, float] | None = None  # brake_posture's (gain, step)
         self.reset()
         self._warm_up()
 
@@ -563,6 +573,7 @@ class CartesianController:
         acceleration limits (:meth:`hold`), not stopped within one tick.
         """
         self._jmove = None
+        self._release_posture()
         js = self.robot.joint_state()
         q = self.model.clamp(np.asarray(js.q, dtype=float))
         dq = np.asarray(js.dq, dtype=float)
@@ -638,6 +649,26 @@ class CartesianController:
             p_row[:] = M.translation + e[:3]
             R_row[:] = pin.exp3(e[3:]) @ M.rotation
         self.hold()
+
+    def brake_posture(self, time_s: float = POSTURE_BRAKE_S) -> None:
+        """Ramp the null-space pull towards the posture down to nothing over ``time_s``
+        (position mode), so that an arm whose pose is held comes to rest.
+
+        :meth:`hold` stops the tool; the pull towards the posture goes on moving the joints
+        in the null space (0.07 rad/s on the Panda with the pad held still), and a joint-space
+        move started from the commanded joints then stops that motion within one tick (44 N m
+        on the Panda's joint 1, its wrist at its 12 N m effort). The pull comes back with the
+        next :meth:`set_joint_target` (which ends on a posture of its own), :meth:`reset` or
+        :meth:`set_mode`.
+        """
+        if self._posture_brake is None:
+            gain = float(self.posture_gain)
+            self._posture_brake = (gain, gain * float(self.robot.dt_s) / max(float(time_s), float(self.robot.dt_s)))
+
+    def _release_posture(self) -> None:
+        if self._posture_brake is not None:
+            self.posture_gain = self._posture_brake[0]
+            self._posture_brake = None
 
     def set_posture(self, q: NDArray) -> None:
         """Null-space posture the arm is pulled towards (default: q at construction).
@@ -823,6 +854,7 @@ class CartesianController:
             raise UnreachablePoseError(
                 f"joint target {k} at {goal[k]:.3f} rad is outside [{self._lower[k]:.3f}, "
                 f"{self._upper[k]:.3f}] (the limits less the controller's margin)")
+        self._release_posture()  # the move ends on its own posture: the configuration reached
         start = self._q_cmd.copy()
         d = goal - start
         span = float(np.max(np.abs(d)))
@@ -919,6 +951,8 @@ class CartesianController:
         mode = _k.MODE_TARGET if self._twist is None else self._pose_mode()
         if self._posture_moving:
             self._move_posture()
+        if self._posture_brake is not None and self.posture_gain > 0.0:
+            self.posture_gain = max(0.0, float(self.posture_gain) - self._posture_brake[1])
         if self.mode == "position":
             _k.position_tick(self._cart, self._joints, self._kin, self._kin_idx, self._params,
                              mode, float(self.robot.dt_s))
@@ -973,12 +1007,15 @@ class CartesianController:
         # the joint limits: a torque controller knows no limit stop, and a joint pressed
         # into its stop carries a torque nothing in the model explains (the Panda's panda_joint2
         # held 15 N m there after a touch); within the margin a spring pushes the joint back,
-        # half its effort at the limit itself, damped critically on its own inertia
+        # half its effort at the limit itself (at most LIMIT_SPRING_OMEGA_DT on the joint's
+        # inertia: a light wrist joint gets a softer spring), damped critically
         lo, hi = self._lower, self._upper
         into = np.where(q < lo, lo - q, np.where(q > hi, hi - q, 0.0))
         if into.any():
             k = np.where(np.isfinite(self._effort), LIMIT_SPRING_FRACTION * self._effort, 100.0) / JOINT_LIMIT_MARGIN_RAD
-            d = 2.0 * np.sqrt(k * np.diag(Mq))
+            m_jj = np.diag(Mq)
+            k = np.minimum(k, (LIMIT_SPRING_OMEGA_DT / float(self.robot.dt_s)) ** 2 * m_jj)
+            d = 2.0 * np.sqrt(k * m_jj)
             tau += np.where(into != 0.0, k * into - d * dq, 0.0)
         np.clip(tau, -self._effort, self._effort, out=tau)
         self._q_cmd[:] = q

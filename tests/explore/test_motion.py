@@ -402,6 +402,38 @@ def test_into_impedance_the_null_space_stays_where_the_servo_held_it(padded) -> 
     assert robot.tool_pose().distance_to(start)[0] < 1e-3
 
 
+def test_brake_posture_brings_a_held_arm_to_rest_without_a_step(padded) -> None:
+    """hold() stops the tool; the pull towards the posture goes on moving the joints in the
+    null space; brake_posture() ramps it down (the arm at rest within the ramp and a few
+    ticks, the commanded joint velocity changing gradually), and set_joint_target brings the
+    pull back."""
+    from explore.haptic.motion import POSTURE_BRAKE_S
+
+    robot = make_robot(padded)
+    ctrl = CartesianController(robot)
+    goal = robot.joint_state().q.copy()
+    goal[2] += 0.3  # the iiwa's elbow: a null-space direction at this pose
+    ctrl.set_posture(goal)
+    _run(robot, ctrl, 0.5)  # the pull is under way
+    start = robot.tool_pose()
+    ctrl.hold()
+    _run(robot, ctrl, 0.2)
+    assert np.abs(ctrl._dq_cmd).max() > 0.01  # the pad held, the joints still moving
+    gain = ctrl.posture_gain
+    ctrl.brake_posture()
+    dq = [ctrl._dq_cmd.copy()]
+    for _ in range(int(POSTURE_BRAKE_S / robot.dt_s) + 20):
+        ctrl.update()
+        robot.step()
+        dq.append(ctrl._dq_cmd.copy())
+    steps = np.abs(np.diff(np.asarray(dq), axis=0)).max()
+    assert np.abs(ctrl._dq_cmd).max() < 1e-4  # at rest
+    assert steps < 0.01 * np.abs(dq[0]).max() + 1e-9  # ramped over the brake's ticks, no step
+    assert robot.tool_pose().distance_to(start)[0] < 1e-4
+    ctrl.set_joint_target(robot.joint_state().q + 0.01)
+    assert ctrl.posture_gain == gain
+
+
 def test_impedance_mode_pushes_a_joint_back_out_of_its_limit_margin(padded) -> None:
     """A torque controller knows no limit stop: within ``JOINT_LIMIT_MARGIN_RAD`` of a limit
     a spring pushes the joint back (half its effort at the limit), so the arm is not held
