@@ -500,6 +500,7 @@ class _MoveTo(Primitive):
         if self._rest_since is None:
             self._rest_since = t
             ctx.controller.hold()
+            ctx.controller.brake_posture()  # the null-space pull would keep the joints moving
         still = float(np.abs(ctx.robot.joint_state().dq).max()) < REST_JOINT_SPEED_RAD_S
         if still or t - self._rest_since >= REST_WAIT_S:
             self._rest_since = None
@@ -676,6 +677,9 @@ BLOCKED_SIDE_FRACTION = 0.25
 SETTLE_JOINT_SPEED_RAD_S = 0.002
 SETTLE_MIN_S = 0.01
 SETTLE_MAX_S = 0.5
+#: a compliant guarded move switches to impedance at rest: held under the servo at most
+#: this long (s) for every joint to be slower than REST_JOINT_SPEED_RAD_S
+COMPLIANT_REST_MAX_S = 2.0
 
 
 @primitive("guarded_move", GuardedMoveParams, kind="movement", events=("contact", "no_contact", "blocked"))
@@ -685,8 +689,8 @@ class GuardedMove(Primitive):
     Sets ``travel_m`` and ``found``; raises ``contact`` (and ``contact`` holds the fused
     contact at the stop, if the sensors localise one) or ``no_contact``.
 
-    ``compliant``: the move runs in the controller's impedance mode (switched to at its start;
-    after the stop the arm brakes under impedance and is handed back to the position servo at
+    ``compliant``: the move runs in the controller's impedance mode (switched to at its start,
+    with the arm at rest: :meth:`_switch_at_rest`; after the stop the arm brakes under impedance and is handed back to the position servo at
     rest, :meth:`_settled`). A position servo driven into a rigid contact that the F/T sensor does
     not feel — the sensor housing, wider than the pad, on a ridge beside it — meets it with
     the arm's momentum and then the servo's effort (470 N in the first tick at 25 mm/s on
@@ -713,10 +717,31 @@ class GuardedMove(Primitive):
         self._lag0: float | None = None
         self._settle_t0: float | None = None
         self._outcome: str | None = None
-        if p.compliant:
-            ctx.controller.set_mode("impedance")
-        ctx.controller.set_twist(self.dir_w * p.speed_m_s, frame="world")
         self._t0 = ctx.time_s()
+        self._rest_t0: float | None = None
+        if p.compliant and not self._switch_at_rest(ctx):
+            return  # held until the arm is at rest (tick)
+        ctx.controller.set_twist(self.dir_w * p.speed_m_s, frame="world")
+
+    def _switch_at_rest(self, ctx: SkillContext) -> bool:
+        """Into impedance mode once every joint is slower than
+        :data:`REST_JOINT_SPEED_RAD_S` (held under the servo until then, at most
+        :data:`COMPLIANT_REST_MAX_S`). The switch offsets the spring by the load the joint
+        torques hold beyond gravity, a static load; on an arm still moving those torques
+        carry its acceleration too, which the spring would then drive: the Panda, handed
+        over at 0.6 rad/s after a sidestep, reached its joint velocity limit in 60 ms."""
+        t = ctx.time_s()
+        if self._rest_t0 is None:
+            self._rest_t0 = t
+            ctx.controller.hold()
+            ctx.controller.brake_posture()
+        still = float(np.abs(ctx.robot.joint_state().dq).max()) < REST_JOINT_SPEED_RAD_S
+        if not still and t - self._rest_t0 < COMPLIANT_REST_MAX_S:
+            return False
+        ctx.controller.set_mode("impedance")
+        self._rest_t0 = None
+        self._t0 = t
+        return True
 
     def _stop(self, ctx: SkillContext) -> PrimitiveStatus:
         ctx.controller.hold()
@@ -782,6 +807,10 @@ class GuardedMove(Primitive):
         p = self.p
         if self._settle_t0 is not None:
             return self._settled(ctx)
+        if self._rest_t0 is not None:
+            if self._switch_at_rest(ctx):
+                ctx.controller.set_twist(self.dir_w * p.speed_m_s, frame="world")
+            return PrimitiveStatus.RUNNING
         travel = float((ctx.robot.tool_pose().position - self.p0) @ self.dir_w)
         run.last_travel_m = travel
         if _touching(ctx, p.stop_force_n, p.stop_on_tactile):

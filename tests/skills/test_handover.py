@@ -197,3 +197,58 @@ def test_find_edge_compliant_touches_hand_over_without_torque_steps(arm: str) ->
         assert s.runtime.safety.trip_count == 0
         step, tick, joint = log.worst_step()
         assert step <= STEP_LIMIT, f"{arm}: joint {joint} torque stepped by {step:.0%} of its effort at tick {tick}"
+
+
+DASH_TOUCH = """\
+kind: skill
+name: dash_touch
+description: a fast move, then at once a compliant touch into free space
+type: discrete
+params: {}
+outputs: [contacts]
+states:
+  dash:
+    do:
+      - move_relative: {translation_m: [0.0, 0.12, 0.0], frame: world, speed_m_s: 0.2}
+      - guarded_move: {direction_world: [0.0, 0.0, -1.0], max_travel_m: 0.02, speed_m_s: 0.025, compliant: true}
+    transitions:
+      - {goto: success}
+"""
+
+
+@pytest.mark.parametrize("arm", ARMS)
+def test_a_compliant_touch_switches_to_impedance_at_rest(arm: str, tmp_path) -> None:
+    """A compliant guarded_move right after a fast move waits under the servo for the arm to
+    come to rest before the impedance mode takes it: the switch offsets the spring by the
+    joint torques beyond gravity, which on a moving arm carry its acceleration (the Panda,
+    switched at 0.6 rad/s after a sidestep, reached its joint velocity limit in 60 ms)."""
+    from skills.library import SkillLibrary
+    from skills.primitives import REST_JOINT_SPEED_RAD_S
+
+    skill = tmp_path / "dash_touch.yaml"
+    skill.write_text(DASH_TOUCH)
+    lib = SkillLibrary.default()
+    lib.load(skill)
+    with SceneSession("default", seed=0, robot=arm, library=lib) as s:
+        s.place_pad(Pose.from_xyz_rpy([0.45, -0.35, 0.45], [np.pi, 0.0, 0.0]))
+        rt = s.runtime
+        seen: list[tuple[str, float]] = []
+        inner = rt.tick
+
+        def tick(on_tick=None) -> None:  # type: ignore[no-untyped-def]
+            inner(on_tick)
+            seen.append((rt.controller.mode, float(np.abs(rt.robot.joint_state().dq).max())))
+
+        rt.tick = tick  # type: ignore[method-assign]
+        trace = s.run("dash_touch")
+        assert trace.status.value == "SUCCESS", trace.failure
+        modes = [m for m, _ in seen]
+        first = modes.index("impedance")
+        assert max(v for _, v in seen[:first]) > 10 * REST_JOINT_SPEED_RAD_S  # it was moving
+        # the tick before the switch: the arm at rest under the servo
+        assert seen[first - 1][1] < REST_JOINT_SPEED_RAD_S, f"{arm}: switched at {seen[first - 1][1]:.3f} rad/s"
+        speeds = [v for m, v in seen[first:] if m == "impedance"]
+        # well below the slowest velocity limit (2.17 rad/s): the iiwa's last joint, started at
+        # its limit margin here, was kicked to 6.7 rad/s by a limit spring too stiff for it
+        assert speeds and max(speeds) < 1.0, f"{arm}: {max(speeds):.2f} rad/s under impedance"
+        assert rt.safety.trip_count == 0
