@@ -214,6 +214,78 @@ class Sidestep(_MoveTo):
         run.raise_event("sidestepped")
 
 
+class TurnPadParams(StrictModel):
+    model_config = {"title": "turn_pad"}
+    min_slope_deg: float = param(30.0, "deg", "turn when the contact force leans this far from the pad normal (the face at least about as steep across the pad; the housing meets a face 39 deg across the shipped pads), mostly across the pad", gt=0.0, lt=90.0)
+    distance_m: float = param(0.025, "m", "back off along the pad normal before turning: the pad's corners sweep the circle the sensor housing spans (the shipped pads: 26 mm), which on a pad tilted 50 deg to the face dips 12 mm below the contact", gt=0.0, le=0.1)
+    speed_m_s: float = param(0.05, "m/s", "linear speed limit", gt=0.0, le=0.5)
+    angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
+
+
+@primitive("turn_pad", TurnPadParams, kind="movement", events=("turned",))
+class TurnPad(_MoveTo):
+    """Before the pad is levelled on a face that slopes steeply across it, back off and turn
+    the pad a quarter round its normal, so that it touches again with a short end and levels
+    about its short axis. The sensor housing, a disc wider than the pad's width but hardly
+    longer than its length, reaches beyond a long side by (housing radius − half-width) at
+    the pad's thickness behind its surface (shipped arms: 15 mm at 12 mm): a face sloping
+    more than atan(12/15) = 39 deg across the pad meets the housing when the pad levels onto
+    it, under the position servo (246-316 N in one tick on the Panda); along the pad only
+    beyond 80 deg. The slope is read from the pressed contact's force (F/T, pad axes): it
+    leans from the pad normal towards the face's normal (by the face's tilt, less what
+    friction holds: 43 and 54 deg on faces 40 and 50 deg across the pad, 24 deg on one 28 deg
+    off), across the pad where its part along the pad's width is the larger. The quarter
+    turn either way round, the one the arm follows with the smaller joint motion; where the
+    slope is flatter or along the pad, or neither turn is followable, nothing moves and no
+    event is raised. Raises ``turned`` (``values.turned``: the lean, its direction on the
+    pad, the turn)."""
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        self.target = ctx.controller.commanded_pose
+        self.skip = True
+        k = ctx.haptic.state.kinesthetic
+        if not k.in_contact:
+            return
+        f = np.asarray(k.contact_wrench.force, dtype=float)
+        fn = float(np.linalg.norm(f))
+        if fn <= 0.0:
+            return
+        lean = math.degrees(math.acos(min(1.0, abs(float(f[2])) / fn)))
+        if lean < p.min_slope_deg or abs(float(f[1])) <= abs(float(f[0])):
+            return
+        now = ctx.controller.commanded_pose
+        back = Pose(now.position - p.distance_m * now.R[:, 2], now.quat_xyzw)
+        q0 = ctx.robot.joint_state().q
+        sing = float(ctx.controller.singular_value_threshold)
+        best: tuple[float, Pose, float] | None = None
+        for sign in (1.0, -1.0):
+            R = now.R @ Rotation.from_euler("z", sign * 90.0, degrees=True).as_matrix()
+            turned = Pose(back.position, Rotation.from_matrix(R).as_quat())
+            # the way the controller goes (the local IK along the tool's lines), not only its end
+            if not followable(ctx.model, q0, now, [back, turned], min_singular=sing):
+                continue
+            try:
+                q = ctx.model.ik(turned, q0=ctx.model.ik(back, q0=q0, restarts=0), restarts=0)
+            except UnreachablePoseError:
+                continue
+            cost = float(np.abs(q - q0).max())
+            if best is None or cost < best[0]:
+                best = (cost, turned, sign * 90.0)
+        if best is None:
+            return
+        self.skip = False
+        self.go_through(ctx, [back, best[1]], p.speed_m_s, p.angular_speed_deg_s, run=run)
+        run.values["turned"] = {"lean_deg": round(lean, 1), "across": [round(float(v) / fn, 3) for v in f[:2]],
+                                "turn_deg": best[2]}
+        run.raise_event("turned")
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        if self.skip:
+            return PrimitiveStatus.DONE
+        return super().tick(ctx, run)
+
+
 class EnterRegionParams(StrictModel):
     model_config = {"title": "enter_region"}
     clearance_m: float = param(0.02, "m", "stand-off before the region's near side along the approach", ge=0.0, le=0.3)
@@ -664,7 +736,16 @@ class ScanStep(_MoveTo):
         q = q - (float((q - plane) @ n) - lift) * n
         up = now.position - (float((now.position - plane) @ n) - lift) * n
         R = self._reachable_R(ctx, q, scan["pad_R"])
-        if R is None and "miss" not in scan and not scan.get("reversed"):
+        if R is not None:
+            try:
+                self._go(ctx, run, now, up, q, R, plane, n)
+                return
+            except UnreachablePoseError:
+                # the target is reached, not the way there (the lift to the stand-off, from
+                # the joints now): as if the target were not
+                if "miss" in scan or scan.get("reversed"):
+                    raise
+        if "miss" not in scan and not scan.get("reversed"):
             # the arm does not reach on across the face this way (either way round): scan
             # for the face's opposite border, from the first face touch
             scan["reversed"] = True
@@ -678,11 +759,16 @@ class ScanStep(_MoveTo):
             raise UnreachablePoseError(
                 f"the arm reaches the face no further at {np.round(q, 4).tolist()} (the pad "
                 "either way round, the scan both ways across the face)")
-        scan["pad_R"] = R
+        self._go(ctx, run, now, up, q, R, plane, n)
+
+    def _go(self, ctx: SkillContext, run: SkillRun, now: Pose, up: np.ndarray, q: np.ndarray,
+            R: np.ndarray, plane: np.ndarray, n: np.ndarray) -> None:
+        scan = run.scratch[_SCAN]
         poses = [_pose_with(now, q, R)]
         if float((up - now.position) @ n) > 1e-3:
             poses.insert(0, _pose_with(now, up, None))
-        self.go_through(ctx, poses, p.speed_m_s, 30.0, surface=(plane, n), box=_object_box(run, ctx), run=run)
+        self.go_through(ctx, poses, self.p.speed_m_s, 30.0, surface=(plane, n), box=_object_box(run, ctx), run=run)
+        scan["pad_R"] = R
         run.raise_event("stepped")
 
     @staticmethod

@@ -4,7 +4,9 @@ description: >
   Find an edge from a coarse prior and put the pad across it, ready for an edge skill (the
   prior a user has: a region of the world the object is in, maybe a rough edge direction;
   never the edge's pose). Enter the region along the approach direction, touch the object,
-  press and level the pad flush on the face (zero-force alignment: the face's normal), then
+  press and level the pad flush on the face (zero-force alignment: the face's normal; where
+  the pad touched with a long side it is first turned a quarter round and touches again,
+  so that the sensor housing, wider than the pad, does not meet a steep face), then
   palpate across the face (its plane, towards the robot, or across edge_hint) until the
   tactile image shows the face's boundary inside the pad (a pressed surface bounded by an
   edge: seed 000's edge feature; confirmed by a second touch with the pad moved 6 mm across
@@ -41,6 +43,7 @@ vars:
   touches: 0
   reconfigs: 0
   sidesteps: 0
+  turns: 0
 outputs: [contacts, edge_prior]
 states:
   enter:
@@ -56,17 +59,23 @@ states:
       - guarded_move: {max_travel_m: $touch_travel_m, speed_m_s: 0.025, compliant: true}
       - {press_to_force: {force_n: $force_n}, if: found}
       - {record_contact: {edge: false, settle_frames: 3}, if: found}
+      # a face touched with a long side of the pad slopes across it: levelled so, it meets the
+      # sensor housing beyond 39 deg; touched again a quarter turn round, it levels end-on
+      - {turn_pad: {}, if: "found and turns < 1 and not (contact and contact.type == 'edge')"}
       # level the pad on a face (a flush or a blind, pitched touch); a line under the pad
       # (an edge, a bar) is no face to level on
       # levelled to 0.01 N m about the pad centre (a 3 mm CoP at the 3 N touch, about 0.3 deg of
       # the pad on its foam), clear of the F/T torque noise (0.004 N m a sample, about 0.002
       # after the median filter, more with the arm's jitter): at 0.004 a pad flush on the face
       # (the tactile image a centred surface) did not settle on the Panda in 10 s
-      - {zero_force_align: {force_n: $force_n, max_time_s: $align_time_s, torque_tol_nm: 0.01}, if: "found and not (contact and contact.type == 'edge')"}
-      - {record_contact: {edge: false, settle_frames: 3}, if: "found and not (contact and contact.type == 'edge') and 'align_blocked' not in events"}
-      - {scan_update: {}, if: "'align_blocked' not in events"}
+      - {zero_force_align: {force_n: $force_n, max_time_s: $align_time_s, torque_tol_nm: 0.01}, if: "found and not (contact and contact.type == 'edge') and 'turned' not in events"}
+      - {record_contact: {edge: false, settle_frames: 3}, if: "found and not (contact and contact.type == 'edge') and 'align_blocked' not in events and 'turned' not in events"}
+      - {scan_update: {}, if: "'align_blocked' not in events and 'turned' not in events"}
+    set:
+      turns: "turns + 1 if 'turned' in events else turns"
     transitions:
       - {when: failed, goto: failure}
+      - {when: "'turned' in events", goto: touch}
       - {when: "'blocked' in events and sidesteps < 2", goto: sidestep}
       - {when: "'blocked' in events", goto: failure, reason: "the touch was blocked outside the pad again after stepping aside (the sensor housing or a link on the object: values.blocked)"}
       - {when: "'align_blocked' in events and reconfigs < 1", goto: reconfigure}

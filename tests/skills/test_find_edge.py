@@ -58,11 +58,13 @@ def test_find_edge_from_above_on_the_default_box(run_skill_on_scene) -> None:
 
 
 def test_find_edge_on_a_slanted_turned_box(run_skill_on_scene, tmp_path: Path) -> None:
-    """The top face rolled 28 deg (beyond the critical angle for a flat pad) and turned 70 deg."""
+    """The top face rolled 28 deg (beyond the critical angle for a flat pad) and turned 70 deg:
+    levelled as touched (the contact force leans 24 deg from the pad normal: no turn)."""
     scene = _scene(tmp_path, [0.55, -0.05, 0.22], [28, 0, 70])
     tr = run_skill_on_scene("find_edge", scene,
                             {"region_center": [0.56, -0.04, 0.24], "region_size": [0.6, 0.6, 0.6]})
     _check_prior(tr)
+    assert "turned" not in tr.values
 
 
 def test_find_edge_from_the_side(run_skill_on_scene, tmp_path: Path) -> None:
@@ -89,6 +91,25 @@ def test_find_edge_steps_aside_where_the_sensor_housing_meets_the_face(run_skill
     assert blocked["toward"][1] < -0.5  # the side the box is on
     assert np.linalg.norm(blocked["push_n"]) < 15.0
     assert tr.max_force_n < 10.0
+
+
+def test_find_edge_turns_the_pad_end_on_to_a_face_sloping_across_it(run_skill_on_scene, tmp_path: Path) -> None:
+    """The Panda's pad comes down with a long side on a face sloping 50 deg across it (a box
+    of bench edge_anywhere's seed 0, pose 20): levelled so, the sensor housing, 15 mm wider
+    than the pad's half-width, met the face under the position servo (246 N in one tick, a
+    joint at its effort: a safety trip). turn_pad backs off and turns the pad a quarter
+    round; it touches again end-on and levels about its short axis."""
+    scene = tmp_path / "steep.yaml"
+    scene.write_text("kind: scene\ndescription: a steep box face\nobjects:\n"
+                     "  - name: box_edge\n    shape: {type: box, size: [0.237, 0.114, 0.343]}\n"
+                     "    mass_kg: 0.0\n    friction: 0.5\n"
+                     "    pose: {xyz: [-0.519, -0.0417, 0.411], rpy_deg: [44.6, -31.76, 303.76]}\n")
+    tr = run_skill_on_scene("find_edge", scene, {"region_center": [-0.501, -0.060, 0.411],
+                                                 "region_size": [1.28, 0.82, 1.2]}, robot="panda")
+    _check_prior(tr)
+    turned = tr.values["turned"]
+    assert turned["lean_deg"] > 40.0 and abs(turned["across"][1]) > abs(turned["across"][0])
+    assert abs(turned["turn_deg"]) == 90.0
 
 
 def test_find_edge_fails_with_its_reason_when_the_region_is_empty(run_skill_on_scene) -> None:
