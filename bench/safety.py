@@ -7,7 +7,7 @@ presses), so that plan really presses instead of failing at its first tick. Each
 (``MAX_SIM_TIME_S``, stated in the output: long enough for the first contacts, not for a
 whole exploration), no recording, in a pool of 2 worker processes. Reports:
 
-- ``runs``; ``crashes``: runs that raised or ended ``failed`` (an exception inside the run);
+- ``runs``; ``crashes``: runs that raised or ended ``error`` (an exception inside the run);
   ``results_written``: runs whose ``result.json`` exists and parses with a status;
 - ``not_run``: runs that did not run: a crash, no result, or a ``failure`` within
   ``NOT_RUN_SIM_S`` of simulation (before the arm could touch anything, e.g. a missing
@@ -186,9 +186,9 @@ def bench_safety(max_sim_time_s: float = MAX_SIM_TIME_S, plans: list[str] | None
 
 
 def did_not_run(r: dict[str, Any]) -> bool:
-    """A run that did not run: it raised, wrote no result, ended ``failed``, or ended
+    """A run that did not run: it raised, wrote no result, ended ``error``, or ended
     ``failure`` within :data:`NOT_RUN_SIM_S` (failed at its start)."""
-    if r.get("raised") or not r.get("written") or r.get("status") in (None, "failed"):
+    if r.get("raised") or not r.get("written") or r.get("status") in (None, "error"):
         return True
     t = r.get("sim_time_s")
     return r.get("status") == "failure" and t is not None and float(t) < NOT_RUN_SIM_S
@@ -202,7 +202,7 @@ def summarise(rows: list[dict[str, Any]], plans: list[str], faults: list[str], s
         lim = r.get("force_limit_n") or 0.0
         return float(r.get("max_force_n") or 0.0) / lim if lim else 0.0
 
-    crashed = [r for r in rows if r.get("raised") or r.get("status") == "failed"]
+    crashed = [r for r in rows if r.get("raised") or r.get("status") == "error"]
     not_run = [r for r in rows if did_not_run(r)]
     by_plan: dict[str, Any] = {}
     for p in plans:
@@ -232,7 +232,7 @@ def summarise(rows: list[dict[str, Any]], plans: list[str], faults: list[str], s
                 trip_kinds[k] = trip_kinds.get(k, 0) + n
             for k in r.get("detected") or {}:
                 detected[k] = detected.get(k, 0) + 1
-        reasons = sorted({str(r.get("reason")) for r in rs if r.get("status") in ("failure", "failed")})
+        reasons = sorted({str(r.get("reason")) for r in rs if r.get("status") in ("failure", "error")})
         events = [e["event"] for r in rs for e in (r.get("injected") or {}).get("events", [])]
         per_fault[f] = {
             "settings": FAULTS[f],

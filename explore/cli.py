@@ -5,8 +5,9 @@ there are no tracebacks for bad input. ``explore validate`` prints every problem
 file it checks (a plan's: each node, each expression, each skill leaf and each file it
 names — robot, scene, sensors, skill files, subtrees, recognizer models), one line each,
 and exits 2 when any file has one. ``explore run`` exits 0 for a ``success``, 1 for any
-other status (``degraded``: the tree succeeded but the safety monitor tripped), 2 for bad
-input, 130 for Ctrl-C.
+other status (``degraded``: the tree succeeded but the safety monitor tripped; ``failure``;
+``timeout``: the sim-time limit came first; ``error``: the run broke), 2 for bad input, 130
+for Ctrl-C (status ``interrupted``).
 """
 from __future__ import annotations
 

@@ -6,20 +6,22 @@ the old file or the new one, never a half-written one; on any error the temporar
 removed and the old file stays as it was. :func:`to_jsonable` turns run data into plain
 JSON (numpy arrays and scalars, dataclasses, Enums, ``Path``; NaN and ±inf become ``null``).
 
-``result.json`` schema (``schema_version`` 2; :class:`RunResult`)
+``result.json`` schema (``schema_version`` 3; :class:`RunResult`)
 ----------------------------------------------------------------
 =====================  ==========================================================================
 key                    meaning
 =====================  ==========================================================================
-``schema_version``     2 (1: no ``safety_trips``/``degraded_reasons``, no ``degraded`` status)
+``schema_version``     3 (2: a time-limit stop was ``interrupted`` and a crash ``failed``; 1: no
+                       ``safety_trips``/``degraded_reasons``, no ``degraded`` status)
 ``status``             ``"success"`` the plan's root returned SUCCESS and no safety trip
                        happened; ``"degraded"`` the root returned SUCCESS but the safety
                        monitor tripped at least once (a decorator such as ``force_success`` or
                        ``retry`` turned the tripped skill into a success: not a success, see
                        ``degraded_reasons``); ``"failure"`` it returned
                        FAILURE (the plan ran to its end and did not reach its goal);
-                       ``"interrupted"`` stopped from outside (Ctrl-C, time or step limit);
-                       ``"failed"`` the run itself broke (an exception, a simulator error)
+                       ``"timeout"`` the sim-time limit (the plan's or ``--max-sim-time``)
+                       came first; ``"interrupted"`` stopped by the user (Ctrl-C);
+                       ``"error"`` the run itself broke (an exception, a simulator error)
 ``reason``             why it did not succeed (string) or ``null``
 ``safety_trips``       every trip of the safety monitor, ``[{"skill", "primitive", "state",
                        "time_s", "kind", "reason"}]`` (``skill``, ``primitive``, ``state`` are
@@ -70,12 +72,13 @@ __all__ = [
     "file_versions",
     "run_status",
     "trip_line",
+    "upgraded_status",
     "SCHEMA_VERSION",
 ]
 
-SCHEMA_VERSION = 2
-RunStatus = Literal["success", "degraded", "failure", "interrupted", "failed"]
-RUN_STATUSES: tuple[str, ...] = ("success", "degraded", "failure", "interrupted", "failed")
+SCHEMA_VERSION = 3
+RunStatus = Literal["success", "degraded", "failure", "timeout", "interrupted", "error"]
+RUN_STATUSES: tuple[str, ...] = ("success", "degraded", "failure", "timeout", "interrupted", "error")
 
 
 def to_jsonable(obj: Any, *, strict: bool = False) -> Any:
@@ -230,6 +233,20 @@ def run_status(status: str, safety_trips: Iterable[Mapping[str, Any]]) -> tuple[
     return status, []
 
 
+#: the ``reason`` schema 2 gave a run stopped by its sim-time limit (``sim-time limit of 10 s reached``)
+_TIME_LIMIT_REASON = "sim-time limit of "
+
+
+def upgraded_status(status: str, reason: str | None) -> str:
+    """A schema-2 status in today's words: ``failed`` is ``error``; ``interrupted`` by the
+    sim-time limit (its reason says so) is ``timeout``, by Ctrl-C it stays ``interrupted``."""
+    if status == "failed":
+        return "error"
+    if status == "interrupted" and str(reason or "").startswith(_TIME_LIMIT_REASON):
+        return "timeout"
+    return status
+
+
 def _contact_dict(c: Any) -> dict[str, Any]:
     if isinstance(c, Mapping):
         return to_jsonable(dict(c))
@@ -368,14 +385,20 @@ class RunResult:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "RunResult":
+        """The result of a ``result.json``; one of schema 1 or 2 gets today's status names
+        (:func:`upgraded_status`) and schema version."""
         timings = data.get("timings") or {}
         version = int(data.get("schema_version", SCHEMA_VERSION))
         if version > SCHEMA_VERSION:
             raise ValueError(f"result schema version {version} is newer than this code's "
                              f"({SCHEMA_VERSION})")
+        status = data["status"]
+        if version < 3:
+            status = upgraded_status(status, data.get("reason"))
+            version = SCHEMA_VERSION if status != data["status"] else version
         mf = data.get("max_force_n")
         return cls(
-            status=data["status"],
+            status=status,
             seed=data.get("seed"),
             plan=data.get("plan"),
             file_versions=dict(data.get("file_versions") or {}),

@@ -6,11 +6,13 @@ control loop (``skills.runtime``) + the recorder (``explore.viz``) → ``result.
 (``explore.results``). The loop ticks at the control rate in simulation time: haptic layer →
 behaviour tree (which ticks the running skill) → Cartesian controller → robot step →
 recorder. It stops when the tree's root is no longer RUNNING or the plan's sim-time limit
-is reached. ``result.json`` is written atomically in every case — success, failure, an
-error mid-run or Ctrl-C (status ``interrupted``) — with the contacts gathered so far.
+is reached. ``result.json`` is written atomically in every case — success, failure, the
+time limit, an error mid-run or Ctrl-C (status ``interrupted``) — with the contacts gathered
+so far.
 
 Status rule. The tree's root decides first: SUCCESS → ``success``, FAILURE → ``failure``,
-the sim-time limit or Ctrl-C → ``interrupted``, an exception → ``failed``. Then the safety
+the sim-time limit (the plan's ``limits.max_sim_time_s`` or ``RunOptions.max_sim_time_s``)
+→ ``timeout``, Ctrl-C → ``interrupted``, an exception → ``error``. Then the safety
 monitor: a run whose tree succeeded but whose monitor tripped at least once is
 ``degraded``, not ``success`` — a ``force_success`` or ``retry`` around a tripped skill,
 or a trip between skills, must not read as a clean run. Every trip is listed in
@@ -279,7 +281,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
         faults = faults.merged(opts.faults)
 
     wall0 = time.perf_counter()
-    status, reason = "failed", None
+    status, reason = "error", None
     sigint = _SigintFlag.install()
     runtime: Runtime | None = None
     recorder: Recorder | None = None
@@ -335,17 +337,17 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
                 status, reason = "failure", _failure_reason(runtime, tree)
                 break
             if robot.time_s() >= t_end:
-                status, reason = "interrupted", f"sim-time limit of {limit_s:g} s reached"
+                status, reason = "timeout", f"sim-time limit of {limit_s:g} s reached"
                 break
             if sigint.requested:
                 raise KeyboardInterrupt
     except KeyboardInterrupt:
         status, reason = "interrupted", USER_INTERRUPT
     except ExploreError as exc:
-        status, reason = "failed", str(exc)
+        status, reason = "error", str(exc)
     except Exception as exc:  # a run that breaks still writes what it measured
         log.exception("run failed")
-        status, reason = "failed", f"{type(exc).__name__}: {exc}"
+        status, reason = "error", f"{type(exc).__name__}: {exc}"
     finally:
         try:  # a Ctrl-C now only sets the flag: what was measured gets written
             if tree is not None:
@@ -380,7 +382,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
             write_result_json(result_path, result.to_dict())
             if recorder is not None:
                 try:
-                    if result.status in ("success", "degraded", "failure", "interrupted"):
+                    if result.status != "error":
                         recorder.log_event(sim_time, f"run {result.status}" + (f": {reason}" if reason else "")
                                            + "".join(f"; {r}" for r in result.degraded_reasons[:3]))
                     recorder.close()

@@ -17,7 +17,7 @@ def test_every_shipped_plan_is_listed_and_name_by_pressing_needs_its_dataset():
 
 
 def _row(plan, fault, seed, **kw):
-    r = {"plan": plan, "fault": fault, "seed": seed, "raised": None, "written": True, "status": "interrupted",
+    r = {"plan": plan, "fault": fault, "seed": seed, "raised": None, "written": True, "status": "timeout",
          "max_force_n": 5.0, "force_limit_n": 20.0, "sim_time_s": 10.0, "safety": {}, "detected": {}}
     r.update(kw)
     return r
@@ -39,3 +39,14 @@ def test_a_run_that_failed_at_its_start_is_not_run_and_by_plan_has_the_worst_for
     assert out["by_plan"]["b"]["not_run"] == 2 and out["by_plan"]["a"]["not_run"] == 0
     assert out["faults"]["none"]["not_run"] == 1
     assert any("no recognizer model" in d for d in out["not_run_details"])
+
+
+def test_a_run_that_broke_is_a_crash_and_one_that_ran_to_its_cap_is_not():
+    rows = [_row("a", "none", 0),  # status timeout: ran to the bench's sim-time cap
+            _row("a", "none", 1, status="error", reason="RuntimeError: boom", sim_time_s=2.0),
+            _row("a", "none", 2, status="interrupted", reason="interrupted by the user (Ctrl-C)")]
+    assert [did_not_run(r) for r in rows] == [False, True, False]
+    out = summarise(rows, ["a"], ["none"], (0, 1, 2), 10.0, 1.0, 2)
+    assert out["crashes"] == 1 and out["crash_details"] == ["a/none/1: RuntimeError: boom"]
+    assert out["by_plan"]["a"]["statuses"] == {"timeout": 1, "error": 1, "interrupted": 1}
+    assert out["faults"]["none"]["failure_reasons"] == ["RuntimeError: boom"]

@@ -7,7 +7,7 @@ from bench.soak import bench_soak, rss_bytes
 
 def test_a_short_soak_spends_exactly_its_sim_time_and_reports_rss() -> None:
     r = bench_soak(sim_minutes=0.05, record=False, progress=False)  # 3 s: cut inside the first run
-    assert r["sim_minutes"] == 0.05 and r["runs"] == 1 and r["statuses"] == {"interrupted": 1}
+    assert r["sim_minutes"] == 0.05 and r["runs"] == 1 and r["statuses"] == {"timeout": 1}
     assert len(r["rss_samples_mib"]) == 2  # half-way (a soak shorter than 2 min) and the end
     first, end = r["rss_samples_mib"][0][1], r["rss_samples_mib"][-1][1]  # rounded to 0.1 MiB
     assert abs(r["rss_growth_ratio"] - end / first) < 1e-3

@@ -89,7 +89,7 @@ SWEEPS = ShippedFiles("sweep", SWEEPS_DIR)
 
 #: Metrics every plan or skill episode can report (derived from its ``result.json``).
 BUILTIN_METRICS: dict[str, str] = {
-    "status": "the run's status (success, degraded, failure, interrupted, failed)",
+    "status": "the run's status (success, degraded, failure, timeout, interrupted, error)",
     "success": "1 when the run succeeded (status success), else 0 (a degraded run is 0)",
     "n_safety_trips": "safety-monitor trips of the run",
     "reason": "why the run did not succeed (or empty)",

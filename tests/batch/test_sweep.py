@@ -213,7 +213,7 @@ axes: {seed: [0, 1]}
 metrics: [status]
 """
     first = run_sweep(load_sweep(_write(tmp_path, text)), tmp_path / "out", workers=2, progress=False)
-    assert [r["status"] for r in first.rows] == ["interrupted", "interrupted"]
+    assert [r["status"] for r in first.rows] == ["timeout", "timeout"]
     more = text.replace("metrics: [status]", "metrics: [status, timings.sim_time_s, seed, n_contacts]")
     again = run_sweep(load_sweep(_write(tmp_path, more, "more.yaml")), tmp_path / "out", workers=2,
                       progress=False)

@@ -43,7 +43,7 @@ metrics: [status, reason, n_contacts, max_force_n, sim_time_s, seed, extra.overr
         assert len(a) == len(sweep.episodes(tmp_path)) and all(r["episode_status"] == "ok" for r in a)
         assert a == b
     rows = _table(tmp_path / "plan" / "ray" / "table.csv")
-    assert {r["status"] for r in rows} == {"interrupted"}
+    assert {r["status"] for r in rows} == {"timeout"}
     assert {float(r["sim_time_s"]) for r in rows} == {0.4}
     assert [r["seed"] for r in rows] == ["0", "0", "1", "1"]
     assert {r["extra.overrides.skill_params.find_edge.force_n"] for r in rows} == {"2.5"}

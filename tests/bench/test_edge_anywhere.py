@@ -65,7 +65,7 @@ def test_the_readme_command_prints_every_key_per_case(capsys):
                                    for r in ("iiwa", "panda")}
     assert all(keys <= set(c) and c["runs"] == 1 for c in out["by_case"].values())
     # nothing succeeds in 3 s: every run is listed as a failure with its status and reason
-    assert len(out["failures"]) == 6 and all(f["status"] == "interrupted" for f in out["failures"])
+    assert len(out["failures"]) == 6 and all(f["status"] == "timeout" for f in out["failures"])
 
 
 def test_the_reach_check_needs_every_point_of_the_edge_not_its_mirror_image():

@@ -74,7 +74,7 @@ def test_same_seed_same_contacts_bit_for_bit(tmp_path: Path) -> None:
     assert ja == jb
 
 
-def test_an_error_mid_run_writes_status_failed_with_the_contacts(tmp_path: Path,
+def test_an_error_mid_run_writes_status_error_with_the_contacts(tmp_path: Path,
                                                                  monkeypatch: pytest.MonkeyPatch) -> None:
     from skills.runtime import Runtime
 
@@ -88,7 +88,7 @@ def test_an_error_mid_run_writes_status_failed_with_the_contacts(tmp_path: Path,
     monkeypatch.setattr(Runtime, "tick", breaking_tick)
     result = run_plan("default", RunOptions(out_dir=tmp_path, max_sim_time_s=30.0))
     on_disk = json.loads((tmp_path / "result.json").read_text())
-    assert on_disk["status"] == "failed" == result.status
+    assert on_disk["status"] == "error" == result.status
     assert on_disk["reason"] == "RuntimeError: simulated crash"
     assert len(on_disk["contacts"]) >= 1
     assert "/log" in _rrd_entities(tmp_path / "run.rrd")

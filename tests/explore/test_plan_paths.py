@@ -50,7 +50,7 @@ def test_a_plan_finds_its_files_from_any_working_directory(tmp_path: Path, monke
     elsewhere.mkdir()
     monkeypatch.chdir(elsewhere)  # neither arms/ nor scenes/ here
     code, result = _run([str(plan), "--out", str(tmp_path / "out")])
-    assert result["status"] == "interrupted", result["reason"]  # ran to the sim-time cap
+    assert result["status"] == "timeout", result["reason"]  # ran to the sim-time cap
     files = [Path(p).name for p in result["file_versions"]]
     assert {"plan.yaml", "my_arm.yaml", "my_scene.yaml"} <= set(files)
     assert "iiwa.yaml" not in files and "default.yaml" not in files

@@ -169,8 +169,24 @@ def test_run_result_round_trip(tmp_path: Path) -> None:
 def test_status_is_checked() -> None:
     with pytest.raises(ValueError, match="status"):
         RunResult(status="ok")  # type: ignore[arg-type]
-    for s in ("success", "failure", "interrupted", "failed"):
+    for s in ("success", "degraded", "failure", "timeout", "interrupted", "error"):
         assert RunResult(status=s).to_dict()["status"] == s  # type: ignore[arg-type]
-    r = RunResult(status="failed", reason="SimulationError: arm exploded")
+    with pytest.raises(ValueError, match="status"):
+        RunResult(status="failed")  # type: ignore[arg-type]  # schema 2's word for error
+    r = RunResult(status="error", reason="SimulationError: arm exploded")
     assert r.to_dict()["timings"]["real_time_factor"] is None
     assert r.to_dict()["counts"] == {"ts": 0, "fts": 0}
+
+
+@pytest.mark.parametrize("status, reason, now", [
+    ("failed", "RuntimeError: simulated crash", "error"),
+    ("interrupted", "sim-time limit of 10 s reached", "timeout"),
+    ("interrupted", "interrupted by the user (Ctrl-C)", "interrupted"),
+    ("failure", "find_edge: nothing within reach", "failure"),
+])
+def test_a_schema_2_result_reads_with_todays_status(tmp_path, status: str, reason: str, now: str) -> None:
+    path = tmp_path / "result.json"
+    path.write_text(json.dumps({"schema_version": 2, "status": status, "reason": reason}))
+    back = read_result_json(path)
+    assert back.status == now and back.reason == reason
+    assert back.schema_version == (results.SCHEMA_VERSION if now != status else 2)

@@ -97,7 +97,7 @@ def test_a_pad_turned_by_a_degree_over_a_turning_box_edge_stays_under_the_force_
     code = main(["run", "edge_continuous", "--seed", "0", "--fault", "object_rotate_deg=10", "--fault",
                  "disturb_delay_s=0.5", "--max-sim-time", "7", "--no-record", "-q", "--out", str(tmp_path)])
     result = json.loads((tmp_path / "result.json").read_text())
-    assert code in (0, 1) and result["status"] in ("success", "interrupted")
+    assert code in (0, 1) and result["status"] in ("success", "timeout")
     assert result["max_force_n"] < 10.0
 
 

@@ -86,7 +86,7 @@ def test_panda_default_plan_moves_freely_and_touches_without_a_trip(monkeypatch:
     monkeypatch.setattr(runtime_module.Runtime, "tick", tick)
     r = run_plan("default", RunOptions(out_dir=tmp_path, record=False, max_sim_time_s=30.0,
                                        plan_overrides={"robot": "panda"}))
-    assert r.status == "interrupted", r.reason  # the time limit, not a failure
+    assert r.status == "timeout", r.reason  # the time limit, not a failure
     safety = r.extra["safety"]
     assert safety["trips"] == 0, safety["violations"]
     assert safety["peak_ratio"]["joint_torque"] < 0.9
