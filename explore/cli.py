@@ -12,11 +12,12 @@ for Ctrl-C (status ``interrupted``).
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import logging
 import sys
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, NoReturn, Sequence
 
 import numpy as np
 
@@ -402,14 +403,54 @@ class _ArgumentError(Exception):
 
 
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, no usage dump
+    """Every parser of ``explore`` (sub-parsers inherit the class): an option is spelt out in
+    full (``--se`` is not taken for ``--seed``), a usage error is one line, and every
+    command's parser takes the global options too (:class:`_Commands`)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs["allow_abbrev"] = False
+        super().__init__(*args, **kwargs)
+        self.register("action", "parsers", _Commands)
+
+    def error(self, message: str) -> NoReturn:  # one line, no usage dump
         raise _ArgumentError(message)
 
 
+class _Commands(argparse._SubParsersAction):
+    """Sub-commands whose parsers also take ``-v`` and ``--version``."""
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        parser = super().add_parser(name, **kwargs)
+        _global_options(parser, top=False)
+        return parser
+
+
+@functools.lru_cache(maxsize=1)
+def package_version() -> str:
+    """The installed package's version (its metadata); the source tree's when not installed."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("explore")
+    except PackageNotFoundError:
+        from explore import __version__
+
+        return __version__
+
+
+def _global_options(parser: argparse.ArgumentParser, *, top: bool) -> None:
+    """``-v`` and ``--version``, on the top parser and on every command's, so that
+    ``explore run default -v`` is ``explore -v run default``. Below the top their default is
+    left out of the namespace: a command's parser must not reset a ``-v`` given before it."""
+    default = False if top else argparse.SUPPRESS
+    parser.add_argument("-v", "--verbose", action="store_true", default=default, help="log at INFO level")
+    parser.add_argument("--version", action="version", version=f"explore {package_version()}",
+                        help="print the version and exit")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    # sub-parsers inherit the class: every usage error is one line
     parser = _Parser(prog="explore", description="Autonomous haptic exploration with a robot arm.")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    _global_options(parser, top=True)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     v = sub.add_parser("validate", help="check YAML files (robot, sensor, scene, object, skill, plan)")
@@ -500,6 +541,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _ArgumentError as exc:
         print(f"explore: error: {exc} (see 'explore --help')", file=sys.stderr)
         return 2
+    except SystemExit as exc:  # --help, --version: printed, nothing to run
+        return exc.code if isinstance(exc.code, int) else 0
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     if not getattr(args, "func", None):

@@ -109,3 +109,40 @@ def test_gui_without_a_display_is_one_line(monkeypatch: pytest.MonkeyPatch,
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     assert main(["run", "default", "--gui"]) == 2
     assert "--gui needs a display" in capsys.readouterr().err
+
+
+# ------------------------------------------- options spelt out, global options anywhere, --version
+@pytest.mark.parametrize("argv, option", [
+    (["run", "default", "--se", "-1"], "--se"),          # was taken for --seed
+    (["run", "default", "--max-sim", "-3"], "--max-sim"),
+    (["bench", "sim", "--js"], "--js"),
+    (["validate", "--al"], "--al"),
+    (["--verb", "validate", "--all"], "--verb"),
+])
+def test_an_abbreviated_option_is_not_taken_for_the_long_one(argv: list[str], option: str,
+                                                              capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and f"unrecognized arguments: {option}" in err, err
+
+
+def test_global_options_may_follow_the_command(capsys: pytest.CaptureFixture[str]) -> None:
+    from explore.cli import build_parser
+
+    parser = build_parser()
+    assert parser.parse_args(["-v", "run", "default"]).verbose
+    assert parser.parse_args(["run", "default", "-v"]).verbose
+    assert parser.parse_args(["run", "-v", "default", "--seed", "2"]).verbose
+    assert parser.parse_args(["plan", "show", "default", "--verbose"]).verbose
+    assert not parser.parse_args(["run", "default"]).verbose
+    robot = str(Path(__file__).resolve().parents[2] / "sim" / "robots" / "iiwa.yaml")
+    assert main(["validate", robot, "-v"]) == 0
+    assert "1 valid, 0 invalid" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv", [["--version"], ["run", "--version"], ["plan", "show", "--version"]])
+def test_version_prints_the_package_version(argv: list[str], capsys: pytest.CaptureFixture[str]) -> None:
+    from importlib.metadata import version
+
+    assert main(argv) == 0
+    assert capsys.readouterr().out == f"explore {version('explore')}\n"
