@@ -534,6 +534,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _import_pybullet_quietly() -> None:
+    """Import PyBullet with its banner dropped: its C module writes ``pybullet build time:
+    ...`` to file descriptor 2 when first imported, a second line on stderr next to a
+    one-line error."""
+    if "pybullet" in sys.modules:
+        return
+    import os
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        import pybullet  # noqa: F401
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -549,6 +569,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         parser.print_help()
         return 0
     try:
+        _import_pybullet_quietly()
         return int(args.func(args) or 0)
     except ExploreError as exc:
         print(f"explore: error: {exc}", file=sys.stderr)

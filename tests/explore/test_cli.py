@@ -146,3 +146,19 @@ def test_version_prints_the_package_version(argv: list[str], capsys: pytest.Capt
 
     assert main(argv) == 0
     assert capsys.readouterr().out == f"explore {version('explore')}\n"
+
+
+def test_a_bad_option_in_a_fresh_process_is_one_line_on_stderr(tmp_path: Path) -> None:
+    """PyBullet writes a banner to stderr when first imported; ``explore run`` imports it
+    before it checks ``--seed``: the error must still be the only line."""
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.run([sys.executable, "-m", "explore.cli", "run", "default", "--seed", "-1"],
+                          cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.splitlines() == ["explore: error: --seed must be a non-negative integer, got -1"]
+    assert proc.stdout == ""
