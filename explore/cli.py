@@ -268,16 +268,32 @@ def _cmd_plan_show(args: argparse.Namespace) -> int:
     return 0
 
 
-def _cmd_skills(args: argparse.Namespace) -> int:
-    from skills.library import list_skills, show_skill
+def _cmd_skills_list(args: argparse.Namespace) -> int:
+    from skills.library import list_skills
 
-    if args.action == "list":
-        print(list_skills())
-    else:
-        if not args.name:
-            raise ConfigError("'explore skills show' needs a skill name")
-        print(show_skill(args.name, as_json=args.json))
+    print(list_skills())
     return 0
+
+
+def _cmd_skills_show(args: argparse.Namespace) -> int:
+    from skills.library import show_skill
+
+    if not args.name:
+        raise ConfigError("'explore skills show' needs a skill name")
+    print(show_skill(args.name, as_json=args.json))
+    return 0
+
+
+def _needs_action(parser: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
+    """The command of a parser whose actions are sub-commands (``explore plan``), given
+    none: its own help on stdout, a one-line error (exit 2)."""
+    actions = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+
+    def call(args: argparse.Namespace) -> int:
+        print(parser.format_help(), end="")
+        raise ConfigError(f"'{parser.prog}' needs an action: {', '.join(actions.choices)}")
+
+    return call
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
@@ -477,16 +493,21 @@ def build_parser() -> argparse.ArgumentParser:
 
     pl = sub.add_parser("plan", help="inspect plans")
     plsub = pl.add_subparsers(dest="plan_command", metavar="ACTION")
+    pl.set_defaults(func=_needs_action(pl))
     ps = plsub.add_parser("show", help="print a plan's tree")
     ps.add_argument("plan")
     ps.add_argument("--dot", action="store_true", help="Graphviz dot instead of unicode")
     ps.set_defaults(func=_cmd_plan_show)
 
     sk = sub.add_parser("skills", help="the skill library")
-    sk.add_argument("action", choices=["list", "show"])
-    sk.add_argument("name", nargs="?")
-    sk.add_argument("--json", action="store_true")
-    sk.set_defaults(func=_cmd_skills)
+    sksub = sk.add_subparsers(dest="skills_command", metavar="ACTION")
+    sk.set_defaults(func=_needs_action(sk))
+    skl = sksub.add_parser("list", help="one line per skill: name, kind, what it does")
+    skl.set_defaults(func=_cmd_skills_list)
+    sks = sksub.add_parser("show", help="a skill's parameters (type, unit, default, range) and outputs")
+    sks.add_argument("name", nargs="?", help="the skill's name")
+    sks.add_argument("--json", action="store_true", help="print one JSON object")
+    sks.set_defaults(func=_cmd_skills_show)
 
     bt = sub.add_parser("batch", help="run a sweep (kind: sweep) on local processes or Ray")
     bt.add_argument("sweep", help="shipped sweep name (see planner/sweeps) or a sweep file")
@@ -503,6 +524,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     ds = sub.add_parser("dataset", help="tactile datasets (docs/datasets.md)")
     dssub = ds.add_subparsers(dest="dataset_command", metavar="ACTION")
+    ds.set_defaults(func=_needs_action(ds))
     dc = dssub.add_parser("collect", help="collect the simulated 18-object bag-of-words dataset (resumable)")
     dc.add_argument("--out", default="data/bow_sim", help="dataset folder (default: data/bow_sim)")
     dc.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")

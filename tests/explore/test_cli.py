@@ -162,3 +162,15 @@ def test_a_bad_option_in_a_fresh_process_is_one_line_on_stderr(tmp_path: Path) -
     assert proc.returncode == 2
     assert proc.stderr.splitlines() == ["explore: error: --seed must be a non-negative integer, got -1"]
     assert proc.stdout == ""
+
+
+@pytest.mark.parametrize("command, actions", [("plan", "show"), ("dataset", "collect, info"),
+                                              ("skills", "list, show")])
+def test_a_command_without_its_action_prints_its_own_usage_and_exits_2(
+        command: str, actions: str, capsys: pytest.CaptureFixture[str]) -> None:
+    assert main([command]) == 2
+    captured = capsys.readouterr()
+    assert captured.out.startswith(f"usage: explore {command} ")  # its own, not the top-level help
+    for action in actions.split(", "):
+        assert action in captured.out
+    assert captured.err.strip() == f"explore: error: 'explore {command}' needs an action: {actions}"
