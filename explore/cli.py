@@ -592,13 +592,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     try:
         _import_pybullet_quietly()
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a reader that has left is found here, inside the try
+        return code
     except ExploreError as exc:
         print(f"explore: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("explore: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `explore ... | head`: the reader left; no traceback, no flush error
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141  # the shell's code for SIGPIPE
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -174,3 +174,19 @@ def test_a_command_without_its_action_prints_its_own_usage_and_exits_2(
     for action in actions.split(", "):
         assert action in captured.out
     assert captured.err.strip() == f"explore: error: 'explore {command}' needs an action: {actions}"
+
+
+def test_a_reader_that_leaves_early_is_no_traceback(tmp_path: Path) -> None:
+    """``explore plan show default | head -1``: stdout closed before the command writes."""
+    import os
+    import subprocess
+    import sys
+
+    root = Path(__file__).resolve().parents[2]
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])}
+    proc = subprocess.Popen([sys.executable, "-m", "explore.cli", "plan", "show", "default"], cwd=tmp_path,
+                            env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    assert proc.stdout is not None and proc.stderr is not None
+    proc.stdout.close()
+    err = proc.stderr.read().decode()
+    assert proc.wait(timeout=120) == 141 and err == ""
