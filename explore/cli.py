@@ -418,6 +418,22 @@ class _ArgumentError(Exception):
     pass
 
 
+def _nonempty(what: str) -> Callable[[str], str]:
+    """An argparse ``type`` for a path or name: an empty (or blank) one is a usage error;
+    ``--out ""`` would otherwise write into the working directory."""
+
+    def check(value: str) -> str:
+        if not value.strip():
+            raise argparse.ArgumentTypeError(f"expected a non-empty {what}, got {value!r}")
+        return value
+
+    check.__name__ = what
+    return check
+
+
+_PATH = _nonempty("path")
+
+
 class _Parser(argparse.ArgumentParser):
     """Every parser of ``explore`` (sub-parsers inherit the class): an option is spelt out in
     full (``--se`` is not taken for ``--seed``), a usage error is one line, and every
@@ -470,20 +486,20 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     v = sub.add_parser("validate", help="check YAML files (robot, sensor, scene, object, skill, plan)")
-    v.add_argument("paths", nargs="*", help="files to check")
+    v.add_argument("paths", nargs="*", type=_PATH, help="files to check")
     v.add_argument("--all", action="store_true", help="also check every shipped file")
     v.set_defaults(func=_cmd_validate)
 
     r = sub.add_parser("run", help="run an exploration plan (headless by default)")
-    r.add_argument("plan", help="shipped plan name (see planner/plans) or a plan file")
+    r.add_argument("plan", type=_PATH, help="shipped plan name (see planner/plans) or a plan file")
     r.add_argument("--seed", type=int, default=None, help="override the plan's seed")
-    r.add_argument("--out", default="results", help="output folder for result.json (default: results)")
-    r.add_argument("--rrd", default=None, help="Rerun recording file (default: OUT/run.rrd)")
+    r.add_argument("--out", default="results", type=_PATH, help="output folder for result.json (default: results)")
+    r.add_argument("--rrd", default=None, type=_PATH, help="Rerun recording file (default: OUT/run.rrd)")
     r.add_argument("--spawn", action="store_true", help="stream to a spawned Rerun viewer instead of a file")
     r.add_argument("--no-record", action="store_true", help="write no .rrd")
     r.add_argument("--gui", action="store_true", help="open the PyBullet GUI (needs a display)")
     r.add_argument("--max-sim-time", type=float, default=None, help="override the plan's sim-time limit, s")
-    r.add_argument("--robot", default=None, metavar="NAME|FILE",
+    r.add_argument("--robot", default=None, type=_nonempty("robot name or file"), metavar="NAME|FILE",
                    help="run with this arm instead of the plan's: a shipped robot (sim/robots: "
                         "iiwa, panda) or a robot YAML file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
@@ -495,7 +511,7 @@ def build_parser() -> argparse.ArgumentParser:
     plsub = pl.add_subparsers(dest="plan_command", metavar="ACTION")
     pl.set_defaults(func=_needs_action(pl))
     ps = plsub.add_parser("show", help="print a plan's tree")
-    ps.add_argument("plan")
+    ps.add_argument("plan", type=_PATH, help="shipped plan name (see planner/plans) or a plan file")
     ps.add_argument("--dot", action="store_true", help="Graphviz dot instead of unicode")
     ps.set_defaults(func=_cmd_plan_show)
 
@@ -510,11 +526,12 @@ def build_parser() -> argparse.ArgumentParser:
     sks.set_defaults(func=_cmd_skills_show)
 
     bt = sub.add_parser("batch", help="run a sweep (kind: sweep) on local processes or Ray")
-    bt.add_argument("sweep", help="shipped sweep name (see planner/sweeps) or a sweep file")
+    bt.add_argument("sweep", type=_PATH, help="shipped sweep name (see planner/sweeps) or a sweep file")
     bt.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
-    bt.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+    bt.add_argument("--ray", nargs="?", const="local", default=None, type=_nonempty("address"),
+                    metavar="ADDRESS",
                     help="run episodes as Ray tasks: a local Ray instance, or a cluster ADDRESS")
-    bt.add_argument("--out", default=None, help="output folder (default: results/batch/SWEEP); "
+    bt.add_argument("--out", default=None, type=_PATH, help="output folder (default: results/batch/SWEEP); "
                     "finished episodes in it are not run again")
     bt.add_argument("--format", choices=["csv", "parquet"], default="csv", help="table format")
     bt.add_argument("--plot", action="append", metavar="METRIC:AXIS",
@@ -526,17 +543,20 @@ def build_parser() -> argparse.ArgumentParser:
     dssub = ds.add_subparsers(dest="dataset_command", metavar="ACTION")
     ds.set_defaults(func=_needs_action(ds))
     dc = dssub.add_parser("collect", help="collect the simulated 18-object bag-of-words dataset (resumable)")
-    dc.add_argument("--out", default="data/bow_sim", help="dataset folder (default: data/bow_sim)")
+    dc.add_argument("--out", default="data/bow_sim", type=_PATH, help="dataset folder (default: data/bow_sim)")
     dc.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
     dc.add_argument("--presses", type=int, default=80, help="presses per exploration run (default: 80)")
     dc.add_argument("--runs", type=int, default=5, help="runs per object, the last is the test run (default: 5)")
     dc.add_argument("--seed", type=int, default=0, help="collection seed (default: 0)")
-    dc.add_argument("--objects", nargs="+", default=None, help="object names (default: the 18 bow_* objects)")
-    dc.add_argument("--ray", default=None, metavar="ADDRESS", help="run the episodes on Ray ('local', 'auto', ...)")
+    dc.add_argument("--objects", nargs="+", default=None, type=_nonempty("object name"),
+                    help="object names (default: the 18 bow_* objects)")
+    dc.add_argument("--ray", default=None, type=_nonempty("address"), metavar="ADDRESS",
+                    help="run the episodes on Ray ('local', 'auto', ...)")
     dc.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
     dc.set_defaults(func=_cmd_dataset_collect)
     di = dssub.add_parser("info", help="summarise a dataset folder")
-    di.add_argument("folder", nargs="?", default="data/bow_sim")
+    di.add_argument("folder", nargs="?", default="data/bow_sim", type=_PATH,
+                    help="the dataset folder (default: data/bow_sim)")
     di.set_defaults(func=_cmd_dataset_info)
 
     b = sub.add_parser("bench", help="benchmarks that print measured figures")
@@ -544,7 +564,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--sim-minutes", type=float, default=None,
                    help="soak: simulated minutes to run (default 30)")
-    b.add_argument("--ft-sensor", default=None, metavar="SENSOR",
+    b.add_argument("--ft-sensor", default=None, type=_nonempty("sensor name or file"), metavar="SENSOR",
                    help="contacts, edge: the F/T sensor file (shipped name or path; "
                         "default: ftc50_40 for contacts, ftc50_40_drift for edge)")
     b.add_argument("--seed", type=int, default=None, help="edge_anywhere: seed of the drawn poses (default 0)")
