@@ -63,9 +63,10 @@ def _load_skill(path: Path) -> object:
     return validate_skill_file(path)
 
 
-def _load_plan(path: Path) -> object:
+def _load_plan(path: Path, warnings: list[str] | None = None) -> object:
     """Every problem of a plan (:func:`planner.plan.check_plan`) and of the files it names
-    (:func:`explore.run.check_plan_refs`), raised together as one :class:`ConfigErrors`."""
+    (:func:`explore.run.check_plan_refs`), raised together as one :class:`ConfigErrors`;
+    its warnings go to ``warnings`` (printed without one)."""
     from explore.config import Problems
     from explore.run import check_plan_refs
     from planner.plan import check_plan
@@ -75,11 +76,12 @@ def _load_plan(path: Path) -> object:
     problems = Problems()
     for err in found:
         problems.add(err)
-    warnings: list[str] = []
-    if plan is not None:
-        warnings = check_plan_refs(plan, problems)
-    for w in warnings:
-        print(f"warning {w}")
+    found_warnings = check_plan_refs(plan, problems) if plan is not None else []
+    if warnings is not None:
+        warnings.extend(found_warnings)
+    else:
+        for w in found_warnings:
+            print(f"warning {w}")
     problems.errors.sort(key=lambda e: (str(e.location.file), e.location.line or 0))
     problems.raise_any()
     return plan
@@ -122,9 +124,11 @@ def shipped_files() -> list[Path]:
     return out
 
 
-def validate_file(path: Path, kinds: dict[str, tuple[Callable[[Path], object], Path]] | None = None) -> str:
+def validate_file(path: Path, kinds: dict[str, tuple[Callable[[Path], object], Path]] | None = None, *,
+                  warnings: list[str] | None = None) -> str:
     """Load ``path`` with the loader of its ``kind:`` (from ``kinds``, default
-    :data:`FILE_KINDS`); returns the kind."""
+    :data:`FILE_KINDS`); returns the kind. ``warnings`` collects what the shipped plan
+    loader warns about (a dataset folder not collected yet); without it they are printed."""
     kinds = FILE_KINDS if kinds is None else kinds
     doc = load_yaml(path)
     if not isinstance(doc.data, dict):
@@ -136,7 +140,11 @@ def validate_file(path: Path, kinds: dict[str, tuple[Callable[[Path], object], P
     if not isinstance(kind, str) or kind not in kinds:
         raise ConfigError(f"unknown kind {kind!r}" + did_you_mean(str(kind), kinds),
                           doc.location(("kind",), "kind"))
-    kinds[kind][0](path)
+    loader = kinds[kind][0]
+    if loader is _load_plan and warnings is not None:
+        _load_plan(path, warnings)
+    else:
+        loader(path)
     return str(kind)
 
 
@@ -148,20 +156,38 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         raise ConfigError("give one or more files to validate, or --all")
     from explore.config import ConfigErrors
 
-    bad = 0
-    n_problems = 0
+    files: list[dict[str, object]] = []
     for path in paths:
+        warnings: list[str] = []
         try:
-            kind = validate_file(path)
-            print(f"ok      {kind:<7} {path}")
+            kind: str | None = validate_file(path, warnings=warnings)
+            problems: list[str] = []
         except ExploreError as exc:
-            bad += 1
-            problems = exc.problems if isinstance(exc, ConfigErrors) else [exc]
-            n_problems += len(problems)
+            kind = None
+            problems = [str(p) for p in (exc.problems if isinstance(exc, ConfigErrors) else [exc])]
+        files.append({"path": str(path), "kind": kind, "ok": not problems, "problems": problems,
+                      "warnings": warnings})
+        if not args.json:
+            for w in warnings:
+                print(f"warning {w}")
             for p in problems:
                 print(f"error   {p}")
-    print(f"{len(paths) - bad} valid, {bad} invalid" + (f" ({n_problems} problems)" if n_problems > bad else ""))
+            if not problems:
+                print(f"ok      {kind:<7} {path}")
+    bad = sum(1 for f in files if not f["ok"])
+    n_problems = sum(len(f["problems"]) for f in files)  # type: ignore[arg-type]
+    if args.json:
+        _print_json({"files": files, "valid": len(files) - bad, "invalid": bad, "problems": n_problems})
+    else:
+        print(f"{len(paths) - bad} valid, {bad} invalid" + (f" ({n_problems} problems)" if n_problems > bad else ""))
     return 2 if bad else 0
+
+
+def _print_json(doc: object) -> None:
+    """``--json``: the command's data as one JSON document on stdout (NaN and ±inf as null)."""
+    from explore.results import to_jsonable
+
+    print(json.dumps(to_jsonable(doc), allow_nan=False))
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -193,6 +219,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         result = run_plan(args.plan, opts, on_progress=on_progress)
     d = result.to_dict()
+    if args.json:
+        _print_json(d)
+    else:
+        _print_run_summary(d, Path(args.out))
+    from explore.run import USER_INTERRUPT
+
+    if d.get("reason") == USER_INTERRUPT:
+        return 130  # the shell's code for SIGINT; result.json holds what was measured
+    return 0 if d["status"] == "success" else 1
+
+
+def _print_run_summary(d: dict[str, Any], out: Path) -> None:
+    """The end of ``explore run``: status, contacts, edges, corners, times, force, trips."""
     timings = d["timings"]
     edges = d["estimates"]["edges"]
     trips = d.get("safety_trips") or []
@@ -219,12 +258,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
     detected = (d["extra"].get("sensor_health") or {}).get("detected")
     if detected:
         print(f"sensor faults detected: {', '.join(sorted(detected))}")
-    print(f"written     {Path(args.out) / 'result.json'}" + (f", {d['extra'].get('rrd')}" if d['extra'].get('rrd') else ""))
-    from explore.run import USER_INTERRUPT
-
-    if d.get("reason") == USER_INTERRUPT:
-        return 130  # the shell's code for SIGINT; result.json holds what was measured
-    return 0 if d["status"] == "success" else 1
+    print(f"written     {out / 'result.json'}" + (f", {d['extra'].get('rrd')}" if d['extra'].get('rrd') else ""))
 
 
 def _check_run_options(args: argparse.Namespace) -> None:
@@ -264,14 +298,23 @@ def _cmd_plan_show(args: argparse.Namespace) -> int:
     from skills.library import SkillLibrary
 
     plan = load_plan(args.plan, SkillLibrary.default())
-    print(render_dot(plan) if args.dot else render_unicode(plan))
+    if args.json:
+        from planner.display import plan_dict
+
+        _print_json(plan_dict(plan))
+    else:
+        print(render_dot(plan) if args.dot else render_unicode(plan))
     return 0
 
 
 def _cmd_skills_list(args: argparse.Namespace) -> int:
-    from skills.library import list_skills
+    from skills.library import SkillLibrary, list_skills
 
-    print(list_skills())
+    if args.json:  # every skill as `explore skills show NAME --json` describes it
+        library = SkillLibrary.default()
+        _print_json([library.describe(n) for n in library.names()])
+    else:
+        print(list_skills())
     return 0
 
 
@@ -315,9 +358,13 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         sweep = load_sweep(args.sweep, out_dir=out)  # its one-leaf plan next to the results
     outcome = run_sweep(sweep, out, workers=args.workers, ray_address=args.ray,
                         progress=not args.quiet, table_format=args.format, plots=plots)
-    print(summary_text(outcome.summary))
-    print(f"written     {outcome.table}, {outcome.summary_path}"
-          + "".join(f", {p}" for p in outcome.plots))
+    if args.json:
+        _print_json({"summary": outcome.summary, "written": {
+            "table": outcome.table, "summary": outcome.summary_path, "plots": outcome.plots}})
+    else:
+        print(summary_text(outcome.summary))
+        print(f"written     {outcome.table}, {outcome.summary_path}"
+              + "".join(f", {p}" for p in outcome.plots))
     return 1 if outcome.failed else 0
 
 
@@ -379,7 +426,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         kwargs["progress"] = not args.json
     result = benches[args.name](**kwargs)
     if args.json:
-        print(json.dumps(result))
+        _print_json(result)
     else:
         for k, v in result.items():
             print(f"{k:>40}: {v}")
@@ -395,7 +442,11 @@ def _cmd_dataset_collect(args: argparse.Namespace) -> int:
     summary = collect(args.out, objects=args.objects or BOW_OBJECT_NAMES, runs=args.runs,
                       n_presses=args.presses, seed=args.seed, workers=args.workers,
                       progress=not args.quiet, ray_address=args.ray)
-    print(json.dumps(summary))
+    if args.json:
+        _print_json(summary)
+    else:
+        print(f"{summary['folder']}: {summary['runs']} runs ({summary['skipped']} already there), "
+              f"{summary['frames']} frames, {summary['wall_s']:.1f} s")
     return 0
 
 
@@ -407,6 +458,10 @@ def _cmd_dataset_info(args: argparse.Namespace) -> int:
     for e in doc["runs"]:
         d = by_object.setdefault(e["object"], {"train": 0, "test": 0})
         d[e["split"]] += int(e["n_frames"])
+    if args.json:
+        _print_json({"folder": args.folder, "sensor": doc["sensor"], "rows": doc["rows"], "cols": doc["cols"],
+                     "objects": len(doc["objects"]), "runs": len(doc["runs"]), "frames": by_object})
+        return 0
     print(f"{args.folder}: sensor {doc['sensor']} ({doc['rows']} x {doc['cols']}), "
           f"{len(doc['objects'])} objects, {len(doc['runs'])} runs")
     for name, d in by_object.items():
@@ -488,6 +543,7 @@ def build_parser() -> argparse.ArgumentParser:
     v = sub.add_parser("validate", help="check YAML files (robot, sensor, scene, object, skill, plan)")
     v.add_argument("paths", nargs="*", type=_PATH, help="files to check")
     v.add_argument("--all", action="store_true", help="also check every shipped file")
+    v.add_argument("--json", action="store_true", help="print one JSON object: every file's kind, problems, warnings")
     v.set_defaults(func=_cmd_validate)
 
     r = sub.add_parser("run", help="run an exploration plan (headless by default)")
@@ -503,6 +559,7 @@ def build_parser() -> argparse.ArgumentParser:
                    help="run with this arm instead of the plan's: a shipped robot (sim/robots: "
                         "iiwa, panda) or a robot YAML file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--json", action="store_true", help="print result.json's content instead of the summary")
     r.add_argument("--fault", action="append", default=[], metavar="NAME=VALUE",
                    help="inject a fault (repeatable), e.g. tactile_dropout=0.3; see docs/safety.md")
     r.set_defaults(func=_cmd_run)
@@ -512,13 +569,16 @@ def build_parser() -> argparse.ArgumentParser:
     pl.set_defaults(func=_needs_action(pl))
     ps = plsub.add_parser("show", help="print a plan's tree")
     ps.add_argument("plan", type=_PATH, help="shipped plan name (see planner/plans) or a plan file")
-    ps.add_argument("--dot", action="store_true", help="Graphviz dot instead of unicode")
+    form = ps.add_mutually_exclusive_group()
+    form.add_argument("--dot", action="store_true", help="Graphviz dot instead of unicode")
+    form.add_argument("--json", action="store_true", help="print one JSON object: the header and the tree")
     ps.set_defaults(func=_cmd_plan_show)
 
     sk = sub.add_parser("skills", help="the skill library")
     sksub = sk.add_subparsers(dest="skills_command", metavar="ACTION")
     sk.set_defaults(func=_needs_action(sk))
     skl = sksub.add_parser("list", help="one line per skill: name, kind, what it does")
+    skl.add_argument("--json", action="store_true", help="print one JSON list: every skill as 'show --json'")
     skl.set_defaults(func=_cmd_skills_list)
     sks = sksub.add_parser("show", help="a skill's parameters (type, unit, default, range) and outputs")
     sks.add_argument("name", nargs="?", help="the skill's name")
@@ -537,6 +597,7 @@ def build_parser() -> argparse.ArgumentParser:
     bt.add_argument("--plot", action="append", metavar="METRIC:AXIS",
                     help="also plot METRIC against AXIS as PNG (repeatable)")
     bt.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    bt.add_argument("--json", action="store_true", help="print one JSON object: the summary and the files written")
     bt.set_defaults(func=_cmd_batch)
 
     ds = sub.add_parser("dataset", help="tactile datasets (docs/datasets.md)")
@@ -553,10 +614,12 @@ def build_parser() -> argparse.ArgumentParser:
     dc.add_argument("--ray", default=None, type=_nonempty("address"), metavar="ADDRESS",
                     help="run the episodes on Ray ('local', 'auto', ...)")
     dc.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    dc.add_argument("--json", action="store_true", help="print one JSON object: folder, runs, frames, time")
     dc.set_defaults(func=_cmd_dataset_collect)
     di = dssub.add_parser("info", help="summarise a dataset folder")
     di.add_argument("folder", nargs="?", default="data/bow_sim", type=_PATH,
                     help="the dataset folder (default: data/bow_sim)")
+    di.add_argument("--json", action="store_true", help="print one JSON object: sensor, runs, frames per object")
     di.set_defaults(func=_cmd_dataset_info)
 
     b = sub.add_parser("bench", help="benchmarks that print measured figures")

@@ -1,6 +1,7 @@
-"""Text pictures of a plan: a unicode tree for the terminal and Graphviz dot source.
+"""Text pictures of a plan: a unicode tree for the terminal, Graphviz dot source, and the
+same as plain JSON data (:func:`plan_dict`, ``explore plan show --json``).
 
-Both draw the plan as written (node types, labels, skill names and the parameters given
+They draw the plan as written (node types, labels, skill names and the parameters given
 in the file, included subtrees with their file), not a built tree, so they need no skill
 library and no simulator. Symbols follow py_trees: ``{-}``/``[-]`` sequence with/without
 memory, ``{o}``/``[o]`` selector, ``/_/`` parallel, ``-^-`` decorator, ``-->`` skill,
@@ -23,15 +24,18 @@ from planner.plan import (
     Node,
     ParallelNode,
     PlanFile,
+    RepeatNode,
+    RetryNode,
     SelectorNode,
     SequenceNode,
     SetNode,
     SkillNode,
     SubtreeFile,
+    TimeoutNode,
     load_plan,
 )
 
-__all__ = ["render_unicode", "render_dot", "render_status", "describe_node"]
+__all__ = ["render_unicode", "render_dot", "render_status", "describe_node", "plan_dict", "node_dict"]
 
 
 def _fmt(value: Any) -> str:
@@ -182,6 +186,51 @@ def _dot_label(node: Node) -> str:
         lines = list(lines) + [f"{k}={_fmt(v)}" for k, v in node.params.items()]
         return "\n".join(lines)
     return describe_node(node)
+
+
+def node_dict(node: Node) -> dict[str, Any]:
+    """A node as plain data: ``type``, ``label``, ``at`` (``file:line`` of its type key),
+    its settings as written (a skill's given parameters, a condition's expression, ...) and
+    ``children`` (its sub-nodes, in order)."""
+    d: dict[str, Any] = {"type": node.type, "label": node.label, "at": str(node.location) or None}
+    if isinstance(node, (SequenceNode, SelectorNode)):
+        d["memory"] = node.memory
+    elif isinstance(node, ParallelNode):
+        d.update(policy=node.policy, synchronise=node.synchronise)
+    elif isinstance(node, RetryNode):
+        d["attempts"] = node.attempts
+    elif isinstance(node, RepeatNode):
+        d["count"] = node.count
+    elif isinstance(node, TimeoutNode):
+        d["sim_time_s"] = node.sim_time_s
+    elif isinstance(node, SkillNode):
+        d.update(skill=node.skill, params=dict(node.params), params_from=node.params_from)
+    elif isinstance(node, BehaviourNode):
+        d.update(behaviour=node.behaviour, params=node.params.model_dump(mode="json", exclude_unset=True))
+    elif isinstance(node, ConditionNode):
+        d["expression"] = node.expression.source
+    elif isinstance(node, SetNode):
+        d["set"] = {k: e.source for k, e in node.assignments}
+    elif isinstance(node, IncludeNode):
+        d.update(source=node.source, file=str(node.path))
+    kids = node.subnodes()
+    if kids:
+        d["children"] = [node_dict(k) for k in kids]
+    return d
+
+
+def plan_dict(plan: PlanFile | SubtreeFile | str | Path) -> dict[str, Any]:
+    """The plan as plain data: its header (name, file, robot, scene, seed, sensors, limits,
+    blackboard; a subtree: name, file, blackboard) and ``tree`` (:func:`node_dict`)."""
+    plan = _as_plan(plan)
+    d: dict[str, Any] = {"kind": "plan" if isinstance(plan, PlanFile) else "subtree", "name": plan.name,
+                         "file": plan.file, "description": plan.description}
+    if isinstance(plan, PlanFile):
+        d.update(robot=plan.robot, scene=plan.scene, seed=plan.seed,
+                 sensors=plan.sensors.model_dump(mode="json"), limits=plan.limits.model_dump(mode="json"))
+    d["blackboard"] = dict(plan.blackboard)
+    d["tree"] = node_dict(plan.tree)
+    return d
 
 
 def render_status(tree: py_trees.trees.BehaviourTree | py_trees.behaviour.Behaviour) -> str:

@@ -411,7 +411,8 @@ class SensorOverrides(StrictModel):
 
 
 class PlanLimits(StrictModel):
-    """Run-wide limits: the tree fails after ``max_sim_time_s``; skills keep below the force."""
+    """Run-wide limits: the run stops after ``max_sim_time_s`` (status ``timeout``); skills keep
+    below the force."""
 
     model_config = ConfigDict(title="limits")
     max_sim_time_s: float = Field(300.0, gt=0)

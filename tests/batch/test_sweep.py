@@ -260,3 +260,14 @@ axes: {seed: [0, 1]}
     with pytest.raises(ConfigError, match=r"robot file 'nosuch/arm.yaml' not found"):
         load_sweep(_write(tmp_path, base.replace("axes: {seed: [0, 1]}", "axes: {robot: [nosuch/arm.yaml]}"),
                           "bad2.yaml"))
+
+
+def test_cli_json_prints_the_summary_and_the_files(tmp_path, capsys):
+    path = _write(tmp_path, GRID)
+    out = tmp_path / "o"
+    assert main(["batch", str(path), "--workers", "1", "--out", str(out), "-q", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["summary"] == json.loads((out / "summary.json").read_text())
+    assert (doc["summary"]["episodes"], doc["summary"]["ok"], doc["summary"]["failed"]) == (6, 6, 0)
+    assert doc["written"] == {"table": str(out / "table.csv"), "summary": str(out / "summary.json"),
+                              "plots": [str(out / "plots" / "y_vs_x.png")]}

@@ -199,3 +199,97 @@ def test_a_reader_that_leaves_early_is_no_traceback(tmp_path: Path) -> None:
     proc.stdout.close()
     err = proc.stderr.read().decode()
     assert proc.wait(timeout=120) == 141 and err == ""
+
+
+# ------------------------------------------------------- --json: one JSON document on stdout
+def test_skills_list_json_lists_every_shipped_skill(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from explore.config import load_yaml
+    from skills.library import SkillLibrary
+
+    assert main(["skills", "list", "--json"]) == 0
+    skills = json.loads(capsys.readouterr().out)
+    names = [s["name"] for s in skills]
+    assert names == SkillLibrary.default().names()
+    shipped = Path(__file__).resolve().parents[2] / "skills" / "library"
+    assert set(names) == {load_yaml(f).data["name"] for f in shipped.glob("*.yaml")}
+    assert {"approach", "find_edge", "discrete_edge_track"} <= set(names)
+    approach = skills[names.index("approach")]
+    assert approach["kind"] == "discrete" and "direction" in approach["params"]
+    assert approach["params"]["direction"]["default"] == [0.0, 0.0, -1.0]
+
+
+def test_validate_json_reports_every_file(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("kind: sensor\ntactile:\n  rows: 6\n  pitch: 0.003\n")
+    robot = Path(__file__).resolve().parents[2] / "sim" / "robots" / "iiwa.yaml"
+    assert main(["validate", "--json", str(robot), str(bad)]) == 2
+    doc = json.loads(capsys.readouterr().out)
+    assert (doc["valid"], doc["invalid"], doc["problems"]) == (1, 1, 1)
+    good, wrong = doc["files"]
+    assert good == {"path": str(robot), "kind": "robot", "ok": True, "problems": [], "warnings": []}
+    assert not wrong["ok"] and len(wrong["problems"]) == 1
+    assert "bad.yaml:4:" in wrong["problems"][0] and "did you mean 'pitch_m'" in wrong["problems"][0]
+
+
+def test_validate_json_holds_a_plans_warnings(capsys: pytest.CaptureFixture[str], tmp_path: Path,
+                                             monkeypatch: pytest.MonkeyPatch) -> None:
+    import json
+
+    plan = Path(__file__).resolve().parents[2] / "planner" / "plans" / "name_by_pressing.yaml"
+    monkeypatch.chdir(tmp_path)  # no data/bow_sim here
+    assert main(["validate", "--json", str(plan)]) == 0
+    (entry,) = json.loads(capsys.readouterr().out)["files"]
+    assert entry["ok"] and len(entry["warnings"]) == 1 and "dataset folder 'data/bow_sim' not found" \
+        in entry["warnings"][0]
+
+
+def test_plan_show_json_is_the_tree_as_written(capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from planner import load_plan
+
+    assert main(["plan", "show", "default", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    plan = load_plan("default")
+    assert (doc["kind"], doc["name"], doc["scene"], doc["seed"]) == ("plan", "default", plan.scene, plan.seed)
+    assert doc["limits"] == {"max_sim_time_s": plan.limits.max_sim_time_s,
+                             "force_limit_n": plan.limits.force_limit_n}
+
+    def skills(node: dict) -> list[str]:
+        here = [node["skill"]] if node["type"] == "skill" else []
+        return here + [s for kid in node.get("children", []) for s in skills(kid)]
+
+    assert skills(doc["tree"]) == [n.skill for n in plan.skill_nodes()]
+    find_edge = next(n for n in plan.skill_nodes() if n.skill == "find_edge")
+    assert doc["tree"]["type"] == plan.tree.type and doc["tree"]["at"].startswith("planner/plans/default.yaml:")
+    assert json.dumps(dict(find_edge.params)) in json.dumps(doc)
+
+
+def test_dataset_info_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    from explore.recognize.dataset import write_manifest
+
+    runs = [{"object": "bow_bar", "label": 0, "run": 0, "split": "train", "n_frames": 80},
+            {"object": "bow_bar", "label": 0, "run": 1, "split": "test", "n_frames": 78},
+            {"object": "bow_ring", "label": 1, "run": 0, "split": "train", "n_frames": 80}]
+    write_manifest(tmp_path, runs, sensor="wts0614", rows=14, cols=6)
+    assert main(["dataset", "info", str(tmp_path), "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc == {"folder": str(tmp_path), "sensor": "wts0614", "rows": 14, "cols": 6, "objects": 2, "runs": 3,
+                   "frames": {"bow_bar": {"train": 80, "test": 78}, "bow_ring": {"train": 80, "test": 0}}}
+
+
+def test_a_run_stopped_by_max_sim_time_is_a_timeout(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    code = main(["run", "default", "--max-sim-time", "0.3", "--no-record", "-q", "--out", str(tmp_path), "--json"])
+    assert code == 1  # not a success; 130 is for Ctrl-C only
+    printed = json.loads(capsys.readouterr().out)
+    on_disk = json.loads((tmp_path / "result.json").read_text())
+    assert on_disk["status"] == "timeout" and on_disk["reason"] == "sim-time limit of 0.3 s reached"
+    assert printed == on_disk
