@@ -24,7 +24,8 @@ import numpy as np
 from explore.config import load_yaml
 from explore.errors import ConfigError, ExploreError, Location, did_you_mean
 
-__all__ = ["main", "FILE_KINDS", "validate_file", "shipped_files"]
+__all__ = ["main", "FILE_KINDS", "validate_file", "shipped_files", "build_parser", "bench_text",
+           "package_version"]
 
 log = logging.getLogger("explore")
 
@@ -428,9 +429,78 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.json:
         _print_json(result)
     else:
-        for k, v in result.items():
-            print(f"{k:>40}: {v}")
+        print("\n".join(bench_text(result)))
     return 0
+
+
+#: the widest line ``explore bench NAME`` prints without ``--json``
+TEXT_WIDTH = 100
+_TABLE_ROWS = 12
+
+
+def _scalar_text(v: object) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        text = f"{v:.6g}"
+        return text + ".0" if text.lstrip("-").isdigit() else text  # 18.0, not 18
+    if isinstance(v, (list, tuple)) and all(not isinstance(x, (dict, list, tuple)) for x in v):
+        return "[" + ", ".join(_scalar_text(x) for x in v) + "]"
+    if isinstance(v, (dict, list, tuple)):
+        return json.dumps(v, separators=(",", ":"), default=str)
+    return str(v)
+
+
+def _clip(line: str, width: int, more: str = "") -> str:
+    """``line`` cut to ``width`` characters; what was cut is said by ``…`` and ``more``."""
+    if len(line) <= width:
+        return line
+    tail = "…" + (f" ({more})" if more else "")
+    return line[: max(0, width - len(tail))] + tail
+
+
+def bench_text(result: dict, width: int = TEXT_WIDTH) -> list[str]:
+    """A benchmark's result as short readable lines: nested mappings as dotted keys, a list
+    of rows as a small table (the first :data:`_TABLE_ROWS`), every line at most ``width``
+    characters (``--json`` has everything)."""
+    items: list[tuple[str, object]] = []
+
+    def flatten(key: str, v: object) -> None:
+        if isinstance(v, dict) and v:
+            for k, x in v.items():
+                flatten(f"{key}.{k}" if key else str(k), x)
+        else:
+            items.append((key, v))
+
+    flatten("", result)
+    key_w = min(40, max((len(k) for k, v in items if not _is_rows(v)), default=0))
+    lines: list[str] = []
+    for key, v in items:
+        if _is_rows(v):
+            lines.append(f"{key}: {len(v)} rows")  # type: ignore[arg-type]
+            lines.extend(_table(v, width, indent="  "))  # type: ignore[arg-type]
+            continue
+        n = len(v) if isinstance(v, (list, tuple)) else 0
+        lines.append(_clip(f"{key:<{key_w}}  {_scalar_text(v)}", width, f"{n} values, --json" if n else "--json"))
+    return lines
+
+
+def _is_rows(v: object) -> bool:
+    return isinstance(v, list) and bool(v) and all(isinstance(r, dict) for r in v)
+
+
+def _table(rows: list[dict], width: int, indent: str) -> list[str]:
+    columns = list(dict.fromkeys(k for r in rows for k in r))
+    shown = rows[:_TABLE_ROWS]
+    cells = [[_scalar_text(r.get(c)) for c in columns] for r in shown]
+    widths = [max(len(str(c)), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]
+    out = [_clip(indent + "  ".join(f"{c:<{w}}" for c, w in zip(columns, widths)).rstrip(), width)]
+    out += [_clip(indent + "  ".join(f"{x:<{w}}" for x, w in zip(row, widths)).rstrip(), width) for row in cells]
+    if len(rows) > len(shown):
+        out.append(f"{indent}... and {len(rows) - len(shown)} more (--json)")
+    return out
 
 
 def _cmd_dataset_collect(args: argparse.Namespace) -> int:

@@ -293,3 +293,56 @@ def test_a_run_stopped_by_max_sim_time_is_a_timeout(tmp_path: Path, capsys: pyte
     on_disk = json.loads((tmp_path / "result.json").read_text())
     assert on_disk["status"] == "timeout" and on_disk["reason"] == "sim-time limit of 0.3 s reached"
     assert printed == on_disk
+
+
+# ------------------------------------------------------------- bench output without --json
+def _sensor_like_result() -> dict:
+    """What ``bench_sensor`` returns, in shape: nested figures, a sweep of rows, the spec."""
+    from explore.specs import load_sensor_file
+
+    spec = load_sensor_file("wts0614").tactile
+    assert spec is not None
+    return {
+        "critical_angle_deg": 18.0, "critical_angle_deg_by_force_n": {"4": 16.5, "8": 18.0, "12": None},
+        "critical_angle_axis": "pad x (long side): the long edge goes down, lever = l_y/2",
+        "critical_angle_sweep": [{"tilt_deg": 15.0 + k / 2, "ft_normal_n": 8.0123, "max_counts": 3000 - 100 * k,
+                                  "ts_contact": k < 7, "settle_s": 0.123} for k in range(20)],
+        "taxel_force_over_ft_force_by_tilt": {"0": 0.99, "5": 0.985, "10": 0.9812},
+        "frame_us": {"flat": 120.3, "sphere": 98.1, "rays": 3321},
+        "spec": spec.model_dump(mode="json"), "pad_size_m": list(spec.pad_size_m),
+        "long_list": list(range(500)), "seed": 0,
+    }
+
+
+def test_bench_sensor_without_json_prints_short_readable_lines(monkeypatch: pytest.MonkeyPatch,
+                                                               capsys: pytest.CaptureFixture[str]) -> None:
+    import bench.sensor
+    from explore.cli import TEXT_WIDTH
+
+    monkeypatch.setattr(bench.sensor, "bench_sensor", lambda **kw: _sensor_like_result())
+    assert main(["bench", "sensor"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert max(len(line) for line in lines) <= TEXT_WIDTH
+    assert not any("{" in line or "':" in line for line in lines)  # no dict reprs
+    by_key = {line.split()[0]: line.split(None, 1)[1] for line in lines if line and not line.startswith(" ")}
+    assert by_key["critical_angle_deg"] == "18.0"
+    assert by_key["critical_angle_deg_by_force_n.4"] == "16.5" and by_key["critical_angle_deg_by_force_n.12"] == "-"
+    assert by_key["frame_us.rays"] == "3321" and by_key["spec.rows"] == "6" and by_key["spec.pitch_m"] == "0.0034"
+    assert by_key["critical_angle_sweep:"] == "20 rows"
+    sweep = lines.index("critical_angle_sweep: 20 rows")
+    assert lines[sweep + 1].split() == ["tilt_deg", "ft_normal_n", "max_counts", "ts_contact", "settle_s"]
+    assert lines[sweep + 2].split() == ["15.0", "8.0123", "3000", "true", "0.123"]
+    assert lines[sweep + 14] == "  ... and 8 more (--json)"  # after the first 12 rows
+    assert by_key["long_list"].startswith("[0, 1, 2") and by_key["long_list"].endswith("… (500 values, --json)")
+
+
+def test_bench_json_is_the_whole_result(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    import json
+
+    import bench.sensor
+
+    result = {**_sensor_like_result(), "not_measured": float("nan")}
+    monkeypatch.setattr(bench.sensor, "bench_sensor", lambda **kw: result)
+    assert main(["bench", "sensor", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)  # strict JSON: NaN is null
+    assert doc["not_measured"] is None and doc["critical_angle_sweep"] == result["critical_angle_sweep"]
