@@ -282,13 +282,13 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
 
     wall0 = time.perf_counter()
     status, reason = "error", None
-    sigint = _SigintFlag.install()
     runtime: Runtime | None = None
     recorder: Recorder | None = None
     tree = None
     robot = None
     report: dict[str, Any] = {}   # what registered behaviours report (planner.registry)
     world = World(seed=seed, gui=opts.gui)
+    sigint = _SigintFlag.install()  # after the world: one that fails to start restores nothing
     try:
         objects = build_scene(world.client, scene)
         robot = SimRobot(world, robot_file, folder=robot_folder, tactile_spec=tactile, ft_spec=ft)

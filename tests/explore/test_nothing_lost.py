@@ -124,3 +124,18 @@ def test_sigint_in_process_stops_within_a_tick_and_restores_the_handler(tmp_path
     assert sent and sent[0] <= result.sim_time_s <= sent[0] + 0.01
     assert json.loads((tmp_path / "result.json").read_text())["status"] == "interrupted"
     assert signal.getsignal(signal.SIGINT) is before
+
+
+def test_a_world_that_fails_to_start_leaves_the_sigint_handler_alone(tmp_path: Path,
+                                                                     monkeypatch: pytest.MonkeyPatch) -> None:
+    import explore.run as run_module
+    from explore.errors import SimulationError
+
+    def no_world(**kwargs: object) -> None:
+        raise SimulationError("cannot connect to the PyBullet GUI")
+
+    monkeypatch.setattr(run_module, "World", no_world)
+    before = signal.getsignal(signal.SIGINT)
+    with pytest.raises(SimulationError, match="GUI"):
+        run_plan("default", RunOptions(out_dir=tmp_path, record=False))
+    assert signal.getsignal(signal.SIGINT) is before
