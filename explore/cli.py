@@ -15,6 +15,7 @@ import argparse
 import functools
 import json
 import logging
+import math
 import sys
 from pathlib import Path
 from typing import Any, Callable, NoReturn, Sequence
@@ -181,7 +182,10 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         _print_json({"files": files, "valid": len(files) - bad, "invalid": bad, "problems": n_problems})
     else:
         print(f"{len(paths) - bad} valid, {bad} invalid" + (f" ({n_problems} problems)" if n_problems > bad else ""))
-    return 2 if bad else 0
+    if bad:  # the report is on stdout; the verdict, like every error, one line on stderr
+        raise ConfigError(f"{bad} of {len(files)} file{'s' if len(files) > 1 else ''} invalid"
+                          + (f" ({n_problems} problems)" if n_problems > bad else ""))
+    return 0
 
 
 def _print_json(doc: object) -> None:
@@ -264,33 +268,47 @@ def _print_run_summary(d: dict[str, Any], out: Path) -> None:
 
 def _check_run_options(args: argparse.Namespace) -> None:
     """Bad ``explore run`` option values as one-line errors, before anything is built."""
-    import math
     import os
 
-    if args.seed is not None and args.seed < 0:
-        raise ConfigError(f"--seed must be a non-negative integer, got {args.seed}")
-    if args.max_sim_time is not None and not (math.isfinite(args.max_sim_time) and args.max_sim_time > 0):
-        raise ConfigError(f"--max-sim-time must be a positive number of seconds, got {args.max_sim_time:g}")
+    _check_seed(args.seed)
+    _check_seconds(args.max_sim_time, "--max-sim-time")
     if args.gui and sys.platform.startswith("linux") and not (
             os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise ConfigError("--gui needs a display (DISPLAY is not set); run headless without --gui")
-
-    def writable_folder(folder: Path, option: str) -> None:
-        """``folder`` exists as a writable folder or can be made (nothing is created here)."""
-        existing = folder.absolute()
-        while not existing.exists() and existing != existing.parent:
-            existing = existing.parent
-        if not existing.is_dir():
-            raise ConfigError(f"{option}: '{existing}' is a file, expected a folder")
-        if not os.access(existing, os.W_OK | os.X_OK):
-            raise ConfigError(f"{option}: folder '{existing}' is not writable")
-
-    writable_folder(Path(args.out), "--out")
+    _writable_folder(Path(args.out), "--out")
     if args.rrd:
         rrd = Path(args.rrd)
         if rrd.is_dir():
             raise ConfigError(f"--rrd: '{rrd}' is a folder, expected a file name (e.g. {rrd / 'run.rrd'})")
-        writable_folder(rrd.parent, "--rrd")
+        _writable_folder(rrd.parent, "--rrd")
+
+
+def _check_seed(seed: int | None, option: str = "--seed") -> None:
+    if seed is not None and seed < 0:
+        raise ConfigError(f"{option} must be a non-negative integer, got {seed}")
+
+
+def _check_seconds(value: float | None, option: str) -> None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise ConfigError(f"{option} must be a positive number of seconds, got {value:g}")
+
+
+def _check_at_least(value: int | None, least: int, option: str) -> None:
+    if value is not None and value < least:
+        raise ConfigError(f"{option} must be >= {least}, got {value}")
+
+
+def _writable_folder(folder: Path, option: str) -> None:
+    """``folder`` exists as a writable folder or can be made (nothing is created here)."""
+    import os
+
+    existing = folder.absolute()
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ConfigError(f"{option}: '{existing}' is a file, expected a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ConfigError(f"{option}: folder '{existing}' is not writable")
 
 
 def _cmd_plan_show(args: argparse.Namespace) -> int:
@@ -351,10 +369,13 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         if not sep or not metric or not axis:
             raise ConfigError(f"--plot {spec!r}: expected METRIC:AXIS")
         plots.append((metric, axis))
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    _check_at_least(args.workers, 1, "--workers")
+    if out is not None:
+        _writable_folder(out, "--out")
     sweep = load_sweep(args.sweep, out_dir=out)
-    out = out or Path("results") / "batch" / sweep.name
+    if out is None:
+        out = Path("results") / "batch" / sweep.name
+        _writable_folder(out, "--out (default)")
     if sweep.file.skill is not None and not args.out:
         sweep = load_sweep(args.sweep, out_dir=out)  # its one-leaf plan next to the results
     outcome = run_sweep(sweep, out, workers=args.workers, ray_address=args.ray,
@@ -406,7 +427,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.sim_minutes is not None:
         if args.name != "soak":
             raise ConfigError(f"--sim-minutes applies to 'explore bench soak', not {args.name!r}")
-        if not args.sim_minutes > 0 or args.sim_minutes != args.sim_minutes:
+        if not (math.isfinite(args.sim_minutes) and args.sim_minutes > 0):
             raise ConfigError(f"--sim-minutes must be a positive number, got {args.sim_minutes:g}")
         kwargs["sim_minutes"] = args.sim_minutes
     if args.ft_sensor is not None:
@@ -422,6 +443,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if args.name != "edge_anywhere":
             raise ConfigError(f"--seed, --runs, --workers, --max-sim-time apply to 'explore bench edge_anywhere', "
                               f"not {args.name!r}")
+        _check_seed(args.seed)
+        _check_at_least(args.runs, 1, "--runs")
+        _check_at_least(args.workers, 1, "--workers")
+        _check_seconds(args.max_sim_time, "--max-sim-time")
         kwargs.update({k: v for k, v in runs.items() if v is not None})
     if args.name == "edge_anywhere":
         kwargs["progress"] = not args.json
@@ -509,6 +534,15 @@ def _cmd_dataset_collect(args: argparse.Namespace) -> int:
 
     if args.presses < 1 or args.runs < 2:
         raise ConfigError("--presses must be >= 1 and --runs >= 2 (the last run is the test run)")
+    _check_at_least(args.workers, 1, "--workers")
+    _check_seed(args.seed)
+    _writable_folder(Path(args.out), "--out")
+    if args.objects:
+        from explore.errors import Location
+        from sim.scene import OBJECT_FILES
+
+        for name in args.objects:
+            OBJECT_FILES.resolve(name, location=Location(key="--objects"))
     summary = collect(args.out, objects=args.objects or BOW_OBJECT_NAMES, runs=args.runs,
                       n_presses=args.presses, seed=args.seed, workers=args.workers,
                       progress=not args.quiet, ray_address=args.ray)

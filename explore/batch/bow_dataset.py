@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 
 from explore.batch.executor import Episode, run_episodes
+from explore.errors import ExploreError
 from explore.recognize.dataset import TactileRun, read_manifest, run_file, write_manifest, write_run
 from explore.specs import load_sensor_file
 from sim.bow_collect import BOW_OBJECT_NAMES, RUNS, press_run
@@ -67,7 +68,7 @@ def collect(out_dir: str | Path = DEFAULT_DATA_DIR, *, objects: Sequence[str] = 
     wall = time.perf_counter() - t0
     failed = [r.id for r in records if not r.ok]
     if failed:
-        raise RuntimeError(f"collection: {len(failed)} runs failed ({', '.join(failed[:5])}); "
+        raise ExploreError(f"collection: {len(failed)} runs failed ({', '.join(failed[:5])}); "
                            f"see {out / 'batch' / 'episodes'}; run again to retry them")
     summaries = [r.result for r in records if r.result is not None]
     spec = load_sensor_file(sensor).tactile

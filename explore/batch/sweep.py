@@ -569,11 +569,19 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
               table_format: str = "csv", plots: list[tuple[str, str]] | None = None) -> SweepOutcome:
     """Run every episode of ``sweep`` (resuming what ``out_dir`` already holds), then write
     ``OUT/table.csv|parquet``, ``OUT/summary.json`` and ``OUT/plots/METRIC_vs_AXIS.png``
-    (the sweep's ``plots`` plus ``plots``)."""
+    (the sweep's ``plots`` plus ``plots``). A plot against an unknown axis or an unknown table
+    format is a :class:`ConfigError` before any episode runs."""
     from explore.batch.aggregate import episode_rows, plot_metric, summarize, write_summary, write_table
     from explore.batch.executor import run_episodes
     from explore.results import write_result_json
 
+    wanted = [(p.metric, p.axis) for p in sweep.file.plots] + list(plots or [])
+    for metric, axis in wanted:  # before any episode runs
+        if axis not in sweep.axis_names:
+            raise ConfigError(f"plot axis {axis!r} is not an axis of sweep {sweep.name}"
+                              + did_you_mean(axis, sweep.axis_names))
+    if table_format not in ("csv", "parquet"):
+        raise ConfigError(f"table format {table_format!r}: expected csv or parquet")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     episodes = sweep.episodes(out)
@@ -593,18 +601,12 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
     else:
         records = [_with_metrics(sweep, r, metrics) for r in records]
     rows = episode_rows(records, sweep.axis_names, metrics)
-    if table_format not in ("csv", "parquet"):
-        raise ConfigError(f"table format {table_format!r}: expected csv or parquet")
     table = write_table(rows, out / f"table.{table_format}")
     summary = summarize(rows, sweep.axis_names, metrics)
     summary["sweep"] = sweep.name
     summary_path = write_summary(summary, out / "summary.json")
     pngs = []
-    wanted = [(p.metric, p.axis) for p in sweep.file.plots] + list(plots or [])
     for metric, axis in dict.fromkeys(wanted):
-        if axis not in sweep.axis_names:
-            raise ConfigError(f"plot axis {axis!r} is not an axis of sweep {sweep.name}"
-                              + did_you_mean(axis, sweep.axis_names))
         safe = "".join(c if c.isalnum() or c in "_-." else "_" for c in f"{metric}_vs_{axis}")
         if any(r["episode_status"] == "ok" for r in rows):
             pngs.append(plot_metric(rows, metric, axis, out / "plots" / f"{safe}.png",

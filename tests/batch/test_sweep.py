@@ -191,9 +191,12 @@ def test_cli_refuses_bad_options_in_one_line(tmp_path, capsys):
     assert main(["batch", str(path), "--plot", "y", "--out", str(tmp_path / "o")]) == 2
     assert main(["batch", str(path), "--workers", "0", "--out", str(tmp_path / "o")]) == 2
     assert main(["batch", str(tmp_path / "missing.yaml")]) == 2
+    assert main(["batch", str(path), "--plot", "y:sed", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 3 and "expected METRIC:AXIS" in err[0] and "--workers" in err[1]
+    assert len(err) == 4 and "expected METRIC:AXIS" in err[0] and "--workers" in err[1]
     assert "not found" in err[2]
+    assert "plot axis 'sed' is not an axis of sweep" in err[3] and "did you mean 'seed'" in err[3]
+    assert not (tmp_path / "o").exists()  # refused before any episode ran
 
 
 def test_cli_plot_option_adds_a_png(tmp_path):
