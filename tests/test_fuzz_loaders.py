@@ -191,3 +191,61 @@ def test_odd_values_drawn_into_a_mutant_are_copies() -> None:
 
     mutate()
     assert repr(_ODD_VALUES) == before
+
+
+# ------------------------------------------------------------------ the command line (bench/fuzz.py)
+def test_the_generated_command_lines_hold_what_issue_18_names() -> None:
+    from bench.fuzz import cli_cases
+
+    cases = set(cli_cases())
+    for case in [("run", "default", "--se", "1"),                 # abbreviated
+                 ("run", "default", "--seedd", "1"),              # misspelt
+                 ("run", "default", "--max-sim-time", "nan"),     # bad values
+                 ("run", "default", "--seed", "abc"),
+                 ("run", "default", "--out", ""),                 # empty paths
+                 ("batch", "approach_force", "--out", "{file}"),
+                 ("plan",), ("dataset",), ("skills",),            # missing actions
+                 ("plan", "show"), ("frobnicate",), ("bench", "sim", "--js")]:
+        assert case in cases, case
+    assert len(cases) > 400
+
+
+def test_every_bad_command_line_is_one_line_and_exit_2(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``explore bench fuzz`` with short settings (one file, two mutants): its command-line
+    part runs every generated case."""
+    import explore.cli
+    from bench.fuzz import bench_fuzz, cli_cases
+
+    monkeypatch.setattr(explore.cli, "shipped_files", lambda: FILES[:1])
+    out = bench_fuzz(examples_per_file=2)
+    assert out["inputs_tried"] == 2 and out["uncaught_exceptions"] == 0
+    assert out["cli_cases"] == len(cli_cases())
+    assert (out["cli_tracebacks"], out["cli_multiline_errors"], out["cli_wrong_exit"]) == (0, 0, 0), \
+        out["cli_failures"]
+    assert out["cli_failures"] == []
+
+
+def test_the_command_line_checker_counts_what_is_wrong(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
+    """The oracle itself: a good command line gets to its work (a wrong exit for a bad
+    line); a main that raises, prints two lines or exits 0 is counted."""
+    import sys
+
+    import explore.cli
+    from bench.fuzz import check_cli, run_cli_fuzz
+
+    monkeypatch.chdir(tmp_path)
+    assert check_cli(["run", "default", "--max-sim-time", "1"]).ran == "a simulated run"
+    assert check_cli(["bench", "sim"]).ran == "benchmark sim"
+    assert check_cli(["run", "default", "--seed", "-1"]).problems == []
+
+    def two_lines(argv: list[str]) -> int:
+        print("explore: error: one\nexplore: error: two", file=sys.stderr)
+        return 2
+
+    fakes = {"raises": lambda argv: {}["x"], "two_lines": two_lines, "exit_0": lambda argv: 0}
+    for name, fake in fakes.items():
+        monkeypatch.setattr(explore.cli, "main", fake)
+        report = run_cli_fuzz(cases=[("x",)])
+        assert report.cli_cases == 1 and len(report.cli_failures) == 1, name
+        counts = (report.cli_tracebacks, report.cli_multiline_errors, report.cli_wrong_exit)
+        assert counts == {"raises": (1, 0, 0), "two_lines": (0, 1, 0), "exit_0": (0, 1, 1)}[name], name
