@@ -1,10 +1,15 @@
 """The ``explore`` command line.
 
-Every user error is printed as one line (``file:line: 'key': reason``) with exit code 2;
-there are no tracebacks for bad input. ``explore validate`` prints every problem of every
-file it checks (a plan's: each node, each expression, each skill leaf and each file it
-names — robot, scene, sensors, skill files, subtrees, recognizer models), one line each,
-and exits 2 when any file has one. ``explore run`` exits 0 for a ``success``, 1 for any
+Every user error is printed as one line on stderr (``explore: error: file:line: 'key':
+reason``) with exit code 2; there are no tracebacks for bad input (``explore bench fuzz``
+checks this on generated command lines). Options are spelt out in full (no abbreviations);
+``-v`` and ``--version`` may follow the command; a path must not be empty; a command whose
+actions are sub-commands (``plan``, ``dataset``, ``skills``) given none prints its own usage
+and exits 2. Every command that prints data takes ``--json``: one JSON document on stdout.
+``explore validate`` prints every problem of every file it checks (a plan's: each node,
+each expression, each skill leaf and each file it names — robot, scene, sensors, skill
+files, subtrees, recognizer models), one line each on stdout, and when any file has one,
+says how many files are invalid on stderr and exits 2. ``explore run`` exits 0 for a ``success``, 1 for any
 other status (``degraded``: the tree succeeded but the safety monitor tripped; ``failure``;
 ``timeout``: the sim-time limit came first; ``error``: the run broke), 2 for bad input, 130
 for Ctrl-C (status ``interrupted``).
