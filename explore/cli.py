@@ -9,10 +9,10 @@ and exits 2. Every command that prints data takes ``--json``: one JSON document 
 ``explore validate`` prints every problem of every file it checks (a plan's: each node,
 each expression, each skill leaf and each file it names — robot, scene, sensors, skill
 files, subtrees, recognizer models), one line each on stdout, and when any file has one,
-says how many files are invalid on stderr and exits 2. ``explore run`` exits 0 for a ``success``, 1 for any
-other status (``degraded``: the tree succeeded but the safety monitor tripped; ``failure``;
-``timeout``: the sim-time limit came first; ``error``: the run broke), 2 for bad input, 130
-for Ctrl-C (status ``interrupted``).
+says how many files are invalid on stderr and exits 2. ``explore run`` exits 0 for a
+``success``, 1 for any other status (``degraded``: the tree succeeded but the safety
+monitor tripped; ``failure``; ``timeout``: the sim-time limit came first; ``error``: the
+run broke), 2 for bad input, 130 for Ctrl-C (status ``interrupted``).
 """
 from __future__ import annotations
 
