@@ -239,7 +239,8 @@ _TIME_LIMIT_REASON = "sim-time limit of "
 
 def upgraded_status(status: str, reason: str | None) -> str:
     """A schema-2 status in today's words: ``failed`` is ``error``; ``interrupted`` by the
-    sim-time limit (its reason says so) is ``timeout``, by Ctrl-C it stays ``interrupted``."""
+    sim-time limit (its reason says so) is ``timeout``, by Ctrl-C it stays ``interrupted``.
+    A schema-3 status comes back as it is."""
     if status == "failed":
         return "error"
     if status == "interrupted" and str(reason or "").startswith(_TIME_LIMIT_REASON):

@@ -467,12 +467,19 @@ def _write_skill_plan(sweep: Sweep, target: Path) -> Path:
 # ----------------------------------------------------------------------- episode function
 def metric_value(data: Mapping[str, Any], name: str) -> Any:
     """A built-in metric or the value at a dotted path of a run's ``result.json`` (``None``
-    when absent)."""
+    when absent). ``status`` is in today's words also for an episode recorded before
+    result.json schema 3 (:func:`explore.results.upgraded_status`), so a resumed sweep's
+    table does not mix ``interrupted`` and ``timeout`` for one thing."""
+    from explore.results import upgraded_status
+
     counts = data.get("counts") or {}
     est = data.get("estimates") or {}
+    status = data.get("status")
+    if isinstance(status, str):
+        status = upgraded_status(status, data.get("reason"))
     builtin = {
-        "status": lambda: data.get("status"),
-        "success": lambda: 1 if data.get("status") == "success" else 0,
+        "status": lambda: status,
+        "success": lambda: 1 if status == "success" else 0,
         "reason": lambda: data.get("reason") or "; ".join(data.get("degraded_reasons") or []),
         "n_safety_trips": lambda: len(data.get("safety_trips") or []),
         "n_contacts": lambda: len(data.get("contacts") or []),

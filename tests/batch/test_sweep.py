@@ -274,3 +274,15 @@ def test_cli_json_prints_the_summary_and_the_files(tmp_path, capsys):
     assert (doc["summary"]["episodes"], doc["summary"]["ok"], doc["summary"]["failed"]) == (6, 6, 0)
     assert doc["written"] == {"table": str(out / "table.csv"), "summary": str(out / "summary.json"),
                               "plots": [str(out / "plots" / "y_vs_x.png")]}
+
+
+def test_an_episode_recorded_before_schema_3_reads_with_todays_status():
+    from explore.batch.sweep import metric_value
+
+    old = {"status": "interrupted", "reason": "sim-time limit of 0.3 s reached"}
+    assert metric_value(old, "status") == "timeout" and metric_value(old, "success") == 0
+    assert metric_value({"status": "failed", "reason": "RuntimeError: boom"}, "status") == "error"
+    ctrl_c = {"status": "interrupted", "reason": "interrupted by the user (Ctrl-C)"}
+    assert metric_value(ctrl_c, "status") == "interrupted"
+    for now in ("success", "degraded", "failure", "timeout", "error"):
+        assert metric_value({"status": now, "reason": "sim-time limit of 1 s reached"}, "status") == now
