@@ -1,28 +1,37 @@
 """The ``explore`` command line.
 
-Every user error is printed as one line (``file:line: 'key': reason``) with exit code 2;
-there are no tracebacks for bad input. ``explore validate`` prints every problem of every
-file it checks (a plan's: each node, each expression, each skill leaf and each file it
-names — robot, scene, sensors, skill files, subtrees, recognizer models), one line each,
-and exits 2 when any file has one. ``explore run`` exits 0 for a ``success``, 1 for any
-other status (``degraded``: the tree succeeded but the safety monitor tripped), 2 for bad
-input, 130 for Ctrl-C.
+Every user error is printed as one line on stderr (``explore: error: file:line: 'key':
+reason``) with exit code 2; there are no tracebacks for bad input (``explore bench fuzz``
+checks this on generated command lines). Options are spelt out in full (no abbreviations);
+``-v`` and ``--version`` may follow the command; a path must not be empty; a command whose
+actions are sub-commands (``plan``, ``dataset``, ``skills``) given none prints its own usage
+and exits 2. Every command that prints data takes ``--json``: one JSON document on stdout.
+``explore validate`` prints every problem of every file it checks (a plan's: each node,
+each expression, each skill leaf and each file it names — robot, scene, sensors, skill
+files, subtrees, recognizer models), one line each on stdout, and when any file has one,
+says how many files are invalid on stderr and exits 2. ``explore run`` exits 0 for a
+``success``, 1 for any other status (``degraded``: the tree succeeded but the safety
+monitor tripped; ``failure``; ``timeout``: the sim-time limit came first; ``error``: the
+run broke), 2 for bad input, 130 for Ctrl-C (status ``interrupted``).
 """
 from __future__ import annotations
 
 import argparse
+import functools
 import json
 import logging
+import math
 import sys
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Any, Callable, NoReturn, Sequence
 
 import numpy as np
 
 from explore.config import load_yaml
 from explore.errors import ConfigError, ExploreError, Location, did_you_mean
 
-__all__ = ["main", "FILE_KINDS", "validate_file", "shipped_files"]
+__all__ = ["main", "FILE_KINDS", "validate_file", "shipped_files", "build_parser", "bench_text",
+           "package_version"]
 
 log = logging.getLogger("explore")
 
@@ -61,9 +70,10 @@ def _load_skill(path: Path) -> object:
     return validate_skill_file(path)
 
 
-def _load_plan(path: Path) -> object:
+def _load_plan(path: Path, warnings: list[str] | None = None) -> object:
     """Every problem of a plan (:func:`planner.plan.check_plan`) and of the files it names
-    (:func:`explore.run.check_plan_refs`), raised together as one :class:`ConfigErrors`."""
+    (:func:`explore.run.check_plan_refs`), raised together as one :class:`ConfigErrors`;
+    its warnings go to ``warnings`` (printed without one)."""
     from explore.config import Problems
     from explore.run import check_plan_refs
     from planner.plan import check_plan
@@ -73,11 +83,12 @@ def _load_plan(path: Path) -> object:
     problems = Problems()
     for err in found:
         problems.add(err)
-    warnings: list[str] = []
-    if plan is not None:
-        warnings = check_plan_refs(plan, problems)
-    for w in warnings:
-        print(f"warning {w}")
+    found_warnings = check_plan_refs(plan, problems) if plan is not None else []
+    if warnings is not None:
+        warnings.extend(found_warnings)
+    else:
+        for w in found_warnings:
+            print(f"warning {w}")
     problems.errors.sort(key=lambda e: (str(e.location.file), e.location.line or 0))
     problems.raise_any()
     return plan
@@ -120,9 +131,11 @@ def shipped_files() -> list[Path]:
     return out
 
 
-def validate_file(path: Path, kinds: dict[str, tuple[Callable[[Path], object], Path]] | None = None) -> str:
+def validate_file(path: Path, kinds: dict[str, tuple[Callable[[Path], object], Path]] | None = None, *,
+                  warnings: list[str] | None = None) -> str:
     """Load ``path`` with the loader of its ``kind:`` (from ``kinds``, default
-    :data:`FILE_KINDS`); returns the kind."""
+    :data:`FILE_KINDS`); returns the kind. ``warnings`` collects what the shipped plan
+    loader warns about (a dataset folder not collected yet); without it they are printed."""
     kinds = FILE_KINDS if kinds is None else kinds
     doc = load_yaml(path)
     if not isinstance(doc.data, dict):
@@ -134,7 +147,11 @@ def validate_file(path: Path, kinds: dict[str, tuple[Callable[[Path], object], P
     if not isinstance(kind, str) or kind not in kinds:
         raise ConfigError(f"unknown kind {kind!r}" + did_you_mean(str(kind), kinds),
                           doc.location(("kind",), "kind"))
-    kinds[kind][0](path)
+    loader = kinds[kind][0]
+    if loader is _load_plan and warnings is not None:
+        _load_plan(path, warnings)
+    else:
+        loader(path)
     return str(kind)
 
 
@@ -146,20 +163,41 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         raise ConfigError("give one or more files to validate, or --all")
     from explore.config import ConfigErrors
 
-    bad = 0
-    n_problems = 0
+    files: list[dict[str, object]] = []
     for path in paths:
+        warnings: list[str] = []
         try:
-            kind = validate_file(path)
-            print(f"ok      {kind:<7} {path}")
+            kind: str | None = validate_file(path, warnings=warnings)
+            problems: list[str] = []
         except ExploreError as exc:
-            bad += 1
-            problems = exc.problems if isinstance(exc, ConfigErrors) else [exc]
-            n_problems += len(problems)
+            kind = None
+            problems = [str(p) for p in (exc.problems if isinstance(exc, ConfigErrors) else [exc])]
+        files.append({"path": str(path), "kind": kind, "ok": not problems, "problems": problems,
+                      "warnings": warnings})
+        if not args.json:
+            for w in warnings:
+                print(f"warning {w}")
             for p in problems:
                 print(f"error   {p}")
-    print(f"{len(paths) - bad} valid, {bad} invalid" + (f" ({n_problems} problems)" if n_problems > bad else ""))
-    return 2 if bad else 0
+            if not problems:
+                print(f"ok      {kind:<7} {path}")
+    bad = sum(1 for f in files if not f["ok"])
+    n_problems = sum(len(f["problems"]) for f in files)  # type: ignore[arg-type]
+    if args.json:
+        _print_json({"files": files, "valid": len(files) - bad, "invalid": bad, "problems": n_problems})
+    else:
+        print(f"{len(paths) - bad} valid, {bad} invalid" + (f" ({n_problems} problems)" if n_problems > bad else ""))
+    if bad:  # the report is on stdout; the verdict, like every error, one line on stderr
+        raise ConfigError(f"{bad} of {len(files)} file{'s' if len(files) > 1 else ''} invalid"
+                          + (f" ({n_problems} problems)" if n_problems > bad else ""))
+    return 0
+
+
+def _print_json(doc: object) -> None:
+    """``--json``: the command's data as one JSON document on stdout (NaN and ±inf as null)."""
+    from explore.results import to_jsonable
+
+    print(json.dumps(to_jsonable(doc), allow_nan=False))
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
@@ -191,6 +229,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
         result = run_plan(args.plan, opts, on_progress=on_progress)
     d = result.to_dict()
+    if args.json:
+        _print_json(d)
+    else:
+        _print_run_summary(d, Path(args.out))
+    from explore.run import USER_INTERRUPT
+
+    if d.get("reason") == USER_INTERRUPT:
+        return 130  # the shell's code for SIGINT; result.json holds what was measured
+    return 0 if d["status"] == "success" else 1
+
+
+def _print_run_summary(d: dict[str, Any], out: Path) -> None:
+    """The end of ``explore run``: status, contacts, edges, corners, times, force, trips."""
     timings = d["timings"]
     edges = d["estimates"]["edges"]
     trips = d.get("safety_trips") or []
@@ -217,43 +268,52 @@ def _cmd_run(args: argparse.Namespace) -> int:
     detected = (d["extra"].get("sensor_health") or {}).get("detected")
     if detected:
         print(f"sensor faults detected: {', '.join(sorted(detected))}")
-    print(f"written     {Path(args.out) / 'result.json'}" + (f", {d['extra'].get('rrd')}" if d['extra'].get('rrd') else ""))
-    from explore.run import USER_INTERRUPT
-
-    if d.get("reason") == USER_INTERRUPT:
-        return 130  # the shell's code for SIGINT; result.json holds what was measured
-    return 0 if d["status"] == "success" else 1
+    print(f"written     {out / 'result.json'}" + (f", {d['extra'].get('rrd')}" if d['extra'].get('rrd') else ""))
 
 
 def _check_run_options(args: argparse.Namespace) -> None:
     """Bad ``explore run`` option values as one-line errors, before anything is built."""
-    import math
     import os
 
-    if args.seed is not None and args.seed < 0:
-        raise ConfigError(f"--seed must be a non-negative integer, got {args.seed}")
-    if args.max_sim_time is not None and not (math.isfinite(args.max_sim_time) and args.max_sim_time > 0):
-        raise ConfigError(f"--max-sim-time must be a positive number of seconds, got {args.max_sim_time:g}")
+    _check_seed(args.seed)
+    _check_seconds(args.max_sim_time, "--max-sim-time")
     if args.gui and sys.platform.startswith("linux") and not (
             os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         raise ConfigError("--gui needs a display (DISPLAY is not set); run headless without --gui")
-
-    def writable_folder(folder: Path, option: str) -> None:
-        """``folder`` exists as a writable folder or can be made (nothing is created here)."""
-        existing = folder.absolute()
-        while not existing.exists() and existing != existing.parent:
-            existing = existing.parent
-        if not existing.is_dir():
-            raise ConfigError(f"{option}: '{existing}' is a file, expected a folder")
-        if not os.access(existing, os.W_OK | os.X_OK):
-            raise ConfigError(f"{option}: folder '{existing}' is not writable")
-
-    writable_folder(Path(args.out), "--out")
+    _writable_folder(Path(args.out), "--out")
     if args.rrd:
         rrd = Path(args.rrd)
         if rrd.is_dir():
             raise ConfigError(f"--rrd: '{rrd}' is a folder, expected a file name (e.g. {rrd / 'run.rrd'})")
-        writable_folder(rrd.parent, "--rrd")
+        _writable_folder(rrd.parent, "--rrd")
+
+
+def _check_seed(seed: int | None, option: str = "--seed") -> None:
+    if seed is not None and seed < 0:
+        raise ConfigError(f"{option} must be a non-negative integer, got {seed}")
+
+
+def _check_seconds(value: float | None, option: str) -> None:
+    if value is not None and not (math.isfinite(value) and value > 0):
+        raise ConfigError(f"{option} must be a positive number of seconds, got {value:g}")
+
+
+def _check_at_least(value: int | None, least: int, option: str) -> None:
+    if value is not None and value < least:
+        raise ConfigError(f"{option} must be >= {least}, got {value}")
+
+
+def _writable_folder(folder: Path, option: str) -> None:
+    """``folder`` exists as a writable folder or can be made (nothing is created here)."""
+    import os
+
+    existing = folder.absolute()
+    while not existing.exists() and existing != existing.parent:
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ConfigError(f"{option}: '{existing}' is a file, expected a folder")
+    if not os.access(existing, os.W_OK | os.X_OK):
+        raise ConfigError(f"{option}: folder '{existing}' is not writable")
 
 
 def _cmd_plan_show(args: argparse.Namespace) -> int:
@@ -262,20 +322,45 @@ def _cmd_plan_show(args: argparse.Namespace) -> int:
     from skills.library import SkillLibrary
 
     plan = load_plan(args.plan, SkillLibrary.default())
-    print(render_dot(plan) if args.dot else render_unicode(plan))
-    return 0
+    if args.json:
+        from planner.display import plan_dict
 
-
-def _cmd_skills(args: argparse.Namespace) -> int:
-    from skills.library import list_skills, show_skill
-
-    if args.action == "list":
-        print(list_skills())
+        _print_json(plan_dict(plan))
     else:
-        if not args.name:
-            raise ConfigError("'explore skills show' needs a skill name")
-        print(show_skill(args.name, as_json=args.json))
+        print(render_dot(plan) if args.dot else render_unicode(plan))
     return 0
+
+
+def _cmd_skills_list(args: argparse.Namespace) -> int:
+    from skills.library import SkillLibrary, list_skills
+
+    if args.json:  # every skill as `explore skills show NAME --json` describes it
+        library = SkillLibrary.default()
+        _print_json([library.describe(n) for n in library.names()])
+    else:
+        print(list_skills())
+    return 0
+
+
+def _cmd_skills_show(args: argparse.Namespace) -> int:
+    from skills.library import show_skill
+
+    if not args.name:
+        raise ConfigError("'explore skills show' needs a skill name")
+    print(show_skill(args.name, as_json=args.json))
+    return 0
+
+
+def _needs_action(parser: argparse.ArgumentParser) -> Callable[[argparse.Namespace], int]:
+    """The command of a parser whose actions are sub-commands (``explore plan``), given
+    none: its own help on stdout, a one-line error (exit 2)."""
+    actions = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+
+    def call(args: argparse.Namespace) -> int:
+        print(parser.format_help(), end="")
+        raise ConfigError(f"'{parser.prog}' needs an action: {', '.join(actions.choices)}")
+
+    return call
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
@@ -289,17 +374,24 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         if not sep or not metric or not axis:
             raise ConfigError(f"--plot {spec!r}: expected METRIC:AXIS")
         plots.append((metric, axis))
-    if args.workers is not None and args.workers < 1:
-        raise ConfigError(f"--workers must be >= 1, got {args.workers}")
+    _check_at_least(args.workers, 1, "--workers")
+    if out is not None:
+        _writable_folder(out, "--out")
     sweep = load_sweep(args.sweep, out_dir=out)
-    out = out or Path("results") / "batch" / sweep.name
+    if out is None:
+        out = Path("results") / "batch" / sweep.name
+        _writable_folder(out, "--out (default)")
     if sweep.file.skill is not None and not args.out:
         sweep = load_sweep(args.sweep, out_dir=out)  # its one-leaf plan next to the results
     outcome = run_sweep(sweep, out, workers=args.workers, ray_address=args.ray,
                         progress=not args.quiet, table_format=args.format, plots=plots)
-    print(summary_text(outcome.summary))
-    print(f"written     {outcome.table}, {outcome.summary_path}"
-          + "".join(f", {p}" for p in outcome.plots))
+    if args.json:
+        _print_json({"summary": outcome.summary, "written": {
+            "table": outcome.table, "summary": outcome.summary_path, "plots": outcome.plots}})
+    else:
+        print(summary_text(outcome.summary))
+        print(f"written     {outcome.table}, {outcome.summary_path}"
+              + "".join(f", {p}" for p in outcome.plots))
     return 1 if outcome.failed else 0
 
 
@@ -340,7 +432,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.sim_minutes is not None:
         if args.name != "soak":
             raise ConfigError(f"--sim-minutes applies to 'explore bench soak', not {args.name!r}")
-        if not args.sim_minutes > 0 or args.sim_minutes != args.sim_minutes:
+        if not (math.isfinite(args.sim_minutes) and args.sim_minutes > 0):
             raise ConfigError(f"--sim-minutes must be a positive number, got {args.sim_minutes:g}")
         kwargs["sim_minutes"] = args.sim_minutes
     if args.ft_sensor is not None:
@@ -356,16 +448,89 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if args.name != "edge_anywhere":
             raise ConfigError(f"--seed, --runs, --workers, --max-sim-time apply to 'explore bench edge_anywhere', "
                               f"not {args.name!r}")
+        _check_seed(args.seed)
+        _check_at_least(args.runs, 1, "--runs")
+        _check_at_least(args.workers, 1, "--workers")
+        _check_seconds(args.max_sim_time, "--max-sim-time")
         kwargs.update({k: v for k, v in runs.items() if v is not None})
     if args.name == "edge_anywhere":
         kwargs["progress"] = not args.json
     result = benches[args.name](**kwargs)
     if args.json:
-        print(json.dumps(result))
+        _print_json(result)
     else:
-        for k, v in result.items():
-            print(f"{k:>40}: {v}")
+        print("\n".join(bench_text(result)))
     return 0
+
+
+#: the widest line ``explore bench NAME`` prints without ``--json``
+TEXT_WIDTH = 100
+_TABLE_ROWS = 12
+
+
+def _scalar_text(v: object) -> str:
+    if v is None:
+        return "-"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float):
+        text = f"{v:.6g}"
+        return text + ".0" if text.lstrip("-").isdigit() else text  # 18.0, not 18
+    if isinstance(v, (list, tuple)) and all(not isinstance(x, (dict, list, tuple)) for x in v):
+        return "[" + ", ".join(_scalar_text(x) for x in v) + "]"
+    if isinstance(v, (dict, list, tuple)):
+        return json.dumps(v, separators=(",", ":"), default=str)
+    return str(v)
+
+
+def _clip(line: str, width: int, more: str = "") -> str:
+    """``line`` cut to ``width`` characters; what was cut is said by ``…`` and ``more``."""
+    if len(line) <= width:
+        return line
+    tail = "…" + (f" ({more})" if more else "")
+    return line[: max(0, width - len(tail))] + tail
+
+
+def bench_text(result: dict, width: int = TEXT_WIDTH) -> list[str]:
+    """A benchmark's result as short readable lines: nested mappings as dotted keys, a list
+    of rows as a small table (the first :data:`_TABLE_ROWS`), every line at most ``width``
+    characters (``--json`` has everything)."""
+    items: list[tuple[str, object]] = []
+
+    def flatten(key: str, v: object) -> None:
+        if isinstance(v, dict) and v:
+            for k, x in v.items():
+                flatten(f"{key}.{k}" if key else str(k), x)
+        else:
+            items.append((key, v))
+
+    flatten("", result)
+    key_w = min(40, max((len(k) for k, v in items if not _is_rows(v)), default=0))
+    lines: list[str] = []
+    for key, v in items:
+        if _is_rows(v):
+            lines.append(f"{key}: {len(v)} rows")  # type: ignore[arg-type]
+            lines.extend(_table(v, width, indent="  "))  # type: ignore[arg-type]
+            continue
+        n = len(v) if isinstance(v, (list, tuple)) else 0
+        lines.append(_clip(f"{key:<{key_w}}  {_scalar_text(v)}", width, f"{n} values, --json" if n else "--json"))
+    return lines
+
+
+def _is_rows(v: object) -> bool:
+    return isinstance(v, list) and bool(v) and all(isinstance(r, dict) for r in v)
+
+
+def _table(rows: list[dict], width: int, indent: str) -> list[str]:
+    columns = list(dict.fromkeys(k for r in rows for k in r))
+    shown = rows[:_TABLE_ROWS]
+    cells = [[_scalar_text(r.get(c)) for c in columns] for r in shown]
+    widths = [max(len(str(c)), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]
+    out = [_clip(indent + "  ".join(f"{c:<{w}}" for c, w in zip(columns, widths)).rstrip(), width)]
+    out += [_clip(indent + "  ".join(f"{x:<{w}}" for x, w in zip(row, widths)).rstrip(), width) for row in cells]
+    if len(rows) > len(shown):
+        out.append(f"{indent}... and {len(rows) - len(shown)} more (--json)")
+    return out
 
 
 def _cmd_dataset_collect(args: argparse.Namespace) -> int:
@@ -374,10 +539,23 @@ def _cmd_dataset_collect(args: argparse.Namespace) -> int:
 
     if args.presses < 1 or args.runs < 2:
         raise ConfigError("--presses must be >= 1 and --runs >= 2 (the last run is the test run)")
+    _check_at_least(args.workers, 1, "--workers")
+    _check_seed(args.seed)
+    _writable_folder(Path(args.out), "--out")
+    if args.objects:
+        from explore.errors import Location
+        from sim.scene import OBJECT_FILES
+
+        for name in args.objects:
+            OBJECT_FILES.resolve(name, location=Location(key="--objects"))
     summary = collect(args.out, objects=args.objects or BOW_OBJECT_NAMES, runs=args.runs,
                       n_presses=args.presses, seed=args.seed, workers=args.workers,
                       progress=not args.quiet, ray_address=args.ray)
-    print(json.dumps(summary))
+    if args.json:
+        _print_json(summary)
+    else:
+        print(f"{summary['folder']}: {summary['runs']} runs ({summary['skipped']} already there), "
+              f"{summary['frames']} frames, {summary['wall_s']:.1f} s")
     return 0
 
 
@@ -389,6 +567,10 @@ def _cmd_dataset_info(args: argparse.Namespace) -> int:
     for e in doc["runs"]:
         d = by_object.setdefault(e["object"], {"train": 0, "test": 0})
         d[e["split"]] += int(e["n_frames"])
+    if args.json:
+        _print_json({"folder": args.folder, "sensor": doc["sensor"], "rows": doc["rows"], "cols": doc["cols"],
+                     "objects": len(doc["objects"]), "runs": len(doc["runs"]), "frames": by_object})
+        return 0
     print(f"{args.folder}: sensor {doc['sensor']} ({doc['rows']} x {doc['cols']}), "
           f"{len(doc['objects'])} objects, {len(doc['runs'])} runs")
     for name, d in by_object.items():
@@ -400,79 +582,153 @@ class _ArgumentError(Exception):
     pass
 
 
+def _nonempty(what: str) -> Callable[[str], str]:
+    """An argparse ``type`` for a path or name: an empty (or blank) one is a usage error;
+    ``--out ""`` would otherwise write into the working directory."""
+
+    def check(value: str) -> str:
+        if not value.strip():
+            raise argparse.ArgumentTypeError(f"expected a non-empty {what}, got {value!r}")
+        return value
+
+    check.__name__ = what
+    return check
+
+
+_PATH = _nonempty("path")
+
+
 class _Parser(argparse.ArgumentParser):
-    def error(self, message: str) -> None:  # one line, no usage dump
+    """Every parser of ``explore`` (sub-parsers inherit the class): an option is spelt out in
+    full (``--se`` is not taken for ``--seed``), a usage error is one line, and every
+    command's parser takes the global options too (:class:`_Commands`)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs["allow_abbrev"] = False
+        super().__init__(*args, **kwargs)
+        self.register("action", "parsers", _Commands)
+
+    def error(self, message: str) -> NoReturn:  # one line, no usage dump
         raise _ArgumentError(message)
 
 
+class _Commands(argparse._SubParsersAction):
+    """Sub-commands whose parsers also take ``-v`` and ``--version``."""
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        parser = super().add_parser(name, **kwargs)
+        _global_options(parser, top=False)
+        return parser
+
+
+@functools.lru_cache(maxsize=1)
+def package_version() -> str:
+    """The installed package's version (its metadata); the source tree's when not installed."""
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("explore")
+    except PackageNotFoundError:
+        from explore import __version__
+
+        return __version__
+
+
+def _global_options(parser: argparse.ArgumentParser, *, top: bool) -> None:
+    """``-v`` and ``--version``, on the top parser and on every command's, so that
+    ``explore run default -v`` is ``explore -v run default``. Below the top their default is
+    left out of the namespace: a command's parser must not reset a ``-v`` given before it."""
+    default = False if top else argparse.SUPPRESS
+    parser.add_argument("-v", "--verbose", action="store_true", default=default, help="log at INFO level")
+    parser.add_argument("--version", action="version", version=f"explore {package_version()}",
+                        help="print the version and exit")
+
+
 def build_parser() -> argparse.ArgumentParser:
-    # sub-parsers inherit the class: every usage error is one line
     parser = _Parser(prog="explore", description="Autonomous haptic exploration with a robot arm.")
-    parser.add_argument("-v", "--verbose", action="store_true", help="log at INFO level")
+    _global_options(parser, top=True)
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
 
     v = sub.add_parser("validate", help="check YAML files (robot, sensor, scene, object, skill, plan)")
-    v.add_argument("paths", nargs="*", help="files to check")
+    v.add_argument("paths", nargs="*", type=_PATH, help="files to check")
     v.add_argument("--all", action="store_true", help="also check every shipped file")
+    v.add_argument("--json", action="store_true", help="print one JSON object: every file's kind, problems, warnings")
     v.set_defaults(func=_cmd_validate)
 
     r = sub.add_parser("run", help="run an exploration plan (headless by default)")
-    r.add_argument("plan", help="shipped plan name (see planner/plans) or a plan file")
+    r.add_argument("plan", type=_PATH, help="shipped plan name (see planner/plans) or a plan file")
     r.add_argument("--seed", type=int, default=None, help="override the plan's seed")
-    r.add_argument("--out", default="results", help="output folder for result.json (default: results)")
-    r.add_argument("--rrd", default=None, help="Rerun recording file (default: OUT/run.rrd)")
+    r.add_argument("--out", default="results", type=_PATH, help="output folder for result.json (default: results)")
+    r.add_argument("--rrd", default=None, type=_PATH, help="Rerun recording file (default: OUT/run.rrd)")
     r.add_argument("--spawn", action="store_true", help="stream to a spawned Rerun viewer instead of a file")
     r.add_argument("--no-record", action="store_true", help="write no .rrd")
     r.add_argument("--gui", action="store_true", help="open the PyBullet GUI (needs a display)")
     r.add_argument("--max-sim-time", type=float, default=None, help="override the plan's sim-time limit, s")
-    r.add_argument("--robot", default=None, metavar="NAME|FILE",
+    r.add_argument("--robot", default=None, type=_nonempty("robot name or file"), metavar="NAME|FILE",
                    help="run with this arm instead of the plan's: a shipped robot (sim/robots: "
                         "iiwa, panda) or a robot YAML file")
     r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    r.add_argument("--json", action="store_true", help="print result.json's content instead of the summary")
     r.add_argument("--fault", action="append", default=[], metavar="NAME=VALUE",
                    help="inject a fault (repeatable), e.g. tactile_dropout=0.3; see docs/safety.md")
     r.set_defaults(func=_cmd_run)
 
     pl = sub.add_parser("plan", help="inspect plans")
     plsub = pl.add_subparsers(dest="plan_command", metavar="ACTION")
+    pl.set_defaults(func=_needs_action(pl))
     ps = plsub.add_parser("show", help="print a plan's tree")
-    ps.add_argument("plan")
-    ps.add_argument("--dot", action="store_true", help="Graphviz dot instead of unicode")
+    ps.add_argument("plan", type=_PATH, help="shipped plan name (see planner/plans) or a plan file")
+    form = ps.add_mutually_exclusive_group()
+    form.add_argument("--dot", action="store_true", help="Graphviz dot instead of unicode")
+    form.add_argument("--json", action="store_true", help="print one JSON object: the header and the tree")
     ps.set_defaults(func=_cmd_plan_show)
 
     sk = sub.add_parser("skills", help="the skill library")
-    sk.add_argument("action", choices=["list", "show"])
-    sk.add_argument("name", nargs="?")
-    sk.add_argument("--json", action="store_true")
-    sk.set_defaults(func=_cmd_skills)
+    sksub = sk.add_subparsers(dest="skills_command", metavar="ACTION")
+    sk.set_defaults(func=_needs_action(sk))
+    skl = sksub.add_parser("list", help="one line per skill: name, kind, what it does")
+    skl.add_argument("--json", action="store_true", help="print one JSON list: every skill as 'show --json'")
+    skl.set_defaults(func=_cmd_skills_list)
+    sks = sksub.add_parser("show", help="a skill's parameters (type, unit, default, range) and outputs")
+    sks.add_argument("name", nargs="?", help="the skill's name")
+    sks.add_argument("--json", action="store_true", help="print one JSON object")
+    sks.set_defaults(func=_cmd_skills_show)
 
     bt = sub.add_parser("batch", help="run a sweep (kind: sweep) on local processes or Ray")
-    bt.add_argument("sweep", help="shipped sweep name (see planner/sweeps) or a sweep file")
+    bt.add_argument("sweep", type=_PATH, help="shipped sweep name (see planner/sweeps) or a sweep file")
     bt.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
-    bt.add_argument("--ray", nargs="?", const="local", default=None, metavar="ADDRESS",
+    bt.add_argument("--ray", nargs="?", const="local", default=None, type=_nonempty("address"),
+                    metavar="ADDRESS",
                     help="run episodes as Ray tasks: a local Ray instance, or a cluster ADDRESS")
-    bt.add_argument("--out", default=None, help="output folder (default: results/batch/SWEEP); "
+    bt.add_argument("--out", default=None, type=_PATH, help="output folder (default: results/batch/SWEEP); "
                     "finished episodes in it are not run again")
     bt.add_argument("--format", choices=["csv", "parquet"], default="csv", help="table format")
     bt.add_argument("--plot", action="append", metavar="METRIC:AXIS",
                     help="also plot METRIC against AXIS as PNG (repeatable)")
     bt.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    bt.add_argument("--json", action="store_true", help="print one JSON object: the summary and the files written")
     bt.set_defaults(func=_cmd_batch)
 
     ds = sub.add_parser("dataset", help="tactile datasets (docs/datasets.md)")
     dssub = ds.add_subparsers(dest="dataset_command", metavar="ACTION")
+    ds.set_defaults(func=_needs_action(ds))
     dc = dssub.add_parser("collect", help="collect the simulated 18-object bag-of-words dataset (resumable)")
-    dc.add_argument("--out", default="data/bow_sim", help="dataset folder (default: data/bow_sim)")
+    dc.add_argument("--out", default="data/bow_sim", type=_PATH, help="dataset folder (default: data/bow_sim)")
     dc.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
     dc.add_argument("--presses", type=int, default=80, help="presses per exploration run (default: 80)")
     dc.add_argument("--runs", type=int, default=5, help="runs per object, the last is the test run (default: 5)")
     dc.add_argument("--seed", type=int, default=0, help="collection seed (default: 0)")
-    dc.add_argument("--objects", nargs="+", default=None, help="object names (default: the 18 bow_* objects)")
-    dc.add_argument("--ray", default=None, metavar="ADDRESS", help="run the episodes on Ray ('local', 'auto', ...)")
+    dc.add_argument("--objects", nargs="+", default=None, type=_nonempty("object name"),
+                    help="object names (default: the 18 bow_* objects)")
+    dc.add_argument("--ray", default=None, type=_nonempty("address"), metavar="ADDRESS",
+                    help="run the episodes on Ray ('local', 'auto', ...)")
     dc.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    dc.add_argument("--json", action="store_true", help="print one JSON object: folder, runs, frames, time")
     dc.set_defaults(func=_cmd_dataset_collect)
     di = dssub.add_parser("info", help="summarise a dataset folder")
-    di.add_argument("folder", nargs="?", default="data/bow_sim")
+    di.add_argument("folder", nargs="?", default="data/bow_sim", type=_PATH,
+                    help="the dataset folder (default: data/bow_sim)")
+    di.add_argument("--json", action="store_true", help="print one JSON object: sensor, runs, frames per object")
     di.set_defaults(func=_cmd_dataset_info)
 
     b = sub.add_parser("bench", help="benchmarks that print measured figures")
@@ -480,7 +736,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--json", action="store_true", help="print one JSON object")
     b.add_argument("--sim-minutes", type=float, default=None,
                    help="soak: simulated minutes to run (default 30)")
-    b.add_argument("--ft-sensor", default=None, metavar="SENSOR",
+    b.add_argument("--ft-sensor", default=None, type=_nonempty("sensor name or file"), metavar="SENSOR",
                    help="contacts, edge: the F/T sensor file (shipped name or path; "
                         "default: ftc50_40 for contacts, ftc50_40_drift for edge)")
     b.add_argument("--seed", type=int, default=None, help="edge_anywhere: seed of the drawn poses (default 0)")
@@ -492,6 +748,26 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _import_pybullet_quietly() -> None:
+    """Import PyBullet with its banner dropped: its C module writes ``pybullet build time:
+    ...`` to file descriptor 2 when first imported, a second line on stderr next to a
+    one-line error."""
+    if "pybullet" in sys.modules:
+        return
+    import os
+
+    sys.stderr.flush()
+    saved = os.dup(2)
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 2)
+        import pybullet  # noqa: F401
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+        os.close(null)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -499,19 +775,29 @@ def main(argv: Sequence[str] | None = None) -> int:
     except _ArgumentError as exc:
         print(f"explore: error: {exc} (see 'explore --help')", file=sys.stderr)
         return 2
+    except SystemExit as exc:  # --help, --version: printed, nothing to run
+        return exc.code if isinstance(exc.code, int) else 0
     logging.basicConfig(level=logging.INFO if args.verbose else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     if not getattr(args, "func", None):
         parser.print_help()
         return 0
     try:
-        return int(args.func(args) or 0)
+        _import_pybullet_quietly()
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # a reader that has left is found here, inside the try
+        return code
     except ExploreError as exc:
         print(f"explore: error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print("explore: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # `explore ... | head`: the reader left; no traceback, no flush error
+        import os
+
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return 141  # the shell's code for SIGPIPE
 
 
 if __name__ == "__main__":  # pragma: no cover

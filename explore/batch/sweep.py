@@ -89,7 +89,7 @@ SWEEPS = ShippedFiles("sweep", SWEEPS_DIR)
 
 #: Metrics every plan or skill episode can report (derived from its ``result.json``).
 BUILTIN_METRICS: dict[str, str] = {
-    "status": "the run's status (success, degraded, failure, interrupted, failed)",
+    "status": "the run's status (success, degraded, failure, timeout, interrupted, error)",
     "success": "1 when the run succeeded (status success), else 0 (a degraded run is 0)",
     "n_safety_trips": "safety-monitor trips of the run",
     "reason": "why the run did not succeed (or empty)",
@@ -467,12 +467,19 @@ def _write_skill_plan(sweep: Sweep, target: Path) -> Path:
 # ----------------------------------------------------------------------- episode function
 def metric_value(data: Mapping[str, Any], name: str) -> Any:
     """A built-in metric or the value at a dotted path of a run's ``result.json`` (``None``
-    when absent)."""
+    when absent). ``status`` is in today's words also for an episode recorded before
+    result.json schema 3 (:func:`explore.results.upgraded_status`), so a resumed sweep's
+    table does not mix ``interrupted`` and ``timeout`` for one thing."""
+    from explore.results import upgraded_status
+
     counts = data.get("counts") or {}
     est = data.get("estimates") or {}
+    status = data.get("status")
+    if isinstance(status, str):
+        status = upgraded_status(status, data.get("reason"))
     builtin = {
-        "status": lambda: data.get("status"),
-        "success": lambda: 1 if data.get("status") == "success" else 0,
+        "status": lambda: status,
+        "success": lambda: 1 if status == "success" else 0,
         "reason": lambda: data.get("reason") or "; ".join(data.get("degraded_reasons") or []),
         "n_safety_trips": lambda: len(data.get("safety_trips") or []),
         "n_contacts": lambda: len(data.get("contacts") or []),
@@ -569,11 +576,19 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
               table_format: str = "csv", plots: list[tuple[str, str]] | None = None) -> SweepOutcome:
     """Run every episode of ``sweep`` (resuming what ``out_dir`` already holds), then write
     ``OUT/table.csv|parquet``, ``OUT/summary.json`` and ``OUT/plots/METRIC_vs_AXIS.png``
-    (the sweep's ``plots`` plus ``plots``)."""
+    (the sweep's ``plots`` plus ``plots``). A plot against an unknown axis or an unknown table
+    format is a :class:`ConfigError` before any episode runs."""
     from explore.batch.aggregate import episode_rows, plot_metric, summarize, write_summary, write_table
     from explore.batch.executor import run_episodes
     from explore.results import write_result_json
 
+    wanted = [(p.metric, p.axis) for p in sweep.file.plots] + list(plots or [])
+    for metric, axis in wanted:  # before any episode runs
+        if axis not in sweep.axis_names:
+            raise ConfigError(f"plot axis {axis!r} is not an axis of sweep {sweep.name}"
+                              + did_you_mean(axis, sweep.axis_names))
+    if table_format not in ("csv", "parquet"):
+        raise ConfigError(f"table format {table_format!r}: expected csv or parquet")
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     episodes = sweep.episodes(out)
@@ -593,18 +608,12 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
     else:
         records = [_with_metrics(sweep, r, metrics) for r in records]
     rows = episode_rows(records, sweep.axis_names, metrics)
-    if table_format not in ("csv", "parquet"):
-        raise ConfigError(f"table format {table_format!r}: expected csv or parquet")
     table = write_table(rows, out / f"table.{table_format}")
     summary = summarize(rows, sweep.axis_names, metrics)
     summary["sweep"] = sweep.name
     summary_path = write_summary(summary, out / "summary.json")
     pngs = []
-    wanted = [(p.metric, p.axis) for p in sweep.file.plots] + list(plots or [])
     for metric, axis in dict.fromkeys(wanted):
-        if axis not in sweep.axis_names:
-            raise ConfigError(f"plot axis {axis!r} is not an axis of sweep {sweep.name}"
-                              + did_you_mean(axis, sweep.axis_names))
         safe = "".join(c if c.isalnum() or c in "_-." else "_" for c in f"{metric}_vs_{axis}")
         if any(r["episode_status"] == "ok" for r in rows):
             pngs.append(plot_metric(rows, metric, axis, out / "plots" / f"{safe}.png",

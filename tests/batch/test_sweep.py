@@ -191,9 +191,12 @@ def test_cli_refuses_bad_options_in_one_line(tmp_path, capsys):
     assert main(["batch", str(path), "--plot", "y", "--out", str(tmp_path / "o")]) == 2
     assert main(["batch", str(path), "--workers", "0", "--out", str(tmp_path / "o")]) == 2
     assert main(["batch", str(tmp_path / "missing.yaml")]) == 2
+    assert main(["batch", str(path), "--plot", "y:sed", "--out", str(tmp_path / "o")]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 3 and "expected METRIC:AXIS" in err[0] and "--workers" in err[1]
+    assert len(err) == 4 and "expected METRIC:AXIS" in err[0] and "--workers" in err[1]
     assert "not found" in err[2]
+    assert "plot axis 'sed' is not an axis of sweep" in err[3] and "did you mean 'seed'" in err[3]
+    assert not (tmp_path / "o").exists()  # refused before any episode ran
 
 
 def test_cli_plot_option_adds_a_png(tmp_path):
@@ -213,7 +216,7 @@ axes: {seed: [0, 1]}
 metrics: [status]
 """
     first = run_sweep(load_sweep(_write(tmp_path, text)), tmp_path / "out", workers=2, progress=False)
-    assert [r["status"] for r in first.rows] == ["interrupted", "interrupted"]
+    assert [r["status"] for r in first.rows] == ["timeout", "timeout"]
     more = text.replace("metrics: [status]", "metrics: [status, timings.sim_time_s, seed, n_contacts]")
     again = run_sweep(load_sweep(_write(tmp_path, more, "more.yaml")), tmp_path / "out", workers=2,
                       progress=False)
@@ -260,3 +263,26 @@ axes: {seed: [0, 1]}
     with pytest.raises(ConfigError, match=r"robot file 'nosuch/arm.yaml' not found"):
         load_sweep(_write(tmp_path, base.replace("axes: {seed: [0, 1]}", "axes: {robot: [nosuch/arm.yaml]}"),
                           "bad2.yaml"))
+
+
+def test_cli_json_prints_the_summary_and_the_files(tmp_path, capsys):
+    path = _write(tmp_path, GRID)
+    out = tmp_path / "o"
+    assert main(["batch", str(path), "--workers", "1", "--out", str(out), "-q", "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["summary"] == json.loads((out / "summary.json").read_text())
+    assert (doc["summary"]["episodes"], doc["summary"]["ok"], doc["summary"]["failed"]) == (6, 6, 0)
+    assert doc["written"] == {"table": str(out / "table.csv"), "summary": str(out / "summary.json"),
+                              "plots": [str(out / "plots" / "y_vs_x.png")]}
+
+
+def test_an_episode_recorded_before_schema_3_reads_with_todays_status():
+    from explore.batch.sweep import metric_value
+
+    old = {"status": "interrupted", "reason": "sim-time limit of 0.3 s reached"}
+    assert metric_value(old, "status") == "timeout" and metric_value(old, "success") == 0
+    assert metric_value({"status": "failed", "reason": "RuntimeError: boom"}, "status") == "error"
+    ctrl_c = {"status": "interrupted", "reason": "interrupted by the user (Ctrl-C)"}
+    assert metric_value(ctrl_c, "status") == "interrupted"
+    for now in ("success", "degraded", "failure", "timeout", "error"):
+        assert metric_value({"status": now, "reason": "sim-time limit of 1 s reached"}, "status") == now
