@@ -22,6 +22,7 @@ from explore.testing import KinematicRobot, padded_urdf
 from explore.types import Pose, Wrench
 from explore.viz import CONTACT_COLORS, UNSAFE_RING_COLOR, Recorder, joint_transforms
 from skills.base import ShapeEstimate
+from tests.explore.rrd import read_rrd, rows, static_value
 
 HOME = np.deg2rad([0.0, 45.0, 0.0, -75.0, 0.0, 60.0, 0.0])
 DT = 0.001
@@ -95,32 +96,6 @@ def run(recorder: Recorder, duration_s: float = DURATION_S, scene: list[dict] | 
         robot.command_joint_positions(HOME + 0.3 * math.sin(2 * math.pi * 0.5 * t))
         robot.step()
     return robot, est
-
-
-def read_rrd(path: Path) -> dict[str, list[Any]]:
-    """entity path → its record batches."""
-    out: dict[str, list[Any]] = defaultdict(list)
-    for chunk in RrdReader(path).stream().to_chunks():
-        out[chunk.entity_path].append(chunk.to_record_batch())
-    return out
-
-
-def rows(batches: list[Any], column: str) -> list[tuple[float, Any]]:
-    """(sim_time in s, value) of every temporal row holding ``column``, in time order."""
-    out = []
-    for rb in batches:
-        if column not in rb.schema.names or "sim_time" not in rb.schema.names:
-            continue
-        for t, v in zip(rb.column("sim_time").to_pylist(), rb.column(column).to_pylist()):
-            out.append((t.total_seconds(), v))
-    return sorted(out, key=lambda r: r[0])
-
-
-def static_value(batches: list[Any], column: str) -> Any:
-    for rb in batches:
-        if column in rb.schema.names and "sim_time" not in rb.schema.names:
-            return rb.column(column).to_pylist()[-1]
-    raise KeyError(column)
 
 
 @pytest.fixture(scope="module")
