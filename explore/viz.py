@@ -3,7 +3,8 @@
 Skills never call Rerun. The control loop calls :meth:`Recorder.observe` once per control
 tick; the recorder samples the robot, the haptic state and the shape estimate at
 ``rate_hz`` of **simulation** time (default 30 Hz) and does nothing else on the other ticks
-(one float comparison). Samples are buffered and sent in column batches
+(one float comparison; the tick's time and estimate are kept for :meth:`close`). Samples are
+buffered and sent in column batches
 (``send_columns``, every ``batch_frames`` samples, and on :meth:`flush`/:meth:`close`), which
 costs ~10 x less than one ``log`` call per stream per sample.
 
@@ -36,11 +37,19 @@ Entity paths
                                                 darker when unsafe)
 ``/world/contacts/unsafe``                      ``LineStrips3D``: a red ring around each unsafe
                                                 contact, in the plane normal to the contact normal
-``/world/estimate/edges``                       ``LineStrips3D``: the estimate's edge segments
-                                                (the full set, re-logged when it changes)
+``/world/estimate/edges``                       ``LineStrips3D``: the estimate's edges, one strip
+                                                each (``start``-``end``, or a curve's ``points``),
+                                                labelled with the skill that found it
+``/world/estimate/corners``                     ``Points3D``: corners
+``/world/estimate/regions``                     ``Points3D``: classified regions
+                                                (``estimate.values["regions"]`` with a ``point``),
+                                                labelled and coloured by class
 ``/world/estimate/hypotheses``                  ``LineStrips3D``: recognition hypotheses as ghost
-                                                outlines (``estimate.values["hypotheses"]``)
-``/world/estimate/corners``                     ``Points3D``: corners (full set)
+                                                outlines (``estimate.values["hypotheses"]``, best
+                                                first), labelled with the object (and its
+                                                ``probability`` when the hypothesis has one)
+``/plots/estimate/radius_m``                    ``Scalars``: ``estimate.values["radius_m"]`` (a
+                                                bar's or surface's radius of curvature)
 ``/world/objects/<name>``                       scene objects (static): ``Transform3D`` + geometry,
                                                 ``.../outline`` when outline points are given
 ``/plots/force/{x,y,z}``, ``/plots/torque/{x,y,z}``
@@ -52,8 +61,15 @@ Entity paths
 ``/plots/scores/<name>``                        ``Scalars``: the estimate's alignment scores
                                                 (NaN = no score)
 ``/estimate/values``                            ``TextDocument``: the estimate's named values
+                                                (hypotheses without their outlines), as JSON
 ``/log``                                        ``TextLog``: :meth:`Recorder.log_event`
 ==============================================  ===================================================
+
+The estimate's sets (edges, corners, regions, hypotheses, the radius) are logged in full at
+the first sample that sees them changed, and once more at :meth:`close`, at the time of the
+last observed tick: a set that changes in a tick that is not sampled (the run's result, made
+in the tick where the tree ends) is in the file, and the end of the timeline shows the
+final estimate.
 
 Contacts are logged incrementally (only the ones not logged yet; the estimate's contact
 list is assumed to grow by appending; a shorter list restarts the count). Each row holds
@@ -114,6 +130,12 @@ CONTACT_COLORS: dict[tuple[str, bool], tuple[int, int, int, int]] = {
 UNSAFE_RING_COLOR = (230, 30, 30, 255)
 EDGE_COLOR = (30, 120, 255, 255)
 CORNER_COLOR = (255, 0, 255, 255)
+#: RGBA per region class (``classify_region``)
+REGION_COLORS: dict[str, tuple[int, int, int, int]] = {
+    "surface": (60, 160, 255, 255),
+    "hole": (20, 20, 20, 255),
+    "cavity": (160, 60, 200, 255),
+}
 PAD_COLOR = (200, 200, 200, 255)
 ACTIVE_COLOR = (80, 160, 255, 255)
 OBJECT_COLOR = (170, 170, 190, 255)
@@ -316,20 +338,56 @@ def _hypotheses_key(hyps: Any) -> Any:
     if not hyps:
         return ()
     return tuple((h.get("object"), round(float(h.get("theta", 0.0)), 4), round(float(h.get("x", 0.0)), 5),
-                  round(float(h.get("y", 0.0)), 5)) for h in hyps)
+                  round(float(h.get("y", 0.0)), 5), h.get("probability")) for h in hyps)
+
+
+def _hypothesis_label(h: Mapping[str, Any]) -> str:
+    p = h.get("probability")
+    return f"{h.get('object')}" + (f" p={float(p):.2f}" if p is not None else "")
 
 
 def _hypotheses_strips(hyps: Sequence[Mapping[str, Any]]) -> rr.LineStrips3D:
     """Recognition hypotheses (``estimate.values["hypotheses"]``, best first) as ghost
     outlines: closed world polylines, the best one brighter."""
-    strips, colors = [], []
+    strips, colors, labels = [], [], []
     for k, h in enumerate(hyps):
         pts = np.asarray(h.get("outline_w") or [], dtype=float).reshape(-1, 3)
         if len(pts) < 2:
             continue
         strips.append(np.vstack([pts, pts[:1]]))
         colors.append((80, 220, 120, 230) if k == 0 else (200, 200, 200, 110))
-    return rr.LineStrips3D(strips, colors=colors, radii=0.0008 if strips else None)
+        labels.append(_hypothesis_label(h))
+    return rr.LineStrips3D(strips, colors=colors, radii=0.0008 if strips else None,
+                           labels=labels or None, show_labels=False)
+
+
+def _edges_strips(edges: Sequence[Mapping[str, Any]]) -> rr.LineStrips3D:
+    """The estimate's edges: a curve (``model: curve``) through its ``points``, a line from
+    ``start`` to ``end``."""
+    strips = []
+    for e in edges:
+        pts = e.get("points")
+        if pts is not None and len(pts) >= 2:
+            strips.append(np.asarray(pts, dtype=float).reshape(-1, 3))
+        else:
+            strips.append(np.array([e["start"], e["end"]], dtype=float))
+    return rr.LineStrips3D(strips, colors=[EDGE_COLOR] * len(strips), radii=0.001,
+                           labels=[str(e.get("source", "")) for e in edges], show_labels=False)
+
+
+def _regions_points(regions: Sequence[Mapping[str, Any]]) -> rr.Points3D:
+    """Classified regions with a probed point, coloured by class (see :data:`REGION_COLORS`)."""
+    placed = [r for r in regions if r.get("point") is not None]
+    pts = np.array([r["point"] for r in placed], dtype=float).reshape(-1, 3)
+    return rr.Points3D(pts, colors=[REGION_COLORS.get(str(r.get("class")), (128, 128, 128, 255))
+                                    for r in placed],
+                       radii=0.003, labels=[str(r.get("class")) for r in placed])
+
+
+def _set_key(items: Sequence[Any]) -> Any:
+    """What tells a grown or changed set apart: its length and its last item (sets grow by
+    appending)."""
+    return (len(items), repr(items[-1])) if items else ()
 
 
 def _norm_level(level: str) -> str:
@@ -377,7 +435,9 @@ class Recorder:
         self._closed = False
         self._started = False
         self._next_t = -math.inf  # observe() is due when t >= _next_t
-        self._last_t = -math.inf
+        self._last_t = -math.inf  # the last sample's time
+        self._tick_t = -math.inf  # the last observed tick's time
+        self._estimate: Any = None  # the last observed tick's estimate
         self.frames_logged = 0
 
         if not self.enabled:
@@ -537,6 +597,7 @@ class Recorder:
             rrb.Tabs(
                 rrb.TextLogView(name="log", origin="/log"),
                 rrb.TextDocumentView(name="estimate", origin="/estimate"),
+                rrb.TimeSeriesView(name="radius [m]", origin="/plots/estimate"),
             ),
             row_shares=[2, 2, 2, 2, 2],
         )
@@ -619,12 +680,10 @@ class Recorder:
         self._last_frame_key: tuple[float, int] | None = None
         self._score_t: list[float] = []
         self._scores: dict[str, list[float]] = {}
-        self._estimate: Any = None
+        self._estimate = None
         self._n_contacts = 0
-        self._edges_key: Any = (0, None)
-        self._corners_key: Any = (0, None)
-        self._values_text: str | None = None
-        self._hyp_key: Any = None
+        #: entity → (key, sim time) of its last log, for the estimate's sets and values
+        self._logged: dict[str, tuple[Any, float]] = {}
 
     # -- per tick --------------------------------------------------------------------------
     def observe(self, robot: "Robot", haptic_state: "HapticState | None",
@@ -633,12 +692,18 @@ class Recorder:
         t = haptic_state.time_s if haptic_state is not None else robot.time_s()
         if t < self._next_t:
             if t >= self._last_t:
+                self._tick_t = t
+                if estimate is not None:
+                    self._estimate = estimate
                 return
             self._rewind(t)  # the clock went backwards: a new run on the same recorder
         self._sample(robot, haptic_state, estimate, t)
+        self._tick_t = t
 
     def _rewind(self, t: float) -> None:
         self.flush()
+        self._log_final()  # the previous run's estimate as it ended
+        self._logged = {}
         self._next_t = -math.inf
         self._last_t = t
         self._last_frame_key = None
@@ -679,7 +744,7 @@ class Recorder:
             self._img.append(np.ascontiguousarray(frame.counts, dtype=self._img_dtype).tobytes())
         if estimate is not None:
             self._estimate = estimate
-            self._check_shapes(estimate, t)
+            self._log_sets(estimate, t)
             if estimate.scores:
                 j = len(self._score_t)
                 self._score_t.append(t)
@@ -741,12 +806,38 @@ class Recorder:
                                  columns=rr.Scalars.columns(scalars=np.asarray(col, dtype=float)))
             self._score_t, self._scores = [], {}
         if self._estimate is not None:
-            self._flush_estimate(self._estimate)
+            self._flush_estimate(self._estimate, float(self._last_t))
 
-    def _flush_estimate(self, est: "ShapeEstimate") -> None:
+    def _log_final(self) -> None:
+        """The estimate as the run ends, at the last observed tick: its contacts not logged
+        yet, and every set and the values once more (also those that did not change)."""
+        est = self._estimate
+        if not self.enabled or not self._started or self._closed or est is None:
+            return
+        t = max(self._tick_t, self._last_t)
+        self._log_sets(est, t, again=True)
+        self._flush_estimate(est, t, again=True)
+
+    def _due(self, entity: str, key: Any, t: float, again: bool) -> bool:
+        """Whether ``entity`` is to be logged at ``t``: its key changed since its last log,
+        or ``again`` and it was not logged at ``t`` already; never for a set (key ``()``)
+        that has held nothing yet. Records the log when it is due."""
+        prev = self._logged.get(entity)
+        if prev is None:
+            due = key != ()
+        elif prev[0] != key:
+            due = True
+        else:
+            due = again and prev[1] != t
+        if due:
+            self._logged[entity] = (key, t)
+        return due
+
+    def _flush_estimate(self, est: "ShapeEstimate", t_now: float, again: bool = False) -> None:
+        """Contacts not logged yet; the named values when they changed (with ``again``: also
+        when they did not)."""
         rec = self.rec
         assert rec is not None
-        t_now = float(self._last_t)
         contacts = est.contacts
         if len(contacts) < self._n_contacts:
             self._n_contacts = 0  # the list was replaced by a shorter one: log it from the start
@@ -755,41 +846,43 @@ class Recorder:
             self._log_contacts(new)
             self._n_contacts = len(contacts)
 
-        hyps = est.values.get("hypotheses") if est.values else None
-        hkey = _hypotheses_key(hyps)
-        if hkey != self._hyp_key:
-            self._hyp_key = hkey
-            rec.set_time(TIMELINE, duration=t_now)
-            rec.log("world/estimate/hypotheses", _hypotheses_strips(hyps or []))
         if est.values:
-            text = _values_text({k: v for k, v in est.values.items() if k != "hypotheses"})
-            if text != self._values_text:
-                self._values_text = text
+            values = {k: v for k, v in est.values.items() if k != "hypotheses"}
+            hyps = est.values.get("hypotheses")
+            if hyps:
+                values["hypotheses"] = [{k: v for k, v in h.items() if k != "outline_w"}
+                                        for h in hyps]
+            text = _values_text(values)
+            if self._due("estimate/values", text, t_now, again):
                 rec.set_time(TIMELINE, duration=t_now)
                 rec.log("estimate/values", rr.TextDocument(text, media_type="text/markdown"))
 
-    def _check_shapes(self, est: "ShapeEstimate", t_now: float) -> None:
-        """Edges and corners: re-log the full (small) sets when they change, at ``t_now``."""
+    def _log_sets(self, est: "ShapeEstimate", t_now: float, again: bool = False) -> None:
+        """Edges, corners, regions, hypotheses and the radius: each (small) set logged in full
+        at ``t_now`` when it changed since its last log (with ``again``: also when it did
+        not)."""
         rec = self.rec
         assert rec is not None
-        edges = est.edges
-        ekey = (len(edges), repr(edges[-1]) if edges else None)
-        if ekey != self._edges_key:
-            self._edges_key = ekey
-            rec.set_time(TIMELINE, duration=t_now)
-            strips = [np.array([e["start"], e["end"]], dtype=float) for e in edges]
-            labels = [str(e.get("source", "")) for e in edges]
-            rec.log("world/estimate/edges", rr.LineStrips3D(
-                strips, colors=[EDGE_COLOR] * len(strips), radii=0.001, labels=labels,
-                show_labels=False))
-        corners = est.corners
-        ckey = (len(corners), repr(corners[-1]) if corners else None)
-        if ckey != self._corners_key:
-            self._corners_key = ckey
-            rec.set_time(TIMELINE, duration=t_now)
-            pts = np.asarray(corners, dtype=float).reshape(-1, 3)
-            rec.log("world/estimate/corners", rr.Points3D(
-                pts, colors=[CORNER_COLOR] * len(pts), radii=0.003))
+        values = est.values or {}
+        regions = values.get("regions") or []
+        hyps = values.get("hypotheses") or []
+        radius = values.get("radius_m")
+        if not isinstance(radius, (int, float)) or isinstance(radius, bool):
+            radius = None
+        sets: tuple[tuple[str, Any, Any], ...] = (
+            ("world/estimate/edges", _set_key(est.edges), lambda: _edges_strips(est.edges)),
+            ("world/estimate/corners", _set_key(est.corners), lambda: rr.Points3D(
+                np.asarray(est.corners, dtype=float).reshape(-1, 3),
+                colors=[CORNER_COLOR] * len(est.corners), radii=0.003)),
+            ("world/estimate/regions", _set_key(regions), lambda: _regions_points(regions)),
+            ("world/estimate/hypotheses", _hypotheses_key(hyps), lambda: _hypotheses_strips(hyps)),
+            ("plots/estimate/radius_m", () if radius is None else float(radius),
+             lambda: rr.Scalars(math.nan if radius is None else float(radius))),
+        )
+        for entity, key, archetype in sets:
+            if self._due(entity, key, t_now, again):
+                rec.set_time(TIMELINE, duration=t_now)
+                rec.log(entity, archetype())
 
     def _log_contacts(self, contacts: Sequence[Any]) -> None:
         rec = self.rec
@@ -851,6 +944,7 @@ class Recorder:
             self._closed = True
             return
         self.flush()
+        self._log_final()
         self._closed = True
         rec = self.rec
         assert rec is not None

@@ -264,11 +264,18 @@ def test_contacts_logged_once_with_colours_per_kind(
 
 def test_edges_corners_events(recorded: tuple[dict[str, list[Any]], ShapeEstimate, Path]) -> None:
     data, _, _ = recorded
+    end_s = DURATION_S - DT  # the last observed tick
+    # logged at the first sample after the edge was made (t = 1.0 s), and once more at close
     edges = rows(data["/world/estimate/edges"], "LineStrips3D:strips")
-    assert len(edges) == 1 and edges[0][0] == pytest.approx(1.0, abs=0.05)
-    np.testing.assert_allclose(edges[0][1][0], [[0.5, 0.0, 0.3], [0.6, 0.1, 0.3]], atol=1e-6)
+    assert [t for t, _ in edges] == [pytest.approx(1.0, abs=1.0 / RATE_HZ), pytest.approx(end_s)]
+    for _, strips in edges:
+        np.testing.assert_allclose(strips, [[[0.5, 0.0, 0.3], [0.6, 0.1, 0.3]]], atol=1e-6)
+    assert rows(data["/world/estimate/edges"], "LineStrips3D:labels")[-1][1] == ["follow_edge"]
     corners = rows(data["/world/estimate/corners"], "Points3D:positions")
-    assert len(corners) == 1
+    assert [t for t, _ in corners] == [pytest.approx(1.0, abs=1.0 / RATE_HZ), pytest.approx(end_s)]
+    np.testing.assert_allclose(corners[-1][1], [[0.6, 0.1, 0.3]], atol=1e-6)
+    radius = rows(data["/plots/estimate/radius_m"], "Scalars:scalars")
+    assert [v for _, v in radius] == [[0.05], [0.05]]
     log = rows(data["/log"], "TextLog:text")
     levels = rows(data["/log"], "TextLog:level")
     assert log == [(pytest.approx(0.5), ["follow_edge: RUNNING -> SUCCESS"])]
@@ -277,6 +284,75 @@ def test_edges_corners_events(recorded: tuple[dict[str, list[Any]], ShapeEstimat
     assert "radius_m" in values[-1][1][0]
     z_scores = rows(data["/plots/scores/z_2point"], "Scalars:scalars")
     assert all(math.isnan(v[0]) for _, v in z_scores)
+
+
+def test_an_estimate_made_in_an_unsampled_last_tick_is_in_the_file(tmp_path: Path) -> None:
+    """A run's result is made in the tick where its tree ends, rarely a sampled one: close()
+    logs the estimate as it ends, at that tick's time: edges (a curve through its points),
+    corners, regions, hypotheses with their probabilities, the radius, the values."""
+    robot = make_robot()
+    haptic = HapticLayer(robot)
+    est = ShapeEstimate()
+    path = tmp_path / "end.rrd"
+    outline = [[0.5, 0.0, 0.0], [0.6, 0.0, 0.0], [0.6, 0.1, 0.0]]
+    with Recorder(path, rate_hz=RATE_HZ) as rec:
+        rec.start(robot)
+        for k in range(100):
+            state = haptic.update()
+            if k == 99:  # t = 0.099 s; the samples are at 0, 1/30, 2/30 and 0.1 s
+                est.edges.append({"start": [0.5, 0.0, 0.3], "end": [0.6, 0.1, 0.3], "source": "track"})
+                est.edges.append({"start": [0.5, 0.0, 0.2], "end": [0.7, 0.0, 0.2], "model": "curve",
+                                  "points": [[0.5, 0.0, 0.2], [0.6, 0.01, 0.2], [0.7, 0.0, 0.2]],
+                                  "source": "follow"})
+                est.corners.extend([[0.5, 0.0, 0.3], [0.6, 0.1, 0.3]])
+                est.values["regions"] = [{"class": "hole", "depth_m": None, "point": [0.4, 0.0, 0.1]},
+                                         {"class": "surface", "depth_m": 0.0, "point": None}]
+                est.values["hypotheses"] = [
+                    {"object": "block", "theta": 0.1, "x": 0.5, "y": 0.0, "probability": 0.7,
+                     "outline_w": outline},
+                    {"object": "notch", "theta": 0.2, "x": 0.5, "y": 0.0, "probability": 0.3,
+                     "outline_w": outline}]
+                est.values["radius_m"] = 0.25
+            rec.observe(robot, state, est)
+            robot.step()
+        assert rec.frames_logged == 3  # the last tick was not sampled
+    data = read_rrd(path)
+    end_s = 0.099
+
+    edges = rows(data["/world/estimate/edges"], "LineStrips3D:strips")
+    assert [t for t, _ in edges] == [pytest.approx(end_s)]
+    straight, curve = edges[0][1]
+    np.testing.assert_allclose(straight, [[0.5, 0.0, 0.3], [0.6, 0.1, 0.3]], atol=1e-6)
+    np.testing.assert_allclose(curve, est.edges[1]["points"], atol=1e-6)
+    corners = rows(data["/world/estimate/corners"], "Points3D:positions")
+    assert [t for t, _ in corners] == [pytest.approx(end_s)]
+    np.testing.assert_allclose(corners[0][1], est.corners, atol=1e-6)
+    # a region is drawn where it was probed; one without a point is in the values only
+    regions = rows(data["/world/estimate/regions"], "Points3D:positions")
+    assert [t for t, _ in regions] == [pytest.approx(end_s)]
+    np.testing.assert_allclose(regions[0][1], [[0.4, 0.0, 0.1]], atol=1e-6)
+    assert rows(data["/world/estimate/regions"], "Points3D:labels")[0][1] == ["hole"]
+    hyps = rows(data["/world/estimate/hypotheses"], "LineStrips3D:strips")
+    assert [t for t, _ in hyps] == [pytest.approx(end_s)]
+    assert [len(s) for s in hyps[0][1]] == [4, 4]  # closed outlines
+    labels = rows(data["/world/estimate/hypotheses"], "LineStrips3D:labels")
+    assert labels[0][1] == ["block p=0.70", "notch p=0.30"]
+    assert rows(data["/plots/estimate/radius_m"], "Scalars:scalars") == [(pytest.approx(end_s), [0.25])]
+    values = rows(data["/estimate/values"], "TextDocument:text")
+    assert values[-1][0] == pytest.approx(end_s)
+    text = values[-1][1][0]
+    assert '"probability": 0.7' in text and '"surface"' in text and "outline_w" not in text
+
+
+def test_an_estimate_with_nothing_in_it_logs_no_sets(tmp_path: Path) -> None:
+    path = tmp_path / "empty.rrd"
+    with Recorder(path) as rec:
+        run(rec, duration_s=0.5)  # contacts only: the edge and corner come at t = 1 s
+    data = read_rrd(path)
+    assert "/world/contacts/ts" in data
+    for entity in ("edges", "corners", "regions", "hypotheses"):
+        assert f"/world/estimate/{entity}" not in data, entity
+    assert "/plots/estimate/radius_m" not in data
 
 
 def test_rrd_appears_only_on_close(tmp_path: Path) -> None:
