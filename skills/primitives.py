@@ -399,6 +399,18 @@ REST_JOINT_SPEED_RAD_S = 0.002
 REST_WAIT_S = 0.5
 
 
+def _hold_to_rest(ctx: SkillContext) -> None:
+    """Brake the tool and the null-space pull towards the posture (which would keep the
+    joints moving under a held pad): the start of every wait for the arm at rest."""
+    ctx.controller.hold()
+    ctx.controller.brake_posture()
+
+
+def _joints_still(ctx: SkillContext, speed_rad_s: float = REST_JOINT_SPEED_RAD_S) -> bool:
+    """Every joint slower than ``speed_rad_s`` (measured)."""
+    return float(np.abs(ctx.robot.joint_state().dq).max()) < speed_rad_s
+
+
 class _MoveTo(Primitive):
     """Shared logic of the pose moves: go to ``self.target`` at the speed limits, done when
     the measured pose is within tolerance; fails when the arm cannot follow. A move may go
@@ -499,10 +511,8 @@ class _MoveTo(Primitive):
         t = ctx.time_s()
         if self._rest_since is None:
             self._rest_since = t
-            ctx.controller.hold()
-            ctx.controller.brake_posture()  # the null-space pull would keep the joints moving
-        still = float(np.abs(ctx.robot.joint_state().dq).max()) < REST_JOINT_SPEED_RAD_S
-        if still or t - self._rest_since >= REST_WAIT_S:
+            _hold_to_rest(ctx)
+        if _joints_still(ctx) or t - self._rest_since >= REST_WAIT_S:
             self._rest_since = None
             return True
         return False
@@ -733,10 +743,8 @@ class GuardedMove(Primitive):
         t = ctx.time_s()
         if self._rest_t0 is None:
             self._rest_t0 = t
-            ctx.controller.hold()
-            ctx.controller.brake_posture()
-        still = float(np.abs(ctx.robot.joint_state().dq).max()) < REST_JOINT_SPEED_RAD_S
-        if not still and t - self._rest_t0 < COMPLIANT_REST_MAX_S:
+            _hold_to_rest(ctx)
+        if not _joints_still(ctx) and t - self._rest_t0 < COMPLIANT_REST_MAX_S:
             return False
         ctx.controller.set_mode("impedance")
         self._rest_t0 = None
@@ -755,8 +763,7 @@ class GuardedMove(Primitive):
         rest (a servo switched on while the arm still moves steps its torque: 55 N m on the
         Panda's joint 1 from a touch at 20 mm/s), at most SETTLE_MAX_S after the stop."""
         dt = ctx.time_s() - self._settle_t0
-        still = float(np.abs(ctx.robot.joint_state().dq).max()) < SETTLE_JOINT_SPEED_RAD_S
-        if (still and dt >= SETTLE_MIN_S) or dt >= SETTLE_MAX_S:
+        if (_joints_still(ctx, SETTLE_JOINT_SPEED_RAD_S) and dt >= SETTLE_MIN_S) or dt >= SETTLE_MAX_S:
             ctx.controller.set_mode("position")  # holds the measured pose, with its load
             ctx.controller.hold()
             self._settle_t0 = None

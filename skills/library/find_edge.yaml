@@ -5,8 +5,9 @@ description: >
   prior a user has: a region of the world the object is in, maybe a rough edge direction;
   never the edge's pose). Enter the region along the approach direction, touch the object,
   press and level the pad flush on the face (zero-force alignment: the face's normal; where
-  the pad touched with a long side it is first turned a quarter round and touches again,
-  so that the sensor housing, wider than the pad, does not meet a steep face), then
+  the contact force leans 30 deg or more across the pad, the face is steep across it and the
+  pad is first turned a quarter round and touches again, so that the sensor housing, wider
+  than the pad, does not meet the face), then
   palpate across the face (its plane, towards the robot, or across edge_hint) until the
   tactile image shows the face's boundary inside the pad (a pressed surface bounded by an
   edge: seed 000's edge feature; confirmed by a second touch with the pad moved 6 mm across
@@ -59,8 +60,9 @@ states:
       - guarded_move: {max_travel_m: $touch_travel_m, speed_m_s: 0.025, compliant: true}
       - {press_to_force: {force_n: $force_n}, if: found}
       - {record_contact: {edge: false, settle_frames: 3}, if: found}
-      # a face touched with a long side of the pad slopes across it: levelled so, it meets the
-      # sensor housing beyond 39 deg; touched again a quarter turn round, it levels end-on
+      # a face sloping steeply across the pad (the contact force leaning 30 deg or more across
+      # it) meets the sensor housing beyond 39 deg as the pad levels; a quarter turn round, the
+      # pad touches again and levels end-on
       - {turn_pad: {}, if: "found and turns < 1 and not (contact and contact.type == 'edge')"}
       # level the pad on a face (a flush or a blind, pitched touch); a line under the pad
       # (an edge, a bar) is no face to level on
