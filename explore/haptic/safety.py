@@ -22,7 +22,11 @@ Checked every tick, against the measured state:
 
 On a violation it stops the motion (the controller holds), retracts ``retract_m`` along the
 last contact normal (the object's outward normal; the pad's own −z when there is none) at
-``retract_speed_m_s`` if the pad is in contact, then holds for ``hold_s``. Every skill
+``retract_speed_m_s`` if the pad is in contact, then holds for ``hold_s``. At a joint's
+effort limit the commanded pose becomes the measured one instead (the servo gives way where
+it pushed something it could not move: a link on the object, or the pad pressed through
+it) and the arm holds there, without a retract, which may drive a link resting on the
+object further into it. Every skill
 running at the trip fails with the reason (the runtime's skill wrapper does that), and a
 skill started meanwhile waits until the monitor is armed again. A violation that persists
 trips again as soon as the monitor re-arms.
@@ -343,8 +347,18 @@ class SafetyMonitor:
             self.trips[-1] = v
         log.warning("safety monitor tripped at t = %.3f s: %s", v.time_s, v.reason)
         ctrl = self._controller
-        ctrl.hold()
         now = state.time_s
+        if v.kind == "joint_torque":
+            # a joint at its effort limit: the servo drives the arm against something it
+            # cannot move (a link resting on the object, the pad pressed past a limit). The
+            # commanded pose becomes the measured one, so the servo gives way, and no
+            # retract: held, the torque stayed at the limit, and a retract along the pad's
+            # normal drove an iiwa elbow resting on a box back into it, tripping again each
+            # time the monitor re-armed (12 trips a second)
+            ctrl.reset()
+            self._enter_hold(now)
+            return
+        ctrl.hold()
         in_contact = state.in_contact or v.kind in ("force", "torque", "ft_fault")
         if not in_contact:
             self._enter_hold(now)

@@ -103,6 +103,44 @@ def test_joint_limit_violation_is_reported() -> None:
     assert runner.tick(rt.ctx) is SkillStatus.RUNNING and not runner.inner.ticks
 
 
+def test_a_joint_torque_trip_gives_way_and_holds_without_a_retract() -> None:
+    """At a joint's effort limit the servo pushed something it could not move: the command
+    becomes the measured joints, and the arm holds there (a retract along the pad's normal
+    drove an elbow resting on a box back into it, a trip each time the monitor re-armed)."""
+    robot, plane = plane_robot(gap_m=0.002, stiffness_n_per_m=5000.0)
+    rt = Runtime(robot, force_limit_n=150.0)
+    tau0 = np.abs(robot.joint_state().tau)
+    # effort limits a little above the torques at rest: a press of a few N reaches one
+    limits = dataclasses.replace(SafetyLimits.for_robot(robot, 150.0), joint_effort=(tau0 + 1.0) / 0.99)
+    mon = SafetyMonitor(robot, rt.controller, limits, rt.haptic.health)
+    z = robot.tool_pose().R[:, 2]
+    rt.controller.set_twist(0.02 * z)
+    v = None
+    for _ in range(3000):
+        v = mon.check(rt.haptic.update())
+        if v is not None:
+            break
+        mon.enforce()
+        rt.controller.update()
+        robot.step()
+    assert v is not None and v.kind == "joint_torque", v
+    pressed = plane.depth(robot.tool_pose())
+    assert pressed > 0.0  # the pad is on the plane: a force trip would retract
+    assert mon.state == SafetyMonitor.HOLDING
+    np.testing.assert_allclose(rt.controller.commanded_q, robot.joint_state().q, atol=1e-9)
+    p_trip = robot.tool_pose().position
+    for _ in range(int(0.5 * mon.hold_s / robot.dt_s)):
+        mon.enforce()
+        rt.controller.update()
+        robot.step()
+        mon.check(rt.haptic.update())
+    # braked from 2 cm/s within the smoothing's lead (under a mm, on into the plane), not
+    # retracted by retract_m along the normal
+    moved = robot.tool_pose().position - p_trip
+    assert float(np.linalg.norm(moved)) < 1e-3 < mon.retract_m
+    assert float(moved @ -z) < 1e-4
+
+
 def test_joint_velocity_limit_from_the_urdf() -> None:
     robot, _ = plane_robot(gap_m=0.05)
     rt = Runtime(robot)
