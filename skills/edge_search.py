@@ -39,10 +39,10 @@ from explore.types import Pose
 from skills.base import SkillContext
 from skills.expr import SkillRuntimeError
 from skills.geometry import tilt_about_y, unit
-from skills.transit import LINK_RADIUS_M, followable, lifted_way, plan_transit, pose_path_gap
+from skills.transit import LINK_RADIUS_M, followable, followable_length, lifted_way, plan_transit, pose_path_gap
 from skills.primitives import Primitive, PrimitiveStatus, SkillRun, Vec3, _MoveTo, _pose_with, param, primitive
 
-__all__ = ["EnterRegion", "Reconfigure", "ScanUpdate", "ScanStep", "PlaceAcrossEdge", "TurnOverEdge", "imprint_edge_w"]
+__all__ = ["EnterRegion", "Reconfigure", "RoomAlongEdge", "ScanUpdate", "ScanStep", "PlaceAcrossEdge", "TurnOverEdge", "imprint_edge_w"]
 
 _SCAN = "edge_scan"   # run.scratch key of the scan's state
 
@@ -139,9 +139,10 @@ class ReconfigureParams(StrictModel):
     angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
     joint_speed_rad_s: float = param(0.5, "rad/s", "speed of the fastest joint in the joint move", gt=0.0, le=2.0)
     joint_accel_rad_s2: float = param(1.0, "rad/s^2", "acceleration of the fastest joint", gt=0.0, le=10.0)
+    required: bool = param(True, description="where no configuration has room: fail with the reason (true), or stay and raise no_configuration (false)")
 
 
-@primitive("reconfigure", ReconfigureParams, kind="movement", events=("reconfigured",))
+@primitive("reconfigure", ReconfigureParams, kind="movement", events=("reconfigured", "no_configuration"))
 class Reconfigure(_MoveTo):
     """Another configuration of the arm with the pad where it is (commanded), one with room
     to level the pad (:func:`_tilt_room`), for a zero-force alignment that met a joint limit
@@ -153,7 +154,15 @@ class Reconfigure(_MoveTo):
     seeded ones, the least joint travel first, whose joint line keeps the links off the
     object's likely box and the pad's corners above that plane
     (:func:`skills.transit.lifted_way`), and straight back. Fails with its reason when there
-    is none."""
+    is none (with ``required: false``: nothing moves, ``no_configuration`` is raised and
+    ``values.no_configuration`` holds the reason)."""
+
+    _none = False
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        if self._none:
+            return PrimitiveStatus.DONE
+        return super().tick(ctx, run)
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
         p = self.p
@@ -169,17 +178,128 @@ class Reconfigure(_MoveTo):
         way = lifted_way(ctx.model, q_now, now, now, surface, lo, hi, pad_half_m=half,
                          lifts_m=RECONFIGURE_LIFTS_M, min_singular=sing,
                          accept=lambda q, pose: _tilt_room(ctx, q, pose, turning), extra_seeds=RECONFIGURE_SEEDS)
+        self._none = way is None
         if way is None:
-            raise UnreachablePoseError(
-                "reconfigure: no other configuration of the arm with the pad here leaves room to level it "
-                f"by {ALIGN_ROOM_DEG:.0f} deg (a joint limit or a singularity at "
-                f"{[round(float(v), 3) for v in now.position]})")
+            reason = ("reconfigure: no other configuration of the arm with the pad here leaves room to level it "
+                      f"by {ALIGN_ROOM_DEG:.0f} deg (a joint limit or a singularity at "
+                      f"{[round(float(v), 3) for v in now.position]})")
+            if p.required:
+                raise UnreachablePoseError(reason)
+            self.target = now
+            run.values["no_configuration"] = reason
+            run.raise_event("no_configuration")
+            return
         run.values["reconfigured"] = int(run.values.get("reconfigured", 0)) + 1
         self.joint_speed_rad_s, self.joint_accel_rad_s2 = p.joint_speed_rad_s, p.joint_accel_rad_s2
         self._leg_speeds = (p.speed_m_s, p.angular_speed_deg_s)
         self.waypoints = tuple(way[1:])
         self._start_leg(ctx, way[0])
         run.raise_event("reconfigured")
+
+
+class RoomAlongEdgeParams(StrictModel):
+    model_config = {"title": "room_along_edge"}
+    along_m: float = param(0.3, "m", "how far along the pad's long side (the edge it lies across), each way, the arm should follow from where it is: an edge of up to this length, the pad anywhere on it", gt=0.0, le=1.0)
+    min_gain_m: float = param(0.03, "m", "change configuration only for one that follows this much farther (both ways summed)", gt=0.0, le=1.0)
+    speed_m_s: float = param(0.03, "m/s", "linear speed limit of the lift and the way back", gt=0.0, le=0.5)
+    angular_speed_deg_s: float = param(30.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
+    joint_speed_rad_s: float = param(0.5, "rad/s", "speed of the fastest joint in the joint move", gt=0.0, le=2.0)
+    joint_accel_rad_s2: float = param(1.0, "rad/s^2", "acceleration of the fastest joint", gt=0.0, le=10.0)
+
+
+#: the object is taken to lie within this far beyond the pad (m) while room_along_edge
+#: moves the arm: its links are kept off that box
+ROOM_DEPTH_M = 0.15
+
+
+@primitive("room_along_edge", RoomAlongEdgeParams, kind="movement", events=("reconfigured",))
+class RoomAlongEdge(_MoveTo):
+    """Before following an edge the pad lies across (off it, not in contact): put the arm in
+    a configuration from which it can follow the edge both ways. A redundant arm reaches the
+    pad's pose in many configurations, and a continuous follow stays in the one it starts
+    in: where a joint meets its limit on the way, the follow ends there (bench: 10 of 80
+    continuous runs, the edge 0.1-0.4 m long, every point of it reachable in *some*
+    configuration). The followable line (:func:`skills.transit.followable_length`) along the
+    pad's long side, ``along_m`` each way, from the joints now; where it falls short, the
+    configuration (:func:`skills.transit.lifted_way`: lift off along the pad's normal, a
+    joint move, back) that follows it the whole way, with the pad as it is or turned half
+    round its normal (the same line, the wrist's last joint elsewhere; the least joint
+    travel first), else the one that follows farthest if that is ``min_gain_m`` farther.
+    Nothing moves where the arm already follows the whole way or no configuration does
+    better. ``values.room_along_edge``: the reach each way before and after, whether it
+    moved and whether the pad was turned."""
+
+    _skip = False
+
+    def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        p = self.p
+        model = ctx.model
+        now = ctx.controller.commanded_pose
+        q_now = ctx.robot.joint_state().q
+        sing = float(ctx.controller.singular_value_threshold)
+        x, z = now.R[:, 0], now.R[:, 2]
+
+        def reach(q: np.ndarray, pose: Pose) -> tuple[float, float]:
+            return (followable_length(model, q, pose, x, p.along_m, min_singular=sing),
+                    followable_length(model, q, pose, -x, p.along_m, min_singular=sing))
+
+        have = reach(q_now, now)
+        info: dict[str, Any] = {"reach_m": [round(v, 3) for v in have], "moved": False}
+        run.values["room_along_edge"] = info
+        self.target = now
+        self._skip = True
+        full = 2.0 * p.along_m - 1e-6
+        if sum(have) >= full:
+            return
+        ends = [now.position + s_ * p.along_m * x + d * z for s_ in (-1.0, 1.0) for d in (0.0, ROOM_DEPTH_M)]
+        lo, hi = np.min(ends, axis=0) - 0.03, np.max(ends, axis=0) + 0.03
+        half = (0.5 * run.pad_size_m[0], 0.5 * run.pad_size_m[1])
+        seen: list[tuple[float, np.ndarray, tuple[float, float], Pose]] = []
+
+        def accept_full(q: np.ndarray, pose: Pose, target: Pose) -> bool:
+            r = reach(q, pose)
+            seen.append((sum(r), q, r, target))
+            return sum(r) >= full
+
+        surface = (now.position, -z)
+        # the pad as it is and turned half round its normal (the same line along the edge,
+        # followed the other way round: the wrist's last joint far from where it is now)
+        turned = Pose(now.position, Rotation.from_matrix(now.R @ np.diag([-1.0, -1.0, 1.0])).as_quat())
+        way, got, chosen = None, None, now
+        for target in (now, turned):
+            way = lifted_way(model, q_now, now, target, surface, lo, hi, pad_half_m=half,
+                             lifts_m=RECONFIGURE_LIFTS_M, min_singular=sing,
+                             accept=lambda q, pose, t=target: accept_full(q, pose, t), extra_seeds=RECONFIGURE_SEEDS)
+            if way is not None:
+                got, chosen = seen[-1][2], target
+                break
+        if way is None and seen:
+            best = max(seen, key=lambda c: c[0])
+            if best[0] >= sum(have) + p.min_gain_m:
+                way = lifted_way(model, q_now, now, best[3], surface, lo, hi, pad_half_m=half,
+                                 lifts_m=RECONFIGURE_LIFTS_M, min_singular=sing,
+                                 accept=lambda q, pose: bool(np.allclose(q, best[1], atol=1e-6)),
+                                 extra_seeds=RECONFIGURE_SEEDS)
+                got, chosen = best[2], best[3]
+        if way is None or got is None:
+            return
+        info.update({"moved": True, "reach_after_m": [round(v, 3) for v in got], "turned": chosen is turned})
+        self._skip = False
+        self.joint_speed_rad_s, self.joint_accel_rad_s2 = p.joint_speed_rad_s, p.joint_accel_rad_s2
+        self._leg_speeds = (p.speed_m_s, p.angular_speed_deg_s)
+        self.waypoints = tuple(way[1:])
+        self._start_leg(ctx, way[0])
+        run.raise_event("reconfigured")
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        if self._skip:
+            return PrimitiveStatus.DONE
+        return super().tick(ctx, run)
+
+
+#: sidestep's lower levels: this far back from where the touch was blocked (m), where the
+#: arm does not reach across at the touch's start
+SIDESTEP_BACK_M = (0.08, 0.04)
 
 
 class SidestepParams(StrictModel):
@@ -195,8 +315,12 @@ class Sidestep(_MoveTo):
     towards the side the obstacle lies (``toward``): the sensor housing, wider than the pad,
     met the object beside the pad, so its face lies that way, under the housing's overhang.
     The way: back along the touch's own line to where it started (the way it came is free;
-    below, the pad may hang beside the face it missed), then across at that level. Fails with
-    its reason when the push gave no side or the poses are out of reach."""
+    below, the pad may hang beside the face it missed), then across at that level; where the
+    arm does not reach across there (a touch entered high above the object, at the edge of
+    the arm's reach: 1.03 m up on the Panda), back :data:`SIDESTEP_BACK_M` from where the
+    touch was blocked, the first it reaches (the sensor housing, which met the object, is
+    12 mm behind the pad: 4 cm back, the pad clears what it met). Fails with its reason when
+    the push gave no side or no way is in reach."""
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
         p = self.p
@@ -207,9 +331,26 @@ class Sidestep(_MoveTo):
                 "sidestep: the push that blocked the touch tells no side to step to (values.blocked: "
                 f"{blocked or 'none'})")
         now = ctx.controller.commanded_pose
-        back = Pose(np.asarray(blocked["from"], dtype=float), now.quat_xyzw)
-        aside = Pose(back.position + p.distance_m * np.asarray(toward, dtype=float), now.quat_xyzw)
-        self.go_through(ctx, [back, aside], p.speed_m_s, 30.0, run=run)
+        start = np.asarray(blocked["from"], dtype=float)
+        levels = [start]
+        at = np.asarray(blocked.get("position", now.position), dtype=float)
+        way_back = float(np.linalg.norm(start - at))
+        if way_back > 1e-6:
+            up = (start - at) / way_back
+            levels += [at + d * up for d in SIDESTEP_BACK_M if d < way_back]
+        error: UnreachablePoseError | None = None
+        for level in levels:
+            back = Pose(level, now.quat_xyzw)
+            aside = Pose(level + p.distance_m * np.asarray(toward, dtype=float), now.quat_xyzw)
+            try:
+                self.go_through(ctx, [back, aside], p.speed_m_s, 30.0, run=run)
+            except UnreachablePoseError as exc:
+                error = error or exc
+                continue
+            break
+        else:
+            assert error is not None
+            raise error
         run.values["sidesteps"] = int(run.values.get("sidesteps", 0)) + 1
         run.raise_event("sidestepped")
 
@@ -293,6 +434,7 @@ class EnterRegionParams(StrictModel):
     angular_speed_deg_s: float = param(40.0, "deg/s", "angular speed limit", gt=0.0, le=180.0)
     joint_speed_rad_s: float = param(0.5, "rad/s", "speed of the fastest joint in the transit", gt=0.0, le=2.0)
     joint_accel_rad_s2: float = param(1.0, "rad/s^2", "acceleration of the fastest joint in the transit", gt=0.0, le=10.0)
+    skip_approaches: int = param(0, description="enter along the approaches after this many (the skill's approach first, then approach_auto's): a re-entry after the first face touched along them was one the arm cannot level on", ge=0, le=10)
 
 
 @primitive("enter_region", EnterRegionParams, kind="movement", events=("entered",))
@@ -326,6 +468,13 @@ class EnterRegion(_MoveTo):
                 for a in (unit(away - np.array([0.0, 0.0, 1.0]), "approach"), away):
                     if float(a @ asked) < 0.99:
                         approaches.append(a)
+        if p.skip_approaches:
+            if p.skip_approaches >= len(approaches):
+                raise UnreachablePoseError(
+                    f"enter_region: no approach left after {p.skip_approaches} (tried "
+                    f"{[[round(float(v), 2) for v in a] for a in approaches]}; approach_auto: "
+                    f"{bool(run.params.get('approach_auto', True))})")
+            approaches = approaches[p.skip_approaches:]
         # the first approach along which the arm also reaches the region's centre (the touch
         # may go that deep: an arm that reaches only the entry folds onto a joint limit on the
         # way down); else the first entry it reaches at all

@@ -859,15 +859,43 @@ class DepartParams(StrictModel):
 DEPART_TILTS_DEG = (30.0, 60.0)
 
 
+def departure(ctx: SkillContext, now: Pose, q: NDArray, distance_m: float,
+              followed: bool = True) -> tuple[Pose, float] | None:
+    """Where :class:`Depart` backs off to from the pad at ``now`` (the arm at ``q``): the
+    pose ``distance_m`` back along the pad's normal, else tilted from the normal by
+    :data:`DEPART_TILTS_DEG` (first towards the world origin, where the shipped arms stand,
+    then the other ways round), with the tilt (deg); the first the arm reaches and, with
+    ``followed``, also follows there (:func:`skills.transit.followable`); ``None`` when none."""
+    sing = float(ctx.controller.singular_value_threshold)
+    z = now.R[:, 2]
+    u = -now.position - float(-now.position @ z) * z
+    u = u / float(np.linalg.norm(u)) if float(np.linalg.norm(u)) > 1e-6 else now.R[:, 0]
+    cands = [(0.0, Pose(now.position - distance_m * z, now.quat_xyzw))]
+    for tilt in DEPART_TILTS_DEG:
+        a = math.radians(tilt)
+        for turn in (0.0, 90.0, -90.0, 180.0):
+            ut = Rotation.from_rotvec(math.radians(turn) * z).apply(u)
+            w = -math.cos(a) * z + math.sin(a) * ut
+            cands.append((tilt, Pose(now.position + distance_m * w, now.quat_xyzw)))
+    for tilt, cand in cands:
+        try:
+            ctx.model.ik(cand, q0=q, restarts=0 if followed else 20)
+        except UnreachablePoseError:
+            continue
+        if not followed or followable(ctx.model, q, now, [cand], min_singular=sing):
+            return cand, tilt
+    return None
+
+
 @primitive("depart", DepartParams, kind="movement")
 class Depart(_MoveTo):
     """Back off from the object along −z of the pad (its normal) by a distance, from where
     the pad is commanded; where the arm could not follow that command (a joint at its limit
     while pressing: the IK residual above 2 mm), from where the pad is. Where the arm does not
-    reach straight back (stretched at the edge of its workspace, pressing outwards), the
-    departure is tilted from the normal by :data:`DEPART_TILTS_DEG` (first towards the world
-    origin, where the shipped arms stand, then the other ways round), the first it reaches;
-    else the skill fails with the straight target's IK error."""
+    follow straight back (stretched at the edge of its workspace, pressing outwards; a wrist
+    joint at its limit), the departure is tilted from the normal (:func:`departure`), the
+    first the arm follows; else the first it reaches at all; else the skill fails with the
+    straight target's IK error."""
 
     tol_m = 1e-3
 
@@ -875,30 +903,15 @@ class Depart(_MoveTo):
         if ctx.controller.ik_residual()[0] > 2e-3:
             ctx.controller.reset()
         now = ctx.controller.commanded_pose
-        target = now @ Pose(np.array([0.0, 0.0, -self.p.distance_m]))
-        try:
-            self.begin(ctx, target, self.p.speed_m_s, 30.0)
-            return
-        except UnreachablePoseError as exc:
-            error = exc
-        z = now.R[:, 2]
-        u = -now.position - float(-now.position @ z) * z
-        u = u / float(np.linalg.norm(u)) if float(np.linalg.norm(u)) > 1e-6 else now.R[:, 0]
         q = ctx.robot.joint_state().q
-        for tilt in DEPART_TILTS_DEG:
-            a = math.radians(tilt)
-            for turn in (0.0, 90.0, -90.0, 180.0):
-                ut = Rotation.from_rotvec(math.radians(turn) * z).apply(u)
-                w = -math.cos(a) * z + math.sin(a) * ut
-                cand = Pose(now.position + self.p.distance_m * w, now.quat_xyzw)
-                try:
-                    ctx.model.ik(cand, q0=q)
-                except UnreachablePoseError:
-                    continue
-                run.values["depart_tilted_deg"] = tilt
-                self.begin(ctx, cand, self.p.speed_m_s, 30.0)
-                return
-        raise error
+        found = departure(ctx, now, q, self.p.distance_m) or departure(ctx, now, q, self.p.distance_m, followed=False)
+        if found is None:
+            target = now @ Pose(np.array([0.0, 0.0, -self.p.distance_m]))
+            ctx.model.ik(target, q0=q)  # raises the straight target's error
+            found = (target, 0.0)
+        if found[1] > 0.0:
+            run.values["depart_tilted_deg"] = found[1]
+        self.begin(ctx, found[0], self.p.speed_m_s, 30.0)
 
 
 # ------------------------------------------------------------------------- control
@@ -1071,10 +1084,15 @@ class ZeroForceAlignParams(StrictModel):
 #: of the position servo's command, a joint-torque step (the Panda's joint 5 at its 12 N·m)
 ALIGN_FOLLOW_M, ALIGN_FOLLOW_RAD = 5e-4, math.radians(0.5)
 ALIGN_BLOCKED_FORCE = 2.0
+#: zero_force_align checks this often (s) that the arm can still back off the face by
+#: ALIGN_ROOM_M (:func:`departure`): levelling on where it cannot leaves the pad flush and
+#: the arm locked, a wrist joint at its limit (bench pose 17: the iiwa's joints 4 and 5 at
+#: theirs after the find_edge scan's first 10 mm back off a face it only just reached flush)
+ALIGN_ROOM_CHECK_S, ALIGN_ROOM_M = 0.05, 0.02
 
 
 @primitive("zero_force_align", ZeroForceAlignParams, kind="control",
-           events=("aligned", "not_aligned", "align_blocked"))
+           events=("aligned", "not_aligned", "align_blocked", "cramped"))
 class ZeroForceAlign(Primitive):
     """Rotate the pad, pressing at a force, until the F/T torques about its centre vanish.
 
@@ -1082,14 +1100,17 @@ class ZeroForceAlign(Primitive):
     drives the rotation ``ω_y = k·x``, ``ω_x = −k·y`` that lifts the pressed side, so the pad
     settles flush on a surface (or level along an edge with ``axes: [y]``). Where the force
     loop has lost the arm (:data:`ALIGN_BLOCKED_FORCE`: the force twice the set force while
-    the arm does not follow its command) it holds and raises ``not_aligned`` and
-    ``align_blocked`` (``values.align_blocked``: when, the force, the residual, σ, the turn
-    it was making, where).
+    the arm does not follow its command), or where the arm could no longer back off the face
+    (``cramped``: :data:`ALIGN_ROOM_M`, :func:`departure`, checked every
+    :data:`ALIGN_ROOM_CHECK_S` in position mode), it holds and raises ``not_aligned`` and
+    ``align_blocked`` (and ``cramped``; ``values.align_blocked``: when, the force, the
+    residual, σ, whether cramped, the turn it was making, where).
     """
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
         self._t0 = ctx.time_s()
         self._ok_since: float | None = None
+        self._room_t = -math.inf
 
     def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
         p = self.p
@@ -1097,22 +1118,30 @@ class ZeroForceAlign(Primitive):
         s = ctx.haptic.state
         f = s.normal_force_n
         c = ctx.controller
+        res_m, res_rad = c.ik_residual()
         if c.mode == "position" and f > ALIGN_BLOCKED_FORCE * p.force_n:
-            res_m, res_rad = c.ik_residual()
             lost = res_m > ALIGN_FOLLOW_M or res_rad > ALIGN_FOLLOW_RAD or \
                 c.singular_value < c.singular_value_threshold
         else:
             lost = False
+        cramped = False
+        if not lost and c.mode == "position" and t - self._room_t >= ALIGN_ROOM_CHECK_S:
+            self._room_t = t
+            cramped = departure(ctx, c.commanded_pose, c.commanded_q, ALIGN_ROOM_M) is None
+            lost = cramped
         if lost:
             turning = c.commanded_twist[3:]  # read before hold() brakes it
             c.hold()
             run.values["align_blocked"] = {
                 "t_s": round(t, 3), "force_n": round(float(f), 2), "ik_residual_mm": round(res_m * 1e3, 2),
+                "cramped": cramped,
                 "ik_residual_deg": round(math.degrees(res_rad), 2), "singular_value": round(float(c.singular_value), 4),
                 "turning": [round(float(v), 4) for v in turning],
                 "position": [round(float(v), 4) for v in ctx.robot.tool_pose().position]}
             run.raise_event("not_aligned")
             run.raise_event("align_blocked")
+            if cramped:
+                run.raise_event("cramped")
             return PrimitiveStatus.DONE
         v = force_rate(p.force_n - f, p.force_gain_m_s_per_n, p.max_speed_m_s, 5.0 * p.max_speed_m_s,
                        s.kinesthetic.force_n, force_limit_n(ctx, run), p.force_n)

@@ -32,7 +32,7 @@ from explore.errors import UnreachablePoseError
 from explore.haptic.motion import ArmModel
 from explore.types import Pose
 
-__all__ = ["Transit", "choose_solution", "followable", "ik_choices", "lifted_way", "link_points",
+__all__ = ["Transit", "choose_solution", "followable", "followable_length", "ik_choices", "lifted_way", "link_points",
            "path_clear", "plan_transit", "pose_path_gap"]
 
 #: radius kept around the arm's links (m): the iiwa's and the Panda's are 6-7 cm thick
@@ -276,6 +276,34 @@ def followable(model: ArmModel, q_now: NDArray, start: Pose, poses: list[Pose],
             q = q_next
         a = b
     return True
+
+
+def followable_length(model: ArmModel, q_now: NDArray, start: Pose, direction: NDArray, max_m: float,
+                      step_m: float = FOLLOW_STEP_M, min_singular: float = 0.0) -> float:
+    """How far (m, at most ``max_m``) the tool can be moved from ``start`` (the arm at
+    ``q_now``) along ``direction`` (world), its orientation kept, by a differential
+    controller: up to the last of the samples ``step_m`` apart that :func:`followable` would
+    pass (a local IK solution, no branch jump, no singular value of the free joints' Jacobian
+    below ``min_singular``)."""
+    d = np.asarray(direction, dtype=float)
+    d = d / float(np.linalg.norm(d))
+    lo, hi = model.ik_lower + 1e-3, model.ik_upper - 1e-3
+    q, done = np.asarray(q_now, dtype=float), 0.0
+    while done + step_m <= max_m + 1e-9:
+        pose = Pose(start.position + (done + step_m) * d, start.quat_xyzw)
+        try:
+            q_next = model.ik(pose, q0=q, restarts=0)
+        except UnreachablePoseError:
+            break
+        if float(np.max(np.abs(q_next - q))) > FOLLOW_MAX_JOINT_STEP_RAD:
+            break
+        if min_singular > 0.0:
+            free = (q_next > lo) & (q_next < hi)
+            J = model.jacobian(q_next)[:, free]
+            if J.shape[1] < 6 or float(np.linalg.svd(J, compute_uv=False)[-1]) < min_singular:
+                break
+        q, done = q_next, done + step_m
+    return done
 
 
 def lifted_way(model: ArmModel, q_now: NDArray, now: Pose, target: Pose,

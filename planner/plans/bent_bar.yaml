@@ -25,6 +25,6 @@ tree:
           child:
             skill: continuous_edge_follow
             params: {force_n: 6.0, force_tol_n: 1.5, speed_m_s: 0.01, max_length_m: 0.8,
-                     both_directions: true, edge_model: curve}
+                     both_directions: true, edge_model: curve, room_m: 0.0}
       - condition: "n_edges >= 1"
         name: edge found?

@@ -7,6 +7,8 @@ description: >
   feature, which also works when the edge covers only part of the pad (seed 001), while the
   F/T centre of pressure levels it when the tactile sensor is still blind; follow the edge
   to its first corner; return to the start and follow it the other way to the second corner.
+  First (room_m), where the arm would meet a joint limit following the pad's long side from
+  the configuration it is in, it changes to one that follows the whole way.
 type: continuous
 params:
   force_n: {type: float, unit: N, default: 6.0, min: 0.5, max: 40.0, description: "normal force held while following"}
@@ -19,6 +21,7 @@ params:
   return_speed_m_s: {type: float, unit: m/s, default: 0.2, min: 0.01, max: 0.5, description: "speed of the move back to the start (off the object)"}
   edge_model: {type: str, choices: [line, curve], default: line, description: "the edge fitted at the end: a line (its contacts must lie on one within 5 mm rms), or a curve (a bent bar: each contact within 5 mm of its neighbours' chord)"}
   align_time_s: {type: float, unit: s, default: 6.0, min: 0.5, max: 60.0, description: "give up aligning after this long"}
+  room_m: {type: float, unit: m, default: 0.3, min: 0.0, max: 1.0, description: "before the approach, put the arm in a configuration from which it follows this far along the pad's long side each way (room_along_edge: the follow stays in the configuration it starts in); 0: as it is"}
 outputs: [contacts, corners, edges, phases]
 controller:
   force: {setpoint_n: $force_n, tolerance_n: $force_tol_n, gain_m_s_per_n: 0.004, max_speed_m_s: 0.01}
@@ -31,6 +34,10 @@ controller:
   stop: {contact_lost_s: 0.3, max_travel_m: $max_length_m, timeout_s: 120.0, aligned_for_s: 0.3}
   sample_every_m: 0.005
   phases:
+    - name: room
+      if: room_m > 0
+      do:
+        - room_along_edge: {along_m: $room_m}
     - name: approach
       do:
         - guarded_move: {max_travel_m: $max_travel_m, speed_m_s: $approach_speed_m_s}

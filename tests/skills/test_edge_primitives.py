@@ -141,8 +141,11 @@ def _depart_ctx(reach_x_max: float):
                 raise UnreachablePoseError("too far")
             return np.zeros(7)
 
+        ik_lower, ik_upper = np.full(7, -3.0), np.full(7, 3.0)
+
     controller = SimpleNamespace(commanded_pose=pad, ik_residual=lambda: (0.0, 0.0), max_linear_speed_m_s=0.1,
-                                 max_angular_speed_rad_s=1.0, set_target_pose=set_to.append)
+                                 max_angular_speed_rad_s=1.0, set_target_pose=set_to.append,
+                                 singular_value_threshold=0.0)
     ctx = SimpleNamespace(controller=controller, model=Model(), robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.zeros(7))),
                           time_s=lambda: 0.0)
     return ctx, pad, set_to
@@ -172,6 +175,32 @@ def test_depart_fails_with_the_straight_error_where_no_way_back_is_reached() -> 
     run, _ = _run([])
     with pytest.raises(UnreachablePoseError, match="straight back"):
         Depart(DepartParams(distance_m=0.01)).start(ctx, run)
+
+
+def test_depart_tilts_where_the_arm_reaches_straight_back_but_cannot_follow_there() -> None:
+    """The straight target has a solution in another configuration (the IK with restarts
+    finds it) but not from the joints now (the local IK the controller follows: a wrist
+    joint at its limit): the departure tilts, one the arm follows."""
+    from explore.errors import UnreachablePoseError
+    from skills.primitives import Depart, DepartParams
+
+    ctx, pad, set_to = _depart_ctx(reach_x_max=10.0)
+    global_ik = ctx.model.ik
+
+    def ik(pose, q0=None, restarts=20, **kw):
+        p = pose.position
+        if abs(p[1]) < 1e-6 and abs(p[2] - 0.3) < 1e-6 and p[0] < 0.8:  # on the straight line back
+            if restarts == 0:
+                raise UnreachablePoseError("not from here")
+            return np.ones(7)
+        return global_ik(pose, q0=q0, restarts=restarts, **kw)
+
+    ctx.model.ik = ik
+    run, _ = _run([])
+    Depart(DepartParams(distance_m=0.01)).start(ctx, run)
+    step = set_to[-1].position - pad.position
+    assert run.values["depart_tilted_deg"] == 30.0
+    assert float(step @ -pad.R[:, 2]) == pytest.approx(0.01 * np.cos(np.radians(30.0)))
 
 
 def test_a_scan_step_keeps_the_smaller_turn_and_a_local_solution() -> None:
@@ -313,10 +342,14 @@ def test_zero_force_align_stops_where_its_force_loop_has_lost_the_arm() -> None:
     threshold: a joint at its limit, a singularity on the way to level): the alignment holds
     at once, raises not_aligned and align_blocked and says where and which way it was
     turning. A lag alone (a singularity passed at the set force) or the force alone (the arm
-    following, the loop backing off) does not stop it."""
+    following, the loop backing off) does not stop it. Nor does an arm that can no longer
+    back off the face go on levelling (cramped)."""
     from skills.primitives import ZeroForceAlign, ZeroForceAlignParams
 
-    def align(residual, force, sigma=0.1, ticks=50):
+    from explore.errors import UnreachablePoseError
+    from explore.types import Pose
+
+    def align(residual, force, sigma=0.1, ticks=50, room=lambda t: True):
         clock = {"t": 0.0}
         calls: list[str] = []
         kin = SimpleNamespace(force_n=force(0.0), contact_wrench=SimpleNamespace(torque=np.array([0.02, 0.0, 0.0])),
@@ -326,9 +359,18 @@ def test_zero_force_align_stops_where_its_force_loop_has_lost_the_arm() -> None:
             mode="position", ik_residual=lambda: residual(clock["t"]), singular_value=sigma,
             singular_value_threshold=0.06, commanded_twist=np.array([0, 0, 0, 0.1, 0, 0.0]),
             reset=lambda: calls.append("reset"), hold=lambda: calls.append("hold"),
-            set_twist=lambda *a, **k: calls.append("twist"))
+            set_twist=lambda *a, **k: calls.append("twist"),
+            commanded_pose=Pose(np.array([0.5, 0.0, 0.2])), commanded_q=np.zeros(7))
+
+        def ik(pose, q0=None, restarts=20, **kw):  # no way off the face while room() is false
+            if not room(clock["t"]):
+                raise UnreachablePoseError("no room")
+            return np.zeros(7)
+
+        model = SimpleNamespace(ik=ik, ik_lower=np.full(7, -3.0), ik_upper=np.full(7, 3.0),
+                                jacobian=lambda q: np.eye(6, 7))
         ctx = SimpleNamespace(controller=controller, time_s=lambda: clock["t"], force_limit_n=20.0,
-                              haptic=SimpleNamespace(state=state),
+                              haptic=SimpleNamespace(state=state), model=model,
                               robot=SimpleNamespace(tool_pose=lambda: SimpleNamespace(position=np.array([0.5, 0.0, 0.2]))))
         run, _ = _run([])
         prim = ZeroForceAlign(ZeroForceAlignParams(force_n=3.0, max_time_s=5.0))
@@ -351,3 +393,120 @@ def test_zero_force_align_stops_where_its_force_loop_has_lost_the_arm() -> None:
     for residual, force in ((lambda t: (2e-3, 0.0), lambda t: 3.0), (lambda t: (0.0, 0.0), rising)):
         run, t, calls = align(residual, force)
         assert "align_blocked" not in run.events and "hold" not in calls and t > 0.045
+    # at 3 N, following: the arm loses its last way off the face at 20 ms (levelled onto a
+    # wrist joint's limit); the next room check (every 50 ms) stops it, cramped
+    run, t, calls = align(lambda t: (0.0, 0.0), lambda t: 3.0, ticks=200, room=lambda t: t < 0.02)
+    assert "align_blocked" in run.events and calls[-1] == "hold" and run.values["align_blocked"]["cramped"]
+    assert t == pytest.approx(0.05, abs=1.1e-3)
+
+
+def _arm_ctx(q: np.ndarray):
+    """A context with the kinematic iiwa model, the arm at ``q`` and a controller stub that
+    records what it is told."""
+    from explore.haptic.motion import ArmModel
+    from explore.testing import padded_urdf
+
+    urdf, _ = padded_urdf("iiwa")
+    model = ArmModel(urdf, "pad_surface")
+    told: list = []
+    controller = SimpleNamespace(
+        commanded_pose=model.fk(q), singular_value_threshold=0.0, max_linear_speed_m_s=0.1,
+        max_angular_speed_rad_s=1.0, set_target_pose=lambda p: told.append(("pose", p)),
+        set_joint_target=lambda q, **k: told.append(("joints", np.asarray(q))))
+    ctx = SimpleNamespace(controller=controller, model=model, time_s=lambda: 0.0,
+                          robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.asarray(q, dtype=float))))
+    return ctx, model, told
+
+
+def test_room_along_edge_changes_to_a_configuration_that_follows_the_edge_farther() -> None:
+    """The iiwa almost stretched, the pad's long side level: from the configuration it is
+    in the arm follows the line along the pad 2 cm; in another (found among the IK solutions
+    of the same pad pose, lifted off and back) much farther. The way: the lift, a joint move,
+    back in; where the arm already follows the whole way, nothing moves."""
+    from skills.edge_search import RoomAlongEdge, RoomAlongEdgeParams
+
+    q = np.array([-0.918, 0.154, -1.061, -0.175, -0.633, 0.776, -0.608])
+    ctx, model, told = _arm_ctx(q)
+    run, _ = _run([])
+    RoomAlongEdge(RoomAlongEdgeParams(along_m=0.3)).start(ctx, run)
+    info = run.values["room_along_edge"]
+    assert sum(info["reach_m"]) < 0.05
+    assert info["moved"] and sum(info["reach_after_m"]) >= sum(info["reach_m"]) + 0.2
+    assert "reconfigured" in run.events
+    assert told[0][0] == "pose"  # the lift first (the joint move and the way back follow)
+    lift = told[0][1].position - ctx.controller.commanded_pose.position
+    assert float(lift @ -ctx.controller.commanded_pose.R[:, 2]) == pytest.approx(np.linalg.norm(lift))
+
+    home = np.radians([0.0, 45.0, 0.0, -75.0, 0.0, 60.0, 0.0])
+    ctx, _, told = _arm_ctx(home)
+    run, _ = _run([])
+    RoomAlongEdge(RoomAlongEdgeParams(along_m=0.05)).start(ctx, run)
+    assert run.values["room_along_edge"] == {"reach_m": [0.05, 0.05], "moved": False}
+    assert not told and "reconfigured" not in run.events
+
+
+def test_a_sidestep_out_of_reach_at_the_touch_start_steps_across_lower() -> None:
+    """The touch started 0.5 m above where the housing met the object, beyond the arm's
+    reach for a step across there: the pad goes back 8 cm along the touch's line and across
+    at that level; with nothing in reach, the first level's IK error."""
+    from explore.errors import UnreachablePoseError
+    from explore.types import Pose
+    from skills.edge_search import Sidestep, SidestepParams
+
+    at = np.array([0.5, 0.0, 0.4])
+    pad = Pose(at, np.array([1.0, 0.0, 0.0, 0.0]))  # normal down
+    told: list = []
+
+    def ctx_with(top_m: float):
+        def ik(pose, q0=None, **kw):
+            if pose.position[2] > top_m or abs(pose.position[1]) > 1e-9 and pose.position[2] > top_m - 0.35:
+                raise UnreachablePoseError(f"above {top_m}")
+            return np.zeros(7)
+
+        controller = SimpleNamespace(commanded_pose=pad, max_linear_speed_m_s=0.1, max_angular_speed_rad_s=1.0,
+                                     set_target_pose=told.append)
+        return SimpleNamespace(controller=controller, model=SimpleNamespace(ik=ik), time_s=lambda: 0.0,
+                               robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.zeros(7))))
+
+    run, _ = _run([])
+    run.values["blocked"] = {"from": [0.5, 0.0, 0.9], "position": list(at), "toward": [0.0, 1.0, 0.0]}
+    # up to 0.9 m in reach straight up, a step across only below 0.55 m
+    Sidestep(SidestepParams(distance_m=0.035)).start(ctx_with(0.9), run)
+    assert told[-1].position == pytest.approx([0.5, 0.0, 0.48])  # back 8 cm, then across from there
+    assert run.values["sidesteps"] == 1 and "sidestepped" in run.events
+    with pytest.raises(UnreachablePoseError, match="above 0.3"):
+        Sidestep(SidestepParams(distance_m=0.035)).start(ctx_with(0.3), run)
+
+
+def test_reconfigure_not_required_stays_and_says_why(monkeypatch: pytest.MonkeyPatch) -> None:
+    """No configuration with room: required (the default) fails with the reason; not
+    required, nothing moves and no_configuration carries it (find_edge then enters the
+    region again along its next approach)."""
+    import skills.edge_search as es
+    from explore.errors import UnreachablePoseError
+    from skills.edge_search import Reconfigure, ReconfigureParams
+
+    monkeypatch.setattr(es, "lifted_way", lambda *a, **k: None)
+    home = np.radians([0.0, 45.0, 0.0, -75.0, 0.0, 60.0, 0.0])
+    ctx, _, told = _arm_ctx(home)
+    run, _ = _run([])
+    run.params.update({"region_center": [0.6, 0.0, 0.2], "region_size": [0.3, 0.3, 0.3]})
+    with pytest.raises(UnreachablePoseError, match="no other configuration"):
+        Reconfigure(ReconfigureParams()).start(ctx, run)
+    prim = Reconfigure(ReconfigureParams(required=False))
+    prim.start(ctx, run)
+    assert "no_configuration" in run.events and "no other configuration" in run.values["no_configuration"]
+    assert prim.tick(ctx, run) is PrimitiveStatus.DONE and not told
+
+
+def test_a_re_entry_past_the_last_approach_fails_with_the_approaches_tried() -> None:
+    from explore.errors import UnreachablePoseError
+    from skills.edge_search import EnterRegion, EnterRegionParams
+
+    home = np.radians([0.0, 45.0, 0.0, -75.0, 0.0, 60.0, 0.0])
+    ctx, _, told = _arm_ctx(home)
+    run, _ = _run([])
+    run.params.update({"region_center": [0.6, 0.0, 0.2], "region_size": [0.3, 0.3, 0.3], "approach_auto": False})
+    with pytest.raises(UnreachablePoseError, match="no approach left after 1"):
+        EnterRegion(EnterRegionParams(skip_approaches=1)).start(ctx, run)
+    assert not told

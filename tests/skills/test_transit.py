@@ -182,3 +182,19 @@ def test_room_to_level_the_pad_is_missing_where_the_wrist_sits_near_its_limit(ar
     blocked = [t for t in ([0, 1.0, 0], [0, -1.0, 0], [1.0, 0, 0], [-1.0, 0, 0])
                if not _tilt_room(ctx, q, now, turning=np.array(t))]
     assert len(blocked) == 1
+
+
+def test_the_followable_length_ends_where_the_arm_stops_following(arm: ArmModel) -> None:
+    """Stretching the arm away from its base: the line is followed up to a length short of
+    the asked one, and a line a sample longer is not followable."""
+    from skills.transit import FOLLOW_STEP_M, followable_length
+
+    start = arm.fk(HOME)
+    away = np.array([start.position[0], start.position[1], 0.0])
+    length = followable_length(arm, HOME, start, away, 1.0)
+    assert 0.05 < length < 1.0
+    end = Pose(start.position + length * away / np.linalg.norm(away), start.quat_xyzw)
+    beyond = Pose(start.position + (length + FOLLOW_STEP_M) * away / np.linalg.norm(away), start.quat_xyzw)
+    assert followable(arm, HOME, start, [end])
+    assert not followable(arm, HOME, start, [beyond])
+    assert followable_length(arm, HOME, start, away, 0.02) == pytest.approx(0.02)
