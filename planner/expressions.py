@@ -2,9 +2,10 @@
 
 A plan writes conditions as one-line Python-like expressions, e.g.
 ``scores.z_local is not None and scores.z_local >= z_threshold``. They are parsed when the
-plan is loaded (``ast.parse(mode="eval")``), checked against a whitelist of syntax and
-against the names of the namespace below, and evaluated at tick time by
-:class:`simpleeval.SimpleEval` over a namespace built from the blackboard.
+plan is loaded by the one expression core, :mod:`explore.expr` (its scalar dialect), checked
+against its whitelist of syntax and functions and against the names of the namespace below,
+and evaluated at tick time over a namespace built from the blackboard. This module keeps
+what is the planner's own: the namespace, :class:`Record`, and the closed records' fields.
 
 Namespace (:data:`BUILTIN_NAMES`):
 
@@ -23,27 +24,30 @@ Namespace (:data:`BUILTIN_NAMES`):
 Allowed syntax: numbers, strings, ``True``/``False``/``None``; comparisons (``== != < <= >
 >= is is not in not in``, chained too); ``and or not``; ``+ - * / // % **`` and unary ``-
 +``; ``a if c else b``; attribute and subscript access (``scores.z_local``,
-``scores["z_local"]``); calls of ``abs``, ``min``, ``max``, ``len`` with positional
-arguments. Anything else (lambda, comprehensions, other calls, ``_private`` attributes,
-bit operators, walrus) is a load-time :class:`~explore.errors.ConfigError`. So is an unknown
-name or an unknown field of ``scores``/``last_skill``, with "did you mean".
+``scores["z_local"]``); calls, with positional arguments, of the functions every
+expression may call (:data:`explore.expr.FUNCTIONS`: ``abs min max len round int float bool
+str list range sum any all sqrt radians degrees sin cos tan atan2 clip norm``); the constant
+``pi``. Anything else (lambda, comprehensions, list literals, other calls, ``_private``
+attributes, bit operators, walrus) is a load-time :class:`~explore.expr.ExpressionError` (a
+:class:`~explore.errors.ConfigError`). So is an unknown name or an unknown field of
+``scores``/``last_skill``, with "did you mean".
 
 At tick time an expression that raises (``None >= 8``, a missing field) makes its
-condition fail and logs a warning: guard optional values with ``is not None``.
+condition fail and logs a warning (an :class:`~explore.expr.ExpressionError` located at
+the condition): guard optional values with ``is not None``.
 """
 from __future__ import annotations
 
 import ast
-from dataclasses import dataclass
-from typing import Any, Iterable, Iterator, Mapping
+from typing import Any, Iterator, Mapping
 
-import simpleeval
-
-from explore.errors import ConfigError, Location, did_you_mean
+from explore.errors import Location, did_you_mean
+from explore.expr import CONSTANTS, FUNCTIONS, Expression, ExpressionError
 from explore.haptic.fusion import ContactKind
 
 __all__ = [
     "BUILTIN_NAMES",
+    "CONSTANTS",
     "FUNCTIONS",
     "SCORE_KEYS",
     "LAST_SKILL_KEYS",
@@ -75,42 +79,8 @@ BUILTIN_NAMES: dict[str, str] = {
     "last_skill": "the skill that finished last: " + ", ".join(LAST_SKILL_KEYS),
 }
 
-#: Functions an expression may call.
-FUNCTIONS: dict[str, Any] = {"abs": abs, "min": min, "max": max, "len": len}
-
-#: Literals the parser resolves as names.
-_CONSTANT_NAMES = {"True": True, "False": False, "None": None}
-
 #: Records whose fields are fixed: a field outside the set is a load-time error.
 _CLOSED_RECORDS: dict[str, tuple[str, ...]] = {"scores": SCORE_KEYS, "last_skill": LAST_SKILL_KEYS}
-
-_OPERATORS: dict[type, Any] = {
-    k: v
-    for k, v in simpleeval.DEFAULT_OPERATORS.items()
-    if k not in (ast.BitXor, ast.BitOr, ast.BitAnd, ast.Invert, ast.LShift, ast.RShift)
-}
-
-_ALLOWED_NODES: tuple[type, ...] = (
-    ast.Expression, ast.BoolOp, ast.And, ast.Or, ast.UnaryOp, ast.Not, ast.USub, ast.UAdd,
-    ast.BinOp, ast.Add, ast.Sub, ast.Mult, ast.Div, ast.FloorDiv, ast.Mod, ast.Pow,
-    ast.Compare, ast.Eq, ast.NotEq, ast.Lt, ast.LtE, ast.Gt, ast.GtE, ast.Is, ast.IsNot,
-    ast.In, ast.NotIn, ast.IfExp, ast.Call, ast.Name, ast.Load, ast.Constant, ast.Attribute,
-    ast.Subscript,
-)
-
-_NODE_WORDS: dict[type, str] = {
-    ast.Lambda: "lambda", ast.ListComp: "a comprehension", ast.SetComp: "a comprehension",
-    ast.DictComp: "a comprehension", ast.GeneratorExp: "a generator", ast.NamedExpr: "':='",
-    ast.List: "a list literal", ast.Tuple: "a tuple literal", ast.Dict: "a dict literal",
-    ast.Set: "a set literal", ast.BitAnd: "'&'", ast.BitOr: "'|'", ast.BitXor: "'^'",
-    ast.Invert: "'~'", ast.LShift: "'<<'", ast.RShift: "'>>'", ast.Starred: "'*'",
-    ast.JoinedStr: "an f-string", ast.Slice: "a slice", ast.Await: "await",
-    ast.MatMult: "'@'",
-}
-
-
-class ExpressionError(ValueError):
-    """An expression failed while being evaluated (tick time, not load time)."""
 
 
 class Record:
@@ -173,103 +143,21 @@ def wrap_value(value: Any) -> Any:
     return value
 
 
-@dataclass(frozen=True, eq=False)
-class Expression:
-    """A parsed, whitelisted expression; :meth:`evaluate` runs it over a namespace."""
-
-    source: str
-    node: ast.expr
-    names: frozenset[str]
-    location: Location | None = None
-
-    def check_names(self, allowed: Iterable[str]) -> None:
-        """Raise a located :class:`ConfigError` for the first name not in ``allowed``."""
-        allowed_set = set(allowed) | set(FUNCTIONS)
-        for name in _names_in_order(self.node):
-            if name not in allowed_set:
-                hint = ""
-                if isinstance(self.node, ast.Name):
-                    hint = f"; for the string write \"'{name}'\""
-                raise ConfigError(
-                    f"unknown name '{name}' in expression {self.source!r}"
-                    + did_you_mean(name, allowed_set) + hint,
-                    self.location,
-                )
-
-    def evaluate(self, namespace: Mapping[str, Any]) -> Any:
-        """The value of the expression; any failure is an :class:`ExpressionError`."""
-        evaluator = simpleeval.SimpleEval(
-            operators=_OPERATORS, functions=dict(FUNCTIONS), names={**_CONSTANT_NAMES, **namespace}
-        )
-        try:
-            return evaluator.eval(self.source, previously_parsed=self.node)
-        except ExpressionError:
-            raise
-        except Exception as exc:  # simpleeval's errors, TypeError for None >= 8, ...
-            raise ExpressionError(f"{self.source!r}: {type(exc).__name__}: {exc}") from None
-
-    def __str__(self) -> str:
-        return self.source
-
-
-def _names_in_order(node: ast.AST) -> list[str]:
-    names = [n for n in ast.walk(node) if isinstance(n, ast.Name)]
-    names.sort(key=lambda n: (getattr(n, "lineno", 0), getattr(n, "col_offset", 0)))
-    out: list[str] = []
-    for n in names:
-        if n.id not in _CONSTANT_NAMES and n.id not in out:
-            out.append(n.id)
-    return out
-
-
 def parse_expression(source: Any, location: Location | None = None, what: str = "expression") -> Expression:
-    """Parse and whitelist ``source``; names are checked later with :meth:`Expression.check_names`."""
-    if not isinstance(source, str):
-        hint = f' (quote it: "{source}")' if isinstance(source, (bool, int, float)) else ""
-        raise ConfigError(f"{what} must be a string, got {type(source).__name__}{hint}", location)
-    text = source.strip()
-    if not text:
-        raise ConfigError(f"{what} is empty", location)
-    if "\n" in text:
-        text = " ".join(text.split())
-    try:
-        tree = ast.parse(text, mode="eval")
-    except SyntaxError as exc:
-        col = f" at column {exc.offset}" if exc.offset else ""
-        raise ConfigError(f"invalid {what} {text!r}: {exc.msg}{col}", location) from None
-    called_ids = {id(n.func) for n in ast.walk(tree) if isinstance(n, ast.Call)}
-    for node in ast.walk(tree):
-        if not isinstance(node, _ALLOWED_NODES):
-            word = _NODE_WORDS.get(type(node), type(node).__name__)
-            raise ConfigError(f"{word} is not allowed in {what} {text!r}", location)
-        if isinstance(node, ast.Constant) and not isinstance(node.value, (int, float, str, bool, type(None))):
-            raise ConfigError(f"constant {node.value!r} is not allowed in {what} {text!r}", location)
-        if isinstance(node, ast.Call):
-            if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
-                called = node.func.id if isinstance(node.func, ast.Name) else ast.unparse(node.func)
-                raise ConfigError(
-                    f"cannot call '{called}' in {what} {text!r}"
-                    + did_you_mean(called, FUNCTIONS),
-                    location,
-                )
-            if node.keywords:
-                raise ConfigError(f"keyword arguments are not allowed in {what} {text!r}", location)
-        if isinstance(node, ast.Name) and node.id in FUNCTIONS:
-            if id(node) not in called_ids:
-                raise ConfigError(f"'{node.id}' must be called in {what} {text!r}", location)
-        if isinstance(node, ast.Attribute) and node.attr.startswith("_"):
-            raise ConfigError(f"private attribute '{node.attr}' is not allowed in {what} {text!r}", location)
+    """Parse and whitelist ``source`` (the core's scalar dialect) and check the fields of the
+    closed records; names are checked later with :meth:`Expression.check_names`."""
+    expr = Expression(source, location, what=what)
+    for node in ast.walk(expr.node):
         field = _closed_field(node)
         if field is not None:
             record, key = field
             if key not in _CLOSED_RECORDS[record]:
-                raise ConfigError(
-                    f"'{record}' has no field '{key}' in {what} {text!r}"
+                raise ExpressionError(
+                    f"'{record}' has no field '{key}' in {what} {expr.source!r}"
                     + did_you_mean(key, _CLOSED_RECORDS[record]),
                     location,
                 )
-    names = frozenset(_names_in_order(tree)) - set(FUNCTIONS)
-    return Expression(text, tree.body, names, location)
+    return expr
 
 
 def _closed_field(node: ast.AST) -> tuple[str, str] | None:

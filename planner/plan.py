@@ -74,7 +74,7 @@ from pydantic import ConfigDict, Field, StrictBool
 from explore.config import (Problems, ShippedFiles, StrictModel, YamlDocument, apply_overrides,
                             load_yaml, parse_model, set_path)
 from explore.errors import ConfigError, Location, did_you_mean
-from planner.expressions import BUILTIN_NAMES, FUNCTIONS, Expression, parse_expression
+from planner.expressions import BUILTIN_NAMES, CONSTANTS, FUNCTIONS, Expression, parse_expression
 
 if TYPE_CHECKING:
     from planner.build import SkillLibrary
@@ -519,7 +519,7 @@ def _check_variable_name(name: Any, where: Location, what: str) -> str:
         raise ConfigError(f"{what} {name!r} must be a plain identifier (letters, digits, _)", where)
     if name.startswith("_"):
         raise ConfigError(f"{what} {name!r} must not start with '_'", where)
-    if name in BUILTIN_NAMES or name in FUNCTIONS or name in ("True", "False", "None"):
+    if name in BUILTIN_NAMES or name in FUNCTIONS or name in CONSTANTS:
         raise ConfigError(f"{what} {name!r} is a built-in name of the expression namespace", where)
     return name
 

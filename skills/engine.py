@@ -17,6 +17,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from explore.errors import ExploreError
+from explore.expr import ExpressionError
 from explore.haptic.fusion import AlignmentTracker, ContactKind
 from skills.base import SkillContext, SkillOutputs, SkillStatus
 from skills.expr import SkillRuntimeError, resolve
@@ -66,7 +67,7 @@ class CallRunner:
                     where = ".".join(str(x) for x in err.get("loc", ()))
                     self.failure = f"{call.location}: '{call.primitive.name}' {where}: {err['msg']}"
                     return
-                except SkillRuntimeError as exc:
+                except (SkillRuntimeError, ExpressionError) as exc:
                     self.failure = str(exc)
                     return
                 self.current = call.primitive.factory(prm)

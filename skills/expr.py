@@ -1,35 +1,29 @@
 """Safe expressions in skill files: conditions, ``set:`` values and ``$`` arguments.
 
 A string argument that starts with ``$`` is an expression (``"$step_m * 2"``); ``when:`` and
-``set:`` values are expressions without the ``$``. They are evaluated with ``simpleeval``
-(no ``eval``) over a namespace of the skill's parameters, its variables and the names the
+``set:`` values are expressions without the ``$``. They are parsed, whitelisted and evaluated
+by the one expression core, :mod:`explore.expr` (its compound dialect: lists and
+comprehensions), over a namespace of the skill's parameters, its variables and the names the
 engine provides (:data:`ENGINE_NAMES`, documented in ``skills/spec.py``). Every name an
 expression uses is checked when the file is loaded, so a typo is a located
-:class:`~explore.errors.ConfigError` with "did you mean" before the first tick.
+:class:`~explore.expr.ExpressionError` (a :class:`~explore.errors.ConfigError`) with "did
+you mean" before the first tick; a failure while the skill runs is one too.
 """
 from __future__ import annotations
 
-import ast
-import math
 from typing import Any, Iterable, Mapping
 
-from simpleeval import EvalWithCompoundTypes
+from explore.errors import ExploreError, Location
+from explore.expr import FUNCTIONS as CORE_FUNCTIONS
+from explore.expr import Expression as CoreExpression
+from explore.expr import ExpressionError
 
-from explore.errors import ConfigError, ExploreError, Location, did_you_mean
-
-__all__ = ["Expression", "FUNCTIONS", "SkillRuntimeError", "is_expression", "resolve"]
+__all__ = ["Expression", "ExpressionError", "FUNCTIONS", "HELPERS", "SkillRuntimeError", "is_expression",
+           "resolve"]
 
 
 class SkillRuntimeError(ExploreError):
-    """An expression or a primitive argument could not be evaluated while a skill ran."""
-
-
-def _clip(x: float, lo: float, hi: float) -> float:
-    return max(lo, min(hi, x))
-
-
-def _norm(v: Iterable[float]) -> float:
-    return math.sqrt(sum(float(a) * float(a) for a in v))
+    """A primitive could not run with what the skill has so far (no saved pose, no contact)."""
 
 
 def _grid_points(grid: Mapping[str, Any] | None) -> list[list[float]]:
@@ -43,69 +37,26 @@ def _grid_points(grid: Mapping[str, Any] | None) -> list[list[float]]:
     return [[o[0] + i * dx, o[1] + j * dy, o[2]] for j in range(ny) for i in range(nx)]
 
 
-#: Functions every expression may call.
-FUNCTIONS: dict[str, Any] = {
-    "abs": abs, "min": min, "max": max, "len": len, "round": round, "int": int, "float": float,
-    "bool": bool, "str": str, "list": list, "range": range, "sum": sum, "any": any, "all": all,
-    "sqrt": math.sqrt, "radians": math.radians, "degrees": math.degrees, "sin": math.sin,
-    "cos": math.cos, "tan": math.tan, "atan2": math.atan2, "clip": _clip, "norm": _norm,
-    "grid_points": _grid_points,
-}
+#: The skills' domain helpers, callable besides the core's functions.
+HELPERS: dict[str, Any] = {"grid_points": _grid_points}
 
-_CONSTANTS = {"True": True, "False": False, "None": None, "pi": math.pi}
+#: Functions a skill expression may call: the core's whitelist plus :data:`HELPERS`.
+FUNCTIONS: dict[str, Any] = {**CORE_FUNCTIONS, **HELPERS}
 
 
 def is_expression(value: Any) -> bool:
     return isinstance(value, str) and value.startswith("$")
 
 
-class Expression:
-    """One parsed expression with the location it came from."""
+class Expression(CoreExpression):
+    """One parsed skill expression (the core's compound dialect with :data:`HELPERS`)."""
 
     def __init__(self, text: str, location: Location | None = None) -> None:
-        self.text = text.strip()
-        self.location = location or Location()
-        try:
-            self._tree = ast.parse(self.text, mode="eval")
-        except SyntaxError as exc:
-            raise ConfigError(f"expression {self.text!r} is not valid: {exc.msg}", self.location) from None
-        self.names = self._free_names(self._tree)
-        self.calls = {n.func.id for n in ast.walk(self._tree)
-                      if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)}
-
-    @staticmethod
-    def _free_names(tree: ast.AST) -> set[str]:
-        bound: set[str] = set()
-        for node in ast.walk(tree):
-            if isinstance(node, ast.comprehension):
-                for t in ast.walk(node.target):
-                    if isinstance(t, ast.Name):
-                        bound.add(t.id)
-        called = {n.func.id for n in ast.walk(tree) if isinstance(n, ast.Call) and isinstance(n.func, ast.Name)}
-        return {n.id for n in ast.walk(tree) if isinstance(n, ast.Name)} - bound - called - set(_CONSTANTS)
+        super().__init__(text, location, compound=True, helpers=HELPERS)
 
     def check(self, known: Iterable[str], what: str = "name") -> None:
-        """Every name is ``known`` and every call is a :data:`FUNCTIONS` entry."""
-        known = set(known)
-        for name in sorted(self.names):
-            if name not in known:
-                raise ConfigError(f"unknown {what} '{name}' in expression {self.text!r}"
-                                  + did_you_mean(name, known), self.location)
-        for name in sorted(self.calls):
-            if name not in FUNCTIONS:
-                raise ConfigError(f"unknown function '{name}' in expression {self.text!r}"
-                                  + did_you_mean(name, FUNCTIONS), self.location)
-
-    def evaluate(self, names: Mapping[str, Any]) -> Any:
-        ev = EvalWithCompoundTypes(names={**_CONSTANTS, **names}, functions=FUNCTIONS)
-        try:
-            return ev.eval(self.text, previously_parsed=self._tree.body)
-        except Exception as exc:  # simpleeval raises many kinds: report them all the same way
-            where = f"{self.location}: " if str(self.location) else ""
-            raise SkillRuntimeError(f"{where}cannot evaluate {self.text!r}: {exc}") from None
-
-    def __repr__(self) -> str:
-        return f"Expression({self.text!r})"
+        """Every name is ``known`` (the calls were checked against the whitelist when parsed)."""
+        self.check_names(known, what)
 
 
 def resolve(value: Any, names: Mapping[str, Any], exprs: Mapping[int, Expression] | None = None) -> Any:

@@ -186,7 +186,8 @@ def test_expression_disallowed_syntax(tmp_path):
         """)
     msg = error_of(p)
     assert_located(msg, p, 5, "condition")
-    assert "cannot call '__import__('os').system'" in msg and "(expected one of: abs, len, max, min)" in msg
+    assert "cannot call '__import__('os').system'" in msg
+    assert "(expected one of: abs, all, any, atan2, bool, clip, cos, degrees, float, int, len, list, ...)" in msg
 
 
 def test_set_keys_are_expression_names(tmp_path):
