@@ -44,6 +44,7 @@ from numpy.typing import ArrayLike, NDArray
 from pydantic import Field, PrivateAttr, ValidationInfo, field_validator, model_validator
 
 from explore.config import StrictModel
+from explore.errors import ExploreError
 
 __all__ = [
     "ProfileError",
@@ -87,8 +88,11 @@ MIN_LENGTH_M = 1e-6
 CORNER_TOL_RAD = math.radians(0.5)
 
 
-class ProfileError(ValueError):
-    """A profile's geometry is invalid (open, self-intersecting, degenerate ...)."""
+class ProfileError(ExploreError, ValueError):
+    """A profile's geometry is invalid (open, self-intersecting, degenerate ...).
+
+    An :class:`~explore.errors.ExploreError`, and a ``ValueError`` for the callers that catch that.
+    """
 
 
 def wrap_angle(a: ArrayLike) -> FloatArray | float:

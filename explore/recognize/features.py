@@ -25,11 +25,13 @@ from typing import Any, Literal, Mapping
 
 import numpy as np
 
+from explore.errors import ExploreError
+
 __all__ = ["FeatureKind", "TactileFeature", "feature_from_contact", "FeatureError"]
 
 
-class FeatureError(ValueError):
-    """A contact cannot be read as a recognition feature (and why)."""
+class FeatureError(ExploreError, ValueError):
+    """A contact cannot be read as a recognition feature (and why); an ExploreError and a ValueError."""
 
 
 class FeatureKind(str, Enum):
