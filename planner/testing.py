@@ -101,8 +101,13 @@ EXAMPLE_SKILLS: dict[str, SkillSpec] = {
     "palpate": SkillSpec("discrete", "press at points or a grid and depart", {
         "points": _V("points_or_grid", None, "m", required=True,
                      description="list of [x, y, z] world, or {origin, size_m, n}"),
+        "direction": _V("vec3", [0.0, 0.0, -1.0], "", description="approach direction in the world"),
+        "offset_m": _V("float", 0.03, "m", 0.0, 0.3, description="stand-off before each point"),
+        "max_travel_m": _V("float", 0.06, "m", 0.001, 0.5),
+        "speed_m_s": _V("float", 0.02, "m/s", 0.001, 0.1),
         "force_n": _V("float", 4.0, "N", 0.1, 40.0),
         "depart_m": _V("float", 0.01, "m", 0.0, 0.1),
+        "lift_m": _V("float", 0.02, "m", 0.0, 0.3, description="move between points this far above the higher one"),
         "force_limit_n": _FORCE_LIMIT,
     }),
     "discrete_edge_track": SkillSpec("discrete", "pointwise edge tracking (sec. 4.2)", {
