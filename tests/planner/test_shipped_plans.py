@@ -21,7 +21,9 @@ from planner import (
 from planner.testing import FakeClock, ScriptedLibrary, ScriptedRun, make_contact, make_context
 from tests.planner import clean_blackboard  # noqa: F401  (autouse fixture)
 
-EXPECTED = {"default", "edge_discrete", "edge_continuous", "combined_25deg", "bent_bar", "region_probe"}
+#: a floor: the plan tests below run over every shipped plan ``plan_names()`` finds
+EXPECTED = {"default", "edge_discrete", "edge_continuous", "combined_25deg", "bent_bar", "region_probe",
+            "identify_object", "name_by_pressing"}
 GOOD = {"xy_2point": 9.0, "z_2point": 9.0, "xy_local": 9.5, "z_local": 9.5}
 
 
@@ -46,8 +48,20 @@ def test_the_shipped_plans_are_there():
     assert "align_fts" not in plan_names()      # a subtree, not a plan
 
 
-@pytest.mark.parametrize("name", sorted(EXPECTED))
-def test_shipped_plan_builds_and_succeeds_with_skills_that_work(name):
+#: plans whose end is up to a recognizer, not to the skills: with scripted skills that work
+#: (touches that carry no evidence) each ends by its own stop rule, given here as
+#: (skill runs, the node that fails, its reason)
+RECOGNIZER_ENDS = {
+    "identify_object": (6, "choose the next touch", "touch budget of 6 spent"),
+    "name_by_pressing": (40, "recognize", "no recognizer model"),  # no data/bow_sim here
+}
+
+
+@pytest.mark.parametrize("name", plan_names())
+def test_shipped_plan_builds_and_runs_to_its_end_with_skills_that_work(name, tmp_path, monkeypatch):
+    """Every shipped plan: it binds against the scripted catalogue, builds, and ends with
+    SUCCESS when its skills work; a recognizer's plan ends by its stop rule instead."""
+    monkeypatch.chdir(tmp_path)  # relative data paths (data/bow_sim) find nothing
     lib = ScriptedLibrary()
     for skill in lib.names():
         lib.script(skill, good_run())
@@ -56,11 +70,18 @@ def test_shipped_plan_builds_and_succeeds_with_skills_that_work(name):
     clock = FakeClock(step_s=0.01)
     ctx = make_context(clock)
     tree = build_tree(plan, lib, lambda: ctx, clock)
-    assert run_to_end(tree, clock) == Status.SUCCESS
-    assert lib.created and all(s.halts == 0 for s in lib.created)
+    if name not in RECOGNIZER_ENDS:
+        assert run_to_end(tree, clock) == Status.SUCCESS
+        assert lib.created and all(s.halts == 0 for s in lib.created)
+        return
+    runs, node, reason = RECOGNIZER_ENDS[name]
+    assert run_to_end(tree, clock, max_ticks=2000) == Status.FAILURE
+    assert len(lib.created) == runs
+    failed = {b.name: b.feedback_message for b in tree.root.iterate() if b.status == Status.FAILURE}
+    assert reason in failed[node]
 
 
-@pytest.mark.parametrize("name", sorted(EXPECTED))
+@pytest.mark.parametrize("name", plan_names())
 def test_render_shows_the_skills(name):
     plan = load_plan(name)
     text, dot = render_unicode(plan), render_dot(plan)
