@@ -49,14 +49,18 @@ def test_press_is_not_capped_when_the_tactile_sensor_tracks(tmp_path: Path) -> N
     lib = library(tmp_path, POKE)
     status, out, *_ = run(lib, "poke", {"press_n": 8.0}, stiffness_n_per_m=2500.0)
     assert status is SkillStatus.SUCCESS, out.failure
-    assert all(c.force_n == pytest.approx(8.0, abs=0.5) for c in out.contacts)
+    # poke presses twice, each a TS-contact at the set force
+    assert [c.kind.value for c in out.contacts] == ["TS", "TS"]
+    assert [c.force_n for c in out.contacts] == pytest.approx([8.0, 8.0], abs=0.5)
 
 
 def test_press_reaches_its_force_on_a_stiff_contact(tmp_path: Path) -> None:
     lib = library(tmp_path, POKE)
     status, out, *_ = run(lib, "poke", {"press_n": 8.0}, stiffness_n_per_m=10000.0)
     assert status is SkillStatus.SUCCESS, out.failure
-    assert all(c.force_n == pytest.approx(8.0, abs=0.5) for c in out.contacts)
+    # poke presses twice, each a TS-contact at the set force
+    assert [c.kind.value for c in out.contacts] == ["TS", "TS"]
+    assert [c.force_n for c in out.contacts] == pytest.approx([8.0, 8.0], abs=0.5)
 
 
 def test_handover_counts() -> None:
