@@ -1,6 +1,8 @@
 """Testing a skill of your own: examples/skills/tap_twice.yaml (the README shows this file)."""
 from pathlib import Path
 
+import pytest
+
 from skills.library import SkillLibrary
 from skills.runtime import Runtime
 from skills.testing import plane_robot
@@ -25,7 +27,7 @@ def test_taps_twice_on_a_scripted_plane() -> None:
     assert status.value == "SUCCESS"
     assert out.states == ["start", "approach", "press", "approach", "press", "success"]
     assert [c.kind.value for c in out.contacts] == ["TS", "TS"]
-    assert all(abs(c.force_n - 4.0) < 0.5 for c in out.contacts)
+    assert [c.force_n for c in out.contacts] == pytest.approx([4.0, 4.0], abs=0.5)
 
 
 def test_fails_with_its_reason_when_nothing_is_in_reach() -> None:

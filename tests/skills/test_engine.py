@@ -89,7 +89,7 @@ def test_discrete_engine_runs_the_state_machine(tmp_path: Path) -> None:
     assert status is SkillStatus.SUCCESS and out.failure is None
     assert out.values["n"] == 2
     assert [c.kind.value for c in out.contacts] == ["TS", "TS"]
-    assert all(c.force_n == pytest.approx(4.0, abs=0.5) for c in out.contacts)
+    assert [c.force_n for c in out.contacts] == pytest.approx([4.0, 4.0], abs=0.5)
     assert plane.depth(robot.tool_pose()) * plane.k == pytest.approx(4.0, abs=0.5)
     assert 3.5 <= out.max_force_n <= 5.0 and rt.max_force_n <= 5.0
 
