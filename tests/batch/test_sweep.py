@@ -76,22 +76,28 @@ axes:
     ("kind: sweep\nplan: default\naxes: {sensors.tactile: [wts0614, wts9999]}\n", "wts9999"),
     ("kind: sweep\nplan: default\naxes: {scene.objects.0.pose.xyz: [[1, 2]]}\n", "at least 3"),
     ("kind: sweep\nplan: default\nmetrics: [n_contact]\n", "did you mean 'n_contacts'"),
-    ("kind: sweep\nplan: default\naxes: {faults.ft_drift: [0.1]}\n", None),
+    ("kind: sweep\nplan: default\naxes: {faults.ft_drift: [0.1]}\n", r"faults\.ft_drift: Extra inputs"),
+    ("kind: sweep\nplan: default\naxes: {faults.ft_nan: [0.1, 2.0]}\n", r"faults\.ft_nan: .*less than or equal to 1"),
 ])
 def test_bad_sweeps_are_refused_with_the_reason(tmp_path, text, message):
     path = _write(tmp_path, text)
-    if message is None:  # faults need the fault-injection feature of explore.run
-        from dataclasses import fields
-
-        from explore.run import RunOptions
-
-        if "faults" in {f.name for f in fields(RunOptions)}:
-            pytest.skip("this build has fault injection; the faults axis is checked by its loader")
-        message = "need fault injection"
     with pytest.raises(ConfigError, match=message) as err:
         load_sweep(path)
     assert str(err.value).splitlines()[0] == str(err.value)  # one line
 
+
+
+def test_a_faults_axis_gives_each_episode_its_fault(tmp_path):
+    """``faults.NAME`` values reach each episode, and the episode turns them into the run's
+    checked ``FaultSpec`` (what ``explore run --fault NAME=VALUE`` sets)."""
+    from explore.batch.sweep import fault_option
+    from explore.specs import FaultSpec
+
+    text = "kind: sweep\nplan: default\naxes: {faults.ft_nan: [0.1, 0.2]}\n"
+    eps = load_sweep(_write(tmp_path, text)).episodes(tmp_path / "out")
+    assert [e.kwargs["faults"] for e in eps] == [{"ft_nan": 0.1}, {"ft_nan": 0.2}]
+    spec = fault_option(eps[1].kwargs["faults"])
+    assert isinstance(spec, FaultSpec) and spec.active == ["ft_nan"] and spec.ft_nan == 0.2
 
 def test_table_summary_and_plot(tmp_path):
     sweep = load_sweep(_write(tmp_path, GRID))
