@@ -1,4 +1,4 @@
-"""The run recorder (explore.viz): what lands in the .rrd, decimation, atomic files, cost."""
+"""The run recorder (explore.viz): what lands in the .rrd, decimation, atomic files, batching."""
 from __future__ import annotations
 
 import math
@@ -6,7 +6,6 @@ import os
 import subprocess
 import sys
 import textwrap
-import time
 from collections import defaultdict
 from pathlib import Path
 from typing import Any
@@ -422,37 +421,47 @@ def test_clock_going_back_restarts_decimation(tmp_path: Path) -> None:
     assert abs(len(frames) - 2 * 0.5 * RATE_HZ) <= 2
 
 
-def test_observe_cost(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    """Measured, not asserted: the cost of observe() on ticks that are not due and on due ones."""
+def test_observe_samples_only_due_ticks_and_sends_them_in_batches(tmp_path: Path) -> None:
+    """A tick that is not due logs nothing; due ticks (every 1/30 s of simulation time) are
+    buffered and sent every ``batch_frames`` samples, the rest on close; the .rrd holds one
+    row per due tick. (What observe() costs is measured in a benchmark, not here.)"""
     robot = make_robot()
     haptic = HapticLayer(robot)
     est = ShapeEstimate(contacts=[contact(0.0, ContactKind.TS, True, np.zeros(3))])
-    rec = Recorder(tmp_path / "cost.rrd")
+    path = tmp_path / "batches.rrd"
+    rec = Recorder(path, rate_hz=RATE_HZ)
+    sends: list[int] = []  # frames_logged at each batch send
+    send = rec.flush
+
+    def counting_flush() -> None:
+        sends.append(rec.frames_logged)
+        send()
+
+    rec.flush = counting_flush  # type: ignore[method-assign]
     rec.start(robot)
     state = haptic.update()
     rec.observe(robot, state, est)  # t = 0: due, now the next one is at 1/30 s
-    n = 100_000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        rec.observe(robot, state, est)
-    not_due_us = (time.perf_counter() - t0) / n * 1e6
+    for _ in range(1000):
+        rec.observe(robot, state, est)  # the same tick again: not due
+    assert rec.frames_logged == 1 and sends == []
 
-    due: list[float] = []
-    flush: list[float] = []
-    for k in range(1, 3001):
+    due_t: list[float] = []
+    for k in range(1, 3001):  # 3 s at 1 kHz
         robot.command_joint_positions(HOME + 0.2 * math.sin(k * 0.002))
         robot.step()
         state = haptic.update()
-        before = rec._n
-        t0 = time.perf_counter()
+        before = rec.frames_logged
         rec.observe(robot, state, est)
-        dt = time.perf_counter() - t0
-        if rec.frames_logged and (rec._n != before):
-            (flush if rec._n == 0 else due).append(dt)
+        if rec.frames_logged != before:
+            due_t.append(state.time_s)
+    # t = 0, then the first 1 ms tick at or after each k/30 s up to 3 s: 1 + 90 samples,
+    # sent 15 at a time
+    due = [math.ceil(k / RATE_HZ / DT - 1e-6) * DT for k in range(1, 91)]
+    assert rec.batch_frames == 15
+    assert rec.frames_logged == 1 + 90 == 1 + len(due_t)
+    assert due_t == pytest.approx(due, abs=1e-9)
+    assert sends == [15, 30, 45, 60, 75, 90]
     rec.close()
-    per_frame_us = (sum(due) + sum(flush)) / (len(due) + len(flush)) * 1e6
-    with capsys.disabled():
-        print(f"\n[viz cost] observe not due: {not_due_us:.2f} us; due (buffer only): "
-              f"{np.median(due) * 1e6:.0f} us median; due + batch send ({rec.batch_frames} frames): "
-              f"{np.median(flush) * 1e6:.0f} us median; mean per logged frame {per_frame_us:.0f} us "
-              f"(= {per_frame_us * RATE_HZ / 1e3:.1f} ms per simulated second)")
+    assert sends[-1] == 91  # close sends the last, partial batch
+    fz = rows(read_rrd(path)["/plots/force/z"], "Scalars:scalars")
+    assert [t for t, _ in fz] == pytest.approx([0.0] + due, abs=1e-6)
