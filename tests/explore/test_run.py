@@ -82,9 +82,15 @@ def test_same_seed_same_contacts(tmp_path: Path, run: tuple[dict, Path]) -> None
 def test_cli_run_prints_a_summary(tmp_path: Path, run: tuple[dict, Path], capsys: pytest.CaptureFixture[str]) -> None:
     _, out = run
     assert main(["run", str(out / "touch.yaml"), "--out", str(tmp_path), "--no-record", "-q"]) == 0
-    text = capsys.readouterr().out
-    assert "status      success" in text and "TS 1" in text or "TS " in text
+    lines = capsys.readouterr().out.splitlines()
     assert (tmp_path / "result.json").exists() and not (tmp_path / "run.rrd").exists()
+    written = json.loads((tmp_path / "result.json").read_text())
+    ts, fts = written["counts"]["ts"], written["counts"]["fts"]
+    assert ts >= 1  # the box top is a flat face under the pad: a TS-contact
+    # the summary says what result.json holds: its status and its contacts by kind
+    assert "status      success" in lines
+    assert f"contacts    {len(written['contacts'])} (TS {ts}, FTS {fts})" in lines
+    assert f"max force   {written['max_force_n']:.2f} N" in lines
 
 
 def test_bad_plan_is_one_line_and_writes_nothing(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
