@@ -22,4 +22,4 @@ def test_ray_gives_the_same_results_and_handles_failures(tmp_path, ray_local):
     assert "RuntimeError: ray boom" in bad.error
     # resume through Ray: nothing left to do but the failed ones
     again = run_episodes(eps[:6], tmp_path / "ray", ray_address="local", progress=False)
-    assert all(r.skipped for r in again)
+    assert [r.skipped for r in again] == [True] * 6

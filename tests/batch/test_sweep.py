@@ -123,7 +123,7 @@ def test_table_summary_and_plot(tmp_path):
     assert png.name == "y_vs_x.png" and png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     # the same table as Parquet
     pq = run_sweep(sweep, tmp_path / "out", workers=1, progress=False, table_format="parquet")
-    assert all(r.skipped for r in pq.records)
+    assert [r.skipped for r in pq.records] == [True] * 6  # the six episodes are done already
     prow = read_table(pq.table)
     assert [r["y"] for r in prow] == [float(r["y"]) for r in rows]
 
@@ -226,7 +226,7 @@ metrics: [status]
     more = text.replace("metrics: [status]", "metrics: [status, timings.sim_time_s, seed, n_contacts]")
     again = run_sweep(load_sweep(_write(tmp_path, more, "more.yaml")), tmp_path / "out", workers=2,
                       progress=False)
-    assert all(r.skipped for r in again.records)  # nothing ran again
+    assert [r.skipped for r in again.records] == [True, True]  # nothing ran again
     assert [(r["timings.sim_time_s"], r["seed"], r["n_contacts"]) for r in again.rows] == \
         [(0.3, 0, 0), (0.3, 1, 0)]
 
