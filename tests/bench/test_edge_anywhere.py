@@ -17,8 +17,9 @@ def drawn():
 def test_poses_are_drawn_from_the_seed_within_the_stated_ranges(drawn):
     assert draw_poses(5, 4) == drawn
     assert drawn["draws"] == 4 + sum(drawn["rejected"].values())
+    assert len(drawn["poses"]) == 4
     for pose in drawn["poses"]:
-        assert all(0.1 <= s <= 0.4 for s in pose["size"])
+        assert len(pose["size"]) == 3 and all(0.1 <= s <= 0.4 for s in pose["size"])
         assert pose["edge"]["length_m"] >= 0.1 and pose["tilt_deg"] <= 35.0 + 1e-9
         # the scene built from the pose holds that edge, above the workspace floor
         truth = SceneTruth.load("box_edge_tilted", overrides=_scene_overrides(pose))

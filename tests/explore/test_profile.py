@@ -123,7 +123,7 @@ def test_clockwise_is_normalised_or_refused():
     # reversed order, reversed pieces: the first side now runs +x along y = 0
     np.testing.assert_allclose(p.pieces[0].start, [0, 0])
     np.testing.assert_allclose(p.pieces[0].end, [1, 0])
-    assert all(c.convex for c in p.corners())
+    assert [c.convex for c in p.corners()] == [True] * 4
     with pytest.raises(ProfileError, match="clockwise"):
         Profile(cw, normalise=False)
     # a clockwise arc becomes counter-clockwise (convex) when reversed

@@ -282,6 +282,9 @@ def test_edges_corners_events(recorded: tuple[dict[str, list[Any]], ShapeEstimat
     values = rows(data["/estimate/values"], "TextDocument:text")
     assert "radius_m" in values[-1][1][0]
     z_scores = rows(data["/plots/scores/z_2point"], "Scalars:scalars")
+    xy_scores = rows(data["/plots/scores/xy_2point"], "Scalars:scalars")
+    # z_2point is None at every sample: a NaN row at each sample xy_2point has a value at
+    assert len(z_scores) == len(xy_scores) > 0
     assert all(math.isnan(v[0]) for _, v in z_scores)
 
 

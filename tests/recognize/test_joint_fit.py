@@ -99,4 +99,5 @@ def test_models_use_readable_classes(models):
     curved = [s for s in d.samples if s.template == "curved"]
     assert curved and all(s.classes == {0, 1} for s in curved)
     tight = RecognitionModel.from_profile(d.profile, "d", ModelConfig(radius_log_sigma=0.0))
-    assert all(s.classes == {1} for s in tight.samples if s.template == "curved")
+    tight_curved = [s for s in tight.samples if s.template == "curved"]
+    assert len(tight_curved) == len(curved) and all(s.classes == {1} for s in tight_curved)
