@@ -10,7 +10,7 @@ import pytest
 from explore.config import load_model
 from explore.errors import ConfigError
 from explore.robot import Robot
-from sim.arm import RobotFile, load_robot_file
+from sim.arm import ROBOT_FILES, RobotFile, load_robot_file
 from sim.robot import SimRobot
 from sim.world import World
 
@@ -122,7 +122,9 @@ def test_same_seed_same_sensor_stream() -> None:
 
 
 def test_every_shipped_robot_file_loads() -> None:
-    for path in sorted(Path("sim/robots").glob("*.yaml")):
+    paths = ROBOT_FILES.paths()  # the package's folder, wherever pytest runs from
+    assert {"iiwa", "panda"} <= {p.stem for p in paths}
+    for path in paths:
         rf, folder = load_robot_file(path)
         assert rf.urdf_path(folder).exists()
 
