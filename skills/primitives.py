@@ -1085,10 +1085,11 @@ class ZeroForceAlignParams(StrictModel):
 ALIGN_FOLLOW_M, ALIGN_FOLLOW_RAD = 5e-4, math.radians(0.5)
 ALIGN_BLOCKED_FORCE = 2.0
 #: zero_force_align checks this often (s) that the arm can still back off the face by
-#: ALIGN_ROOM_M (:func:`departure`): levelling on where it cannot leaves the pad flush and
-#: the arm locked, a wrist joint at its limit (bench pose 17: the iiwa's joints 4 and 5 at
-#: theirs after the find_edge scan's first 10 mm back off a face it only just reached flush)
-ALIGN_ROOM_CHECK_S, ALIGN_ROOM_M = 0.05, 0.02
+#: ALIGN_ROOM_M (:func:`departure`; twice find_edge's 1 cm clearance): levelling on where it
+#: cannot leaves the pad flush and the arm locked, a wrist joint at its limit (bench pose
+#: 17: the iiwa's joints 4 and 5 at theirs after the find_edge scan's first 10 mm back off a
+#: face it only just reached flush; on pose 22 the room went within 50 ms)
+ALIGN_ROOM_CHECK_S, ALIGN_ROOM_M = 0.01, 0.02
 
 
 @primitive("zero_force_align", ZeroForceAlignParams, kind="control",

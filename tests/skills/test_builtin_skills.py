@@ -112,7 +112,7 @@ def test_continuous_edge_follow_completes_its_phases(run_skill_on_scene) -> None
                             start_pose=start)
     assert tr.status is SkillStatus.SUCCESS, tr.failure
     phases = tr.values["phases"]
-    assert [p["name"] for p in phases] == ["approach", "align", "follow", "return", "follow_back", "finish"]
+    assert [p["name"] for p in phases] == ["room", "approach", "align", "follow", "return", "follow_back", "finish"]
     assert [p["end"] for p in phases if p["name"].startswith("follow")] == ["corner", "corner"]
     e_a, e_b, ang = edge_errors(tr, a, b)
     assert e_a < 0.006 and e_b < 0.006 and ang < 1.0

@@ -393,11 +393,14 @@ def test_zero_force_align_stops_where_its_force_loop_has_lost_the_arm() -> None:
     for residual, force in ((lambda t: (2e-3, 0.0), lambda t: 3.0), (lambda t: (0.0, 0.0), rising)):
         run, t, calls = align(residual, force)
         assert "align_blocked" not in run.events and "hold" not in calls and t > 0.045
-    # at 3 N, following: the arm loses its last way off the face at 20 ms (levelled onto a
-    # wrist joint's limit); the next room check (every 50 ms) stops it, cramped
-    run, t, calls = align(lambda t: (0.0, 0.0), lambda t: 3.0, ticks=200, room=lambda t: t < 0.02)
-    assert "align_blocked" in run.events and calls[-1] == "hold" and run.values["align_blocked"]["cramped"]
-    assert t == pytest.approx(0.05, abs=1.1e-3)
+    # at 3 N, following: the arm loses its last way off the face at 25 ms (levelled onto a
+    # wrist joint's limit); the next room check stops it, cramped
+    from skills.primitives import ALIGN_ROOM_CHECK_S
+
+    run, t, calls = align(lambda t: (0.0, 0.0), lambda t: 3.0, ticks=200, room=lambda t: t < 0.025)
+    assert "align_blocked" in run.events and "cramped" in run.events and calls[-1] == "hold"
+    assert run.values["align_blocked"]["cramped"]
+    assert 0.025 <= t <= 0.025 + ALIGN_ROOM_CHECK_S + 1.1e-3
 
 
 def _arm_ctx(q: np.ndarray):
