@@ -860,13 +860,15 @@ DEPART_TILTS_DEG = (30.0, 60.0)
 
 
 def departure(ctx: SkillContext, now: Pose, q: NDArray, distance_m: float,
-              followed: bool = True) -> tuple[Pose, float] | None:
+              followed: bool = True, singular: bool = True) -> tuple[Pose, float] | None:
     """Where :class:`Depart` backs off to from the pad at ``now`` (the arm at ``q``): the
     pose ``distance_m`` back along the pad's normal, else tilted from the normal by
     :data:`DEPART_TILTS_DEG` (first towards the world origin, where the shipped arms stand,
     then the other ways round), with the tilt (deg); the first the arm reaches and, with
-    ``followed``, also follows there (:func:`skills.transit.followable`); ``None`` when none."""
-    sing = float(ctx.controller.singular_value_threshold)
+    ``followed``, also follows there (:func:`skills.transit.followable`; with ``singular``,
+    also clear of the controller's singular-value threshold on the way); ``None`` when
+    none."""
+    sing = float(ctx.controller.singular_value_threshold) if singular else 0.0
     z = now.R[:, 2]
     u = -now.position - float(-now.position @ z) * z
     u = u / float(np.linalg.norm(u)) if float(np.linalg.norm(u)) > 1e-6 else now.R[:, 0]
@@ -1128,7 +1130,10 @@ class ZeroForceAlign(Primitive):
         cramped = False
         if not lost and c.mode == "position" and t - self._room_t >= ALIGN_ROOM_CHECK_S:
             self._room_t = t
-            cramped = departure(ctx, c.commanded_pose, c.commanded_q, ALIGN_ROOM_M) is None
+            # the joint limits only: a singularity on the way is passed (the force loop's own
+            # check stops where it loses the arm there), and counted here it stopped levelling
+            # passing the iiwa's wrist singularity on a face the scan then went on from (pose 4)
+            cramped = departure(ctx, c.commanded_pose, c.commanded_q, ALIGN_ROOM_M, singular=False) is None
             lost = cramped
         if lost:
             turning = c.commanded_twist[3:]  # read before hold() brakes it

@@ -84,8 +84,8 @@ states:
       - {when: "'turned' in events", goto: touch}
       - {when: "'blocked' in events and sidesteps < 2", goto: sidestep}
       - {when: "'blocked' in events", goto: failure, reason: "the touch was blocked outside the pad again after stepping aside (the sensor housing or a link on the object: values.blocked)"}
-      - {when: "'align_blocked' in events and not ('cramped' in events and ('face' in events or 'edge_seen' in events or 'confirm' in events or 'recentre' in events)) and reconfigs < 1", goto: reconfigure}
-      - {when: "'align_blocked' in events and not ('cramped' in events and ('face' in events or 'edge_seen' in events or 'confirm' in events or 'recentre' in events))", goto: failure, reason: "the arm cannot level the pad on the face it touched (a joint limit or a singularity on the way: values.align_blocked)"}
+      - {when: "'align_blocked' in events and not ('cramped' in events and ('face' in events or 'edge_seen' in events or 'confirm' in events or 'recentre' in events or 'retouch' in events)) and reconfigs < 1", goto: reconfigure}
+      - {when: "'align_blocked' in events and not ('cramped' in events and ('face' in events or 'edge_seen' in events or 'confirm' in events or 'recentre' in events or 'retouch' in events))", goto: failure, reason: "the arm cannot level the pad on the face it touched (a joint limit or a singularity on the way: values.align_blocked)"}
       - {when: "'retouch' in events", goto: retouch}
       - {when: "not found", goto: failure, reason: "nothing in the region along the approach direction"}
       - {when: "'unconfirmed' in events", goto: failure, reason: "the imprint edges the touches showed moved with the pad (the pad pressed the face without lying flush on it): no face border confirmed"}
