@@ -227,7 +227,7 @@ def _time_us(fn: Callable[[TactileFrame], object], frames: list[TactileFrame], r
 
 def bench_features(frames: int = 3000, repeats: int = 5) -> dict:
     """Measured µs per frame of the tactile features (see the module docstring)."""
-    from explore.haptic import tactile
+    from explore.haptic.tactile import perception as tactile
 
     out: dict = {}
     rate = float(TactileSensorSpec().frame_rate_hz)

@@ -595,7 +595,7 @@ def test_split_search_scalar_and_vectorised_paths_agree_bit_for_bit():
     """The split search takes Python scalars for a few split points and numpy for more; the
     two are the same operations, so they must give the same split, residuals and cost to the
     bit, and both must match an eigenvalue reference."""
-    from explore.haptic.tactile import _best_split, _lmin_1
+    from explore.haptic.tactile.perception import _best_split, _lmin_1
 
     tp = TactilePerception(A16)
     g = tp.geometry
@@ -711,7 +711,7 @@ def _bitwise_diff(a, b, path="f"):
 def _kernels_or_skip():
     """The kernel module in use, or skip (no numba, or EXPLORE_TACTILE_JIT=0)."""
     pytest.importorskip("numba")
-    from explore.haptic import tactile as T
+    from explore.haptic.tactile import perception as T
 
     K = T._kernels()
     if K is None:
@@ -755,7 +755,7 @@ def test_kernels_match_the_python_reference_bit_for_bit(spec, kw, monkeypatch):
     kernel, and through numpy's product) against the Python reference, on the bench's frame
     families, synthetic shapes, random raw frames of several dtypes, float frames, pressure
     images and bare masks."""
-    from explore.haptic import tactile as T
+    from explore.haptic.tactile import perception as T
 
     K = _kernels_or_skip()
     tp = TactilePerception(spec, **kw)
@@ -836,7 +836,7 @@ def test_kernel_leaves_close_decisions_to_the_reference(monkeypatch):
     Python reference, with the same result."""
     pytest.importorskip("numba")
     from explore.haptic import _tactile_kernels as K
-    from explore.haptic import tactile as T
+    from explore.haptic.tactile import perception as T
 
     rows = np.zeros((7, 12))
     rows[:, 1] = np.arange(7) - 3.0
