@@ -16,6 +16,7 @@ from pydantic import Field, model_validator
 from explore.config import ShippedFiles, StrictModel, load_model
 
 __all__ = [
+    "TactilePerceptionParams",
     "TactileSensorSpec",
     "ForceTorqueSensorSpec",
     "FaultSpec",
@@ -35,6 +36,42 @@ _WTS_RATE_HZ = 250.0
 _FTC_FORCE_RANGE_N = (150.0, 150.0, 150.0)
 _FTC_TORQUE_RANGE_NM = (4.0, 4.0, 8.0)
 _FTC_RATE_HZ = 1000.0
+
+
+class TactilePerceptionParams(StrictModel):
+    """How the haptic layer reads a tactile frame: intent thresholds and the contact
+    classifier's parameters (:class:`explore.haptic.tactile.TactilePerception` documents what
+    each does). The ``perception:`` section of a sensor file's ``tactile:``; every key is
+    optional, the defaults are the documented ones.
+
+    Frozen: to change a parameter make a new object (:meth:`replace`) and give it to the
+    perception (``perception.params = new``), which rebuilds what depends on it once.
+    """
+
+    model_config = {"title": "tactile perception"}
+
+    max_threshold_pa: float = Field(0.0, ge=0.0, description="a frame whose maximum pressure is below this is unintentional (seed 004)")
+    sum_threshold_pa: float = Field(0.0, ge=0.0, description="a frame whose summed pressure is below this is unintentional (seed 004)")
+    min_active_taxels: int = Field(1, ge=1, description="fewer taxels above threshold: no contact")
+    border_taxels: int | None = Field(
+        None, ge=1, le=256, description="width of the 9 regions' border bands, taxels; none: max(1, min(rows, cols) // 3)")
+    surface_fraction: float = Field(0.85, gt=0.0, le=1.0, description="active area fraction from which a contact is SURFACE")
+    edge_ratio: float = Field(0.2, ge=0.0, le=1.0, description="elongated: width² ≤ edge_ratio · length²")
+    edge_max_width_taxels: float = Field(2.5, gt=0.0, description="a thin (line) imprint is at most this wide, pitches")
+    point_max_radius_m: float = Field(0.006, gt=0.0, le=1.0, description="a POINT contact's largest equivalent radius")
+    sigma_floor_m: float | None = Field(None, ge=0.0, le=1.0, description="floor of the position σ; none: pitch / 10")
+    normal_gap_deg: float = Field(30.0, gt=0.0, le=360.0, description="a jump of the boundary normals' angle above this starts an edge")
+    min_edge_taxels: int = Field(3, ge=2, description="boundary edges with fewer taxels are dropped")
+    straight_tol_taxels: float = Field(0.45, ge=0.0, description="an edge is straight when its rms line residual is within this, pitches")
+    corner_min_angle_deg: float = Field(20.0, gt=0.0, le=90.0, description="a corner's two edges are at least this far apart")
+    min_edge_length_taxels: float = Field(3.0, ge=0.0, description="an edge (or elongated imprint) is at least this long, pitches")
+    round_tol_taxels: float = Field(0.35, ge=0.0, description="a round outline's taxels lie within this rms of one circle, pitches")
+    arc_ratio: float = Field(1.2, gt=0.0, description="a bent edge is split only when the circle's rms exceeds this × the two lines'")
+    curvature_unit_m: float = Field(0.0254, gt=0.0, description="length unit Table III (seed 000) is read in; default the inch")
+
+    def replace(self, **changes: object) -> "TactilePerceptionParams":
+        """A copy with ``changes`` applied, validated like a file (``model_copy`` would not)."""
+        return type(self).model_validate({**self.model_dump(), **changes})
 
 
 class TactileSensorSpec(StrictModel):
@@ -88,6 +125,9 @@ class TactileSensorSpec(StrictModel):
     curve_pressure_pa: float = Field(60_000.0, gt=0.0, description="scale of the characteristic curve")
     threshold_counts: int = Field(40, ge=0, description="a taxel below this reads as no contact")
     frame_rate_hz: float = Field(_WTS_RATE_HZ, gt=0.0, le=10_000.0)
+    perception: TactilePerceptionParams = Field(
+        default_factory=TactilePerceptionParams,
+        description="how the haptic layer reads the frames (thresholds, contact classifier)")
 
     @model_validator(mode="after")
     def _check(self) -> "TactileSensorSpec":
