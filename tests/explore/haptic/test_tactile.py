@@ -14,6 +14,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
+from pydantic import ValidationError
 
 from explore.errors import SensorError
 from explore.haptic.tactile import (
@@ -24,6 +25,7 @@ from explore.haptic.tactile import (
     ContactType,
     TactileFeatures,
     TactilePerception,
+    TactilePerceptionParams,
     calibrate,
     curvature_classes,
     extract_features,
@@ -113,7 +115,7 @@ def test_is_intentional_uses_max_and_sum_thresholds():
 
 def test_unintentional_frames_are_no_contact():
     fr = S.frame(WTS, S.disc((0.0, 0.0), 0.002, pressure_pa=3_000.0))
-    tp = TactilePerception(WTS, max_threshold_pa=10_000.0)
+    tp = TactilePerception(WTS, TactilePerceptionParams(max_threshold_pa=10_000.0))
     f = tp.process(fr)
     assert not f.in_contact and f.contact_type is ContactType.NONE
     assert f.total_force_n > 0.0  # the reading is still reported
@@ -561,7 +563,7 @@ def test_boundary_taxels_normals_and_groups_match_the_model_taxel_by_taxel(spec)
     """The per-neighbourhood tables reproduce the boundary model exactly: same taxels in the
     same order per edge, same side of the surface, lines through the taxels (PCA); with an
     infinite straightness tolerance no edge is split, so the groups are the model's."""
-    tp = TactilePerception(spec, straight_tol_taxels=1e9)
+    tp = TactilePerception(spec, TactilePerceptionParams(straight_tol_taxels=1e9))
     rng = np.random.default_rng(11)
     shapes = [S.half_plane(rng.uniform(-math.pi, math.pi), (rng.uniform(-3e-3, 3e-3), 0.0)) for _ in range(8)]
     shapes += [S.quadrant((rng.uniform(-3e-3, 3e-3), 0.0), a, a + math.pi / 2) for a in rng.uniform(-3, 3, 8)]
@@ -570,10 +572,10 @@ def test_boundary_taxels_normals_and_groups_match_the_model_taxel_by_taxel(spec)
     masks += [rng.uniform(size=(spec.rows, spec.cols)) < q for q in (0.3, 0.6, 0.9) for _ in range(4)]
     checked = 0
     for mask in masks:
-        groups, normals, closed = _reference_boundary_groups(mask, tp.normal_gap_rad)
+        groups, normals, closed = _reference_boundary_groups(mask, tp.edges.normal_gap_rad)
         edges = tp.boundary_edges(mask)
-        kept = [(gr, nr) for gr, nr in zip(groups, normals) if len(gr) >= tp.min_edge_taxels]
-        if len(groups) == 0 or sum(len(gr) for gr in groups) < tp.min_edge_taxels:
+        kept = [(gr, nr) for gr, nr in zip(groups, normals) if len(gr) >= tp.params.min_edge_taxels]
+        if len(groups) == 0 or sum(len(gr) for gr in groups) < tp.params.min_edge_taxels:
             assert edges == []
             continue
         assert len(edges) == len(kept)
@@ -595,16 +597,16 @@ def test_split_search_scalar_and_vectorised_paths_agree_bit_for_bit():
     """The split search takes Python scalars for a few split points and numpy for more; the
     two are the same operations, so they must give the same split, residuals and cost to the
     bit, and both must match an eigenvalue reference."""
-    from explore.haptic.tactile.perception import _best_split, _lmin_1
+    from explore.haptic.tactile.edges import _best_split, _lmin_1
 
     tp = TactilePerception(A16)
     g = tp.geometry
     rng = np.random.default_rng(5)
-    mn = tp.min_edge_taxels
+    mn = tp.params.min_edge_taxels
     for _ in range(300):
         sz = int(rng.integers(2 * mn, 40))
         seg = rng.choice(g.n, sz, replace=False)
-        Z = tp._split_weights(sz) @ g.poly12[seg]
+        Z = tp.edges._split_weights(sz) @ g.poly12[seg]
         nsp = sz - 2 * mn + 1
         j, la, lb, cost = _best_split(Z, nsp)
         rows = Z.tolist()
@@ -635,7 +637,7 @@ def test_circle_decision_shortcut_always_matches_the_vectorised_sum():
         for mean_form in (False, True):
             exact = (sq / k) * k if mean_form else sq
             for bound in (exact, np.nextafter(exact, -np.inf), np.nextafter(exact, np.inf), 0.5 * exact, 2 * exact):
-                assert tp._circle_sq_le(pix, circle, float(bound), mean_form) == (exact <= bound)
+                assert tp.edges._circle_sq_le(pix, circle, float(bound), mean_form) == (exact <= bound)
 
 
 def test_lazy_and_explicit_boundary_edges_agree():
@@ -758,7 +760,7 @@ def test_kernels_match_the_python_reference_bit_for_bit(spec, kw, monkeypatch):
     from explore.haptic.tactile import perception as T
 
     K = _kernels_or_skip()
-    tp = TactilePerception(spec, **kw)
+    tp = TactilePerception(spec, TactilePerceptionParams(**kw))
     frames = _kernel_frames(spec, 12, 17)
     rng = np.random.default_rng(5)
 
@@ -794,7 +796,7 @@ def test_counts_kernel_statistics_equal_numpy_product_here():
         used = tuple(np.array(K.SA_USED).T)
         for f in _kernel_frames(spec, 4, 3):
             c = np.asarray(f.counts, dtype=np.int64).reshape(-1)
-            V, Sa = K.counts_stats(c, g.kernel_tables(tp), prm)
+            V, Sa = K.counts_stats(c, g.kernel_tables(), prm)
             Vn = g.lut.take(c, axis=0, mode="clip")
             assert V.tobytes() == Vn.tobytes()
             assert (Vn.T @ g.B)[used].tobytes() == Sa[used].tobytes()
@@ -862,23 +864,52 @@ def test_kernel_leaves_close_decisions_to_the_reference(monkeypatch):
         return out, rc
 
     monkeypatch.setattr(K, "frame_features_counts", flagged)
-    monkeypatch.setattr(tp, "_features_py", lambda *a: calls.append(1) or TactilePerception._features_py(tp, *a))
+    real_py = TactilePerception._features_py
+    monkeypatch.setattr(TactilePerception, "_features_py", lambda self, *a: calls.append(1) or real_py(self, *a))
     got = tp.process(fr)
     assert calls and got.contact_type is ContactType.CORNER
     _assert_same_results(ref, got, "fallback")
 
 
 def test_changed_parameters_reach_the_kernels():
-    """Parameters set after construction take effect (the kernels' packed parameters are
-    rebuilt), as on a perception constructed with them."""
+    """A new parameter object handed to a perception takes effect (the kernels' packed
+    parameters are rebuilt), as on a perception constructed with it; the old habit of setting
+    an attribute is an error, not a silent no-op."""
     fr = S.frame(WTS, S.half_plane(0.3, (0.002, 0.0)))
     tp = TactilePerception(WTS)
+    assert tp.params == WTS.perception
     assert tp.process(fr).contact_type is ContactType.EDGE
-    tp.surface_fraction = 0.3
-    tp.min_edge_taxels = 4
-    fresh = TactilePerception(WTS, surface_fraction=0.3, min_edge_taxels=4)
+    tp.params = tp.params.replace(surface_fraction=0.3, min_edge_taxels=4)
+    fresh = TactilePerception(WTS, TactilePerceptionParams(surface_fraction=0.3, min_edge_taxels=4))
     _assert_same_results(fresh.process(fr), tp.process(fr), "changed")
     assert tp.process(fr).contact_type is ContactType.SURFACE
+    with pytest.raises(AttributeError):
+        tp.surface_fraction = 0.5
+    with pytest.raises(ValidationError):
+        tp.params.surface_fraction = 0.5  # frozen
+    with pytest.raises(ValidationError):
+        tp.params.replace(min_edge_taxels=1)  # validated like a file
+    with pytest.raises(SensorError):
+        tp.params = {"surface_fraction": 0.3}
+
+
+def test_perception_parameters_come_from_the_sensor_file(tmp_path):
+    """A sensor file's ``tactile.perception`` section is the default perception's parameters;
+    unknown keys are errors naming the key."""
+    from explore.errors import ConfigError
+    from explore.specs import load_sensor_file
+
+    f = tmp_path / "s.yaml"
+    f.write_text("kind: sensor\ntactile:\n  name: t\n  perception:\n    surface_fraction: 0.3\n"
+                 "    border_taxels: 1\n")
+    spec = load_sensor_file(f).tactile
+    tp = TactilePerception(spec)
+    assert tp.params.surface_fraction == 0.3 and tp.geometry.border_taxels == 1
+    fr = S.frame(spec, S.half_plane(0.3, (0.002, 0.0)))
+    assert tp.process(fr).contact_type is ContactType.SURFACE
+    f.write_text("kind: sensor\ntactile:\n  perception:\n    surface_fractoin: 0.3\n")
+    with pytest.raises(ConfigError, match="surface_fractoin"):
+        load_sensor_file(f)
 
 
 def test_result_arrays_are_independent():
@@ -906,7 +937,7 @@ def test_overshoot_table_matches_the_formula():
     for spec in (WTS, SENSOFLEX):
         tp = TactilePerception(spec)
         prm = tp._kernel_params()
-        tabs = tp.geometry.kernel_tables(tp)
+        tabs = tp.geometry.kernel_tables()
         for p in np.unique(tp.geometry.lut[:, 0]).tolist()[::37]:
             assert K._overshoot_of(p, tabs, prm) == tp.edge_overshoot_m(p)
         assert math.isnan(K._overshoot_of(12_345.678, tabs, prm))  # not a table pressure
