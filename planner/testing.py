@@ -135,6 +135,7 @@ EXAMPLE_SKILLS: dict[str, SkillSpec] = {
         "max_length_m": _V("float", 0.5, "m", 0.01, 5.0),
         "both_directions": _V("bool", True),
         "edge_model": _V("choice", "line", choices=("line", "curve")),
+        "room_m": _V("float", 0.3, "m", 0.0, 1.0, description="follow this far each way from the configuration it starts in (0: as it is)"),
         "force_limit_n": _FORCE_LIMIT,
     }),
     "contour_follow": SkillSpec("continuous", "follow a surface contour", {
