@@ -860,15 +860,14 @@ DEPART_TILTS_DEG = (30.0, 60.0)
 
 
 def departure(ctx: SkillContext, now: Pose, q: NDArray, distance_m: float,
-              followed: bool = True, singular: bool = True) -> tuple[Pose, float] | None:
+              followed: bool = True) -> tuple[Pose, float] | None:
     """Where :class:`Depart` backs off to from the pad at ``now`` (the arm at ``q``): the
     pose ``distance_m`` back along the pad's normal, else tilted from the normal by
     :data:`DEPART_TILTS_DEG` (first towards the world origin, where the shipped arms stand,
     then the other ways round), with the tilt (deg); the first the arm reaches and, with
-    ``followed``, also follows there (:func:`skills.transit.followable`; with ``singular``,
-    also clear of the controller's singular-value threshold on the way); ``None`` when
-    none."""
-    sing = float(ctx.controller.singular_value_threshold) if singular else 0.0
+    ``followed``, also follows there (:func:`skills.transit.followable`, clear of the
+    controller's singular-value threshold on the way); ``None`` when none."""
+    sing = float(ctx.controller.singular_value_threshold)
     z = now.R[:, 2]
     u = -now.position - float(-now.position @ z) * z
     u = u / float(np.linalg.norm(u)) if float(np.linalg.norm(u)) > 1e-6 else now.R[:, 0]
@@ -1086,16 +1085,10 @@ class ZeroForceAlignParams(StrictModel):
 #: of the position servo's command, a joint-torque step (the Panda's joint 5 at its 12 N·m)
 ALIGN_FOLLOW_M, ALIGN_FOLLOW_RAD = 5e-4, math.radians(0.5)
 ALIGN_BLOCKED_FORCE = 2.0
-#: zero_force_align checks this often (s) that the arm can still back off the face by
-#: ALIGN_ROOM_M (:func:`departure`; twice find_edge's 1 cm clearance): levelling on where it
-#: cannot leaves the pad flush and the arm locked, a wrist joint at its limit (bench pose
-#: 17: the iiwa's joints 4 and 5 at theirs after the find_edge scan's first 10 mm back off a
-#: face it only just reached flush; on pose 22 the room went within 50 ms)
-ALIGN_ROOM_CHECK_S, ALIGN_ROOM_M = 0.01, 0.02
 
 
 @primitive("zero_force_align", ZeroForceAlignParams, kind="control",
-           events=("aligned", "not_aligned", "align_blocked", "cramped"))
+           events=("aligned", "not_aligned", "align_blocked"))
 class ZeroForceAlign(Primitive):
     """Rotate the pad, pressing at a force, until the F/T torques about its centre vanish.
 
@@ -1103,17 +1096,14 @@ class ZeroForceAlign(Primitive):
     drives the rotation ``ω_y = k·x``, ``ω_x = −k·y`` that lifts the pressed side, so the pad
     settles flush on a surface (or level along an edge with ``axes: [y]``). Where the force
     loop has lost the arm (:data:`ALIGN_BLOCKED_FORCE`: the force twice the set force while
-    the arm does not follow its command), or where the arm could no longer back off the face
-    (``cramped``: :data:`ALIGN_ROOM_M`, :func:`departure`, checked every
-    :data:`ALIGN_ROOM_CHECK_S` in position mode), it holds and raises ``not_aligned`` and
-    ``align_blocked`` (and ``cramped``; ``values.align_blocked``: when, the force, the
-    residual, σ, whether cramped, the turn it was making, where).
+    the arm does not follow its command) it holds and raises ``not_aligned`` and
+    ``align_blocked`` (``values.align_blocked``: when, the force, the residual, σ, the turn
+    it was making, where).
     """
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
         self._t0 = ctx.time_s()
         self._ok_since: float | None = None
-        self._room_t = -math.inf
 
     def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
         p = self.p
@@ -1127,27 +1117,16 @@ class ZeroForceAlign(Primitive):
                 c.singular_value < c.singular_value_threshold
         else:
             lost = False
-        cramped = False
-        if not lost and c.mode == "position" and t - self._room_t >= ALIGN_ROOM_CHECK_S:
-            self._room_t = t
-            # the joint limits only: a singularity on the way is passed (the force loop's own
-            # check stops where it loses the arm there), and counted here it stopped levelling
-            # passing the iiwa's wrist singularity on a face the scan then went on from (pose 4)
-            cramped = departure(ctx, c.commanded_pose, c.commanded_q, ALIGN_ROOM_M, singular=False) is None
-            lost = cramped
         if lost:
             turning = c.commanded_twist[3:]  # read before hold() brakes it
             c.hold()
             run.values["align_blocked"] = {
                 "t_s": round(t, 3), "force_n": round(float(f), 2), "ik_residual_mm": round(res_m * 1e3, 2),
-                "cramped": cramped,
                 "ik_residual_deg": round(math.degrees(res_rad), 2), "singular_value": round(float(c.singular_value), 4),
                 "turning": [round(float(v), 4) for v in turning],
                 "position": [round(float(v), 4) for v in ctx.robot.tool_pose().position]}
             run.raise_event("not_aligned")
             run.raise_event("align_blocked")
-            if cramped:
-                run.raise_event("cramped")
             return PrimitiveStatus.DONE
         v = force_rate(p.force_n - f, p.force_gain_m_s_per_n, p.max_speed_m_s, 5.0 * p.max_speed_m_s,
                        s.kinesthetic.force_n, force_limit_n(ctx, run), p.force_n)

@@ -72,11 +72,8 @@ states:
       # after the median filter, more with the arm's jitter): at 0.004 a pad flush on the face
       # (the tactile image a centred surface) did not settle on the Panda in 10 s
       - {zero_force_align: {force_n: $force_n, max_time_s: $align_time_s, torque_tol_nm: 0.01}, if: "found and not (contact and contact.type == 'edge') and 'turned' not in events"}
-      # levelling stopped where the arm would have had no way off the face (cramped: a face
-      # the pad only just reaches flush, levelled to within a degree or two): the touch may
-      # still show the face, which the scan's touches go on with
-      - {record_contact: {edge: false, settle_frames: 3}, if: "found and not (contact and contact.type == 'edge') and ('align_blocked' not in events or 'cramped' in events) and 'turned' not in events"}
-      - {scan_update: {}, if: "('align_blocked' not in events or 'cramped' in events) and 'turned' not in events"}
+      - {record_contact: {edge: false, settle_frames: 3}, if: "found and not (contact and contact.type == 'edge') and 'align_blocked' not in events and 'turned' not in events"}
+      - {scan_update: {}, if: "'align_blocked' not in events and 'turned' not in events"}
     set:
       turns: "turns + 1 if 'turned' in events else turns"
     transitions:
@@ -84,8 +81,8 @@ states:
       - {when: "'turned' in events", goto: touch}
       - {when: "'blocked' in events and sidesteps < 2", goto: sidestep}
       - {when: "'blocked' in events", goto: failure, reason: "the touch was blocked outside the pad again after stepping aside (the sensor housing or a link on the object: values.blocked)"}
-      - {when: "'align_blocked' in events and not ('cramped' in events and ('face' in events or 'edge_seen' in events or 'confirm' in events or 'recentre' in events or 'retouch' in events)) and reconfigs < 1", goto: reconfigure}
-      - {when: "'align_blocked' in events and not ('cramped' in events and ('face' in events or 'edge_seen' in events or 'confirm' in events or 'recentre' in events or 'retouch' in events))", goto: failure, reason: "the arm cannot level the pad on the face it touched (a joint limit or a singularity on the way: values.align_blocked)"}
+      - {when: "'align_blocked' in events and reconfigs < 1", goto: reconfigure}
+      - {when: "'align_blocked' in events", goto: failure, reason: "the arm cannot level the pad on the face it touched (a joint limit or a singularity on the way: values.align_blocked)"}
       - {when: "'retouch' in events", goto: retouch}
       - {when: "not found", goto: failure, reason: "nothing in the region along the approach direction"}
       - {when: "'unconfirmed' in events", goto: failure, reason: "the imprint edges the touches showed moved with the pad (the pad pressed the face without lying flush on it): no face border confirmed"}
@@ -103,8 +100,7 @@ states:
       - {when: failed, goto: failure}
       - {goto: touch}
   reconfigure:
-    # levelling the pad met a joint limit or a singularity, or would have left the arm no
-    # way off the face: the same pad pose with the arm in another configuration that leaves
+    # levelling the pad met a joint limit or a singularity: the same pad pose with the arm in another configuration that leaves
     # room to level it, then touch again; where there is none, the face is one the arm only
     # just reaches flush (it faces away from the arm): enter again along the next approach
     do:

@@ -342,14 +342,10 @@ def test_zero_force_align_stops_where_its_force_loop_has_lost_the_arm() -> None:
     threshold: a joint at its limit, a singularity on the way to level): the alignment holds
     at once, raises not_aligned and align_blocked and says where and which way it was
     turning. A lag alone (a singularity passed at the set force) or the force alone (the arm
-    following, the loop backing off) does not stop it. Nor does an arm that can no longer
-    back off the face go on levelling (cramped)."""
+    following, the loop backing off) does not stop it."""
     from skills.primitives import ZeroForceAlign, ZeroForceAlignParams
 
-    from explore.errors import UnreachablePoseError
-    from explore.types import Pose
-
-    def align(residual, force, sigma=0.1, ticks=50, room=lambda t: True):
+    def align(residual, force, sigma=0.1, ticks=50):
         clock = {"t": 0.0}
         calls: list[str] = []
         kin = SimpleNamespace(force_n=force(0.0), contact_wrench=SimpleNamespace(torque=np.array([0.02, 0.0, 0.0])),
@@ -359,18 +355,9 @@ def test_zero_force_align_stops_where_its_force_loop_has_lost_the_arm() -> None:
             mode="position", ik_residual=lambda: residual(clock["t"]), singular_value=sigma,
             singular_value_threshold=0.06, commanded_twist=np.array([0, 0, 0, 0.1, 0, 0.0]),
             reset=lambda: calls.append("reset"), hold=lambda: calls.append("hold"),
-            set_twist=lambda *a, **k: calls.append("twist"),
-            commanded_pose=Pose(np.array([0.5, 0.0, 0.2])), commanded_q=np.zeros(7))
-
-        def ik(pose, q0=None, restarts=20, **kw):  # no way off the face while room() is false
-            if not room(clock["t"]):
-                raise UnreachablePoseError("no room")
-            return np.zeros(7)
-
-        model = SimpleNamespace(ik=ik, ik_lower=np.full(7, -3.0), ik_upper=np.full(7, 3.0),
-                                jacobian=lambda q: np.eye(6, 7))
+            set_twist=lambda *a, **k: calls.append("twist"))
         ctx = SimpleNamespace(controller=controller, time_s=lambda: clock["t"], force_limit_n=20.0,
-                              haptic=SimpleNamespace(state=state), model=model,
+                              haptic=SimpleNamespace(state=state),
                               robot=SimpleNamespace(tool_pose=lambda: SimpleNamespace(position=np.array([0.5, 0.0, 0.2]))))
         run, _ = _run([])
         prim = ZeroForceAlign(ZeroForceAlignParams(force_n=3.0, max_time_s=5.0))
@@ -393,15 +380,6 @@ def test_zero_force_align_stops_where_its_force_loop_has_lost_the_arm() -> None:
     for residual, force in ((lambda t: (2e-3, 0.0), lambda t: 3.0), (lambda t: (0.0, 0.0), rising)):
         run, t, calls = align(residual, force)
         assert "align_blocked" not in run.events and "hold" not in calls and t > 0.045
-    # at 3 N, following: the arm loses its last way off the face at 25 ms (levelled onto a
-    # wrist joint's limit); the next room check stops it, cramped
-    from skills.primitives import ALIGN_ROOM_CHECK_S
-
-    run, t, calls = align(lambda t: (0.0, 0.0), lambda t: 3.0, ticks=200, room=lambda t: t < 0.025)
-    assert "align_blocked" in run.events and "cramped" in run.events and calls[-1] == "hold"
-    assert run.values["align_blocked"]["cramped"]
-    assert 0.025 <= t <= 0.025 + ALIGN_ROOM_CHECK_S + 1.1e-3
-
 
 def _arm_ctx(q: np.ndarray):
     """A context with the kinematic iiwa model, the arm at ``q`` and a controller stub that
