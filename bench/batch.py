@@ -4,7 +4,7 @@ The shipped sweep ``bench_batch`` (six approach episodes, several seconds each) 
 times into fresh folders (nothing is resumed): ``workers=1`` (one worker process: the
 serial baseline), ``workers=2`` (process pool), and ``workers=2`` through a local Ray
 instance started before the clock starts (its start-up is reported apart, ``ray_init_s``).
-Each time is the wall time of :func:`explore.batch.sweep.run_sweep` — episodes, worker
+Each time is the wall time of :func:`explore.app.batch.sweep.run_sweep` — episodes, worker
 start-up, writing the records and the table — measured in this process.
 ``speedup`` = serial / parallel (target ≥ 1.7 on 2 cores); ``ray_overhead_ratio`` = Ray /
 process pool (target ≤ 1.3). ``tables_identical``: the three tables agree without their
@@ -23,8 +23,8 @@ __all__ = ["bench_batch"]
 def bench_batch(sweep_name: str = "bench_batch", workers: int = 2) -> dict:
     import ray
 
-    from explore.batch.aggregate import TIMING_COLUMNS, read_table
-    from explore.batch.sweep import load_sweep, run_sweep
+    from explore.app.batch.aggregate import TIMING_COLUMNS, read_table
+    from explore.app.batch.sweep import load_sweep, run_sweep
 
     def table(path: Path) -> list[dict]:
         return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in read_table(path)]

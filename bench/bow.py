@@ -1,6 +1,6 @@
 """``explore bench bow``: the parameter study of seed 004 (sec. IV) on the simulated dataset.
 
-Data: the 18-object dataset of :mod:`explore.batch.bow_dataset` (presses: :mod:`sim.bow_collect`) in ``data/bow_sim/`` (collected first
+Data: the 18-object dataset of :mod:`explore.app.dataset` (presses: :mod:`sim.bow_collect`) in ``data/bow_sim/`` (collected first
 if missing or incomplete; ``collection_s`` is then its wall time, else ``None``). Runs 0-3 of
 every object train, run 4 tests.
 
@@ -45,7 +45,7 @@ from explore.recognize.bow import Dictionary, histogram_intersection, preprocess
 from explore.recognize.bow_synthetic import rotation_sweep
 from explore.recognize.dataset import TactileDataset
 from explore.recognize.tactile_sift import describe
-from explore.results import write_result_json
+from explore.io import write_json
 
 __all__ = ["bench_bow", "evaluate"]
 
@@ -221,7 +221,7 @@ def bench_bow(data_dir: str | Path = "data/bow_sim", out_dir: str | Path = _OUT,
     from rich.progress import Progress
     from threadpoolctl import threadpool_limits
 
-    from explore.batch.bow_dataset import collect, dataset_ready
+    from explore.app.dataset import collect, dataset_ready
 
     collection_s = None
     if not dataset_ready(data_dir):
@@ -289,5 +289,5 @@ def bench_bow(data_dir: str | Path = "data/bow_sim", out_dir: str | Path = _OUT,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     res["plots"] = _plots(res, out)
-    write_result_json(out / "bow.json", res)
+    write_json(out / "bow.json", res)
     return res

@@ -25,7 +25,7 @@ from typing import Any
 
 import numpy as np
 
-from explore.run import RunOptions, run_plan
+from explore.app.run import RunOptions, run_plan
 from planner import load_plan
 from skills.library import SkillLibrary
 from skills.testing import SceneTruth

@@ -73,7 +73,7 @@ def press_at_pad_point(robot: SimRobot, ctrl: CartesianController, haptic: Hapti
 
 def bench_contacts(seed: int = 0, ft_sensor: str = "ftc50_40") -> dict:
     """Press the references; ``ft_sensor`` names the F/T sensor file (shipped name or path)."""
-    from explore.specs import load_sensor_file
+    from sim.sensor_files import load_sensor_file
 
     ft_spec = load_sensor_file(ft_sensor).force_torque
     if ft_spec is None:

@@ -29,7 +29,7 @@ the plan has a ``find_edge`` leaf; a plan without one runs as it is (``prior_giv
 it starts from wherever its own skills take it). A plan that fails to load with the prior
 (an unknown skill, a bad parameter) is a failure with status ``not_run`` and the reason.
 
-Each run is one episode of :func:`explore.batch.executor.run_episodes` (spawned processes,
+Each run is one episode of :func:`explore.app.batch.executor.run_episodes` (spawned processes,
 no retries: a crash is a failure), capped at the plan's sim-time limit or ``max_sim_time_s``,
 and judged by :func:`bench.judge.judge_run` against :mod:`sim.truth`. Figures overall and
 per case (``by_case``): ``runs``; ``success_rate`` = status success with a correct answer
@@ -254,7 +254,7 @@ def run_case(plan: str, robot: str, pose: dict[str, Any], seed: int,
     """Run ``plan`` on ``robot`` against one drawn pose and judge it (an episode)."""
     from bench.judge import judge_run
     from explore.errors import ExploreError
-    from explore.run import RunOptions, run_plan
+    from explore.app.run import RunOptions, run_plan
     from planner import load_plan
     from sim.truth import SceneTruth
 
@@ -333,7 +333,7 @@ def bench_edge_anywhere(seed: int = 0, runs: int = 40, workers: int | None = Non
                         out_dir: str | Path | None = None) -> dict[str, Any]:
     """Draw ``runs`` poses from ``seed``, run every plan × robot on each, judge them (module
     doc). ``out_dir`` keeps the episode records (default: a temporary folder, removed)."""
-    from explore.batch.executor import Episode, run_episodes
+    from explore.app.batch.executor import Episode, run_episodes
     from explore.errors import ConfigError
 
     if runs < 1:

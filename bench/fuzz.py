@@ -1,6 +1,6 @@
 """Mutation fuzzing of every YAML loader: ``explore bench fuzz --json`` and ``tests/test_fuzz_loaders.py``.
 
-Each shipped YAML file (``explore.cli.shipped_files()``) is mutated by a hypothesis strategy
+Each shipped YAML file (``explore.app.cli.shipped_files()``) is mutated by a hypothesis strategy
 (:func:`mutants`) — keys deleted, duplicated or renamed, values swapped for other types,
 out-of-range, NaN/inf, huge or empty values, lists made shorter or longer, deep nesting,
 unknown kinds, dangling references, include cycles (plans), and text damage: truncation,
@@ -18,7 +18,7 @@ The second part fuzzes the command line (:func:`cli_cases`, :func:`run_cli_fuzz`
 command lines generated from the parser of ``explore`` itself — every option of every
 command abbreviated, misspelt, given bad values (wrong types, NaN, ±inf, negative, empty
 paths, files where folders go) or no value, unknown and misspelt commands and actions,
-missing actions and arguments — each run through ``explore.cli.main`` in this process. A
+missing actions and arguments — each run through ``explore.app.cli.main`` in this process. A
 case is fine when it exits 2 with exactly one line on stderr, ``explore: error: ...``, and
 no traceback. The work a command would start (a simulated world, batch episodes, a
 benchmark) is replaced by :class:`WouldRun` (:func:`no_work`): a bad line that gets that
@@ -328,9 +328,9 @@ def _library() -> Any:
 def load_any(path: Path) -> str:
     """Load ``path`` with the loader of its ``kind:`` (``explore validate``'s dispatch), the
     shipped skill library loaded once for plans. Returns the kind."""
-    from explore.cli import FILE_KINDS, validate_file
+    from explore.app.cli import file_kinds, validate_file
 
-    kinds = dict(FILE_KINDS)
+    kinds = dict(file_kinds())
     from planner import load_plan
 
     kinds["plan"] = (lambda p: load_plan(p, _library()), kinds["plan"][1])
@@ -424,7 +424,7 @@ def run_fuzz(examples_per_file: int = 70, files: Iterable[Path] | None = None, s
              on_file: Callable[[int, int, Path], None] | None = None) -> FuzzReport:
     """Fuzz every file in ``files`` (default: every shipped YAML) with ``examples_per_file``
     hypothesis examples each; returns the counts and the first failures."""
-    from explore.cli import shipped_files
+    from explore.app.cli import shipped_files
 
     files = list(files) if files is not None else shipped_files()
     report = FuzzReport()
@@ -484,10 +484,10 @@ def no_work() -> Iterable[None]:
     benchmark. What a command checks before that still runs."""
     from unittest import mock
 
-    import explore.batch.bow_dataset as bow_dataset
-    import explore.batch.executor as executor
-    import explore.cli as cli
-    import explore.run as run
+    import explore.app.dataset as bow_dataset
+    import explore.app.batch.executor as executor
+    import explore.app.cli as cli
+    import explore.app.run as run
 
     def stop(what: str) -> Callable[..., Any]:
         def call(*args: Any, **kwargs: Any) -> Any:
@@ -581,7 +581,7 @@ def _misspelt(option: str) -> list[str]:
 def cli_cases() -> list[tuple[str, ...]]:
     """Bad ``explore`` command lines, from the parser itself (module doc); ``{file}``,
     ``{dir}`` and ``{robot}`` stand for an existing file, folder and robot YAML."""
-    from explore.cli import build_parser
+    from explore.app.cli import build_parser
 
     top = build_parser()
     cases: list[tuple[str, ...]] = []
@@ -640,7 +640,7 @@ def cli_cases() -> list[tuple[str, ...]]:
 
 @dataclass(frozen=True)
 class CliOutcome:
-    """What ``explore.cli.main(argv)`` did: its exit code, what it printed, an exception
+    """What ``explore.app.cli.main(argv)`` did: its exit code, what it printed, an exception
     that left it (``raised``), the work it would have started (``ran``)."""
 
     argv: tuple[str, ...]
@@ -666,9 +666,9 @@ class CliOutcome:
 
 
 def check_cli(argv: Sequence[str]) -> CliOutcome:
-    """Run ``explore.cli.main(argv)`` here, its stdout, stderr and warnings logged captured,
+    """Run ``explore.app.cli.main(argv)`` here, its stdout, stderr and warnings logged captured,
     under :func:`no_work`."""
-    import explore.cli as cli
+    import explore.app.cli as cli
 
     out, err = io.StringIO(), io.StringIO()
     handler = logging.StreamHandler(err)
@@ -713,7 +713,7 @@ def run_cli_fuzz(max_cases: int | None = None, seed: int = 0,
     """Every case of :func:`cli_cases` (or ``cases``; a seeded sample of ``max_cases`` of
     them) through :func:`check_cli`, in a scratch working directory holding a file, a
     folder and a robot file for the placeholders; returns the counts and every offender."""
-    from explore.cli import _import_pybullet_quietly
+    from explore.app.cli import _import_pybullet_quietly
 
     todo = [tuple(c) for c in (cases if cases is not None else cli_cases())]
     if max_cases is not None and max_cases < len(todo):
@@ -750,11 +750,11 @@ def run_cli_fuzz(max_cases: int | None = None, seed: int = 0,
 
 def bench_fuzz(examples_per_file: int = 70, seed: int = 0) -> dict[str, Any]:
     """``explore bench fuzz``: every shipped YAML file, mutated, through its loader; then
-    every bad command line of :func:`cli_cases` through ``explore.cli.main``."""
+    every bad command line of :func:`cli_cases` through ``explore.app.cli.main``."""
     from rich.console import Console
     from rich.progress import Progress
 
-    from explore.cli import shipped_files
+    from explore.app.cli import shipped_files
 
     files = shipped_files()
     with Progress(console=Console(stderr=True), transient=True) as progress:

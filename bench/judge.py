@@ -9,7 +9,7 @@ order), ``length_error_frac`` (``|L − L_true| / L_true``) and ``ok`` (directio
 :data:`MAX_DIRECTION_DEG`, both ends within :data:`MAX_ENDPOINT_MM`, length within
 :data:`MAX_LENGTH_FRAC`).
 
-:func:`judge_run` judges a whole :class:`~explore.results.RunResult` (or its ``result.json``
+:func:`judge_run` judges a whole :class:`~explore.app.results.RunResult` (or its ``result.json``
 dict): every reported edge, the run's answer (its *last* edge, what the plan ended with),
 ``false_success`` = the run says ``success`` and its answer is missing or not ``ok``, and the
 contacts' distances from the nearest true edge (``face_contacts``: farther than
@@ -96,7 +96,7 @@ def _field(result: Any, name: str, default: Any = None) -> Any:
 
 
 def judge_run(result: Any, truth: SceneTruth) -> dict[str, Any]:
-    """Judge a :class:`~explore.results.RunResult` or a ``result.json`` dict (module doc).
+    """Judge a :class:`~explore.app.results.RunResult` or a ``result.json`` dict (module doc).
 
     Keys: ``status``, ``edges`` (one :func:`judge_edge` per reported edge), ``answer`` (the
     last edge's judgement or ``None``), ``edge_ok``, ``false_success``, ``wrong_edges``

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from explore.run import RunOptions, run_plan
+from explore.app.run import RunOptions, run_plan
 
 __all__ = ["bench_run"]
 

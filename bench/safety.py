@@ -99,7 +99,7 @@ def prepare_plans(plans: list[str], workers: int = WORKERS, progress: bool = Tru
             if (Path(ds) / "manifest.json").exists():
                 entry["collected"] = False
             else:
-                from explore.batch.bow_dataset import collect
+                from explore.app.dataset import collect
 
                 try:
                     summary = collect(ds, workers=workers, progress=progress)
@@ -115,7 +115,7 @@ def _one(plan: str, fault: str, seed: int, out_dir: str, max_sim_time_s: float) 
     import logging
 
     logging.disable(logging.WARNING)
-    from explore.run import RunOptions, run_plan
+    from explore.app.run import RunOptions, run_plan
     from explore.specs import FaultSpec
 
     out = Path(out_dir)

@@ -19,7 +19,8 @@ import time
 
 import numpy as np
 
-from explore.specs import TactileSensorSpec, load_sensor_file
+from explore.specs import TactileSensorSpec
+from sim.sensor_files import load_sensor_file
 from sim.testing_rig import TestingRig
 
 __all__ = ["bench_sensor", "critical_angle_deg", "force_ratio"]

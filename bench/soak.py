@@ -37,7 +37,7 @@ def bench_soak(sim_minutes: float = 30.0, plan: str = "default", seed: int = 0, 
     from rich.console import Console
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from explore.run import RunOptions, run_plan
+    from explore.app.run import RunOptions, run_plan
     from planner import load_plan
 
     total_s = float(sim_minutes) * 60.0

@@ -1,8 +1,11 @@
 """explore: autonomous haptic exploration of objects with a robot arm.
 
-Layers (top to bottom): ``explore.cli``/``explore.run`` → ``planner`` → ``skills`` →
-``explore.haptic`` → ``explore.recognize`` → ``explore.robot``/``explore.types``; the PyBullet
-simulator ``sim`` implements :class:`explore.robot.Robot`.
+Floors (top to bottom; an import only points down, ``tests/test_layering.py`` checks it):
+``explore.app`` (CLI, run wiring, recorder, results, batch, dataset collection) → ``planner``
+→ ``skills`` → the ground floor: this package without ``explore.app`` (``explore.haptic``,
+``explore.recognize``, ``explore.robot``, ``explore.types``, ``explore.config``,
+``explore.io``, ...). Beside them the PyBullet simulator ``sim`` implements
+:class:`explore.robot.Robot` on the ground floor alone. See ``docs/architecture.md``.
 """
 from explore.errors import ConfigError, ExploreError
 from explore.robot import Robot

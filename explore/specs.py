@@ -1,4 +1,6 @@
-"""Typed models of the sensor YAML files (``sim/sensors/*.yaml``).
+"""Typed models of the sensor YAML files (the simulator's presets are ``sim/sensors/*.yaml``,
+loaded by name with :func:`sim.sensor_files.load_sensor_file`; any file by path with
+``explore.config.load_model(path, SensorFile)``).
 
 The same models describe a simulated sensor and a real one: the simulator reads them to
 synthesise readings, the haptic layer reads them to calibrate and interpret readings.
@@ -7,13 +9,12 @@ Defaults are the paper's sensors with their sources cited.
 from __future__ import annotations
 
 import math
-from pathlib import Path
 from typing import Literal
 
 import numpy as np
 from pydantic import Field, model_validator
 
-from explore.config import ShippedFiles, StrictModel, load_model
+from explore.config import StrictModel
 
 __all__ = [
     "TactileSensorSpec",
@@ -21,8 +22,6 @@ __all__ = [
     "FaultSpec",
     "FAULT_NAMES",
     "SensorFile",
-    "SENSOR_FILES",
-    "load_sensor_file",
 ]
 
 # Weiss WTS 0614: 6 x 14 cells at 3.4 mm (seed 001, ch. 2; seed 004, sec. III).
@@ -245,11 +244,3 @@ class SensorFile(StrictModel):
         if self.tactile is None and self.force_torque is None:
             raise ValueError("a sensor file needs 'tactile', 'force_torque' or both")
         return self
-
-
-SENSOR_FILES = ShippedFiles("sensor", Path(__file__).resolve().parent.parent / "sim" / "sensors")
-
-
-def load_sensor_file(name_or_path: str | Path) -> SensorFile:
-    """Load a shipped sensor preset by name (``wts0614``) or any sensor YAML by path."""
-    return load_model(SENSOR_FILES.resolve(name_or_path), SensorFile)

@@ -82,6 +82,8 @@ if TYPE_CHECKING:
 __all__ = [
     "PLANS_DIR",
     "PLANS",
+    "SWEEPS_DIR",
+    "SWEEPS",
     "NODE_TYPES",
     "Node",
     "SequenceNode",
@@ -116,6 +118,9 @@ __all__ = [
 PLANS_DIR = Path(__file__).resolve().parent / "plans"
 #: Shipped plans and subtrees: ``PLANS.resolve("edge_discrete")``.
 PLANS = ShippedFiles("plan", PLANS_DIR)
+SWEEPS_DIR = Path(__file__).resolve().parent / "sweeps"
+#: Shipped sweeps (``kind: sweep``, run by ``explore batch``): ``SWEEPS.resolve("default_seeds")``.
+SWEEPS = ShippedFiles("sweep", SWEEPS_DIR)
 
 KeyPath = tuple[Any, ...]
 
@@ -826,7 +831,7 @@ def _resolve_file(path_or_name: str | Path) -> Path:
 
 
 #: The plan's own file references (keys of :attr:`PlanFile.ref_locations`): resolved by the
-#: run wiring (``explore.run.resolve_plan_files``) next to the plan file first, then as
+#: run wiring (``explore.app.run.resolve_plan_files``) next to the plan file first, then as
 #: shipped names.
 PLAN_REFS: tuple[str, ...] = ("robot", "scene", "sensors.tactile", "sensors.force_torque")
 

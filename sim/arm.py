@@ -26,7 +26,8 @@ from pydantic import Field, field_validator, model_validator
 
 from explore.config import ShippedFiles, StrictModel, load_model
 from explore.errors import ConfigError, SimulationError, did_you_mean
-from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec, load_sensor_file
+from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec
+from sim.sensor_files import SENSOR_FILES, load_sensor_file
 from explore.types import PadGeometry, Pose
 from sim.foam import EXTRA_MASS_KG, FOAM_PLATE_LINK, backing_collision, foam_chain, plate_link
 
@@ -142,8 +143,6 @@ class RobotFile(StrictModel):
     @classmethod
     def _sensor_known(cls, v, info):  # type: ignore[no-untyped-def]
         if isinstance(v, str):
-            from explore.specs import SENSOR_FILES
-
             base = Path((info.context or {}).get("dir", "."))
             try:
                 f = load_sensor_file(SENSOR_FILES.resolve(v, relative_to=base))

@@ -25,7 +25,7 @@ object, not the empty slab around it): the uniform exploration of the paper (sec
 
 This module only presses (:func:`press_run`: the frames, pad poses and forces of one run
 as arrays). Writing them as a dataset — run files, the manifest, the parallel and resumable
-collection — is the application's (:mod:`explore.batch.bow_dataset`): the simulator imports
+collection — is the application's (:mod:`explore.app.dataset`): the simulator imports
 no recognizer and no batch machinery.
 """
 from __future__ import annotations
@@ -39,10 +39,10 @@ import numpy as np
 import pybullet as p
 from scipy.spatial.transform import Rotation
 
-from explore.specs import load_sensor_file
 from explore.types import Pose
 from sim.objects import build_object
 from sim.scene import load_object
+from sim.sensor_files import load_sensor_file
 from sim.testing_rig import TestingRig
 from sim.world import WORLD_GROUP
 

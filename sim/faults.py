@@ -39,8 +39,9 @@ from pydantic import ValidationError
 
 from explore.config import load_yaml
 from explore.errors import ConfigError, did_you_mean
-from explore.specs import FAULT_NAMES, SENSOR_FILES, FaultSpec, load_sensor_file
+from explore.specs import FAULT_NAMES, FaultSpec
 from explore.types import TactileFrame, Wrench
+from sim.sensor_files import SENSOR_FILES, load_sensor_file
 
 __all__ = ["FaultInjector", "FaultyRobot", "parse_fault_args", "faults_from_sensor_refs"]
 

@@ -13,14 +13,16 @@ import json
 from pathlib import Path
 from typing import Any, Iterable
 
-from explore.config import load_yaml
+from explore.config import ShippedFiles, load_yaml
 from explore.errors import ConfigError, Location, did_you_mean
 from skills.base import SkillRunner
 from skills.spec import CompiledSkill, bind_params, compile_skill
 
-__all__ = ["SkillLibrary", "LIBRARY_DIR", "validate_skill_file", "list_skills", "show_skill"]
+__all__ = ["SkillLibrary", "LIBRARY_DIR", "SKILL_FILES", "validate_skill_file", "list_skills", "show_skill"]
 
 LIBRARY_DIR = Path(__file__).resolve().parent / "library"
+#: The built-in skill files: ``SKILL_FILES.resolve("approach")``.
+SKILL_FILES = ShippedFiles("skill", LIBRARY_DIR)
 
 
 class SkillLibrary:

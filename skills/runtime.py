@@ -12,7 +12,7 @@ The safety monitor (:class:`explore.haptic.safety.SafetyMonitor`) is part of eve
 has no off switch: it checks the readings before any skill ticks and, after a violation,
 commands the retract after the skills' tick. Every skill runner the runtime executes —
 through :meth:`Runtime.run_skill` or a library wrapped by :meth:`Runtime.guard` (which
-``explore.run`` hands to the planner) — is a :class:`MonitoredRunner`: a trip while it runs
+``explore.app.run`` hands to the planner) — is a :class:`MonitoredRunner`: a trip while it runs
 halts it and makes it a FAILURE with the monitor's reason, which the planner sees like any
 other skill failure; a skill started while the monitor retracts waits for it.
 """

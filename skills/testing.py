@@ -329,7 +329,7 @@ class SceneSession:
             ft_spec = None
             if ft_sensor is not None:
                 from explore.errors import ConfigError
-                from explore.specs import load_sensor_file
+                from sim.sensor_files import load_sensor_file
 
                 ft_spec = load_sensor_file(ft_sensor).force_torque
                 if ft_spec is None:

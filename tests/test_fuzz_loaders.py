@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, Phase, given, settings
 
 from bench.fuzz import Mutant, check, load_any, mutants, run_fuzz
-from explore.cli import main, shipped_files
+from explore.app.cli import main, shipped_files
 from explore.config import load_yaml, load_yaml_text
 from explore.errors import ConfigError
 
@@ -213,10 +213,10 @@ def test_the_generated_command_lines_hold_what_issue_18_names() -> None:
 def test_every_bad_command_line_is_one_line_and_exit_2(monkeypatch: pytest.MonkeyPatch) -> None:
     """``explore bench fuzz`` with short settings (one file, two mutants): its command-line
     part runs every generated case."""
-    import explore.cli
+    import explore.app.cli
     from bench.fuzz import bench_fuzz, cli_cases
 
-    monkeypatch.setattr(explore.cli, "shipped_files", lambda: FILES[:1])
+    monkeypatch.setattr(explore.app.cli, "shipped_files", lambda: FILES[:1])
     out = bench_fuzz(examples_per_file=2)
     assert out["inputs_tried"] == 2 and out["uncaught_exceptions"] == 0
     assert out["cli_cases"] == len(cli_cases())
@@ -230,7 +230,7 @@ def test_the_command_line_checker_counts_what_is_wrong(monkeypatch: pytest.Monke
     line); a main that raises, prints two lines or exits 0 is counted."""
     import sys
 
-    import explore.cli
+    import explore.app.cli
     from bench.fuzz import check_cli, run_cli_fuzz
 
     monkeypatch.chdir(tmp_path)
@@ -244,7 +244,7 @@ def test_the_command_line_checker_counts_what_is_wrong(monkeypatch: pytest.Monke
 
     fakes = {"raises": lambda argv: {}["x"], "two_lines": two_lines, "exit_0": lambda argv: 0}
     for name, fake in fakes.items():
-        monkeypatch.setattr(explore.cli, "main", fake)
+        monkeypatch.setattr(explore.app.cli, "main", fake)
         report = run_cli_fuzz(cases=[("x",)])
         assert report.cli_cases == 1 and len(report.cli_failures) == 1, name
         counts = (report.cli_tracebacks, report.cli_multiline_errors, report.cli_wrong_exit)

@@ -18,66 +18,73 @@ from __future__ import annotations
 
 import argparse
 import functools
+import importlib
 import json
 import logging
 import math
+import os
 import sys
+import tempfile
+from importlib.metadata import PackageNotFoundError, version
 from pathlib import Path
 from typing import Any, Callable, NoReturn, Sequence
 
 import numpy as np
 
-from explore.config import load_yaml
+import explore
+from explore.config import ConfigErrors, Problems, ShippedFiles, load_model, load_yaml
 from explore.errors import ConfigError, ExploreError, Location, did_you_mean
+from explore.io import to_jsonable
+from explore.recognize.dataset import read_manifest
+from explore.specs import SensorFile
 
-__all__ = ["main", "FILE_KINDS", "validate_file", "shipped_files", "build_parser", "bench_text",
+__all__ = ["main", "file_kinds", "validate_file", "shipped_files", "build_parser", "bench_text",
            "package_version"]
 
 log = logging.getLogger("explore")
 
-_ROOT = Path(__file__).resolve().parent.parent
+# The planner, the skills, the simulator and the run wiring take seconds to import: the CLI
+# loads them inside the command (or file loader) that needs them, so that `explore --version`
+# and `explore --help` start at once. Each such import says "# heavy: loaded only for this command".
+
+Loader = Callable[[Path], object]
 
 
 def _load_sensor(path: Path) -> object:
-    from explore.specs import SensorFile
-    from explore.config import load_model
-
     return load_model(path, SensorFile)
 
 
 def _load_robot(path: Path) -> object:
-    from sim.arm import load_robot_file
+    from sim.arm import load_robot_file  # heavy: loaded only for this command
 
     return load_robot_file(path)[0]
 
 
 def _load_scene(path: Path) -> object:
-    from sim.scene import load_scene
+    from sim.scene import load_scene  # heavy: loaded only for this command
 
     return load_scene(path)
 
 
 def _load_object(path: Path) -> object:
-    from explore.config import load_model
-    from explore.profile import ObjectModel
+    from explore.profile import ObjectModel  # heavy: loaded only for this command
 
     return load_model(path, ObjectModel)
 
 
 def _load_skill(path: Path) -> object:
-    from skills.library import validate_skill_file
+    from skills.library import validate_skill_file  # heavy: loaded only for this command
 
     return validate_skill_file(path)
 
 
 def _load_plan(path: Path, warnings: list[str] | None = None) -> object:
     """Every problem of a plan (:func:`planner.plan.check_plan`) and of the files it names
-    (:func:`explore.run.check_plan_refs`), raised together as one :class:`ConfigErrors`;
+    (:func:`explore.app.run.check_plan_refs`), raised together as one :class:`ConfigErrors`;
     its warnings go to ``warnings`` (printed without one)."""
-    from explore.config import Problems
-    from explore.run import check_plan_refs
-    from planner.plan import check_plan
-    from skills.library import SkillLibrary
+    from explore.app.run import check_plan_refs  # heavy: loaded only for this command
+    from planner.plan import check_plan  # heavy: loaded only for this command
+    from skills.library import SkillLibrary  # heavy: loaded only for this command
 
     plan, found = check_plan(path, SkillLibrary.default())
     problems = Problems()
@@ -95,54 +102,61 @@ def _load_plan(path: Path, warnings: list[str] | None = None) -> object:
 
 
 def _load_subtree(path: Path) -> object:
-    from planner.plan import load_subtree
+    from planner.plan import load_subtree  # heavy: loaded only for this command
 
     return load_subtree(path)
 
 
 def _load_sweep(path: Path) -> object:
-    import tempfile
-
-    from explore.batch.sweep import load_sweep
+    from explore.app.batch.sweep import load_sweep  # heavy: loaded only for this command
 
     with tempfile.TemporaryDirectory(prefix="explore-sweep-") as tmp:  # a skill sweep's plan
         return load_sweep(path, out_dir=tmp)
 
 
-# kind → (loader, shipped folder)
-FILE_KINDS: dict[str, tuple[Callable[[Path], object], Path]] = {
-    "sensor": (_load_sensor, _ROOT / "sim" / "sensors"),
-    "robot": (_load_robot, _ROOT / "sim" / "robots"),
-    "scene": (_load_scene, _ROOT / "sim" / "scenes"),
-    "object": (_load_object, _ROOT / "sim" / "objects"),
-    "skill": (_load_skill, _ROOT / "skills" / "library"),
-    "plan": (_load_plan, _ROOT / "planner" / "plans"),
-    "subtree": (_load_subtree, _ROOT / "planner" / "plans"),
-    "sweep": (_load_sweep, _ROOT / "planner" / "sweeps"),
-}
+@functools.lru_cache(maxsize=1)
+def file_kinds() -> dict[str, tuple[Loader, ShippedFiles]]:
+    """kind → (loader, the registry of its shipped files), for ``explore validate``."""
+    from planner.plan import PLANS, SWEEPS  # heavy: loaded only for this command
+    from sim.arm import ROBOT_FILES  # heavy: loaded only for this command
+    from sim.scene import OBJECT_FILES, SCENE_FILES  # heavy: loaded only for this command
+    from sim.sensor_files import SENSOR_FILES  # heavy: loaded only for this command
+    from skills.library import SKILL_FILES  # heavy: loaded only for this command
+
+    return {
+        "sensor": (_load_sensor, SENSOR_FILES),
+        "robot": (_load_robot, ROBOT_FILES),
+        "scene": (_load_scene, SCENE_FILES),
+        "object": (_load_object, OBJECT_FILES),
+        "skill": (_load_skill, SKILL_FILES),
+        "plan": (_load_plan, PLANS),
+        "subtree": (_load_subtree, PLANS),
+        "sweep": (_load_sweep, SWEEPS),
+    }
 
 
 def shipped_files() -> list[Path]:
+    """Every shipped YAML file, from the registries of :func:`file_kinds`."""
     out: list[Path] = []
-    for _, folder in FILE_KINDS.values():
-        for path in sorted(folder.glob("*.yaml")):
+    for _, files in file_kinds().values():
+        for path in files.paths():
             if path not in out:
                 out.append(path)
     return out
 
 
-def validate_file(path: Path, kinds: dict[str, tuple[Callable[[Path], object], Path]] | None = None, *,
+def validate_file(path: Path, kinds: dict[str, tuple[Loader, ShippedFiles]] | None = None, *,
                   warnings: list[str] | None = None) -> str:
     """Load ``path`` with the loader of its ``kind:`` (from ``kinds``, default
-    :data:`FILE_KINDS`); returns the kind. ``warnings`` collects what the shipped plan
+    :func:`file_kinds`); returns the kind. ``warnings`` collects what the shipped plan
     loader warns about (a dataset folder not collected yet); without it they are printed."""
-    kinds = FILE_KINDS if kinds is None else kinds
+    kinds = file_kinds() if kinds is None else kinds
     doc = load_yaml(path)
     if not isinstance(doc.data, dict):
         raise ConfigError("expected a mapping with a 'kind' key", doc.location(()))
     kind = doc.data.get("kind")
     if kind is None:
-        raise ConfigError("missing 'kind' (expected one of: " + ", ".join(sorted(FILE_KINDS)) + ")",
+        raise ConfigError("missing 'kind' (expected one of: " + ", ".join(sorted(kinds)) + ")",
                           doc.location(()))
     if not isinstance(kind, str) or kind not in kinds:
         raise ConfigError(f"unknown kind {kind!r}" + did_you_mean(str(kind), kinds),
@@ -161,8 +175,6 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         paths.extend(shipped_files())
     if not paths:
         raise ConfigError("give one or more files to validate, or --all")
-    from explore.config import ConfigErrors
-
     files: list[dict[str, object]] = []
     for path in paths:
         warnings: list[str] = []
@@ -195,23 +207,21 @@ def _cmd_validate(args: argparse.Namespace) -> int:
 
 def _print_json(doc: object) -> None:
     """``--json``: the command's data as one JSON document on stdout (NaN and ±inf as null)."""
-    from explore.results import to_jsonable
-
     print(json.dumps(to_jsonable(doc), allow_nan=False))
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.console import Console  # heavy: loaded only for this command
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn  # heavy: loaded only for this command
 
-    from explore.run import RunOptions, run_plan
+    from explore.app.run import USER_INTERRUPT, RunOptions, run_plan  # heavy: loaded only for this command
 
     if args.rrd and args.spawn:
         raise ConfigError("give either --rrd FILE or --spawn, not both")
     _check_run_options(args)
     faults = None
     if args.fault:
-        from sim.faults import parse_fault_args
+        from sim.faults import parse_fault_args  # heavy: loaded only for this command
 
         faults = parse_fault_args(args.fault)
     opts = RunOptions(seed=args.seed, out_dir=Path(args.out), rrd=Path(args.rrd) if args.rrd else None,
@@ -233,8 +243,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
         _print_json(d)
     else:
         _print_run_summary(d, Path(args.out))
-    from explore.run import USER_INTERRUPT
-
     if d.get("reason") == USER_INTERRUPT:
         return 130  # the shell's code for SIGINT; result.json holds what was measured
     return 0 if d["status"] == "success" else 1
@@ -258,7 +266,7 @@ def _print_run_summary(d: dict[str, Any], out: Path) -> None:
           + (f" ({rtf:.1f}x real time)" if rtf else ""))
     print(f"max force   {d['max_force_n']:.2f} N")
     if trips:
-        from explore.results import trip_line
+        from explore.app.results import trip_line  # heavy: loaded only for this command (the haptic layer)
 
         print(f"safety      {len(trips)} trip(s)" + "".join(f"\n            {trip_line(t)}" for t in trips[:3])
               + (f"\n            ... and {len(trips) - 3} more (result.json safety_trips)" if len(trips) > 3 else ""))
@@ -273,8 +281,6 @@ def _print_run_summary(d: dict[str, Any], out: Path) -> None:
 
 def _check_run_options(args: argparse.Namespace) -> None:
     """Bad ``explore run`` option values as one-line errors, before anything is built."""
-    import os
-
     _check_seed(args.seed)
     _check_seconds(args.max_sim_time, "--max-sim-time")
     if args.gui and sys.platform.startswith("linux") and not (
@@ -305,8 +311,6 @@ def _check_at_least(value: int | None, least: int, option: str) -> None:
 
 def _writable_folder(folder: Path, option: str) -> None:
     """``folder`` exists as a writable folder or can be made (nothing is created here)."""
-    import os
-
     existing = folder.absolute()
     while not existing.exists() and existing != existing.parent:
         existing = existing.parent
@@ -317,14 +321,12 @@ def _writable_folder(folder: Path, option: str) -> None:
 
 
 def _cmd_plan_show(args: argparse.Namespace) -> int:
-    from planner import load_plan
-    from planner.display import render_dot, render_unicode
-    from skills.library import SkillLibrary
+    from planner import load_plan  # heavy: loaded only for this command
+    from planner.display import plan_dict, render_dot, render_unicode  # heavy: loaded only for this command
+    from skills.library import SkillLibrary  # heavy: loaded only for this command
 
     plan = load_plan(args.plan, SkillLibrary.default())
     if args.json:
-        from planner.display import plan_dict
-
         _print_json(plan_dict(plan))
     else:
         print(render_dot(plan) if args.dot else render_unicode(plan))
@@ -332,7 +334,7 @@ def _cmd_plan_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_skills_list(args: argparse.Namespace) -> int:
-    from skills.library import SkillLibrary, list_skills
+    from skills.library import SkillLibrary, list_skills  # heavy: loaded only for this command
 
     if args.json:  # every skill as `explore skills show NAME --json` describes it
         library = SkillLibrary.default()
@@ -343,7 +345,7 @@ def _cmd_skills_list(args: argparse.Namespace) -> int:
 
 
 def _cmd_skills_show(args: argparse.Namespace) -> int:
-    from skills.library import show_skill
+    from skills.library import show_skill  # heavy: loaded only for this command
 
     if not args.name:
         raise ConfigError("'explore skills show' needs a skill name")
@@ -364,8 +366,8 @@ def _needs_action(parser: argparse.ArgumentParser) -> Callable[[argparse.Namespa
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
-    from explore.batch.aggregate import summary_text
-    from explore.batch.sweep import load_sweep, run_sweep
+    from explore.app.batch.aggregate import summary_text  # heavy: loaded only for this command
+    from explore.app.batch.sweep import load_sweep, run_sweep  # heavy: loaded only for this command
 
     out = Path(args.out) if args.out else None
     plots = []
@@ -405,8 +407,6 @@ BENCHES: tuple[str, ...] = (
 def _bench_registry() -> dict[str, Callable[..., dict]]:
     def runner(name: str) -> Callable[..., dict]:
         def call(**kwargs: object) -> dict:
-            import importlib
-
             return getattr(importlib.import_module(f"bench.{name}"), f"bench_{name}")(**kwargs)
 
         return call
@@ -438,7 +438,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.ft_sensor is not None:
         if args.name not in ("contacts", "edge"):
             raise ConfigError(f"--ft-sensor applies to 'explore bench contacts' and 'edge', not {args.name!r}")
-        from explore.specs import load_sensor_file
+        from sim.sensor_files import load_sensor_file  # heavy: loaded only for this command
 
         if load_sensor_file(args.ft_sensor).force_torque is None:
             raise ConfigError(f"--ft-sensor {args.ft_sensor!r}: the sensor file has no force_torque section")
@@ -534,8 +534,9 @@ def _table(rows: list[dict], width: int, indent: str) -> list[str]:
 
 
 def _cmd_dataset_collect(args: argparse.Namespace) -> int:
-    from explore.batch.bow_dataset import collect
-    from sim.bow_collect import BOW_OBJECT_NAMES
+    from explore.app.dataset import collect  # heavy: loaded only for this command
+    from sim.bow_collect import BOW_OBJECT_NAMES  # heavy: loaded only for this command
+    from sim.scene import OBJECT_FILES  # heavy: loaded only for this command
 
     if args.presses < 1 or args.runs < 2:
         raise ConfigError("--presses must be >= 1 and --runs >= 2 (the last run is the test run)")
@@ -543,9 +544,6 @@ def _cmd_dataset_collect(args: argparse.Namespace) -> int:
     _check_seed(args.seed)
     _writable_folder(Path(args.out), "--out")
     if args.objects:
-        from explore.errors import Location
-        from sim.scene import OBJECT_FILES
-
         for name in args.objects:
             OBJECT_FILES.resolve(name, location=Location(key="--objects"))
     summary = collect(args.out, objects=args.objects or BOW_OBJECT_NAMES, runs=args.runs,
@@ -560,8 +558,6 @@ def _cmd_dataset_collect(args: argparse.Namespace) -> int:
 
 
 def _cmd_dataset_info(args: argparse.Namespace) -> int:
-    from explore.recognize.dataset import read_manifest
-
     doc = read_manifest(args.folder)
     by_object: dict[str, dict[str, int]] = {}
     for e in doc["runs"]:
@@ -624,14 +620,10 @@ class _Commands(argparse._SubParsersAction):
 @functools.lru_cache(maxsize=1)
 def package_version() -> str:
     """The installed package's version (its metadata); the source tree's when not installed."""
-    from importlib.metadata import PackageNotFoundError, version
-
     try:
         return version("explore")
     except PackageNotFoundError:
-        from explore import __version__
-
-        return __version__
+        return explore.__version__
 
 
 def _global_options(parser: argparse.ArgumentParser, *, top: bool) -> None:
@@ -754,8 +746,6 @@ def _import_pybullet_quietly() -> None:
     one-line error."""
     if "pybullet" in sys.modules:
         return
-    import os
-
     sys.stderr.flush()
     saved = os.dup(2)
     null = os.open(os.devnull, os.O_WRONLY)
@@ -794,8 +784,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         print("explore: interrupted", file=sys.stderr)
         return 130
     except BrokenPipeError:  # `explore ... | head`: the reader left; no traceback, no flush error
-        import os
-
         os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
         return 141  # the shell's code for SIGPIPE
 

@@ -2,7 +2,7 @@
 application side of :mod:`sim.bow_collect`, which only presses.
 
 :func:`collect_run` (one object × one run → one ``.npz`` run file, written atomically;
-returns a summary) is the episode function of :func:`explore.batch.executor.run_episodes`;
+returns a summary) is the episode function of :func:`explore.app.batch.executor.run_episodes`;
 :func:`collect` builds the episode list (one process per core by default, progress bar,
 resumable: finished runs are skipped) and writes the manifest; :func:`dataset_ready` says
 whether a folder holds a complete collection.
@@ -16,11 +16,11 @@ from typing import Any
 
 import numpy as np
 
-from explore.batch.executor import Episode, run_episodes
+from explore.app.batch.executor import Episode, run_episodes
 from explore.errors import ExploreError
 from explore.recognize.dataset import TactileRun, read_manifest, run_file, write_manifest, write_run
-from explore.specs import load_sensor_file
 from sim.bow_collect import BOW_OBJECT_NAMES, RUNS, press_run
+from sim.sensor_files import load_sensor_file
 
 __all__ = ["DEFAULT_DATA_DIR", "collect", "collect_run", "dataset_ready"]
 
@@ -59,7 +59,7 @@ def collect(out_dir: str | Path = DEFAULT_DATA_DIR, *, objects: Sequence[str] = 
         for r in range(runs):
             split = "test" if r == runs - 1 else "train"
             episodes.append(Episode(
-                id=f"{name}-run{r}", fn="explore.batch.bow_dataset:collect_run",
+                id=f"{name}-run{r}", fn="explore.app.dataset:collect_run",
                 kwargs={"object_name": name, "label": label, "run": r, "out_path": str(out / run_file(name, r)),
                         "n_presses": n_presses, "seed": seed, "sensor": sensor, "split": split},
                 tags={"object": name, "run": r}))

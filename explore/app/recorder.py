@@ -102,8 +102,9 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from explore.haptic.motion import ArmModel
+from explore.io import fsync_dir, to_jsonable
 from explore.types import Pose
-from explore.results import _fsync_dir  # one implementation of the atomic-write fsync
 
 if TYPE_CHECKING:  # pragma: no cover
     from explore.haptic.perception import HapticState
@@ -173,7 +174,7 @@ _BLUEPRINT_STREAMS: dict[str, rr.RecordingStream] = {}
 def _send_blueprint(rec: rr.RecordingStream, app_id: str, blueprint: rrb.Blueprint) -> None:
     """``rec.send_blueprint(blueprint, make_active=True, make_default=True)`` through a
     reused blueprint stream (rerun 0.41 internals; the public call when they change)."""
-    try:
+    try:  # private rerun modules: a rerun without them takes the public call below
         import rerun_bindings as bindings
         from rerun.recording_stream import RecordingStream
 
@@ -329,8 +330,6 @@ def _durations(t: Sequence[float] | np.ndarray) -> rr.TimeColumn:
 
 
 def _values_text(values: Mapping[str, Any]) -> str:
-    from explore.results import to_jsonable
-
     return "```json\n" + json.dumps(to_jsonable(values), indent=2, sort_keys=True) + "\n```\n"
 
 
@@ -556,8 +555,6 @@ class Recorder:
         if isinstance(bp, Pose):
             return bp
         try:
-            from explore.haptic.motion import ArmModel
-
             arm = ArmModel(robot.urdf_path, robot.tool_frame, tuple(robot.joint_names))
             q = robot.joint_state().q
             return robot.tool_pose() @ arm.fk(q).inverse()
@@ -963,7 +960,7 @@ class Recorder:
             finally:
                 os.close(fd)
             os.replace(tmp, dst)
-            _fsync_dir(dst.parent)
+            fsync_dir(dst.parent)
         except FileNotFoundError:
             # nothing was written (a disabled sink?): leave no file behind
             warnings.warn(f"viz: the recording {tmp} was not written", stacklevel=2)

@@ -2,8 +2,8 @@
 
 Wires the layers together — the only module (with the CLI) that knows them all:
 plan (``planner``) + skill library (``skills``) + scene, robot and sensors (``sim``) + the
-control loop (``skills.runtime``) + the recorder (``explore.viz``) → ``result.json``
-(``explore.results``). The loop ticks at the control rate in simulation time: haptic layer →
+control loop (``skills.runtime``) + the recorder (``explore.app.recorder``) → ``result.json``
+(``explore.app.results``). The loop ticks at the control rate in simulation time: haptic layer →
 behaviour tree (which ticks the running skill) → Cartesian controller → robot step →
 recorder. It stops when the tree's root is no longer RUNNING or the plan's sim-time limit
 is reached. ``result.json`` is written atomically in every case — success, failure, the
@@ -36,20 +36,21 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable
 
-import numpy as np
 import py_trees
-import pybullet as p
 
+from explore.app.recorder import Recorder
+from explore.app.results import RunResult, write_result_json
 from explore.config import Problems
 from explore.errors import ExploreError, Location
-from explore.results import RunResult, write_result_json
-from explore.types import Pose
-from explore.viz import Recorder
 from planner import build_tree, halt_tree, load_plan, plan_library, reset_blackboard
-from planner.plan import PlanFile
-from sim.arm import load_robot_file
+from planner.behaviours import read_blackboard
+from planner.plan import BEHAVIOUR_REFS, BehaviourNode, PlanFile
+from sim.arm import ROBOT_FILES, load_robot_file
+from sim.bodies import body_shapes
+from sim.faults import FaultyRobot, faults_from_sensor_refs, robot_sensor_refs
 from sim.robot import SimRobot
-from sim.scene import build_scene, load_scene
+from sim.scene import OBJECT_FILES, SCENE_FILES, build_scene, load_scene
+from sim.sensor_files import SENSOR_FILES, load_sensor_file
 from sim.world import World
 from skills.library import SkillLibrary
 from skills.runtime import Runtime
@@ -61,9 +62,6 @@ __all__ = ["RunOptions", "run_plan", "USER_INTERRUPT", "PlanPaths", "resolve_pla
 USER_INTERRUPT = "interrupted by the user (Ctrl-C)"
 
 log = logging.getLogger(__name__)
-
-_GEOM_BOX, _GEOM_SPHERE, _GEOM_CYLINDER, _GEOM_MESH = p.GEOM_BOX, p.GEOM_SPHERE, p.GEOM_CYLINDER, p.GEOM_MESH
-
 
 @dataclass
 class RunOptions:
@@ -110,10 +108,6 @@ def resolve_plan_files(plan: PlanFile, problems: Problems | None = None) -> Plan
     first, then to the working directory; a bare name a shipped file. The first unresolvable
     one raises (with ``problems``: each is recorded there, and ``None`` is returned when any
     was)."""
-    from explore.specs import SENSOR_FILES
-    from sim.arm import ROBOT_FILES
-    from sim.scene import SCENE_FILES
-
     report = problems if problems is not None else Problems()
     n0 = len(report)
     folder = plan.folder
@@ -142,11 +136,6 @@ def check_plan_refs(plan: PlanFile, problems: Problems) -> list[str]:
     reported too) and the file parameters of its behaviours
     (:data:`planner.plan.BEHAVIOUR_REFS`). Returns warnings: a dataset folder that does not
     exist yet (``explore dataset collect`` makes it; the run fails at that leaf)."""
-    from explore.specs import load_sensor_file
-    from planner.plan import BEHAVIOUR_REFS, BehaviourNode
-    from sim.arm import load_robot_file
-    from sim.scene import OBJECT_FILES, load_scene
-
     paths = resolve_plan_files(plan, problems)
     if paths is not None:
         problems.attempt(load_robot_file, paths.robot)
@@ -177,55 +166,9 @@ def check_plan_refs(plan: PlanFile, problems: Problems) -> list[str]:
 def robot_option(value: str) -> str:
     """``--robot NAME|FILE`` as a plan override: a shipped name as it is, a path made
     absolute (relative to the working directory); an unknown one is a :class:`ConfigError`."""
-    from sim.arm import ROBOT_FILES
-
     path = ROBOT_FILES.resolve(value, location=Location(key="--robot"))
     looks_like_path = value.endswith((".yaml", ".yml")) or "/" in value or "\\" in value
     return str(path.resolve()) if looks_like_path else value
-
-
-def _scene_for_recorder(client: int, objects: list[Any]) -> list[dict]:
-    """Recorder descriptions of the scene bodies, from their PyBullet collision shapes."""
-    out: list[dict] = []
-    for obj in objects:
-        pos, quat = p.getBasePositionAndOrientation(obj.body_id, physicsClientId=client)
-        base = Pose(np.asarray(pos), np.asarray(quat))
-        shapes = p.getCollisionShapeData(obj.body_id, -1, physicsClientId=client)
-        for k, s in enumerate(shapes):
-            kind, dims, fname = s[2], s[3], s[4]
-            local = Pose(np.asarray(s[5]), np.asarray(s[6]))
-            name = obj.name if len(shapes) == 1 else f"{obj.name}/{k}"
-            entry: dict[str, Any] = {"name": name, "pose": base @ local}
-            if kind == _GEOM_BOX:
-                entry.update(kind="box", size=list(dims))
-            elif kind == _GEOM_SPHERE:
-                entry.update(kind="sphere", radius=float(dims[0]))
-            elif kind == _GEOM_CYLINDER:
-                entry.update(kind="cylinder", height=float(dims[0]), radius=float(dims[1]))
-            elif kind == _GEOM_MESH and fname:
-                path = fname.decode() if isinstance(fname, bytes) else str(fname)
-                if not Path(path).is_file():
-                    # a concave trimesh's collision shape forgets its file ('unknown_file');
-                    # the body's visual shape, made from the same file, remembers it
-                    path = _visual_mesh_file(client, obj.body_id) or ""
-                if not path:
-                    continue
-                entry.update(kind="mesh", path=path, scale=list(dims))
-            else:
-                continue
-            out.append(entry)
-    return out
-
-
-def _visual_mesh_file(client: int, body: int) -> str | None:
-    """The mesh file of a body's base visual shape, when it has exactly one that exists."""
-    files = []
-    for v in p.getVisualShapeData(body, physicsClientId=client):
-        if v[1] == -1 and v[2] == _GEOM_MESH:
-            name = v[4].decode() if isinstance(v[4], bytes) else str(v[4])
-            if Path(name).is_file():
-                files.append(name)
-    return files[0] if len(files) == 1 else None
 
 
 def _used_files(plan: PlanFile, library: SkillLibrary, scene_path: Path, robot_path: Path) -> list[Path]:
@@ -267,12 +210,8 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
     scene_path, robot_path = paths.scene, paths.robot
     scene = load_scene(scene_path, overrides=opts.scene_overrides)
     robot_file, robot_folder = load_robot_file(robot_path)
-    from explore.specs import load_sensor_file
-
     tactile = load_sensor_file(paths.tactile).tactile if paths.tactile else None
     ft = load_sensor_file(paths.force_torque).force_torque if paths.force_torque else None
-    from sim.faults import FaultyRobot, faults_from_sensor_refs, robot_sensor_refs
-
     robot_refs = robot_sensor_refs(robot_path)  # the robot file's own: relative to it
     faults = faults_from_sensor_refs(
         [paths.tactile or robot_refs[0], paths.force_torque or robot_refs[1]],
@@ -302,7 +241,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
         tree = build_tree(plan, runtime.guard(library), lambda: runtime.ctx, robot.time_s, report=report)
         recorder = Recorder(rrd, spawn=opts.spawn) if (rrd or opts.spawn) else None
         if recorder is not None:
-            recorder.start(robot, _scene_for_recorder(world.client, objects))
+            recorder.start(robot, body_shapes(world.client, objects))
             recorder.log_event(robot.time_s(), f"plan '{plan.name}' seed {seed}")
         last_tip: str | None = None
 
@@ -445,8 +384,6 @@ def _safety_trips(runtime: Runtime | None) -> list[dict[str, Any]]:
 def _failure_reason(runtime: Runtime, tree: Any = None) -> str:
     """The last skill's failure; when the tree halted that skill (a sibling failed first), the
     failed leaf's own message (e.g. a behaviour without its model)."""
-    from planner.behaviours import read_blackboard
-
     last = read_blackboard().get("last_skill") or {}
     skill = f"{last.get('name')}: {last['failure']}" if isinstance(last, dict) and last.get("failure") else None
     if tree is not None and (skill is None or "halted" in str(last.get("failure"))):

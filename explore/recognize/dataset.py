@@ -1,7 +1,7 @@
 """Tactile datasets on disk: one ``.npz`` per exploration run plus a JSON manifest.
 
 The format (``docs/datasets.md``) is the same for simulated collections
-(``explore dataset collect``, :mod:`explore.batch.bow_dataset`) and real recordings
+(``explore dataset collect``, :mod:`explore.app.dataset`) and real recordings
 (:class:`RunRecorder`): a folder with ``manifest.json`` and one file per (object, run)::
 
     manifest.json
@@ -17,8 +17,6 @@ from __future__ import annotations
 
 import io
 import json
-import os
-import tempfile
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -28,7 +26,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from explore.errors import ConfigError
-from explore.results import write_result_json
+from explore.io import write_bytes, write_json
 
 __all__ = [
     "FORMAT",
@@ -82,21 +80,6 @@ class TactileRun:
         return len(self.frames)
 
 
-def _atomic_bytes(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
-
-
 def write_run(path: str | Path, run: TactileRun) -> Path:
     """Write ``run`` as a compressed ``.npz`` atomically (temporary file + rename)."""
     buf = io.BytesIO()
@@ -107,7 +90,7 @@ def write_run(path: str | Path, run: TactileRun) -> Path:
         meta=np.array(json.dumps(run.meta)),
     )
     p = Path(path)
-    _atomic_bytes(p, buf.getvalue())
+    write_bytes(p, buf.getvalue())
     return p
 
 
@@ -149,7 +132,7 @@ def write_manifest(folder: str | Path, runs: Sequence[TactileRun] | Sequence[dic
     doc = {"format": FORMAT, "format_version": FORMAT_VERSION, "sensor": sensor, "rows": int(rows),
            "cols": int(cols), "objects": [name for _, name in objects], "runs": entries,
            "info": info or {}}
-    return write_result_json(Path(folder) / MANIFEST, doc)
+    return write_json(Path(folder) / MANIFEST, doc)
 
 
 def read_manifest(folder: str | Path) -> dict[str, Any]:

@@ -5,12 +5,12 @@ import json
 
 import pytest
 
-from explore.batch.executor import (Episode, EpisodeRecord, episode_path, read_episode_record,
+from explore.app.batch.executor import (Episode, EpisodeRecord, episode_path, read_episode_record,
                                     read_episode_records, run_episodes)
-from explore.batch.testing import noisy_square
+from explore.app.batch.testing import noisy_square
 from explore.errors import ConfigError
 
-FN = "explore.batch.testing:noisy_square"
+FN = "explore.app.batch.testing:noisy_square"
 
 
 def _squares(n: int) -> list[Episode]:
@@ -48,7 +48,7 @@ def test_finished_episodes_are_skipped_on_resume(tmp_path):
 
 
 def test_exception_is_retried_once_then_failed_and_the_sweep_goes_on(tmp_path):
-    eps = [Episode("bad", "explore.batch.testing:raise_error", {"message": "no luck"}),
+    eps = [Episode("bad", "explore.app.batch.testing:raise_error", {"message": "no luck"}),
            *_squares(2)]
     recs = run_episodes(eps, tmp_path, workers=2, progress=False, retries=1)
     bad = recs[0]
@@ -61,7 +61,7 @@ def test_exception_is_retried_once_then_failed_and_the_sweep_goes_on(tmp_path):
 
 
 def test_dead_worker_is_retried_once_then_failed_without_failing_neighbours(tmp_path):
-    eps = [*_squares(3), Episode("crasher", "explore.batch.testing:crash", {"code": 9}),
+    eps = [*_squares(3), Episode("crasher", "explore.app.batch.testing:crash", {"code": 9}),
            *[Episode(f"after-{i}", FN, {"x": 1.0, "seed": i}) for i in range(3)]]
     recs = {r.id: r for r in run_episodes(eps, tmp_path, workers=2, progress=False)}
     crasher = recs.pop("crasher")
@@ -74,7 +74,7 @@ def test_dead_worker_is_retried_once_then_failed_without_failing_neighbours(tmp_
 
 def test_a_crash_the_second_try_survives_is_ok(tmp_path):
     marker = tmp_path / "marker"
-    eps = [Episode("flaky", "explore.batch.testing:crash_first_time",
+    eps = [Episode("flaky", "explore.app.batch.testing:crash_first_time",
                    {"marker": str(marker), "x": 3.0})]
     rec = run_episodes(eps, tmp_path / "out", workers=1, progress=False)[0]
     assert marker.exists()

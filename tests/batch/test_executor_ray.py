@@ -1,15 +1,15 @@
 """The same episodes as Ray tasks on a local Ray instance."""
 from __future__ import annotations
 
-from explore.batch.executor import Episode, run_episodes
+from explore.app.batch.executor import Episode, run_episodes
 
-FN = "explore.batch.testing:noisy_square"
+FN = "explore.app.batch.testing:noisy_square"
 
 
 def test_ray_gives_the_same_results_and_handles_failures(tmp_path, ray_local):
     eps = [Episode(f"sq-{i}", FN, {"x": float(i), "seed": i}) for i in range(6)]
-    eps += [Episode("crasher", "explore.batch.testing:crash", {}),
-            Episode("bad", "explore.batch.testing:raise_error", {"message": "ray boom"})]
+    eps += [Episode("crasher", "explore.app.batch.testing:crash", {}),
+            Episode("bad", "explore.app.batch.testing:raise_error", {"message": "ray boom"})]
     local = run_episodes(eps, tmp_path / "local", workers=2, progress=False)
     remote = run_episodes(eps, tmp_path / "ray", workers=2, ray_address="local", progress=False)
     assert [r.id for r in remote] == [e.id for e in eps]

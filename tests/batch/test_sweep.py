@@ -12,10 +12,10 @@ from pathlib import Path
 
 import pytest
 
-from explore.batch.aggregate import TIMING_COLUMNS, read_table, summarize
-from explore.batch.sweep import load_sweep, run_sweep
-from explore.batch.testing import noisy_square
-from explore.cli import main
+from explore.app.batch.aggregate import TIMING_COLUMNS, read_table, summarize
+from explore.app.batch.sweep import load_sweep, run_sweep
+from explore.app.batch.testing import noisy_square
+from explore.app.cli import main
 from explore.errors import ConfigError
 
 
@@ -27,7 +27,7 @@ def _write(tmp_path: Path, text: str, name: str = "sweep.yaml") -> Path:
 
 GRID = """\
 kind: sweep
-function: explore.batch.testing:noisy_square
+function: explore.app.batch.testing:noisy_square
 fixed: {seed: 7}
 axes:
   x: [1.0, 2.0, 3.0]
@@ -50,7 +50,7 @@ def test_grid_expands_to_the_product_with_stable_ids(tmp_path):
 def test_zip_pairs_axes_and_named_axes_set_several_targets(tmp_path):
     text = """\
 kind: sweep
-function: explore.batch.testing:noisy_square
+function: explore.app.batch.testing:noisy_square
 combine: zip
 axes:
   x: [1.0, 2.0]
@@ -69,7 +69,7 @@ axes:
 
 @pytest.mark.parametrize("text, message", [
     ("kind: sweep\naxes: {x: [1]}\n", "exactly one of 'plan', 'skill' or 'function'"),
-    ("kind: sweep\nfunction: explore.batch.testing:nope\n", "cannot be imported"),
+    ("kind: sweep\nfunction: explore.app.batch.testing:nope\n", "cannot be imported"),
     ("kind: sweep\nplan: default\naxes: {sead: [1]}\n", "'sead' is not a sweep target"),
     ("kind: sweep\nplan: default\naxes: {params.find_egde.force_n: [1.0]}\n", "did you mean 'find_edge'"),
     ("kind: sweep\nplan: default\naxes: {params.find_edge.force_n: [1.0, 99.0]}\n", "force_n"),
@@ -90,7 +90,7 @@ def test_bad_sweeps_are_refused_with_the_reason(tmp_path, text, message):
 def test_a_faults_axis_gives_each_episode_its_fault(tmp_path):
     """``faults.NAME`` values reach each episode, and the episode turns them into the run's
     checked ``FaultSpec`` (what ``explore run --fault NAME=VALUE`` sets)."""
-    from explore.batch.sweep import fault_option
+    from explore.app.batch.sweep import fault_option
     from explore.specs import FaultSpec
 
     text = "kind: sweep\nplan: default\naxes: {faults.ft_nan: [0.1, 0.2]}\n"
@@ -141,7 +141,7 @@ def test_summary_counts_text_metrics_and_leaves_failed_rows_out():
 def test_crashing_episode_is_failed_in_the_table_and_the_sweep_finishes(tmp_path, capsys):
     path = _write(tmp_path, """\
 kind: sweep
-function: explore.batch.testing:square_or_crash
+function: explore.app.batch.testing:square_or_crash
 fixed: {crash_x: 2.0}
 axes: {x: [0.0, 1.0, 2.0, 3.0]}
 metrics: [y]
@@ -160,14 +160,14 @@ metrics: [y]
 def test_resume_after_killing_the_sweep_runs_only_the_missing_episodes(tmp_path):
     path = _write(tmp_path, """\
 kind: sweep
-function: explore.batch.testing:slow_square
+function: explore.app.batch.testing:slow_square
 fixed: {delay_s: 0.4}
 axes: {x: [0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]}
 metrics: [y]
 """)
     out = tmp_path / "out"
     episodes = out / "episodes"
-    proc = subprocess.Popen([sys.executable, "-m", "explore.cli", "batch", str(path), "--workers", "1",
+    proc = subprocess.Popen([sys.executable, "-m", "explore.app.cli", "batch", str(path), "--workers", "1",
                              "--out", str(out), "-q"], start_new_session=True,
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
@@ -283,7 +283,7 @@ def test_cli_json_prints_the_summary_and_the_files(tmp_path, capsys):
 
 
 def test_an_episode_recorded_before_schema_3_reads_with_todays_status():
-    from explore.batch.sweep import metric_value
+    from explore.app.batch.sweep import metric_value
 
     old = {"status": "interrupted", "reason": "sim-time limit of 0.3 s reached"}
     assert metric_value(old, "status") == "timeout" and metric_value(old, "success") == 0

@@ -3,8 +3,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from explore.batch.aggregate import TIMING_COLUMNS, read_table
-from explore.batch.sweep import load_sweep, run_sweep
+from explore.app.batch.aggregate import TIMING_COLUMNS, read_table
+from explore.app.batch.sweep import load_sweep, run_sweep
 
 
 def _table(path: Path) -> list[dict]:
@@ -15,7 +15,7 @@ def test_function_and_plan_sweeps_give_identical_tables_locally_and_on_ray(tmp_p
     fn_sweep = tmp_path / "fn.yaml"
     fn_sweep.write_text("""\
 kind: sweep
-function: explore.batch.testing:noisy_square
+function: explore.app.batch.testing:noisy_square
 axes: {x: [0.5, 1.5, 2.5], seed: [11, 12]}
 metrics: [y, noise, draws.2]
 """)

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from bench.edge_anywhere import _scene_overrides, draw_poses, run_case
-from explore.cli import main
+from explore.app.cli import main
 from sim.truth import SceneTruth
 
 

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from bench.judge import judge_edge, judge_run
-from explore.results import RunResult
+from explore.app.results import RunResult
 from sim.truth import SceneTruth
 
 TRUTH = SceneTruth.load("box_edge_tilted")

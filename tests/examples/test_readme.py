@@ -2,7 +2,7 @@
 verbatim, and the example files it names exist and validate."""
 from pathlib import Path
 
-from explore.cli import main
+from explore.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from explore.cli import main, shipped_files
+from explore.app.cli import main, shipped_files
 
 
 def test_every_shipped_yaml_file_validates(capsys: pytest.CaptureFixture[str]) -> None:
@@ -146,7 +146,7 @@ def test_an_abbreviated_option_is_not_taken_for_the_long_one(argv: list[str], op
 
 
 def test_global_options_may_follow_the_command(capsys: pytest.CaptureFixture[str]) -> None:
-    from explore.cli import build_parser
+    from explore.app.cli import build_parser
 
     parser = build_parser()
     assert parser.parse_args(["-v", "run", "default"]).verbose
@@ -176,7 +176,7 @@ def test_a_bad_option_in_a_fresh_process_is_one_line_on_stderr(tmp_path: Path) -
 
     root = Path(__file__).resolve().parents[2]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.run([sys.executable, "-m", "explore.cli", "run", "default", "--seed", "-1"],
+    proc = subprocess.run([sys.executable, "-m", "explore.app.cli", "run", "default", "--seed", "-1"],
                           cwd=tmp_path, env=env, capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert proc.stderr.splitlines() == ["explore: error: --seed must be a non-negative integer, got -1"]
@@ -203,7 +203,7 @@ def test_a_reader_that_leaves_early_is_no_traceback(tmp_path: Path) -> None:
 
     root = Path(__file__).resolve().parents[2]
     env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(root), os.environ.get("PYTHONPATH", "")])}
-    proc = subprocess.Popen([sys.executable, "-m", "explore.cli", "plan", "show", "default"], cwd=tmp_path,
+    proc = subprocess.Popen([sys.executable, "-m", "explore.app.cli", "plan", "show", "default"], cwd=tmp_path,
                             env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     assert proc.stdout is not None and proc.stderr is not None
     proc.stdout.close()
@@ -308,7 +308,7 @@ def test_a_run_stopped_by_max_sim_time_is_a_timeout(tmp_path: Path, capsys: pyte
 # ------------------------------------------------------------- bench output without --json
 def _sensor_like_result() -> dict:
     """What ``bench_sensor`` returns, in shape: nested figures, a sweep of rows, the spec."""
-    from explore.specs import load_sensor_file
+    from sim.sensor_files import load_sensor_file
 
     spec = load_sensor_file("wts0614").tactile
     assert spec is not None
@@ -327,7 +327,7 @@ def _sensor_like_result() -> dict:
 def test_bench_sensor_without_json_prints_short_readable_lines(monkeypatch: pytest.MonkeyPatch,
                                                                capsys: pytest.CaptureFixture[str]) -> None:
     import bench.sensor
-    from explore.cli import TEXT_WIDTH
+    from explore.app.cli import TEXT_WIDTH
 
     monkeypatch.setattr(bench.sensor, "bench_sensor", lambda **kw: _sensor_like_result())
     assert main(["bench", "sensor"]) == 0

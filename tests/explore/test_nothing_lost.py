@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from explore.run import USER_INTERRUPT, RunOptions, run_plan
+from explore.app.run import USER_INTERRUPT, RunOptions, run_plan
 
 ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_PLAN = ROOT / "planner" / "plans" / "default.yaml"
@@ -30,7 +30,7 @@ def _rrd_entities(path: Path) -> set[str]:
 def test_sigint_mid_run_keeps_the_contacts_so_far(tmp_path: Path) -> None:
     out = tmp_path / "out"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "explore.cli", "-v", "run", "default", "--out", str(out), "-q"],
+        [sys.executable, "-m", "explore.app.cli", "-v", "run", "default", "--out", str(out), "-q"],
         cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     lines: queue.Queue[str] = queue.Queue()
     threading.Thread(target=lambda: [lines.put(ln) for ln in proc.stderr], daemon=True).start()
@@ -128,7 +128,7 @@ def test_sigint_in_process_stops_within_a_tick_and_restores_the_handler(tmp_path
 
 def test_a_world_that_fails_to_start_leaves_the_sigint_handler_alone(tmp_path: Path,
                                                                      monkeypatch: pytest.MonkeyPatch) -> None:
-    import explore.run as run_module
+    import explore.app.run as run_module
     from explore.errors import SimulationError
 
     def no_world(**kwargs: object) -> None:

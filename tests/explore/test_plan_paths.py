@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from explore.cli import main
+from explore.app.cli import main
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -57,7 +57,7 @@ def test_a_plan_finds_its_files_from_any_working_directory(tmp_path: Path, monke
 
 
 def test_a_path_next_to_the_plan_wins_over_the_working_directory(tmp_path: Path, monkeypatch) -> None:
-    from explore.run import resolve_plan_files
+    from explore.app.run import resolve_plan_files
     from planner import load_plan
 
     plan = _plan_folder(tmp_path / "project")

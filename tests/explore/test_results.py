@@ -10,15 +10,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-import explore.results as results
+import explore.app.results as results
 from explore.haptic.fusion import Contact, ContactKind
-from explore.results import (
-    RunResult,
-    file_sha256,
-    read_result_json,
-    to_jsonable,
-    write_result_json,
-)
+from explore.app.results import RunResult, read_result_json, write_result_json
+from explore.io import file_sha256, to_jsonable
 from explore.types import Pose
 from skills.base import ShapeEstimate
 

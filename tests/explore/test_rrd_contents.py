@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 import pytest
 
-from explore.run import RunOptions, run_plan
-from explore.specs import load_sensor_file
+from explore.app.run import RunOptions, run_plan
+from sim.sensor_files import load_sensor_file
 from tests.explore.rrd import read_rrd, rows
 
 RATE_HZ = 30.0  # the recorder's default sampling rate (simulation time)

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from explore.cli import main
-from explore.run import RunOptions, run_plan
+from explore.app.cli import main
+from explore.app.run import RunOptions, run_plan
 from sim.scene import load_scene
 
 PLAN = """\
@@ -102,17 +102,3 @@ def test_bad_plan_is_one_line_and_writes_nothing(tmp_path: Path, capsys: pytest.
     assert not (tmp_path / "out" / "result.json").exists()
 
 
-def test_recorder_scene_keeps_the_mesh_file_of_a_concave_trimesh_object():
-    """PyBullet's collision data names a concave trimesh 'unknown_file'; the run looks up the
-    visual shape's file so the recording shows the object (no Asset3D warning)."""
-    from pathlib import Path
-
-    from explore.run import _scene_for_recorder
-    from sim.scene import build_scene, load_scene
-    from sim.world import World
-
-    with World(seed=0) as world:
-        objects = build_scene(world.client, load_scene("rec_lying"))
-        entries = {e["name"]: e for e in _scene_for_recorder(world.client, objects)}
-    mesh = entries["rec_notch"]
-    assert mesh["kind"] == "mesh" and Path(mesh["path"]).is_file()

@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from explore.cli import main
-from explore.results import RunResult, run_status
+from explore.app.cli import main
+from explore.app.results import RunResult, run_status
 
 # the approach presses to 2.4 N under the plan's force limit of 2.5 N: the monitor trips at 90 %
 # of it (2.25 N) inside the skill, and force_success turns the failed skill into a SUCCESS
@@ -85,7 +85,7 @@ def test_a_trip_while_no_skill_ran_is_listed_too() -> None:
     from types import SimpleNamespace
 
     from explore.haptic.safety import Violation
-    from explore.run import _safety_trips
+    from explore.app.run import _safety_trips
 
     in_skill = Violation(2.0, "force", "F/T force 19 N reached 90% of the limit 20 N", 19.0, 20.0)
     between = Violation(1.0, "workspace", "pad outside the workspace", 0.1, 0.0)

@@ -1,4 +1,4 @@
-"""The run recorder (explore.viz): what lands in the .rrd, decimation, atomic files, batching."""
+"""The run recorder (explore.app.recorder): what lands in the .rrd, decimation, atomic files, batching."""
 from __future__ import annotations
 
 import math
@@ -19,7 +19,7 @@ from explore.haptic.fusion import Contact, ContactKind
 from explore.haptic.perception import HapticLayer
 from explore.testing import KinematicRobot, padded_urdf
 from explore.types import Pose, Wrench
-from explore.viz import CONTACT_COLORS, UNSAFE_RING_COLOR, Recorder, joint_transforms
+from explore.app.recorder import CONTACT_COLORS, UNSAFE_RING_COLOR, Recorder, joint_transforms
 from skills.base import ShapeEstimate
 from tests.explore.rrd import read_rrd, rows, static_value
 

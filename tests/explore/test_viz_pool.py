@@ -6,8 +6,8 @@ from pathlib import Path
 
 from rerun.chunk import RrdReader
 
-from explore import viz
-from explore.viz import Recorder
+from explore.app import recorder
+from explore.app.recorder import Recorder
 
 
 def _entities(path: Path) -> set[str]:
@@ -38,4 +38,4 @@ def test_a_recorder_with_its_own_recording_id_gets_a_fresh_stream(tmp_path: Path
     b = Recorder(tmp_path / "b.rrd", recording_id="mine")
     assert b.rec is not a.rec
     b.close()
-    assert a.rec in viz._STREAM_POOL["explore"] and b.rec not in viz._STREAM_POOL["explore"]
+    assert a.rec in recorder._STREAM_POOL["explore"] and b.rec not in recorder._STREAM_POOL["explore"]

@@ -9,7 +9,7 @@ import json
 
 import numpy as np
 
-from explore.run import RunOptions, run_plan
+from explore.app.run import RunOptions, run_plan
 from sim.truth import SceneTruth
 
 

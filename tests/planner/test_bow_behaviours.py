@@ -103,7 +103,7 @@ def test_the_plan_without_a_dataset_fails_with_the_recognizers_reason(tmp_path, 
     reason, not 'palpate: halted'."""
     import json
 
-    from explore.cli import main
+    from explore.app.cli import main
 
     monkeypatch.chdir(tmp_path)  # no data/bow_sim here
     code = main(["run", "name_by_pressing", "--no-record", "-q", "--max-sim-time", "3", "--out", "out"])

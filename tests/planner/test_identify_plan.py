@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 from rerun.chunk import RrdReader
 
-from explore.run import RunOptions, run_plan
+from explore.app.run import RunOptions, run_plan
 
 
 @pytest.fixture(scope="module")

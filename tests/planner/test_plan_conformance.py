@@ -92,7 +92,7 @@ def conformance_run(plan: str, seed: int) -> dict[str, Any]:
     """Run ``plan`` with ``seed`` and check it against its scene's truth (a worker episode):
     ``{"status", "reason", "checks": [{"check", "ok", "detail"}]}``."""
     from bench.judge import judge_run
-    from explore.run import RunOptions, run_plan
+    from explore.app.run import RunOptions, run_plan
     from planner import load_plan
     from skills.library import SkillLibrary
     from sim.truth import SceneTruth
@@ -158,7 +158,7 @@ CASES = [(plan, seed) for plan in shipped_plans() for seed in SEEDS]
 @pytest.fixture(scope="session")
 def conformance_results(request: pytest.FixtureRequest, tmp_path_factory: pytest.TempPathFactory) -> dict:
     """Run the selected cases in parallel worker processes, once."""
-    from explore.batch.executor import Episode, run_episodes
+    from explore.app.batch.executor import Episode, run_episodes
 
     wanted = []
     for item in request.session.items:

@@ -1,4 +1,4 @@
-"""The 18 bag-of-words objects, their presses (sim.bow_collect) and the dataset collection (explore.batch.bow_dataset)."""
+"""The 18 bag-of-words objects, their presses (sim.bow_collect) and the dataset collection (explore.app.dataset)."""
 from __future__ import annotations
 
 import math
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from explore.recognize.dataset import TactileDataset, read_run
-from explore.batch.bow_dataset import collect, collect_run, dataset_ready
+from explore.app.dataset import collect, collect_run, dataset_ready
 from sim.bow_collect import BOW_OBJECT_NAMES
 from sim.bow_objects import BOW_OBJECTS, heightmap, mesh_text
 from sim.scene import load_object

@@ -7,9 +7,10 @@ import textwrap
 import numpy as np
 import pytest
 
-from explore.cli import main
+from explore.app.cli import main
 from explore.errors import ConfigError
-from explore.specs import FaultSpec, load_sensor_file
+from explore.specs import FaultSpec
+from sim.sensor_files import load_sensor_file
 from explore.types import Pose, TactileFrame, Wrench
 from sim.arm import load_robot_file
 from sim.faults import FaultInjector, faults_from_sensor_refs, parse_fault_args

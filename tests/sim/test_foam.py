@@ -9,7 +9,7 @@ import pybullet as p
 import pytest
 
 from explore.haptic.motion import ArmModel
-from explore.specs import load_sensor_file
+from sim.sensor_files import load_sensor_file
 from sim.foam import FOAM_JOINTS
 from sim.robot import SimRobot
 from sim.testing_rig import TestingRig
@@ -92,7 +92,7 @@ def test_the_foam_joints_are_simulation_only() -> None:
 def test_a_pad_turned_by_a_degree_over_a_turning_box_edge_stays_under_the_force_limit(tmp_path) -> None:
     """Regression: with PyBullet's per-point contact springs this run jumped 6.0 -> 20.7 N in one
     tick at 6.44 s, when the box-box manifold came back from 1 point to 4 (docs/safety.md)."""
-    from explore.cli import main
+    from explore.app.cli import main
 
     code = main(["run", "edge_continuous", "--seed", "0", "--fault", "object_rotate_deg=10", "--fault",
                  "disturb_delay_s=0.5", "--max-sim-time", "7", "--no-record", "-q", "--out", str(tmp_path)])

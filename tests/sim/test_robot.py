@@ -177,7 +177,7 @@ def _free_space_torques(seed: int, ft_spec, steps: int) -> tuple[np.ndarray, np.
 
 
 def test_zero_drift_is_off_in_the_datasheet_sensor_and_on_in_the_rig_sensor() -> None:
-    from explore.specs import load_sensor_file
+    from sim.sensor_files import load_sensor_file
 
     assert _ideal_ft_spec().drift_torque_nm == 0.0
     rig = load_sensor_file("ftc50_40_drift").force_torque

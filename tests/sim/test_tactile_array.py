@@ -8,7 +8,7 @@ import pybullet as p
 import pytest
 from scipy.ndimage import gaussian_filter
 
-from explore.specs import load_sensor_file
+from sim.sensor_files import load_sensor_file
 from sim.tactile_array import psf_matrix, ray_grid
 from sim.testing_rig import TestingRig
 

@@ -324,7 +324,7 @@ def test_a_corner_needs_the_line_to_end_on_the_pad_not_to_taper(image, is_corner
     no corner (it runs on past the pad: the false corner of a reported edge 48 mm long on a
     319 mm edge); one that drops to nothing inside the pad is."""
     from explore.haptic.tactile import features_from_pressure
-    from explore.specs import load_sensor_file
+    from sim.sensor_files import load_sensor_file
     from explore.types import Pose
     from skills.primitives import tactile_corner
 

@@ -13,7 +13,7 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from explore.run import RunOptions, run_plan
+from explore.app.run import RunOptions, run_plan
 from explore.types import Pose
 from skills import runtime as runtime_module
 from skills.testing import SceneSession

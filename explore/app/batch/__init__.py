@@ -1,9 +1,9 @@
 """Batch experiments: many independent episodes on local processes or a Ray cluster.
 
-:mod:`explore.batch.executor` runs episodes (``fn(**kwargs)``) resumably with retries;
-:mod:`explore.batch.sweep` expands a sweep file (``kind: sweep``) into episodes;
-:mod:`explore.batch.aggregate` turns the episode records into one table and a summary.
+:mod:`explore.app.batch.executor` runs episodes (``fn(**kwargs)``) resumably with retries;
+:mod:`explore.app.batch.sweep` expands a sweep file (``kind: sweep``) into episodes;
+:mod:`explore.app.batch.aggregate` turns the episode records into one table and a summary.
 """
-from explore.batch.executor import Episode, EpisodeRecord, read_episode_records, run_episodes
+from explore.app.batch.executor import Episode, EpisodeRecord, read_episode_records, run_episodes
 
 __all__ = ["Episode", "EpisodeRecord", "run_episodes", "read_episode_records"]

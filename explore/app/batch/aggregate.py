@@ -23,9 +23,9 @@ from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
-from explore.batch.executor import EpisodeRecord
+from explore.app.batch.executor import EpisodeRecord
 from explore.errors import ConfigError
-from explore.results import write_result_json
+from explore.io import write_json
 
 __all__ = ["TIMING_COLUMNS", "episode_rows", "write_table", "read_table", "summarize",
            "summary_text", "write_summary", "plot_metric"]
@@ -168,7 +168,7 @@ def summary_text(summary: dict[str, Any]) -> str:
 
 
 def write_summary(summary: dict[str, Any], path: str | Path) -> Path:
-    return write_result_json(path, summary)
+    return write_json(path, summary)
 
 
 def _as_float(v: Any) -> float | None:

@@ -72,7 +72,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 from explore.errors import ConfigError, ExploreError
-from explore.results import to_jsonable, write_result_json
+from explore.io import to_jsonable, write_json
 
 __all__ = [
     "Episode",
@@ -241,7 +241,7 @@ class _Book:
                             result=out["result"], error=out["error"],
                             wall_time_s=float(out["wall_time_s"]), worker=dict(out["worker"]),
                             finished_at=datetime.now(timezone.utc).isoformat(timespec="seconds"))
-        write_result_json(episode_path(self.out_dir, ep.id), rec.to_dict())
+        write_json(episode_path(self.out_dir, ep.id), rec.to_dict())
         if not rec.ok:
             log.warning("episode %s failed after %d tries: %s", ep.id, n,
                         str(rec.error).splitlines()[0])

@@ -1,6 +1,6 @@
 """Sweep files (``kind: sweep``): a plan, a skill or a function, the axes to vary, the metrics.
 
-A sweep expands into one :class:`~explore.batch.executor.Episode` per point of its axes
+A sweep expands into one :class:`~explore.app.batch.executor.Episode` per point of its axes
 (the Cartesian product, or the axes side by side with ``combine: zip``). Schema::
 
     kind: sweep
@@ -43,9 +43,7 @@ Targets of plan and skill sweeps:
 ``scene.PATH``            a value of the scene file (``scene.objects.0.pose.xyz``; an object
                           may be named by index, ``name`` or ``model``)
 ``faults.NAME``           a fault to inject: ``{NAME: value}`` goes to ``RunOptions.faults``
-                          (as ``explore.specs.FaultSpec`` when that exists) — needs the
-                          fault-injection feature (``explore run --fault``); a build
-                          without it refuses such a sweep
+                          as an ``explore.specs.FaultSpec`` (``explore run --fault``)
 ========================  ===================================================================
 
 Targets of function sweeps are the function's keyword arguments (dotted paths reach inside
@@ -56,23 +54,35 @@ An episode's seed comes from its own axis values, never from the order it runs i
 """
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import itertools
 import json
-from dataclasses import dataclass, field, fields
+import os
+import tempfile
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal, Mapping
 
 import yaml
-from pydantic import Field, model_validator
+from pydantic import Field, ValidationError, model_validator
 
-from explore.batch.executor import Episode
-from explore.config import ShippedFiles, StrictModel, load_yaml, parse_model, set_path
+from explore.app.batch.aggregate import episode_rows, plot_metric, summarize, write_summary, write_table
+from explore.app.batch.executor import Episode, _resolve, run_episodes
+from explore.app.results import upgraded_status
+from explore.app.run import RunOptions, resolve_plan_files, run_plan
+from explore.config import StrictModel, load_yaml, parse_model, set_path
 from explore.errors import ConfigError, Location, did_you_mean
+from explore.io import write_json
+from explore.specs import FaultSpec
+from planner import load_plan
+from planner.plan import PLANS, SWEEPS
+from sim.arm import ROBOT_FILES, load_robot_file
+from sim.scene import SCENE_FILES, load_scene
+from sim.sensor_files import SENSOR_FILES, load_sensor_file
+from skills.library import SkillLibrary
 
 __all__ = [
-    "SWEEPS_DIR",
-    "SWEEPS",
     "BUILTIN_METRICS",
     "SweepFile",
     "Sweep",
@@ -82,10 +92,6 @@ __all__ = [
     "run_sweep",
     "SweepOutcome",
 ]
-
-SWEEPS_DIR = Path(__file__).resolve().parents[2] / "planner" / "sweeps"
-#: Shipped sweeps: ``SWEEPS.resolve("default_seeds")``.
-SWEEPS = ShippedFiles("sweep", SWEEPS_DIR)
 
 #: Metrics every plan or skill episode can report (derived from its ``result.json``).
 BUILTIN_METRICS: dict[str, str] = {
@@ -231,7 +237,7 @@ class Sweep:
                 fn = str(self.file.function)
                 digest = _digest({"fn": fn, "kwargs": kwargs})
             else:
-                fn = "explore.batch.sweep:plan_episode"
+                fn = "explore.app.batch.sweep:plan_episode"
                 kwargs = _plan_kwargs(self, targets)
                 digest = _digest(kwargs)
             eid = f"{i:04d}-{digest}"
@@ -244,8 +250,6 @@ class Sweep:
         """Load the plan with every axis value once (other axes at their first value), so a
         bad target or value is reported before anything runs."""
         if self.mode == "function":
-            from explore.batch.executor import _resolve
-
             try:
                 _resolve(str(self.file.function))
             except (ImportError, AttributeError, TypeError, ValueError) as exc:
@@ -347,8 +351,6 @@ def _plan_kwargs(sweep: Sweep, targets: Mapping[str, Any], where: Location | Non
 def _sweep_robot(sweep: Sweep, value: Any, where: Location | None) -> str:
     """A sweep's ``robot`` value: a shipped name as it is, a path relative to the sweep
     file made absolute (the episode's plan lives elsewhere)."""
-    from sim.arm import ROBOT_FILES
-
     if not isinstance(value, str) or not value:
         raise ConfigError(f"robot must be a shipped robot name or a robot file, got {value!r}", where)
     path = ROBOT_FILES.resolve(value, relative_to=sweep.path.resolve().parent, location=where)
@@ -357,19 +359,11 @@ def _sweep_robot(sweep: Sweep, value: Any, where: Location | None) -> str:
 
 
 def _check_targets(sweep: Sweep, targets: Mapping[str, Any], where: Location | None) -> None:
-    from planner import load_plan
-    from sim.scene import load_scene
-    from skills.library import SkillLibrary
-
     kw = _plan_kwargs(sweep, targets, where)
     if kw["faults"]:
         fault_option(kw["faults"], where)
     plan = load_plan(kw["plan"], SkillLibrary.default(), overrides=kw["plan_overrides"],
                      skill_params=kw["skill_params"])
-    from explore.run import resolve_plan_files
-    from explore.specs import load_sensor_file
-    from sim.arm import load_robot_file
-
     paths = resolve_plan_files(plan)  # next to the plan file first, like the run
     assert paths is not None
     load_scene(paths.scene, overrides=kw["scene_overrides"])
@@ -379,24 +373,9 @@ def _check_targets(sweep: Sweep, targets: Mapping[str, Any], where: Location | N
             load_sensor_file(preset)
 
 
-def _faults_supported(where: Location | None = None) -> None:
-    from explore.run import RunOptions
-
-    if "faults" not in {f.name for f in fields(RunOptions)}:
-        raise ConfigError("the 'faults' targets need fault injection (RunOptions.faults, "
-                          "'explore run --fault NAME=VALUE'), which this build does not have", where)
-
-
 def fault_option(faults: Mapping[str, Any], where: Location | None = None) -> Any:
-    """``RunOptions.faults`` for ``{NAME: value}``: the fault-injection feature's
-    ``explore.specs.FaultSpec`` when it has one (checked, one-line errors), else the mapping."""
-    _faults_supported(where)
-    try:
-        from explore.specs import FaultSpec  # type: ignore[attr-defined]
-    except ImportError:
-        return dict(faults)
-    from pydantic import ValidationError
-
+    """``RunOptions.faults`` for ``{NAME: value}``: an ``explore.specs.FaultSpec`` (checked,
+    one-line errors)."""
     try:
         return FaultSpec.model_validate(dict(faults))
     except ValidationError as exc:
@@ -419,13 +398,9 @@ def load_sweep(path_or_name: str | Path, out_dir: str | Path | None = None) -> S
     sweep = Sweep(file=model, path=path, doc_file=doc.file, name=model.name or path.stem,
                   locations=locs)
     if model.plan is not None:
-        from planner.plan import PLANS
-
         sweep.plan_ref = str(PLANS.resolve(model.plan, relative_to=path.resolve().parent,
                                            location=locs["plan"]).resolve())
     elif model.skill is not None:
-        import tempfile
-
         folder = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="sweep-"))
         folder.mkdir(parents=True, exist_ok=True)
         sweep.plan_ref = str(_write_skill_plan(sweep, folder / "plan.yaml").resolve())
@@ -434,13 +409,8 @@ def load_sweep(path_or_name: str | Path, out_dir: str | Path | None = None) -> S
 
 
 def _write_skill_plan(sweep: Sweep, target: Path) -> Path:
-    import os
-    import tempfile
-
     sk = sweep.file.skill
     assert sk is not None
-    from sim.scene import SCENE_FILES
-
     scene = str(SCENE_FILES.resolve(sk.scene, relative_to=sweep.path.resolve().parent,
                                     location=sweep.locations["skill"]).resolve())
     robot = _sweep_robot(sweep, sk.robot, sweep.locations["skill"])  # a path: relative to the sweep
@@ -449,8 +419,6 @@ def _write_skill_plan(sweep: Sweep, target: Path) -> Path:
                             "robot": robot, "scene": scene, "seed": 0, "tree":
                             {"skill": sk.name, "params": dict(sk.params)}}
     if sk.sensors:
-        from explore.specs import SENSOR_FILES
-
         folder = sweep.path.resolve().parent
         plan["sensors"] = {k: (str(SENSOR_FILES.resolve(v, relative_to=folder, location=sweep.locations["skill"]).resolve())
                                if v.endswith((".yaml", ".yml")) or "/" in v else v)
@@ -468,10 +436,8 @@ def _write_skill_plan(sweep: Sweep, target: Path) -> Path:
 def metric_value(data: Mapping[str, Any], name: str) -> Any:
     """A built-in metric or the value at a dotted path of a run's ``result.json`` (``None``
     when absent). ``status`` is in today's words also for an episode recorded before
-    result.json schema 3 (:func:`explore.results.upgraded_status`), so a resumed sweep's
+    result.json schema 3 (:func:`explore.app.results.upgraded_status`), so a resumed sweep's
     table does not mix ``interrupted`` and ``timeout`` for one thing."""
-    from explore.results import upgraded_status
-
     counts = data.get("counts") or {}
     est = data.get("estimates") or {}
     status = data.get("status")
@@ -510,12 +476,10 @@ def plan_episode(plan: str, run_dir: str, seed: int | None = None,
                  skill_params: dict[str, dict[str, Any]] | None = None,
                  scene_overrides: dict[str, Any] | None = None,
                  faults: dict[str, Any] | None = None) -> dict[str, Any]:
-    """One episode of a plan sweep: :func:`explore.run.run_plan` headless, no recording,
+    """One episode of a plan sweep: :func:`explore.app.run.run_plan` headless, no recording,
     its ``result.json`` in ``run_dir``; returns every :data:`BUILTIN_METRICS` value (other
     metrics are read from ``result.json`` when the table is made, so adding a metric to a
     sweep does not run it again)."""
-    from explore.run import RunOptions, run_plan
-
     extra: dict[str, Any] = {}
     if faults:
         extra["faults"] = fault_option(faults)
@@ -549,8 +513,6 @@ def _with_metrics(sweep: Sweep, rec: Any, metrics: list[str]) -> Any:
     """``rec`` with its result reduced to ``metrics``: dotted paths into the returned dict
     (function sweeps); built-in metrics from the record, others from the episode's
     ``result.json`` (plan and skill sweeps)."""
-    import dataclasses
-
     if rec.result is None:
         return rec
     if sweep.mode == "function":
@@ -578,10 +540,6 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
     ``OUT/table.csv|parquet``, ``OUT/summary.json`` and ``OUT/plots/METRIC_vs_AXIS.png``
     (the sweep's ``plots`` plus ``plots``). A plot against an unknown axis or an unknown table
     format is a :class:`ConfigError` before any episode runs."""
-    from explore.batch.aggregate import episode_rows, plot_metric, summarize, write_summary, write_table
-    from explore.batch.executor import run_episodes
-    from explore.results import write_result_json
-
     wanted = [(p.metric, p.axis) for p in sweep.file.plots] + list(plots or [])
     for metric, axis in wanted:  # before any episode runs
         if axis not in sweep.axis_names:
@@ -592,7 +550,7 @@ def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     episodes = sweep.episodes(out)
-    write_result_json(out / "sweep.json", {
+    write_json(out / "sweep.json", {
         "name": sweep.name, "file": str(sweep.path), "axes": sweep.axis_names,
         "metrics": sweep.metrics, "episodes": [{"id": e.id, "fn": e.fn, "kwargs": e.kwargs,
                                                 "tags": e.tags} for e in episodes]})

@@ -1,6 +1,6 @@
 """Cheap, deterministic episode functions for testing the batch machinery.
 
-They are importable top-level functions (as :class:`~explore.batch.executor.Episode` needs)
+They are importable top-level functions (as :class:`~explore.app.batch.executor.Episode` needs)
 that cost microseconds, so tests can exercise the executor — retries, crashes, resume, the
 Ray backend — without a simulator.
 """

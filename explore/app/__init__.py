@@ -1,0 +1,12 @@
+"""The application: the top floor, above the planner, wiring a run from every layer below.
+
+:mod:`explore.app.cli` the ``explore`` command line; :mod:`explore.app.run` one run of a
+plan (scene + robot + plan + recorder → ``result.json``); :mod:`explore.app.recorder` the
+Rerun recorder that observes a run; :mod:`explore.app.results` ``result.json``;
+:mod:`explore.app.batch` sweeps and many episodes on processes or Ray;
+:mod:`explore.app.dataset` collecting the simulated tactile dataset. Nothing below this
+package imports it (``tests/test_layering.py``); this ``__init__`` imports nothing, so that
+``explore --version`` stays quick.
+"""
+
+__all__ = ["batch", "cli", "dataset", "recorder", "results", "run"]
