@@ -252,7 +252,7 @@ class _JointModel:
             axes.append(a / n if n > 0 else np.array([0.0, 0.0, 1.0]))
             prismatic.append(j.joint_type == "prismatic")
         if missing:
-            warnings.warn(f"viz: joints {missing} not found in the URDF; they will not move",
+            warnings.warn(f"recorder: joints {missing} not found in the URDF; they will not move",
                           stacklevel=3)
         self.n = len(self.index)
         self.origin_t = np.array(origin_t).reshape(self.n, 3)
@@ -493,7 +493,7 @@ class Recorder:
             root = tree.root_link().name
             self._joints = _JointModel(tree, tuple(robot.joint_names))
         except Exception as exc:  # a URDF Rerun cannot parse: record everything else
-            warnings.warn(f"viz: cannot parse the URDF {urdf} ({exc}); the arm will not move",
+            warnings.warn(f"recorder: cannot parse the URDF {urdf} ({exc}); the arm will not move",
                           stacklevel=2)
             root = None
         rec.log_file_from_path(urdf, entity_path_prefix="world/robot", static=True)
@@ -542,7 +542,7 @@ class Recorder:
             try:
                 self._log_object(obj)
             except Exception as exc:
-                warnings.warn(f"viz: cannot draw scene object {obj.get('name')!r}: {exc}",
+                warnings.warn(f"recorder: cannot draw scene object {obj.get('name')!r}: {exc}",
                               stacklevel=2)
 
         _send_blueprint(rec, self._app_id if self._owns_stream else str(rec.get_application_id()),
@@ -559,7 +559,7 @@ class Recorder:
             q = robot.joint_state().q
             return robot.tool_pose() @ arm.fk(q).inverse()
         except Exception as exc:  # pragma: no cover - kinematics unavailable
-            warnings.warn(f"viz: cannot compute the arm's base pose ({exc}); using identity",
+            warnings.warn(f"recorder: cannot compute the arm's base pose ({exc}); using identity",
                           stacklevel=3)
             return Pose.identity()
 
@@ -642,7 +642,7 @@ class Recorder:
         elif kind == "profile":
             pass  # drawn from its outline below (top and bottom loops + vertical edges)
         elif kind:
-            warnings.warn(f"viz: unknown scene object kind {kind!r}; drawing its outline only",
+            warnings.warn(f"recorder: unknown scene object kind {kind!r}; drawing its outline only",
                           stacklevel=3)
         outline = obj.get("outline")
         if outline is not None:
@@ -963,7 +963,7 @@ class Recorder:
             fsync_dir(dst.parent)
         except FileNotFoundError:
             # nothing was written (a disabled sink?): leave no file behind
-            warnings.warn(f"viz: the recording {tmp} was not written", stacklevel=2)
+            warnings.warn(f"recorder: the recording {tmp} was not written", stacklevel=2)
 
     def abort(self) -> None:
         """Stop recording and delete the temporary file: nothing is published at ``path``."""
