@@ -63,6 +63,7 @@ USER_INTERRUPT = "interrupted by the user (Ctrl-C)"
 
 log = logging.getLogger(__name__)
 
+
 @dataclass
 class RunOptions:
     """How to run a plan; ``None`` fields take the plan's values."""
