@@ -102,8 +102,9 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from explore.haptic.motion import ArmModel
+from explore.io import fsync_dir, to_jsonable
 from explore.types import Pose
-from explore.results import _fsync_dir  # one implementation of the atomic-write fsync
 
 if TYPE_CHECKING:  # pragma: no cover
     from explore.haptic.perception import HapticState
@@ -173,7 +174,7 @@ _BLUEPRINT_STREAMS: dict[str, rr.RecordingStream] = {}
 def _send_blueprint(rec: rr.RecordingStream, app_id: str, blueprint: rrb.Blueprint) -> None:
     """``rec.send_blueprint(blueprint, make_active=True, make_default=True)`` through a
     reused blueprint stream (rerun 0.41 internals; the public call when they change)."""
-    try:
+    try:  # private rerun modules: a rerun without them takes the public call below
         import rerun_bindings as bindings
         from rerun.recording_stream import RecordingStream
 
@@ -251,7 +252,7 @@ class _JointModel:
             axes.append(a / n if n > 0 else np.array([0.0, 0.0, 1.0]))
             prismatic.append(j.joint_type == "prismatic")
         if missing:
-            warnings.warn(f"viz: joints {missing} not found in the URDF; they will not move",
+            warnings.warn(f"recorder: joints {missing} not found in the URDF; they will not move",
                           stacklevel=3)
         self.n = len(self.index)
         self.origin_t = np.array(origin_t).reshape(self.n, 3)
@@ -329,8 +330,6 @@ def _durations(t: Sequence[float] | np.ndarray) -> rr.TimeColumn:
 
 
 def _values_text(values: Mapping[str, Any]) -> str:
-    from explore.results import to_jsonable
-
     return "```json\n" + json.dumps(to_jsonable(values), indent=2, sort_keys=True) + "\n```\n"
 
 
@@ -494,7 +493,7 @@ class Recorder:
             root = tree.root_link().name
             self._joints = _JointModel(tree, tuple(robot.joint_names))
         except Exception as exc:  # a URDF Rerun cannot parse: record everything else
-            warnings.warn(f"viz: cannot parse the URDF {urdf} ({exc}); the arm will not move",
+            warnings.warn(f"recorder: cannot parse the URDF {urdf} ({exc}); the arm will not move",
                           stacklevel=2)
             root = None
         rec.log_file_from_path(urdf, entity_path_prefix="world/robot", static=True)
@@ -543,7 +542,7 @@ class Recorder:
             try:
                 self._log_object(obj)
             except Exception as exc:
-                warnings.warn(f"viz: cannot draw scene object {obj.get('name')!r}: {exc}",
+                warnings.warn(f"recorder: cannot draw scene object {obj.get('name')!r}: {exc}",
                               stacklevel=2)
 
         _send_blueprint(rec, self._app_id if self._owns_stream else str(rec.get_application_id()),
@@ -556,13 +555,11 @@ class Recorder:
         if isinstance(bp, Pose):
             return bp
         try:
-            from explore.haptic.motion import ArmModel
-
             arm = ArmModel(robot.urdf_path, robot.tool_frame, tuple(robot.joint_names))
             q = robot.joint_state().q
             return robot.tool_pose() @ arm.fk(q).inverse()
         except Exception as exc:  # pragma: no cover - kinematics unavailable
-            warnings.warn(f"viz: cannot compute the arm's base pose ({exc}); using identity",
+            warnings.warn(f"recorder: cannot compute the arm's base pose ({exc}); using identity",
                           stacklevel=3)
             return Pose.identity()
 
@@ -645,7 +642,7 @@ class Recorder:
         elif kind == "profile":
             pass  # drawn from its outline below (top and bottom loops + vertical edges)
         elif kind:
-            warnings.warn(f"viz: unknown scene object kind {kind!r}; drawing its outline only",
+            warnings.warn(f"recorder: unknown scene object kind {kind!r}; drawing its outline only",
                           stacklevel=3)
         outline = obj.get("outline")
         if outline is not None:
@@ -963,10 +960,10 @@ class Recorder:
             finally:
                 os.close(fd)
             os.replace(tmp, dst)
-            _fsync_dir(dst.parent)
+            fsync_dir(dst.parent)
         except FileNotFoundError:
             # nothing was written (a disabled sink?): leave no file behind
-            warnings.warn(f"viz: the recording {tmp} was not written", stacklevel=2)
+            warnings.warn(f"recorder: the recording {tmp} was not written", stacklevel=2)
 
     def abort(self) -> None:
         """Stop recording and delete the temporary file: nothing is published at ``path``."""
