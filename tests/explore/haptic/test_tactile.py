@@ -897,7 +897,7 @@ def test_perception_parameters_come_from_the_sensor_file(tmp_path):
     """A sensor file's ``tactile.perception`` section is the default perception's parameters;
     unknown keys are errors naming the key."""
     from explore.errors import ConfigError
-    from explore.specs import load_sensor_file
+    from sim.sensor_files import load_sensor_file
 
     f = tmp_path / "s.yaml"
     f.write_text("kind: sensor\ntactile:\n  name: t\n  perception:\n    surface_fraction: 0.3\n"
