@@ -100,32 +100,14 @@ def fsync_dir(folder: Path) -> None:
 def write_json(path: str | Path, data: Any, *, indent: int | None = 2) -> Path:
     """Write ``data`` (anything :func:`to_jsonable` takes) as JSON to ``path``, atomically.
 
-    The data goes to a temporary file in the same folder (``.<name>.*.tmp``), is flushed and
-    fsynced, then replaces ``path`` in one ``os.replace``. Any error (conversion, disk, a
-    crash of ``json.dump``) removes the temporary file and leaves an existing ``path``
-    untouched. Returns ``path``.
+    The JSON text is made first (a value that does not convert fails before any file is
+    touched), then written by :func:`write_bytes`: a temporary file in the same folder
+    (``.<name>.*.tmp``), flushed and fsynced, replacing ``path`` in one ``os.replace``; a
+    disk error removes the temporary file and leaves an existing ``path`` untouched. Returns
+    ``path``.
     """
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    data = to_jsonable(data)
-    fd, tmp_name = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    tmp = Path(tmp_name)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(data, f, indent=indent, allow_nan=False, ensure_ascii=False)
-            f.write("\n")
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            tmp.unlink()
-        except FileNotFoundError:
-            pass
-        raise
-    fsync_dir(path.parent)
-    return path
+    text = json.dumps(to_jsonable(data), indent=indent, allow_nan=False, ensure_ascii=False) + "\n"
+    return write_bytes(path, text.encode("utf-8"))
 
 
 def write_bytes(path: str | Path, data: bytes) -> Path:

@@ -70,16 +70,17 @@ def test_unknown_objects_strict_and_lenient() -> None:
         to_jsonable({"x": Odd()}, strict=True)
 
 
-def test_write_is_atomic_when_json_dump_fails(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+def test_write_is_atomic_when_the_disk_fails_mid_write(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import explore.io
+
     path = tmp_path / "result.json"
     write_result_json(path, {"status": "success", "n": 1})
     before = path.read_bytes()
 
-    def broken_dump(obj: object, fp: object, **kwargs: object) -> None:
-        fp.write('{"status": "half-writ')  # type: ignore[attr-defined]
+    def broken_fsync(fd: int) -> None:  # the temporary file is written, then the disk fails
         raise OSError("disk full")
 
-    monkeypatch.setattr(results.json, "dump", broken_dump)
+    monkeypatch.setattr(explore.io.os, "fsync", broken_fsync)
     with pytest.raises(OSError, match="disk full"):
         write_result_json(path, {"status": "failure", "n": 2})
     assert path.read_bytes() == before

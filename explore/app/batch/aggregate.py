@@ -17,15 +17,13 @@ import csv
 import io
 import json
 import math
-import os
-import tempfile
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import Any
 
 from explore.app.batch.executor import EpisodeRecord
 from explore.errors import ConfigError
-from explore.io import write_json
+from explore.io import write_bytes, write_json
 
 __all__ = ["TIMING_COLUMNS", "episode_rows", "write_table", "read_table", "summarize",
            "summary_text", "write_summary", "plot_metric"]
@@ -67,22 +65,6 @@ def episode_rows(records: Iterable[EpisodeRecord], axes: Sequence[str],
     return rows
 
 
-def _atomic_bytes(path: Path, data: bytes) -> Path:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.chmod(tmp, 0o644)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
-
-
 def write_table(rows: list[dict[str, Any]], path: str | Path) -> Path:
     """Write ``rows`` atomically as CSV, or as Parquet when ``path`` ends in ``.parquet``."""
     path = Path(path)
@@ -93,7 +75,7 @@ def write_table(rows: list[dict[str, Any]], path: str | Path) -> Path:
 
         buf = pa.BufferOutputStream()
         pq.write_table(pa.Table.from_pylist(rows) if rows else pa.table({"id": pa.array([], pa.string())}), buf)
-        return _atomic_bytes(path, buf.getvalue().to_pybytes())
+        return write_bytes(path, buf.getvalue().to_pybytes())
     if path.suffix != ".csv":
         raise ConfigError(f"table {path}: expected a .csv or .parquet file name")
     text = io.StringIO()
@@ -101,7 +83,7 @@ def write_table(rows: list[dict[str, Any]], path: str | Path) -> Path:
     writer.writeheader()
     for row in rows:
         writer.writerow({k: ("" if v is None else v) for k, v in row.items()})
-    return _atomic_bytes(path, text.getvalue().encode("utf-8"))
+    return write_bytes(path, text.getvalue().encode("utf-8"))
 
 
 def read_table(path: str | Path) -> list[dict[str, Any]]:
@@ -228,4 +210,4 @@ def plot_metric(rows: list[dict[str, Any]], metric: str, axis: str, path: str | 
     buf = io.BytesIO()
     fig.savefig(buf, format="png")
     plt.close(fig)
-    return _atomic_bytes(Path(path), buf.getvalue())
+    return write_bytes(Path(path), buf.getvalue())
