@@ -343,9 +343,11 @@ def bench_edge_anywhere(seed: int = 0, runs: int = 40, workers: int | None = Non
     t0 = time.perf_counter()
     drawn = draw_poses(seed, runs, robots)
     episodes = []
-    for plan in plans:
-        for robot in robots:
-            for pose in drawn["poses"]:
+    # pose by pose (every case of a pose before the next pose): a run stopped early has
+    # covered the same poses in every case
+    for pose in drawn["poses"]:
+        for plan in plans:
+            for robot in robots:
                 episodes.append(Episode(
                     id=f"{plan}.{robot}.{pose['index']:03d}", fn="bench.edge_anywhere:run_case",
                     kwargs={"plan": plan, "robot": robot, "pose": pose, "seed": seed * 1000 + pose["index"],
@@ -375,8 +377,9 @@ def bench_edge_anywhere(seed: int = 0, runs: int = 40, workers: int | None = Non
                                        "direction_error_deg_p90": "<= 3", "endpoint_error_mm_p90": "<= 5"}}
     out.update(_summary(results))
     out["wall_s"] = time.perf_counter() - t0
-    out["by_case"] = {case: _summary([r for r in results if r["case"] == case])
-                      for case in dict.fromkeys(r["case"] for r in results)}
+    cases = [f"{plan}/{robot}" for plan in plans for robot in robots]
+    results.sort(key=lambda r: (cases.index(r["case"]), r["pose"]))
+    out["by_case"] = {case: _summary([r for r in results if r["case"] == case]) for case in cases}
     keys = ("case", "seed", "pose", "size", "xyz", "rpy_deg", "status", "reason", "false_success",
             "direction_error_deg", "endpoint_error_mm", "length_error_frac", "edges", "wrong_edges",
             "contacts", "face_contacts", "max_force_over_limit", "max_joint_torque_over_limit",

@@ -207,8 +207,8 @@ class RoomAlongEdgeParams(StrictModel):
     joint_accel_rad_s2: float = param(1.0, "rad/s^2", "acceleration of the fastest joint", gt=0.0, le=10.0)
 
 
-#: the object is taken to lie within this far beyond the pad (m) while room_along_edge
-#: moves the arm: its links are kept off that box
+#: the object is taken to lie within this far beyond the pad and across it (m) while
+#: room_along_edge moves the arm: its links are kept off that box
 ROOM_DEPTH_M = 0.15
 
 
@@ -251,7 +251,11 @@ class RoomAlongEdge(_MoveTo):
         full = 2.0 * p.along_m - 1e-6
         if sum(have) >= full:
             return
-        ends = [now.position + s_ * p.along_m * x + d * z for s_ in (-1.0, 1.0) for d in (0.0, ROOM_DEPTH_M)]
+        # the object: behind the pad's plane, along the edge as far as the follow goes and
+        # across it (the faces beside the edge run across the pad) as deep as ROOM_DEPTH_M
+        y = now.R[:, 1]
+        ends = [now.position + s_ * p.along_m * x + t * ROOM_DEPTH_M * y + d * z
+                for s_ in (-1.0, 1.0) for t in (-1.0, 1.0) for d in (0.0, ROOM_DEPTH_M)]
         lo, hi = np.min(ends, axis=0) - 0.03, np.max(ends, axis=0) + 0.03
         half = (0.5 * run.pad_size_m[0], 0.5 * run.pad_size_m[1])
         seen: list[tuple[float, np.ndarray, tuple[float, float], Pose]] = []

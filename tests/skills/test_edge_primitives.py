@@ -426,6 +426,33 @@ def test_room_along_edge_changes_to_a_configuration_that_follows_the_edge_farthe
     assert not told and "reconfigured" not in run.events
 
 
+def test_room_along_edge_keeps_the_links_off_the_faces_beside_the_edge(monkeypatch) -> None:
+    """The pad lies across the edge: the faces beside it run across the pad, behind its
+    plane. The box the links are kept off while the arm changes configuration covers them
+    (Panda bench pose 1: a box only 3 cm wide across the pad let the links swing into the
+    face, joint 0 at its 87 N m limit)."""
+    import skills.edge_search as es
+
+    q = np.array([-0.918, 0.154, -1.061, -0.175, -0.633, 0.776, -0.608])
+    ctx, _, _ = _arm_ctx(q)
+    now = ctx.controller.commanded_pose
+    boxes: list = []
+    real = es.lifted_way
+
+    def spy(model, q_now, pose, target, surface, lo, hi, **kw):
+        boxes.append((np.asarray(lo), np.asarray(hi)))
+        return real(model, q_now, pose, target, surface, lo, hi, **kw)
+
+    monkeypatch.setattr(es, "lifted_way", spy)
+    run, _ = _run([])
+    es.RoomAlongEdge(es.RoomAlongEdgeParams(along_m=0.3)).start(ctx, run)
+    assert boxes
+    x, y, z = now.R[:, 0], now.R[:, 1], now.R[:, 2]
+    inside = [now.position + a * y + d * z + s * x for a in (-0.12, 0.12) for d in (0.0, 0.12) for s in (-0.25, 0.25)]
+    for lo, hi in boxes:
+        assert all(np.all(p >= lo) and np.all(p <= hi) for p in inside)
+
+
 def test_a_sidestep_out_of_reach_at_the_touch_start_steps_across_lower() -> None:
     """The touch started 0.5 m above where the housing met the object, beyond the arm's
     reach for a step across there: the pad goes back 8 cm along the touch's line and across
