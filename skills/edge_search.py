@@ -599,6 +599,8 @@ def _retouch(run: SkillRun, scan: dict[str, Any], at: np.ndarray) -> bool:
     if scan.get("retouches", 0) == 1:  # the second: the other way round the first
         away = -away
     scan["retouch"] = at + 0.6 * run.pad_size_m[0] * away
+    if scan.get("retouches", 0) == 0:  # where the arm does not reach the first, the second
+        scan["retouch_other"] = at - 0.6 * run.pad_size_m[0] * away
     scan["retouches"] = scan.get("retouches", 0) + 1
     run.raise_event("retouch")
     return True
@@ -816,12 +818,28 @@ class ScanStep(_MoveTo):
         lift = float(run.params.get("clearance_m", 0.01))
         if scan and "retouch" in scan:  # beside a first touch that was no face: as entered
             point, z = scan.pop("retouch"), scan["approach"]
+            other = scan.pop("retouch_other", None)
+            if scan.get("retouches", 0) >= RETOUCHES:
+                other = None
             self.skip = False
-            h = 3.0 * lift
-            up = now.position - h * z
-            above = point - (float((point - up) @ z)) * z   # at the level backed off to
             R = scan["entry_R"]
-            self.go_through(ctx, [_pose_with(now, up, None), _pose_with(now, above, R)], p.speed_m_s, 30.0)
+            # backed off 3 clearances along the approach, else 1 (a pad high beside the
+            # arm's shoulder reaches no further back); beside the touch this way round it,
+            # else the other (then the retouch after this one)
+            tries = [(h, at) for h in (3.0 * lift, lift) for at in (point, other) if at is not None]
+            for i, (h, at) in enumerate(tries):
+                up = now.position - h * z
+                above = at - (float((at - up) @ z)) * z   # at the level backed off to
+                try:
+                    self.go_through(ctx, [_pose_with(now, up, None), _pose_with(now, above, R)], p.speed_m_s, 30.0)
+                except UnreachablePoseError:
+                    if i == len(tries) - 1:
+                        raise
+                    continue
+                if at is other:
+                    scan["retouches"] = scan.get("retouches", 0) + 1
+                    run.values["retouch_other_side"] = True
+                break
             run.raise_event("stepped")
             return
         if scan and "confirm" in scan:  # the pad moved across an imprint edge, as it is turned
@@ -891,11 +909,13 @@ class ScanStep(_MoveTo):
         R = self._reachable_R(ctx, q, scan["pad_R"])
         if R is not None:
             try:
-                self._go(ctx, run, now, up, q, R, plane, n)
+                self._go(ctx, run, now, up, q, R, plane, n,
+                         followable_only="miss" not in scan and not scan.get("reversed"))
                 return
             except UnreachablePoseError:
                 # the target is reached, not the way there (the lift to the stand-off, from
-                # the joints now): as if the target were not
+                # the joints now; or a way the arm would not follow from its configuration,
+                # nor lifted round it): as if the target were not
                 if "miss" in scan or scan.get("reversed"):
                     raise
         if "miss" not in scan and not scan.get("reversed"):
@@ -915,12 +935,13 @@ class ScanStep(_MoveTo):
         self._go(ctx, run, now, up, q, R, plane, n)
 
     def _go(self, ctx: SkillContext, run: SkillRun, now: Pose, up: np.ndarray, q: np.ndarray,
-            R: np.ndarray, plane: np.ndarray, n: np.ndarray) -> None:
+            R: np.ndarray, plane: np.ndarray, n: np.ndarray, followable_only: bool = False) -> None:
         scan = run.scratch[_SCAN]
         poses = [_pose_with(now, q, R)]
         if float((up - now.position) @ n) > 1e-3:
             poses.insert(0, _pose_with(now, up, None))
-        self.go_through(ctx, poses, self.p.speed_m_s, 30.0, surface=(plane, n), box=_object_box(run, ctx), run=run)
+        self.go_through(ctx, poses, self.p.speed_m_s, 30.0, surface=(plane, n), box=_object_box(run, ctx), run=run,
+                        followable_only=followable_only)
         scan["pad_R"] = R
         run.raise_event("stepped")
 
@@ -1016,8 +1037,18 @@ class PlaceAcrossEdge(_MoveTo):
         # sensor) LINK_RADIUS_M above the face's plane where they are over the object's likely
         # box (the object lies behind its face), else the one that comes closest to it (a
         # link swept into the object at speed is a one-tick impulse of hundreds of newtons:
-        # a safety trip, not a force the guards can stop)
-        best: tuple[tuple[bool, float], list[Pose]] | None = None
+        # a safety trip, not a force the guards can stop); and of those, one whose way the
+        # arm follows from its configuration (or lifted round it: go_through) before one it
+        # would not (bench Panda pose 7: a clear way the arm did not follow, 37 mm off)
+        sing = float(ctx.controller.singular_value_threshold)
+
+        def follows(poses: list[Pose]) -> bool:
+            if followable(ctx.model, q_now, now, poses, min_singular=sing):
+                return True
+            return lifted_way(ctx.model, q_now, now, poses[-1], (edge["point"], n), lo, hi,
+                              pad_half_m=(half_l, half_w), min_singular=sing) is not None
+
+        best: tuple[tuple[bool, bool, float], list[Pose]] | None = None
         for across in angles:
             b = math.radians(across)
             z = -(math.cos(b) * n + math.sin(b) * out)
@@ -1039,10 +1070,11 @@ class PlaceAcrossEdge(_MoveTo):
                 except UnreachablePoseError:
                     g0, g = np.inf, -np.inf  # a pose on the way did not solve from the last: last choice
                 clear = g >= min(LINK_RADIUS_M, g0 - 1e-3)
-                if best is None or (clear, g) > best[0]:
-                    best = ((clear, g), poses)
+                ok = clear and follows(poses)
+                if best is None or (ok, clear, g) > best[0]:
+                    best = ((ok, clear, g), poses)
                     run.values["across_deg"] = across
-                if clear:
+                if ok:
                     break
             if best is not None and best[0][0]:
                 break
@@ -1051,7 +1083,7 @@ class PlaceAcrossEdge(_MoveTo):
                 f"place_across_edge: the arm cannot put the pad across the edge found at "
                 f"{[round(float(v), 4) for v in edge['point']]} (tried {sorted(set(tried))} deg over it, "
                 "either way round)")
-        (_, gap), poses = best
+        (_, _, gap), poses = best
         run.values["place_link_gap_m"] = round(float(gap), 4) if math.isfinite(gap) else None
         run.values["edge_prior"] = {"point": [float(v) for v in edge["point"]], "direction": [float(v) for v in e],
                                     "face_normal": [float(v) for v in n], "outward": [float(v) for v in out] if edge["outward"] is not None else None,

@@ -428,7 +428,8 @@ class _MoveTo(Primitive):
 
     def go_through(self, ctx: SkillContext, poses: list[Pose], speed_m_s: float,
                    angular_speed_deg_s: float, surface: tuple[NDArray, NDArray] | None = None,
-                   box: tuple[NDArray, NDArray] | None = None, run: SkillRun | None = None) -> None:
+                   box: tuple[NDArray, NDArray] | None = None, run: SkillRun | None = None,
+                   followable_only: bool = False) -> None:
         """Visit ``poses`` in order at the speed limits; done when the last is reached. Every
         pose is checked for reach before the arm moves (an unreachable one fails the skill
         with the IK residual and the target, at once).
@@ -441,7 +442,9 @@ class _MoveTo(Primitive):
         last pose lifted the same, and straight in, the pad's corners kept above the
         surface's plane (:func:`skills.transit.lifted_way`; counted in
         ``run.values['joint_transits']``). Where no such way is found the lines are kept (the
-        arm then fails to follow, with the residual)."""
+        arm then fails to follow, with the residual) — or, with ``followable_only``, an
+        :class:`UnreachablePoseError` is raised before anything moves (the caller has
+        another way to try)."""
         q_now = ctx.robot.joint_state().q
         q = q_now
         for pose in poses[1:]:
@@ -458,6 +461,10 @@ class _MoveTo(Primitive):
                     legs = way
                     if run is not None:
                         run.values["joint_transits"] = int(run.values.get("joint_transits", 0)) + 1
+                elif followable_only:
+                    raise UnreachablePoseError(
+                        f"the arm cannot follow the way to {np.round(poses[-1].position, 4).tolist()} from "
+                        "its configuration, and no lifted way round it was found")
         self.waypoints = tuple(legs[1:])
         self._leg_speeds = (speed_m_s, angular_speed_deg_s)
         self._start_leg(ctx, legs[0])

@@ -238,6 +238,142 @@ def test_a_scan_step_keeps_the_smaller_turn_and_a_local_solution() -> None:
     assert seen == [0, 0]
 
 
+def test_a_retouch_the_arm_does_not_reach_goes_the_other_way_round_the_touch() -> None:
+    """A first touch on no face plans a touch beside it, 0.6 pad lengths away from the robot,
+    backed off 3 clearances along the approach; where the arm does not reach there it
+    touches the other way round the first touch instead (the second retouch, used up), and
+    where it does not reach that far back (bench iiwa pose 1: the pad high beside the
+    robot's shoulder, IK residual 0.73 mm), from 1 clearance back — rather than failing with
+    the IK error."""
+    from explore.errors import UnreachablePoseError
+    from explore.types import Pose
+    from skills.edge_search import RETOUCHES, ScanStep, ScanStepParams, _SCAN, _retouch
+
+    now = Pose(np.array([0.5, 0.0, 0.3]), np.array([1.0, 0.0, 0.0, 0.0]))   # normal down
+    told: list = []
+
+    def ctx_with(reach):
+        def ik(pose, q0=None, **kw):
+            if not reach(pose.position):
+                raise UnreachablePoseError(f"not at {pose.position}")
+            return np.zeros(7)
+        controller = SimpleNamespace(commanded_pose=now, max_linear_speed_m_s=0.1, max_angular_speed_rad_s=1.0,
+                                     set_target_pose=told.append)
+        return SimpleNamespace(controller=controller, model=SimpleNamespace(ik=ik), time_s=lambda: 0.0,
+                               robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.zeros(7))))
+
+    def first_touch():
+        run, _ = _run([])
+        run.params = {"toward": (0.0, 0.0, 0.0), "clearance_m": 0.01}
+        scan = run.scratch.setdefault(_SCAN, {})
+        scan.update(approach=np.array([0.0, 0.0, -1.0]), entry_R=now.R.copy())
+        assert _retouch(run, scan, np.array([0.5, 0.0, 0.25]))
+        return run
+
+    # the robot at the origin: the first retouch lies at +x (away), the other at -x
+    run, step = first_touch(), ScanStep(ScanStepParams())
+    step.start(ctx_with(lambda p: p[0] < 0.51), run)
+    assert step.waypoints[-1].position[0] == pytest.approx(0.5 - 0.6 * PAD[0])
+    assert run.values["retouch_other_side"] and run.scratch[_SCAN]["retouches"] == RETOUCHES
+    assert "stepped" in run.events
+    # where the arm reaches the first, nothing changes
+    run, step = first_touch(), ScanStep(ScanStepParams())
+    step.start(ctx_with(lambda p: True), run)
+    assert step.waypoints[-1].position[0] == pytest.approx(0.5 + 0.6 * PAD[0])
+    assert "retouch_other_side" not in run.values and run.scratch[_SCAN]["retouches"] == 1
+    # the pad backed off 3 cm is out of reach, 1 cm is not: from 1 cm, this side
+    run, step = first_touch(), ScanStep(ScanStepParams())
+    step.start(ctx_with(lambda p: p[2] < 0.32), run)
+    assert told[-1].position[2] == pytest.approx(0.31) and step.waypoints[-1].position[0] == pytest.approx(0.5 + 0.6 * PAD[0])
+    # neither side: the IK error
+    run = first_touch()
+    with pytest.raises(UnreachablePoseError):
+        ScanStep(ScanStepParams()).start(ctx_with(lambda p: abs(p[0] - 0.5) < 0.01), run)
+
+
+def test_a_scan_the_arm_cannot_follow_on_turns_back_before_it_moves(monkeypatch) -> None:
+    """The next scan point is reached (IK), but the straight way there is one the arm does
+    not follow from its configuration and no lifted way round it is found (bench Panda pose
+    6: the scan towards the robot, then 'the arm cannot follow (IK residual 5.4 mm)'): the
+    scan turns to the face's opposite border from its first touch instead of failing; once
+    turned, the way is tried as it is (the arm fails to follow, with the residual)."""
+    import skills.primitives as sp
+    from explore.types import Pose
+    from skills.edge_search import ScanStep, ScanStepParams, _SCAN
+
+    now = Pose(np.array([0.5, 0.0, 0.31]), np.array([1.0, 0.0, 0.0, 0.0]))   # normal down
+    told: list = []
+    controller = SimpleNamespace(commanded_pose=now, max_linear_speed_m_s=0.1, max_angular_speed_rad_s=1.0,
+                                 singular_value_threshold=0.0, set_target_pose=told.append)
+    ctx = SimpleNamespace(controller=controller, model=SimpleNamespace(ik=lambda pose, q0=None, **kw: np.zeros(7)),
+                          time_s=lambda: 0.0, estimate=ShapeEstimate(),
+                          robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.zeros(7))))
+    # the arm follows only ways towards +y
+    monkeypatch.setattr(sp, "followable", lambda model, q, start, poses, **kw: poses[-1].position[1] > start.position[1])
+    monkeypatch.setattr(sp, "lifted_way", lambda *a, **kw: None)
+
+    def scan_run():
+        run, _ = _run([])
+        run.params = {"clearance_m": 0.01, "region_center": [0.5, 0.0, 0.2], "region_size": [0.9, 0.9, 0.9]}
+        face = np.array([0.5, 0.0, 0.3])
+        run.scratch[_SCAN] = {"normal": np.array([0.0, 0.0, 1.0]), "start": face.copy(), "face_point": face.copy(),
+                              "direction": np.array([0.0, -1.0, 0.0]), "pad_R": now.R.copy(),
+                              "centre": face.copy(), "half": np.array([0.3, 0.3, 0.3]),
+                              "face_contacts": [face.copy()], "box": (face - 0.2, face + 0.2)}
+        return run
+
+    run, step = scan_run(), ScanStep(ScanStepParams(step_m=0.02))
+    step.start(ctx, run)
+    assert run.values["scan_reversed"] and run.scratch[_SCAN]["direction"][1] == pytest.approx(1.0)
+    assert told[-1].position[:2] == pytest.approx([0.5, 0.02])
+    # reversed already: the way is tried as it is
+    run = scan_run()
+    run.scratch[_SCAN]["reversed"] = True
+    told.clear()
+    ScanStep(ScanStepParams(step_m=0.02)).start(ctx, run)
+    assert told[-1].position[:2] == pytest.approx([0.5, -0.02])
+
+
+def test_place_across_edge_takes_a_way_the_arm_follows(monkeypatch) -> None:
+    """Of the ways of lying across the edge whose links keep clear, the first the arm follows
+    from its configuration (or lifted round it) is taken, not the first clear one (bench
+    Panda pose 7: the asked way, clear of the object, not followed: 37 mm off); where the arm
+    follows none, the clear one as before."""
+    import skills.edge_search as es
+    from explore.types import Pose
+
+    now = Pose(np.array([0.5, 0.0, 0.31]), np.array([1.0, 0.0, 0.0, 0.0]))   # normal down
+    told: list = []
+    controller = SimpleNamespace(commanded_pose=now, max_linear_speed_m_s=0.1, max_angular_speed_rad_s=1.0,
+                                 singular_value_threshold=0.0, set_target_pose=told.append)
+    ctx = SimpleNamespace(controller=controller, model=SimpleNamespace(ik=lambda pose, q0=None, **kw: np.zeros(7)),
+                          time_s=lambda: 0.0, estimate=ShapeEstimate(),
+                          robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.zeros(7))))
+    monkeypatch.setattr(es, "pose_path_gap", lambda *a, **kw: (1.0, 1.0))   # every way clear
+    import skills.primitives as sp
+    for mod in (es, sp):
+        monkeypatch.setattr(mod, "lifted_way", lambda *a, **kw: None)
+
+    def place(follows):
+        for mod in (es, sp):
+            monkeypatch.setattr(mod, "followable", lambda model, q, start, poses, **kw: follows(poses[-1]))
+        run, _ = _run([])
+        run.params = {"region_center": [0.5, 0.0, 0.2], "region_size": [0.9, 0.9, 0.9]}
+        run.scratch[es._SCAN] = {"normal": np.array([0.0, 0.0, 1.0]),
+                                 "edge": {"point": np.array([0.5, 0.1, 0.3]), "direction": np.array([1.0, 0.0, 0.0]),
+                                          "outward": np.array([0.0, 1.0, 0.0]), "source": "imprint"}}
+        prim = es.PlaceAcrossEdge(es.PlaceParams(across_deg=25.0, tilt_deg=0.0))
+        prim.start(ctx, run)
+        return run, prim
+
+    # the arm follows only the pad turned half round (its x along -x)
+    run, prim = place(lambda pose: float(pose.R[0, 0]) < 0)
+    assert float(prim.waypoints[-1].R[0, 0]) < 0 and run.values["across_deg"] == 25.0
+    # it follows none: the first clear way, as asked
+    run, prim = place(lambda pose: False)
+    assert float(prim.waypoints[-1].R[0, 0]) > 0 and run.values["across_deg"] == 25.0
+
+
 def _imprint(edge_y: float):
     """Tactile features of a pressed surface on the pad's +y side bounded by a straight edge
     along x at ``edge_y`` (pad frame)."""
