@@ -1067,10 +1067,16 @@ class PlaceAcrossEdge(_MoveTo):
                 poses = self._way(ctx, now, n, cand, Rc, q_now)
                 try:
                     g0, g = pose_path_gap(ctx.model, q_now, poses, lo, hi, face=(edge["point"], n))
+                    clear = g >= min(LINK_RADIUS_M, g0 - 1e-3)
+                    ok = clear and follows(poses)
                 except UnreachablePoseError:
-                    g0, g = np.inf, -np.inf  # a pose on the way did not solve from the last: last choice
-                clear = g >= min(LINK_RADIUS_M, g0 - 1e-3)
-                ok = clear and follows(poses)
+                    # a pose on the way did not solve from the last: the arm does not follow
+                    # it from its configuration; a lifted way round (a joint move whose links
+                    # keep off the box) is as good as a clear one, else last choice
+                    g0, g = np.inf, -np.inf
+                    clear = ok = follows(poses)
+                    if ok:
+                        g = LINK_RADIUS_M
                 if best is None or (ok, clear, g) > best[0]:
                     best = ((ok, clear, g), poses)
                     run.values["across_deg"] = across

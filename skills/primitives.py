@@ -864,6 +864,11 @@ class DepartParams(StrictModel):
 #: where the arm does not reach straight back: the departure tilted this far from the pad
 #: normal (it still leaves the surface at once: its part along the normal is cos of it)
 DEPART_TILTS_DEG = (30.0, 60.0)
+#: then straight back with the pad turned this far about its normal (parallel to the face,
+#: its corners no nearer it): a pad levelled on a face the arm only just reaches flush may
+#: have the wrist's last joint at its limit (bench Panda pose 3: joint 7 at its limit, no
+#: departure with the pad as it is followable)
+DEPART_TURNS_DEG = (10.0, -10.0, 25.0, -25.0, 45.0, -45.0)
 
 
 def departure(ctx: SkillContext, now: Pose, q: NDArray, distance_m: float,
@@ -871,7 +876,8 @@ def departure(ctx: SkillContext, now: Pose, q: NDArray, distance_m: float,
     """Where :class:`Depart` backs off to from the pad at ``now`` (the arm at ``q``): the
     pose ``distance_m`` back along the pad's normal, else tilted from the normal by
     :data:`DEPART_TILTS_DEG` (first towards the world origin, where the shipped arms stand,
-    then the other ways round), with the tilt (deg); the first the arm reaches and, with
+    then the other ways round), with the tilt (deg), else straight back with the pad turned
+    about its normal by :data:`DEPART_TURNS_DEG` (tilt 0); the first the arm reaches and, with
     ``followed``, also follows there (:func:`skills.transit.followable`, clear of the
     controller's singular-value threshold on the way); ``None`` when none."""
     sing = float(ctx.controller.singular_value_threshold)
@@ -885,6 +891,9 @@ def departure(ctx: SkillContext, now: Pose, q: NDArray, distance_m: float,
             ut = Rotation.from_rotvec(math.radians(turn) * z).apply(u)
             w = -math.cos(a) * z + math.sin(a) * ut
             cands.append((tilt, Pose(now.position + distance_m * w, now.quat_xyzw)))
+    for turn in DEPART_TURNS_DEG:
+        R = now.R @ Rotation.from_euler("z", turn, degrees=True).as_matrix()
+        cands.append((0.0, Pose(now.position - distance_m * z, Rotation.from_matrix(R).as_quat())))
     for tilt, cand in cands:
         try:
             ctx.model.ik(cand, q0=q, restarts=0 if followed else 20)

@@ -167,6 +167,27 @@ def test_depart_tilts_where_the_arm_does_not_reach_straight_back() -> None:
     assert np.allclose(target.quat_xyzw, pad.quat_xyzw)
 
 
+def test_depart_turns_the_pad_about_its_normal_where_no_way_back_as_it_is_is_followed(monkeypatch) -> None:
+    """The wrist's last joint at its limit (bench Panda pose 3): the arm follows no departure
+    with the pad as it is — straight or tilted — but one with the pad turned about its
+    normal: straight back, parallel to the face, the smallest turn first."""
+    import skills.primitives as sp
+    from scipy.spatial.transform import Rotation
+    from skills.primitives import Depart, DepartParams
+
+    ctx, pad, set_to = _depart_ctx(reach_x_max=10.0)
+    ctx.model.ik = lambda pose, q0=None, **kw: np.zeros(7)
+    as_is = lambda pose: abs(abs(float(np.dot(pose.quat_xyzw, pad.quat_xyzw))) - 1.0) < 1e-9
+    monkeypatch.setattr(sp, "followable", lambda model, q, start, poses, **kw: not as_is(poses[-1]))
+    run, _ = _run([])
+    Depart(DepartParams(distance_m=0.01)).start(ctx, run)
+    target = set_to[-1]
+    assert target.position == pytest.approx(pad.position - 0.01 * pad.R[:, 2])
+    turn = Rotation.from_matrix(pad.R.T @ target.R).as_rotvec(degrees=True)
+    assert turn == pytest.approx([0.0, 0.0, 10.0], abs=1e-6)
+    assert "depart_tilted_deg" not in run.values
+
+
 def test_depart_fails_with_the_straight_error_where_no_way_back_is_reached() -> None:
     from explore.errors import UnreachablePoseError
     from skills.primitives import Depart, DepartParams
@@ -340,6 +361,7 @@ def test_place_across_edge_takes_a_way_the_arm_follows(monkeypatch) -> None:
     Panda pose 7: the asked way, clear of the object, not followed: 37 mm off); where the arm
     follows none, the clear one as before."""
     import skills.edge_search as es
+    from explore.errors import UnreachablePoseError
     from explore.types import Pose
 
     now = Pose(np.array([0.5, 0.0, 0.31]), np.array([1.0, 0.0, 0.0, 0.0]))   # normal down
@@ -372,6 +394,16 @@ def test_place_across_edge_takes_a_way_the_arm_follows(monkeypatch) -> None:
     # it follows none: the first clear way, as asked
     run, prim = place(lambda pose: False)
     assert float(prim.waypoints[-1].R[0, 0]) > 0 and run.values["across_deg"] == 25.0
+    # no way solves from the joints now (bench Panda pose 7): the first with a lifted way
+    # round (a joint move) is taken
+    def no_local(*a, **kw):
+        raise UnreachablePoseError("not from here")
+
+    monkeypatch.setattr(es, "pose_path_gap", no_local)
+    monkeypatch.setattr(es, "lifted_way", lambda model, q, now, target, *a, **kw:
+                        [target] if float(target.R[0, 0]) < 0 else None)
+    run, prim = place(lambda pose: False)
+    assert float(prim.waypoints[-1].R[0, 0]) < 0 and run.values["across_deg"] == 25.0
 
 
 def _imprint(edge_y: float):
