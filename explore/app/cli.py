@@ -226,7 +226,8 @@ def _cmd_run(args: argparse.Namespace) -> int:
         faults = parse_fault_args(args.fault)
     opts = RunOptions(seed=args.seed, out_dir=Path(args.out), rrd=Path(args.rrd) if args.rrd else None,
                       spawn=args.spawn, gui=args.gui, record=not args.no_record,
-                      max_sim_time_s=args.max_sim_time, faults=faults, robot=args.robot)
+                      max_sim_time_s=args.max_sim_time, faults=faults, robot=args.robot,
+                      summary_png=not args.no_png, png=Path(args.png) if args.png else None)
     console = Console(stderr=True)
     show = console.is_terminal and not args.quiet
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
@@ -276,7 +277,10 @@ def _print_run_summary(d: dict[str, Any], out: Path) -> None:
     detected = (d["extra"].get("sensor_health") or {}).get("detected")
     if detected:
         print(f"sensor faults detected: {', '.join(sorted(detected))}")
-    print(f"written     {out / 'result.json'}" + (f", {d['extra'].get('rrd')}" if d['extra'].get('rrd') else ""))
+    print(f"written     {out / 'result.json'}" + (f", {d['extra'].get('rrd')}" if d['extra'].get('rrd') else "")
+          + "".join(f", {p}" for p in d["extra"].get("summary_png") or []))
+    if d["extra"].get("summary_png_warning"):
+        print(f"warning     {d['extra']['summary_png_warning']}")
 
 
 def _check_run_options(args: argparse.Namespace) -> None:
@@ -292,6 +296,11 @@ def _check_run_options(args: argparse.Namespace) -> None:
         if rrd.is_dir():
             raise ConfigError(f"--rrd: '{rrd}' is a folder, expected a file name (e.g. {rrd / 'run.rrd'})")
         _writable_folder(rrd.parent, "--rrd")
+    if args.png:
+        png = Path(args.png)
+        if png.is_dir():
+            raise ConfigError(f"--png: '{png}' is a folder, expected a file name (e.g. {png / 'summary.png'})")
+        _writable_folder(png.parent, "--png")
 
 
 def _check_seed(seed: int | None, option: str = "--seed") -> None:
@@ -654,6 +663,9 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--rrd", default=None, type=_PATH, help="Rerun recording file (default: OUT/run.rrd)")
     r.add_argument("--spawn", action="store_true", help="stream to a spawned Rerun viewer instead of a file")
     r.add_argument("--no-record", action="store_true", help="write no .rrd")
+    r.add_argument("--png", default=None, type=_PATH, metavar="FILE",
+                   help="also write the run's picture (OUT/summary.png) to FILE")
+    r.add_argument("--no-png", action="store_true", help="write no OUT/summary.png (the picture costs ~1 s)")
     r.add_argument("--gui", action="store_true", help="open the PyBullet GUI (needs a display)")
     r.add_argument("--max-sim-time", type=float, default=None, help="override the plan's sim-time limit, s")
     r.add_argument("--robot", default=None, type=_nonempty("robot name or file"), metavar="NAME|FILE",

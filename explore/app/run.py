@@ -40,6 +40,8 @@ import py_trees
 
 from explore.app.recorder import Recorder
 from explore.app.results import RunResult, write_result_json
+from explore.app.summary_png import SUMMARY_PNG, write_run_summary
+from explore.app.trace import RunTrace
 from explore.config import Problems
 from explore.errors import ExploreError, Location
 from planner import build_tree, halt_tree, load_plan, plan_library, reset_blackboard
@@ -87,6 +89,11 @@ class RunOptions:
     # the arm instead of the plan's: a shipped robot name ("panda") or a robot YAML path
     # (relative to the working directory); ``explore run --robot``, a sweep's ``robot``
     robot: str | None = None
+    # the run's picture (explore.app.summary_png, ~1 s): out_dir / "summary.png" with
+    # summary_png (``explore run`` sets it, ``--no-png`` not; batch episodes, benchmarks and
+    # tests leave it off), and at png (``explore run --png FILE``)
+    summary_png: bool = False
+    png: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -204,6 +211,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
     out_dir.mkdir(parents=True, exist_ok=True)
     rrd = (opts.rrd or out_dir / "run.rrd") if opts.record else None
     result_path = out_dir / "result.json"
+    pngs = ([out_dir / SUMMARY_PNG] if opts.summary_png else []) + ([Path(opts.png)] if opts.png else [])
     limit_s = opts.max_sim_time_s or plan.limits.max_sim_time_s
 
     paths = resolve_plan_files(plan)
@@ -227,6 +235,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
     tree = None
     robot = None
     report: dict[str, Any] = {}   # what registered behaviours report (planner.registry)
+    trace = RunTrace()            # force, scores, leaves and states over time: summary.png
     world = World(seed=seed, gui=opts.gui)
     sigint = _SigintFlag.install()  # after the world: one that fails to start restores nothing
     try:
@@ -250,6 +259,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
             nonlocal last_tip
             tree.tick()
             tip = tree.root.tip()
+            trace.note_leaf(robot.time_s(), tip)
             label = f"{tip.name} [{tip.status.value}]" if tip is not None else None
             if label != last_tip and recorder is not None:
                 recorder.log_event(robot.time_s(), f"{label}")
@@ -261,6 +271,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
         n_contacts = 0
         while True:
             runtime.tick(on_tick)
+            trace.observe(runtime.haptic.state, runtime.ctx.estimate.scores)
             if len(runtime.ctx.estimate.contacts) != n_contacts:  # `explore -v run` shows them coming
                 n_contacts = len(runtime.ctx.estimate.contacts)
                 log.info("%.3f s: %d contacts", robot.time_s(), n_contacts)
@@ -296,6 +307,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
                 except Exception:  # pragma: no cover - best effort on the way out
                     log.exception("halting the tree failed")
             sim_time = world.time_s
+            trace.finish(sim_time)
             wall = time.perf_counter() - wall0
             estimate = runtime.ctx.estimate if runtime is not None else None
             files = _used_files(plan, library, scene_path, robot_path)
@@ -311,6 +323,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
                        "max_joint_torque_over_limit": getattr(runtime, "max_joint_torque_ratio", None),
                        "robot": plan.robot,
                        "rrd": str(rrd) if rrd else None,
+                       "summary_png": [str(p) for p in pngs],
                        "safety": runtime.safety.summary() if runtime is not None else None,
                        "sensor_health": runtime.haptic.health.summary() if runtime is not None else None,
                        "faults": robot.summary() if isinstance(robot, FaultyRobot) else None,
@@ -329,6 +342,8 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
                 except Exception:  # pragma: no cover
                     log.exception("closing the recorder failed")
             world.close()
+            if pngs:  # after result.json: a picture that fails is a warning, never a lost run
+                result = write_run_summary(result, result_path, pngs, trace, scene)
         finally:
             sigint.restore()
     return result
