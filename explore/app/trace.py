@@ -8,9 +8,9 @@ it got there. :class:`RunTrace` keeps, in plain lists the application owns:
   surface position in the world, m; the estimate's alignment scores (0..10, NaN = none);
 - **activities**: which leaf of the behaviour tree ran when, and the state (discrete skill)
   or phase (continuous skill) of a running skill, as spans ``[start_s, end_s)``. These are
-  followed on every control tick (a state shorter than a sample period is still seen).
+  followed on every tick of the tree (a state shorter than a sample period is still seen).
 
-The control loop calls :meth:`RunTrace.note_leaf` from the tree's tick and
+The control loop calls :meth:`RunTrace.note_leaf` after every tick of the tree and
 :meth:`RunTrace.observe` after every control tick; :meth:`RunTrace.finish` closes the last
 span. A 300 s run at 30 Hz keeps ~9,000 samples (well under a megabyte). Nothing here is
 read by skills or the planner.
@@ -71,20 +71,22 @@ class RunTrace:
         self._next_t = -math.inf
         self._current: tuple[str | None, str | None] | None = None
         self._since = 0.0
-        self._leaf: Any = None
 
     # -- per tick ----------------------------------------------------------------------
     def note_leaf(self, time_s: float, leaf: Any) -> None:
-        """The tree's tip after a tick (``tree.root.tip()``); its state is followed from here."""
-        self._leaf = leaf
-        self._follow(time_s)
+        """The tree's tip after every tick of the tree (``tree.root.tip()``, or ``None``):
+        a new leaf, or a new state of the running skill, starts a new span at ``time_s``."""
+        now = leaf_activity(leaf)
+        if now == self._current:
+            return
+        self._close(time_s)
+        self._current, self._since = now, float(time_s)
 
     def observe(self, haptic_state: "HapticState", scores: dict[str, float | None] | None) -> None:
         """After every control tick, with the tick's haptic state and the estimate's
-        alignment scores: follow the running skill's state; every ``1/rate_hz`` of
-        simulation time (the state's ``time_s``), keep a sample."""
+        alignment scores: every ``1/rate_hz`` of simulation time (the state's ``time_s``),
+        keep a sample."""
         time_s = float(haptic_state.time_s)
-        self._follow(time_s)
         if time_s < self._next_t:
             return
         self._next_t = (math.floor(time_s * self.rate_hz + 1e-9) + 1) / self.rate_hz - 1e-9
@@ -102,13 +104,6 @@ class RunTrace:
         for col in self.scores.values():
             if len(col) < n + 1:
                 col.append(math.nan)
-
-    def _follow(self, time_s: float) -> None:
-        now = leaf_activity(self._leaf)
-        if now == self._current:
-            return
-        self._close(time_s)
-        self._current, self._since = now, float(time_s)
 
     def _close(self, time_s: float) -> None:
         cur = self._current
