@@ -8,7 +8,9 @@ behaviour tree (which ticks the running skill) → Cartesian controller → robo
 recorder. It stops when the tree's root is no longer RUNNING or the plan's sim-time limit
 is reached. ``result.json`` is written atomically in every case — success, failure, the
 time limit, an error mid-run or Ctrl-C (status ``interrupted``) — with the contacts gathered
-so far.
+so far. Then, with ``RunOptions.summary_png`` / ``png`` (``explore run``), the run's picture
+(:mod:`explore.app.summary_png`, from an :class:`explore.app.trace.RunTrace` kept on the way);
+a picture that fails is a warning in ``result.json``'s ``extra``, never a lost result.
 
 Status rule. The tree's root decides first: SUCCESS → ``success``, FAILURE → ``failure``,
 the sim-time limit (the plan's ``limits.max_sim_time_s`` or ``RunOptions.max_sim_time_s``)

@@ -238,6 +238,18 @@ def test_explore_run_writes_summary_png_and_the_png_copy(tmp_path: Path, capsys:
     assert not list(out.glob(".*.tmp")) and not list(copy.parent.glob(".*.tmp"))
 
 
+def test_no_png_writes_only_the_png_file(tmp_path: Path) -> None:
+    """``explore run default --png FILE`` (the README's), short, and with ``--no-png``."""
+    from explore.app.cli import main
+
+    out, fig = tmp_path / "run", tmp_path / "fig" / "run.png"
+    assert main(["run", "default", "--png", str(fig), "--no-png", "--max-sim-time", "0.2", "--no-record",
+                 "-q", "--out", str(out)]) == 1  # a timeout
+    assert _png_size(fig.read_bytes()) == FIGURE_SIZE_PX
+    assert not (out / SUMMARY_PNG).exists()
+    assert json.loads((out / "result.json").read_text())["extra"]["summary_png"] == [str(fig)]
+
+
 def test_a_drawing_failure_keeps_result_json_and_reports_the_warning(
         tmp_path: Path, monkeypatch: pytest.MonkeyPatch, caplog: pytest.LogCaptureFixture) -> None:
     from explore.app.run import RunOptions, run_plan
