@@ -869,15 +869,22 @@ DEPART_TILTS_DEG = (30.0, 60.0)
 #: have the wrist's last joint at its limit (bench Panda pose 3: joint 7 at its limit, no
 #: departure with the pad as it is followable)
 DEPART_TURNS_DEG = (10.0, -10.0, 25.0, -25.0, 45.0, -45.0)
+#: then with the pad rocked this far about its long and its short side, backed off so far
+#: farther that its corners are no nearer the face than ``distance_m`` (a wrist joint at its
+#: limit after levelling: bench iiwa pose 17, joint 5 at its limit, no turn about the normal
+#: followable)
+DEPART_ROCKS_DEG = (8.0, -8.0, 15.0, -15.0)
 
 
 def departure(ctx: SkillContext, now: Pose, q: NDArray, distance_m: float,
-              followed: bool = True) -> tuple[Pose, float] | None:
+              followed: bool = True, pad_half_m: tuple[float, float] = (0.03, 0.015)) -> tuple[Pose, float] | None:
     """Where :class:`Depart` backs off to from the pad at ``now`` (the arm at ``q``): the
     pose ``distance_m`` back along the pad's normal, else tilted from the normal by
     :data:`DEPART_TILTS_DEG` (first towards the world origin, where the shipped arms stand,
     then the other ways round), with the tilt (deg), else straight back with the pad turned
-    about its normal by :data:`DEPART_TURNS_DEG` (tilt 0); the first the arm reaches and, with
+    about its normal by :data:`DEPART_TURNS_DEG`, else rocked about its long or short side by
+    :data:`DEPART_ROCKS_DEG` and backed off the more (``pad_half_m``: half its length and
+    width; tilt 0); the first the arm reaches and, with
     ``followed``, also follows there (:func:`skills.transit.followable`, clear of the
     controller's singular-value threshold on the way); ``None`` when none."""
     sing = float(ctx.controller.singular_value_threshold)
@@ -894,6 +901,11 @@ def departure(ctx: SkillContext, now: Pose, q: NDArray, distance_m: float,
     for turn in DEPART_TURNS_DEG:
         R = now.R @ Rotation.from_euler("z", turn, degrees=True).as_matrix()
         cands.append((0.0, Pose(now.position - distance_m * z, Rotation.from_matrix(R).as_quat())))
+    for rock in DEPART_ROCKS_DEG:
+        for axis, half in (("x", pad_half_m[1]), ("y", pad_half_m[0])):
+            R = now.R @ Rotation.from_euler(axis, rock, degrees=True).as_matrix()
+            back = distance_m + half * math.sin(math.radians(abs(rock)))
+            cands.append((0.0, Pose(now.position - back * z, Rotation.from_matrix(R).as_quat())))
     for tilt, cand in cands:
         try:
             ctx.model.ik(cand, q0=q, restarts=0 if followed else 20)
@@ -921,7 +933,9 @@ class Depart(_MoveTo):
             ctx.controller.reset()
         now = ctx.controller.commanded_pose
         q = ctx.robot.joint_state().q
-        found = departure(ctx, now, q, self.p.distance_m) or departure(ctx, now, q, self.p.distance_m, followed=False)
+        half = (0.5 * run.pad_size_m[0], 0.5 * run.pad_size_m[1])
+        found = (departure(ctx, now, q, self.p.distance_m, pad_half_m=half)
+                 or departure(ctx, now, q, self.p.distance_m, followed=False, pad_half_m=half))
         if found is None:
             target = now @ Pose(np.array([0.0, 0.0, -self.p.distance_m]))
             ctx.model.ik(target, q0=q)  # raises the straight target's error

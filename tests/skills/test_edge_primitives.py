@@ -188,6 +188,34 @@ def test_depart_turns_the_pad_about_its_normal_where_no_way_back_as_it_is_is_fol
     assert "depart_tilted_deg" not in run.values
 
 
+def test_depart_rocks_the_pad_where_no_turn_about_its_normal_is_followed(monkeypatch) -> None:
+    """A wrist joint at its limit after levelling (bench iiwa pose 17): no departure with the
+    pad as it is or turned about its normal is followed; one with the pad rocked about its
+    long side is, backed off so much farther that its sides stay as far off the face."""
+    import skills.primitives as sp
+    from scipy.spatial.transform import Rotation
+    from skills.primitives import Depart, DepartParams
+
+    ctx, pad, set_to = _depart_ctx(reach_x_max=10.0)
+    ctx.model.ik = lambda pose, q0=None, **kw: np.zeros(7)
+
+    def rocked(pose) -> bool:
+        turn = Rotation.from_matrix(pad.R.T @ pose.R).as_rotvec()
+        return abs(turn[0]) > 1e-6 or abs(turn[1]) > 1e-6
+
+    monkeypatch.setattr(sp, "followable", lambda model, q, start, poses, **kw: rocked(poses[-1]))
+    run, _ = _run([])
+    Depart(DepartParams(distance_m=0.01)).start(ctx, run)
+    target = set_to[-1]
+    turn = Rotation.from_matrix(pad.R.T @ target.R).as_rotvec(degrees=True)
+    assert turn == pytest.approx([8.0, 0.0, 0.0], abs=1e-6)
+    back = 0.01 + 0.5 * PAD[1] * np.sin(np.radians(8.0))
+    assert target.position == pytest.approx(pad.position - back * pad.R[:, 2])
+    # its sides (half the pad's width from the centre) are 1 cm off the face's plane
+    side = target.position + target.R @ np.array([0.0, 0.5 * PAD[1], 0.0])
+    assert float((side - pad.position) @ -pad.R[:, 2]) == pytest.approx(0.01, abs=1e-9)
+
+
 def test_depart_fails_with_the_straight_error_where_no_way_back_is_reached() -> None:
     from explore.errors import UnreachablePoseError
     from skills.primitives import Depart, DepartParams
