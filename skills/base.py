@@ -10,7 +10,7 @@ clock: it reads ``ctx.haptic.state`` and the robot through the protocol, and com
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -20,7 +20,7 @@ from explore.haptic.motion import ArmModel, CartesianController
 from explore.haptic.perception import HapticLayer
 from explore.robot import Robot
 
-__all__ = ["SkillStatus", "SkillContext", "SkillOutputs", "SkillRunner", "ShapeEstimate"]
+__all__ = ["SkillStatus", "SkillContext", "SkillOutputs", "SkillRunner", "ShapeEstimate", "StateTransition"]
 
 
 class SkillStatus(str, enum.Enum):
@@ -65,6 +65,23 @@ class SkillContext:
         return self.robot.time_s()
 
 
+@dataclass(frozen=True)
+class StateTransition:
+    """One step of a skill's state machine: a discrete skill's state, a continuous skill's
+    phase. ``from_state`` is ``None`` when the skill starts; ``to_state`` is ``"success"`` or
+    ``"failure"`` when it ends. ``reason`` says why, where there is a why: the transition's
+    ``reason:`` in the skill file, the failure's reason (a halt, the force limit, a safety
+    trip), a continuous phase's end (``aligned``, ``corner``, ...)."""
+
+    from_state: str | None
+    to_state: str
+    time_s: float        # sim time
+    reason: str | None = None
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"from": self.from_state, "to": self.to_state, "time_s": self.time_s, "reason": self.reason}
+
+
 @dataclass
 class SkillOutputs:
     """What one execution of a skill produced (also its trace for tests)."""
@@ -79,6 +96,14 @@ class SkillOutputs:
     start_time_s: float | None = None
     end_time_s: float | None = None
     tracker: AlignmentTracker | None = None
+    transitions: list[StateTransition] = field(default_factory=list)  # in order, with their reasons
+
+    def set_failure(self, reason: str) -> None:
+        """Make ``reason`` why the skill failed: ``failure``, and the reason of the transition
+        that ended it (a halt's ``halted`` gives way to the reason the halt had)."""
+        self.failure = reason
+        if self.transitions and self.transitions[-1].to_state == "failure":
+            self.transitions[-1] = replace(self.transitions[-1], reason=reason)
 
 
 @runtime_checkable

@@ -180,9 +180,9 @@ class ContinuousRunner(RunnerBase):
         assert self.skill.spec.controller is not None
         return self.skill.spec.controller.phases
 
-    def _goto_phase(self, ctx: SkillContext, index: int) -> None:
+    def _goto_phase(self, ctx: SkillContext, index: int, reason: str | None = None) -> None:
         """Enter phase ``index`` (skipping phases whose ``if`` is false); past the last one
-        the skill succeeds."""
+        the skill succeeds. ``reason``: how the previous phase ended (the transition's)."""
         run = self.run
         assert run is not None
         self.phase_index = index - 1
@@ -190,7 +190,7 @@ class ContinuousRunner(RunnerBase):
             self.phase_index += 1
             if self.phase_index >= len(self.phases):
                 self._outputs.states.append("success")
-                self._finish(ctx, SkillStatus.SUCCESS)
+                self._finish(ctx, SkillStatus.SUCCESS, reason=reason)
                 return
             ph = self.phases[self.phase_index]
             cond = self.skill.exprs.get(("controller", "phases", self.phase_index, "if"))
@@ -201,6 +201,7 @@ class ContinuousRunner(RunnerBase):
         if self._entered > self.cascade.max_phases:
             self._finish(ctx, SkillStatus.FAILURE, f"more than {self.cascade.max_phases} phases (a loop?)")
             return
+        self._transition_to(ctx, ph.name, reason)
         run.state_name = ph.name
         run.events = []
         self._outputs.states.append(ph.name)
@@ -242,13 +243,13 @@ class ContinuousRunner(RunnerBase):
             target = "finish" if "finish" in names else "success"
         if target == "success":
             self._outputs.states.append("success")
-            self._finish(ctx, SkillStatus.SUCCESS)
+            self._finish(ctx, SkillStatus.SUCCESS, reason=reason)
         elif target == "failure":
             self._finish(ctx, SkillStatus.FAILURE, f"phase '{ph.name}' ended: {reason}")
         elif target is not None:
-            self._goto_phase(ctx, [p.name for p in self.phases].index(target))
+            self._goto_phase(ctx, [p.name for p in self.phases].index(target), reason)
         else:
-            self._goto_phase(ctx, self.phase_index + 1)
+            self._goto_phase(ctx, self.phase_index + 1, reason)
 
     def _stop_motion(self, ctx: SkillContext) -> None:
         if self._calls is not None and self.run is not None:

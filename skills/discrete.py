@@ -39,9 +39,10 @@ class DiscreteRunner(RunnerBase):
         self._visits = {}
         self._enter(ctx, spec.initial or next(iter(spec.states)))
 
-    def _enter(self, ctx: SkillContext, state: str) -> None:
+    def _enter(self, ctx: SkillContext, state: str, reason: str | None = None) -> None:
         run = self.run
         assert run is not None
+        self._transition_to(ctx, state, reason)
         self.state = state
         run.state_name = state
         run.events = []
@@ -107,13 +108,13 @@ class DiscreteRunner(RunnerBase):
                 run.vars[var] = _copy(ex[key + ("set", var)].evaluate(ns))
             if tr.goto == "success":
                 self._outputs.states.append("success")
-                self._finish(ctx, SkillStatus.SUCCESS)
+                self._finish(ctx, SkillStatus.SUCCESS, reason=tr.reason)
             elif tr.goto == "failure":
                 self._outputs.states.append("failure")
                 reason = tr.reason or self._failure or f"state '{self.state}' went to failure"
                 self._finish(ctx, SkillStatus.FAILURE, reason)
             else:
-                self._enter(ctx, tr.goto)
+                self._enter(ctx, tr.goto, tr.reason)
             return self.status
         reason = self._failure or f"no transition of state '{self.state}' holds (events {run.events})"
         self._outputs.states.append("failure")

@@ -7,6 +7,10 @@ magnitude of the filtered contact force) against the lower of its ``force_limit_
 context's: above it, the running primitive is stopped, the failure reason is kept and the
 arm backs off along the pad normal (1 cm at 2 cm/s) before the skill reports FAILURE. The
 skill's ``timeout_s`` (sim time) ends it the same way.
+
+Every step of a run — the first state or phase, each one entered after it, the end — is kept
+in ``outputs.transitions`` (:class:`~skills.base.StateTransition`: from, to, sim time, the
+reason where there is one), for the run's recording and ``result.json``.
 """
 from __future__ import annotations
 
@@ -19,7 +23,7 @@ from pydantic import ValidationError
 from explore.errors import ExploreError
 from explore.expr import ExpressionError
 from explore.haptic.fusion import AlignmentTracker, ContactKind
-from skills.base import SkillContext, SkillOutputs, SkillStatus
+from skills.base import SkillContext, SkillOutputs, SkillStatus, StateTransition
 from skills.expr import SkillRuntimeError, resolve
 from skills.guards import OutsideContactGuard
 from skills.primitives import Depart, DepartParams, Primitive, PrimitiveStatus, SkillRun, contact_view
@@ -205,13 +209,24 @@ class RunnerBase:
         self._retract.start(ctx, self.run)  # type: ignore[arg-type]
         self._retract_t0 = ctx.time_s()
 
-    def _finish(self, ctx: SkillContext, status: SkillStatus, failure: str | None = None) -> None:
+    def _transition_to(self, ctx: SkillContext, state: str, reason: str | None = None) -> None:
+        """Record the step from the current state (``None`` before the first) to ``state``."""
+        run = self.run
+        assert run is not None
+        self._outputs.transitions.append(
+            StateTransition(run.state_name or None, state, ctx.time_s(), reason))
+
+    def _finish(self, ctx: SkillContext, status: SkillStatus, failure: str | None = None,
+                reason: str | None = None) -> None:
+        """End the run with ``status``; its last transition carries the failure (a failure)
+        or ``reason`` (a success)."""
         run = self.run
         assert run is not None
         self.status = status
         out = self._outputs
         if status is SkillStatus.FAILURE:
             out.failure = failure or out.failure or "failed"
+        self._transition_to(ctx, status.value.lower(), out.failure if status is SkillStatus.FAILURE else reason)
         out.end_time_s = ctx.time_s()
         for name in self.skill.spec.outputs:
             if name in run.vars:

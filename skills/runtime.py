@@ -134,7 +134,7 @@ class Runtime:
             if self.time_s() >= t_end:
                 runner.halt(self.ctx)
                 out = runner.outputs
-                out.failure = f"run_skill timed out after {timeout_s:g} s"
+                out.set_failure(f"run_skill timed out after {timeout_s:g} s")
                 self._finish_retract()
                 return SkillStatus.FAILURE, out
             self.tick(on_tick)
@@ -218,7 +218,7 @@ class MonitoredRunner:
                                 "reason": v.reason if v is not None else "tripped"})
         self.inner.halt(ctx)
         out = self.inner.outputs
-        out.failure = reason
+        out.set_failure(reason)  # also the reason of the halt's transition
         if out.end_time_s is None:
             out.end_time_s = ctx.time_s()
         m.clear_skill_limit(id(self))
