@@ -185,6 +185,8 @@ class SkillLeaf(py_trees.behaviour.Behaviour):
         self.namespace = namespace
         self.runner: SkillRunner | None = None   # the latest execution, kept for inspection
         self.executions = 0
+        #: how each ended execution ended, in order: the ``last_skill`` record it published
+        self.outcomes: list[dict[str, Any]] = []
         self._ctx: SkillContext | None = None
         self._active = False
         self._error: str | None = None
@@ -261,6 +263,9 @@ class SkillLeaf(py_trees.behaviour.Behaviour):
         else:
             if self._error is not None:
                 self.runner.halt(self._ctx)
+                outputs = self.runner.outputs
+                if isinstance(outputs, SkillOutputs):  # the halt's transition says why
+                    outputs.set_failure(self._error)
             self._publish(new_status.value)
 
     def shutdown(self) -> None:
@@ -282,13 +287,15 @@ class SkillLeaf(py_trees.behaviour.Behaviour):
             failure = self._error or outputs.failure or "failed"
         elif status == "HALTED":
             failure = outputs.failure or "halted by the planner"
-        self.blackboard.last_skill = {
+        record = {
             "name": self.skill,
             "label": self.name,
             "status": status,
             "failure": failure,
             "n_contacts": added,
         }
+        self.outcomes.append(dict(record))
+        self.blackboard.last_skill = record
         self.blackboard.estimate = estimate
         log.info("skill %s (%s) %s: +%d contacts%s", self.skill, self.name, status, added,
                  f", {failure}" if failure else "")

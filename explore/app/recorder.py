@@ -63,6 +63,16 @@ Entity paths
 ``/estimate/values``                            ``TextDocument``: the estimate's named values
                                                 (hypotheses without their outlines), as JSON
 ``/log``                                        ``TextLog``: :meth:`Recorder.log_event`
+``/tree/status``                                ``TextDocument`` (markdown): the behaviour tree
+                                                as an indented list, each node with its status,
+                                                at every tick where a status or a running
+                                                skill's state changed
+``/tree/graph``                                 ``GraphNodes`` (labels with the status, coloured
+                                                by it) + ``GraphEdges`` (static): the same tree
+``/tree/transitions``                           ``TextLog``: every skill state transition
+                                                (skill, from → to, the reason where it has one)
+``/tree/skills``                                ``TextLog``: how each skill execution ended,
+                                                with the failure reason (:mod:`explore.app.tree_panel`)
 ==============================================  ===================================================
 
 The estimate's sets (edges, corners, regions, hypotheses, the radius) are logged in full at
@@ -564,7 +574,8 @@ class Recorder:
             return Pose.identity()
 
     def blueprint(self) -> rrb.Blueprint:
-        """Default layout: 3-D scene | tactile image, wrench plots, text log."""
+        """Default layout: 3-D scene over the tree panel (the tree's status, its graph, the
+        skills' state transitions) | tactile image, wrench plots, text log."""
         always = rrb.VisibleTimeRanges([rrb.VisibleTimeRange(
             TIMELINE, start=rrb.TimeRangeBoundary.infinite(),
             end=rrb.TimeRangeBoundary.cursor_relative())])
@@ -598,7 +609,13 @@ class Recorder:
             ),
             row_shares=[2, 2, 2, 2, 2],
         )
-        return rrb.Blueprint(rrb.Horizontal(scene, side, column_shares=[3, 2]),
+        tree = rrb.Tabs(
+            rrb.TextDocumentView(name="tree", origin="/tree/status"),
+            rrb.GraphView(name="tree graph", origin="/tree/graph"),
+            rrb.TextLogView(name="skill transitions", origin="/tree"),
+        )
+        return rrb.Blueprint(rrb.Horizontal(rrb.Vertical(scene, tree, row_shares=[3, 2]), side,
+                                            column_shares=[3, 2]),
                              collapse_panels=False)
 
     def _log_object(self, obj: Mapping[str, Any]) -> None:
@@ -931,6 +948,17 @@ class Recorder:
         assert rec is not None
         rec.set_time(TIMELINE, duration=float(time_s))
         rec.log("log", rr.TextLog(str(text), level=_norm_level(level)))
+
+    def log_at(self, time_s: float, entity: str, *archetypes: Any, static: bool = False) -> None:
+        """Log ``archetypes`` at ``entity``, at ``time_s`` of simulation time (``static``: for
+        every time), e.g. the tree panel's views (:mod:`explore.app.tree_panel`)."""
+        if not self.enabled or self._closed:
+            return
+        rec = self.rec
+        assert rec is not None
+        if not static:
+            rec.set_time(TIMELINE, duration=float(time_s))
+        rec.log(entity, *archetypes, static=static)
 
     # -- end -------------------------------------------------------------------------------
     def close(self) -> None:

@@ -40,6 +40,7 @@ import py_trees
 
 from explore.app.recorder import Recorder
 from explore.app.results import RunResult, write_result_json
+from explore.app.tree_panel import TreePanel
 from explore.config import Problems
 from explore.errors import ExploreError, Location
 from planner import build_tree, halt_tree, load_plan, plan_library, reset_blackboard
@@ -225,6 +226,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
     runtime: Runtime | None = None
     recorder: Recorder | None = None
     tree = None
+    panel: TreePanel | None = None
     robot = None
     report: dict[str, Any] = {}   # what registered behaviours report (planner.registry)
     world = World(seed=seed, gui=opts.gui)
@@ -244,11 +246,13 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
         if recorder is not None:
             recorder.start(robot, body_shapes(world.client, objects))
             recorder.log_event(robot.time_s(), f"plan '{plan.name}' seed {seed}")
+        panel = tree_panel = TreePanel(tree, recorder, robot.time_s)  # /tree/*: statuses, transitions
         last_tip: str | None = None
 
         def on_tick() -> None:
             nonlocal last_tip
             tree.tick()
+            tree_panel.observe()
             tip = tree.root.tip()
             label = f"{tip.name} [{tip.status.value}]" if tip is not None else None
             if label != last_tip and recorder is not None:
@@ -295,6 +299,11 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
                     halt_tree(tree)
                 except Exception:  # pragma: no cover - best effort on the way out
                     log.exception("halting the tree failed")
+            if panel is not None:
+                try:
+                    panel.finish()  # the halt's transitions
+                except Exception:  # pragma: no cover - best effort on the way out
+                    log.exception("recording the tree's end failed")
             sim_time = world.time_s
             wall = time.perf_counter() - wall0
             estimate = runtime.ctx.estimate if runtime is not None else None
@@ -310,6 +319,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
                        "force_limit_n": plan.limits.force_limit_n,
                        "max_joint_torque_over_limit": getattr(runtime, "max_joint_torque_ratio", None),
                        "robot": plan.robot,
+                       "transitions": panel.transitions if panel is not None else [],
                        "rrd": str(rrd) if rrd else None,
                        "safety": runtime.safety.summary() if runtime is not None else None,
                        "sensor_health": runtime.haptic.health.summary() if runtime is not None else None,

@@ -9,10 +9,12 @@ from typing import Any
 
 import numpy as np
 import pytest
+from rerun.chunk import RrdReader
 
 from explore.app.run import RunOptions, run_plan
+from explore.app.tree_panel import transition_line
 from sim.sensor_files import load_sensor_file
-from tests.explore.rrd import read_rrd, rows
+from tests.explore.rrd import read_rrd, rows, static_value
 
 RATE_HZ = 30.0  # the recorder's default sampling rate (simulation time)
 JOINTS = 7      # the iiwa's movable joints: one transform each per sample
@@ -41,6 +43,7 @@ def test_every_kind_of_output_is_at_its_entity_path(recorded: Recorded) -> None:
         "/world/contacts/ts", "/world/contacts/fts", "/world/contacts/unsafe",
         "/world/estimate/edges", "/world/estimate/corners", "/estimate/values", "/log",
         "/world/objects/box_edge/geometry",
+        "/tree/status", "/tree/graph", "/tree/transitions", "/tree/skills",
     }
     expected |= {f"/plots/{q}/{a}" for q in ("force", "torque") for a in "xyz"}
     assert result["alignment"]  # the alignment scores, one plot each
@@ -158,3 +161,66 @@ def test_the_log_tells_the_run(recorded: Recorded) -> None:
     assert log[0][1] == ["plan 'default' seed 0"]
     assert log[-1][1] == ["run success"]
     assert log[-1][0] == pytest.approx(result["timings"]["sim_time_s"])
+
+
+#: the root's status when the run ends with this result status (explore.app.run)
+ROOT_STATUS = {"success": "SUCCESS", "degraded": "SUCCESS", "failure": "FAILURE"}
+
+
+def test_the_tree_panel_shows_the_tree_as_it_changed(recorded: Recorded) -> None:
+    result, data = recorded
+    docs = rows(data["/tree/status"], "TextDocument:text")
+    times = [t for t, _ in docs]
+    assert len(docs) >= 2 and len(set(times)) == len(times)
+    # the tick the root ended in: the run's end, less the step that follows the tick (1 ms)
+    assert times[-1] == pytest.approx(result["timings"]["sim_time_s"] - 0.001, abs=1e-6)
+    root = ROOT_STATUS[result["status"]]
+    first, last = docs[0][1][0].splitlines(), docs[-1][1][0].splitlines()
+    assert first[0].startswith("**plan default: 300 s limit**: **RUNNING** at 0.000 s")
+    assert last[0].startswith(f"**plan default: 300 s limit**: **{root}**")
+    nodes = [line.split(" — ")[0] for line in last if line.lstrip().startswith("- ")]
+    assert nodes == [f"- `-^-` plan default: 300 s limit: **{root}**",
+                     f"  - `{{-}}` explore edge: **{root}**",
+                     "    - `-->` find\\_edge: **SUCCESS**",
+                     "    - `-->` discrete\\_edge\\_track: **SUCCESS**",
+                     "    - `-->` edge found?: **SUCCESS**"]
+    # the same tree in the graph, a row at the same times, the root first
+    labels = rows(data["/tree/graph"], "GraphNodes:labels")
+    assert [t for t, _ in labels] == times
+    assert labels[-1][1][0] == f"plan default: 300 s limit: {root}"
+    assert len(static_value(data["/tree/graph"], "GraphEdges:edges")) == len(labels[-1][1]) - 1
+
+
+def test_the_transitions_log_has_a_row_per_skill_state_transition(recorded: Recorded) -> None:
+    result, data = recorded
+    transitions = result["extra"]["transitions"]
+    logged = rows(data["/tree/transitions"], "TextLog:text")
+    assert len(logged) == len(transitions) >= 4
+    assert [text[0] for _, text in logged] == [transition_line(r) for r in transitions]
+    assert [t for t, _ in logged] == pytest.approx([r["time_s"] for r in transitions])
+    # each execution a chain from its start to its end: find_edge, then the tracking
+    runs: list[list[dict[str, Any]]] = []
+    for r in transitions:
+        if r["from"] is None:
+            runs.append([])
+        else:
+            assert r["from"] == runs[-1][-1]["to"], r
+        runs[-1].append(r)
+    assert [(run[0]["skill"], run[-1]["to"]) for run in runs] == [
+        ("find_edge", "success"), ("discrete_edge_track", "success")]
+    ends = rows(data["/tree/skills"], "TextLog:text")
+    assert [text[0] for _, text in ends] == ["find_edge SUCCESS", "discrete_edge_track SUCCESS"]
+    assert [t for t, _ in ends] == pytest.approx([run[-1]["time_s"] for run in runs], abs=0.002)
+
+
+def test_the_viewer_layout_shows_the_tree_panel(recorded: Recorded) -> None:
+    result, _ = recorded
+    reader = RrdReader(result["extra"]["rrd"])
+    views = set()
+    for chunk in reader.stream(store=reader.blueprints()[0]).to_chunks():
+        rb = chunk.to_record_batch()
+        if "ViewBlueprint:class_identifier" in rb.schema.names and "ViewBlueprint:space_origin" in rb.schema.names:
+            views |= {(kind[0], origin[0]) for kind, origin in zip(
+                rb.column("ViewBlueprint:class_identifier").to_pylist(),
+                rb.column("ViewBlueprint:space_origin").to_pylist())}
+    assert {("TextDocument", "/tree/status"), ("Graph", "/tree/graph"), ("TextLog", "/tree")} <= views
