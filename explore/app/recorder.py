@@ -97,6 +97,11 @@ Files: with ``path``, the recording goes to a temporary file next to ``path`` an
 partial recording. ``with Recorder(...) as rec:`` closes (and publishes) also when the body
 raises, so a failed run keeps its recording; a process that dies before ``close`` leaves
 only the temporary ``.<name>.*.partial`` file.
+
+Live viewers (``spawn``, ``connect``, ``serve_web``; :mod:`explore.app.viewers`) are further
+sinks of the same stream, with or without the file. :meth:`close` waits at most
+:data:`FLUSH_TIMEOUT_S` for them (a viewer that never answered is a warning), finalises the
+file sink alone and publishes the file; a recording the web viewer serves stays live.
 """
 from __future__ import annotations
 
@@ -112,6 +117,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from explore.app.viewers import live_sinks, web_viewer
 from explore.haptic.motion import ArmModel
 from explore.io import fsync_dir, to_jsonable
 from explore.types import Pose
@@ -200,6 +206,22 @@ def _send_blueprint(rec: rr.RecordingStream, app_id: str, blueprint: rrb.Bluepri
         bindings.send_blueprint(storage, True, True, recording=rec.to_native())
     except (ImportError, AttributeError, TypeError):  # pragma: no cover - another rerun version
         rec.send_blueprint(blueprint, make_active=True, make_default=True)
+
+
+#: how long :meth:`Recorder.close` waits for the live viewers to take what was logged, s
+FLUSH_TIMEOUT_S = 30.0
+
+
+def _finalize_file(rec: rr.RecordingStream) -> None:
+    """Close the file sink of ``rec`` (its footer written) and leave its streaming sinks on
+    (``finalize_deferred_sinks``, rerun's ``RecordingStream.__exit__``; a rerun without it:
+    ``disconnect``, which closes them all)."""
+    try:
+        import rerun_bindings as bindings
+
+        bindings.finalize_deferred_sinks(recording=rec.to_native())
+    except (ImportError, AttributeError):  # pragma: no cover - another rerun version
+        rec.disconnect()
 
 
 # ----------------------------------------------------------------------------- kinematics
@@ -408,9 +430,11 @@ class Recorder:
     """Observes a run and records it to Rerun (see the module docstring for what and where).
 
     - ``path``: write a ``.rrd`` there (atomically, on :meth:`close`);
-    - ``spawn``: also stream to a newly spawned viewer;
+    - ``spawn``: also stream to a newly spawned viewer; ``connect``: to a viewer running at
+      this gRPC address; ``serve_web``: to Rerun's web viewer served from this process
+      (:mod:`explore.app.viewers`; any of these with or without ``path``);
     - ``recording``: log to this stream instead of making one (tests: a stream with
-      ``memory_recording()``); the caller owns its sinks (not combinable with ``path``/``spawn``);
+      ``memory_recording()``); the caller owns its sinks (not combinable with the above);
     - none of these: a disabled recorder (every call returns at once).
     - ``rate_hz``: samples per second of simulation time; ``batch_frames``: samples per
       ``send_columns`` batch (1 = send every sample at once; the viewer lags by at most
@@ -422,6 +446,8 @@ class Recorder:
         path: Path | str | None = None,
         *,
         spawn: bool = False,
+        connect: str | None = None,
+        serve_web: bool = False,
         rate_hz: float = 30.0,
         app_id: str = "explore",
         recording: rr.RecordingStream | None = None,
@@ -432,15 +458,17 @@ class Recorder:
             raise ValueError(f"rate_hz must be positive, got {rate_hz}")
         if int(batch_frames) < 1:
             raise ValueError(f"batch_frames must be ≥ 1, got {batch_frames}")
-        if recording is not None and (path is not None or spawn):
-            raise ValueError("pass either recording= (its sinks are the caller's) or path=/spawn=")
+        live = bool(spawn or connect is not None or serve_web)
+        if recording is not None and (path is not None or live):
+            raise ValueError("pass either recording= (its sinks are the caller's) or "
+                             "path=/spawn=/connect=/serve_web=")
         self.rate_hz = float(rate_hz)
         self.period_s = 1.0 / self.rate_hz
         self.batch_frames = int(batch_frames)
         self.path = Path(path) if path is not None else None
         self._tmp_path: Path | None = None
         self._owns_stream = recording is None
-        self.enabled = bool(path is not None or spawn or recording is not None)
+        self.enabled = bool(path is not None or live or recording is not None)
         self._closed = False
         self._started = False
         self._next_t = -math.inf  # observe() is due when t >= _next_t
@@ -461,15 +489,14 @@ class Recorder:
         self._pooled = recording is None and recording_id is None
         self._app_id = app_id
         self.rec = rec
-        sinks: list[Any] = []  # the file (via a temporary name) and/or a spawned viewer
+        sinks: list[Any] = []  # the file (via a temporary name) and/or live viewers
         if self.path is not None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self._tmp_path = self.path.parent / (
                 f".{self.path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.partial")
             sinks.append(rr.FileSink(str(self._tmp_path)))
-        if spawn:
-            rr.spawn(connect=False)
-            sinks.append(rr.GrpcSink())
+        if live:
+            sinks += live_sinks(rec, spawn=spawn, connect=connect, serve_web_viewer=serve_web)
         if sinks:
             rec.set_sinks(*sinks)
         if self._owns_stream:
@@ -973,12 +1000,23 @@ class Recorder:
         self._closed = True
         rec = self.rec
         assert rec is not None
-        rec.flush()
+        try:
+            rec.flush(timeout_sec=FLUSH_TIMEOUT_S)
+        except RuntimeError as exc:  # a viewer that never answered: the file has it all
+            warnings.warn(f"recorder: a live viewer did not get the whole recording ({exc})",
+                          stacklevel=2)
+        web = web_viewer()
+        served = self._owns_stream and web is not None and web.serves(rec)
         if self._tmp_path is None:
-            self._release()
+            if not served:
+                self._release()
             return
-        rec.disconnect()  # closes the file sink (writes the footer)
-        self._release()
+        _finalize_file(rec)  # the file sink alone: its footer; the viewers' sinks stay
+        if served:
+            self._pooled = False  # the web viewer's relay serves it on (viewers.stop_serving)
+        else:
+            rec.disconnect()
+            self._release()
         tmp, dst = self._tmp_path, self.path
         assert dst is not None
         try:

@@ -74,6 +74,8 @@ class RunOptions:
     rrd: Path | None = None          # default: out_dir / "run.rrd"; record=False for none
     record: bool = True
     spawn: bool = False
+    connect: str | None = None        # a running Rerun viewer's gRPC address (explore.app.viewers)
+    serve_web: bool = False           # serve Rerun's web viewer from this process
     gui: bool = False
     progress: bool = False
     max_sim_time_s: float | None = None
@@ -242,7 +244,9 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
         runtime.ctx.estimate.values["scene"] = plan.scene
         reset_blackboard()
         tree = build_tree(plan, runtime.guard(library), lambda: runtime.ctx, robot.time_s, report=report)
-        recorder = Recorder(rrd, spawn=opts.spawn) if (rrd or opts.spawn) else None
+        live = bool(opts.spawn or opts.connect or opts.serve_web)
+        recorder = (Recorder(rrd, spawn=opts.spawn, connect=opts.connect, serve_web=opts.serve_web)
+                    if (rrd or live) else None)
         if recorder is not None:
             recorder.start(robot, body_shapes(world.client, objects))
             recorder.log_event(robot.time_s(), f"plan '{plan.name}' seed {seed}")
