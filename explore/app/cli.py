@@ -215,18 +215,22 @@ def _cmd_run(args: argparse.Namespace) -> int:
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn  # heavy: loaded only for this command
 
     from explore.app.run import USER_INTERRUPT, RunOptions, run_plan  # heavy: loaded only for this command
+    from explore.app.viewers import check_address, keep_serving, serve_web  # heavy: loaded only for this command
 
-    if args.rrd and args.spawn:
-        raise ConfigError("give either --rrd FILE or --spawn, not both")
     _check_run_options(args)
+    if args.connect is not None:
+        check_address(args.connect)
     faults = None
     if args.fault:
         from sim.faults import parse_fault_args  # heavy: loaded only for this command
 
         faults = parse_fault_args(args.fault)
     opts = RunOptions(seed=args.seed, out_dir=Path(args.out), rrd=Path(args.rrd) if args.rrd else None,
-                      spawn=args.spawn, gui=args.gui, record=not args.no_record,
+                      spawn=args.spawn, connect=args.connect, serve_web=args.serve_web,
+                      gui=args.gui, record=not args.no_record,
                       max_sim_time_s=args.max_sim_time, faults=faults, robot=args.robot)
+    if args.serve_web:
+        print(f"Rerun web viewer: {serve_web().url}", file=sys.stderr, flush=True)
     console = Console(stderr=True)
     show = console.is_terminal and not args.quiet
     with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
@@ -245,6 +249,9 @@ def _cmd_run(args: argparse.Namespace) -> int:
         _print_run_summary(d, Path(args.out))
     if d.get("reason") == USER_INTERRUPT:
         return 130  # the shell's code for SIGINT; result.json holds what was measured
+    if args.serve_web:
+        sys.stdout.flush()
+        keep_serving(sys.stderr)  # the recording stays viewable until Ctrl-C
     return 0 if d["status"] == "success" else 1
 
 
@@ -652,7 +659,13 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--seed", type=int, default=None, help="override the plan's seed")
     r.add_argument("--out", default="results", type=_PATH, help="output folder for result.json (default: results)")
     r.add_argument("--rrd", default=None, type=_PATH, help="Rerun recording file (default: OUT/run.rrd)")
-    r.add_argument("--spawn", action="store_true", help="stream to a spawned Rerun viewer instead of a file")
+    r.add_argument("--spawn", action="store_true", help="also stream to a spawned Rerun viewer")
+    r.add_argument("--connect", default=None, type=_nonempty("address"), metavar="ADDRESS",
+                   help="also stream to a Rerun viewer running at this gRPC address "
+                        "(e.g. rerun+http://127.0.0.1:9876/proxy)")
+    r.add_argument("--serve-web", action="store_true",
+                   help="also serve Rerun's web viewer from this process (its address is printed; "
+                        "it serves on after the run until Ctrl-C)")
     r.add_argument("--no-record", action="store_true", help="write no .rrd")
     r.add_argument("--gui", action="store_true", help="open the PyBullet GUI (needs a display)")
     r.add_argument("--max-sim-time", type=float, default=None, help="override the plan's sim-time limit, s")
