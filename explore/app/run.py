@@ -44,6 +44,7 @@ from explore.app.recorder import Recorder
 from explore.app.results import RunResult, write_result_json
 from explore.app.summary_png import SUMMARY_PNG, write_run_summary
 from explore.app.trace import RunTrace
+from explore.app.tree_panel import TreePanel
 from explore.config import Problems
 from explore.errors import ExploreError, Location
 from planner import build_tree, halt_tree, load_plan, plan_library, reset_blackboard
@@ -77,6 +78,8 @@ class RunOptions:
     rrd: Path | None = None          # default: out_dir / "run.rrd"; record=False for none
     record: bool = True
     spawn: bool = False
+    connect: str | None = None        # a running Rerun viewer's gRPC address (explore.app.viewers)
+    serve_web: bool = False           # serve Rerun's web viewer from this process
     gui: bool = False
     progress: bool = False
     max_sim_time_s: float | None = None
@@ -235,6 +238,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
     runtime: Runtime | None = None
     recorder: Recorder | None = None
     tree = None
+    panel: TreePanel | None = None
     robot = None
     report: dict[str, Any] = {}   # what registered behaviours report (planner.registry)
     trace = RunTrace()            # force, scores, leaves and states over time: summary.png
@@ -251,15 +255,19 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
         runtime.ctx.estimate.values["scene"] = plan.scene
         reset_blackboard()
         tree = build_tree(plan, runtime.guard(library), lambda: runtime.ctx, robot.time_s, report=report)
-        recorder = Recorder(rrd, spawn=opts.spawn) if (rrd or opts.spawn) else None
+        live = bool(opts.spawn or opts.connect or opts.serve_web)
+        recorder = (Recorder(rrd, spawn=opts.spawn, connect=opts.connect, serve_web=opts.serve_web)
+                    if (rrd or live) else None)
         if recorder is not None:
             recorder.start(robot, body_shapes(world.client, objects))
             recorder.log_event(robot.time_s(), f"plan '{plan.name}' seed {seed}")
+        panel = tree_panel = TreePanel(tree, recorder, robot.time_s)  # /tree/*: statuses, transitions
         last_tip: str | None = None
 
         def on_tick() -> None:
             nonlocal last_tip
             tree.tick()
+            tree_panel.observe()
             tip = tree.root.tip()
             trace.note_leaf(robot.time_s(), tip)
             label = f"{tip.name} [{tip.status.value}]" if tip is not None else None
@@ -308,6 +316,11 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
                     halt_tree(tree)
                 except Exception:  # pragma: no cover - best effort on the way out
                     log.exception("halting the tree failed")
+            if panel is not None:
+                try:
+                    panel.finish()  # the halt's transitions
+                except Exception:  # pragma: no cover - best effort on the way out
+                    log.exception("recording the tree's end failed")
             sim_time = world.time_s
             trace.finish(sim_time)
             wall = time.perf_counter() - wall0
@@ -324,6 +337,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
                        "force_limit_n": plan.limits.force_limit_n,
                        "max_joint_torque_over_limit": getattr(runtime, "max_joint_torque_ratio", None),
                        "robot": plan.robot,
+                       "transitions": panel.transitions if panel is not None else [],
                        "rrd": str(rrd) if rrd else None,
                        "summary_png": [str(p) for p in pngs],
                        "safety": runtime.safety.summary() if runtime is not None else None,
