@@ -34,9 +34,7 @@ def rss_bytes() -> int:
 
 def bench_soak(sim_minutes: float = 30.0, plan: str = "default", seed: int = 0, record: bool = True,
                progress: bool = True) -> dict[str, Any]:
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
+    from explore.app.progress import RunProgress, Stages
     from explore.app.run import RunOptions, run_plan
     from planner import load_plan
 
@@ -58,18 +56,16 @@ def bench_soak(sim_minutes: float = 30.0, plan: str = "default", seed: int = 0, 
         samples.append((round(now_s, 2), rss_bytes()))
 
     with tempfile.TemporaryDirectory(prefix="explore-soak-") as tmp, \
-            Progress(TextColumn("[bold]{task.description}"), BarColumn(),
-                     TextColumn("{task.completed:.0f}/{task.total:.0f} s sim"), TimeElapsedColumn(),
-                     console=Console(stderr=True), disable=not progress, transient=True) as bar:
-        task = bar.add_task(f"soak {plan}", total=total_s)
+            Stages(f"bench soak {plan}", enabled=progress) as bar:
+        task = bar.stage("run 1", total=total_s, unit="s sim")
         while done_s < total_s - 1e-6:
             left_s = total_s - done_s
             base_s = done_s
 
-            def on_progress(t: float, _limit: float) -> None:
+            def on_progress(p: RunProgress) -> None:
                 nonlocal next_sample_s
-                now = base_s + t
-                bar.update(task, completed=now, description=f"soak {plan} run {runs + 1}")
+                now = base_s + p.time_s
+                task.update(completed=now, description=f"run {runs + 1}, {p.skill or 'starting'}")
                 if now >= next_sample_s:
                     sample(now)
                     next_sample_s += 60.0

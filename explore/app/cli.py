@@ -211,9 +211,8 @@ def _print_json(doc: object) -> None:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from rich.console import Console  # heavy: loaded only for this command
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn  # heavy: loaded only for this command
-
+    from explore.app.kernels import CompileTimer  # heavy: loaded only for this command
+    from explore.app.progress import RunBar, RunTimes  # heavy: loaded only for this command
     from explore.app.run import USER_INTERRUPT, RunOptions, run_plan  # heavy: loaded only for this command
 
     if args.rrd and args.spawn:
@@ -226,18 +225,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
         faults = parse_fault_args(args.fault)
     opts = RunOptions(seed=args.seed, out_dir=Path(args.out), rrd=Path(args.rrd) if args.rrd else None,
                       spawn=args.spawn, gui=args.gui, record=not args.no_record,
-                      max_sim_time_s=args.max_sim_time, faults=faults, robot=args.robot)
-    console = Console(stderr=True)
-    show = console.is_terminal and not args.quiet
-    with Progress(TextColumn("[bold]{task.description}"), BarColumn(),
-                  TextColumn("{task.completed:.1f}/{task.total:.0f} s sim"), TimeElapsedColumn(),
-                  console=console, disable=not show, transient=True) as progress:
-        task = progress.add_task(f"run {args.plan}", total=1.0)
-
-        def on_progress(t: float, total: float) -> None:
-            progress.update(task, completed=t, total=total)
-
-        result = run_plan(args.plan, opts, on_progress=on_progress)
+                      max_sim_time_s=args.max_sim_time, faults=faults, robot=args.robot, run_times=RunTimes())
+    # the compile notice comes with numba's first compile, after the plan has been checked
+    with CompileTimer(announce=not args.quiet), \
+            RunBar(f"run {Path(args.plan).stem}", enabled=not (args.quiet or args.json)) as bar:
+        result = run_plan(args.plan, opts, on_progress=bar.update)
     d = result.to_dict()
     if args.json:
         _print_json(d)
@@ -367,7 +359,7 @@ def _needs_action(parser: argparse.ArgumentParser) -> Callable[[argparse.Namespa
 
 def _cmd_batch(args: argparse.Namespace) -> int:
     from explore.app.batch.aggregate import summary_text  # heavy: loaded only for this command
-    from explore.app.batch.sweep import load_sweep, run_sweep  # heavy: loaded only for this command
+    from explore.app.batch.sweep import check_outputs, load_sweep, run_sweep  # heavy: loaded only for this command
 
     out = Path(args.out) if args.out else None
     plots = []
@@ -385,8 +377,11 @@ def _cmd_batch(args: argparse.Namespace) -> int:
         _writable_folder(out, "--out (default)")
     if sweep.file.skill is not None and not args.out:
         sweep = load_sweep(args.sweep, out_dir=out)  # its one-leaf plan next to the results
+    check_outputs(sweep, plots, args.format)  # bad input before the notice: one line on stderr
+    if not args.quiet:
+        _announce_compile()
     outcome = run_sweep(sweep, out, workers=args.workers, ray_address=args.ray,
-                        progress=not args.quiet, table_format=args.format, plots=plots)
+                        progress=not (args.quiet or args.json), table_format=args.format, plots=plots)
     if args.json:
         _print_json({"summary": outcome.summary, "written": {
             "table": outcome.table, "summary": outcome.summary_path, "plots": outcome.plots}})
@@ -402,6 +397,19 @@ BENCHES: tuple[str, ...] = (
     "sim", "sensor", "features", "contacts", "edge", "combined", "run", "batch", "bow",
     "interpret", "safety", "fuzz", "soak", "edge_anywhere",
 )
+
+
+#: benches that run no simulation (no kernel compile to announce; ``features`` compiles the
+#: tactile kernels alone and measures that itself; ``bow`` simulates only to collect a
+#: missing dataset)
+_BENCHES_WITHOUT_SIM = frozenset({"fuzz", "interpret", "features", "bow"})
+
+
+def _announce_compile() -> None:
+    """A first run's kernel compile, said on stderr before it starts (:mod:`explore.app.kernels`)."""
+    from explore.app.kernels import announce_compile  # heavy: loaded only for this command
+
+    announce_compile()
 
 
 def _bench_registry() -> dict[str, Callable[..., dict]]:
@@ -453,8 +461,9 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         _check_at_least(args.workers, 1, "--workers")
         _check_seconds(args.max_sim_time, "--max-sim-time")
         kwargs.update({k: v for k, v in runs.items() if v is not None})
-    if args.name == "edge_anywhere":
-        kwargs["progress"] = not args.json
+    kwargs["progress"] = not args.json  # a bar on stderr when it is a terminal (explore.app.progress)
+    if args.name not in _BENCHES_WITHOUT_SIM:
+        _announce_compile()
     result = benches[args.name](**kwargs)
     if args.json:
         _print_json(result)
@@ -546,9 +555,11 @@ def _cmd_dataset_collect(args: argparse.Namespace) -> int:
     if args.objects:
         for name in args.objects:
             OBJECT_FILES.resolve(name, location=Location(key="--objects"))
+    if not args.quiet:
+        _announce_compile()
     summary = collect(args.out, objects=args.objects or BOW_OBJECT_NAMES, runs=args.runs,
                       n_presses=args.presses, seed=args.seed, workers=args.workers,
-                      progress=not args.quiet, ray_address=args.ray)
+                      progress=not (args.quiet or args.json), ray_address=args.ray)
     if args.json:
         _print_json(summary)
     else:
@@ -659,7 +670,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--robot", default=None, type=_nonempty("robot name or file"), metavar="NAME|FILE",
                    help="run with this arm instead of the plan's: a shipped robot (sim/robots: "
                         "iiwa, panda) or a robot YAML file")
-    r.add_argument("-q", "--quiet", action="store_true", help="no progress bar")
+    r.add_argument("-q", "--quiet", action="store_true", help="no progress bar, no compile notice")
     r.add_argument("--json", action="store_true", help="print result.json's content instead of the summary")
     r.add_argument("--fault", action="append", default=[], metavar="NAME=VALUE",
                    help="inject a fault (repeatable), e.g. tactile_dropout=0.3; see docs/safety.md")

@@ -25,6 +25,11 @@ relative to the plan file's folder first, then to the working directory
 (:func:`resolve_plan_files`), so a plan finds its files wherever it is run from.
 ``RunOptions.robot`` swaps the plan's arm (a shipped name or a robot YAML, relative to the
 working directory).
+
+Progress. ``on_progress`` gets a :class:`explore.app.progress.RunProgress` every 0.1 s of sim
+time: the sim time, the expected sim time (``RunOptions.run_times``: the last finished run of
+the same plan, scene and robot; this run's is recorded there when it ends by its tree), the
+running skill and its state, the TS/FTS contacts so far.
 """
 from __future__ import annotations
 
@@ -38,6 +43,7 @@ from typing import Any, Callable
 
 import py_trees
 
+from explore.app.progress import RunProgress, RunTimes, run_key, run_progress
 from explore.app.recorder import Recorder
 from explore.app.results import RunResult, write_result_json
 from explore.config import Problems
@@ -87,6 +93,9 @@ class RunOptions:
     # the arm instead of the plan's: a shipped robot name ("panda") or a robot YAML path
     # (relative to the working directory); ``explore run --robot``, a sweep's ``robot``
     robot: str | None = None
+    # the measured sim times the progress's expected time comes from, and where this run's is
+    # recorded when it ends by its tree (``explore run``: the user's cache); None: neither
+    run_times: RunTimes | None = None
 
 
 @dataclass(frozen=True)
@@ -189,7 +198,7 @@ def _used_files(plan: PlanFile, library: SkillLibrary, scene_path: Path, robot_p
 
 def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
              library: SkillLibrary | None = None,
-             on_progress: Callable[[float, float], None] | None = None) -> RunResult:
+             on_progress: Callable[[RunProgress], None] | None = None) -> RunResult:
     """Run ``plan_ref`` (a shipped plan name or a path); returns the written :class:`RunResult`."""
     opts = options or RunOptions()
     library = library or SkillLibrary.default()
@@ -209,6 +218,8 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
     paths = resolve_plan_files(plan)
     assert paths is not None
     scene_path, robot_path = paths.scene, paths.robot
+    times_key = run_key(plan.path, scene_path, robot_path)
+    expected_s = opts.run_times.expected_s(times_key) if opts.run_times is not None else None
     scene = load_scene(scene_path, overrides=opts.scene_overrides)
     robot_file, robot_folder = load_robot_file(robot_path)
     tactile = load_sensor_file(paths.tactile).tactile if paths.tactile else None
@@ -268,7 +279,7 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
                 state = runtime.haptic.state
                 recorder.observe(robot, state, runtime.ctx.estimate)
             if on_progress is not None and runtime.ticks % report_every == 0:
-                on_progress(robot.time_s(), limit_s)
+                on_progress(run_progress(tree, runtime.ctx.estimate, robot.time_s(), expected_s))
             root = tree.root.status
             if root == py_trees.common.Status.SUCCESS:
                 status = "success"
@@ -329,6 +340,9 @@ def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
                 except Exception:  # pragma: no cover
                     log.exception("closing the recorder failed")
             world.close()
+            if opts.run_times is not None:  # the expected time of the next run (explore.app.progress)
+                opts.run_times.record(times_key, sim_time, result.status, plan=Path(plan.path).resolve(),
+                                      scene=scene_path, robot=robot_path)
         finally:
             sigint.restore()
     return result

@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from explore.app.progress import RunProgress
 from explore.app.run import USER_INTERRUPT, RunOptions, run_plan
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -114,7 +115,8 @@ def test_sigint_in_process_stops_within_a_tick_and_restores_the_handler(tmp_path
     before = signal.getsignal(signal.SIGINT)
     sent: list[float] = []
 
-    def on_progress(t: float, total: float) -> None:
+    def on_progress(p: RunProgress) -> None:
+        t = p.time_s
         if t >= 1.0 and not sent:
             sent.append(t)
             os.kill(os.getpid(), signal.SIGINT)  # handled by run_plan's flag, not raised here

@@ -369,7 +369,8 @@ def run_episodes(episodes: Iterable[Episode], out_dir: str | Path, workers: int 
     cluster: its CPU count). ``ray_address``: ``None`` = local processes, ``"local"`` = a
     Ray instance started here (or the one already initialised in this process), else the
     address of a running cluster (``"auto"``, ``"ray://host:10001"``, ...). ``retries``:
-    extra tries after a failed one. ``progress``: a bar with ETA on a terminal (stderr).
+    extra tries after a failed one. ``progress``: a bar with ETA on a terminal (stderr,
+    :class:`explore.app.progress.Stages`: inside a bench's own bar it is drawn with it).
     """
     episodes = list(episodes)
     seen: set[str] = set()
@@ -401,25 +402,19 @@ def run_episodes(episodes: Iterable[Episode], out_dir: str | Path, workers: int 
                 log.warning("episode %s: stored record has other arguments; running it again", ep.id)
             todo.append(ep)
 
-    from rich.console import Console
-    from rich.progress import (BarColumn, MofNCompleteColumn, Progress, TextColumn,
-                               TimeElapsedColumn, TimeRemainingColumn)
+    from explore.app.progress import Stages
 
-    console = Console(stderr=True)
     failed = 0
-    with Progress(TextColumn("[bold]{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TextColumn("{task.fields[failed]} failed"), TimeElapsedColumn(),
-                  TextColumn("ETA"), TimeRemainingColumn(), console=console,
-                  disable=not (progress and console.is_terminal), transient=False) as bar:
-        backend = "processes" if ray_address is None else f"ray {ray_address}"
-        done_before = f", {len(episodes) - len(todo)} done before" if len(todo) < len(episodes) else ""
-        task = bar.add_task(f"episodes ({backend}{done_before})", total=len(todo), failed=0)
+    backend = "processes" if ray_address is None else f"ray {ray_address}"
+    done_before = f", {len(episodes) - len(todo)} done before" if len(todo) < len(episodes) else ""
+    with Stages(f"episodes ({backend}{done_before})", enabled=progress, transient=False) as bar:
+        task = bar.stage("0 failed", total=len(todo), unit="episodes")
 
         def on_done(rec: EpisodeRecord) -> None:
             nonlocal failed
             records[rec.id] = rec
             failed += 0 if rec.ok else 1
-            bar.update(task, advance=1, failed=failed)
+            task.advance(description=f"{failed} failed")
 
         book = _Book(out, retries, on_done)
         if todo:

@@ -87,6 +87,7 @@ __all__ = [
     "SweepFile",
     "Sweep",
     "load_sweep",
+    "check_outputs",
     "plan_episode",
     "metric_value",
     "run_sweep",
@@ -533,20 +534,28 @@ def _with_metrics(sweep: Sweep, rec: Any, metrics: list[str]) -> Any:
     return dataclasses.replace(rec, result=values)
 
 
+def check_outputs(sweep: Sweep, plots: list[tuple[str, str]] | None = None,
+                  table_format: str = "csv") -> list[tuple[str, str]]:
+    """The plots :func:`run_sweep` makes (the sweep's, then ``plots``) as ``(metric, axis)``;
+    a plot against an unknown axis or an unknown table format is a :class:`ConfigError`."""
+    wanted = [(p.metric, p.axis) for p in sweep.file.plots] + list(plots or [])
+    for metric, axis in wanted:
+        if axis not in sweep.axis_names:
+            raise ConfigError(f"plot axis {axis!r} is not an axis of sweep {sweep.name}"
+                              + did_you_mean(axis, sweep.axis_names))
+    if table_format not in ("csv", "parquet"):
+        raise ConfigError(f"table format {table_format!r}: expected csv or parquet")
+    return wanted
+
+
 def run_sweep(sweep: Sweep, out_dir: str | Path, workers: int | None = None,
               ray_address: str | None = None, progress: bool = True,
               table_format: str = "csv", plots: list[tuple[str, str]] | None = None) -> SweepOutcome:
     """Run every episode of ``sweep`` (resuming what ``out_dir`` already holds), then write
     ``OUT/table.csv|parquet``, ``OUT/summary.json`` and ``OUT/plots/METRIC_vs_AXIS.png``
     (the sweep's ``plots`` plus ``plots``). A plot against an unknown axis or an unknown table
-    format is a :class:`ConfigError` before any episode runs."""
-    wanted = [(p.metric, p.axis) for p in sweep.file.plots] + list(plots or [])
-    for metric, axis in wanted:  # before any episode runs
-        if axis not in sweep.axis_names:
-            raise ConfigError(f"plot axis {axis!r} is not an axis of sweep {sweep.name}"
-                              + did_you_mean(axis, sweep.axis_names))
-    if table_format not in ("csv", "parquet"):
-        raise ConfigError(f"table format {table_format!r}: expected csv or parquet")
+    format is a :class:`ConfigError` before any episode runs (:func:`check_outputs`)."""
+    wanted = check_outputs(sweep, plots, table_format)
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     episodes = sweep.episodes(out)
