@@ -16,11 +16,22 @@ import os
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
 __all__ = ["bench_batch"]
 
 
-def bench_batch(sweep_name: str = "bench_batch", workers: int = 2) -> dict:
+def bench_batch(sweep_name: str = "bench_batch", workers: int = 2, progress: bool = True) -> dict:
+    """``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`),
+    the sweep's episodes drawn with it."""
+    from explore.app.progress import Stages
+
+    with Stages(f"bench batch {sweep_name}", enabled=progress) as bar:
+        return _bench_batch(sweep_name, workers, bar)
+
+
+def _bench_batch(sweep_name: str, workers: int, bar: Any) -> dict:
+    step = bar.stage("importing ray", total=3, unit="sweeps")
     import ray
 
     from explore.app.batch.aggregate import TIMING_COLUMNS, read_table
@@ -38,23 +49,27 @@ def bench_batch(sweep_name: str = "bench_batch", workers: int = 2) -> dict:
         episode_wall: dict[str, float] = {}
         failed: dict[str, int] = {}
         for label, w in (("serial", 1), ("parallel", workers)):
+            step.update(description=f"{label}, {w} worker{'s' if w > 1 else ''}")
             t0 = time.perf_counter()
-            out = run_sweep(sweep, root / label, workers=w, progress=False)
+            out = run_sweep(sweep, root / label, workers=w, progress=bar.enabled)
             times[label] = time.perf_counter() - t0
             tables[label] = table(out.table)
             episode_wall[label] = sum(r.wall_time_s for r in out.records)
             failed[label] = out.failed
+            step.advance()
+        step.update(description=f"ray, {workers} workers")
         t0 = time.perf_counter()
         ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False,
                  configure_logging=False)
         ray_init = time.perf_counter() - t0
         try:
             t0 = time.perf_counter()
-            out = run_sweep(sweep, root / "ray", workers=workers, ray_address="local", progress=False)
+            out = run_sweep(sweep, root / "ray", workers=workers, ray_address="local", progress=bar.enabled)
             times["ray"] = time.perf_counter() - t0
             tables["ray"] = table(out.table)
             episode_wall["ray"] = sum(r.wall_time_s for r in out.records)
             failed["ray"] = out.failed
+            step.advance()
         finally:
             ray.shutdown()
     statuses = sorted({r["status"] for r in tables["serial"]})

@@ -218,16 +218,27 @@ def _plots(res: dict[str, Any], out: Path) -> list[str]:
 
 def bench_bow(data_dir: str | Path = "data/bow_sim", out_dir: str | Path = _OUT, *, reps: int = _REPS,
               progress: bool = True) -> dict[str, Any]:
-    from rich.progress import Progress
+    """``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`),
+    the dataset collection's episodes drawn with it."""
+    from explore.app.progress import Stages
+
+    with Stages("bench bow", enabled=progress) as bar:
+        return _bench_bow(data_dir, out_dir, reps, bar)
+
+
+def _bench_bow(data_dir: str | Path, out_dir: str | Path, reps: int, bar: Any) -> dict[str, Any]:
     from threadpoolctl import threadpool_limits
 
     from explore.app.dataset import collect, dataset_ready
 
     collection_s = None
+    step = bar.stage("checking the dataset", total=None)
     if not dataset_ready(data_dir):
+        step.update(description=f"collecting {data_dir}")
         t0 = time.perf_counter()
-        collect(data_dir, progress=progress)
+        collect(data_dir, progress=bar.enabled)
         collection_s = time.perf_counter() - t0
+    step.update(description="loading the dataset")
     t_start = time.perf_counter()
     data = _Data(TactileDataset(data_dir))
     base_ms = tuple(sorted(set(_MS) | {10, 12, 14, 15}))
@@ -237,9 +248,10 @@ def bench_bow(data_dir: str | Path = "data/bow_sim", out_dir: str | Path = _OUT,
     results: dict[tuple[str, Any], dict] = {}
     # one BLAS/OpenMP thread: k-means' own threads fight over a loaded machine (14.5 s vs
     # 3.0 s for one k = 50 fit of 17k descriptors on 2 busy cores)
-    with threadpool_limits(1), Progress(disable=not progress, transient=True) as bar:
-        task = bar.add_task("bow parameter study", total=len(jobs))
+    step.update(completed=0, total=len(jobs) + 2, description="parameter study")
+    with threadpool_limits(1):
         for kind, v in jobs:
+            step.update(description=f"parameter study: {kind} {'' if v is None else v}".rstrip())
             if kind == "base":
                 results[(kind, v)] = evaluate(data, 8, 3, 50, base_ms, reps=reps, confusion_m=15)
             elif kind == "dn":
@@ -250,7 +262,7 @@ def bench_bow(data_dir: str | Path = "data/bow_sim", out_dir: str | Path = _OUT,
                 results[(kind, v)] = evaluate(data, 8, 3, v, (10, 12, 14, 15), reps=reps)
             else:
                 results[(kind, v)] = evaluate(data, 8, 3, v, _MS, reps=reps)
-            bar.advance(task)
+            step.advance()
     base = results[("base", None)]
     acc = base["accuracy"]
     by_dn = {str(dn): (acc[15] if dn == 8 else results[("dn", dn)]["accuracy"][15]) for dn in _DNS}
@@ -280,8 +292,11 @@ def bench_bow(data_dir: str | Path = "data/bow_sim", out_dir: str | Path = _OUT,
         "repetitions": reps,
         "trials_per_object": _TRIALS,
     }
+    step.update(description="timing")
     res.update(_timing(data))
+    step.advance(description="rotation")
     by_seed = _rotation(data, reps)
+    step.advance()
     res["rotation_same_codeword"] = {kind: v[0] for kind, v in by_seed.items()}
     # one dictionary's figure swings with its k-means start: the spread over the repetitions'
     res["rotation_same_codeword_by_seed"] = by_seed

@@ -69,39 +69,61 @@ def _edge_error_mm(contacts: list[dict[str, Any]], edges: list[tuple[np.ndarray,
     return float(np.mean(ds)) * 1e3
 
 
-def bench_combined(seeds: tuple[int, ...] = (0, 1, 2, 3, 4), plan: str = PLAN) -> dict[str, Any]:
-    """Run ``plan`` once per seed; a plain dict of measured figures (JSON-safe)."""
-    runs: list[dict[str, Any]] = []
-    scene = load_plan(plan, SkillLibrary.default()).scene
-    truth = SceneTruth.load(scene)
-    try:
-        box_edges = truth.box_edges()
-    except AttributeError:  # not a box: no edge ground truth
-        box_edges = []
+def bench_combined(seeds: tuple[int, ...] = (0, 1, 2, 3, 4), plan: str = PLAN,
+                   progress: bool = True) -> dict[str, Any]:
+    """Run ``plan`` once per seed; a plain dict of measured figures (JSON-safe). ``progress``:
+    a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
+    from explore.app.progress import RunProgress, Stages
+
+    with Stages(f"bench combined {plan}", enabled=progress) as bar:
+        step = bar.stage(f"seed {seeds[0] if seeds else '-'}", total=len(seeds), unit="runs")
+
+        def on_progress(p: RunProgress) -> None:
+            step.update(description=f"seed {seed}, {p.time_s:.0f} s sim, {p.skill or 'starting'}")
+
+        scene = load_plan(plan, SkillLibrary.default()).scene
+        truth = SceneTruth.load(scene)
+        try:
+            box_edges = truth.box_edges()
+        except AttributeError:  # not a box: no edge ground truth
+            box_edges = []
+        runs: list[dict[str, Any]] = []
+        for seed in seeds:
+            runs.append(_one_seed(plan, seed, box_edges, on_progress))
+            step.advance()
+    return _combined_summary(plan, seeds, runs)
+
+
+def _one_seed(plan: str, seed: int, box_edges: list[tuple[np.ndarray, np.ndarray]],
+              on_progress: Any) -> dict[str, Any]:
+    """One run of ``plan`` with ``seed``, as a row of the bench."""
     letter = {"TS": "T", "FTS": "F", BOUND: "B"}
     with tempfile.TemporaryDirectory() as tmp:
-        for seed in seeds:
-            r = run_plan(plan, RunOptions(seed=seed, out_dir=Path(tmp) / str(seed), record=False)).to_dict()
-            # the tracking's contacts: find_edge's touches of the face come before them
-            contacts = [c for c in r.get("contacts", []) if (c.get("features") or {}).get("skill") != "find_edge"]
-            kinds = [contact_kind(c) for c in contacts]
-            before, seen, lost = handover(kinds)
-            raw = ["TS" if k == BOUND else k for k in kinds]
-            ok = r["status"] == "success" and seen and before <= MAX_FTS_BEFORE_TS and not lost
-            first = kinds.index("TS") if seen else len(kinds)
-            edges = (r.get("estimates") or {}).get("edges") or []
-            runs.append({
-                "seed": seed, "status": r["status"], "reason": r.get("reason"),
-                "kinds": "".join(letter.get(k, "?") for k in kinds),
-                "fts_contacts_before_ts": before, "bounds_before_ts": kinds[:first].count(BOUND),
-                "bounds": kinds.count(BOUND), "ts_took_over": seen, "ts_lost": lost,
-                "ts_lost_counting_bounds": handover(raw)[2],
-                "meets_target": ok,
-                "contact_error_mm": _edge_error_mm(contacts[first:], box_edges),
-                "edge_length_m": max((float(e["length_m"]) for e in edges), default=None),
-                "sim_time_s": r["timings"]["sim_time_s"],
-                "max_force_n": r.get("max_force_n"),
-            })
+        r = run_plan(plan, RunOptions(seed=seed, out_dir=Path(tmp) / str(seed), record=False),
+                     on_progress=on_progress).to_dict()
+    # the tracking's contacts: find_edge's touches of the face come before them
+    contacts = [c for c in r.get("contacts", []) if (c.get("features") or {}).get("skill") != "find_edge"]
+    kinds = [contact_kind(c) for c in contacts]
+    before, seen, lost = handover(kinds)
+    raw = ["TS" if k == BOUND else k for k in kinds]
+    ok = r["status"] == "success" and seen and before <= MAX_FTS_BEFORE_TS and not lost
+    first = kinds.index("TS") if seen else len(kinds)
+    edges = (r.get("estimates") or {}).get("edges") or []
+    return {
+        "seed": seed, "status": r["status"], "reason": r.get("reason"),
+        "kinds": "".join(letter.get(k, "?") for k in kinds),
+        "fts_contacts_before_ts": before, "bounds_before_ts": kinds[:first].count(BOUND),
+        "bounds": kinds.count(BOUND), "ts_took_over": seen, "ts_lost": lost,
+        "ts_lost_counting_bounds": handover(raw)[2],
+        "meets_target": ok,
+        "contact_error_mm": _edge_error_mm(contacts[first:], box_edges),
+        "edge_length_m": max((float(e["length_m"]) for e in edges), default=None),
+        "sim_time_s": r["timings"]["sim_time_s"],
+        "max_force_n": r.get("max_force_n"),
+    }
+
+
+def _combined_summary(plan: str, seeds: tuple[int, ...], runs: list[dict[str, Any]]) -> dict[str, Any]:
     return {
         "plan": plan, "seeds": list(seeds), "runs": len(runs),
         "successes": sum(1 for x in runs if x["status"] == "success"),

@@ -71,14 +71,17 @@ def press_at_pad_point(robot: SimRobot, ctrl: CartesianController, haptic: Hapti
     }
 
 
-def bench_contacts(seed: int = 0, ft_sensor: str = "ftc50_40") -> dict:
-    """Press the references; ``ft_sensor`` names the F/T sensor file (shipped name or path)."""
+def bench_contacts(seed: int = 0, ft_sensor: str = "ftc50_40", progress: bool = True) -> dict:
+    """Press the references; ``ft_sensor`` names the F/T sensor file (shipped name or path);
+    ``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
+    from explore.app.progress import Stages
     from sim.sensor_files import load_sensor_file
 
     ft_spec = load_sensor_file(ft_sensor).force_torque
     if ft_spec is None:
         raise ConfigError(f"sensor file {ft_sensor!r} has no force_torque section")
-    with World(seed=seed) as world:
+    with Stages("bench contacts", enabled=progress) as bar, World(seed=seed) as world:
+        presses = bar.stage("loading the arm", total=None, unit="presses")
         robot = SimRobot(world, "iiwa", ft_spec=ft_spec)
         model = ArmModel.from_robot(robot)
         ctrl = CartesianController(robot, model, max_linear_speed_m_s=0.1)
@@ -100,15 +103,19 @@ def bench_contacts(seed: int = 0, ft_sensor: str = "ftc50_40") -> dict:
 
         ts_err, fts_err, kinds = [], [], {"ts_refs": {}, "fts_refs": {}}
         missed_ts = missed_fts = 0
+        presses.update(completed=0, total=len(ts_refs) + len(fts_refs), description="TS references")
         for ref in ts_refs:
             r = press_at_pad_point(robot, ctrl, haptic, top, ref, home)
+            presses.advance()
             if r["ts"] is None:
                 missed_ts += 1
             else:
                 ts_err.append(float(np.linalg.norm(r["ts"] - ref)))
             kinds["ts_refs"][r["contact"] or "none"] = kinds["ts_refs"].get(r["contact"] or "none", 0) + 1
+        presses.update(description="FTS references")
         for ref in fts_refs:
             r = press_at_pad_point(robot, ctrl, haptic, top, ref, home)
+            presses.advance()
             if r["fts"] is None:
                 missed_fts += 1
             else:

@@ -244,7 +244,7 @@ def _bent_bar(seed: int, ft_sensor: str = FT_SENSOR) -> dict[str, Any]:
 
 def bench_edge(reps: int = 5, step_m: float = 0.01, configs: list[str] | None = None,
                bent_bar: bool = True, seed: int = 0, ft_sensor: str = FT_SENSOR,
-               start: str = "both") -> dict[str, Any]:
+               start: str = "both", progress: bool = True) -> dict[str, Any]:
     """Run the edge experiments; a plain dict of measured figures (JSON-safe).
 
     ``ft_sensor``: the F/T sensor file of every case that does not name its own. ``start``:
@@ -252,22 +252,38 @@ def bench_edge(reps: int = 5, step_m: float = 0.01, configs: list[str] | None = 
     misalignment φ (a test helper's pose: it knows the answer); ``find_edge`` — from the home
     pose with a coarse region prior only (3× the box, centre off by up to 3 cm), find_edge
     puts the pad across the edge pitched by φ, and the result is judged against the true edge
-    nearest to it; ``both`` (default) — both, the second under ``from_find_edge``."""
+    nearest to it; ``both`` (default) — both, the second under ``from_find_edge``.
+    ``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
+    from explore.app.progress import Stages
+
     if start not in ("edge", "find_edge", "both"):
         raise ValueError(f"start must be edge, find_edge or both, got {start!r}")
+    names = configs or list(CONFIGS)
+    total = len(names) * reps * (2 if start == "both" else 1) + int(bent_bar)
+    with Stages("bench edge", enabled=progress) as bar:
+        step = bar.stage("starting", total=total, unit="runs")
+        return _bench_edge(reps, step_m, names, bent_bar, seed, ft_sensor, start, step)
+
+
+def _bench_edge(reps: int, step_m: float, names: list[str], bent_bar: bool, seed: int, ft_sensor: str,
+                start: str, step: Any) -> dict[str, Any]:
     out: dict[str, Any] = {"scene": "box_edge_tilted", "ft_sensor": ft_sensor, "reps": reps, "step_m": step_m,
                            "misalignment": "pitch phi about the pad y axis, then phi/2 about its normal",
                            "roll_deg": ROLL_DEG, "start": start}
-    names = configs or list(CONFIGS)
     limit = 20.0
     if start == "both":
-        found = bench_edge(reps, step_m, names, False, seed, ft_sensor, "find_edge")
+        found = _bench_edge(reps, step_m, names, False, seed, ft_sensor, "find_edge", step)
         out["from_find_edge"] = {k: v for k, v in found.items() if k in names or k in (
             "max_force_n", "time_ratio_continuous_over_discrete")}
         start = "edge"
     for k, name in enumerate(names):
         cfg = CONFIGS[name]
-        runs = [_one_run(name, cfg, seed + 1000 * (k + 1) + r, step_m, ft_sensor, start) for r in range(reps)]
+        runs = []
+        for r in range(reps):
+            step.update(description=f"{name} from {'find_edge' if start == 'find_edge' else 'the edge'}, "
+                                    f"run {r + 1}/{reps}")
+            runs.append(_one_run(name, cfg, seed + 1000 * (k + 1) + r, step_m, ft_sensor, start))
+            step.advance()
         out[name] = _summary(runs)
         if name == "discrete_combined":
             out[name]["fts_contacts_before_ts"] = max(r["fts_contacts_before_ts"] for r in runs)
@@ -277,7 +293,9 @@ def bench_edge(reps: int = 5, step_m: float = 0.01, configs: list[str] | None = 
             out[name]["phases_completed"] = sum(
                 1 for r in runs if r.get("phases") == ["approach", "align", "follow", "return", "follow_back", "finish"])
     if bent_bar:
+        step.update(description="continuous_edge_follow on the bent bar")
         out["continuous_bent_bar"] = _bent_bar(seed + 7, ft_sensor)
+        step.advance()
     out["force_limit_n"] = limit
     forces = [v["max_force_n"] for v in out.values() if isinstance(v, dict) and v.get("max_force_n") is not None]
     out["max_force_n"] = max(forces) if forces else None

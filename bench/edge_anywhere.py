@@ -332,16 +332,30 @@ def bench_edge_anywhere(seed: int = 0, runs: int = 40, workers: int | None = Non
                         robots: Sequence[str] = ROBOTS, progress: bool = True,
                         out_dir: str | Path | None = None) -> dict[str, Any]:
     """Draw ``runs`` poses from ``seed``, run every plan × robot on each, judge them (module
-    doc). ``out_dir`` keeps the episode records (default: a temporary folder, removed)."""
-    from explore.app.batch.executor import Episode, run_episodes
+    doc). ``out_dir`` keeps the episode records (default: a temporary folder, removed).
+    ``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`),
+    the episodes drawn with it."""
+    from explore.app.progress import Stages
     from explore.errors import ConfigError
 
     if runs < 1:
         raise ConfigError(f"--runs must be >= 1, got {runs}")
     if max_sim_time_s is not None and not max_sim_time_s > 0:
         raise ConfigError(f"--max-sim-time must be a positive number of seconds, got {max_sim_time_s:g}")
+    with Stages("bench edge_anywhere", enabled=progress) as bar:
+        return _bench_edge_anywhere(seed, runs, workers, max_sim_time_s, plans, robots, out_dir, bar)
+
+
+def _bench_edge_anywhere(seed: int, runs: int, workers: int | None, max_sim_time_s: float | None,
+                         plans: Sequence[str], robots: Sequence[str], out_dir: str | Path | None,
+                         bar: Any) -> dict[str, Any]:
+    from explore.app.batch.executor import Episode, run_episodes
+
     t0 = time.perf_counter()
+    step = bar.stage(f"drawing {runs} box poses the arms reach", total=None)
     drawn = draw_poses(seed, runs, robots)
+    step.update(completed=len(drawn["poses"]), total=len(drawn["poses"]),
+                description=f"{len(drawn['poses'])} poses drawn ({drawn['draws']} draws)")
     episodes = []
     # pose by pose (every case of a pose before the next pose): a run stopped early has
     # covered the same poses in every case
@@ -355,7 +369,7 @@ def bench_edge_anywhere(seed: int = 0, runs: int = 40, workers: int | None = Non
                     tags={"case": f"{plan}/{robot}"}))
     folder = Path(out_dir) if out_dir is not None else Path(tempfile.mkdtemp(prefix="bench_edge_anywhere_"))
     try:
-        records = run_episodes(episodes, folder, workers=workers, progress=progress, retries=0)
+        records = run_episodes(episodes, folder, workers=workers, progress=bar.enabled, retries=0)
     finally:
         if out_dir is None:
             shutil.rmtree(folder, ignore_errors=True)

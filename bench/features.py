@@ -54,7 +54,7 @@ import math
 import time
 from collections import Counter
 from statistics import median
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 from scipy.ndimage import gaussian_filter
@@ -225,13 +225,24 @@ def _time_us(fn: Callable[[TactileFrame], object], frames: list[TactileFrame], r
     return min(passes), median(passes)
 
 
-def bench_features(frames: int = 3000, repeats: int = 5) -> dict:
-    """Measured µs per frame of the tactile features (see the module docstring)."""
+def bench_features(frames: int = 3000, repeats: int = 5, progress: bool = True) -> dict:
+    """Measured µs per frame of the tactile features (see the module docstring); ``progress``:
+    a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
+    from explore.app.progress import Stages
     from explore.haptic.tactile import perception as tactile
 
+    with Stages("bench features", enabled=progress) as bar:
+        return _bench_features(frames, repeats, bar, tactile)
+
+
+def _bench_features(frames: int, repeats: int, bar: Any, tactile: Any) -> dict:
     out: dict = {}
     rate = float(TactileSensorSpec().frame_rate_hz)
-    for tag, spec in (("6x14", TactileSensorSpec()), ("16x16", SPEC_16X16)):
+    sizes = (("6x14", TactileSensorSpec()), ("16x16", SPEC_16X16))
+    # per size: edge images, boundary frames, with boundary edges, contact types, each family
+    step = bar.stage("edge images", total=len(sizes) * (4 + len(FAMILIES)), unit="timings")
+    for tag, spec in sizes:
+        step.update(description=f"{tag}: edge images")
         tp = TactilePerception(spec)
         edges = edge_frames(spec, frames)
         if tag == "6x14":  # the one-off cost of the first frame: compile or cache load
@@ -245,16 +256,22 @@ def bench_features(frames: int = 3000, repeats: int = 5) -> dict:
         out[f"us_per_frame_{tag}_median"] = round(med, 2)
         out[f"speed_over_rate_{tag}"] = round(1e6 / best / rate, 1)
         nb = max(frames // 3, 1)
+        step.advance(description=f"{tag}: boundary frames")
         best_b, _ = _time_us(tp.process, boundary_frames(spec, nb), max(repeats // 2, 1))
         out[f"us_per_frame_{tag}_boundary_frames"] = round(best_b, 2)
+        step.advance(description=f"{tag}: with boundary edges")
         best_e, _ = _time_us(lambda f: tp.process(f).boundary_edges, edges[:nb], max(repeats // 2, 1))
         out[f"us_per_frame_{tag}_with_boundary_edges"] = round(best_e, 2)
+        step.advance(description=f"{tag}: contact types")
         out[f"contact_types_{tag}"] = dict(Counter(tp.process(f).contact_type.value for f in edges))
+        step.advance()
         # the figure that matters: the full feature set with the boundary edges, worst family
         worst = None
         for fam, make in FAMILIES.items():
+            step.update(description=f"{tag}: full features, {fam} frames")
             fr = edges[:nb] if fam == "edge" else make(spec, nb)
             us, _ = _time_us(lambda f: tp.process(f).boundary_edges, fr, repeats)
+            step.advance()
             out[f"us_per_frame_{tag}_full_{fam}"] = round(us, 2)
             if worst is None or us > worst[1]:
                 worst = (fam, us)

@@ -709,10 +709,12 @@ class CliReport:
 
 
 def run_cli_fuzz(max_cases: int | None = None, seed: int = 0,
-                 cases: Iterable[Sequence[str]] | None = None) -> CliReport:
+                 cases: Iterable[Sequence[str]] | None = None,
+                 on_case: Callable[[int, int], None] | None = None) -> CliReport:
     """Every case of :func:`cli_cases` (or ``cases``; a seeded sample of ``max_cases`` of
     them) through :func:`check_cli`, in a scratch working directory holding a file, a
-    folder and a robot file for the placeholders; returns the counts and every offender."""
+    folder and a robot file for the placeholders; returns the counts and every offender.
+    ``on_case(done, total)`` after each case."""
     from explore.app.cli import _import_pybullet_quietly
 
     todo = [tuple(c) for c in (cases if cases is not None else cli_cases())]
@@ -734,6 +736,8 @@ def run_cli_fuzz(max_cases: int | None = None, seed: int = 0,
                 argv = [a.format(**names) for a in case]
                 out = check_cli(argv)
                 report.cli_cases += 1
+                if on_case is not None:
+                    on_case(report.cli_cases, len(todo))
                 problems = out.problems
                 report.cli_tracebacks += "traceback" in problems
                 report.cli_wrong_exit += "wrong_exit" in problems
@@ -748,25 +752,28 @@ def run_cli_fuzz(max_cases: int | None = None, seed: int = 0,
     return report
 
 
-def bench_fuzz(examples_per_file: int = 70, seed: int = 0) -> dict[str, Any]:
+def bench_fuzz(examples_per_file: int = 70, seed: int = 0, progress: bool = True) -> dict[str, Any]:
     """``explore bench fuzz``: every shipped YAML file, mutated, through its loader; then
-    every bad command line of :func:`cli_cases` through ``explore.app.cli.main``."""
-    from rich.console import Console
-    from rich.progress import Progress
-
+    every bad command line of :func:`cli_cases` through ``explore.app.cli.main``.
+    ``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`;
+    its console keeps the stderr it was made on, so the command lines' captured stderr, which
+    :func:`check_cli` redirects, gets none of it)."""
     from explore.app.cli import shipped_files
+    from explore.app.progress import Stages
 
-    files = shipped_files()
-    with Progress(console=Console(stderr=True), transient=True) as progress:
-        task = progress.add_task("fuzz loaders", total=len(files))
+    with Stages("bench fuzz", enabled=progress) as bar:
+        step = bar.stage("listing the shipped files", total=None, unit="files")
+        files = shipped_files()
+        step.update(total=len(files), description="loaders")
         report = run_fuzz(examples_per_file, files, seed,
-                          on_file=lambda n, total, p: progress.update(
-                              task, completed=n, description=f"fuzz {p.parent.name}/{p.name}"))
-    out = report.to_dict()
-    out["files"] = len(files)
-    out["examples_per_file"] = examples_per_file
-    out["seed"] = seed
-    out.update(run_cli_fuzz(seed=seed).to_dict())  # after the progress bar: it writes to stderr
+                          on_file=lambda n, total, p: step.update(
+                              completed=n, description=f"loaders: {p.parent.name}/{p.name}"))
+        out = report.to_dict()
+        out["files"] = len(files)
+        out["examples_per_file"] = examples_per_file
+        out["seed"] = seed
+        cli = bar.stage("command lines", total=None, unit="cases")
+        out.update(run_cli_fuzz(seed=seed, on_case=lambda n, total: cli.update(completed=n, total=total)).to_dict())
     return out
 
 

@@ -152,6 +152,15 @@ def _alone_count(models: list[RecognitionModel], f: TactileFeature) -> int:
 
 
 def bench_interpret(trials: int = 200, seed: int = 0, progress: bool = True) -> dict[str, Any]:
+    """``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
+    from explore.app.progress import Stages
+
+    with Stages("bench interpret", enabled=progress) as bar:
+        return _bench_interpret(trials, seed, bar)
+
+
+def _bench_interpret(trials: int, seed: int, bar: Any) -> dict[str, Any]:
+    step = bar.stage("loading the models", total=trials, unit="trials")
     models = load_models()
     tm = TouchModel(pad_width_m=models[0].config.pad_width_m)
     acfg = ActiveConfig(sigma_m=SIGMA_M, sigma_angle_rad=SIGMA_ANGLE_RAD)
@@ -159,28 +168,18 @@ def bench_interpret(trials: int = 200, seed: int = 0, progress: bool = True) -> 
     radius = max(m.radius_m for m in models)
     rows = []
     t0 = time.perf_counter()
-    bar = None
-    if progress:
-        from rich.progress import Progress
-
-        bar = Progress(transient=True)
-        bar.start()
-        task = bar.add_task("interpret trials", total=trials)
-    try:
-        for k in range(trials):
-            rs = master.spawn(3)
-            obj = int(rs[0].integers(len(models)))
-            pose = np.array([rs[0].uniform(-math.pi, math.pi), *(CENTRE + rs[0].uniform(-HALF_SPREAD_M, HALF_SPREAD_M, 2))])
-            first = random_touch(rs[0], CENTRE, radius)
-            # the uniform run goes on to 3 features even when unique earlier (accuracy_at_3)
-            uni = run_trial(models, obj, pose, "uniform", rs[1], first, tm, acfg, min_features=3)
-            act = run_trial(models, obj, pose, "active", rs[2], first, tm, acfg)
-            rows.append({"obj": obj, "pose": pose, "uniform": uni, "active": act})
-            if bar is not None:
-                bar.advance(task)
-    finally:
-        if bar is not None:
-            bar.stop()
+    step.update(description="trials, uniform and active touches")
+    for k in range(trials):
+        rs = master.spawn(3)
+        obj = int(rs[0].integers(len(models)))
+        pose = np.array([rs[0].uniform(-math.pi, math.pi), *(CENTRE + rs[0].uniform(-HALF_SPREAD_M, HALF_SPREAD_M, 2))])
+        first = random_touch(rs[0], CENTRE, radius)
+        # the uniform run goes on to 3 features even when unique earlier (accuracy_at_3)
+        uni = run_trial(models, obj, pose, "uniform", rs[1], first, tm, acfg, min_features=3)
+        act = run_trial(models, obj, pose, "active", rs[2], first, tm, acfg)
+        rows.append({"obj": obj, "pose": pose, "uniform": uni, "active": act})
+        step.advance()
+    step.update(description="summarising")
     wall = time.perf_counter() - t0
 
     def touches(r: dict) -> int:

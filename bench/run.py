@@ -19,15 +19,26 @@ from explore.app.run import RunOptions, run_plan
 __all__ = ["bench_run"]
 
 
-def bench_run(plan: str = "default", seed: int = 0, repeats: int = 3) -> dict:
+def bench_run(plan: str = "default", seed: int = 0, repeats: int = 3, progress: bool = True) -> dict:
+    """``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
+    from explore.app.progress import RunProgress, Stages
+
     with_rec, without, rtf, rtf_cpu, sim_times, statuses = [], [], [], [], [], set()
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, Stages(f"bench run {plan}", enabled=progress) as bar:
+        step = bar.stage("starting", total=2 * repeats, unit="runs")
         for k in range(repeats):
             for record in (False, True):
                 out = Path(tmp) / f"{k}-{int(record)}"
+                what = f"repeat {k + 1}/{repeats} {'with' if record else 'without'} the recorder"
+
+                def on_progress(p: RunProgress, what: str = what) -> None:
+                    step.update(description=f"{what}, {p.time_s:.0f} s sim")
+
                 cpu0 = time.process_time()
-                r = run_plan(plan, RunOptions(seed=seed, out_dir=out, record=record)).to_dict()
+                r = run_plan(plan, RunOptions(seed=seed, out_dir=out, record=record),
+                             on_progress=on_progress if bar.enabled else None).to_dict()
                 cpu = time.process_time() - cpu0
+                step.advance()
                 statuses.add(r["status"])
                 wall = r["timings"]["wall_time_s"]
                 (with_rec if record else without).append(wall)

@@ -154,21 +154,30 @@ def read_result(out: Path) -> dict[str, Any]:
 def bench_safety(max_sim_time_s: float = MAX_SIM_TIME_S, plans: list[str] | None = None,
                  faults: list[str] | None = None, seeds: tuple[int, ...] = SEEDS,
                  workers: int = WORKERS, progress: bool = True) -> dict[str, Any]:
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    """``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`),
+    a dataset collection's episodes drawn with it."""
+    from explore.app.progress import Stages
 
-    plans = plans or shipped_plans()
-    faults = faults or list(FAULTS)
-    prepared = prepare_plans(plans, workers, progress)
-    jobs = [(p, f, s) for f in faults for p in plans for s in seeds]
+    with Stages("bench safety", enabled=progress) as bar:
+        plans = plans or shipped_plans()
+        faults = faults or list(FAULTS)
+        step = bar.stage("datasets the plans read", total=None)
+        prepared = prepare_plans(plans, workers, bar.enabled)
+        jobs = [(p, f, s) for f in faults for p in plans for s in seeds]
+        step.update(completed=0, total=len(jobs), description=f"runs of {max_sim_time_s:g} s sim, {workers} workers")
+        rows, wall = _run_jobs(jobs, max_sim_time_s, workers, step)
+    out = summarise(rows, plans, faults, seeds, max_sim_time_s, wall, workers)
+    out["prepared"] = prepared
+    return out
+
+
+def _run_jobs(jobs: list[tuple[str, str, int]], max_sim_time_s: float, workers: int,
+              step: Any) -> tuple[list[dict[str, Any]], float]:
+    """Every (plan, fault, seed) run on a pool of ``workers`` processes: the rows, the wall time."""
     rows: list[dict[str, Any]] = []
     wall0 = time.perf_counter()
-    console = Console(stderr=True)
     with tempfile.TemporaryDirectory(prefix="bench_safety_") as tmp, \
-            ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool, \
-            Progress(TextColumn("[bold]bench safety"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                     console=console, disable=not (progress and console.is_terminal), transient=True) as bar:
-        task = bar.add_task("runs", total=len(jobs))
+            ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
         futs = {pool.submit(_one, p, f, s, os.path.join(tmp, f"{p}-{f}-{s}"), max_sim_time_s): (p, f, s)
                 for p, f, s in jobs}
         for fut in as_completed(futs):
@@ -178,11 +187,8 @@ def bench_safety(max_sim_time_s: float = MAX_SIM_TIME_S, plans: list[str] | None
             except BaseException as exc:  # noqa: BLE001 - the worker process died
                 rows.append({"plan": p, "fault": f, "seed": s, "raised": f"{type(exc).__name__}: {exc}",
                              "written": False, "status": None})
-            bar.advance(task)
-    wall = time.perf_counter() - wall0
-    out = summarise(rows, plans, faults, seeds, max_sim_time_s, wall, workers)
-    out["prepared"] = prepared
-    return out
+            step.advance(description=f"runs, last {p}/{f}/{s}")
+    return rows, time.perf_counter() - wall0
 
 
 def did_not_run(r: dict[str, Any]) -> bool:

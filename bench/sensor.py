@@ -103,18 +103,38 @@ def _frame_us(spec: TactileSensorSpec, seed: int, n: int = 300, repeats: int = 5
     return out
 
 
-def bench_sensor(seed: int = 0) -> dict:
-    """Measure the default sensor (``sim/sensors/wts0614.yaml``) on the test rig."""
+def bench_sensor(seed: int = 0, progress: bool = True) -> dict:
+    """Measure the default sensor (``sim/sensors/wts0614.yaml``) on the test rig;
+    ``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
+    from explore.app.progress import Stages
+
     spec = load_sensor_file("wts0614").tactile
     assert spec is not None
     t0 = time.perf_counter()
-    crit, sweep = critical_angle_deg(spec, seed=seed)
-    crit_mu0, _ = critical_angle_deg(spec, seed=seed, lateral_friction=0.0)
-    by_force = {f"{f:g}": _finite(crit if f == _PAPER_FORCE_N else critical_angle_deg(spec, force_n=f, seed=seed)[0])
-                for f in (4.0, _PAPER_FORCE_N, 12.0)}
-    by_tilt = {str(t): force_ratio(spec, t, seed=seed) for t in (0, 5, 10)}
-    worst = max(by_tilt.values(), key=lambda d: abs(d["ratio"] - 1.0))["ratio"]
-    frame = _frame_us(spec, seed)
+    with Stages("bench sensor", enabled=progress) as bar:
+        # 4 critical-angle sweeps (8 N, frictionless, 4 N, 12 N), 3 force ratios, the frame timing
+        step = bar.stage(f"critical angle at {_PAPER_FORCE_N:g} N", total=8, unit="measurements")
+        crit, sweep = critical_angle_deg(spec, seed=seed)
+        step.advance(description="critical angle without friction")
+        crit_mu0, _ = critical_angle_deg(spec, seed=seed, lateral_friction=0.0)
+        step.advance()
+        by_force = {}
+        for f in (4.0, _PAPER_FORCE_N, 12.0):
+            if f != _PAPER_FORCE_N:
+                step.update(description=f"critical angle at {f:g} N")
+            by_force[f"{f:g}"] = _finite(crit if f == _PAPER_FORCE_N
+                                         else critical_angle_deg(spec, force_n=f, seed=seed)[0])
+            if f != _PAPER_FORCE_N:
+                step.advance()
+        by_tilt = {}
+        for t in (0, 5, 10):
+            step.update(description=f"taxel force / F/T force at {t} deg")
+            by_tilt[str(t)] = force_ratio(spec, t, seed=seed)
+            step.advance()
+        worst = max(by_tilt.values(), key=lambda d: abs(d["ratio"] - 1.0))["ratio"]
+        step.update(description="frame time")
+        frame = _frame_us(spec, seed)
+        step.advance()
     return {
         "critical_angle_deg": _finite(crit),
         "critical_angle_target_deg": _PAPER_CRITICAL_DEG,

@@ -86,18 +86,27 @@ def _framework_loop(sim_ms: int) -> float:
         return ((time.perf_counter() - t0) * 1e6 / sim_ms, (time.process_time() - c0) * 1e6 / sim_ms)
 
 
-def bench_sim(sim_seconds: float = 4.0, repeats: int = 3) -> dict:
-    """Median over ``repeats`` interleaved runs of each loop (noisy machines)."""
+def bench_sim(sim_seconds: float = 4.0, repeats: int = 3, progress: bool = True) -> dict:
+    """Median over ``repeats`` interleaved runs of each loop (noisy machines); ``progress``:
+    a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
+    from explore.app.progress import Stages
+
     sim_ms = int(sim_seconds * 1000)
-    with World() as w:
-        r = SimRobot(w, "iiwa")
-        every = int(round(w.physics_hz / r.tactile_spec.frame_rate_hz))
-        rate = r.tactile_spec.frame_rate_hz
     runs: dict[str, list[tuple[float, float]]] = {"raw": [], "raw_all": [], "fw": []}
-    for _ in range(repeats):
-        runs["raw"].append(_raw_loop(sim_ms, every, rays_on_contact_only=True))
-        runs["raw_all"].append(_raw_loop(sim_ms, every))
-        runs["fw"].append(_framework_loop(sim_ms))
+    with Stages("bench sim", enabled=progress) as bar:
+        loops = bar.stage("loading the arm", total=3 * repeats, unit="loops")
+        with World() as w:
+            r = SimRobot(w, "iiwa")
+            every = int(round(w.physics_hz / r.tactile_spec.frame_rate_hz))
+            rate = r.tactile_spec.frame_rate_hz
+        for k in range(repeats):
+            loops.update(description=f"repeat {k + 1}/{repeats}: bare PyBullet, rays on contact")
+            runs["raw"].append(_raw_loop(sim_ms, every, rays_on_contact_only=True))
+            loops.advance(description=f"repeat {k + 1}/{repeats}: bare PyBullet, rays every frame")
+            runs["raw_all"].append(_raw_loop(sim_ms, every))
+            loops.advance(description=f"repeat {k + 1}/{repeats}: framework loop")
+            runs["fw"].append(_framework_loop(sim_ms))
+            loops.advance()
     raw, raw_all, fw = ([w for w, _ in runs[k]] for k in ("raw", "raw_all", "fw"))
     cpu = {k: float(np.median([c for _, c in v])) for k, v in runs.items()}
     raw_us, raw_all_us, fw_us = float(np.median(raw)), float(np.median(raw_all)), float(np.median(fw))
