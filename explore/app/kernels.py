@@ -4,9 +4,8 @@ The 1 kHz loop runs in numba kernels (the Cartesian controller, the tactile feat
 safety check, the simulated tactile array and F/T sensor: :data:`KERNEL_MODULES`), all
 ``njit(cache=True)``. A later process loads them from numba's cache in well under a second;
 the first run on a machine — or the first after a kernel module changed, or with another
-``NUMBA_CACHE_DIR`` — compiles them, which takes most of a minute (measured on this project's
-2-core machine: 44 s of CPU for a 2 s run that takes 4 s with a warm cache; 1-2 minutes of
-wall time while the machine is busy). :func:`announce_compile` says so on stderr before the
+``NUMBA_CACHE_DIR`` — compiles them, which takes about a minute (measured on this project's
+2-core machine: :data:`MEASURED_COMPILE_S`; a 1 s run took 81 s instead of 3 s). :func:`announce_compile` says so on stderr before the
 run starts, only when the cache is cold: for each kernel module it asks numba's own cache
 locator where the module's index files are and whether one holds an entry for this machine
 (a stale index — the source changed since — counts as none). The estimate is the last full
@@ -46,10 +45,11 @@ KERNEL_MODULES: tuple[str, ...] = (
 #: cached kernels that only some commands compile (naming by pressing, ``bench bow``): not
 #: announced, or every other run would say "compiling" for a kernel it never calls
 OCCASIONAL_KERNEL_MODULES: tuple[str, ...] = ("explore.recognize.bow_sift_kernel",)
-#: the wall time of the full compile of :data:`KERNEL_MODULES`, s, measured with
-#: :class:`CompileTimer` on this project's 2-core machine (numba 0.68.1, busy with other work:
-#: its CPU time was 44 s); the estimate until this machine has measured its own
-MEASURED_COMPILE_S = 60.0
+#: the wall time of the full compile of :data:`KERNEL_MODULES`, s: 79.5 s measured with
+#: :class:`CompileTimer` (``explore run default --max-sim-time 1``, an empty NUMBA_CACHE_DIR,
+#: numba 0.68.1) on this project's 2-core machine while busy (load average 5; the process's
+#: CPU time was 45 s); the estimate until a machine has measured its own
+MEASURED_COMPILE_S = 80.0
 
 _TACTILE = "explore.haptic._tactile_kernels"
 
@@ -138,7 +138,8 @@ def _say(cold: Sequence[str], modules: Sequence[str], stream: TextIO | None, tim
     where = "last measured on this machine" if measured else "as measured on a 2-core machine"
     what = "numba kernels" if len(cold) == len(modules) else "numba kernels of " + ", ".join(cold)
     up_to = "" if len(cold) == len(modules) else "up to "
-    print(f"explore: compiling {what}, once: {up_to}~{seconds:.0f} s ({where}; later runs load them "
+    took = f"{seconds:.0f}" if seconds >= 10 else f"{seconds:.1f}"
+    print(f"explore: compiling {what}, once: {up_to}~{took} s ({where}; later runs load them "
           "from numba's cache)", file=stream if stream is not None else sys.stderr, flush=True)
 
 
@@ -203,7 +204,7 @@ class CompileTimer:
         if all_cold and self.seconds > 0 and not cold_modules(self.modules):
             try:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
-                write_json(self.path, {"full_compile_s": round(self.seconds, 1), "numba": numba.__version__,
+                write_json(self.path, {"full_compile_s": round(self.seconds, 3), "numba": numba.__version__,
                                        "python": sys.version.split()[0], "modules": list(self.modules),
                                        "recorded": time.strftime("%Y-%m-%dT%H:%M:%S")})
                 self.recorded = True

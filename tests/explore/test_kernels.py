@@ -5,10 +5,13 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import subprocess
 import sys
 import textwrap
 from pathlib import Path
+
+from explore.app.kernels import MEASURED_COMPILE_S
 
 ROOT = Path(__file__).resolve().parents[2]
 TINY = '''
@@ -46,13 +49,14 @@ def test_the_compile_is_announced_when_it_starts_only_with_a_cold_cache(tmp_path
     cold = _python(compile_once, tmp_path, cache)
     lines = cold.stderr.strip().splitlines()
     # the check says it, then the timer says it again only when numba starts compiling
-    assert lines[0].startswith("explore: compiling numba kernels, once: ~60 s (as measured on a 2-core machine")
+    assert lines[0].startswith(f"explore: compiling numba kernels, once: ~{MEASURED_COMPILE_S:.0f} s "
+                               "(as measured on a 2-core machine")
     assert lines[1] == "cold: ['tiny_kernels']" and lines[2] == "entered"
     assert lines[3] == lines[0] and len(lines) == 4
     out = json.loads(cold.stdout)
     assert out["recorded"] and out["announced"] and out["seconds"] > 0
     measured = json.loads(times.read_text())["full_compile_s"]
-    assert measured == round(out["seconds"], 1)
+    assert measured == round(out["seconds"], 3)
 
     warm = _python(compile_once, tmp_path, cache)  # the same cache: loaded, not compiled
     assert warm.stderr.strip().splitlines() == ["cold: []", "entered"]
@@ -64,8 +68,10 @@ def test_the_compile_is_announced_when_it_starts_only_with_a_cold_cache(tmp_path
         from explore.app.kernels import announce_compile
         announce_compile(["tiny_kernels"], times_path=Path(r"{times}"))
     ''', tmp_path, cache)
-    assert stale.stderr.strip() == (f"explore: compiling numba kernels, once: ~{measured:.0f} s (last measured "
-                                    "on this machine; later runs load them from numba's cache)")
+    said = re.fullmatch(r"explore: compiling numba kernels, once: ~([0-9.]+) s \(last measured on this machine; "
+                        r"later runs load them from numba's cache\)", stale.stderr.strip())
+    assert said is not None, stale.stderr
+    assert abs(float(said.group(1)) - measured) <= 0.05  # a tiny kernel's time, to 0.1 s
 
 
 def test_the_run_kernels_are_cold_in_an_empty_numba_cache(tmp_path: Path) -> None:
