@@ -144,20 +144,15 @@ class Stage:
         self._progress.update(self._task, completed=completed, total=total,
                               description=None if description is None else self._label(description))
 
-    @property
-    def description(self) -> str:
-        """The text the bar shows for this stage."""
-        return next(t.description for t in self._progress.tasks if t.id == self._task)
-
 
 class Stages(_LiveBars):
     """A long job's progress on stderr, one bar per stage (:meth:`stage`, :meth:`track`).
 
     ``title`` prefixes every stage's description (``bench sensor: critical angle at 8 N``).
     ``enabled=False`` (a command given ``--json``) or a stderr that is not a terminal draws
-    nothing; the stages still count, so code is the same either way. ``console``: for tests
-    (a rich ``Console(force_terminal=True)``) and for a job that redirects ``sys.stderr``
-    while it runs (a console bound to the real stderr file).
+    nothing; the stages still count, so code is the same either way. ``console`` (default
+    :func:`stderr_console`, which keeps the stderr it was made on even when a job redirects
+    ``sys.stderr`` later): for tests, a rich ``Console(force_terminal=True)``.
     """
 
     def __init__(self, title: str = "", *, enabled: bool = True, console: Console | None = None,
