@@ -425,6 +425,7 @@ class _MoveTo(Primitive):
     joint_accel_rad_s2: float = 1.0
     _joint_leg: bool = False
     _rest_since: float | None = None
+    _pending_joint: NDArray | None = None   # a joint leg waiting for the arm to come to rest
 
     def go_through(self, ctx: SkillContext, poses: list[Pose], speed_m_s: float,
                    angular_speed_deg_s: float, surface: tuple[NDArray, NDArray] | None = None,
@@ -476,6 +477,16 @@ class _MoveTo(Primitive):
         else:
             self._joint_leg = True
             self._t0 = ctx.time_s()
+            if self._pending_joint is None and not _joints_still(ctx):
+                # the primitive before left the arm moving (a pose move arrives within
+                # tolerance with the servo still catching up: bench iiwa pose 33, joint 4 at
+                # 1.1 rad/s after a depart): a joint move from rest would stop that motion in
+                # one tick (both shoulder joints at the iiwa's 300 N m); brake to rest first
+                self._pending_joint = np.asarray(leg, dtype=float)
+                self._rest_since = None
+                self._at_rest(ctx)
+                return
+            self._pending_joint = None
             ctx.controller.set_joint_target(leg, speed_rad_s=self.joint_speed_rad_s,
                                             accel_rad_s2=self.joint_accel_rad_s2)
 
@@ -490,6 +501,10 @@ class _MoveTo(Primitive):
         self._stuck_since: float | None = None
 
     def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        if self._pending_joint is not None:
+            if self._at_rest(ctx):
+                self._start_leg(ctx, self._pending_joint)
+            return PrimitiveStatus.RUNNING
         if self._joint_leg:
             if ctx.controller.joint_move_active:
                 if ctx.time_s() - self._t0 > 60.0:
@@ -501,10 +516,8 @@ class _MoveTo(Primitive):
             st = self._tick_leg(ctx)
         if st is PrimitiveStatus.DONE and self.waypoints:
             nxt = self.waypoints[0]
-            if not isinstance(nxt, Pose) and not self._at_rest(ctx):
-                return PrimitiveStatus.RUNNING  # a joint move starts from rest (held here)
             self.waypoints = self.waypoints[1:]
-            self._start_leg(ctx, nxt)
+            self._start_leg(ctx, nxt)  # a joint move starts from rest (held there first)
             return PrimitiveStatus.RUNNING
         return st
 

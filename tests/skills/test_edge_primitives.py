@@ -714,3 +714,39 @@ def test_a_re_entry_past_the_last_approach_fails_with_the_approaches_tried() -> 
     with pytest.raises(UnreachablePoseError, match="no approach left after 1"):
         EnterRegion(EnterRegionParams(skip_approaches=1)).start(ctx, run)
     assert not told
+
+
+def test_a_joint_move_after_a_moving_arm_waits_for_it_to_come_to_rest() -> None:
+    """A pose move arrives within tolerance with the servo still catching up; the primitive
+    after it starting with a joint move (a lifted way: bench iiwa pose 33, a depart left
+    joint 4 at 1.1 rad/s) would stop that motion in one tick from rest — both shoulder joints
+    at the iiwa's 300 N m. The joint leg brakes the arm (hold) and starts once it is still."""
+    from skills.primitives import _MoveTo
+
+    speed = {"dq": np.full(7, 0.5)}
+    told: list = []
+    controller = SimpleNamespace(joint_move_active=False, hold=lambda: told.append("hold"),
+                                 brake_posture=lambda: told.append("brake"),
+                                 set_joint_target=lambda q, **kw: told.append(("joints", np.asarray(q))))
+    t = {"now": 0.0}
+    ctx = SimpleNamespace(controller=controller, time_s=lambda: t["now"],
+                          robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.zeros(7), dq=speed["dq"])))
+    run, _ = _run([])
+
+    class Leg(_MoveTo):
+        def start(self, ctx, run):
+            self._start_leg(ctx, np.ones(7))
+
+    leg = Leg(None)
+    leg.start(ctx, run)
+    assert "hold" in told and not any(isinstance(x, tuple) for x in told)
+    t["now"] = 0.1
+    assert leg.tick(ctx, run) is PrimitiveStatus.RUNNING and not any(isinstance(x, tuple) for x in told)
+    speed["dq"] = np.zeros(7)
+    t["now"] = 0.2
+    assert leg.tick(ctx, run) is PrimitiveStatus.RUNNING
+    assert [x for x in told if isinstance(x, tuple)][0][1] == pytest.approx(np.ones(7))
+    # an arm at rest starts at once
+    told.clear()
+    Leg(None).start(ctx, run)
+    assert told and told[0][0] == "joints"
