@@ -121,12 +121,15 @@ class BowRecognize(py_trees.behaviour.Behaviour):
             self._frames.append(self._best.astype(int).tolist())
             name, prob = rec.best()
             self.bb.bow_object, self.bb.bow_probability, self.bb.bow_touches = name, prob, rec.touches
-            self.ctx.report["recognition"] = {
+            decision = {
                 "method": "bag of words (Tactile-SIFT, seed 004)", "object": name, "probability": prob,
                 "touches": rec.touches,
                 "probabilities": dict(zip(rec.classifier.names, np.round(rec.probabilities, 6).tolist())),
-                "frames": self._frames,  # the raw frame of every touch used, counts
             }
+            # the raw frame of every touch used (counts) in the run report; the decision also
+            # in the estimate, where the recording shows it (each class's probability over time)
+            self.ctx.report["recognition"] = {**decision, "frames": self._frames}
+            self.ctx.skill_ctx.estimate.values["recognition"] = decision
             self.feedback_message = f"touch {rec.touches}: {name} p={prob:.3f}"
             log.info("bow_recognize: %s", self.feedback_message)
         self._best, self._best_sum = None, -1.0

@@ -899,9 +899,9 @@ class Recorder:
                 rec.log("estimate/values", rr.TextDocument(text, media_type="text/markdown"))
 
     def _log_sets(self, est: "ShapeEstimate", t_now: float, again: bool = False) -> None:
-        """Edges, corners, regions, hypotheses and the radius: each (small) set logged in full
-        at ``t_now`` when it changed since its last log (with ``again``: also when it did
-        not)."""
+        """Edges, corners, regions, hypotheses, the radius and a recognizer's class
+        probabilities: each (small) set logged in full at ``t_now`` when it changed since its
+        last log (with ``again``: also when it did not)."""
         rec = self.rec
         assert rec is not None
         values = est.values or {}
@@ -920,6 +920,12 @@ class Recorder:
             ("plots/estimate/radius_m", () if radius is None else float(radius),
              lambda: rr.Scalars(math.nan if radius is None else float(radius))),
         )
+        # a recognizer's class probabilities (bag of words: values.recognition), one plot each
+        recognition = values.get("recognition")
+        probs = recognition.get("probabilities") if isinstance(recognition, Mapping) else None
+        if isinstance(probs, Mapping):
+            sets += tuple((f"plots/recognition/{name}", float(p), lambda p=float(p): rr.Scalars(p))
+                          for name, p in probs.items() if isinstance(p, (int, float)) and not isinstance(p, bool))
         for entity, key, archetype in sets:
             if self._due(entity, key, t_now, again):
                 rec.set_time(TIMELINE, duration=t_now)

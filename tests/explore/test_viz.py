@@ -346,6 +346,31 @@ def test_an_estimate_made_in_an_unsampled_last_tick_is_in_the_file(tmp_path: Pat
     assert '"probability": 0.7' in text and '"surface"' in text and "outline_w" not in text
 
 
+def test_a_recognizers_class_probabilities_are_plotted_when_they_change(tmp_path: Path) -> None:
+    """The bag-of-words recognizer's decision (``values.recognition``, planner.bow_behaviours)
+    after each touch: each class's probability a plot, a row where it changed."""
+    robot = make_robot()
+    haptic = HapticLayer(robot)
+    est = ShapeEstimate()
+    path = tmp_path / "bow.rrd"
+    touches = {20: {"cube": 0.6, "cylinder": 0.4}, 60: {"cube": 0.9, "cylinder": 0.1}}
+    with Recorder(path, rate_hz=RATE_HZ) as rec:
+        rec.start(robot)
+        for k in range(100):
+            state = haptic.update()
+            if k in touches:
+                est.values["recognition"] = {"object": "cube", "probability": touches[k]["cube"],
+                                             "touches": 1 + (k == 60), "probabilities": touches[k]}
+            rec.observe(robot, state, est)
+            robot.step()
+    data = read_rrd(path)
+    cube = rows(data["/plots/recognition/cube"], "Scalars:scalars")
+    cylinder = rows(data["/plots/recognition/cylinder"], "Scalars:scalars")
+    assert [v[0] for _, v in cube][:2] == pytest.approx([0.6, 0.9])
+    assert [v[0] for _, v in cylinder][:2] == pytest.approx([0.4, 0.1])
+    assert cube[0][0] < cube[1][0]
+
+
 def test_an_estimate_with_nothing_in_it_logs_no_sets(tmp_path: Path) -> None:
     path = tmp_path / "empty.rrd"
     with Recorder(path) as rec:

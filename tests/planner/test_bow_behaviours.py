@@ -49,7 +49,11 @@ def test_bow_recognize_feeds_one_frame_per_touch_and_reports(tmp_path) -> None:
     for t in touches:  # a touch rises, peaks and leaves: only its peak frame is used
         frames += [empty, (t * 0.3).astype(np.uint16), t, (t * 0.5).astype(np.uint16), empty]
     robot = _Robot(frames)
-    ctx = BehaviourContext(ctx_getter=lambda: SimpleNamespace(robot=robot), clock=lambda: 0.0, namespace="/run")
+    from skills.base import ShapeEstimate
+
+    estimate = ShapeEstimate()
+    ctx = BehaviourContext(ctx_getter=lambda: SimpleNamespace(robot=robot, estimate=estimate), clock=lambda: 0.0,
+                           namespace="/run")
     kind = get_behaviour("bow_recognize")
     b = kind.factory("rec", RecognizeParams(dataset=str(tmp_path), k=8), ctx)
     reader = py_trees.blackboard.Client(name="reader", namespace="/run")
@@ -66,6 +70,8 @@ def test_bow_recognize_feeds_one_frame_per_touch_and_reports(tmp_path) -> None:
     rec = ctx.report["recognition"]
     assert rec["object"] == "shape1" and rec["touches"] == 4
     assert abs(sum(rec["probabilities"].values()) - 1.0) < 1e-5
+    # the decision in the estimate too (the recording plots it), the frames in the report only
+    assert estimate.values["recognition"] == {k: v for k, v in rec.items() if k != "frames"}
 
 
 def test_bow_recognize_fails_with_the_reason_without_a_dataset(tmp_path) -> None:
