@@ -577,6 +577,7 @@ class EnterRegion(_MoveTo):
 
 class ScanUpdateParams(StrictModel):
     model_config = {"title": "scan_update"}
+    fresh_candidates: bool = param(False, description="count the imprint-edge candidates afresh (after the pad was levelled on the face: the boundaries seen before moved with a pad that was not flush)")
 
 
 #: first touches that were no face, each followed by a touch beside it (then: not_face)
@@ -659,6 +660,9 @@ class ScanUpdate(Primitive):
 
     def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
         scan = run.scratch.setdefault(_SCAN, {})
+        if self.p.fresh_candidates:
+            scan.pop("candidate", None)
+            scan["candidates"] = 0
         pose = ctx.controller.commanded_pose
         if not run.last_found:
             if scan.pop("candidate", None) is not None:

@@ -46,6 +46,7 @@ vars:
   sidesteps: 0
   turns: 0
   entries: 0
+  levels: 0
 outputs: [contacts, edge_prior]
 states:
   enter:
@@ -85,6 +86,7 @@ states:
       - {when: "'align_blocked' in events", goto: failure, reason: "the arm cannot level the pad on the face it touched (a joint limit or a singularity on the way: values.align_blocked)"}
       - {when: "'retouch' in events", goto: retouch}
       - {when: "not found", goto: failure, reason: "nothing in the region along the approach direction"}
+      - {when: "'unconfirmed' in events and levels < 1", goto: level}
       - {when: "'unconfirmed' in events", goto: failure, reason: "the imprint edges the touches showed moved with the pad (the pad pressed the face without lying flush on it): no face border confirmed"}
       - {when: "'edge_seen' in events", goto: place}
       - {when: "'face' in events or 'recentre' in events or 'confirm' in events", goto: scan}
@@ -147,6 +149,7 @@ states:
     transitions:
       - {when: failed, goto: failure}
       - {when: "'left_region' in events", goto: failure, reason: "no edge within the region: the face went on to the region's border"}
+      - {when: "'unconfirmed' in events and levels < 1", goto: level}
       - {when: "'unconfirmed' in events", goto: failure, reason: "the imprint edges the touches showed moved with the pad (the pad pressed the face without lying flush on it): no face border confirmed"}
       - {when: "'edge_seen' in events or 'bracketed' in events", goto: place}
       # a touch re-centred or confirming before any flush face came down on an edge or a
@@ -156,6 +159,25 @@ states:
       - {when: "'face' in events or 'miss' in events or 'confirm' in events", goto: scan}
       - {when: "'not_face' in events and touches == 1", goto: failure, reason: "the touch centred on the first imprint is no face, no edge and no strip"}
       - {goto: failure, reason: "a scan touch was neither the face nor a miss (a line or a point imprint): something else is on the face"}
+  level:
+    # the imprint edges the touches showed moved with the pad (a first touch that came down
+    # beside the face's border, re-centred and never levelled: the pad pressing the face at
+    # a slant): level it where it presses, and look at the imprint again, afresh
+    do:
+      - zero_force_align: {force_n: $force_n, max_time_s: $align_time_s, torque_tol_nm: 0.01}
+      - {record_contact: {edge: false, settle_frames: 3}, if: "'align_blocked' not in events"}
+      - {scan_update: {fresh_candidates: true}, if: "'align_blocked' not in events"}
+    set:
+      levels: "levels + 1"
+    transitions:
+      - {when: failed, goto: failure}
+      - {when: "'align_blocked' in events and reconfigs < 1", goto: reconfigure}
+      - {when: "'align_blocked' in events", goto: failure, reason: "the arm cannot level the pad on the face it touched (a joint limit or a singularity on the way: values.align_blocked)"}
+      - {when: "'unconfirmed' in events", goto: failure, reason: "the imprint edges the touches showed moved with the pad, also levelled on the face: no face border confirmed"}
+      - {when: "'edge_seen' in events or 'bracketed' in events", goto: place}
+      - {when: "'retouch' in events", goto: retouch}
+      - {when: "'face' in events or 'miss' in events or 'confirm' in events or 'recentre' in events", goto: scan}
+      - {goto: failure, reason: "the touch levelled on the face is no flush face (a line or a point imprint)"}
   place:
     do:
       - depart: {distance_m: $clearance_m}

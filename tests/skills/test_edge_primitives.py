@@ -492,6 +492,27 @@ def test_an_imprint_edge_counts_only_where_it_stays_put_in_the_world(stays: bool
         assert events == ["confirm"] and run.values["scan_rejected_imprints"] == 1
 
 
+@pytest.mark.parametrize("fresh", [False, True])
+def test_a_levelled_touch_counts_its_imprint_edges_afresh(fresh: bool) -> None:
+    """No face touch yet and the imprint-edge candidates used up (every boundary moved with a
+    pad not flush on the face): the touch is ``unconfirmed``. Levelled on the face
+    (find_edge's state ``level``), ``fresh_candidates`` looks at its boundary as a new
+    candidate (``confirm``), since the ones before said nothing about a flush pad."""
+    from explore.types import Pose
+    from skills.edge_search import _SCAN, MAX_CANDIDATES, ScanUpdate, ScanUpdateParams
+
+    run, _ = _run([])
+    pad = Pose(np.array([0.3, 0.05, 0.2]), np.array([1.0, 0.0, 0.0, 0.0]))
+    run.scratch[_SCAN] = {"candidates": MAX_CANDIDATES, "recentred": True}   # re-centred on it before
+    ctx = SimpleNamespace(controller=SimpleNamespace(commanded_pose=pad))
+    run.last_found = True
+    run.contact = Contact(0.0, ContactKind.TS, pad.position.copy(), np.array([0.0, 0.0, 1.0]), 3.0, np.zeros(2),
+                          0.001, True, {})
+    run.last_tactile, run.last_tool_pose = _imprint(-0.004), pad
+    assert ScanUpdate(ScanUpdateParams(fresh_candidates=fresh)).tick(ctx, run) is PrimitiveStatus.DONE
+    assert run.events == (["confirm"] if fresh else ["unconfirmed"])
+
+
 # two tactile images traced on a drawn pose (bench edge_anywhere, seed 0, pose 13, iiwa; kPa,
 # rows along y, columns along x, travel towards +x): a line whose load tapers towards the
 # leading side (the pad pressing its trailing half harder, the imprint crossing from row 3 to
