@@ -171,16 +171,19 @@ def path_clear(model: ArmModel, q_a: NDArray, q_b: NDArray, box_lo: NDArray, box
                radius_m: float = LINK_RADIUS_M, samples: int = 16) -> bool:
     """Whether the joint line ``q_a`` → ``q_b`` keeps every link point ``radius_m`` off the
     axis-aligned box ``[box_lo, box_hi]`` (world), checked at ``samples`` + 1 configurations;
-    where an end is nearer than that already (the arm starts beside the object), the path
-    must not come nearer than its ends."""
+    a point nearer than that at an end already (the pad and the wrist start at the object)
+    must not come nearer than it is at its ends. Point by point: the pad inside the box at
+    both ends says nothing about the upper arm swinging through it (with one limit for the
+    whole arm, a box around the pad let every path pass: bench Panda pose 1, the upper arm
+    swept into the object beside the robot's shoulder at 0.5 rad/s, 2600 N)."""
     qa, qb = np.asarray(q_a, dtype=float), np.asarray(q_b, dtype=float)
 
-    def gap(q: NDArray) -> float:
-        return float(np.min(_box_distance(link_points(model, q), box_lo, box_hi)))
+    def gaps(q: NDArray) -> NDArray:
+        return _box_distance(link_points(model, q), box_lo, box_hi)
 
-    limit = min(radius_m, gap(qa) - 1e-3, gap(qb) - 1e-3)
+    limit = np.minimum(radius_m, np.minimum(gaps(qa), gaps(qb)) - 1e-3)
     for s in np.linspace(0.0, 1.0, samples + 1)[1:-1]:
-        if gap(qa + s * (qb - qa)) < limit:
+        if np.any(gaps(qa + s * (qb - qa)) < limit):
             return False
     return True
 

@@ -31,6 +31,19 @@ def test_a_box_on_the_joint_line_blocks_it_and_one_off_it_does_not(arm: ArmModel
     assert path_clear(arm, HOME, q_b, far - 0.05, far + 0.05)
 
 
+def test_a_pad_inside_the_box_at_both_ends_does_not_clear_the_arm_swinging_through_it(monkeypatch) -> None:
+    """Two link points: the tool, in the box at both ends and all the way (a reconfiguration
+    beside the object), and the elbow, far from it at both ends, through it halfway. Not
+    clear: the check is point by point, the tool's zero gap is no licence for the elbow (with
+    one limit for the whole arm, every path passed). Nothing coming nearer than it is: clear."""
+    import skills.transit as tr
+
+    monkeypatch.setattr(tr, "link_points", lambda model, q: np.array([[0.0, 0.0, 0.0], [float(q[0]), 0.0, 0.0]]))
+    lo, hi = np.full(3, -0.1), np.full(3, 0.1)
+    assert not path_clear(None, np.array([-1.0]), np.array([1.0]), lo, hi)
+    assert path_clear(None, np.array([0.5]), np.array([1.0]), lo, hi)
+
+
 def test_the_chosen_solution_reaches_the_target_within_the_margin(arm: ArmModel) -> None:
     target = Pose(np.array([-0.45, 0.2, 0.55]), DOWN)
     sols = ik_choices(arm, target, HOME)
