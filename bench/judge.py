@@ -95,6 +95,12 @@ def _field(result: Any, name: str, default: Any = None) -> Any:
     return getattr(result, name, default)
 
 
+def _contact_position(c: Any) -> Any:
+    """A contact's ``position_w``: a :class:`~explore.haptic.fusion.Contact` (a
+    ``RunResult``'s) or its dict (a ``result.json``'s)."""
+    return c.get("position_w") if isinstance(c, Mapping) else getattr(c, "position_w", None)
+
+
 def judge_run(result: Any, truth: SceneTruth) -> dict[str, Any]:
     """Judge a :class:`~explore.app.results.RunResult` or a ``result.json`` dict (module doc).
 
@@ -108,8 +114,8 @@ def judge_run(result: Any, truth: SceneTruth) -> dict[str, Any]:
     edges = [judge_edge(e, truth) for e in (estimates.get("edges") or [])]
     answer = edges[-1] if edges else None
     edge_ok = bool(answer is not None and answer["ok"])
-    positions = [_vec(c["position_w"]) for c in (_field(result, "contacts", []) or [])
-                 if c.get("position_w") is not None]
+    positions = [_vec(p) for p in map(_contact_position, _field(result, "contacts", []) or [])
+                 if p is not None]
     if truth.boxes:
         dists = [1e3 * truth.nearest_edge(p)[1] for p in positions]
     elif truth.bars:

@@ -10,8 +10,9 @@ Conventions (see ``docs/conventions.md``):
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -173,6 +174,17 @@ class Pose:
 
     def to_dict(self) -> dict[str, list[float]]:
         return {"position": self.position.tolist(), "quat_xyzw": self.quat_xyzw.tolist()}
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> "Pose":
+        """The pose :meth:`to_dict` wrote, bit for bit (missing keys: the identity's). A
+        quaternion written as a unit one (within 1e-12) is kept as it is: normalising it again
+        may move its last bits."""
+        pose = cls(data.get("position", (0.0, 0.0, 0.0)), data.get("quat_xyzw", (0.0, 0.0, 0.0, 1.0)))
+        q = np.asarray(data.get("quat_xyzw", (0.0, 0.0, 0.0, 1.0)), dtype=float).reshape(-1)
+        if abs(_sqrt(float(q.dot(q))) - 1.0) <= 1e-12:
+            object.__setattr__(pose, "quat_xyzw", q)
+        return pose
 
 
 @dataclass(frozen=True)

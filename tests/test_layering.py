@@ -11,7 +11,10 @@ points down:
     explore       the ground floor: everything in explore/ but explore/app/      sim/ beside it:
                                                                                   the ground floor only
 
-Test helpers (``testing.py``) may import the simulator to run a skill on a scene.
+Test helpers (``testing.py``) may import the simulator to run a skill on a scene. One
+entry point is exempt (:data:`ENTRY_POINTS`): ``explore/__init__.py``'s ``run_plan`` hands the
+call on to the top floor's ``explore.app.api`` — that one module, imported inside a function
+(never at module level, so ``import explore`` loads no floor above the ground).
 """
 from __future__ import annotations
 
@@ -50,6 +53,9 @@ RULES: dict[str, Rule] = {
 #: test helpers may import the simulator to run a skill on a scene (DESIGN.md) — not in sim/
 HELPERS = {"testing.py"}
 HELPER_MAY_IMPORT = ("sim",)
+#: file -> the modules it may import from above its floor, inside a function body only: the
+#: package's Python entry point ``explore.run_plan`` (docs/architecture.md)
+ENTRY_POINTS: dict[str, tuple[str, ...]] = {"explore/__init__.py": ("explore.app.api",)}
 
 
 def _module_name(path: Path, root: Path) -> str:
@@ -57,14 +63,27 @@ def _module_name(path: Path, root: Path) -> str:
     return ".".join(parts[:-1] if parts[-1] == "__init__" else parts)
 
 
-def imports(path: Path, root: Path = ROOT) -> list[tuple[int, str]]:
+def _in_functions(tree: ast.AST) -> set[int]:
+    """Line numbers of the import statements inside a function body (at any depth)."""
+    lines: set[int] = set()
+    for fn in ast.walk(tree):
+        if isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+            lines |= {n.lineno for n in ast.walk(fn) if isinstance(n, (ast.Import, ast.ImportFrom))}
+    return lines
+
+
+def imports(path: Path, root: Path = ROOT, *, in_functions: set[int] | None = None) -> list[tuple[int, str]]:
     """``(line, module)`` of every import in ``path``; ``from . import x`` resolved against
-    the file's package (so ``from .. import planner`` is seen as well)."""
+    the file's package (so ``from .. import planner`` is seen as well). With
+    ``in_functions``, the lines of those inside a function body are added to that set."""
     package = _module_name(path, root).split(".")
     if path.name != "__init__.py":
         package = package[:-1]
     out: list[tuple[int, str]] = []
-    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+    tree = ast.parse(path.read_text(), str(path))
+    if in_functions is not None:
+        in_functions |= _in_functions(tree)
+    for node in ast.walk(tree):
         if isinstance(node, ast.Import):
             out += [(node.lineno, a.name) for a in node.names]
         elif isinstance(node, ast.ImportFrom):
@@ -93,9 +112,13 @@ def violations(rule: Rule, root: Path = ROOT) -> list[str]:
         forbidden = rule.forbidden
         if path.name in HELPERS and rule.folder != "sim":
             forbidden = tuple(f for f in forbidden if not _matches(f, HELPER_MAY_IMPORT))
-        for line, mod in imports(path, root):
+        rel = path.relative_to(root).as_posix()
+        inside: set[int] = set()
+        for line, mod in imports(path, root, in_functions=inside):
+            if mod in ENTRY_POINTS.get(rel, ()) and line in inside:
+                continue  # the entry point, imported when called (ENTRY_POINTS)
             if _matches(mod, forbidden):
-                bad.append(f"{path.relative_to(root)}:{line}: imports {mod}")
+                bad.append(f"{rel}:{line}: imports {mod}")
     return bad
 
 
@@ -153,3 +176,31 @@ def test_a_test_helper_may_import_the_simulator_but_not_the_application(tmp_path
         "skills/testing.py": "def f():\n    from sim.world import World\n    from explore.app.run import run_plan\n",
     })
     assert violations(RULES["skills"], root) == ["skills/testing.py:3: imports explore.app.run"]
+
+
+def test_the_entry_point_may_import_only_its_module_and_only_inside_a_function(tmp_path: Path) -> None:
+    """explore/__init__.py's run_plan imports explore.app.api when called: allowed; the same
+    import at module level, another application module, or the same import in another
+    ground-floor file are reported."""
+    root = _tree(tmp_path, {
+        "explore/__init__.py": ("from explore.app.api import OPTIONS\n\n"
+                                "def run_plan(plan):\n    from explore.app.api import run_plan as run\n"
+                                "    return run(plan)\n\n"
+                                "def other():\n    from explore.app.run import RunOptions\n"),
+        "explore/types.py": "def f():\n    from explore.app.api import run_plan\n",
+        "explore/app/__init__.py": "",
+        "explore/app/api.py": "import planner\n",
+    })
+    assert violations(RULES["ground floor"], root) == [
+        "explore/__init__.py:1: imports explore.app.api",
+        "explore/__init__.py:8: imports explore.app.run",
+        "explore/types.py:2: imports explore.app.api",
+    ]
+
+
+def test_the_real_entry_point_is_the_function_level_import_it_claims() -> None:
+    """The exemption is in use: explore/__init__.py imports explore.app.api in a function."""
+    inside: set[int] = set()
+    found = [(line, mod) for line, mod in imports(ROOT / "explore" / "__init__.py", in_functions=inside)
+             if mod.startswith("explore.app")]
+    assert found and all(mod == "explore.app.api" and line in inside for line, mod in found)

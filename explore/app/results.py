@@ -52,7 +52,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
 
-from explore.haptic.fusion import Contact
+from explore.haptic.fusion import Contact, ContactKind
 from explore.io import file_sha256, to_jsonable, write_json
 
 __all__ = [
@@ -137,25 +137,35 @@ def upgraded_status(status: str, reason: str | None) -> str:
     return status
 
 
-def _contact_dict(c: Any) -> dict[str, Any]:
-    if isinstance(c, Mapping):
-        return to_jsonable(dict(c))
-    return to_jsonable(c.to_dict())
+def _contact(c: Any, i: int) -> Contact:
+    """A :class:`Contact` from a contact or its ``to_dict()`` (``result.json``'s form)."""
+    if isinstance(c, Contact):
+        return c
+    if not isinstance(c, Mapping):
+        raise ValueError(f"contacts[{i}]: expected a Contact or its dict, got {type(c).__name__}")
+    try:
+        return Contact.from_dict(c)
+    except (KeyError, TypeError, ValueError) as exc:
+        what = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc)
+        raise ValueError(f"contacts[{i}]: not a contact ({what})") from None
 
 
 @dataclass
 class RunResult:
     """The outcome of one run; :meth:`to_dict` is the ``result.json`` content (see module doc).
 
-    ``contacts`` may be given as ``Contact`` objects or their dicts (kept as dicts);
-    ``counts`` is derived from them when left empty. :meth:`from_dict` inverts :meth:`to_dict`.
+    ``contacts`` are :class:`~explore.haptic.fusion.Contact` objects (``c.kind``,
+    ``c.position_w``, ``c.to_dict()``); they may be given as their dicts (``result.json``'s
+    form), which are turned into contacts (a malformed one is a ``ValueError`` naming its
+    index). ``counts`` is derived from them when left empty. :meth:`from_dict` inverts
+    :meth:`to_dict`.
     """
 
     status: RunStatus
     seed: int | None = None
     plan: str | None = None
     file_versions: dict[str, str] = field(default_factory=dict)
-    contacts: list[dict[str, Any]] = field(default_factory=list)
+    contacts: list[Contact] = field(default_factory=list)
     estimates: dict[str, Any] = field(default_factory=dict)
     alignment: dict[str, float | None] = field(default_factory=dict)
     recognition: dict[str, Any] = field(default_factory=dict)
@@ -172,10 +182,10 @@ class RunResult:
     def __post_init__(self) -> None:
         if self.status not in RUN_STATUSES:
             raise ValueError(f"status must be one of {RUN_STATUSES}, got {self.status!r}")
-        self.contacts = [_contact_dict(c) for c in self.contacts]
+        self.contacts = [_contact(c, i) for i, c in enumerate(self.contacts)]
         if not self.counts:
-            kinds = [str(c.get("kind", "")).upper() for c in self.contacts]
-            self.counts = {"ts": kinds.count("TS"), "fts": kinds.count("FTS")}
+            kinds = [c.kind for c in self.contacts]
+            self.counts = {"ts": kinds.count(ContactKind.TS), "fts": kinds.count(ContactKind.FTS)}
 
     # -- convenience ----------------------------------------------------------------------
     @classmethod
@@ -245,10 +255,6 @@ class RunResult:
             "real_time_factor": self.real_time_factor,
         }
 
-    def contact_objects(self) -> list[Any]:
-        """The contacts as :class:`~explore.haptic.fusion.Contact` objects."""
-        return [Contact.from_dict(c) for c in self.contacts]
-
     # -- (de)serialisation ----------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
         """The ``result.json`` content: plain JSON, NaN → ``null``."""
@@ -261,7 +267,7 @@ class RunResult:
             "seed": self.seed,
             "plan": self.plan,
             "file_versions": dict(self.file_versions),
-            "contacts": self.contacts,
+            "contacts": [c.to_dict() for c in self.contacts],
             "estimates": self.estimates,
             "alignment": self.alignment,
             "recognition": self.recognition,

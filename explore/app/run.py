@@ -29,10 +29,11 @@ working directory).
 from __future__ import annotations
 
 import logging
+import os
 import signal
 import threading
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any, Callable
 
@@ -41,10 +42,10 @@ import py_trees
 from explore.app.recorder import Recorder
 from explore.app.results import RunResult, write_result_json
 from explore.config import Problems
-from explore.errors import ExploreError, Location
+from explore.errors import ConfigError, ExploreError, Location
 from planner import build_tree, halt_tree, load_plan, plan_library, reset_blackboard
 from planner.behaviours import read_blackboard
-from planner.plan import BEHAVIOUR_REFS, BehaviourNode, PlanFile
+from planner.plan import BEHAVIOUR_REFS, BehaviourNode, PlanFile, bind_skills
 from sim.arm import ROBOT_FILES, load_robot_file
 from sim.bodies import body_shapes
 from sim.faults import FaultyRobot, faults_from_sensor_refs, robot_sensor_refs
@@ -187,17 +188,37 @@ def _used_files(plan: PlanFile, library: SkillLibrary, scene_path: Path, robot_p
     return seen
 
 
-def run_plan(plan_ref: str | Path, options: RunOptions | None = None,
-             library: SkillLibrary | None = None,
-             on_progress: Callable[[float, float], None] | None = None) -> RunResult:
-    """Run ``plan_ref`` (a shipped plan name or a path); returns the written :class:`RunResult`."""
-    opts = options or RunOptions()
-    library = library or SkillLibrary.default()
+def _the_plan(plan_ref: str | Path | PlanFile, library: SkillLibrary, opts: RunOptions) -> PlanFile:
+    """The plan to run, checked before anything moves: a name or path is loaded with the
+    options' overrides; a loaded plan (:func:`planner.load_plan`'s) is taken as it is, its
+    skill leaves bound here — it was read already, so ``plan_overrides``/``skill_params``
+    cannot reach it (an error), ``robot`` replaces its arm."""
     overrides = dict(opts.plan_overrides or {})
+    if isinstance(plan_ref, PlanFile):
+        if overrides or opts.skill_params:
+            raise ConfigError(f"plan '{plan_ref.name}' is loaded already: plan_overrides and skill_params "
+                              "apply while a plan file is read; pass its path, or load it with "
+                              "planner.load_plan(path, overrides=..., skill_params=...)")
+        plan = plan_ref if opts.robot is None else replace(plan_ref, robot=robot_option(str(opts.robot)))
+        bind_skills(plan, plan_library(plan, library))
+        return plan
+    if not isinstance(plan_ref, (str, os.PathLike)):
+        raise ConfigError(f"plan: expected a shipped plan name, a plan file path or a loaded plan "
+                          f"(planner.load_plan), got {type(plan_ref).__name__}")
     if opts.robot is not None:
         overrides["robot"] = robot_option(str(opts.robot))
-    plan = load_plan(plan_ref, library, overrides=overrides or None,
-                     skill_params=opts.skill_params)  # validated before anything moves
+    return load_plan(plan_ref, library, overrides=overrides or None, skill_params=opts.skill_params)
+
+
+def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
+             library: SkillLibrary | None = None,
+             on_progress: Callable[[float, float], None] | None = None) -> RunResult:
+    """Run ``plan_ref`` (a shipped plan name, a path, or a plan :func:`planner.load_plan`
+    loaded); returns the written :class:`RunResult`. Anything else is a one-line
+    :class:`~explore.errors.ConfigError` naming its type."""
+    opts = options or RunOptions()
+    library = library or SkillLibrary.default()
+    plan = _the_plan(plan_ref, library, opts)  # validated before anything moves
     library = plan_library(plan, library)  # with the plan's own skill files (``skills:``)
     seed = plan.seed if opts.seed is None else int(opts.seed)
     out_dir = Path(opts.out_dir)

@@ -176,8 +176,10 @@ class Contact:
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "Contact":
-        pose = data.get("tool_pose") or {}
-        return cls(
+        """The contact :meth:`to_dict` wrote, bit for bit: a normal (and the tool pose's
+        quaternion, :meth:`Pose.from_dict`) written as a unit vector within 1e-12 is kept as
+        written, not normalised again (that may move its last bits)."""
+        c = cls(
             time_s=data["time_s"],
             kind=ContactKind(data["kind"]),
             position_w=data["position_w"],
@@ -187,10 +189,12 @@ class Contact:
             sigma_m=math.nan if data.get("sigma_m") is None else data["sigma_m"],
             safe=data["safe"],
             features=dict(data.get("features") or {}),
-            tool_pose=Pose(
-                pose.get("position", (0.0, 0.0, 0.0)), pose.get("quat_xyzw", (0.0, 0.0, 0.0, 1.0))
-            ),
+            tool_pose=Pose.from_dict(data.get("tool_pose") or {}),
         )
+        n = _vec(data["normal_w"], 3, "normal_w")
+        if abs(float(np.linalg.norm(n)) - 1.0) <= 1e-12:
+            object.__setattr__(c, "normal_w", n)
+        return c
 
     def __eq__(self, other: object) -> bool:  # exact, for determinism tests
         if not isinstance(other, Contact):

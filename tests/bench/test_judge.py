@@ -13,12 +13,24 @@ EDGE = TRUTH.highest_edge(min_length_m=0.2)
 
 
 def contact(p):
+    """A TS-contact at ``p`` as result.json holds it."""
     return {"time_s": 0.0, "kind": "TS", "position_w": list(map(float, p)), "normal_w": [0, 0, 1],
-            "force_n": 8.0}
+            "force_n": 8.0, "position_pad_m": [0.0, 0.0], "sigma_m": 0.002, "safe": True}
 
 
 def result(status, edges, contacts=()):
     return RunResult(status=status, contacts=list(contacts), estimates={"edges": edges})
+
+
+def test_a_run_result_and_its_result_json_are_judged_alike():
+    """RunResult.contacts are Contact objects, result.json's are dicts: the same judgement."""
+    mid = EDGE.midpoint + 0.02 * EDGE.bisector  # a face contact, 20 mm off the edge
+    r = result("success", [{"start": EDGE.start.tolist(), "end": EDGE.end.tolist()}],
+               [contact(EDGE.midpoint), contact(mid)])
+    typed, as_json = judge_run(r, TRUTH), judge_run(r.to_dict(), TRUTH)
+    assert typed == as_json
+    assert typed["contacts"] == 2 and typed["face_contacts"] == 1
+    assert typed["contact_edge_mm_max"] == pytest.approx(20.0, abs=1e-6)
 
 
 def test_the_true_edge_is_judged_without_error_in_either_direction():

@@ -156,7 +156,7 @@ def test_run_result_round_trip(tmp_path: Path) -> None:
 
     back = read_result_json(path)
     assert back.to_dict() == res.to_dict()
-    c0, c1 = back.contact_objects()
+    c0, c1 = back.contacts
     assert c0 == est.contacts[0]  # exact round trip
     assert c1.kind is ContactKind.FTS and math.isnan(c1.sigma_m) and not c1.safe
     assert np.array_equal(c1.position_w, est.contacts[1].position_w)
