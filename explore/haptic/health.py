@@ -20,13 +20,20 @@ simulator injected anything. What they find:
 - **latency**: samples or frames older than ``latency_tolerance_s`` when they arrive (reported,
   but the data stay in use: late is not wrong).
 
-Degradation: while the tactile sensor is faulty (and ``recovery_s`` after the last faulty
-frame) the layer hands out *blind* tactile features (no contact, ``fault`` set), so fusion
-makes FTS-contacts from the F/T sensor instead and no skill acts on a stuck taxel. While the
-F/T sensor is saturated, frozen or non-finite, FTS-contacts are withheld (their location
-comes from torques that are no longer measured); TS-contacts stay, marked with ``ft_fault``.
-F/T bias drift and a moving object are not detectable here (a drifting bias looks like a
-light border contact); the safety monitor still bounds the measured force.
+Degradation: stuck and dead taxels, once found, are *repaired* while they are few (at most
+``max_bad_fraction`` of the array, a quarter): :meth:`SensorHealth.repair` replaces each by
+the mean of its working neighbours (the defect-pixel correction of imaging sensors), so the
+frame stays a tactile image and TS-contacts go on (12 dead taxels of 84 leave the imprint's
+shape; blinding the whole array for them would throw away the sensor). More bad taxels than
+that, a NaN frame or a dropout make the frame *blind*: while the tactile sensor is faulty
+(and ``recovery_s`` after the last faulty frame) the layer hands out tactile features
+without a contact and with ``fault`` set, so fusion makes FTS-contacts from the F/T sensor
+instead and no skill acts on a stuck taxel. While the F/T sensor is saturated, frozen or
+non-finite, FTS-contacts are withheld (their location comes from torques that are no longer
+measured); TS-contacts stay, marked with ``ft_fault``. A drifting F/T force zero is found
+and removed out of contact by :mod:`explore.haptic.ft_zero` (reported here as
+``ft_bias_drift``); a moving object is not detectable here; the safety monitor still bounds
+the measured force.
 """
 from __future__ import annotations
 
@@ -35,6 +42,8 @@ import math
 from typing import Any
 
 import numpy as np
+
+from scipy.ndimage import convolve
 
 from explore.haptic.fusion import Contact, ContactKind
 from explore.haptic.kinesthetic import KinestheticEstimate
@@ -54,7 +63,7 @@ class SensorHealth:
     def __init__(self, tactile_spec: TactileSensorSpec, ft_spec: ForceTorqueSensorSpec,
                  perception: TactilePerception, *, stale_periods: float = 3.0, stuck_frames: int = 50,
                  ft_stuck_samples: int = 10, latency_tolerance_s: float = 0.005,
-                 recovery_s: float = 0.5) -> None:
+                 recovery_s: float = 0.5, max_bad_fraction: float = 0.25) -> None:
         self.tactile_spec = tactile_spec
         self.ft_spec = ft_spec
         self.stale_s = stale_periods / tactile_spec.frame_rate_hz
@@ -62,6 +71,7 @@ class SensorHealth:
         self.ft_stuck_samples = int(ft_stuck_samples)
         self.latency_tolerance_s = float(latency_tolerance_s)
         self.recovery_s = float(recovery_s)
+        self.max_bad_fraction = float(max_bad_fraction)
         self._ft_period = 1.0 / ft_spec.rate_hz
         self._frame_period = 1.0 / tactile_spec.frame_rate_hz
         self._taxels_noisy = tactile_spec.noise_counts > 0
@@ -79,6 +89,7 @@ class SensorHealth:
         n = self.tactile_spec.rows * self.tactile_spec.cols
         self._prev_counts: np.ndarray | None = None
         self._same = np.zeros(n, dtype=np.int64)
+        self._bad = np.zeros(n, dtype=bool)  # stuck or dead taxels found (repaired while few)
         self._last_seq: int | None = None
         self._last_arrival = 0.0
         self._arrivals = 0
@@ -120,7 +131,37 @@ class SensorHealth:
         """Detected fault kinds with the number of ticks/samples each was seen, and events."""
         return {"detected": dict(sorted(self.counts.items())), "events": list(self.events)}
 
+    def note(self, kind: str, sensor: str, now: float, message: str) -> None:
+        """Record a fault another detector found (``explore.haptic.ft_zero``): counted per
+        call, one event when it starts."""
+        self._note(kind, sensor, now, message)
+
     # ------------------------------------------------------------------ tactile
+    @property
+    def bad_taxels(self) -> np.ndarray:
+        """Flat indices of the taxels found stuck or dead (as of the last frame)."""
+        return np.flatnonzero(self._bad)
+
+    def repair(self, frame: TactileFrame) -> TactileFrame:
+        """``frame`` with every taxel found stuck or dead replaced by the mean of its working
+        8-neighbours (0 where none works), while they are at most ``max_bad_fraction`` of the
+        array; else, or with none found, ``frame`` itself (then :meth:`tactile` makes it blind)."""
+        n_bad = int(self._bad.sum())
+        if n_bad == 0 or n_bad > self.max_bad_fraction * self._bad.size:
+            return frame
+        c = np.asarray(frame.counts, dtype=float)
+        bad = self._bad.reshape(c.shape)
+        good = (~bad).astype(float)
+        if not np.all(np.isfinite(c[~bad])):
+            return frame  # a NaN frame: blind anyway
+        ring = np.ones((3, 3))
+        ring[1, 1] = 0.0
+        total = convolve(np.where(bad, 0.0, c), ring, mode="constant")
+        n = convolve(good, ring, mode="constant")
+        fixed = c.copy()
+        fixed[bad] = np.where(n[bad] > 0, np.rint(total[bad] / np.maximum(n[bad], 1.0)), 0.0)
+        return TactileFrame(fixed.astype(np.asarray(frame.counts).dtype), frame.time_s, frame.spec, frame.sequence)
+
     def tactile(self, frame: TactileFrame, features: TactileFeatures, now: float) -> TactileFeatures:
         """The features to use this tick: ``features`` when the sensor is healthy, else blind
         features carrying the reason in ``fault``."""
@@ -174,18 +215,23 @@ class SensorHealth:
                 else:
                     self._same[~unchanged] = 0
                 bad = self._same >= self.stuck_frames
+                self._bad = bad
                 if bad.any():
                     idx = np.flatnonzero(bad)
                     dead = idx[c[idx] <= self.tactile_spec.threshold_counts]
                     stuck = idx[c[idx] > self.tactile_spec.threshold_counts]
                     parts = []
+                    many = len(idx) > self.max_bad_fraction * len(c)
+                    how = (f"more than {self.max_bad_fraction:.0%} of the array: blind" if many
+                           else "repaired from their neighbours")
                     if len(stuck):
                         parts.append(f"{len(stuck)} taxel(s) stuck")
-                        self._note("stuck_taxels", "tactile", now, f"taxels {stuck.tolist()} stuck")
+                        self._note("stuck_taxels", "tactile", now, f"taxels {stuck.tolist()} stuck ({how})")
                     if len(dead):
                         parts.append(f"{len(dead)} taxel(s) dead")
-                        self._note("dead_taxels", "tactile", now, f"taxels {dead.tolist()} dead")
-                    fault = ", ".join(parts) + f" (unchanged for {self.stuck_frames} frames)"
+                        self._note("dead_taxels", "tactile", now, f"taxels {dead.tolist()} dead ({how})")
+                    if many:  # too few working taxels to repair them from
+                        fault = ", ".join(parts) + f" (unchanged for {self.stuck_frames} frames)"
             self._prev_counts = c.copy()
         return fault
 

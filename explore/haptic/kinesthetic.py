@@ -379,6 +379,8 @@ class KinestheticPerception:
         self.filter = WrenchFilter(window)
         self._bias = np.asarray(ft_spec.bias, dtype=float) if subtract_bias else np.zeros(6)
         self._offset = np.zeros(6)
+        self._zero = np.zeros(6)  # the drifted zero found out of contact (explore.haptic.ft_zero)
+        self._zero_on = False
         self._range = ft_spec.range
         k = _median_noise_factor(self.filter.window)
         self._sigma_f = ft_spec.noise_force_n * k
@@ -400,6 +402,19 @@ class KinestheticPerception:
     def offset(self) -> FloatArray:
         """Extra offset found by :meth:`tare`, subtracted after the spec's bias."""
         return self._offset.copy()
+
+    @property
+    def zero_correction(self) -> FloatArray:
+        """The force zero's drift found out of contact, subtracted after the tare offset
+        (:meth:`correct_zero`; (6,), torques 0)."""
+        return self._zero.copy()
+
+    def correct_zero(self, force_n: ArrayLike) -> None:
+        """Subtract ``force_n`` (3,), F/T axes, from every later sample's force: the sensor's
+        force zero as :class:`explore.haptic.ft_zero.ForceZeroTracker` found it out of contact."""
+        f = np.asarray(force_n, dtype=float).reshape(3)
+        self._zero = np.concatenate([f, np.zeros(3)])
+        self._zero_on = bool(np.any(f != 0.0))
 
     def reset(self) -> None:
         """Forget the filter history and the contact state (keeps the tare offset)."""
@@ -429,7 +444,10 @@ class KinestheticPerception:
     # --------------------------------------------------------------- process
     def compensate(self, raw: Wrench, ft_pose: Pose) -> Wrench:
         """Bias-, offset- and gravity-compensated single sample (not filtered)."""
-        unbiased = Wrench.from_array(raw.as_array() - self._bias - self._offset, raw.time_s, raw.frame)
+        a = raw.as_array() - self._bias - self._offset
+        if self._zero_on:
+            a = a - self._zero
+        unbiased = Wrench.from_array(a, raw.time_s, raw.frame)
         return compensate_gravity(
             unbiased, ft_pose.R, self.pad.mass_kg, self.pad.com_in_ft_m, self.gravity
         )

@@ -182,6 +182,18 @@ def _border_press(x_m: float = 0.015, force_n: float = 5.0):
     return scripted_robot(wrench, counts)
 
 
+def load_tactile_spec():
+    from sim.arm import load_robot_file
+
+    return load_robot_file("iiwa")[0].tactile_spec()
+
+
+def load_ft_spec():
+    from sim.arm import load_robot_file
+
+    return load_robot_file("iiwa")[0].ft_spec()
+
+
 def _contacts(robot, seconds: float) -> tuple[HapticLayer, list]:
     haptic = HapticLayer(robot)
     kinds = []
@@ -198,19 +210,60 @@ def test_healthy_press_gives_ts_contacts() -> None:
     assert haptic.health.summary()["detected"] == {}
 
 
-def test_dead_taxels_are_detected_and_fusion_falls_back_to_fts() -> None:
-    robot = FaultyRobot(_border_press(), FaultSpec(dead_taxels=20), np.random.default_rng(1))
+def test_a_few_dead_taxels_are_detected_and_repaired_so_ts_contacts_go_on() -> None:
+    healthy, _ = _contacts(_border_press(), 0.4)
+    robot = FaultyRobot(_border_press(), FaultSpec(dead_taxels=12), np.random.default_rng(1))
     haptic, kinds = _contacts(robot, 0.4)
-    # TS while the dead taxels are unproven, FTS from ~50 frames (0.2 s) on
+    # found after ~50 frames (0.2 s), then repaired from their neighbours: TS all the way
+    assert set(kinds[20:]) == {"TS"}
+    det = haptic.health.summary()
+    assert "dead_taxels" in det["detected"] and len(haptic.health.bad_taxels) == 12
+    assert "repaired from their neighbours" in next(e["message"] for e in det["events"] if e["fault"] == "dead_taxels")
+    assert haptic.state.tactile.fault is None
+    # the repaired imprint locates the press as the healthy one does (x = 15 mm)
+    got, want = haptic.state.contact.position_pad_m, healthy.state.contact.position_pad_m
+    assert np.linalg.norm(got - want) < 1e-3
+
+
+def test_many_dead_taxels_blind_the_array_and_fusion_falls_back_to_fts() -> None:
+    robot = FaultyRobot(_border_press(), FaultSpec(dead_taxels=30), np.random.default_rng(1))
+    haptic, kinds = _contacts(robot, 0.4)
+    # TS while the dead taxels are unproven, FTS from ~50 frames (0.2 s) on: 30 of 84 are
+    # more than a quarter, too many to repair
     assert kinds[-1] == "FTS" and "TS" not in kinds[-100:]
     assert "dead_taxels" in haptic.health.summary()["detected"]
     assert "dead" in haptic.state.tactile.fault and not haptic.state.tactile.in_contact
 
 
-def test_stuck_taxels_are_detected() -> None:
+def test_stuck_taxels_are_detected_and_repaired() -> None:
     robot = FaultyRobot(_border_press(), FaultSpec(stuck_taxels=3), np.random.default_rng(2))
     haptic, kinds = _contacts(robot, 0.4)
-    assert "stuck_taxels" in haptic.health.summary()["detected"] and kinds[-1] == "FTS"
+    assert "stuck_taxels" in haptic.health.summary()["detected"] and kinds[-1] == "TS"
+    bad = robot.injector.stuck_index
+    assert np.array_equal(haptic.health.bad_taxels, bad)
+    # a stuck taxel reads its neighbours' mean in the frame the perception sees
+    frame = robot.raw_tactile()
+    fixed = np.asarray(haptic.health.repair(frame).counts, dtype=float).reshape(-1)
+    assert not np.array_equal(fixed[bad], np.asarray(frame.counts).reshape(-1)[bad])
+
+
+def test_repair_replaces_a_bad_taxel_by_the_mean_of_its_working_neighbours() -> None:
+    from explore.haptic.health import SensorHealth
+    from explore.haptic.tactile import TactilePerception
+    from explore.types import TactileFrame
+
+    spec = load_tactile_spec()
+    health = SensorHealth(spec, load_ft_spec(), TactilePerception(spec))
+    counts = np.arange(spec.rows * spec.cols, dtype=float).reshape(spec.rows, spec.cols) * 10.0
+    frame = TactileFrame(counts.astype(np.int64), 0.0, spec)
+    assert health.repair(frame) is frame  # nothing found bad: the frame itself
+    health._bad[[spec.cols + 1, 0]] = True  # taxel (1, 1) and the corner (0, 0)
+    fixed = np.asarray(health.repair(frame).counts)
+    # (1, 1): its 8 neighbours but the bad corner (0, 0): (10+20+140+160+280+290+300)/7
+    assert fixed[1, 1] == round((10 + 20 + 140 + 160 + 280 + 290 + 300) / 7)
+    assert fixed[0, 0] == round((10 + 140) / 2)  # (0, 1) and (1, 0); (1, 1) is bad too
+    assert np.array_equal(np.delete(fixed.reshape(-1), [0, spec.cols + 1]),
+                          np.delete(np.asarray(frame.counts).reshape(-1), [0, spec.cols + 1]))
 
 
 def test_nan_frames_and_dropouts_are_detected() -> None:
