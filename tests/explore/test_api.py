@@ -139,3 +139,17 @@ def test_a_malformed_contact_is_a_value_error_naming_its_index() -> None:
         RunResult(status="success", contacts=[good, {k: v for k, v in good.items() if k != "safe"}])
     with pytest.raises(ValueError, match=r"contacts\[0\]: expected a Contact or its dict, got str"):
         RunResult(status="success", contacts=["TS"])  # type: ignore[list-item]
+
+
+def test_the_round_trip_keeps_unit_vectors_bit_for_bit() -> None:
+    """A normal and a tool quaternion written as unit vectors read back as written:
+    normalising these two again would move their last bits (found in real runs)."""
+    normal = [0.18881711923692265, -0.19839032737660414, 0.9617636786063786]
+    quat = [2.7303911589595355e-06, 0.9999556563425358, 0.008430466503208469, -0.004196733926705387]
+    d = {"time_s": 1.5, "kind": "TS", "position_w": [0.5, 0.1, 0.3], "normal_w": normal, "force_n": 3.0,
+         "position_pad_m": [0.001, -0.002], "sigma_m": 0.002, "safe": True, "features": {"type": "edge"},
+         "tool_pose": {"position": [0.5, 0.1, 0.31], "quat_xyzw": quat}}
+    r = RunResult.from_dict({"schema_version": 3, "status": "success", "contacts": [d]})
+    assert r.contacts[0].normal_w.tolist() == normal and r.contacts[0].tool_pose.quat_xyzw.tolist() == quat
+    assert r.to_dict()["contacts"] == [d]
+    assert RunResult.from_dict(r.to_dict()).to_dict() == r.to_dict()
