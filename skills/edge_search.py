@@ -257,6 +257,14 @@ class RoomAlongEdge(_MoveTo):
         ends = [now.position + s_ * p.along_m * x + t * ROOM_DEPTH_M * y + d * z
                 for s_ in (-1.0, 1.0) for t in (-1.0, 1.0) for d in (0.0, ROOM_DEPTH_M)]
         lo, hi = np.min(ends, axis=0) - 0.03, np.max(ends, axis=0) + 0.03
+        # or, where a skill before this one had a prior of the object (find_edge's region:
+        # values.object_box_w), its box: an object beside the arm's shoulder reaches farther
+        # than ROOM_DEPTH_M from the edge (bench Panda pose 1: the upper arm swept into it),
+        # and a box round the pad as wide as that would hold the shoulder itself (a point
+        # inside at both ends is checked against nothing: path_clear)
+        known = (getattr(ctx, "estimate", None) and ctx.estimate.values.get("object_box_w")) or None
+        if isinstance(known, dict) and "lo" in known and "hi" in known:
+            lo, hi = np.asarray(known["lo"], dtype=float), np.asarray(known["hi"], dtype=float)
         half = (0.5 * run.pad_size_m[0], 0.5 * run.pad_size_m[1])
         seen: list[tuple[float, np.ndarray, tuple[float, float], Pose]] = []
 
@@ -1001,7 +1009,9 @@ class PlaceAcrossEdge(_MoveTo):
     over it from the face, pitched by ``tilt_deg``, ``clearance_m`` off it. Without an edge
     imprint (the scan bracketed the border between a face touch and a miss) the edge is taken
     across the scan direction, midway between the face's last known point under the pad and
-    the miss. Publishes ``edge_prior`` (point, direction, face normal, outward, source)."""
+    the miss. Publishes ``edge_prior`` (point, direction, face normal, outward, source) and,
+    with a region prior, ``estimate.values['object_box_w']`` (the box the object is believed
+    to be in, for the joint moves of the skills after it)."""
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
         p = self.p
@@ -1095,6 +1105,10 @@ class PlaceAcrossEdge(_MoveTo):
                 "either way round)")
         (_, _, gap), poses = best
         run.values["place_link_gap_m"] = round(float(gap), 4) if math.isfinite(gap) else None
+        if run.params.get("region_center"):
+            # where the object is believed to be, for the skills after this one (their
+            # joint moves keep the links off it: room_along_edge)
+            ctx.estimate.values["object_box_w"] = {"lo": [float(v) for v in lo], "hi": [float(v) for v in hi]}
         run.values["edge_prior"] = {"point": [float(v) for v in edge["point"]], "direction": [float(v) for v in e],
                                     "face_normal": [float(v) for v in n], "outward": [float(v) for v in out] if edge["outward"] is not None else None,
                                     "source": edge["source"]}

@@ -419,6 +419,9 @@ def test_place_across_edge_takes_a_way_the_arm_follows(monkeypatch) -> None:
     # the arm follows only the pad turned half round (its x along -x)
     run, prim = place(lambda pose: float(pose.R[0, 0]) < 0)
     assert float(prim.waypoints[-1].R[0, 0]) < 0 and run.values["across_deg"] == 25.0
+    # the object's box from the region prior, for the skills after it (its middle third + 3 cm)
+    box = ctx.estimate.values["object_box_w"]
+    assert box["lo"] == pytest.approx([0.5 - 0.18, -0.18, 0.2 - 0.18]) and box["hi"] == pytest.approx([0.68, 0.18, 0.38])
     # it follows none: the first clear way, as asked
     run, prim = place(lambda pose: False)
     assert float(prim.waypoints[-1].R[0, 0]) > 0 and run.values["across_deg"] == 25.0
@@ -668,6 +671,17 @@ def test_room_along_edge_keeps_the_links_off_the_faces_beside_the_edge(monkeypat
     inside = [now.position + a * y + d * z + s * x for a in (-0.12, 0.12) for d in (0.0, 0.12) for s in (-0.25, 0.25)]
     for lo, hi in boxes:
         assert all(np.all(p >= lo) and np.all(p <= hi) for p in inside)
+    # with the object's box from a skill before (find_edge's region prior), that box instead:
+    # an object beside the arm's shoulder reaches farther from the edge (bench Panda pose 1)
+    boxes.clear()
+    far = {"lo": [-0.1, -0.3, 0.1], "hi": [0.1, -0.1, 0.4]}
+    ctx.estimate = ShapeEstimate()
+    ctx.estimate.values["object_box_w"] = far
+    run, _ = _run([])
+    es.RoomAlongEdge(es.RoomAlongEdgeParams(along_m=0.3)).start(ctx, run)
+    assert boxes
+    for lo, hi in boxes:
+        assert lo == pytest.approx(far["lo"]) and hi == pytest.approx(far["hi"])
 
 
 def test_a_sidestep_out_of_reach_at_the_touch_start_steps_across_lower() -> None:
