@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import pytest
+from tests.plans import TOUCH_PLAN
 
 ROOT = Path(__file__).resolve().parents[1]
 README = ROOT / "README.md"
@@ -95,24 +96,6 @@ class Case:
     partials: dict[str, dict[str, Any]] = field(default_factory=dict)  # "module:function" → kwargs added
 
 
-#: a quick plan: one approach onto the default scene's box top (~2 s of simulated time)
-TOUCH_PLAN = """\
-kind: plan
-name: touch_box_top
-description: approach the box on the default scene from above and touch its top face
-robot: iiwa
-scene: default
-seed: 3
-limits: {max_sim_time_s: 20, force_limit_n: 20}
-tree:
-  sequence:
-    memory: true
-    children:
-      - skill: approach
-        params: {start_pose: {xyz: [0.55, 0.0, 0.29], rpy_deg: [180, 0, 90]}, direction: [0, 0, -1],
-                 max_travel_m: 0.15, force_n: 3.0}
-      - condition: "n_contacts >= 1"
-"""
 
 MY_SWEEP = """\
 kind: sweep

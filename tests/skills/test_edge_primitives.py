@@ -340,6 +340,21 @@ def test_a_retouch_the_arm_does_not_reach_goes_the_other_way_round_the_touch() -
         ScanStep(ScanStepParams()).start(ctx_with(lambda p: abs(p[0] - 0.5) < 0.01), run)
 
 
+def _pad_down_ctx():
+    """The pad 31 cm up, its normal down; an arm that reaches every pose (IK always solves);
+    a controller stub that records the pose targets it is told."""
+    from explore.types import Pose
+
+    now = Pose(np.array([0.5, 0.0, 0.31]), np.array([1.0, 0.0, 0.0, 0.0]))   # normal down
+    told: list = []
+    controller = SimpleNamespace(commanded_pose=now, max_linear_speed_m_s=0.1, max_angular_speed_rad_s=1.0,
+                                 singular_value_threshold=0.0, set_target_pose=told.append)
+    ctx = SimpleNamespace(controller=controller, model=SimpleNamespace(ik=lambda pose, q0=None, **kw: np.zeros(7)),
+                          time_s=lambda: 0.0, estimate=ShapeEstimate(),
+                          robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.zeros(7))))
+    return now, ctx, told
+
+
 def test_a_scan_the_arm_cannot_follow_on_turns_back_before_it_moves(monkeypatch) -> None:
     """The next scan point is reached (IK), but the straight way there is one the arm does
     not follow from its configuration and no lifted way round it is found (bench Panda pose
@@ -350,13 +365,7 @@ def test_a_scan_the_arm_cannot_follow_on_turns_back_before_it_moves(monkeypatch)
     from explore.types import Pose
     from skills.edge_search import ScanStep, ScanStepParams, _SCAN
 
-    now = Pose(np.array([0.5, 0.0, 0.31]), np.array([1.0, 0.0, 0.0, 0.0]))   # normal down
-    told: list = []
-    controller = SimpleNamespace(commanded_pose=now, max_linear_speed_m_s=0.1, max_angular_speed_rad_s=1.0,
-                                 singular_value_threshold=0.0, set_target_pose=told.append)
-    ctx = SimpleNamespace(controller=controller, model=SimpleNamespace(ik=lambda pose, q0=None, **kw: np.zeros(7)),
-                          time_s=lambda: 0.0, estimate=ShapeEstimate(),
-                          robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.zeros(7))))
+    now, ctx, told = _pad_down_ctx()
     # the arm follows only ways towards +y
     monkeypatch.setattr(sp, "followable", lambda model, q, start, poses, **kw: poses[-1].position[1] > start.position[1])
     monkeypatch.setattr(sp, "lifted_way", lambda *a, **kw: None)
@@ -392,13 +401,7 @@ def test_place_across_edge_takes_a_way_the_arm_follows(monkeypatch) -> None:
     from explore.errors import UnreachablePoseError
     from explore.types import Pose
 
-    now = Pose(np.array([0.5, 0.0, 0.31]), np.array([1.0, 0.0, 0.0, 0.0]))   # normal down
-    told: list = []
-    controller = SimpleNamespace(commanded_pose=now, max_linear_speed_m_s=0.1, max_angular_speed_rad_s=1.0,
-                                 singular_value_threshold=0.0, set_target_pose=told.append)
-    ctx = SimpleNamespace(controller=controller, model=SimpleNamespace(ik=lambda pose, q0=None, **kw: np.zeros(7)),
-                          time_s=lambda: 0.0, estimate=ShapeEstimate(),
-                          robot=SimpleNamespace(joint_state=lambda: SimpleNamespace(q=np.zeros(7))))
+    now, ctx, told = _pad_down_ctx()
     monkeypatch.setattr(es, "pose_path_gap", lambda *a, **kw: (1.0, 1.0))   # every way clear
     import skills.primitives as sp
     for mod in (es, sp):
