@@ -20,8 +20,9 @@ served relay stays live.
 from __future__ import annotations
 
 import logging
+import signal
 import socket
-import time
+import threading
 from dataclasses import dataclass
 from typing import Any, TextIO
 from urllib.parse import quote, urlsplit
@@ -155,12 +156,16 @@ def keep_serving(out: TextIO) -> None:
     if web is None:
         return
     print(f"serving the recording at {web.url} until Ctrl-C", file=out, flush=True)
+    # Ctrl-C ends the serving whatever SIGINT's disposition was at start (a process started
+    # in the background of a non-interactive shell inherits it ignored: Python then never
+    # raises KeyboardInterrupt, and the process would serve on after Ctrl-C)
+    stop = threading.Event()
+    previous = signal.signal(signal.SIGINT, lambda signum, frame: stop.set())
     try:
-        while True:
-            time.sleep(3600.0)
-    except KeyboardInterrupt:
-        pass
+        while not stop.wait(0.2):
+            pass
     finally:
+        signal.signal(signal.SIGINT, previous)
         stop_serving()
 
 
