@@ -117,6 +117,7 @@ import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from explore.app.trace import append_scores
 from explore.app.viewers import live_sinks, web_viewer
 from explore.haptic.motion import ArmModel
 from explore.io import fsync_dir, to_jsonable
@@ -787,16 +788,8 @@ class Recorder:
             self._estimate = estimate
             self._log_sets(estimate, t)
             if estimate.scores:
-                j = len(self._score_t)
+                append_scores(self._scores, estimate.scores, len(self._score_t))
                 self._score_t.append(t)
-                for name, v in estimate.scores.items():
-                    col = self._scores.get(name)
-                    if col is None:
-                        col = self._scores[name] = [math.nan] * j
-                    col.append(math.nan if v is None else float(v))
-                for col in self._scores.values():
-                    if len(col) < j + 1:
-                        col.append(math.nan)
         self._n = i + 1
         self.frames_logged += 1
         if self._n >= self.batch_frames:

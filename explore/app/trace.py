@@ -24,7 +24,7 @@ from typing import TYPE_CHECKING, Any
 if TYPE_CHECKING:  # pragma: no cover
     from explore.haptic.perception import HapticState
 
-__all__ = ["Activity", "RunTrace", "leaf_activity"]
+__all__ = ["Activity", "RunTrace", "append_scores", "leaf_activity"]
 
 
 @dataclass
@@ -38,6 +38,19 @@ class Activity:
     end_s: float
     leaf: str | None
     state: str | None
+
+
+def append_scores(columns: dict[str, list[float]], scores: dict[str, float | None], n: int) -> None:
+    """One more row of score columns that hold ``n`` rows: each score's value (``None`` as
+    NaN), a new score's column NaN before it, a column without a value this row NaN."""
+    for name, v in scores.items():
+        col = columns.get(name)
+        if col is None:
+            col = columns[name] = [math.nan] * n
+        col.append(math.nan if v is None else float(v))
+    for col in columns.values():
+        if len(col) < n + 1:
+            col.append(math.nan)
 
 
 def leaf_activity(leaf: Any) -> tuple[str | None, str | None]:
@@ -96,14 +109,7 @@ class RunTrace:
         self.normal_force_n.append(float(haptic_state.normal_force_n))
         p = haptic_state.tool_pose.position
         self.pad_xyz_m.append((float(p[0]), float(p[1]), float(p[2])))
-        for name, v in (scores or {}).items():
-            col = self.scores.get(name)
-            if col is None:
-                col = self.scores[name] = [math.nan] * n
-            col.append(math.nan if v is None else float(v))
-        for col in self.scores.values():
-            if len(col) < n + 1:
-                col.append(math.nan)
+        append_scores(self.scores, scores or {}, n)
 
     def _close(self, time_s: float) -> None:
         cur = self._current
