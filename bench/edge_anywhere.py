@@ -41,7 +41,9 @@ of result.json when present, else the safety monitor's ``peak_ratio.joint_torque
 ``null``); ``safety_trips``; ``sim_time_s_median``; ``wall_s`` (overall: the bench's elapsed time;
 per case: the sum of its runs' wall times); ``statuses``; ``runs_without_prior``; and ``failures``: every
 failed or falsely successful run with its case, seed, pose, box size, status, reason, errors,
-its force and joint-torque ratios and trips.
+its force and joint-torque ratios and trips, and where it came nearest those limits
+(``peaks_at``: time, joint and the skill state then); ``joint_torque_over_target``: every run,
+failed or not, whose joint torque went past :data:`JOINT_TORQUE_TARGET` of the effort.
 """
 from __future__ import annotations
 
@@ -56,6 +58,8 @@ import numpy as np
 
 __all__ = ["bench_edge_anywhere", "draw_poses", "run_case", "PLANS", "ROBOTS"]
 
+#: issue 15's target for the largest |joint torque| / URDF effort over a run
+JOINT_TORQUE_TARGET = 0.8
 #: the plans of the benchmark (what issue 15's edge exploration is judged on)
 PLANS: tuple[str, ...] = ("edge_discrete", "combined_25deg", "edge_continuous")
 #: the arms every plan runs on
@@ -249,6 +253,21 @@ def _joint_torque_ratio(extra: dict[str, Any]) -> float | None:
     return None if peak is None else float(peak)
 
 
+def _peaks_at(extra: dict[str, Any]) -> dict[str, Any]:
+    """Where the run came nearest its force and joint-torque limits: the safety monitor's
+    ``peak_at`` (time, joint) with the skill and state running then (``extra.transitions``)."""
+    out: dict[str, Any] = {}
+    transitions = extra.get("transitions") or []
+    for kind, at in (((extra.get("safety") or {}).get("peak_at")) or {}).items():
+        if kind not in ("force", "joint_torque") or not isinstance(at, dict):
+            continue
+        t = float(at.get("t_s", 0.0))
+        before = [tr for tr in transitions if float(tr.get("time_s", 0.0)) <= t]
+        state = f"{before[-1]['skill']}/{before[-1]['to']}" if before else None
+        out[kind] = {**at, "state": state}
+    return out
+
+
 def run_case(plan: str, robot: str, pose: dict[str, Any], seed: int,
              max_sim_time_s: float | None = None) -> dict[str, Any]:
     """Run ``plan`` on ``robot`` against one drawn pose and judge it (an episode)."""
@@ -288,6 +307,7 @@ def run_case(plan: str, robot: str, pose: dict[str, Any], seed: int,
                 "face_contacts": j["face_contacts"], "contact_edge_mm_median": j["contact_edge_mm_median"],
                 "max_force_over_limit": result.max_force_n / limit if limit > 0 else None,
                 "max_joint_torque_over_limit": _joint_torque_ratio(result.extra),
+                "peaks_at": _peaks_at(result.extra),
                 "safety_trips": int(safety.get("trips") or 0),
                 "sim_time_s": result.sim_time_s, "wall_s": time.perf_counter() - t0}
     finally:
@@ -388,7 +408,9 @@ def _bench_edge_anywhere(seed: int, runs: int, workers: int | None, max_sim_time
                            "rejected": drawn["rejected"], "plans": list(plans), "robots": list(robots),
                            "max_sim_time_s": max_sim_time_s,
                            "targets": {"success_rate": ">= 0.9", "false_success": 0,
-                                       "direction_error_deg_p90": "<= 3", "endpoint_error_mm_p90": "<= 5"}}
+                                       "direction_error_deg_p90": "<= 3", "endpoint_error_mm_p90": "<= 5",
+                                       "max_force_over_limit": "<= 1",
+                                       "max_joint_torque_over_limit": f"<= {JOINT_TORQUE_TARGET:g}"}}
     out.update(_summary(results))
     out["wall_s"] = time.perf_counter() - t0
     cases = [f"{plan}/{robot}" for plan in plans for robot in robots]
@@ -397,7 +419,11 @@ def _bench_edge_anywhere(seed: int, runs: int, workers: int | None, max_sim_time
     keys = ("case", "seed", "pose", "size", "xyz", "rpy_deg", "status", "reason", "false_success",
             "direction_error_deg", "endpoint_error_mm", "length_error_frac", "edges", "wrong_edges",
             "contacts", "face_contacts", "max_force_over_limit", "max_joint_torque_over_limit",
-            "safety_trips", "error")
+            "safety_trips", "peaks_at", "error")
     out["failures"] = [{k: r.get(k) for k in keys if k in r} for r in results
                        if r["status"] != "success" or r.get("false_success")]
+    # every run past the joint-torque target, failed or not: where it came (issue 15: <= 0.8)
+    out["joint_torque_over_target"] = [
+        {k: r.get(k) for k in ("case", "pose", "status", "max_joint_torque_over_limit", "peaks_at")}
+        for r in results if (r.get("max_joint_torque_over_limit") or 0.0) > JOINT_TORQUE_TARGET]
     return out

@@ -45,6 +45,9 @@ State layout (views of these arrays are the controller's attributes, see
 - ``joints`` (8, n): rows ``Q_CMD``, ``DQ_CMD``, ``Q_WORK`` (the IK iterate), ``LOWER``,
   ``UPPER``, ``INV_VEL_STEP`` (1 / (velocity limit · dt)), ``POSTURE``, ``ACC_STEP``
   (acceleration limit · dt², inf: none);
+- ``dyn`` (n + 1, n): the joint-space inertia ``M(q)`` (rows 0..n-1, refreshed by the
+  controller every few ticks) and the torque each joint's commanded acceleration may take
+  (row n, N·m; inf: no such limit);
 - ``params`` (12,): the controller's tunables, ``PAR_VMAX_LIN``, ``PAR_AMAX_LIN``,
   ``PAR_VMAX_ANG``, ``PAR_AMAX_ANG`` (speed and acceleration limits of the commanded pose),
   ``PAR_LAM2`` (DLS damping²), ``PAR_POSTURE_GAIN``, ``PAR_STEP_TOL`` (rad),
@@ -723,11 +726,12 @@ def dls_iteration(J: np.ndarray, R: tuple, p: tuple, cart: np.ndarray, joints: n
 
 
 @_jit_inline
-def finish_position_step(joints: np.ndarray, dt: float) -> None:
+def finish_position_step(joints: np.ndarray, dyn: np.ndarray, dt: float) -> None:
     """``Q_WORK`` → ``Q_CMD``/``DQ_CMD`` under the joint-speed limit, then the joint
-    acceleration limit (``ACC_STEP``: the largest change of a joint's step from the last
-    tick's), each by a uniform slow-down of the step (the rest is caught up on the next
-    ticks). The accelerated step lies between the last tick's and the speed-limited one, so
+    acceleration limits (``ACC_STEP``: the largest change of a joint's step from the last
+    tick's; and the torque of that change, ``M(q) q''`` with ``dyn[:n]`` the joint-space
+    inertia, at most ``dyn[n]`` per joint), each by a uniform slow-down of the step (the rest
+    is caught up on the next ticks). The accelerated step lies between the last tick's and the speed-limited one, so
     both limits hold; then the joint ranges of :func:`joint_bounds`.
 
     A jump of the commanded joint velocity is a jump of joint torque: the position servo
@@ -748,6 +752,19 @@ def finish_position_step(joints: np.ndarray, dt: float) -> None:
         r = abs(step - joints[DQ_CMD, k] * dt) / joints[ACC_STEP, k]
         if r > acc or r != r:
             acc = r
+    # the torque the step's change asks of each joint, M(q) q'' (q'' = change of step / dt²),
+    # within its budget (dyn's last row; inf: none)
+    inv_dt2 = 1.0 / (dt * dt)
+    for k in range(n):
+        budget = dyn[n, k]
+        if budget == np.inf:
+            continue
+        tau = 0.0
+        for j in range(n):
+            tau += dyn[k, j] * (joints[Q_WORK, j] - joints[DQ_CMD, j] * dt)
+        r = abs(tau * inv_dt2) / budget
+        if r > acc or r != r:
+            acc = r
     for k in range(n):
         step = joints[Q_WORK, k]
         if acc > 1.0:
@@ -765,7 +782,7 @@ def finish_position_step(joints: np.ndarray, dt: float) -> None:
 
 
 @_jit
-def position_tick(cart: np.ndarray, joints: np.ndarray, kin: np.ndarray,
+def position_tick(cart: np.ndarray, joints: np.ndarray, dyn: np.ndarray, kin: np.ndarray,
                   kin_idx: np.ndarray, params: np.ndarray, mode: int, dt: float) -> int:
     """One position-mode tick; afterwards ``joints[Q_CMD]``/``joints[DQ_CMD]`` hold the
     command. Returns the number of IK steps taken (at most ``params[PAR_N_ITER]``; stops
@@ -794,7 +811,7 @@ def position_tick(cart: np.ndarray, joints: np.ndarray, kin: np.ndarray,
         it += 1
         if m < step_tol:
             break
-    finish_position_step(joints, dt)
+    finish_position_step(joints, dyn, dt)
     return it
 
 

@@ -51,6 +51,12 @@ LIMIT_SPRING_FRACTION = 0.5
 LIMIT_SPRING_OMEGA_DT = 0.3
 #: brake_posture: the null-space pull ramped down over this long (s)
 POSTURE_BRAKE_S = 0.2
+#: position mode: the joint-space inertia and gravity behind the acceleration torque budget
+#: are refreshed every this many ticks (they change little in 10 ms of motion)
+DYNAMICS_REFRESH_TICKS = 10
+#: position mode: a joint's commanded acceleration may always take this share of its effort
+#: limit, whatever gravity takes (a move held up near a limit is slow, never stopped)
+ACCEL_TORQUE_FLOOR = 0.1
 
 
 def _inner_limits(lower: NDArray, upper: NDArray, margin: float) -> tuple[NDArray, NDArray]:
@@ -422,8 +428,11 @@ class CartesianController:
     it may stay, or move away from its limit. A joint that reaches its range is held there
     and the other joints take over its share of the motion (position mode). The commanded
     joint velocity changes by at most ``joint_accel_limit_rad_s2 · dt`` per tick (``None``:
-    no limit): a velocity step is a torque step of the servo, and near a singularity, a
-    joint limit or a new target the IK asks for exactly such steps; the commanded pose is
+    no limit), and by no more than asks each joint for ``joint_torque_share`` of its effort
+    limit, gravity's torque included (``M(q) q'' + g(q)``, the inertia refreshed every
+    :data:`DYNAMICS_REFRESH_TICKS` ticks; ``None``: no such limit): a velocity step is a
+    torque step of the servo, and near a singularity, a joint limit or a new target the IK
+    asks for exactly such steps; the commanded pose is
     then caught up over the next ticks, each IK step correcting at most ``ik_error_ticks``
     ticks of motion at the speed limits (0: the whole error at once). Near a singularity
     (the Jacobian's smallest singular value below ``singular_value_threshold``, estimated
@@ -467,6 +476,7 @@ class CartesianController:
         joint_limit_margin_rad: float = JOINT_LIMIT_MARGIN_RAD,
         joint_speed_fraction: float = 0.9,
         joint_accel_limit_rad_s2: float | None = 30.0,
+        joint_torque_share: float | None = 0.6,
         ik_error_ticks: float = 2.0,
         singular_value_threshold: float = 0.06,
         singular_damping: float = 0.04,
@@ -549,6 +559,14 @@ class CartesianController:
         joints[_k.ACC_STEP] = (np.inf if joint_accel_limit_rad_s2 is None
                                else float(joint_accel_limit_rad_s2) * float(robot.dt_s) ** 2)
         self._effort = np.where(limits.effort > 0, limits.effort, np.inf)
+        if joint_torque_share is not None and not 0.0 < joint_torque_share <= 1.0:
+            raise ValueError(f"joint_torque_share must be in (0, 1] or None, got {joint_torque_share}")
+        self.joint_torque_share = joint_torque_share
+        # M(q) and each joint's torque budget for its commanded acceleration (the kernels'
+        # ``dyn``); inf budgets until the first refresh, and always without a share
+        self._dyn = np.zeros((n + 1, n))
+        self._dyn[n] = np.inf
+        self._dyn_countdown = 0
         self._fid = self.model.tool_frame_id
         # the kinematic chain to the tool, taken from the Pinocchio model once, for the
         # compiled position tick (the impedance tick calls Pinocchio)
@@ -573,6 +591,7 @@ class CartesianController:
         acceleration limits (:meth:`hold`), not stopped within one tick.
         """
         self._jmove = None
+        self._dyn_countdown = 0  # the inertia and budgets at the new state on the next tick
         self._release_posture()
         js = self.robot.joint_state()
         q = self.model.clamp(np.asarray(js.q, dtype=float))
@@ -954,13 +973,35 @@ class CartesianController:
         if self._posture_brake is not None and self.posture_gain > 0.0:
             self.posture_gain = max(0.0, float(self.posture_gain) - self._posture_brake[1])
         if self.mode == "position":
-            _k.position_tick(self._cart, self._joints, self._kin, self._kin_idx, self._params,
-                             mode, float(self.robot.dt_s))
+            self._refresh_dynamics()
+            _k.position_tick(self._cart, self._joints, self._dyn, self._kin, self._kin_idx,
+                             self._params, mode, float(self.robot.dt_s))
             # fresh arrays to the robot: it may keep them, and the buffers change next tick
             self.robot.command_joint_positions(self._q_cmd.copy(), self._dq_cmd.copy())
         else:
             _k.advance(self._cart, self._params, mode, float(self.robot.dt_s))
             self._update_impedance()
+
+    def _refresh_dynamics(self) -> None:
+        """Every :data:`DYNAMICS_REFRESH_TICKS` ticks: the joint-space inertia at the
+        commanded joints and each joint's budget for the torque of its commanded
+        acceleration, ``joint_torque_share`` of its effort less what gravity takes there (at
+        least :data:`ACCEL_TORQUE_FLOOR` of it). The position servo makes a commanded
+        acceleration in one step, so ``M(q) q''`` is torque the drive must give: on the
+        Panda's shoulder (``M ≈ 3 kg m²``, 87 N·m) the 30 rad/s² joint-acceleration limit
+        alone allows its whole effort."""
+        if self.joint_torque_share is None:
+            return
+        self._dyn_countdown -= 1
+        if self._dyn_countdown > 0:
+            return
+        self._dyn_countdown = DYNAMICS_REFRESH_TICKS
+        q = self._q_cmd
+        n = q.size
+        self._dyn[:n] = self.model.mass_matrix(q)
+        g = np.abs(self.model.gravity_torques(q))
+        share = float(self.joint_torque_share)
+        self._dyn[n] = np.maximum(ACCEL_TORQUE_FLOOR * self._effort, share * self._effort - g)
 
     def _warm_up(self) -> None:
         """Compile (or load from numba's cache) the kernels for this controller's array
@@ -970,7 +1011,8 @@ class CartesianController:
             return
         for mode in (_k.MODE_TARGET, _k.MODE_TWIST_WORLD):
             cart, joints = self._cart.copy(), self._joints.copy()
-            _k.position_tick(cart, joints, self._kin, self._kin_idx, self._params, mode, 1e-3)
+            _k.position_tick(cart, joints, self._dyn.copy(), self._kin, self._kin_idx, self._params,
+                             mode, 1e-3)
             _k.advance(cart, self._params, mode, 1e-3)
         _warm = True
 

@@ -206,6 +206,8 @@ class SafetyMonitor:
         self.trips: list[Violation] = []
         self.peaks: dict[str, float] = {"force": 0.0, "torque": 0.0, "joint_velocity": 0.0,
                                         "joint_torque": 0.0}
+        #: when each peak came (s) and, for the joint ones, on which joint
+        self.peak_at: dict[str, dict[str, Any]] = {}
 
     # ------------------------------------------------------------------ read-only views
     @property
@@ -249,6 +251,7 @@ class SafetyMonitor:
         return {"trips": self.trip_count, "trip_kinds": kinds,
                 "violations": [v.to_dict() for v in self.trips[:20]],
                 "peak_ratio": {k: round(v, 4) for k, v in self.peaks.items()},
+                "peak_at": {k: dict(v) for k, v in self.peak_at.items()},
                 "force_limit_n": self._limits.force_n, "trip_fraction": self._limits.trip_fraction}
 
     # ------------------------------------------------------------------ the tick
@@ -266,6 +269,7 @@ class SafetyMonitor:
         peaks = self.peaks
         if f / limit > peaks["force"]:
             peaks["force"] = f / limit
+            self.peak_at["force"] = {"t_s": round(now, 3)}
         js = self._robot.joint_state()
         torque = kin.wrench_ft.torque
         tr, ti, vr, vi, er, ei, jo, wo, pb = _ratios(
@@ -274,10 +278,13 @@ class SafetyMonitor:
             L.workspace_min_m, L.workspace_max_m)
         if tr > peaks["torque"]:
             peaks["torque"] = tr
+            self.peak_at["torque"] = {"t_s": round(now, 3)}
         if vr > peaks["joint_velocity"]:
             peaks["joint_velocity"] = vr
+            self.peak_at["joint_velocity"] = {"t_s": round(now, 3), "joint": int(vi)}
         if er > peaks["joint_torque"]:
             peaks["joint_torque"] = er
+            self.peak_at["joint_torque"] = {"t_s": round(now, 3), "joint": int(ei)}
 
         v: Violation | None = None
         frac = L.trip_fraction

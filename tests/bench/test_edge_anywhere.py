@@ -67,6 +67,14 @@ def test_the_readme_command_prints_every_key_per_case(capsys):
     assert all(keys <= set(c) and c["runs"] == 1 for c in out["by_case"].values())
     # nothing succeeds in 3 s: every run is listed as a failure with its status and reason
     assert len(out["failures"]) == 6 and all(f["status"] == "timeout" for f in out["failures"])
+    # where each came nearest its limits: a time within the run and the skill state then
+    for f in out["failures"]:
+        for kind in ("force", "joint_torque"):
+            at = f["peaks_at"][kind]
+            assert 0.0 <= at["t_s"] <= 3.0 and at["state"].startswith("find_edge/"), (kind, at)
+        assert 0 <= f["peaks_at"]["joint_torque"]["joint"] < 7
+    assert [r["max_joint_torque_over_limit"] > 0.8 for r in out["joint_torque_over_target"]] == \
+        [True] * len(out["joint_torque_over_target"])
 
 
 def test_the_reach_check_needs_every_point_of_the_edge_not_its_mirror_image():

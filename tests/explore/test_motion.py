@@ -682,3 +682,38 @@ def test_the_posture_pull_never_moves_the_tool_near_a_singularity(padded) -> Non
     turn = max(start.distance_to(p)[1] for p in poses)
     assert drift < 2e-4 and turn < np.deg2rad(0.05), (drift, np.rad2deg(turn))
     assert np.abs(robot.joint_state().q - q0).max() > 0.01    # the pull did move the joints
+
+
+def test_the_commanded_acceleration_asks_no_joint_for_more_than_its_torque_share() -> None:
+    """On the Panda with its URDF effort limits (87 / 12 N·m): a move sideways with a turn
+    that, with the joint-acceleration limit alone, asks the heavy joints for accelerations
+    whose torque ``M(q) q'' + g(q)`` goes past 0.9 of their effort (the servo makes a
+    commanded acceleration within one step); with the torque share (0.6) no joint is asked
+    for more than its share (up to the inertia's 10-tick refresh), and the move arrives."""
+    urdf, pad = padded_urdf("panda")
+    home = np.deg2rad([0.0, -10.0, 0.0, -120.0, 0.0, 110.0, 45.0])
+
+    def trace(share: float | None) -> tuple[float, bool]:
+        robot = KinematicRobot(urdf, "pad_surface", pad, q0=home)
+        ctrl = CartesianController(robot, joint_torque_share=share, max_linear_speed_m_s=0.5,
+                                   max_linear_accel_m_s2=20.0, max_angular_speed_rad_s=3.0,
+                                   max_angular_accel_rad_s2=60.0)
+        target = offset(robot.tool_pose(), (0.15, -0.15, 0.05), "y", 30.0)
+        effort = robot.joint_limits.effort
+        model = ctrl.model
+        worst, q_last, dq_last = 0.0, ctrl._q_cmd.copy(), ctrl._dq_cmd.copy()
+        ctrl.set_target_pose(target)
+        for _ in range(int(round(6.0 / robot.dt_s))):  # 1.7 s without the share, 3.8 s with
+            ctrl.update()
+            robot.step()
+            ddq = (ctrl._dq_cmd - dq_last) / robot.dt_s
+            tau = model.mass_matrix(q_last) @ ddq + model.gravity_torques(q_last)
+            worst = max(worst, float(np.max(np.abs(tau) / effort)))
+            q_last, dq_last = ctrl._q_cmd.copy(), ctrl._dq_cmd.copy()
+        return worst, ctrl.at_target()
+
+    free, _ = trace(None)
+    assert free > 0.9  # the scenario does ask for it
+    shared, arrived = trace(0.6)
+    assert shared <= 0.65, shared
+    assert arrived
