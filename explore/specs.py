@@ -91,6 +91,13 @@ class TactileSensorSpec(StrictModel):
     Characteristic curve (pressure p in Pa → counts c, what the haptic layer inverts):
     ``c = c_max * (1 - exp(-p / curve_pressure_pa))`` with ``c_max = 2**adc_bits - 1``,
     clipped at saturation; inverse ``p = -curve_pressure_pa * ln(1 - c / c_max)``.
+
+    Per-taxel calibration (what ``explore calibrate`` fits, :mod:`explore.haptic.calibration`):
+    ``taxel_gain`` (rows × cols, default all 1) scales a taxel's pressure before the curve,
+    ``c = c_max (1 - exp(-g p / curve_pressure_pa))``, so the inverse divides by it;
+    ``dead_taxels`` (``[row, col]`` pairs, default none) read 0 in the simulator and are
+    known-dead to the haptic layer from the first frame (:mod:`explore.haptic.health`
+    repairs them from their neighbours).
     """
 
     model_config = {"title": "tactile sensor"}
@@ -124,6 +131,12 @@ class TactileSensorSpec(StrictModel):
     curve_pressure_pa: float = Field(60_000.0, gt=0.0, description="scale of the characteristic curve")
     threshold_counts: int = Field(40, ge=0, description="a taxel below this reads as no contact")
     frame_rate_hz: float = Field(_WTS_RATE_HZ, gt=0.0, le=10_000.0)
+    taxel_gain: tuple[tuple[float, ...], ...] | None = Field(
+        None, description="per-taxel gain (rows lists of cols values > 0) on the pressure before the curve; "
+                          "none: all 1")
+    dead_taxels: tuple[tuple[int, int], ...] = Field(
+        (), description="taxels that give no usable reading, [row, col] each: read 0 in the simulator, "
+                        "repaired from their neighbours by the haptic layer from the start")
     perception: TactilePerceptionParams = Field(
         default_factory=TactilePerceptionParams,
         description="how the haptic layer reads the frames (thresholds, contact classifier)")
@@ -141,7 +154,43 @@ class TactileSensorSpec(StrictModel):
             raise ValueError(
                 f"threshold_counts {self.threshold_counts} must be below the ADC maximum {self.max_counts}"
             )
+        if self.taxel_gain is not None:
+            g = self.taxel_gain
+            if len(g) != self.rows or any(len(row) != self.cols for row in g):
+                shape = f"{len(g)} rows of " + "/".join(sorted({str(len(row)) for row in g}) or ["0"])
+                raise ValueError(f"taxel_gain must be {self.rows} rows of {self.cols} values (rows x cols), "
+                                 f"got {shape}")
+            bad = [(i, j, v) for i, row in enumerate(g) for j, v in enumerate(row) if not v > 0.0]
+            if bad:
+                i, j, v = bad[0]
+                raise ValueError(f"taxel_gain must be > 0 on every taxel, got {v} at [{i}, {j}]")
+        seen: set[tuple[int, int]] = set()
+        for i, j in self.dead_taxels:
+            if not (0 <= i < self.rows and 0 <= j < self.cols):
+                raise ValueError(f"dead_taxels: [{i}, {j}] is outside the {self.rows} x {self.cols} array")
+            if (i, j) in seen:
+                raise ValueError(f"dead_taxels: [{i}, {j}] is listed twice")
+            seen.add((i, j))
         return self
+
+    def gain_matrix(self) -> np.ndarray:
+        """(rows, cols) per-taxel gain, all 1 without ``taxel_gain``."""
+        if self.taxel_gain is None:
+            return np.ones((self.rows, self.cols))
+        return np.array(self.taxel_gain, dtype=float)
+
+    def dead_mask(self) -> np.ndarray:
+        """(rows, cols) bool, True on the ``dead_taxels``."""
+        m = np.zeros((self.rows, self.cols), dtype=bool)
+        for i, j in self.dead_taxels:
+            m[i, j] = True
+        return m
+
+    @property
+    def calibrated_per_taxel(self) -> bool:
+        """Whether the file sets a per-taxel gain other than 1 (the inverse curve then
+        depends on the taxel)."""
+        return self.taxel_gain is not None and any(v != 1.0 for row in self.taxel_gain for v in row)
 
     @property
     def max_counts(self) -> int:

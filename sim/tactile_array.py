@@ -25,7 +25,10 @@ query and numpy:
    renormalised): mass-preserving, so the taxel sum is kept. Precomputed as a matrix.
 4. **Read-out.** Taxel pressure ``p = F_taxel / pitch²``; counts
    ``c = spec.pressure_to_counts(p) + N(0, noise_counts)`` (noise from the given generator
-   only), rounded to integers and clipped to ``[0, max_counts]``.
+   only), rounded to integers and clipped to ``[0, max_counts]``. A sensor file's per-taxel
+   ``taxel_gain`` scales ``p`` before the curve (``c = curve(g · p)``) and its ``dead_taxels``
+   read 0 (after the noise is drawn: the generator's stream is the same); without them
+   (the defaults) no array work is added.
 
 The critical angle (no taxel reaches ``threshold_counts`` when the pad is tilted far
 enough against a plane) follows from the recess: the plane touches the backing's low edge,
@@ -209,6 +212,9 @@ class TactileArray:
         # the kernel only reads these (not flagged read-only: that would be another numba type)
         self._zero_counts = np.zeros((spec.rows, spec.cols))  # the curve's output for no force
         self._no_noise = np.zeros((1, spec.rows, spec.cols))  # stands in when noise_counts == 0
+        # the sensor file's calibration: None when it is the default (nothing to do per frame)
+        self._gain = spec.gain_matrix() if spec.calibrated_per_taxel else None
+        self._dead = spec.dead_mask() if spec.dead_taxels else None
 
     @property
     def last_depth_m(self) -> NDArray:
@@ -337,7 +343,12 @@ class TactileArray:
         spec = self.spec
         taxel, empty = self._taxel_forces()
         # the curve maps zero pressure to exactly 0 counts: a frame without force is noise only
-        base = self._zero_counts if empty else spec.pressure_to_counts(taxel / spec.taxel_area_m2)
+        if empty:
+            base = self._zero_counts
+        elif self._gain is None:
+            base = spec.pressure_to_counts(taxel / spec.taxel_area_m2)
+        else:
+            base = spec.pressure_to_counts(self._gain * (taxel / spec.taxel_area_m2))
         nc = spec.noise_counts
         counts = np.empty(self._zero_counts.shape, dtype=np.int32)
         if nc > 0.0:
@@ -345,6 +356,8 @@ class TactileArray:
             _readout(base, self._noise, k, nc, spec.max_counts, counts)
         else:
             _readout(base, self._no_noise, 0, 0.0, spec.max_counts, counts)
+        if self._dead is not None:
+            counts[self._dead] = 0
         frame = TactileFrame._trusted(counts, float(time_s), spec, self._sequence)
         self._sequence += 1
         return frame

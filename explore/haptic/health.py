@@ -20,6 +20,10 @@ simulator injected anything. What they find:
 - **latency**: samples or frames older than ``latency_tolerance_s`` when they arrive (reported,
   but the data stay in use: late is not wrong).
 
+Known-dead taxels: the ``dead_taxels`` a sensor file lists (found by ``explore calibrate``)
+are bad from the first frame, before any evidence, and stay bad (reported once, as
+``known_dead_taxels``; ``dead_taxels`` and ``stuck_taxels`` stay for those found at run time).
+
 Degradation: stuck and dead taxels, once found, are *repaired* while they are few (at most
 ``max_bad_fraction`` of the array, a quarter): :meth:`SensorHealth.repair` replaces each by
 the mean of its working neighbours (the defect-pixel correction of imaging sensors), so the
@@ -89,7 +93,10 @@ class SensorHealth:
         n = self.tactile_spec.rows * self.tactile_spec.cols
         self._prev_counts: np.ndarray | None = None
         self._same = np.zeros(n, dtype=np.int64)
-        self._bad = np.zeros(n, dtype=bool)  # stuck or dead taxels found (repaired while few)
+        # the sensor file's dead taxels are bad from the start and stay bad
+        self._known_dead = self.tactile_spec.dead_mask().reshape(-1)
+        self._bad = self._known_dead.copy()  # stuck or dead taxels found (repaired while few)
+        self._known_noted = False
         self._last_seq: int | None = None
         self._last_arrival = 0.0
         self._arrivals = 0
@@ -196,6 +203,10 @@ class SensorHealth:
         else:
             self._clear("tactile_latency")
         c = np.asarray(frame.counts).reshape(-1)
+        if not self._known_noted and self._known_dead.any():
+            self._known_noted = True
+            self._note("known_dead_taxels", "tactile", now,
+                       f"taxels {np.flatnonzero(self._known_dead).tolist()} dead (known from the sensor file)")
         if features.fault is not None or not np.all(np.isfinite(c)):
             fault = features.fault or "non-finite tactile frame"
             self._note("tactile_nan", "tactile", now, fault)
@@ -214,14 +225,14 @@ class SensorHealth:
                     self._same = np.where(unchanged & (c < self._max_counts), self._same + 1, 0)
                 else:
                     self._same[~unchanged] = 0
-                bad = self._same >= self.stuck_frames
-                self._bad = bad
-                if bad.any():
-                    idx = np.flatnonzero(bad)
+                found = (self._same >= self.stuck_frames) & ~self._known_dead
+                self._bad = found | self._known_dead
+                if found.any():
+                    idx = np.flatnonzero(found)
                     dead = idx[c[idx] <= self.tactile_spec.threshold_counts]
                     stuck = idx[c[idx] > self.tactile_spec.threshold_counts]
                     parts = []
-                    many = len(idx) > self.max_bad_fraction * len(c)
+                    many = int(self._bad.sum()) > self.max_bad_fraction * len(c)
                     how = (f"more than {self.max_bad_fraction:.0%} of the array: blind" if many
                            else "repaired from their neighbours")
                     if len(stuck):

@@ -79,7 +79,7 @@ class TactilePerception:
     """
 
     __slots__ = ("spec", "geometry", "_params", "_fitter", "_kprm", "_sigma_floor_m", "_edge_max_width_m",
-                 "_min_length_m")
+                 "_min_length_m", "_inv_gain")
 
     def __init__(self, spec: TactileSensorSpec, params: TactilePerceptionParams | None = None) -> None:
         """Perception of ``spec``'s frames with ``params`` (default: the sensor file's
@@ -87,6 +87,9 @@ class TactilePerception:
         if not isinstance(spec, TactileSensorSpec):
             raise SensorError(f"expected a TactileSensorSpec, got {type(spec).__name__}")
         self.spec = spec
+        # the sensor file's per-taxel gain (explore calibrate): the inverse curve divides by
+        # it; None when all 1 (the shared look-up table and the counts kernel then suffice)
+        self._inv_gain = (1.0 / spec.gain_matrix()).reshape(-1) if spec.calibrated_per_taxel else None
         self.params = spec.perception if params is None else params
 
     @property
@@ -129,7 +132,10 @@ class TactilePerception:
         self._check_shape(c, "frame")
         g = self.geometry
         if c.dtype.kind in "iu":
-            return g.lut.take(c.reshape(-1), axis=0, mode="clip"), None
+            V = g.lut.take(c.reshape(-1), axis=0, mode="clip")
+            if self._inv_gain is not None:
+                V[:, 0] *= self._inv_gain
+            return V, None
         try:
             cf = np.asarray(c, dtype=float).reshape(-1)
         except (TypeError, ValueError) as exc:
@@ -142,6 +148,8 @@ class TactilePerception:
             cf = np.where(finite, cf, 0.0)
         active = (cf >= g.threshold) & (cf > 0.0)
         p = np.where(active, self.spec.counts_to_pressure(cf), 0.0)
+        if self._inv_gain is not None:
+            p = p * self._inv_gain
         sat = cf >= self.spec.max_counts
         return np.stack([p, active, sat], axis=1).astype(float), fault
 
@@ -165,7 +173,7 @@ class TactilePerception:
             raise SensorError(
                 f"frame from sensor '{spec.name}' given to the perception of '{self.spec.name}'")
         c = frame.counts
-        if isinstance(c, np.ndarray) and c.dtype.kind in "iu":  # the common case, inline
+        if isinstance(c, np.ndarray) and c.dtype.kind in "iu" and self._inv_gain is None:  # the common case
             self._check_shape(c, "frame")
             g = self.geometry
             K = _KERNELS if _KERNELS is not None else _kernels()
