@@ -174,6 +174,7 @@ class TestingRig:
             self.foam = FoamSpring(cid, self.body, [names[n] for n, _, _ in FOAM_JOINTS], self.spec)
             self.objects: list[int] = []
             self._floor_top_z: float | None = None
+            self._floor_body: int | None = None
             self.time_s = 0.0
             self.tilt_rad = 0.0
             self.filter_beta = 0.1
@@ -221,7 +222,8 @@ class TestingRig:
         shape = p.createCollisionShape(p.GEOM_BOX, halfExtents=(half_extent_m, half_extent_m, 0.02),
                                        physicsClientId=self.client)
         self._floor_top_z = 0.0
-        return self._add_object(shape, (0.0, 0.0, -0.02))
+        self._floor_body = self._add_object(shape, (0.0, 0.0, -0.02))
+        return self._floor_body
 
     def add_sphere(self, radius_m: float = 0.02, surface_point_m: tuple[float, float] = (0.0, 0.0),
                    gap_m: float = 0.002) -> int:
@@ -237,6 +239,16 @@ class TestingRig:
         centre = point + (radius_m + gap_m) * R[:, 2]
         body = self._add_object(shape, tuple(float(v) for v in centre))
         return body
+
+    def remove_object(self, body: int) -> None:
+        """Take an object added with :meth:`add_floor` or :meth:`add_sphere` out of the scene."""
+        if body not in self.objects:
+            raise ValueError(f"body {body} is not an object of this rig")
+        p.removeBody(body, physicsClientId=self.client)
+        self.objects.remove(body)
+        if self._floor_body == body:
+            self._floor_top_z = None
+            self._floor_body = None
 
     # --- state -------------------------------------------------------------------------
 

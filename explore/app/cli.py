@@ -412,7 +412,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 #: ``explore bench NAME`` runs ``bench.NAME.bench_NAME()`` (in this order in the help text).
 BENCHES: tuple[str, ...] = (
     "sim", "sensor", "features", "contacts", "edge", "combined", "run", "batch", "bow",
-    "interpret", "safety", "fuzz", "soak", "edge_anywhere",
+    "interpret", "safety", "fuzz", "soak", "edge_anywhere", "calibration",
 )
 
 
@@ -759,6 +759,10 @@ def build_parser() -> argparse.ArgumentParser:
                     help="the dataset folder (default: data/bow_sim)")
     di.add_argument("--json", action="store_true", help="print one JSON object: sensor, runs, frames per object")
     di.set_defaults(func=_cmd_dataset_info)
+
+    from explore.app.calibrate import add_parser as _add_calibrate  # explore calibrate (its own module)
+
+    _add_calibrate(sub, _PATH)
 
     b = sub.add_parser("bench", help="benchmarks that print measured figures")
     b.add_argument("name", help=" | ".join(_bench_registry()))
