@@ -134,7 +134,11 @@ def force_at_frames(frame_time_s: ArrayLike, wrench_time_s: ArrayLike, values: A
 
 
 def _tactile_unloaded(frames: NDArray, threshold: float) -> NDArray:
-    return (frames < threshold).reshape(len(frames), -1).all(axis=1)
+    """Frames in which no taxel reaches the threshold; taxels that never change over the
+    recording (stuck) are not looked at."""
+    flat = frames.reshape(len(frames), -1)
+    changing = np.ptp(flat, axis=0) > 0 if len(flat) else np.ones(flat.shape[1], dtype=bool)
+    return (flat[:, changing] < threshold).all(axis=1)
 
 
 def zeroed_normal_force(force_z_n: ArrayLike, frames: ArrayLike, threshold_counts: float
@@ -142,7 +146,7 @@ def zeroed_normal_force(force_z_n: ArrayLike, frames: ArrayLike, threshold_count
     """The F/T normal force at each frame from the raw force along the pad normal.
 
     The raw reading holds the pad's weight (and the sensor's bias): its zero is the median
-    over the frames in which no taxel reaches the threshold. The sign follows the F/T
+    over the frames in which no taxel reaches the threshold (stuck taxels left out). The sign follows the F/T
     convention (``sim/ft_sensor.py`` reports the wrench the pad exerts on the sensor: a press
     reads −F_z; other sensors +F_z): it is taken so that the frames with a tactile imprint
     read a positive force. Returns ``(normal force, zero, sign, unloaded)``, ``unloaded``
