@@ -94,6 +94,7 @@ class Case:
     make: tuple[str, ...] = ()                 # make: the recipe lines the target must have
     replaces: dict[str, str] = field(default_factory=dict)  # README word → the argv's (a path outside)
     partials: dict[str, dict[str, Any]] = field(default_factory=dict)  # "module:function" → kwargs added
+    setup: Callable[[Path], None] | None = None  # makes what the command reads in the working folder
 
 
 
@@ -232,6 +233,28 @@ def _parses(**options: Any) -> Callable[[Outcome], None]:
 
 SHORT = ("--max-sim-time", "3")
 
+#: bench/calibration.py's recording, short: 2 flat presses, 4 ball places at one force
+CALIBRATION_SHORT = {"flat_forces_n": (5.0, 20.0), "point_forces_n": (1.0,), "hold_s": 0.04, "free_s": 0.1}
+
+
+def _press_recording(folder: Path) -> None:
+    """README's "presses": a bag simulated with known parameters (3 dead taxels, 10 % gain error)."""
+    from bench.calibration import POINT_PLACES, simulate_presses, truth_spec, write_bag
+
+    rec = simulate_presses(truth_spec(faulty=True), point_places=POINT_PLACES[:4], **CALIBRATION_SHORT)
+    write_bag(folder / "presses", rec)
+
+
+def _calibrated(o: Outcome) -> None:
+    from bench.calibration import DEAD_TAXELS
+    from explore.config import load_model
+    from explore.specs import SensorFile
+
+    tactile = load_model(o.cwd / "my_sensor.yaml", SensorFile).tactile
+    assert tactile is not None and sorted(tactile.dead_taxels) == sorted(DEAD_TAXELS)
+    assert tactile.curve_pressure_pa == pytest.approx(80_000.0, rel=0.01)
+    assert "curve_pressure_pa" in o.out and "written     my_sensor.yaml" in o.out
+
 COMMANDS: dict[str, Case] = {
     "make run": Case("sets up .venv and runs the default plan headless → results/result.json + results/run.rrd",
                      how="make", make=("$(BIN)/explore run default --out results",),
@@ -366,6 +389,16 @@ COMMANDS: dict[str, Case] = {
         bench_kwargs={"examples_per_file": 1}, partials={"bench.fuzz:run_cli_fuzz": {"max_cases": 60}},
         check=_has(("inputs_tried", "cli_cases"), uncaught_exceptions=0, errors_without_location=0,
                    cli_tracebacks=0, cli_multiline_errors=0, cli_wrong_exit=0, cli_cases=60)),
+    ".venv/bin/explore calibrate presses --sensor wts0614 --out my_sensor.yaml": Case(
+        "my_sensor.yaml with the fitted fields, a table of fitted values and residuals (a short simulated "
+        "recording with 3 dead taxels)", argv=("calibrate", "presses", "--sensor", "wts0614", "--out", "my_sensor.yaml"),
+        setup=_press_recording, check=_calibrated),
+    ".venv/bin/explore bench calibration --json": Case(
+        "fitted vs truth on simulated recordings (short recordings: 2 flat presses, 4 ball places)",
+        argv=("bench", "calibration", "--json"),
+        bench_kwargs={**CALIBRATION_SHORT, "point_places": ((2, 3, 0.0, 0.0), (3, 6, 0.25, 0.1), (2, 9, 0.5, 0.0),
+                                                            (4, 8, 0.4, -0.4))},
+        check=_has(("worst", "clean", "dead3_gain10"), seed=0)),
     ".venv/bin/explore run combined_25deg --seed 3 --out /tmp/c3": Case(
         "result.json with the contacts (their features; border bounds need the whole run, as "
         "'bench combined' shows them): --out inside the test's folder",
@@ -508,6 +541,8 @@ def test_a_readme_command_does_what_the_readme_says(command: str, tmp_path: Path
     (tmp_path / "examples").symlink_to(ROOT / "examples")
     for name, text in case.files.items():
         (tmp_path / name).write_text(text)
+    if case.setup is not None:
+        case.setup(tmp_path)
     if case.how == "make":
         target = command.split()[1]
         recipe = _make_targets()[target]

@@ -16,7 +16,7 @@ from explore.specs import SensorFile
 from tests.plans import TOUCH_PLAN
 
 #: docs/calibration.md's tolerances (measured with bench calibration)
-CURVE_REL, PSF_REL, NOISE_REL, GAIN_ABS = 0.01, 0.10, 0.05, 0.02
+CURVE_REL, PSF_REL, NOISE_REL, GAIN_ABS = 0.01, 0.05, 0.05, 0.01
 
 
 @pytest.fixture(scope="module")
