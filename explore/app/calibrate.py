@@ -203,7 +203,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     except ExploreError as exc:
         raise ConfigError(f"{data.name}: {exc}") from None
     text = sensor_file_text(sensor, fit, data.name)
-    load_model_text_check(text, args.out)
+    _check_loads(text, args.out)
     write_bytes(args.out, text.encode("utf-8"))
     old = sensor.tactile
     rows = _summary_rows(fit, old)
@@ -218,7 +218,7 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
     return 0
 
 
-def load_model_text_check(text: str, out: str) -> None:
+def _check_loads(text: str, out: str) -> None:
     """The text must load back as a sensor file (nothing is written otherwise)."""
     from explore.config import load_yaml_text, parse_model
 

@@ -151,7 +151,8 @@ def test_c_max_is_fitted_only_when_asked_and_then_with_its_standard_error() -> N
 
 @pytest.mark.parametrize("what, kwargs, message", [
     ("no point contacts", {"points": False}, r"0 point-contact frames: the PSF needs at least 4"),
-    ("one flat press", {"flat": (10.0,)}, r"1 flat presses \(\d+ frames\) at 1 force levels: the curve and the gains need at least 2"),
+    ("one flat press", {"flat": (10.0,)},
+     r"1 flat presses \(\d+ frames\) at 1 force levels: the curve and the gains need at least 2"),
     ("no free space", {"free": 0}, r"unloaded frames: the noise needs at least 10"),
 ])
 def test_too_few_presses_of_a_kind_is_a_clear_error(what: str, kwargs: dict, message: str) -> None:
