@@ -204,7 +204,10 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise ConfigError(f"{data.name}: {exc}") from None
     text = sensor_file_text(sensor, fit, data.name)
     _check_loads(text, args.out)
-    write_bytes(args.out, text.encode("utf-8"))
+    try:
+        write_bytes(args.out, text.encode("utf-8"))
+    except OSError as exc:
+        raise ConfigError(f"--out {args.out}: cannot write it ({exc.strerror or exc})") from None
     old = sensor.tactile
     rows = _summary_rows(fit, old)
     w = max(len(r[0]) for r in rows)

@@ -105,6 +105,8 @@ def test_bad_inputs_are_one_line_errors_and_write_nothing(
     assert main(["calibrate", str(not_a_bag), "--sensor", "wts0614", "--out", str(out)]) == 2
     _one_line_error(capsys, "x.mcap: not a readable ROS 2 bag or MCAP file")
     assert not out.exists()
+    assert main(["calibrate", str(faulty_bag), "--sensor", "wts0614", "--out", str(not_a_bag / "s.yaml")]) == 2
+    _one_line_error(capsys, "x.mcap/s.yaml: cannot write it")
 
 
 def test_too_few_presses_for_a_parameter_is_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
