@@ -47,7 +47,9 @@ Tolerances measured on simulated recordings are in ``docs/calibration.md``.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
+from types import MappingProxyType
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -76,7 +78,8 @@ _MAX_POINT_FRAMES = 60  # point frames used by the PSF fit (evenly picked): its 
 
 @dataclass(frozen=True)
 class CalibrationResult:
-    """What :func:`fit_calibration` found (units in the names; arrays are read-only copies)."""
+    """What :func:`fit_calibration` found (units in the names; the array and the mappings
+    are read-only)."""
 
     curve_pressure_pa: float          # p_c: the median taxel's curve scale
     c_max: float                      # 2**adc_bits − 1 unless fitted
@@ -91,9 +94,9 @@ class CalibrationResult:
     indenter_radius_m: float          # the point fit's effective sphere radius (started at the given one)
     ft_zero_n: float                  # subtracted from the F/T normal axis
     ft_sign: float                    # normal force = sign · (F_z − zero)
-    frames: dict[str, int]            # how many frames of each kind were used
-    presses: dict[str, int]           # distinct presses (runs of consecutive frames) of each kind
-    residuals: dict[str, float] = field(default_factory=dict)
+    frames: Mapping[str, int]         # how many frames of each kind were used
+    presses: Mapping[str, int]        # distinct presses (runs of consecutive frames) of each kind
+    residuals: Mapping[str, float] = field(default_factory=dict)
 
     def as_dict(self) -> dict:
         """Plain data (JSON-able)."""
@@ -438,12 +441,12 @@ def fit_calibration(frames: ArrayLike, normal_force_n: ArrayLike, spec: TactileS
         curve_pressure_pa=p_c, c_max=cm, c_max_fitted=bool(fit_c_max), c_max_std=cm_std, taxel_gain=g,
         dead_taxels=pairs(dead), stuck_taxels=pairs(stuck), noise_counts=noise, psf_sigma_m=sigma,
         cap_depth_m=h, indenter_radius_m=r_eff, ft_zero_n=float(ft_zero_n), ft_sign=float(ft_sign),
-        frames={"total": int(len(f)), "unloaded": int(unloaded.sum()), "flat": int(flat_frames.sum()),
-                "point": n_point, "point_used": int(pick.size)},
-        presses={"flat": n_flat_presses, "point": _runs(point)},
-        residuals={"flat_rms_counts": flat_rms, "point_rms_counts": point_rms,
+        frames=MappingProxyType({"total": int(len(f)), "unloaded": int(unloaded.sum()), "flat": int(flat_frames.sum()),
+                "point": n_point, "point_used": int(pick.size)}),
+        presses=MappingProxyType({"flat": n_flat_presses, "point": _runs(point)}),
+        residuals=MappingProxyType({"flat_rms_counts": flat_rms, "point_rms_counts": point_rms,
                    "flat_force_balance_rel_rms": flat_balance, "point_force_balance_rel_rms": point_balance,
-                   "taxels_used": int(live.sum()), "ft_noise_n": ft_noise},
+                   "taxels_used": int(live.sum()), "ft_noise_n": ft_noise}),
     )
 
 
