@@ -229,7 +229,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                       gui=args.gui, record=not args.no_record,
                       max_sim_time_s=args.max_sim_time, faults=faults, robot=args.robot,
                       summary_png=not args.no_png, png=Path(args.png) if args.png else None,
-                      run_times=RunTimes())
+                      run_times=RunTimes(), log=Path(args.log) if args.log else None)
     if args.serve_web:
         print(f"Rerun web viewer: {serve_web().url}", file=sys.stderr, flush=True)
     # the compile notice comes with numba's first compile, after the plan has been checked
@@ -246,6 +246,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.serve_web:
         sys.stdout.flush()
         keep_serving(sys.stderr)  # the recording stays viewable until Ctrl-C
+    return 0 if d["status"] == "success" else 1
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from explore.app.rawlog.cli import replay_command  # heavy: loaded only for this command
+
+    _writable_folder(Path(args.out), "--out")
+    d = replay_command(args.log, sensor=args.sensor, topics=args.topics, out=Path(args.out),
+                       record=not args.no_record)
+    if args.json:
+        _print_json(d)
+    else:
+        _print_run_summary(d, Path(args.out))
     return 0 if d["status"] == "success" else 1
 
 
@@ -296,6 +309,10 @@ def _check_run_options(args: argparse.Namespace) -> None:
         if rrd.is_dir():
             raise ConfigError(f"--rrd: '{rrd}' is a folder, expected a file name (e.g. {rrd / 'run.rrd'})")
         _writable_folder(rrd.parent, "--rrd")
+    if args.log:
+        from explore.app.rawlog.cli import check_log_option  # heavy: loaded only for this command
+
+        check_log_option(Path(args.log))
     if args.png:
         png = Path(args.png)
         if png.is_dir():
@@ -700,7 +717,21 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--json", action="store_true", help="print result.json's content instead of the summary")
     r.add_argument("--fault", action="append", default=[], metavar="NAME=VALUE",
                    help="inject a fault (repeatable), e.g. tactile_dropout=0.3; see docs/safety.md")
+    r.add_argument("--log", default=None, type=_PATH, metavar="FILE.mcap",
+                   help="also write the raw log: every tick's readings and commands as ROS 2 messages "
+                        "(docs/real_data.md)")
     r.set_defaults(func=_cmd_run)
+
+    rp = sub.add_parser("replay", help="run the haptic layer over a raw log (MCAP or rosbag2), offline")
+    rp.add_argument("log", type=_PATH, help="an MCAP file (explore run --log) or a rosbag2 bag")
+    rp.add_argument("--sensor", default=None, type=_nonempty("sensor name or file"), metavar="SENSOR",
+                    help="the sensor file (shipped name or path) instead of the log's sensor specs")
+    rp.add_argument("--topics", default=None, type=_PATH, metavar="MAP.yaml",
+                    help="topic map: the robot's own topic and frame names (docs/real_data.md)")
+    rp.add_argument("--out", default="results", type=_PATH, help="output folder (default: results)")
+    rp.add_argument("--no-record", action="store_true", help="write no OUT/replay.rrd")
+    rp.add_argument("--json", action="store_true", help="print result.json's content instead of the summary")
+    rp.set_defaults(func=_cmd_replay)
 
     pl = sub.add_parser("plan", help="inspect plans")
     plsub = pl.add_subparsers(dest="plan_command", metavar="ACTION")

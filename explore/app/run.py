@@ -47,6 +47,7 @@ from typing import Any, Callable
 import py_trees
 
 from explore.app.progress import RunProgress, RunTimes, run_key, run_progress
+from explore.app.rawlog.run import finish_log, run_record, start_run_log
 from explore.app.recorder import Recorder
 from explore.app.results import RunResult, write_result_json
 from explore.app.summary_png import SUMMARY_PNG, write_run_summary
@@ -109,6 +110,9 @@ class RunOptions:
     # the measured sim times the progress's expected time comes from, and where this run's is
     # recorded when it ends by its tree (``explore run``: the user's cache); None: neither
     run_times: RunTimes | None = None
+    # the raw log (``explore run --log FILE.mcap``, explore.app.rawlog): every tick's readings
+    # and commands as ROS 2 messages; its size per simulated minute in ``extra.log``
+    log: Path | None = None
 
 
 @dataclass(frozen=True)
@@ -272,6 +276,7 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
     tree = None
     panel: TreePanel | None = None
     robot = None
+    rawlog = None                 # the LoggingRobot around robot (RunOptions.log)
     report: dict[str, Any] = {}   # what registered behaviours report (planner.registry)
     trace = RunTrace()            # force, scores, leaves and states over time: summary.png
     world = World(seed=seed, gui=opts.gui)
@@ -281,7 +286,10 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
         robot = SimRobot(world, robot_file, folder=robot_folder, tactile_spec=tactile, ft_spec=ft)
         if faults.active:  # the fault generator comes after the sensors': their streams stay
             robot = FaultyRobot(robot, faults, world.spawn_rng(), objects)
-        runtime = Runtime(robot, rng=world.spawn_rng(), force_limit_n=plan.limits.force_limit_n,
+        if opts.log is not None:
+            rawlog = start_run_log(opts.log, robot, run_record(plan, seed, paths, _used_files(
+                plan, library, scene_path, robot_path)))
+        runtime = Runtime(rawlog or robot, rng=world.spawn_rng(), force_limit_n=plan.limits.force_limit_n,
                           workspace_m=(robot_file.workspace.min_m, robot_file.workspace.max_m),
                           base=robot_file.base.to_pose())
         runtime.ctx.estimate.values["scene"] = plan.scene
@@ -359,6 +367,7 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
             estimate = runtime.ctx.estimate if runtime is not None else None
             files = _used_files(plan, library, scene_path, robot_path)
             trips = _safety_trips(runtime)
+            log_info = finish_log(rawlog, status, sim_time) if rawlog is not None else None
             result = RunResult.from_run(
                 status, estimate=estimate, seed=seed, plan=plan.name, files=files,
                 files_relative_to=Path.cwd(), sim_time_s=sim_time, wall_time_s=wall,
@@ -371,6 +380,7 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
                        "robot": plan.robot,
                        "transitions": panel.transitions if panel is not None else [],
                        "rrd": str(rrd) if rrd else None,
+                       **({"log": log_info} if log_info is not None else {}),
                        "summary_png": [str(p) for p in pngs],
                        "safety": runtime.safety.summary() if runtime is not None else None,
                        "sensor_health": runtime.haptic.health.summary() if runtime is not None else None,

@@ -1,0 +1,239 @@
+"""``explore replay``: the haptic layer over a raw log, offline, tick by tick.
+
+A :class:`~explore.app.rawlog.reader.ReplayRobot` plays the log; a
+:class:`~explore.haptic.perception.HapticLayer` is built for it as
+:class:`skills.runtime.Runtime` builds one for a live robot and is updated once per logged
+tick, so it sees at each tick what the live layer saw: the same raw wrench, tactile frame,
+tool and F/T poses, the same time (the log's clock record makes the times the simulator's
+floats). Its output — the fused contact of each tick, the tactile features, the sensor
+health — is therefore the live run's, bit for bit, for a log ``explore run --log`` wrote.
+
+Which contacts go into the estimate. A live run's skills decide when a contact is *taken*
+(``record_contact`` after a guarded stop, a press, a step along the edge); a log from a real
+robot has no skill events. Replay takes them with a **press detector** (:class:`PressRule`):
+a press starts when the fused contact exists with a normal force of at least
+``min_force_n`` while the pad is steady (it moved less than ``max_speed_m_s`` on average over
+the last ``steady_s``); the press's contact is the fused contact of the tick it has been
+pressed and steady for ``settle_s``; the press ends when the normal force falls below
+``release_n`` (or the fused contact is gone), and the next press may start. One contact per
+press. Compared with the live run: a skill takes its contact at its own moment (after
+``settle_frames`` tactile frames, at the target force), the detector once the pad is steady
+under load; on a sim log each of a skill's presses is also a detected press, but the detector
+takes its contact at another tick (not bit-identical to the skill's), may see presses a skill
+did not record (the find_edge palpations, a slide that stopped), and skips sliding contacts
+(continuous edge following records them in motion). ``explore bench replay`` reports how the
+two compare; the tick-by-tick haptic output is what is bit-identical.
+
+From the taken contacts: the alignment scores (:class:`explore.haptic.fusion.AlignmentTracker`
+over the safe ones, as an edge-tracking skill keeps them), and an edge when at least two
+contacts are edge evidence (:func:`skills.primitives.edge_evidence`: a line imprint along the
+pad, a point; face contacts are not): the weighted line through them, from the first to the
+last projected. The recognizers need a model set and a scene (the interpretation of seed 000)
+or a trained vocabulary (bag of words): replay does not run them (``recognition`` is ``{}``).
+
+Output: ``OUT/result.json`` (:mod:`explore.app.results`; status ``success`` when the whole log
+was replayed, ``extra.replay`` says what was read and the press rule) and ``OUT/replay.rrd``
+(:class:`explore.app.recorder.Recorder`). Bad input is a :class:`~explore.errors.ConfigError`
+raised before anything is written; nothing half-written is left.
+"""
+from __future__ import annotations
+
+import logging
+import math
+import tempfile
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+from explore.app.rawlog.reader import RawLog, ReplayRobot, read_log, replay_setup
+from explore.app.rawlog.topics import TopicMap, load_topic_map
+from explore.app.recorder import Recorder
+from explore.app.results import RunResult, write_result_json
+from explore.haptic.fusion import AlignmentTracker, Contact
+from explore.haptic.perception import HapticLayer, HapticState
+from explore.io import file_sha256
+from skills.base import ShapeEstimate
+from skills.primitives import edge_evidence, weighted_line
+
+__all__ = ["PressRule", "PressDetector", "ReplayOutcome", "replay_log", "REPLAY_RRD"]
+
+log = logging.getLogger(__name__)
+
+#: the recording's file name in the output folder
+REPLAY_RRD = "replay.rrd"
+
+
+@dataclass(frozen=True)
+class PressRule:
+    """When the press detector takes a contact (module docstring)."""
+
+    min_force_n: float = 1.0       # normal force that starts a press, N
+    release_n: float = 0.5         # below this the press is over, N
+    max_speed_m_s: float = 0.002   # the pad is steady below this mean speed
+    steady_s: float = 0.02         # … over this window
+    settle_s: float = 0.05         # pressed and steady this long before the contact is taken
+
+
+class PressDetector:
+    """One contact per press (:class:`PressRule`), fed one haptic state per tick."""
+
+    def __init__(self, rule: PressRule | None = None) -> None:
+        self.rule = rule or PressRule()
+        self._hist: list[tuple[float, np.ndarray]] = []
+        self._pressing = False
+        self._taken = False
+        self._since: float | None = None
+
+    def observe(self, s: HapticState) -> Contact | None:
+        r = self.rule
+        t, p = s.time_s, s.tool_pose.position
+        h = self._hist
+        h.append((t, p))
+        while len(h) > 2 and h[1][0] <= t - r.steady_s:
+            h.pop(0)
+        span = h[-1][0] - h[0][0]
+        steady = span >= r.steady_s - 1e-12 and float(np.linalg.norm(h[-1][1] - h[0][1])) <= r.max_speed_m_s * span
+        f = s.normal_force_n
+        if self._pressing and (f < r.release_n or s.contact is None):
+            self._pressing, self._taken, self._since = False, False, None
+        if not self._pressing:
+            if s.contact is not None and f >= r.min_force_n and steady:
+                self._pressing, self._since = True, t
+            else:
+                return None
+        if not steady:
+            self._since = None
+            return None
+        if self._since is None:
+            self._since = t
+        if not self._taken and t - self._since >= r.settle_s - 1e-12 and s.contact is not None:
+            self._taken = True
+            return s.contact
+        return None
+
+
+@dataclass
+class ReplayOutcome:
+    """What a replay produced: the result (written), the taken contacts, the ticks, and —
+    with ``keep_ticks`` — the haptic state of every tick (tests, ``bench replay``)."""
+
+    result: RunResult
+    ticks: int
+    sim_time_s: float
+    wall_time_s: float
+    read_s: float
+    states: list[HapticState] = field(default_factory=list)
+
+
+def replay_log(path: str | Path, *, sensor: str | Path | None = None, topics: str | Path | TopicMap | None = None,
+               out_dir: str | Path = "results", record: bool = True, rrd: Path | None = None,
+               rule: PressRule | None = None, keep_ticks: bool = False,
+               on_tick: Callable[[HapticState], None] | None = None) -> ReplayOutcome:
+    """Replay the log at ``path`` (module docstring); returns what was written.
+
+    ``sensor``: a sensor file (shipped name or path) whose sections replace the log's specs;
+    ``topics``: a topic-map file (or a loaded :class:`TopicMap`); ``record``: also write
+    ``OUT/replay.rrd`` (or ``rrd``)."""
+    wall0 = time.perf_counter()
+    tm = topics if isinstance(topics, TopicMap) else load_topic_map(topics)
+    sensor_file = None
+    if sensor is not None:
+        from sim.sensor_files import load_sensor_file  # the shipped sensor files are the simulator's
+
+        sensor_file = load_sensor_file(sensor)
+    raw = read_log(path, tm)
+    setup = replay_setup(raw, sensor_file)
+    out = Path(out_dir)
+    with tempfile.TemporaryDirectory(prefix="explore-replay-") as tmp:
+        robot = ReplayRobot(raw, setup, urdf_dir=Path(tmp))  # checks every frame against the sensor
+        read_s = time.perf_counter() - wall0
+        out.mkdir(parents=True, exist_ok=True)
+        rrd_path = (rrd or out / REPLAY_RRD) if record else None
+        recorder = Recorder(rrd_path) if rrd_path is not None and robot.urdf_path is not None else None
+        if rrd_path is not None and recorder is None:
+            log.warning("the log has no robot description (URDF attachment): no %s written", rrd_path.name)
+        try:
+            outcome = _replay(robot, raw, setup, recorder, rule or PressRule(), keep_ticks, on_tick)
+        except BaseException:
+            if recorder is not None:
+                recorder.abort()
+            raise
+        if recorder is not None:
+            recorder.close()
+    est, states, ticks, max_force, max_normal, haptic = outcome
+    sim_time = robot.time_s() - robot._t[robot.first_tick] if ticks else 0.0
+    wall = time.perf_counter() - wall0
+    run = raw.run
+    result = RunResult.from_run(
+        "success", estimate=est, seed=run.get("seed"), plan=run.get("plan"), files=[raw.path] if raw.path.is_file() else [],
+        files_relative_to=Path.cwd(), sim_time_s=sim_time, wall_time_s=wall, max_force_n=max_force, reason=None,
+        extra={"replay": {"log": str(raw.path),
+                          "log_sha256": file_sha256(raw.path) if raw.path.is_file() else None,
+                          "ticks": ticks, "first_tick": robot.first_tick, "read_s": read_s,
+                          "topics": {k: raw.topic_map.topic(k) for k in raw.streams},
+                          "messages": {k: len(s) for k, s in raw.streams.items()},
+                          "sensors": setup.source, "tactile": setup.tactile.name, "force_torque": setup.force_torque.name,
+                          "press_rule": asdict(rule or PressRule()),
+                          "source_run": run or None},
+               "max_normal_force_n": max_normal,
+               "rrd": str(rrd_path) if recorder is not None else None,
+               "sensor_health": haptic.health.summary()})
+    write_result_json(out / "result.json", result.to_dict())
+    return ReplayOutcome(result, ticks, sim_time, wall, read_s, states)
+
+
+def _replay(robot: ReplayRobot, raw: RawLog, setup: Any, recorder: Recorder | None, rule: PressRule,
+            keep_ticks: bool, on_tick: Callable[[HapticState], None] | None) -> tuple:
+    haptic = HapticLayer(robot)
+    detector = PressDetector(rule)
+    est = ShapeEstimate()
+    tracker = AlignmentTracker(setup.pad.size_m, accept_unsafe=False)
+    if recorder is not None:
+        recorder.start(robot)
+        recorder.log_event(robot.time_s(), f"replay of {raw.path.name}")
+    states: list[HapticState] = []
+    ticks = 0
+    max_force = max_normal = 0.0
+    while not robot.done:
+        s = haptic.update()
+        f = float(s.kinesthetic.force_n)
+        if f > max_force:
+            max_force = f
+        if s.normal_force_n > max_normal:
+            max_normal = s.normal_force_n
+        c = detector.observe(s)
+        if c is not None:
+            est.contacts.append(c)
+            tracker.add(c)
+            est.scores = dict(tracker.scores(c.tool_pose))
+        if keep_ticks:
+            states.append(s)
+        if on_tick is not None:
+            on_tick(s)
+        if recorder is not None:
+            recorder.observe(robot, s, est)
+        ticks += 1
+        robot.step()
+    edge = _edge(est.contacts)
+    if edge is not None:
+        est.edges.append(edge)
+    return est, states, ticks, max_force if math.isfinite(max_force) else 0.0, max_normal, haptic
+
+
+def _edge(contacts: list[Contact]) -> dict[str, Any] | None:
+    """The edge through the contacts that are edge evidence (≥ 2), from the first to the last
+    projected onto the weighted line."""
+    evidence = [c for c in contacts if edge_evidence(c) == "edge"]
+    if len(evidence) < 2:
+        return None
+    line = weighted_line(evidence)
+    if line is None:
+        return None
+    centre, d = line
+    s = [float((c.position_w - centre) @ d) for c in evidence]
+    return {"start": (centre + min(s) * d).tolist(), "end": (centre + max(s) * d).tolist(),
+            "source": "replay", "evidence": {"contacts": {"edge": len(evidence)},
+                                             "face_contacts": len(contacts) - len(evidence)}}
