@@ -45,6 +45,9 @@ __all__ = ["RawLog", "read_log", "ReplayRobot", "ReplayCommandError", "REQUIRED_
 #: the streams replay needs (the pad pose may come from ``tool_pose`` or from tf world→tool)
 REQUIRED_KEYS: tuple[str, ...] = ("joint_state", "wrench", "tactile")
 _STANDARD_GRAVITY = (0.0, 0.0, -9.81)
+#: the robot description of a log without one: a base link, no joints (the recorder draws no arm)
+_NO_ARM_URDF = '<?xml version="1.0"?>\n<robot name="replayed_robot"><link name="base"/></robot>\n'
+
 
 
 class ReplayCommandError(ConfigError):
@@ -129,7 +132,7 @@ def _iter_mcap(path: Path, wanted: set[str], out_meta: dict, out_att: dict,
             out_meta[m.name] = dict(m.metadata)
         for a in reader.iter_attachments():
             out_att[a.name] = bytes(a.data)
-        for schema, channel, message in reader.iter_messages(topics=sorted(wanted)):
+        for schema, channel, message in reader.iter_messages(topics=sorted(wanted), log_time_order=False):
             yield channel.topic, int(message.log_time), int(message.sequence), message.data, schema
 
 
@@ -158,15 +161,17 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> RawLog:
     collected: dict[str, list[tuple[int, int, Any]]] = {k: [] for k in wanted.values()}
     try:
         if path.is_file() and path.suffix == ".mcap":
-            schemas: dict[str, str] = {}
-            store = None
+            stores: dict[int, Any] = {}  # schema id → a type store with that schema's types
             for topic, log_ns, seq, data, schema in _iter_mcap(path, set(wanted), raw_meta, attachments,
                                                                found, counts):
                 key = wanted[topic]
-                _check_type(path, tm, key, schema.name)
-                if store is None or schema.name not in schemas:
-                    schemas[schema.name] = schema.data.decode()
-                    store = _typestore_for(schemas)
+                store = stores.get(schema.id)
+                if store is None:
+                    _check_type(path, tm, key, schema.name)
+                    if schema.encoding != "ros2msg":
+                        raise _problem(path, f"topic '{topic}': schema encoding '{schema.encoding}', "
+                                             "expected ros2msg (ROS 2 messages)")
+                    store = stores[schema.id] = _typestore_for({schema.name: schema.data.decode()})
                 collected[key].append((log_ns, seq, store.deserialize_cdr(data, schema.name)))
         else:
             from rosbags.highlevel import AnyReader
@@ -399,8 +404,9 @@ class ReplayRobot:
     # -- set-up --------------------------------------------------------------------------
     def _urdf(self, folder: Path | None) -> Path | None:
         data = self.log.attachments.get(URDF_ATTACHMENT)
-        if data is None:
-            return None
+        self.has_arm = data is not None
+        if data is None:  # a bag from elsewhere: no arm to draw, the pad and its readings are
+            data = _NO_ARM_URDF.encode()
         folder = Path(folder) if folder is not None else Path(tempfile.mkdtemp(prefix="explore-replay-"))
         path = folder / URDF_ATTACHMENT
         path.write_bytes(data)

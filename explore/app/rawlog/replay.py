@@ -12,9 +12,9 @@ Which contacts go into the estimate. A live run's skills decide when a contact i
 (``record_contact`` after a guarded stop, a press, a step along the edge); a log from a real
 robot has no skill events. Replay takes them with a **press detector** (:class:`PressRule`):
 a press starts when the fused contact exists with a normal force of at least
-``min_force_n`` while the pad is steady (it moved less than ``max_speed_m_s`` on average over
-the last ``steady_s``); the press's contact is the fused contact of the tick it has been
-pressed and steady for ``settle_s``; the press ends when the normal force falls below
+``min_force_n``; its contact is the fused contact of the tick when pad and force have been
+steady for ``settle_s`` (steady: over the last ``steady_s`` the pad moved less than
+``max_speed_m_s`` on average and the normal force changed slower than ``max_force_rate_n_s``); the press ends when the normal force falls below
 ``release_n`` (or the fused contact is gone), and the next press may start. One contact per
 press. Compared with the live run: a skill takes its contact at its own moment (after
 ``settle_frames`` tactile frames, at the target force), the detector once the pad is steady
@@ -42,6 +42,8 @@ import logging
 import math
 import tempfile
 import time
+import warnings
+from collections import deque
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any, Callable
@@ -70,11 +72,12 @@ REPLAY_RRD = "replay.rrd"
 class PressRule:
     """When the press detector takes a contact (module docstring)."""
 
-    min_force_n: float = 1.0       # normal force that starts a press, N
-    release_n: float = 0.5         # below this the press is over, N
-    max_speed_m_s: float = 0.002   # the pad is steady below this mean speed
-    steady_s: float = 0.02         # … over this window
-    settle_s: float = 0.05         # pressed and steady this long before the contact is taken
+    min_force_n: float = 1.0          # normal force that starts a press, N
+    release_n: float = 0.5            # below this the press is over, N
+    max_speed_m_s: float = 0.002      # the pad is steady below this mean speed …
+    max_force_rate_n_s: float = 5.0   # … and the normal force changes slower than this
+    steady_s: float = 0.03            # … over this window
+    settle_s: float = 0.02            # pressed and steady this long before the contact is taken
 
 
 class PressDetector:
@@ -82,34 +85,41 @@ class PressDetector:
 
     def __init__(self, rule: PressRule | None = None) -> None:
         self.rule = rule or PressRule()
-        self._hist: list[tuple[float, np.ndarray]] = []
+        self._hist: deque[tuple[float, np.ndarray, float]] = deque()
         self._pressing = False
         self._taken = False
         self._since: float | None = None
 
+    def _steady(self) -> bool:
+        r, h = self.rule, self._hist
+        t0, p0, f0 = h[0]
+        t1, p1, f1 = h[-1]
+        span = t1 - t0
+        return (span >= r.steady_s - 1e-9 and float(np.linalg.norm(p1 - p0)) <= r.max_speed_m_s * span
+                and abs(f1 - f0) <= r.max_force_rate_n_s * span)
+
     def observe(self, s: HapticState) -> Contact | None:
+        """The contact to take at this tick, or ``None``."""
         r = self.rule
-        t, p = s.time_s, s.tool_pose.position
+        t, f = s.time_s, s.normal_force_n
         h = self._hist
-        h.append((t, p))
-        while len(h) > 2 and h[1][0] <= t - r.steady_s:
-            h.pop(0)
-        span = h[-1][0] - h[0][0]
-        steady = span >= r.steady_s - 1e-12 and float(np.linalg.norm(h[-1][1] - h[0][1])) <= r.max_speed_m_s * span
-        f = s.normal_force_n
+        h.append((t, s.tool_pose.position, f))
+        while len(h) > 2 and h[1][0] <= t - r.steady_s + 1e-9:
+            h.popleft()
         if self._pressing and (f < r.release_n or s.contact is None):
             self._pressing, self._taken, self._since = False, False, None
         if not self._pressing:
-            if s.contact is not None and f >= r.min_force_n and steady:
-                self._pressing, self._since = True, t
-            else:
+            if s.contact is None or f < r.min_force_n:
                 return None
-        if not steady:
+            self._pressing = True
+        if self._taken:
+            return None
+        if not self._steady():
             self._since = None
             return None
         if self._since is None:
             self._since = t
-        if not self._taken and t - self._since >= r.settle_s - 1e-12 and s.contact is not None:
+        if t - self._since >= r.settle_s - 1e-9:
             self._taken = True
             return s.contact
         return None
@@ -152,9 +162,7 @@ def replay_log(path: str | Path, *, sensor: str | Path | None = None, topics: st
         read_s = time.perf_counter() - wall0
         out.mkdir(parents=True, exist_ok=True)
         rrd_path = (rrd or out / REPLAY_RRD) if record else None
-        recorder = Recorder(rrd_path) if rrd_path is not None and robot.urdf_path is not None else None
-        if rrd_path is not None and recorder is None:
-            log.warning("the log has no robot description (URDF attachment): no %s written", rrd_path.name)
+        recorder = Recorder(rrd_path) if rrd_path is not None else None
         try:
             outcome = _replay(robot, raw, setup, recorder, rule or PressRule(), keep_ticks, on_tick)
         except BaseException:
@@ -192,7 +200,10 @@ def _replay(robot: ReplayRobot, raw: RawLog, setup: Any, recorder: Recorder | No
     est = ShapeEstimate()
     tracker = AlignmentTracker(setup.pad.size_m, accept_unsafe=False)
     if recorder is not None:
-        recorder.start(robot)
+        with warnings.catch_warnings():
+            if not robot.has_arm:  # a log without a robot description: no arm to move
+                warnings.filterwarnings("ignore", message="recorder: joints")
+            recorder.start(robot)
         recorder.log_event(robot.time_s(), f"replay of {raw.path.name}")
     states: list[HapticState] = []
     ticks = 0
