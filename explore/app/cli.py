@@ -429,7 +429,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 #: ``explore bench NAME`` runs ``bench.NAME.bench_NAME()`` (in this order in the help text).
 BENCHES: tuple[str, ...] = (
     "sim", "sensor", "features", "contacts", "edge", "combined", "run", "batch", "bow",
-    "interpret", "safety", "fuzz", "soak", "edge_anywhere",
+    "interpret", "safety", "fuzz", "soak", "edge_anywhere", "replay",
 )
 
 
@@ -486,6 +486,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             raise ConfigError(f"--ft-sensor {args.ft_sensor!r}: the sensor file has no force_torque section")
         kwargs["ft_sensor"] = args.ft_sensor
     runs = {"seed": args.seed, "runs": args.runs, "workers": args.workers, "max_sim_time_s": args.max_sim_time}
+    if args.name == "replay" and args.max_sim_time is not None:  # replay: the logged run's cap only
+        _check_seconds(args.max_sim_time, "--max-sim-time")
+        kwargs["max_sim_time_s"] = args.max_sim_time
+        runs["max_sim_time_s"] = None
     if any(v is not None for v in runs.values()):  # the options of the run-many benches
         if args.name != "edge_anywhere":
             raise ConfigError(f"--seed, --runs, --workers, --max-sim-time apply to 'explore bench edge_anywhere', "
@@ -803,7 +807,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--runs", type=int, default=None, help="edge_anywhere: poses per case (default 40)")
     b.add_argument("--workers", type=int, default=None, help="edge_anywhere: processes (default: one per core)")
     b.add_argument("--max-sim-time", type=float, default=None,
-                   help="edge_anywhere: sim-time cap of each run, s (default: the plan's limit)")
+                   help="edge_anywhere, replay: sim-time cap of each run, s (default: the plan's limit)")
     b.set_defaults(func=_cmd_bench)
     return parser
 

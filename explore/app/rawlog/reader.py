@@ -23,6 +23,7 @@ measured). ``step`` moves to the next tick; every command method raises a
 """
 from __future__ import annotations
 
+import gc
 import json
 import tempfile
 from dataclasses import dataclass, field
@@ -172,7 +173,7 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> RawLog:
                         raise _problem(path, f"topic '{topic}': schema encoding '{schema.encoding}', "
                                              "expected ros2msg (ROS 2 messages)")
                     store = stores[schema.id] = _typestore_for({schema.name: schema.data.decode()})
-                collected[key].append((log_ns, seq, store.deserialize_cdr(data, schema.name)))
+                collected[key].append((log_ns, seq, data, store.deserialize_cdr, schema.name))
         else:
             from rosbags.highlevel import AnyReader
 
@@ -189,7 +190,12 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> RawLog:
                     key = wanted[con.topic]
                     i = index.get(key, 0)
                     index[key] = i + 1
-                    collected[key].append((int(log_ns), i, reader.deserialize(data, con.msgtype)))
+                    collected[key].append((int(log_ns), i, data, reader.deserialize, con.msgtype))
+                decoded = _decode(collected, tm)
+        if not (path.is_file() and path.suffix == ".mcap"):
+            collected = decoded
+        else:
+            collected = _decode(collected, tm)
     except ConfigError:
         raise
     except Exception as exc:  # the readers' own errors: a truncated or foreign file
@@ -204,8 +210,47 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> RawLog:
     fmt = metadata.get(RUN_METADATA, {}).get("format")
     if fmt is not None and fmt != LOG_FORMAT:
         raise _problem(path, f"raw log format {fmt!r}, this version reads {LOG_FORMAT!r}")
-    streams = {key: _stream(path, key, items, tm) for key, items in collected.items() if items}
+    was = gc.isenabled()
+    gc.disable()  # as in _decode: the message objects are dropped once their arrays are made
+    try:
+        streams = {key: _stream(path, key, items, tm) for key, items in collected.items() if items}
+    finally:
+        if was:
+            gc.enable()
+    del collected
     return RawLog(path, streams, metadata, attachments, found, tm, counts)
+
+
+def _decode(collected: dict[str, list[tuple]], tm: TopicMap) -> dict[str, list[tuple[int, int, Any]]]:
+    """Messages decoded, ``(log_ns, sequence, message)``. The pad pose is tf's world→tool when
+    tf has it: the ``tool_pose`` topic (the same pose) is then not decoded.
+
+    The cyclic garbage collector is off meanwhile: tens of thousands of message objects (none
+    in a cycle) would start its passes over the whole process's heap again and again, ~40 % of
+    the read (measured on a sim log)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        return _decode_all(collected, tm)
+    finally:
+        if was:
+            gc.enable()
+
+
+def _decode_all(collected: dict[str, list[tuple]], tm: TopicMap) -> dict[str, list[tuple[int, int, Any]]]:
+    out: dict[str, list[tuple[int, int, Any]]] = {}
+    for key in ("tf", "joint_state", "wrench", "tactile", "tool_pose"):
+        items = collected.get(key, [])
+        if key == "tool_pose" and items and out.get("tf") and _tf_has_tool(out["tf"], tm):
+            out[key] = []
+            continue
+        out[key] = [(x[0], x[1], x[3](x[2], x[4])) for x in items]
+    return out
+
+
+def _tf_has_tool(items: list[tuple[int, int, Any]], tm: TopicMap) -> bool:
+    tool, world = tm.frames.tool, tm.frames.world
+    return any(tr.child_frame_id == tool and tr.header.frame_id == world for tr in items[0][2].transforms)
 
 
 def _check_type(path: Path, tm: TopicMap, key: str, msgtype: str) -> None:
@@ -445,13 +490,14 @@ class ReplayRobot:
         return frames
 
     def _poses(self, key: str | None, child: str) -> tuple[NDArray | None, NDArray, NDArray]:
-        s = self.log.streams.get(key) if key is not None else None
-        if s is not None:
-            return _latest(s.log_ns, self._ticks_ns), s.values["position"], s.values["quat"]
+        """A frame's pose per tick: tf world→child, else the ``key`` topic (PoseStamped)."""
         tf = self.log.streams.get("tf")
         if tf is not None and child in tf.values:
             t, p, q = tf.values[child]
             return _latest(t, self._ticks_ns), p, q
+        s = self.log.streams.get(key) if key is not None else None
+        if s is not None:
+            return _latest(s.log_ns, self._ticks_ns), s.values["position"], s.values["quat"]
         if key is None:
             return None, np.zeros((0, 3)), np.zeros((0, 4))  # ft pose from the tool pose and the pad
         raise _problem(self.log.path, f"no pad pose: no '{self.log.topic_map.topic('tool_pose')}' and no tf "
