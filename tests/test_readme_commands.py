@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import pytest
+from tests.explore.rawlog_bags import TOPIC_MAP_YAML
 from tests.plans import TOUCH_PLAN
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -94,6 +95,7 @@ class Case:
     make: tuple[str, ...] = ()                 # make: the recipe lines the target must have
     replaces: dict[str, str] = field(default_factory=dict)  # README word → the argv's (a path outside)
     partials: dict[str, dict[str, Any]] = field(default_factory=dict)  # "module:function" → kwargs added
+    setup: Callable[[Path], None] | None = None  # makes binary input files in the working folder (a log)
 
 
 
@@ -371,7 +373,52 @@ COMMANDS: dict[str, Case] = {
         "'bench combined' shows them): --out inside the test's folder",
         argv=("run", "combined_25deg", "--seed", "3", "--out", "c3", *SHORT), exit=1,
         replaces={"/tmp/c3": "c3"}, check=_run_wrote("c3", seed=3)),
+    ".venv/bin/explore run default --log results/run.mcap": Case(
+        "also the raw log; extra.log: its MB per simulated minute",
+        argv=("run", "default", "--log", "results/run.mcap", *SHORT), exit=1, check=lambda o: _raw_log(o)),
+    ".venv/bin/explore replay results/run.mcap --out results/replay": Case(
+        "haptic layer over the log → result.json, replay.rrd (the log: the touch plan's, logged first)",
+        argv=("replay", "results/run.mcap", "--out", "results/replay"), setup=lambda cwd: _log_touch(cwd),
+        check=lambda o: _replayed(o, "results/replay", kinds=["TS"])),
+    ".venv/bin/explore replay my_bag --topics my_topics.yaml --sensor wts0614 --out results/mine": Case(
+        "a rosbag2 bag of a robot (written by rosbags' writer: one press, the robot's own topic names)",
+        argv=("replay", "my_bag", "--topics", "my_topics.yaml", "--sensor", "wts0614", "--out", "results/mine"),
+        files={"my_topics.yaml": TOPIC_MAP_YAML}, setup=lambda cwd: _press_bag(cwd / "my_bag"),
+        check=lambda o: _replayed(o, "results/mine", kinds=["TS"])),
+    ".venv/bin/explore bench replay --json": Case(
+        "log MB per sim minute, replay real-time factor, contacts identical (the touch plan)",
+        argv=("bench", "replay", "--json"), files={"touch.yaml": TOUCH_PLAN}, bench_kwargs={"plan": "touch.yaml"},
+        check=lambda o: _has(("log_mb_per_sim_minute", "replay_real_time_factor", "calibration_errors"),
+                             contacts_identical=True, logging_changes_nothing=True)(o)),
 }
+
+
+def _press_bag(path: Path) -> None:
+    from tests.explore.rawlog_bags import write_press_bag
+
+    write_press_bag(path)
+
+
+def _log_touch(cwd: Path) -> None:
+    from explore.app.run import RunOptions, run_plan
+
+    (cwd / "touch.yaml").write_text(TOUCH_PLAN)
+    assert run_plan(cwd / "touch.yaml", RunOptions(out_dir=cwd / "live", record=False,
+                                                   log=cwd / "results" / "run.mcap")).status == "success"
+
+
+def _raw_log(o: Outcome) -> None:
+    _run_wrote("results")(o)
+    info = o.result("results")["extra"]["log"]
+    assert (o.cwd / "results" / "run.mcap").stat().st_size == info["bytes"] > 0
+    assert info["mb_per_sim_minute"] > 0 and info["messages"]["joint_state"] > 0
+
+
+def _replayed(o: Outcome, folder: str, kinds: list[str]) -> None:
+    r = o.result(folder)
+    assert r["status"] == "success" and [c["kind"] for c in r["contacts"]] == kinds, r["counts"]
+    assert (o.cwd / folder / "replay.rrd").is_file()
+    assert f"written     {folder}/result.json, {folder}/replay.rrd" in o.out
 
 
 def _version(o: Outcome) -> None:
@@ -508,6 +555,8 @@ def test_a_readme_command_does_what_the_readme_says(command: str, tmp_path: Path
     (tmp_path / "examples").symlink_to(ROOT / "examples")
     for name, text in case.files.items():
         (tmp_path / name).write_text(text)
+    if case.setup is not None:
+        case.setup(tmp_path)
     if case.how == "make":
         target = command.split()[1]
         recipe = _make_targets()[target]
