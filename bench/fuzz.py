@@ -516,6 +516,7 @@ _BASES: dict[tuple[str, ...], list[str]] = {
     ("dataset", "collect"): ["dataset", "collect"],
     ("dataset", "info"): ["dataset", "info", "data/bow_sim"],
     ("bench",): ["bench", "sim"],
+    ("replay",): ["replay", "{file}"],
 }
 #: options that belong to some benchmarks: the case runs with one of them
 _OPTION_BASES: dict[tuple[tuple[str, ...], str], list[str]] = {
@@ -536,6 +537,9 @@ _BAD_VALUES: dict[str, list[str]] = {
     "sweep": ["nosuch_sweep", "missing/sweep.yaml", "{file}"],
     "folder": ["nosuch_folder", "{file}"],
     "name": ["nosuch", "SIM"],
+    "log": ["{file}", "{dir}", "run.bag", "{file}/run.mcap"],
+    "topics": ["missing/map.yaml", "{file}", "{dir}"],
+    "sensor": ["nosuch_sensor", "missing/sensor.yaml", "{file}"],
 }
 
 

@@ -313,6 +313,7 @@ def _check_run_options(args: argparse.Namespace) -> None:
         from explore.app.rawlog.cli import check_log_option  # heavy: loaded only for this command
 
         check_log_option(Path(args.log))
+        _writable_folder(Path(args.log).parent, "--log")
     if args.png:
         png = Path(args.png)
         if png.is_dir():
