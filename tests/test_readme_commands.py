@@ -412,6 +412,7 @@ def _raw_log(o: Outcome) -> None:
     info = o.result("results")["extra"]["log"]
     assert (o.cwd / "results" / "run.mcap").stat().st_size == info["bytes"] > 0
     assert info["mb_per_sim_minute"] > 0 and info["messages"]["joint_state"] > 0
+    assert "written     results/result.json, results/run.rrd, results/run.mcap" in o.out
 
 
 def _replayed(o: Outcome, folder: str, kinds: list[str]) -> None:

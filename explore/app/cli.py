@@ -290,7 +290,9 @@ def _print_run_summary(d: dict[str, Any], out: Path) -> None:
     detected = (d["extra"].get("sensor_health") or {}).get("detected")
     if detected:
         print(f"sensor faults detected: {', '.join(sorted(detected))}")
+    raw_log = d["extra"].get("log") or {}  # explore run --log: the raw log, unless it failed
     print(f"written     {out / 'result.json'}" + (f", {d['extra'].get('rrd')}" if d['extra'].get('rrd') else "")
+          + (f", {raw_log['path']}" if raw_log.get("path") and not raw_log.get("error") else "")
           + "".join(f", {p}" for p in d["extra"].get("summary_png") or []))
     if d["extra"].get("summary_png_warning"):
         print(f"warning     {d['extra']['summary_png_warning']}")

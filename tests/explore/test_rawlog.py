@@ -43,29 +43,47 @@ def _digest(s: HapticState) -> tuple[Any, ...]:
             k.in_contact)
 
 
-@pytest.fixture(scope="module")
-def live(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
-    """The touch plan run with ``--log`` (every tick's haptic state kept) and without."""
-    out = tmp_path_factory.mktemp("rawlog")
+def _logged_run(out: Path, **options: Any) -> tuple[dict[str, Any], list[tuple[Any, ...]]]:
+    """The touch plan run with ``--log`` into ``out``; its result and every tick's haptic
+    output (digested after the run: the skill adds its keys to a contact it takes later)."""
+    out.mkdir(parents=True, exist_ok=True)
     plan = out / "touch.yaml"
     plan.write_text(TOUCH_PLAN)
-    states: list[tuple[Any, ...]] = []
+    states: list[HapticState] = []
     real = HapticLayer.update
 
     def update(self: HapticLayer) -> HapticState:
         s = real(self)
-        states.append((s, s.contact))  # digested after the run: the skill adds its keys later
+        states.append(s)
         return s
 
     mp = pytest.MonkeyPatch()
     mp.setattr(HapticLayer, "update", update)
     try:
-        logged = run_plan(plan, RunOptions(out_dir=out / "logged", record=False, log=out / "logged" / "run.mcap"))
+        logged = run_plan(plan, RunOptions(out_dir=out, record=False, log=out / "run.mcap", **options))
     finally:
         mp.undo()
-    plain = run_plan(plan, RunOptions(out_dir=out / "plain", record=False))
-    return {"out": out, "logged": logged.to_dict(), "plain": plain.to_dict(), "log": out / "logged" / "run.mcap",
-            "states": [_digest(s) for s, _ in states]}
+    return logged.to_dict(), [_digest(s) for s in states]
+
+
+def _same_ticks(got: list[tuple[Any, ...]], want: list[tuple[Any, ...]]) -> None:
+    # the log also holds the state the last tick's step left, which no live tick read
+    assert len(got) == len(want) + 1
+    got = got[:-1]
+    first = next((i for i, (a, b) in enumerate(zip(got, want)) if a != b), None)
+    assert first is None, f"tick {first} differs: {got[first]} != {want[first]}"
+    assert sum(d[3] is not None for d in got) > 50  # the touch's ticks are compared, not only free air
+
+
+@pytest.fixture(scope="module")
+def live(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Any]:
+    """The touch plan run with ``--log`` (every tick's haptic state kept) and without."""
+    out = tmp_path_factory.mktemp("rawlog")
+    logged, states = _logged_run(out / "logged")
+    (out / "touch.yaml").write_text(TOUCH_PLAN)
+    plain = run_plan(out / "touch.yaml", RunOptions(out_dir=out / "plain", record=False))
+    return {"out": out, "logged": logged, "plain": plain.to_dict(), "log": out / "logged" / "run.mcap",
+            "states": states}
 
 
 @pytest.fixture(scope="module")
@@ -169,14 +187,21 @@ def test_the_writer_abort_publishes_nothing(tmp_path: Path) -> None:
 
 # ----------------------------------------------------------------------------- replay
 def test_replay_gives_the_live_haptic_output_tick_by_tick(live: dict[str, Any], replayed: Any) -> None:
-    got = [_digest(s) for s in replayed.states]
-    want = live["states"]
-    # the log also holds the state the last tick's step left, which no live tick read
-    assert len(got) == len(want) + 1 == replayed.ticks
-    got = got[:-1]
-    first = next((i for i, (a, b) in enumerate(zip(got, want)) if a != b), None)
-    assert first is None, f"tick {first} differs: {got[first]} != {want[first]}"
-    assert sum(d[3] is not None for d in got) > 50  # the touch's ticks are compared, not only free air
+    assert replayed.ticks == len(replayed.states)
+    _same_ticks([_digest(s) for s in replayed.states], live["states"])
+
+
+def test_replay_is_bit_identical_with_faulty_sensors_too(tmp_path: Path) -> None:
+    """NaN frames (logged as 64FC1), NaN F/T samples, dead taxels, samples delivered 3 ms late
+    (stamped with their acquisition time, logged when they arrived)."""
+    from explore.specs import FaultSpec
+
+    faults = FaultSpec(tactile_nan=0.05, ft_nan=0.01, dead_taxels=6, latency_s=0.003)
+    result, states = _logged_run(tmp_path, faults=faults)
+    counts = result["extra"]["faults"]["counts"]
+    assert counts["frames_nan"] > 0 and counts["ft_nan"] > 0
+    replayed = replay_log(tmp_path / "run.mcap", out_dir=tmp_path / "replay", record=False, keep_ticks=True)
+    _same_ticks([_digest(s) for s in replayed.states], states)
 
 
 def test_replay_writes_result_json_and_an_rrd(live: dict[str, Any], replayed: Any) -> None:

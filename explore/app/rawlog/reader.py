@@ -41,7 +41,8 @@ from explore.robot import JointLimits
 from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec
 from explore.types import JointState, PadGeometry, Pose, TactileFrame, Wrench
 
-__all__ = ["RawLog", "read_log", "ReplayRobot", "ReplayCommandError", "REQUIRED_KEYS"]
+__all__ = ["RawLog", "Stream", "read_log", "ReplaySetup", "replay_setup", "ReplayRobot", "ReplayCommandError",
+           "REQUIRED_KEYS"]
 
 #: the streams replay needs (the pad pose may come from ``tool_pose`` or from tf world→tool)
 REQUIRED_KEYS: tuple[str, ...] = ("joint_state", "wrench", "tactile")
@@ -112,8 +113,10 @@ def _problem(path: Path, what: str) -> ConfigError:
 
 
 def _iter_mcap(path: Path, wanted: set[str], out_meta: dict, out_att: dict,
-               topics_found: dict[str, str], counts: dict[str, int]) -> Iterator[tuple[str, int, int, Any]]:
-    """``(topic, log_ns, sequence, raw bytes)`` of the wanted topics of an MCAP file."""
+               topics_found: dict[str, str], counts: dict[str, int]) -> Iterator[tuple[str, int, int, bytes, Any]]:
+    """``(topic, log_ns, sequence, raw bytes, schema)`` of the wanted topics of an MCAP file, in
+    file order; the file's metadata records, attachments, topics and message counts go into
+    the dicts given."""
     from mcap.reader import make_reader
 
     with open(path, "rb") as f:
@@ -525,6 +528,11 @@ class ReplayRobot:
     def tick(self) -> int:
         """Ticks replayed so far."""
         return self._i - self.first_tick
+
+    @property
+    def replayed_s(self) -> float:
+        """Time from the first replayed tick to the current (the last, once done)."""
+        return self.time_s() - self._t[self.first_tick]
 
     def time_s(self) -> float:
         return self._t[min(self._i, len(self._t) - 1)]

@@ -172,7 +172,7 @@ def replay_log(path: str | Path, *, sensor: str | Path | None = None, topics: st
         if recorder is not None:
             recorder.close()
     est, states, ticks, max_force, max_normal, haptic = outcome
-    sim_time = robot.time_s() - robot._t[robot.first_tick] if ticks else 0.0
+    sim_time = robot.replayed_s if ticks else 0.0
     wall = time.perf_counter() - wall0
     run = raw.run
     result = RunResult.from_run(
