@@ -11,9 +11,11 @@ replays the log. Figures:
   where the time goes: ``read_s`` (opening and decoding every message,
   ``decode_us_per_message``) and ``loop_s`` (the haptic layer and the press detector,
   ``loop_us_per_tick``);
-- ``contacts_identical``: every contact the live run's skills took is, bit for bit (the keys a
-  skill adds aside: ``skill``, ``evidence``), the replayed haptic layer's fused contact of the
-  same time; ``null`` when the run took none (``contacts_compared`` says how many);
+- ``contacts_identical``: every contact the live run's skills took is, bit for bit, the
+  replayed haptic layer's fused contact of the same time as the skill took it (the keys a skill
+  adds aside, ``skill`` and ``evidence``; a contact the skill kept as a border bound compared
+  with the replayed one made a bound the same way); ``null`` when the run took none
+  (``contacts_compared`` says how many);
 - ``press_contacts``: how many contacts the replay's press detector took, and the distance of
   each live contact to the nearest of them;
 - ``calibration_errors``: left for the F/T and tactile calibration fitter (issue 21 part B).
@@ -29,20 +31,28 @@ from typing import Any
 import numpy as np
 
 from explore.app.rawlog.replay import replay_log
+from explore.haptic.fusion import Contact, ContactKind, as_border_bound
 from explore.app.run import RunOptions, run_plan
 
 __all__ = ["bench_replay"]
 
 #: features a skill adds to the fused contact it takes (not the haptic layer's output)
-_SKILL_KEYS = ("skill", "evidence", "border_bound", "border_reach_m")
+_SKILL_KEYS = ("skill", "evidence")
 
 
 def _key(c: dict[str, Any]) -> str:
     d = dict(c)
     d["features"] = {k: v for k, v in (c.get("features") or {}).items() if k not in _SKILL_KEYS}
-    if (c.get("features") or {}).get("border_bound"):
-        d.pop("sigma_m", None)  # a bound widens the contact's sigma (fusion.as_border_bound)
     return json.dumps(d, sort_keys=True)
+
+
+def _as_taken(c: Contact, live: dict[str, Any], spec: Any) -> Contact:
+    """The replayed contact as the skill turned it: a bound when the live one is
+    (``record_contact``: :func:`explore.haptic.fusion.as_border_bound`)."""
+    side = (live.get("features") or {}).get("border_bound")
+    if side and c.kind is ContactKind.TS:
+        return as_border_bound(c, side, 0.5 * spec.pad_size_m[1], spec.pitch_m)
+    return c
 
 
 def bench_replay(plan: str = "default", seed: int = 0, max_sim_time_s: float | None = None,
@@ -78,12 +88,14 @@ def bench_replay(plan: str = "default", seed: int = 0, max_sim_time_s: float | N
         wall = time.perf_counter() - wall0
         cpu = time.process_time() - cpu0
         step.advance()
-    by_time: dict[float, set[str]] = {}
+    by_time: dict[float, list[Contact]] = {}
     for c in fused:
-        by_time.setdefault(float(c.time_s), set()).add(_key(c.to_dict()))
+        by_time.setdefault(float(c.time_s), []).append(c)
+    spec = out.setup.tactile
     info = live["extra"]["log"]
     compared = len(live["contacts"])
-    matched = sum(_key(c) in by_time.get(float(c["time_s"]), set()) for c in live["contacts"])
+    matched = sum(_key(c) in {_key(_as_taken(r, c, spec).to_dict()) for r in by_time.get(float(c["time_s"]), [])}
+                  for c in live["contacts"])
     press = [np.asarray(c.position_w) for c in out.result.contacts]
     gaps = [float(min(np.linalg.norm(np.asarray(c["position_w"]) - p) for p in press)) if press else None
             for c in live["contacts"]]

@@ -11,7 +11,8 @@ The plan is a shipped plan name (``planner/plans``), a plan file path (``str`` o
 ``Path``), or a plan :func:`planner.load_plan` loaded. The run is
 :func:`explore.app.run.run_plan`'s, with the options as keywords (``max_sim_time_s``,
 ``faults``, ``robot``, ``plan_overrides``, ``skill_params``, ``scene_overrides``, ``rrd``,
-``spawn``, ``gui``, ``library``, ``on_progress``; :class:`explore.app.run.RunOptions`
+``spawn``, ``gui``, ``library``, ``on_progress``, ``log`` (the raw log, an MCAP file:
+``explore run --log``); :class:`explore.app.run.RunOptions`
 says what each does); an unknown keyword is a one-line :class:`~explore.errors.ConfigError`
 with "did you mean".
 
@@ -53,7 +54,7 @@ __all__ = ["run_plan", "OPTIONS"]
 #: :class:`~explore.app.run.RunOptions` it does not set itself, and run_plan's own arguments
 OPTIONS: tuple[str, ...] = (
     "max_sim_time_s", "faults", "robot", "plan_overrides", "skill_params", "scene_overrides",
-    "rrd", "spawn", "gui", "library", "on_progress",
+    "rrd", "spawn", "gui", "library", "on_progress", "log",
 )
 
 

@@ -344,3 +344,13 @@ def test_replay_keeps_an_old_result_only_when_it_fails(tmp_path: Path, capsys: p
     assert main(["replay", str(bag), "--topics", str(_map(tmp_path)), "--sensor", "wts0614", "--out", str(out)]) == 2
     assert (out / "result.json").read_text() == '{"status": "old"}'
     shutil.rmtree(out)
+
+
+def test_the_python_facade_takes_the_log_option(tmp_path: Path) -> None:
+    import explore
+
+    plan = tmp_path / "touch.yaml"
+    plan.write_text(TOUCH_PLAN)
+    r = explore.run_plan(plan, max_sim_time_s=0.05, log=tmp_path / "run.mcap")
+    assert r.extra["log"]["path"] == str(tmp_path / "run.mcap") and (tmp_path / "run.mcap").is_file()
+    assert read_log(tmp_path / "run.mcap").end["ticks"] == r.extra["log"]["messages"]["joint_state"] - 1

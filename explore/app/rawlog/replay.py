@@ -135,6 +135,7 @@ class ReplayOutcome:
     sim_time_s: float
     wall_time_s: float
     read_s: float
+    setup: Any = None  # the sensor specs, pad and gravity replayed with (reader.ReplaySetup)
     states: list[HapticState] = field(default_factory=list)
 
 
@@ -190,7 +191,7 @@ def replay_log(path: str | Path, *, sensor: str | Path | None = None, topics: st
                "rrd": str(rrd_path) if recorder is not None else None,
                "sensor_health": haptic.health.summary()})
     write_result_json(out / "result.json", result.to_dict())
-    return ReplayOutcome(result, ticks, sim_time, wall, read_s, states)
+    return ReplayOutcome(result, ticks, sim_time, wall, read_s, setup, states)
 
 
 def _replay(robot: ReplayRobot, raw: RawLog, setup: Any, recorder: Recorder | None, rule: PressRule,

@@ -131,11 +131,11 @@ class RawLogWriter:
                                          for k, v in record.items()})
 
     def _schema(self, key: str) -> Any:
-        s = self._schemas.get(key)
+        msgtype = MESSAGE_TYPES[key]
+        s = self._schemas.get(msgtype)  # one schema per type (joint states and commands share one)
         if s is None:
-            msgtype = MESSAGE_TYPES[key]
             s = self._writer.register_msgdef(msgtype, message_definition(msgtype))
-            self._schemas[key] = s
+            self._schemas[msgtype] = s
         return s
 
     def _write(self, key: str, msg: dict[str, Any], t: float, sequence: int = 0) -> None:
