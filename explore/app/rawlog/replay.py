@@ -12,9 +12,10 @@ Which contacts go into the estimate. A live run's skills decide when a contact i
 (``record_contact`` after a guarded stop, a press, a step along the edge); a log from a real
 robot has no skill events. Replay takes them with a **press detector** (:class:`PressRule`):
 a press starts when the fused contact exists with a normal force of at least
-``min_force_n``; its contact is the fused contact of the tick when pad and force have been
-steady for ``settle_s`` (steady: over the last ``steady_s`` the pad moved less than
-``max_speed_m_s`` on average and the normal force changed slower than ``max_force_rate_n_s``); the press ends when the normal force falls below
+``min_force_n``; its contact is the fused contact of the first tick at which pad and force are
+steady (over the last ``steady_s``, 40 ms, the pad moved slower than ``max_speed_m_s``, 2 mm/s,
+on average and the normal force's trend is below ``max_force_rate_n_s``, 5 N/s; with
+``settle_s`` > 0, steady that much longer); the press ends when the normal force falls below
 ``release_n`` (or the fused contact is gone), and the next press may start. One contact per
 press. Compared with the live run: a skill takes its contact at its own moment (after
 ``settle_frames`` tactile frames, at the target force), the detector once the pad is steady
@@ -74,14 +75,18 @@ class PressRule:
 
     min_force_n: float = 1.0          # normal force that starts a press, N
     release_n: float = 0.5            # below this the press is over, N
-    max_speed_m_s: float = 0.002      # the pad is steady below this mean speed …
-    max_force_rate_n_s: float = 5.0   # … and the normal force changes slower than this
-    steady_s: float = 0.03            # … over this window
-    settle_s: float = 0.02            # pressed and steady this long before the contact is taken
+    max_speed_m_s: float = 0.002      # steady: the pad moved slower than this on average …
+    max_force_rate_n_s: float = 5.0   # … and the normal force's trend is slower than this …
+    steady_s: float = 0.04            # … over this window
+    settle_s: float = 0.0             # steady this much longer before the contact is taken
 
 
 class PressDetector:
-    """One contact per press (:class:`PressRule`), fed one haptic state per tick."""
+    """One contact per press (:class:`PressRule`), fed one haptic state per tick.
+
+    The force trend is the difference of the mean normal force of the window's two halves over
+    the time between their mean times: robust to the F/T noise (≈ 0.15 N per sample after the
+    haptic layer's filter) where a first-to-last difference is not."""
 
     def __init__(self, rule: PressRule | None = None) -> None:
         self.rule = rule or PressRule()
@@ -92,11 +97,17 @@ class PressDetector:
 
     def _steady(self) -> bool:
         r, h = self.rule, self._hist
-        t0, p0, f0 = h[0]
-        t1, p1, f1 = h[-1]
+        n = len(h)
+        t0, p0, _ = h[0]
+        t1, p1, _ = h[-1]
         span = t1 - t0
-        return (span >= r.steady_s - 1e-9 and float(np.linalg.norm(p1 - p0)) <= r.max_speed_m_s * span
-                and abs(f1 - f0) <= r.max_force_rate_n_s * span)
+        if n < 4 or span < r.steady_s - 1e-9 or float(np.linalg.norm(p1 - p0)) > r.max_speed_m_s * span:
+            return False
+        k = n // 2
+        first, second = list(h)[:k], list(h)[k:]
+        dt = sum(x[0] for x in second) / (n - k) - sum(x[0] for x in first) / k
+        df = sum(x[2] for x in second) / (n - k) - sum(x[2] for x in first) / k
+        return abs(df) <= r.max_force_rate_n_s * dt
 
     def observe(self, s: HapticState) -> Contact | None:
         """The contact to take at this tick, or ``None``."""
