@@ -18,12 +18,13 @@ on average and the normal force's trend is below ``max_force_rate_n_s``, 5 N/s; 
 ``settle_s`` > 0, steady that much longer); the press ends when the normal force falls below
 ``release_n`` (or the fused contact is gone), and the next press may start. One contact per
 press. Compared with the live run: a skill takes its contact at its own moment (after
-``settle_frames`` tactile frames, at the target force), the detector once the pad is steady
-under load; on a sim log each of a skill's presses is also a detected press, but the detector
-takes its contact at another tick (not bit-identical to the skill's), may see presses a skill
-did not record (the find_edge palpations, a slide that stopped), and skips sliding contacts
-(continuous edge following records them in motion). ``explore bench replay`` reports how the
-two compare; the tick-by-tick haptic output is what is bit-identical.
+``settle_frames`` tactile frames, at the target force), the detector once pad and force are
+steady; on the default plan's log the detector found 20 presses and 20 of the skills' 21
+contacts lie within 0.05 mm of one of them (taken within 60 ms of the skill's, at the same pad
+pose; the other is a palpation during which the pad never let go: one press, two contacts).
+It may also take presses a skill did not record, and skips sliding contacts (continuous edge
+following records them in motion). ``explore bench replay`` reports how the two compare; the
+tick-by-tick haptic output is what is bit-identical.
 
 From the taken contacts: the alignment scores (:class:`explore.haptic.fusion.AlignmentTracker`
 over the safe ones, as an edge-tracking skill keeps them), and an edge when at least two
