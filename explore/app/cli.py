@@ -12,7 +12,8 @@ files, subtrees, recognizer models), one line each on stdout, and when any file 
 says how many files are invalid on stderr and exits 2. ``explore run`` exits 0 for a
 ``success``, 1 for any other status (``degraded``: the tree succeeded but the safety
 monitor tripped; ``failure``; ``timeout``: the sim-time limit came first; ``error``: the
-run broke), 2 for bad input, 130 for Ctrl-C (status ``interrupted``).
+run broke), 2 for bad input, 130 for Ctrl-C (status ``interrupted``). ``explore replay``
+exits 0 when the whole log was replayed, 2 for bad input (nothing written then).
 """
 from __future__ import annotations
 

@@ -6,7 +6,7 @@
   records, the URDF attachment and each message record's ``sequence``), the messages decoded
   by ``rosbags``' CDR deserializer with the types of the file's own schemas;
 - anything else ``rosbags.highlevel.AnyReader`` opens (a rosbag2 folder with sqlite3 or mcap
-  storage, a ``.db3`` file): no metadata records there, so the sensor specs come from
+  storage): no metadata records there, so the sensor specs come from
   ``--sensor`` and the tactile frame sequence is the frame's index on its topic.
 
 Every problem with the input is one :class:`~explore.errors.ConfigError` line naming the
