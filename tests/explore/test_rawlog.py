@@ -131,6 +131,24 @@ def test_the_log_reads_with_rosbags_as_ros2_messages(live: dict[str, Any]) -> No
         assert {x.header.frame_id for x in tf.transforms} == {"world"}
 
 
+def test_the_log_decodes_with_mcap_ros2(live: dict[str, Any]) -> None:
+    """The MCAP library's own ROS 2 decoder (what Foxglove-style tools use) reads every stream."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+
+    seen: dict[str, Any] = {}
+    with open(live["log"], "rb") as f:
+        for schema, channel, _, msg in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages():
+            seen.setdefault(channel.topic, (schema.name, msg))
+            if len(seen) == 6:
+                break
+    assert set(seen) == set(DEFAULT_TOPICS.values())
+    name, w = seen["/explore/wrench"]
+    assert name == "geometry_msgs/msg/WrenchStamped" and w.header.frame_id == "ft"
+    _, js = seen["/explore/joint_states"]
+    assert len(js.name) == len(js.position) == 7
+
+
 def test_the_log_holds_the_run_and_the_sensors(live: dict[str, Any]) -> None:
     log = read_log(live["log"])
     run = log.run
