@@ -372,3 +372,15 @@ def test_the_python_facade_takes_the_log_option(tmp_path: Path) -> None:
     r = explore.run_plan(plan, max_sim_time_s=0.05, log=tmp_path / "run.mcap")
     assert r.extra["log"]["path"] == str(tmp_path / "run.mcap") and (tmp_path / "run.mcap").is_file()
     assert read_log(tmp_path / "run.mcap").end["ticks"] == r.extra["log"]["messages"]["joint_state"] - 1
+
+
+def test_bench_replay_takes_max_sim_time(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["bench", "replay", "--max-sim-time", "-1"]) == 2
+    assert "--max-sim-time must be a positive number" in capsys.readouterr().err
+    assert main(["bench", "replay", "--runs", "2"]) == 2  # the run-many options stay edge_anywhere's
+    capsys.readouterr()
+    assert main(["bench", "replay", "--json", "--max-sim-time", "0.3"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    assert r["plan"] == "default" and r["status"] == "timeout" and r["sim_time_s"] == pytest.approx(0.3)
+    assert r["contacts_compared"] == 0 and r["contacts_identical"] is None and r["calibration_errors"] is None
+    assert r["log_mb_per_sim_minute"] > 0 and r["replay_real_time_factor"] > 0
