@@ -162,7 +162,8 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> RawLog:
     attachments: dict[str, bytes] = {}
     found: dict[str, str] = {}
     counts: dict[str, int] = {}
-    collected: dict[str, list[tuple[int, int, Any]]] = {k: [] for k in wanted.values()}
+    collected: dict[str, list[tuple]] = {k: [] for k in wanted.values()}  # raw, decoded by _decode
+    messages: dict[str, list[tuple[int, int, Any]]] = {}
     try:
         if path.is_file() and path.suffix == ".mcap":
             stores: dict[int, Any] = {}  # schema id → a type store with that schema's types
@@ -194,20 +195,19 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> RawLog:
                     i = index.get(key, 0)
                     index[key] = i + 1
                     collected[key].append((int(log_ns), i, data, reader.deserialize, con.msgtype))
-                decoded = _decode(collected, tm)
-        if not (path.is_file() and path.suffix == ".mcap"):
-            collected = decoded
-        else:
-            collected = _decode(collected, tm)
+                messages = _decode(collected, tm)  # while the reader is open
+        if path.is_file() and path.suffix == ".mcap":
+            messages = _decode(collected, tm)
     except ConfigError:
         raise
     except Exception as exc:  # the readers' own errors: a truncated or foreign file
         what = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise _problem(path, f"not a complete MCAP file or rosbag2 bag ({type(exc).__name__}: {what})") from None
+    del collected
     for key in REQUIRED_KEYS:
-        if not collected[key]:
+        if not messages[key]:
             raise _missing(path, tm, key, found)
-    if not collected["tool_pose"] and not collected["tf"]:
+    if not messages["tool_pose"] and not messages["tf"]:
         raise _missing(path, tm, "tool_pose", found, also_tf=True)
     metadata = {name: _parse_record(path, name, rec) for name, rec in raw_meta.items() if name.startswith("explore.")}
     fmt = metadata.get(RUN_METADATA, {}).get("format")
@@ -216,11 +216,10 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> RawLog:
     was = gc.isenabled()
     gc.disable()  # as in _decode: the message objects are dropped once their arrays are made
     try:
-        streams = {key: _stream(path, key, items, tm) for key, items in collected.items() if items}
+        streams = {key: _stream(path, key, items, tm) for key, items in messages.items() if items}
     finally:
         if was:
             gc.enable()
-    del collected
     return RawLog(path, streams, metadata, attachments, found, tm, counts)
 
 
