@@ -12,7 +12,8 @@ files, subtrees, recognizer models), one line each on stdout, and when any file 
 says how many files are invalid on stderr and exits 2. ``explore run`` exits 0 for a
 ``success``, 1 for any other status (``degraded``: the tree succeeded but the safety
 monitor tripped; ``failure``; ``timeout``: the sim-time limit came first; ``error``: the
-run broke), 2 for bad input, 130 for Ctrl-C (status ``interrupted``).
+run broke), 2 for bad input, 130 for Ctrl-C (status ``interrupted``). ``explore replay``
+exits 0 when the whole log was replayed, 2 for bad input (nothing written then).
 """
 from __future__ import annotations
 
@@ -229,7 +230,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
                       gui=args.gui, record=not args.no_record,
                       max_sim_time_s=args.max_sim_time, faults=faults, robot=args.robot,
                       summary_png=not args.no_png, png=Path(args.png) if args.png else None,
-                      run_times=RunTimes())
+                      run_times=RunTimes(), log=Path(args.log) if args.log else None)
     if args.serve_web:
         print(f"Rerun web viewer: {serve_web().url}", file=sys.stderr, flush=True)
     # the compile notice comes with numba's first compile, after the plan has been checked
@@ -246,6 +247,19 @@ def _cmd_run(args: argparse.Namespace) -> int:
     if args.serve_web:
         sys.stdout.flush()
         keep_serving(sys.stderr)  # the recording stays viewable until Ctrl-C
+    return 0 if d["status"] == "success" else 1
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from explore.app.rawlog.cli import replay_command  # heavy: loaded only for this command
+
+    _writable_folder(Path(args.out), "--out")
+    d = replay_command(args.log, sensor=args.sensor, topics=args.topics, out=Path(args.out),
+                       record=not args.no_record)
+    if args.json:
+        _print_json(d)
+    else:
+        _print_run_summary(d, Path(args.out))
     return 0 if d["status"] == "success" else 1
 
 
@@ -277,7 +291,9 @@ def _print_run_summary(d: dict[str, Any], out: Path) -> None:
     detected = (d["extra"].get("sensor_health") or {}).get("detected")
     if detected:
         print(f"sensor faults detected: {', '.join(sorted(detected))}")
+    raw_log = d["extra"].get("log") or {}  # explore run --log: the raw log, unless it failed
     print(f"written     {out / 'result.json'}" + (f", {d['extra'].get('rrd')}" if d['extra'].get('rrd') else "")
+          + (f", {raw_log['path']}" if raw_log.get("path") and not raw_log.get("error") else "")
           + "".join(f", {p}" for p in d["extra"].get("summary_png") or []))
     if d["extra"].get("summary_png_warning"):
         print(f"warning     {d['extra']['summary_png_warning']}")
@@ -296,6 +312,11 @@ def _check_run_options(args: argparse.Namespace) -> None:
         if rrd.is_dir():
             raise ConfigError(f"--rrd: '{rrd}' is a folder, expected a file name (e.g. {rrd / 'run.rrd'})")
         _writable_folder(rrd.parent, "--rrd")
+    if args.log:
+        from explore.app.rawlog.cli import check_log_option  # heavy: loaded only for this command
+
+        check_log_option(Path(args.log))
+        _writable_folder(Path(args.log).parent, "--log")
     if args.png:
         png = Path(args.png)
         if png.is_dir():
@@ -412,7 +433,7 @@ def _cmd_batch(args: argparse.Namespace) -> int:
 #: ``explore bench NAME`` runs ``bench.NAME.bench_NAME()`` (in this order in the help text).
 BENCHES: tuple[str, ...] = (
     "sim", "sensor", "features", "contacts", "edge", "combined", "run", "batch", "bow",
-    "interpret", "safety", "fuzz", "soak", "edge_anywhere", "calibration",
+    "interpret", "safety", "fuzz", "soak", "edge_anywhere", "calibration", "replay",
 )
 
 
@@ -469,6 +490,10 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             raise ConfigError(f"--ft-sensor {args.ft_sensor!r}: the sensor file has no force_torque section")
         kwargs["ft_sensor"] = args.ft_sensor
     runs = {"seed": args.seed, "runs": args.runs, "workers": args.workers, "max_sim_time_s": args.max_sim_time}
+    if args.name == "replay" and args.max_sim_time is not None:  # replay: the logged run's cap only
+        _check_seconds(args.max_sim_time, "--max-sim-time")
+        kwargs["max_sim_time_s"] = args.max_sim_time
+        runs["max_sim_time_s"] = None
     if any(v is not None for v in runs.values()):  # the options of the run-many benches
         if args.name != "edge_anywhere":
             raise ConfigError(f"--seed, --runs, --workers, --max-sim-time apply to 'explore bench edge_anywhere', "
@@ -700,7 +725,21 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("--json", action="store_true", help="print result.json's content instead of the summary")
     r.add_argument("--fault", action="append", default=[], metavar="NAME=VALUE",
                    help="inject a fault (repeatable), e.g. tactile_dropout=0.3; see docs/safety.md")
+    r.add_argument("--log", default=None, type=_PATH, metavar="FILE.mcap",
+                   help="also write the raw log: every tick's readings and commands as ROS 2 messages "
+                        "(docs/real_data.md)")
     r.set_defaults(func=_cmd_run)
+
+    rp = sub.add_parser("replay", help="run the haptic layer over a raw log (MCAP or rosbag2), offline")
+    rp.add_argument("log", type=_PATH, help="an MCAP file (explore run --log) or a rosbag2 bag")
+    rp.add_argument("--sensor", default=None, type=_nonempty("sensor name or file"), metavar="SENSOR",
+                    help="the sensor file (shipped name or path) instead of the log's sensor specs")
+    rp.add_argument("--topics", default=None, type=_PATH, metavar="MAP.yaml",
+                    help="topic map: the robot's own topic and frame names (docs/real_data.md)")
+    rp.add_argument("--out", default="results", type=_PATH, help="output folder (default: results)")
+    rp.add_argument("--no-record", action="store_true", help="write no OUT/replay.rrd")
+    rp.add_argument("--json", action="store_true", help="print result.json's content instead of the summary")
+    rp.set_defaults(func=_cmd_replay)
 
     pl = sub.add_parser("plan", help="inspect plans")
     plsub = pl.add_subparsers(dest="plan_command", metavar="ACTION")
@@ -776,7 +815,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--runs", type=int, default=None, help="edge_anywhere: poses per case (default 40)")
     b.add_argument("--workers", type=int, default=None, help="edge_anywhere: processes (default: one per core)")
     b.add_argument("--max-sim-time", type=float, default=None,
-                   help="edge_anywhere: sim-time cap of each run, s (default: the plan's limit)")
+                   help="edge_anywhere, replay: sim-time cap of each run, s (default: the plan's limit)")
     b.set_defaults(func=_cmd_bench)
     return parser
 
