@@ -22,14 +22,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from explore.app.rawlog.topics import DEFAULT_TOPICS
 from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec
 
 __all__ = ["PressRecording", "truth_spec", "simulate_presses", "write_bag", "calibration_errors",
            "bench_calibration"]
 
-#: the default topics (``explore.app.calibrate.DEFAULT_TOPICS`` reads them)
-TACTILE_TOPIC = "/explore/tactile"
-WRENCH_TOPIC = "/explore/wrench"
+#: the default topics of a recording (the raw log's: explore.app.rawlog.topics)
+TACTILE_TOPIC = DEFAULT_TOPICS["tactile"]
+WRENCH_TOPIC = DEFAULT_TOPICS["wrench"]
 
 #: the flat presses (N) and the point presses (N) of a recording
 FLAT_FORCES_N = (4.0, 8.0, 15.0, 25.0, 40.0)

@@ -18,7 +18,10 @@ replays the log. Figures:
   (``contacts_compared`` says how many);
 - ``press_contacts``: how many contacts the replay's press detector took, and the distance of
   each live contact to the nearest of them;
-- ``calibration_errors``: left for the F/T and tactile calibration fitter (issue 21 part B).
+- ``calibration_errors``: :func:`bench.calibration.bench_calibration` — recordings of presses
+  simulated with known sensor parameters (a clean one, and one with 3 dead taxels and a 10 %
+  gain error), written as bags, read back and fitted as ``explore calibrate`` does; each fitted
+  parameter against the truth, and the worst of them (``calibration_errors.worst``).
 """
 from __future__ import annotations
 
@@ -30,9 +33,10 @@ from typing import Any
 
 import numpy as np
 
+from bench.calibration import bench_calibration
 from explore.app.rawlog.replay import replay_log
-from explore.haptic.fusion import Contact, ContactKind, as_border_bound
 from explore.app.run import RunOptions, run_plan
+from explore.haptic.fusion import Contact, ContactKind, as_border_bound
 
 __all__ = ["bench_replay"]
 
@@ -61,7 +65,7 @@ def bench_replay(plan: str = "default", seed: int = 0, max_sim_time_s: float | N
     from explore.app.progress import RunProgress, Stages
 
     with tempfile.TemporaryDirectory() as tmp, Stages(f"bench replay {plan}", enabled=progress) as bar:
-        step = bar.stage("run with --log", total=3, unit="steps")
+        step = bar.stage("run with --log", total=4, unit="steps")
 
         def on_progress(p: RunProgress) -> None:
             step.update(description=f"run, {p.time_s:.0f} s sim")
@@ -87,6 +91,9 @@ def bench_replay(plan: str = "default", seed: int = 0, max_sim_time_s: float | N
         out = replay_log(log, out_dir=Path(tmp) / "replay", record=False, on_tick=on_tick)
         wall = time.perf_counter() - wall0
         cpu = time.process_time() - cpu0
+        step.advance()
+        step.update(description="calibration: simulated presses fitted against their truth")
+        calibration = bench_calibration(seed=seed, progress=False)
         step.advance()
     by_time: dict[float, list[Contact]] = {}
     for c in fused:
@@ -123,6 +130,5 @@ def bench_replay(plan: str = "default", seed: int = 0, max_sim_time_s: float | N
         "contacts_identical": (matched == compared) if compared else None,
         "press_contacts": len(press),
         "live_to_press_contact_m": [round(g, 5) if g is not None else None for g in gaps],
-        # issue 21 part B fills this with the calibration fitter's errors (the lead integrates)
-        "calibration_errors": None,
+        "calibration_errors": calibration,
     }

@@ -23,31 +23,19 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from explore.config import StrictModel, load_model
+from explore.app.rawlog.topics import DEFAULT_TOPICS as RAW_TOPICS, load_topic_map
 from explore.errors import ConfigError, ExploreError
 from explore.haptic.calibration import (CalibrationResult, calibrated_spec, fit_calibration, force_at_frames,
                                         zeroed_normal_force)
 from explore.io import write_bytes
 from explore.specs import SensorFile, TactileSensorSpec
 
-__all__ = ["DEFAULT_TOPICS", "TopicMap", "PressData", "read_press_recording", "calibrate_recording",
+__all__ = ["DEFAULT_TOPICS", "PressData", "read_press_recording", "calibrate_recording",
            "sensor_file_text", "add_parser", "cmd_calibrate"]
 
 #: the topics a recording is read from unless ``--topics`` names others (the run logger's)
-DEFAULT_TOPICS = {"tactile": "/explore/tactile", "wrench": "/explore/wrench"}
+DEFAULT_TOPICS = {key: RAW_TOPICS[key] for key in ("tactile", "wrench")}
 _ENCODINGS = {"mono16": np.uint16, "16UC1": np.uint16, "mono8": np.uint8, "8UC1": np.uint8}
-
-
-class _Topics(StrictModel):
-    tactile: str = DEFAULT_TOPICS["tactile"]
-    wrench: str = DEFAULT_TOPICS["wrench"]
-
-
-class TopicMap(StrictModel):
-    """A ``--topics`` file: ``topics: {tactile: NAME, wrench: NAME}`` (either may be left out)."""
-
-    model_config = {"title": "topic map"}
-    topics: _Topics = _Topics()
 
 
 @dataclass(frozen=True)
@@ -195,7 +183,8 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
         raise ConfigError(f"--indenter-radius must be a positive number of metres, got {args.indenter_radius:g}")
     topics = None
     if args.topics is not None:
-        topics = load_model(Path(args.topics), TopicMap).topics.model_dump()
+        topic_map = load_topic_map(args.topics)  # the raw log's map: the same file serves both
+        topics = {key: topic_map.topic(key) for key in DEFAULT_TOPICS}
     data = read_press_recording(args.file, topics)
     try:
         fit = calibrate_recording(data, sensor.tactile, indenter_radius_m=args.indenter_radius,

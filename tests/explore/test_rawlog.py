@@ -382,5 +382,9 @@ def test_bench_replay_takes_max_sim_time(capsys: pytest.CaptureFixture[str]) -> 
     assert main(["bench", "replay", "--json", "--max-sim-time", "0.3"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert r["plan"] == "default" and r["status"] == "timeout" and r["sim_time_s"] == pytest.approx(0.3)
-    assert r["contacts_compared"] == 0 and r["contacts_identical"] is None and r["calibration_errors"] is None
+    assert r["contacts_compared"] == 0 and r["contacts_identical"] is None
+    # the calibration fitter on simulated presses with a known truth (bench.calibration)
+    cal = r["calibration_errors"]
+    assert set(cal) >= {"worst", "clean", "dead3_gain10"}
+    assert cal["worst"]["dead_missed_or_false"] == 0 and abs(cal["worst"]["curve_pressure_rel"]) < 0.01
     assert r["log_mb_per_sim_minute"] > 0 and r["replay_real_time_factor"] > 0
