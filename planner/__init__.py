@@ -3,8 +3,8 @@
 The planner runs a sequence of skills, evaluates the alignment towards the object after
 each one and chooses another skill when needed (sec. 2.1 of the paper). Plans are YAML
 files (:mod:`planner.plan`); conditions are safe expressions (:mod:`planner.expressions`);
-skills come from a :class:`~planner.build.SkillLibrary`. Nothing here imports PyBullet or
-``sim``.
+skills come from a skill library (:class:`~planner.binding.SkillSource`). Nothing here
+imports PyBullet or ``sim``.
 
     plan = load_plan("combined_25deg", library)
     tree = build_tree(plan, library, ctx_getter=lambda: ctx, clock=ctx.robot.time_s)
@@ -22,7 +22,8 @@ from planner.behaviours import (
     read_blackboard,
     reset_blackboard,
 )
-from planner.build import SkillLibrary, build_tree, halt_tree, skill_leaves
+from planner.binding import SkillSource
+from planner.build import build_tree, halt_tree, skill_leaves
 from planner.display import render_dot, render_status, render_unicode
 from planner.expressions import BUILTIN_NAMES, Expression, parse_expression
 from planner.plan import (
@@ -46,7 +47,7 @@ __all__ = [
     "PLANS_DIR",
     "PlanFile",
     "SubtreeFile",
-    "SkillLibrary",
+    "SkillSource",
     "Expression",
     "SkillLeaf",
     "SimTimeout",

@@ -1,4 +1,4 @@
-"""Plan → py_trees tree, and the skill-library interface the planner programs against.
+"""Plan → py_trees tree over a skill library (:class:`~planner.binding.SkillSource`).
 
 :func:`build_tree` binds every skill leaf through the library first (so a bad skill name or
 parameter raises before the first tick), writes the plan's initial blackboard, and returns
@@ -17,11 +17,10 @@ timeout → :class:`~planner.behaviours.SimTimeout`; skill → :class:`SkillLeaf
 """
 from __future__ import annotations
 
-from typing import Any, Callable, Mapping, Protocol, runtime_checkable
+from typing import Any, Callable, Mapping
 
 import py_trees
 
-from explore.errors import Location
 from planner.behaviours import (
     NAMESPACE,
     Condition,
@@ -30,7 +29,8 @@ from planner.behaviours import (
     SkillLeaf,
     init_blackboard,
 )
-from planner.plan import (
+from planner.binding import SkillSource, bind_skills
+from planner.nodes import (
     BehaviourNode,
     ConditionNode,
     ForceFailureNode,
@@ -47,37 +47,17 @@ from planner.plan import (
     SetNode,
     SkillNode,
     TimeoutNode,
-    bind_skills,
 )
 from planner.registry import BehaviourContext, get_behaviour
-from skills.base import SkillContext, SkillRunner
+from skills.base import SkillContext
 
-__all__ = ["SkillLibrary", "build_tree", "build_node", "skill_leaves", "halt_tree"]
-
-
-@runtime_checkable
-class SkillLibrary(Protocol):
-    """What the planner needs of a skill library (``skills`` implements it)."""
-
-    def names(self) -> list[str]:
-        """Every skill name."""
-
-    def describe(self, name: str) -> dict:
-        """``{"name", "kind", "description", "params": {pname: {"type", "unit", "default",
-        "min", "max", "description"}}}``."""
-
-    def bind(self, name: str, params: dict, location: Location | None = None) -> dict:
-        """Validate ``params`` and fill defaults; a :class:`~explore.errors.ConfigError`
-        (unknown skill or parameter with "did you mean", bad type or range) otherwise."""
-
-    def create(self, name: str, bound_params: dict) -> SkillRunner:
-        """A fresh runner of ``name`` with parameters from :meth:`bind`."""
+__all__ = ["build_tree", "build_node", "skill_leaves", "halt_tree"]
 
 
 def build_node(
     node: Node,
     bound: Mapping[SkillNode, dict[str, Any]],
-    library: SkillLibrary,
+    library: SkillSource,
     ctx_getter: Callable[[], SkillContext],
     clock: Callable[[], float],
     namespace: str = NAMESPACE,
@@ -140,7 +120,7 @@ def build_node(
 
 def build_tree(
     plan: PlanFile,
-    library: SkillLibrary,
+    library: SkillSource,
     ctx_getter: Callable[[], SkillContext],
     clock: Callable[[], float],
     *,

@@ -4,7 +4,7 @@
   per tick, appends one scripted contact per tick to its outputs, and adds scripted edges,
   corners, values and alignment scores when it finishes. It records what happened to it
   (``events``, ``ticks``, ``halts``) and refuses to be ticked after it ended or was halted.
-- :class:`ScriptedLibrary`: a skill library (:class:`~planner.build.SkillLibrary`) whose
+- :class:`ScriptedLibrary`: a skill library (:class:`~planner.binding.SkillSource`) whose
   skills have typed parameters (:class:`ParamSpec`; default: :data:`EXAMPLE_SKILLS`, the
   catalogue the real library declares) and create ScriptedSkills from queued
   :class:`ScriptedRun` s.
@@ -342,7 +342,7 @@ def _is_vec3(v: Any) -> bool:
 
 
 class ScriptedLibrary:
-    """A :class:`~planner.build.SkillLibrary` of scripted skills with typed parameters.
+    """A :class:`~planner.binding.SkillSource` of scripted skills with typed parameters.
 
     ``script(name, run1, run2, ...)`` queues what the next executions of ``name`` do (the
     last run repeats; default: RUNNING then SUCCESS). ``created`` lists every ScriptedSkill
@@ -364,7 +364,7 @@ class ScriptedLibrary:
     def executed(self) -> list[str]:
         return [s.name for s in self.created]
 
-    # -- SkillLibrary
+    # -- SkillSource
     def names(self) -> list[str]:
         return sorted(self.skills)
 

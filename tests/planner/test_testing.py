@@ -4,7 +4,7 @@ from __future__ import annotations
 import pytest
 
 from explore.errors import ConfigError, Location
-from planner import SkillLibrary, build_tree, load_plan, render_status
+from planner import SkillSource, build_tree, load_plan, render_status
 from planner.testing import (
     EXAMPLE_SKILLS,
     FakeClock,
@@ -20,7 +20,7 @@ from tests.planner import clean_blackboard  # noqa: F401  (autouse fixture)
 
 def test_scripted_library_is_a_skill_library():
     lib = ScriptedLibrary()
-    assert isinstance(lib, SkillLibrary)
+    assert isinstance(lib, SkillSource)
     assert isinstance(lib.create("approach", lib.bind("approach", {})), SkillRunner)
     assert lib.names() == sorted(EXAMPLE_SKILLS)
 
