@@ -36,7 +36,9 @@ key                    meaning
                        (``xy_2point``, ``z_2point``, ``xy_local``, ``z_local``, ...)
 ``recognition``        recognition output (``{}`` when none ran)
 ``timings``            ``{"sim_time_s", "wall_time_s", "real_time_factor"}``
-                       (``real_time_factor = sim / wall``; ``null`` when wall time is 0)
+                       (``real_time_factor = sim / wall``; ``null`` when wall time is 0), and
+                       ``first_tick_wall_s`` from a run: process start → its first control
+                       tick (:mod:`explore.app.startup`; absent where it cannot be read)
 ``max_force_n``        largest contact force magnitude seen in the run, N
 ``counts``             ``{"ts": n, "fts": n}`` contacts per kind (derived from ``contacts``
                        unless given)
@@ -171,6 +173,7 @@ class RunResult:
     recognition: dict[str, Any] = field(default_factory=dict)
     sim_time_s: float = 0.0
     wall_time_s: float = 0.0
+    first_tick_wall_s: float | None = None  # process start → first control tick (explore.app.startup)
     max_force_n: float = 0.0
     counts: dict[str, int] = field(default_factory=dict)
     reason: str | None = None
@@ -200,6 +203,7 @@ class RunResult:
         files_relative_to: str | Path | None = None,
         sim_time_s: float = 0.0,
         wall_time_s: float = 0.0,
+        first_tick_wall_s: float | None = None,
         max_force_n: float | None = None,
         recognition: Mapping[str, Any] | None = None,
         reason: str | None = None,
@@ -233,6 +237,7 @@ class RunResult:
             recognition=to_jsonable(dict(recognition or {})),
             sim_time_s=float(sim_time_s),
             wall_time_s=float(wall_time_s),
+            first_tick_wall_s=None if first_tick_wall_s is None else float(first_tick_wall_s),
             max_force_n=float(max_force_n),
             reason=reason,
             extra=to_jsonable(dict(extra or {})),
@@ -249,11 +254,14 @@ class RunResult:
 
     @property
     def timings(self) -> dict[str, float | None]:
-        return {
+        out = {
             "sim_time_s": self.sim_time_s,
             "wall_time_s": self.wall_time_s,
             "real_time_factor": self.real_time_factor,
         }
+        if self.first_tick_wall_s is not None:
+            out["first_tick_wall_s"] = self.first_tick_wall_s
+        return out
 
     # -- (de)serialisation ----------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
@@ -302,6 +310,7 @@ class RunResult:
             recognition=dict(data.get("recognition") or {}),
             sim_time_s=float(timings.get("sim_time_s") or 0.0),
             wall_time_s=float(timings.get("wall_time_s") or 0.0),
+            first_tick_wall_s=timings.get("first_tick_wall_s"),
             max_force_n=math.nan if mf is None else float(mf),
             counts=dict(data.get("counts") or {}),
             reason=data.get("reason"),

@@ -49,6 +49,7 @@ import py_trees
 from explore.app.progress import RunProgress, RunTimes, run_key, run_progress
 from explore.app.recorder import Recorder
 from explore.app.results import RunResult, write_result_json
+from explore.app.startup import seconds_since_process_start
 from explore.app.summary_png import SUMMARY_PNG, write_run_summary
 from explore.app.trace import RunTrace
 from explore.app.tree_panel import TreePanel
@@ -272,6 +273,7 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
     tree = None
     panel: TreePanel | None = None
     robot = None
+    first_tick_s: float | None = None  # process start → first control tick (explore.app.startup)
     report: dict[str, Any] = {}   # what registered behaviours report (planner.registry)
     trace = RunTrace()            # force, scores, leaves and states over time: summary.png
     world = World(seed=seed, gui=opts.gui)
@@ -311,6 +313,7 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
         report_every = max(1, int(round(0.1 / robot.dt_s)))
         state = None
         n_contacts = 0
+        first_tick_s = seconds_since_process_start()
         while True:
             runtime.tick(on_tick)
             trace.observe(runtime.haptic.state, runtime.ctx.estimate.scores)
@@ -362,6 +365,7 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
             result = RunResult.from_run(
                 status, estimate=estimate, seed=seed, plan=plan.name, files=files,
                 files_relative_to=Path.cwd(), sim_time_s=sim_time, wall_time_s=wall,
+                first_tick_wall_s=first_tick_s,
                 max_force_n=runtime.max_force_n if runtime is not None else 0.0, reason=reason,
                 recognition=report.get("recognition"), safety_trips=trips,
                 extra={**{k: v for k, v in report.items() if k != "recognition"},
