@@ -16,8 +16,8 @@ holds everything the loop of :mod:`explore.app.run` does per tick (haptic layer,
 controller, the simulated sensors' models, the loop's own bookkeeping) whatever calls
 ``Runtime.tick`` (the run's loop, ``settle``, ``run_skill``). ``framework`` = tick − physics
 step. The wrappers' own work after the step (bookkeeping, the joint sample) is left out of
-both; the command wrappers' (~1 µs per tick, :func:`instrumentation_us_per_tick`) is in the
-framework's time.
+both; the command wrapper's (~1 µs per tick) is in the framework's time; all of it is in
+the run's wall time (:func:`instrumentation_us_per_tick` measures it on stand-ins).
 
 :func:`replay` is the floor: it builds the same world again (``World(seed)``,
 ``build_scene``, ``SimRobot`` from the same robot, scene and sensor files) and then, per
@@ -49,8 +49,9 @@ from __future__ import annotations
 
 import contextlib
 import time
+from array import array
 from collections.abc import Iterator
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -66,57 +67,122 @@ from sim.sensor_files import load_sensor_file
 from sim.tactile_array import ray_grid
 from sim.world import WORLD_GROUP, World
 
-__all__ = ["Capture", "FloorResult", "SAMPLE_EVERY", "WorldSetup", "instrumented", "instrumentation_us_per_tick",
+__all__ = ["Capture", "FloorResult", "POSITION", "POSITION_VELOCITY", "SAMPLE_EVERY", "TORQUE", "WorldSetup", "instrumented", "instrumentation_us_per_tick",
            "replay", "world_setup"]
 
 #: joint positions are compared between run and replay every this many control ticks
 SAMPLE_EVERY = 10
 
 
-@dataclass
-class Capture:
-    """What one run's arm received and how long its ticks took (filled by :func:`instrumented`)."""
+class _Rows:
+    """A growing float array of fixed-width rows: no Python object per row, so the garbage
+    collector does not scan the run's capture (lists of tuples made it ~20 µs a tick)."""
 
-    #: per control tick: the commands before its step, ``("p", q, dq | None)`` or ``("t", tau)``
-    ticks: list[tuple[tuple, ...]] = field(default_factory=list)
-    #: per control tick: ``SimRobot.step(n)``'s n
-    steps: list[int] = field(default_factory=list)
-    #: joint positions after tick i, for i % SAMPLE_EVERY == 0
-    q: dict[int, list[float]] = field(default_factory=dict)
-    framework_ns: list[int] = field(default_factory=list)
-    physics_ns: list[int] = field(default_factory=list)
-    _pending: list[tuple] = field(default_factory=list)
-    _phys: int = 0
-    _last_end: int | None = None
+    def __init__(self) -> None:
+        self.data = np.empty((0, 0))
+        self.n = 0
+
+    def next_row(self, width: int) -> np.ndarray:
+        if self.n == len(self.data):
+            grown = np.empty((max(4096, 2 * len(self.data)), width))
+            if self.n:
+                grown[: self.n] = self.data[: self.n]
+            self.data = grown
+        self.n += 1
+        return self.data[self.n - 1]
+
+    def rows(self) -> np.ndarray:
+        return self.data[: self.n]
+
+
+#: command kinds (column 0 of :meth:`Capture.commands`)
+POSITION, POSITION_VELOCITY, TORQUE = 0, 1, 2
+
+
+class Capture:
+    """What one run's arm received and how long its ticks took (filled by :func:`instrumented`).
+
+    ``commands()`` rows: ``[kind, values (n), velocities (n)]`` in the order they were given
+    (``kind`` :data:`POSITION`, :data:`POSITION_VELOCITY` or :data:`TORQUE`; torques as
+    applied, clipped to the effort limits); ``tick_commands[i]`` of them came before tick i's
+    step, ``steps[i]`` is that step's ``n``. ``q_samples()``: the joint positions after the
+    ticks ``i % SAMPLE_EVERY == 0``. ``framework_ns`` / ``physics_ns``: per tick from the second.
+    """
+
+    def __init__(self) -> None:
+        self.steps = array("q")
+        self.tick_commands = array("q")
+        self.framework_ns = array("q")
+        self.physics_ns = array("q")
+        self.q_ticks = array("q")
+        self._commands, self._q = _Rows(), _Rows()
+        self._pending = 0
+        self._phys = 0
+        self._last_end: int | None = None
+
+    @property
+    def n_ticks(self) -> int:
+        return len(self.steps)
+
+    def add_command(self, kind: int, values: Any, velocities: Any = None) -> None:
+        values = np.asarray(values, dtype=float)
+        n = values.shape[0]
+        row = self._commands.next_row(1 + 2 * n)
+        row[0] = kind
+        row[1:1 + n] = values
+        if velocities is not None:
+            row[1 + n:] = velocities
+        self._pending += 1
+
+    def end_tick(self, n_steps: int) -> None:
+        self.tick_commands.append(self._pending)
+        self._pending = 0
+        self.steps.append(n_steps)
+
+    def sample_q(self, q: np.ndarray) -> None:
+        self.q_ticks.append(self.n_ticks - 1)
+        self._q.next_row(q.shape[0])[:] = q
+
+    def commands(self) -> np.ndarray:
+        return self._commands.rows()
+
+    def q_samples(self) -> np.ndarray:
+        return self._q.rows()
 
 
 @contextlib.contextmanager
 def instrumented() -> Iterator[list[Capture]]:
     """Within it, every ``SimRobot`` made gets a :class:`Capture` (appended to the yielded
     list in the order the robots are made); the methods are restored on exit."""
+    with _wrapped(SimRobot, World) as captures:
+        yield captures
+
+
+@contextlib.contextmanager
+def _wrapped(robot_cls: type, world_cls: type) -> Iterator[list[Capture]]:
+    """:func:`instrumented` on any robot and world classes (the overhead is measured on stand-ins)."""
     captures: list[Capture] = []
-    init, cmd_q, cmd_tau = SimRobot.__init__, SimRobot.command_joint_positions, SimRobot.command_joint_torques
-    robot_step, world_step = SimRobot.step, World.step
+    init, cmd_q, cmd_tau = robot_cls.__init__, robot_cls.command_joint_positions, robot_cls.command_joint_torques
+    robot_step, world_step = robot_cls.step, world_cls.step
     ns = time.perf_counter_ns
     by_world: dict[int, Capture] = {}
 
-    def _init(self: SimRobot, *args: Any, **kwargs: Any) -> None:
+    def _init(self: Any, *args: Any, **kwargs: Any) -> None:
         cap = Capture()
         self._bench_capture = cap  # before __init__: its own holding commands are tick 0's
         by_world[id(args[0] if args else kwargs["world"])] = cap
         captures.append(cap)
         init(self, *args, **kwargs)
 
-    def _cmd_q(self: SimRobot, q: Any, dq: Any = None) -> None:
+    def _cmd_q(self: Any, q: Any, dq: Any = None) -> None:
         cmd_q(self, q, dq)
-        self._bench_capture._pending.append(
-            ("p", np.asarray(q, dtype=float).tolist(), None if dq is None else np.asarray(dq, dtype=float).tolist()))
+        self._bench_capture.add_command(POSITION if dq is None else POSITION_VELOCITY, q, dq)
 
-    def _cmd_tau(self: SimRobot, tau: Any) -> None:
+    def _cmd_tau(self: Any, tau: Any) -> None:
         cmd_tau(self, tau)
-        self._bench_capture._pending.append(("t", self._tau_cmd.tolist()))
+        self._bench_capture.add_command(TORQUE, self._tau_cmd)
 
-    def _step(self: SimRobot, n: int = 1) -> None:
+    def _step(self: Any, n: int = 1) -> None:
         t0 = ns()
         cap = self._bench_capture
         cap._phys = 0
@@ -125,66 +191,86 @@ def instrumented() -> Iterator[list[Capture]]:
         if cap._last_end is not None:
             cap.framework_ns.append((t0 - cap._last_end) + (t1 - t0 - cap._phys))
             cap.physics_ns.append(cap._phys)
-        k = len(cap.ticks)
-        cap.ticks.append(tuple(cap._pending))
-        cap.steps.append(n)
-        cap._pending.clear()
-        if k % SAMPLE_EVERY == 0:
-            cap.q[k] = self.joint_state().q.tolist()
+        cap.end_tick(n)
+        if (cap.n_ticks - 1) % SAMPLE_EVERY == 0:
+            cap.sample_q(self.joint_state().q)
         cap._last_end = ns()
 
-    def _world_step(self: World) -> None:
+    def _world_step(self: Any) -> None:
         t0 = ns()
         world_step(self)
         cap = by_world.get(id(self))
         if cap is not None:
             cap._phys += ns() - t0
 
-    SimRobot.__init__ = _init  # type: ignore[method-assign]
-    SimRobot.command_joint_positions = _cmd_q  # type: ignore[method-assign]
-    SimRobot.command_joint_torques = _cmd_tau  # type: ignore[method-assign]
-    SimRobot.step = _step  # type: ignore[method-assign]
-    World.step = _world_step  # type: ignore[method-assign]
+    patches = ((robot_cls, "__init__", _init, init), (robot_cls, "command_joint_positions", _cmd_q, cmd_q),
+               (robot_cls, "command_joint_torques", _cmd_tau, cmd_tau), (robot_cls, "step", _step, robot_step),
+               (world_cls, "step", _world_step, world_step))
+    for cls, name, fn, _ in patches:
+        setattr(cls, name, fn)
     try:
         yield captures
     finally:
-        SimRobot.__init__ = init  # type: ignore[method-assign]
-        SimRobot.command_joint_positions = cmd_q  # type: ignore[method-assign]
-        SimRobot.command_joint_torques = cmd_tau  # type: ignore[method-assign]
-        SimRobot.step = robot_step  # type: ignore[method-assign]
-        World.step = world_step  # type: ignore[method-assign]
+        for cls, name, _, fn in patches:
+            setattr(cls, name, fn)
+
+
+class _StandInWorld:
+    def step(self) -> None:
+        pass
+
+
+class _StandInRobot:
+    """The methods :func:`instrumented` wraps, doing nothing (for :func:`instrumentation_us_per_tick`)."""
+
+    class _State:
+        q = np.zeros(7)
+
+    def __init__(self, world: _StandInWorld) -> None:
+        self.world = world
+        self._tau_cmd = np.zeros(7)
+
+    def command_joint_positions(self, q: Any, dq: Any = None) -> None:
+        pass
+
+    def command_joint_torques(self, tau: Any) -> None:
+        pass
+
+    def step(self, n: int = 1) -> None:
+        self.world.step()
+
+    def joint_state(self) -> Any:
+        return self._State
 
 
 def instrumentation_us_per_tick(ticks: int = 20_000) -> float:
-    """Wall µs the command wrapper adds to a tick (in the framework's time): one position
-    command with velocities, wrapped minus bare, on a stand-in robot without PyBullet."""
-    class _Stub:
-        def __init__(self) -> None:
-            self._bench_capture = Capture()
+    """Wall µs the wrappers add to a tick of position control with velocities (a command and a
+    step), wrapped minus bare, on stand-ins that do nothing (best of 3). Most of it falls
+    outside the per-tick figures (it is in ``run_s``); the command wrapper's (~1 µs) is
+    inside ``framework``. The joint sample's PyBullet query (every :data:`SAMPLE_EVERY` ticks)
+    is not in it."""
+    q, dq = np.zeros(7), np.zeros(7)
 
-        def command_joint_positions(self, q: Any, dq: Any = None) -> None:
-            np.asarray(q, dtype=float).tolist()
-
-    stub, q, dq = _Stub(), np.zeros(7), np.zeros(7)
-    bare = _Stub.command_joint_positions
-    pending = stub._bench_capture._pending
-
-    def wrapped(self: Any, q: Any, dq: Any = None) -> None:
-        bare(self, q, dq)
-        self._bench_capture._pending.append(
-            ("p", np.asarray(q, dtype=float).tolist(), None if dq is None else np.asarray(dq, dtype=float).tolist()))
-
-    best = []
-    for fn in (bare, wrapped):
-        runs = []
+    def loop() -> int:
+        robot = _StandInRobot(_StandInWorld())
+        best = None
         for _ in range(3):
             t0 = time.perf_counter_ns()
             for _ in range(ticks):
-                fn(stub, q, dq)
-            runs.append(time.perf_counter_ns() - t0)
-            pending.clear()
-        best.append(min(runs))
-    return max(0.0, (best[1] - best[0]) / ticks / 1e3)
+                robot.command_joint_positions(q, dq)
+                robot.step()
+            t = time.perf_counter_ns() - t0
+            best = t if best is None else min(best, t)
+            cap = getattr(robot, "_bench_capture", None)
+            if cap is not None:  # a fresh capture per round: no growing lists
+                robot._bench_capture = Capture()
+        assert best is not None
+        return best
+
+    bare = loop()
+    with _wrapped(_StandInRobot, _StandInWorld):
+        wrapped = loop()
+    return max(0.0, (wrapped - bare) / ticks / 1e3)
 
 
 @dataclass(frozen=True)
@@ -251,22 +337,31 @@ def replay(setup: WorldSetup, capture: Capture) -> FloorResult:
         POS, TAU, VEL = p.POSITION_CONTROL, p.TORQUE_CONTROL, p.VELOCITY_CONTROL
         torque_mode = False
         k = frames = free = 0
-        dev = 0.0
-        q_run = capture.q
-        for i, (ops, n) in enumerate(zip(capture.ticks, capture.steps)):
-            for op in ops:
-                if op[0] == "p":
-                    torque_mode = False
-                    if op[2] is None:
-                        p.setJointMotorControlArray(body, movable, POS, targetPositions=op[1], forces=forces,
-                                                    positionGains=kp, velocityGains=kd, physicsClientId=c)
-                    else:
-                        p.setJointMotorControlArray(body, movable, POS, op[1], op[2], forces, kp, kd, c)
-                else:
+        cmds = capture.commands()
+        kinds = cmds[:, 0].astype(int).tolist()
+        values, velocities = cmds[:, 1:1 + n_mov], cmds[:, 1 + n_mov:]
+        sampled = set(capture.q_ticks)
+        q_floor = np.empty((len(capture.q_ticks), n_mov))
+        j = m = 0
+        for i, (n_cmd, n) in enumerate(zip(capture.tick_commands, capture.steps)):
+            last = j + n_cmd
+            while j < last:
+                kind = kinds[j]
+                if kind == TORQUE:
                     if not torque_mode:
                         p.setJointMotorControlArray(body, movable, VEL, forces=[0.0] * n_mov, physicsClientId=c)
                         torque_mode = True
-                    p.setJointMotorControlArray(body, movable, TAU, forces=op[1], physicsClientId=c)
+                    p.setJointMotorControlArray(body, movable, TAU, forces=values[j].tolist(), physicsClientId=c)
+                else:
+                    torque_mode = False
+                    if kind == POSITION:
+                        p.setJointMotorControlArray(body, movable, POS, targetPositions=values[j].tolist(),
+                                                    forces=forces, positionGains=kp, velocityGains=kd,
+                                                    physicsClientId=c)
+                    else:
+                        p.setJointMotorControlArray(body, movable, POS, values[j].tolist(),
+                                                    velocities[j].tolist(), forces, kp, kd, c)
+                j += 1
             for _ in range(n * substeps):
                 foam.apply()
                 p.stepSimulation(physicsClientId=c)
@@ -281,8 +376,10 @@ def replay(setup: WorldSetup, capture: Capture) -> FloorResult:
                         free += 1
                     p.rayTestBatch(ray_from, ray_to, parentObjectUniqueId=body, parentLinkIndex=pad,
                                    collisionFilterMask=WORLD_GROUP, physicsClientId=c)
-            if i in q_run:
-                q = [s[0] for s in p.getJointStates(body, movable, physicsClientId=c)]
-                dev = max(dev, float(np.max(np.abs(np.subtract(q, q_run[i])))))
+            if i in sampled:
+                q_floor[m] = [s[0] for s in p.getJointStates(body, movable, physicsClientId=c)]
+                m += 1
         sim_time = k * world.dt_s
-    return FloorResult(time.perf_counter() - t0, sim_time, dev, frames, free)
+    wall = time.perf_counter() - t0
+    dev = float(np.max(np.abs(q_floor - capture.q_samples()), initial=0.0))
+    return FloorResult(wall, sim_time, dev, frames, free)

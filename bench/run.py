@@ -15,8 +15,9 @@ Keys (the default plan at the top level, the others under ``by_plan``):
 - ``recorded_over_unrecorded`` = wall time with the recorder / without (target ≤ 1.2);
   ``recording_overhead_ratio`` is the same figure under its old name, kept for one release;
 - ``framework_us_per_tick_p50`` / ``_p99``: a control tick's wall time minus its
-  ``stepSimulation`` (target: p99 ≤ ``physics_us_per_tick_p50``); the command wrapper adds
-  ``instrumentation_us_per_tick`` to each (measured on a stand-in, reported);
+  ``stepSimulation`` (target: p99 ≤ ``physics_us_per_tick_p50``); ``instrumentation_us_per_tick``:
+  what the capture and timing wrappers add to a tick (measured on stand-ins; ~1 µs of it is
+  in the framework's figures, all of it in ``run_s``);
 - ``real_time_factor`` (sim time / run_s), ``floor_real_time_factor`` (sim time / floor_s),
   ``real_time_factor_cpu`` (sim time / the run's process CPU time: it moves less on a loaded
   machine);
@@ -142,7 +143,7 @@ def cold_start_s(plan: str = "default", out_dir: Path | None = None) -> float:
             result = out / "result.json"
             if not result.is_file():
                 raise RuntimeError(f"'{' '.join(cmd[2:])}' wrote no result.json (exit {done.returncode}): "
-                                   f"{done.stderr.strip().splitlines()[-1:] or ''}")
+                                   f"{(done.stderr.strip().splitlines() or [''])[-1]}")
             first = json.loads(result.read_text())["timings"].get("first_tick_wall_s")
             if first is None:
                 raise RuntimeError("result.json has no timings.first_tick_wall_s (no /proc on this system?)")

@@ -283,10 +283,13 @@ COMMANDS: dict[str, Case] = {
         "tactile feature extraction speed", argv=("bench", "features", "--json"),
         bench_kwargs={"frames": 50, "repeats": 1}, check=_has(("us_per_frame_6x14", "us_per_frame_16x16"))),
     ".venv/bin/explore bench run --json": Case(
-        "whole-run real-time factor (a quick plan, once, with and without the recorder)",
+        "a whole run against its physics floor, recording cost, per-tick µs (a quick plan, once, with and "
+        "without the recorder, and its floor; no other plan, no cold start)",
         argv=("bench", "run", "--json"), files={"touch.yaml": TOUCH_PLAN},
-        bench_kwargs={"plan": "touch.yaml", "repeats": 1},
-        check=_has(("real_time_factor", "recording_overhead_ratio"), statuses=["success"])),
+        bench_kwargs={"plan": "touch.yaml", "repeats": 1, "by_plan": (), "cold_start": False},
+        check=_has(("real_time_factor", "recording_overhead_ratio", "run_over_floor", "floor_s", "run_s",
+                    "recorded_over_unrecorded", "framework_us_per_tick_p99", "physics_us_per_tick_p50"),
+                   statuses=["success"], by_plan={})),
     ".venv/bin/explore bench edge --json": Case(
         "seed 003 4.2-4.4 with F/T preset ftc50_40_drift (one configuration, once, from the edge)",
         argv=("bench", "edge", "--json"),

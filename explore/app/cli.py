@@ -469,10 +469,13 @@ def _cmd_bench(args: argparse.Namespace) -> int:
             raise ConfigError(f"--ft-sensor {args.ft_sensor!r}: the sensor file has no force_torque section")
         kwargs["ft_sensor"] = args.ft_sensor
     runs = {"seed": args.seed, "runs": args.runs, "workers": args.workers, "max_sim_time_s": args.max_sim_time}
+    if args.name == "run" and args.max_sim_time is not None:  # bench run: every run cut short
+        _check_seconds(args.max_sim_time, "--max-sim-time")
+        kwargs["max_sim_time_s"] = runs.pop("max_sim_time_s")
     if any(v is not None for v in runs.values()):  # the options of the run-many benches
         if args.name != "edge_anywhere":
-            raise ConfigError(f"--seed, --runs, --workers, --max-sim-time apply to 'explore bench edge_anywhere', "
-                              f"not {args.name!r}")
+            raise ConfigError(f"--seed, --runs, --workers, --max-sim-time apply to 'explore bench edge_anywhere' "
+                              f"(--max-sim-time to 'run' too), not {args.name!r}")
         _check_seed(args.seed)
         _check_at_least(args.runs, 1, "--runs")
         _check_at_least(args.workers, 1, "--workers")
@@ -776,7 +779,7 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--runs", type=int, default=None, help="edge_anywhere: poses per case (default 40)")
     b.add_argument("--workers", type=int, default=None, help="edge_anywhere: processes (default: one per core)")
     b.add_argument("--max-sim-time", type=float, default=None,
-                   help="edge_anywhere: sim-time cap of each run, s (default: the plan's limit)")
+                   help="edge_anywhere, run: sim-time cap of each run, s (default: the plan's limit)")
     b.set_defaults(func=_cmd_bench)
     return parser
 
