@@ -106,7 +106,10 @@ class Capture:
     (``kind`` :data:`POSITION`, :data:`POSITION_VELOCITY` or :data:`TORQUE`; torques as
     applied, clipped to the effort limits); ``tick_commands[i]`` of them came before tick i's
     step, ``steps[i]`` is that step's ``n``. ``q_samples()``: the joint positions after the
-    ticks ``i % SAMPLE_EVERY == 0``. ``framework_ns`` / ``physics_ns``: per tick from the second.
+    ticks ``i % SAMPLE_EVERY == 0``. ``framework_ns`` / ``physics_ns``: per tick from the second;
+    ``tick_cpu_ns``: the thread's CPU time from one step's end to the next (the whole tick,
+    physics included): where it stays far below the tick's wall time, the process was waiting
+    for a core, not working.
     """
 
     def __init__(self) -> None:
@@ -114,11 +117,13 @@ class Capture:
         self.tick_commands = array("q")
         self.framework_ns = array("q")
         self.physics_ns = array("q")
+        self.tick_cpu_ns = array("q")
         self.q_ticks = array("q")
         self._commands, self._q = _Rows(), _Rows()
         self._pending = 0
         self._phys = 0
         self._last_end: int | None = None
+        self._last_cpu = 0
 
     @property
     def n_ticks(self) -> int:
@@ -164,7 +169,7 @@ def _wrapped(robot_cls: type, world_cls: type) -> Iterator[list[Capture]]:
     captures: list[Capture] = []
     init, cmd_q, cmd_tau = robot_cls.__init__, robot_cls.command_joint_positions, robot_cls.command_joint_torques
     robot_step, world_step = robot_cls.step, world_cls.step
-    ns = time.perf_counter_ns
+    ns, cpu_ns = time.perf_counter_ns, time.thread_time_ns
     by_world: dict[int, Capture] = {}
 
     def _init(self: Any, *args: Any, **kwargs: Any) -> None:
@@ -187,10 +192,12 @@ def _wrapped(robot_cls: type, world_cls: type) -> Iterator[list[Capture]]:
         cap = self._bench_capture
         cap._phys = 0
         robot_step(self, n)
-        t1 = ns()
+        t1, c1 = ns(), cpu_ns()
         if cap._last_end is not None:
             cap.framework_ns.append((t0 - cap._last_end) + (t1 - t0 - cap._phys))
             cap.physics_ns.append(cap._phys)
+            cap.tick_cpu_ns.append(c1 - cap._last_cpu)
+        cap._last_cpu = c1
         cap.end_tick(n)
         if (cap.n_ticks - 1) % SAMPLE_EVERY == 0:
             cap.sample_q(self.joint_state().q)

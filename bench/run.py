@@ -18,6 +18,9 @@ Keys (the default plan at the top level, the others under ``by_plan``):
   ``stepSimulation`` (target: p99 ≤ ``physics_us_per_tick_p50``); ``instrumentation_us_per_tick``:
   what the capture and timing wrappers add to a tick (measured on stand-ins; ~1 µs of it is
   in the framework's figures, all of it in ``run_s``);
+- ``tick_wall_us_p50`` / ``_p99`` (framework + physics) beside ``tick_cpu_us_p50`` / ``_p99``
+  (the thread's CPU time of the tick): a wall p99 far above the CPU p99 is the machine's
+  load (the process waiting for a core), not work;
 - ``real_time_factor`` (sim time / run_s), ``floor_real_time_factor`` (sim time / floor_s),
   ``real_time_factor_cpu`` (sim time / the run's process CPU time: it moves less on a loaded
   machine);
@@ -68,6 +71,7 @@ def _measure(plan: str, seed: int | None, repeats: int, max_sim_time_s: float | 
     run_s, rec_s, floor_s, sim_s, cpu_s, floor_sim_s = [], [], [], [], [], []
     fw_ns: list[int] = []
     phys_ns: list[int] = []
+    cpu_ns: list[int] = []
     dev, frames, free, statuses = 0.0, 0, 0, set()
     for k in range(repeats):
         for record in (False, True):
@@ -95,6 +99,7 @@ def _measure(plan: str, seed: int | None, repeats: int, max_sim_time_s: float | 
             cap = caps[0]
             fw_ns += cap.framework_ns
             phys_ns += cap.physics_ns
+            cpu_ns += cap.tick_cpu_ns
             step.update(description=f"{plan} {k + 1}/{repeats}: the floor")
             fl = replay(setup, cap)
             floor_s.append(fl.wall_s)
@@ -103,7 +108,8 @@ def _measure(plan: str, seed: int | None, repeats: int, max_sim_time_s: float | 
             frames, free = frames + fl.tactile_frames, free + fl.tactile_frames_free
     run, floor, sim = _median(run_s), _median(floor_s), _median(sim_s)
     ratio_rec = _median(rec_s) / run
-    fw, ph = np.asarray(fw_ns) / 1e3, np.asarray(phys_ns) / 1e3
+    fw, ph, cpu_t = np.asarray(fw_ns) / 1e3, np.asarray(phys_ns) / 1e3, np.asarray(cpu_ns) / 1e3
+    wall_t = fw + ph
     return {
         "run": True,
         "plan": plan,
@@ -121,6 +127,10 @@ def _measure(plan: str, seed: int | None, repeats: int, max_sim_time_s: float | 
         "framework_us_per_tick_p50": round(float(np.percentile(fw, 50)), 1),
         "framework_us_per_tick_p99": round(float(np.percentile(fw, 99)), 1),
         "physics_us_per_tick_p50": round(float(np.percentile(ph, 50)), 1),
+        "tick_wall_us_p50": round(float(np.percentile(wall_t, 50)), 1),
+        "tick_wall_us_p99": round(float(np.percentile(wall_t, 99)), 1),
+        "tick_cpu_us_p50": round(float(np.percentile(cpu_t, 50)), 1),
+        "tick_cpu_us_p99": round(float(np.percentile(cpu_t, 99)), 1),
         "ticks": int(fw.size),
         "real_time_factor": round(sim / run, 2),
         "floor_real_time_factor": round(sim / floor, 2),

@@ -63,8 +63,8 @@ def test_ticks_are_timed_one_per_step(touch_run):
     n = cap.n_ticks
     assert n == round(result["timings"]["sim_time_s"] / 1e-3) == len(cap.tick_commands)
     # the first tick has no previous one to time from
-    assert len(cap.framework_ns) == len(cap.physics_ns) == n - 1
-    assert min(cap.physics_ns) > 0 and min(cap.framework_ns) > 0
+    assert len(cap.framework_ns) == len(cap.physics_ns) == len(cap.tick_cpu_ns) == n - 1
+    assert min(cap.physics_ns) > 0 and min(cap.framework_ns) > 0 and sum(cap.tick_cpu_ns) > 0
     assert min(cap.tick_commands[1:]) >= 1  # the controller commands every tick
     assert len(cap.commands()) == sum(cap.tick_commands)
 
@@ -97,6 +97,7 @@ def test_bench_run_keys_ratios_and_plans_not_run():
     assert r["floor_real_time_factor"] == pytest.approx(r["sim_time_s"] / r["floor_s"], rel=0.02)
     assert r["sim_time_s"] == r["floor_sim_time_s"] == pytest.approx(0.5, abs=2e-3)
     assert r["framework_us_per_tick_p50"] <= r["framework_us_per_tick_p99"]
+    assert r["tick_cpu_us_p50"] <= r["tick_cpu_us_p99"] and r["tick_wall_us_p50"] <= r["tick_wall_us_p99"]
     assert r["floor_replay_max_joint_dev_rad"] <= REPLAY_TOL_RAD
     edge = r["by_plan"]["edge_continuous"]
     assert edge["run"] is True and all(key in edge for key in KEYS)
