@@ -131,3 +131,12 @@ def test_capture_is_restored_after_the_block():
         assert SimRobot.step is not before[1]
     assert (SimRobot.__init__, SimRobot.step, SimRobot.command_joint_positions, World.step) == before
     assert Capture().n_ticks == 0
+
+
+def test_first_tick_wall_s_round_trips_through_result_json():
+    from explore.app.results import RunResult
+
+    raw = RunResult("success", sim_time_s=2.0, wall_time_s=1.0, first_tick_wall_s=1.25).to_dict()
+    assert raw["timings"]["first_tick_wall_s"] == 1.25
+    assert RunResult.from_dict(raw).to_dict()["timings"] == raw["timings"]
+    assert "first_tick_wall_s" not in RunResult("success").to_dict()["timings"]  # none measured: absent
