@@ -178,7 +178,8 @@ def test_depart_turns_the_pad_about_its_normal_where_no_way_back_as_it_is_is_fol
     ctx, pad, set_to = _depart_ctx(reach_x_max=10.0)
     ctx.model.ik = lambda pose, q0=None, **kw: np.zeros(7)
     as_is = lambda pose: abs(abs(float(np.dot(pose.quat_xyzw, pad.quat_xyzw))) - 1.0) < 1e-9
-    monkeypatch.setattr(sp, "followable", lambda model, q, start, poses, **kw: not as_is(poses[-1]))
+    for mod in (sp.registry, sp.movement):   # the pose moves and departure call it
+        monkeypatch.setattr(mod, "followable", lambda model, q, start, poses, **kw: not as_is(poses[-1]))
     run, _ = _run([])
     Depart(DepartParams(distance_m=0.01)).start(ctx, run)
     target = set_to[-1]
@@ -203,7 +204,8 @@ def test_depart_rocks_the_pad_where_no_turn_about_its_normal_is_followed(monkeyp
         turn = Rotation.from_matrix(pad.R.T @ pose.R).as_rotvec()
         return abs(turn[0]) > 1e-6 or abs(turn[1]) > 1e-6
 
-    monkeypatch.setattr(sp, "followable", lambda model, q, start, poses, **kw: rocked(poses[-1]))
+    for mod in (sp.registry, sp.movement):   # the pose moves and departure call it
+        monkeypatch.setattr(mod, "followable", lambda model, q, start, poses, **kw: rocked(poses[-1]))
     run, _ = _run([])
     Depart(DepartParams(distance_m=0.01)).start(ctx, run)
     target = set_to[-1]
@@ -367,8 +369,9 @@ def test_a_scan_the_arm_cannot_follow_on_turns_back_before_it_moves(monkeypatch)
 
     now, ctx, told = _pad_down_ctx()
     # the arm follows only ways towards +y
-    monkeypatch.setattr(sp, "followable", lambda model, q, start, poses, **kw: poses[-1].position[1] > start.position[1])
-    monkeypatch.setattr(sp, "lifted_way", lambda *a, **kw: None)
+    monkeypatch.setattr(sp.registry, "followable",   # the pose moves' way (_MoveTo.go_through)
+                        lambda model, q, start, poses, **kw: poses[-1].position[1] > start.position[1])
+    monkeypatch.setattr(sp.registry, "lifted_way", lambda *a, **kw: None)
 
     def scan_run():
         run, _ = _run([])
@@ -404,11 +407,11 @@ def test_place_across_edge_takes_a_way_the_arm_follows(monkeypatch) -> None:
     now, ctx, told = _pad_down_ctx()
     monkeypatch.setattr(es, "pose_path_gap", lambda *a, **kw: (1.0, 1.0))   # every way clear
     import skills.primitives as sp
-    for mod in (es, sp):
+    for mod in (es, sp.registry):
         monkeypatch.setattr(mod, "lifted_way", lambda *a, **kw: None)
 
     def place(follows):
-        for mod in (es, sp):
+        for mod in (es, sp.registry):
             monkeypatch.setattr(mod, "followable", lambda model, q, start, poses, **kw: follows(poses[-1]))
         run, _ = _run([])
         run.params = {"region_center": [0.5, 0.0, 0.2], "region_size": [0.9, 0.9, 0.9]}
