@@ -18,6 +18,7 @@ from skills.geometry import unit
 from skills.primitives.registry import (Direction, Primitive, PrimitiveStatus, SkillRun, _MoveTo,
                                         _normal_force_n, param, primitive)
 
+
 class PressParams(StrictModel):
     model_config = {"title": "press_to_force"}
     force_n: float = param(8.0, "N", "normal force to build up", gt=0.0, le=100.0)

@@ -23,6 +23,7 @@ from skills.geometry import aligned_rotation, imprint_end, pad_pose_touching, se
 from skills.primitives.registry import (Primitive, PrimitiveStatus, SkillRun, Vec3, _MoveTo, _pose_with, param,
                                         primitive, weighted_line)
 
+
 class RecordContactParams(StrictModel):
     model_config = {"title": "record_contact"}
     settle_frames: int = param(2, description="fresh tactile frames to wait for before reading", ge=0, le=100)

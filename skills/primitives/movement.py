@@ -23,6 +23,7 @@ from skills.geometry import tilt_about_y, unit
 from skills.primitives.registry import (Direction, Primitive, PrimitiveStatus, SkillRun, Vec3, _MoveTo,
                                         _hold_to_rest, _joints_still, _pose_with, _touching, param, primitive)
 
+
 class PoseArg(StrictModel):
     """A world pose: ``xyz`` (m) and either ``rpy_deg`` (fixed-axis roll, pitch, yaw) or
     ``quat_xyzw``; without an orientation the current one is kept."""
