@@ -1,54 +1,30 @@
-"""Arm kinematics (Pinocchio) and a non-blocking Cartesian controller for the pad.
-
-- :class:`ArmModel` wraps a Pinocchio model built from the arm's URDF: forward kinematics,
-  the ``LOCAL_WORLD_ALIGNED`` Jacobian (rows ``[v; ω]``, as PyBullet's ``calculateJacobian``),
-  gravity torques, the mass matrix and a damped-least-squares inverse kinematics.
-- :class:`CartesianController` moves the tool (pad surface) frame towards a target pose or
-  along a twist. Call :meth:`CartesianController.update` once per control tick; it sends one
-  command to the :class:`~explore.robot.Robot` and never steps it. The arithmetic of a tick
-  (commanded-pose profile, the tool's kinematics from the Pinocchio model's joint
-  placements, DLS, limits) is compiled with numba in :mod:`explore.haptic._kernels`, whose
-  functions are also the readable pure-Python reference (``NUMBA_DISABLE_JIT=1``).
-
-Joint vectors are in the URDF order of the non-fixed joints, which is PyBullet's order and
-``Robot.joint_names``. This module talks to an arm only through the ``Robot`` protocol and
-never imports the simulator.
-"""
+"""The non-blocking Cartesian controller of the pad: :class:`CartesianController` moves the
+tool (pad surface) frame towards a target pose or along a twist. Call
+:meth:`CartesianController.update` once per control tick; it sends one command to the
+:class:`~explore.robot.Robot` and never steps it. The arithmetic of a position-mode tick
+(commanded-pose profile, the tool's kinematics from the Pinocchio model's joint placements,
+DLS, limits) is compiled with numba in :mod:`explore.haptic._kernels`; the joint-space moves
+are :mod:`explore.haptic.motion.joint_moves`'s, the impedance tick
+:mod:`explore.haptic.motion.impedance`'s. :func:`move_to` is the blocking convenience for
+tests and benchmarks."""
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from pathlib import Path
-from typing import Callable, Literal, Sequence
+from typing import Literal, Sequence
 
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
 
-from explore.errors import ConfigError, UnreachablePoseError, did_you_mean
+from explore.errors import ConfigError
 from explore.haptic import _kernels as _k
+from explore.haptic.motion.arm import (_LWA, JOINT_LIMIT_MARGIN_RAD, ArmModel, _inner_limits,
+                                       _jacobian_and_placement, _kinematic_chain, se3_to_pose)
+from explore.haptic.motion.impedance import _Impedance
+from explore.haptic.motion.joint_moves import _JointMove, _JointMoves
 from explore.robot import Robot
 from explore.types import Pose
 
-__all__ = ["ArmModel", "CartesianController", "move_to", "pose_to_se3", "se3_to_pose"]
-
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-_LOCAL = pin.ReferenceFrame.LOCAL
-
-#: commanded joints and IK solutions keep this far (rad) inside the joint limits: a joint
-#: commanded onto its limit is held there by the simulator's (or the drive's) limit stop
-#: while the position servo pushes into it with its full effort — a one-tick step to the
-#: effort limit (an iiwa joint 3 at -120 deg read -300 N·m at a 1.6 N press)
-JOINT_LIMIT_MARGIN_RAD = 0.02
-#: impedance mode: the limit spring's torque at the joint limit, a fraction of the effort
-LIMIT_SPRING_FRACTION = 0.5
-#: impedance mode: the limit spring's natural frequency on the joint's own inertia at most
-#: this fraction of the control rate (rad per tick): the torque is explicit, computed from
-#: the state at the tick's start, and a spring with ``ω·dt`` near 1 (critically damped:
-#: ``d·dt/M = 2ω·dt``) drives the joint further than it took it — the iiwa's last joint
-#: (``M ≈ 1e-3 kg m²``, 20 N m at the limit over 0.02 rad: ``ω·dt = 1``) was kicked to
-#: 6.7 rad/s every few ticks
-LIMIT_SPRING_OMEGA_DT = 0.3
 #: brake_posture: the null-space pull ramped down over this long (s)
 POSTURE_BRAKE_S = 0.2
 #: position mode: the joint-space inertia and gravity behind the acceleration torque budget
@@ -58,312 +34,7 @@ DYNAMICS_REFRESH_TICKS = 10
 #: limit, whatever gravity takes (a move held up near a limit is slow, never stopped)
 ACCEL_TORQUE_FLOOR = 0.1
 
-
-def _inner_limits(lower: NDArray, upper: NDArray, margin: float) -> tuple[NDArray, NDArray]:
-    """``lower``/``upper`` moved ``margin`` inwards where the range is finite and wider than
-    four margins (a narrow range keeps its limits)."""
-    lo, hi = np.array(lower, dtype=float), np.array(upper, dtype=float)
-    ok = np.isfinite(lo) & np.isfinite(hi) & (hi - lo > 4.0 * margin)
-    lo[ok] += margin
-    hi[ok] -= margin
-    return lo, hi
-
-
 _warm = False  # the kernels have been called once in this process (see _warm_up)
-
-
-def pose_to_se3(pose: Pose) -> pin.SE3:
-    return pin.XYZQUATToSE3(np.concatenate([pose.position, pose.quat_xyzw]))
-
-
-def se3_to_pose(M: pin.SE3) -> Pose:
-    return Pose(M.translation.copy(), pin.Quaternion(M.rotation).coeffs().copy())
-
-
-def _jacobian_and_placement(model: pin.Model, data: pin.Data, q: NDArray, fid: int,
-                            rf: pin.ReferenceFrame) -> tuple[NDArray, pin.SE3]:
-    """Frame Jacobian and placement at ``q`` (one kinematic pass; the SE3 is a view in data)."""
-    pin.computeJointJacobians(model, data, q)
-    M = pin.updateFramePlacement(model, data, fid)
-    return pin.getFrameJacobian(model, data, fid, rf), M
-
-
-_JOINT_KINDS = {
-    "JointModelRX": (_k.KIND_RX, (1.0, 0.0, 0.0)),
-    "JointModelRY": (_k.KIND_RY, (0.0, 1.0, 0.0)),
-    "JointModelRZ": (_k.KIND_RZ, (0.0, 0.0, 1.0)),
-    "JointModelRevoluteUnaligned": (_k.KIND_REVOLUTE, None),
-    "JointModelPX": (_k.KIND_PRISMATIC, (1.0, 0.0, 0.0)),
-    "JointModelPY": (_k.KIND_PRISMATIC, (0.0, 1.0, 0.0)),
-    "JointModelPZ": (_k.KIND_PRISMATIC, (0.0, 0.0, 1.0)),
-    "JointModelPrismaticUnaligned": (_k.KIND_PRISMATIC, None),
-}
-
-
-def _kinematic_chain(arm: "ArmModel", fid: int) -> tuple[NDArray, NDArray]:
-    """The ``(kin, kin_idx)`` description of ``arm``'s joints and frame ``fid`` for the
-    compiled kinematics (layout in :mod:`explore.haptic._kernels`)."""
-    model = arm.model
-    n = model.njoints - 1
-    kin = np.zeros((n + 1, 5, 3))
-    kin_idx = np.zeros((n + 1, 2), dtype=np.int64)
-    for j in range(1, model.njoints):
-        jm = model.joints[j]
-        kind_axis = _JOINT_KINDS.get(jm.shortname())
-        if kind_axis is None or jm.nq != 1 or jm.idx_q != j - 1:
-            raise ConfigError(
-                f"{arm.urdf_path}: joint '{model.names[j]}' ({jm.shortname()}) is not a 1-DoF "
-                "revolute or prismatic joint"
-            )
-        kind, axis = kind_axis
-        M = model.jointPlacements[j]
-        kin[j - 1, 0:3] = M.rotation
-        kin[j - 1, 3] = M.translation
-        kin[j - 1, 4] = axis if axis is not None else jm.extract().axis
-        kin_idx[j - 1] = (model.parents[j] - 1, kind)
-    frame = model.frames[fid]
-    kin[n, 0:3] = frame.placement.rotation
-    kin[n, 3] = frame.placement.translation
-    kin_idx[n] = (frame.parentJoint - 1, 0)
-    return kin, kin_idx
-
-
-def _fmt_pose(pose: Pose) -> str:
-    p = np.array2string(pose.position, precision=4, separator=", ")
-    q = np.array2string(pose.quat_xyzw, precision=4, separator=", ")
-    return f"position {p} m, quat_xyzw {q}"
-
-
-class ArmModel:
-    """Kinematics and dynamics of an arm from its URDF (no meshes needed).
-
-    ``joint_names``, when given, must equal the URDF order of the non-fixed joints (the order
-    of ``Robot.joint_names``); a mismatch raises :class:`~explore.errors.ConfigError`.
-    ``gravity`` defaults to ``(0, 0, -9.81)``.
-    """
-
-    def __init__(
-        self,
-        urdf_path: str | Path,
-        tool_frame: str,
-        joint_names: Sequence[str] | None = None,
-        gravity: NDArray | Sequence[float] | None = None,
-    ) -> None:
-        path = Path(urdf_path)
-        if not path.is_file():
-            raise ConfigError(f"{path}: URDF file not found")
-        try:
-            model = pin.buildModelFromUrdf(str(path))
-        except (RuntimeError, ValueError) as exc:
-            raise ConfigError(f"{path}: Pinocchio cannot load the URDF: {exc}") from None
-        if model.nq != model.nv:
-            raise ConfigError(
-                f"{path}: only 1-DoF revolute/prismatic joints are supported "
-                f"(nq={model.nq} != nv={model.nv}; continuous or floating joints?)"
-            )
-        names = tuple(model.names[1:])
-        if joint_names is not None and tuple(joint_names) != names:
-            raise ConfigError(
-                f"{path}: joint order {tuple(joint_names)} does not match the URDF's "
-                f"non-fixed joints {names}"
-            )
-        self.urdf_path = path
-        self.model = model
-        self.data = model.createData()
-        self.joint_names: tuple[str, ...] = names
-        self.n_joints: int = model.nv
-        self.lower = model.lowerPositionLimit.copy()
-        self.upper = model.upperPositionLimit.copy()
-        #: the range IK solutions stay in (:data:`JOINT_LIMIT_MARGIN_RAD` inside the limits)
-        self.ik_lower, self.ik_upper = _inner_limits(self.lower, self.upper, JOINT_LIMIT_MARGIN_RAD)
-        self.velocity_limit = model.velocityLimit.copy()
-        self.effort_limit = model.effortLimit.copy()
-        self._frame_ids: dict[str, int] = {}
-        self.tool_frame = tool_frame
-        self.tool_frame_id = self.frame_id(tool_frame)
-        self.set_gravity(np.array([0.0, 0.0, -9.81]) if gravity is None else gravity)
-
-    @classmethod
-    def from_robot(cls, robot: Robot) -> "ArmModel":
-        """The model of ``robot``'s URDF and tool frame, with its gravity and joint order."""
-        return cls(robot.urdf_path, robot.tool_frame, robot.joint_names, robot.gravity)
-
-    # -- frames --------------------------------------------------------------------------
-    def frame_id(self, frame: str | None = None) -> int:
-        if frame is None:
-            return self.tool_frame_id
-        fid = self._frame_ids.get(frame)
-        if fid is None:
-            if not self.model.existFrame(frame):
-                names = [f.name for f in self.model.frames]
-                raise ConfigError(f"{self.urdf_path}: no frame '{frame}'" + did_you_mean(frame, names))
-            fid = self.model.getFrameId(frame)
-            self._frame_ids[frame] = fid
-        return fid
-
-    @property
-    def frame_names(self) -> tuple[str, ...]:
-        return tuple(f.name for f in self.model.frames)
-
-    @property
-    def gravity(self) -> NDArray:
-        return self.model.gravity.linear.copy()
-
-    def set_gravity(self, g: NDArray | Sequence[float]) -> None:
-        g = np.asarray(g, dtype=float).reshape(3)
-        self.model.gravity = pin.Motion(g, np.zeros(3))
-
-    @property
-    def mid_range(self) -> NDArray:
-        return 0.5 * (self.lower + self.upper)
-
-    def clamp(self, q: NDArray) -> NDArray:
-        return np.minimum(np.maximum(q, self.lower), self.upper)
-
-    def _q(self, q: NDArray) -> NDArray:
-        q = np.asarray(q, dtype=float).reshape(-1)
-        if q.shape[0] != self.n_joints:
-            raise ValueError(f"q has {q.shape[0]} entries, the arm has {self.n_joints} joints")
-        return q
-
-    # -- kinematics ----------------------------------------------------------------------
-    def placement(self, q: NDArray, frame: str | None = None) -> pin.SE3:
-        """Pose of ``frame`` (default: the tool) in the world as a ``pin.SE3`` (a copy)."""
-        fid = self.frame_id(frame)
-        pin.forwardKinematics(self.model, self.data, self._q(q))
-        return pin.SE3(pin.updateFramePlacement(self.model, self.data, fid))
-
-    def fk(self, q: NDArray, frame: str | None = None) -> Pose:
-        """Pose of ``frame`` (default: the tool frame) in the world."""
-        return se3_to_pose(self.placement(q, frame))
-
-    def jacobian(self, q: NDArray, frame: str | None = None) -> NDArray:
-        """(6, n) Jacobian of ``frame``'s origin, world-aligned axes, rows ``[v; ω]``."""
-        fid = self.frame_id(frame)
-        return pin.computeFrameJacobian(self.model, self.data, self._q(q), fid, _LWA).copy()
-
-    def gravity_torques(self, q: NDArray) -> NDArray:
-        return pin.computeGeneralizedGravity(self.model, self.data, self._q(q)).copy()
-
-    def mass_matrix(self, q: NDArray) -> NDArray:
-        M = pin.crba(self.model, self.data, self._q(q))
-        return np.triu(M) + np.triu(M, 1).T
-
-    # -- inverse kinematics --------------------------------------------------------------
-    def ik(
-        self,
-        target: Pose,
-        q0: NDArray | None = None,
-        tol_m: float = 1e-4,
-        tol_rad: float = 1e-3,
-        max_iters: int = 150,
-        frame: str | None = None,
-        damping: float = 1e-2,
-        max_step_rad: float = 0.5,
-        nullspace_gain: float = 0.05,
-        restarts: int = 20,
-    ) -> NDArray:
-        """Joint positions that put ``frame`` (default: the tool) at ``target``.
-
-        Damped least squares on the ``log6`` error, clamped to the joint limits (less
-        :data:`JOINT_LIMIT_MARGIN_RAD`, where the controller keeps the joints) at every
-        iteration, with a small null-space pull towards ``q0`` (the seed; mid-range if
-        ``None``). If the seed does not converge, up to ``restarts`` further seeds drawn from
-        a fixed-seed generator are tried (so the answer depends on the inputs only).
-        Raises :class:`~explore.errors.UnreachablePoseError` with the best residual.
-        """
-        fid = self.frame_id(frame)
-        model, data = self.model, self.data
-        goal = pose_to_se3(target)
-        lo, hi = self.ik_lower, self.ik_upper
-        q_rest = self.mid_range if q0 is None else np.clip(self._q(q0), lo, hi)
-        lam2 = damping * damping
-        best_err, best_score = (np.inf, np.inf), np.inf
-        rng: np.random.Generator | None = None
-        for attempt in range(restarts + 1):
-            if attempt == 0:
-                q = q_rest.copy()
-            else:
-                rng = rng or np.random.default_rng(0)
-                span = hi - lo
-                q = rng.uniform(lo + 0.05 * span, hi - 0.05 * span)
-            history: list[float] = []
-            for _ in range(max_iters):
-                J, M = _jacobian_and_placement(model, data, q, fid, _LOCAL)
-                dM = M.actInv(goal)
-                err = pin.log6(dM).vector
-                e_pos = float(np.linalg.norm(goal.translation - M.translation))
-                e_rot = float(np.linalg.norm(err[3:]))
-                score = e_pos / tol_m + e_rot / tol_rad
-                if score < best_score:
-                    best_score, best_err = score, (e_pos, e_rot)
-                if e_pos <= tol_m and e_rot <= tol_rad:
-                    return q
-                A = pin.Jlog6(dM.inverse()) @ J
-                # Levenberg-Marquardt-style: damp far from the goal, Gauss-Newton near it
-                mu = lam2 * min(1.0, float(err @ err))
-                # null-space pull towards the seed while far (the damped projector leaks)
-                z = nullspace_gain * (q_rest - q) if score > 100.0 else np.zeros_like(q)
-                dq = _bounded_dls_step(A, err, z, mu, lo - q, hi - q)
-                m = float(np.max(np.abs(dq)))
-                if m > max_step_rad:
-                    dq *= max_step_rad / m
-                q = np.clip(q + dq, lo, hi)
-                history.append(score)
-                if len(history) > 40 and score > 0.95 * history[-30]:
-                    break  # stalled (limits or out of reach): try another seed
-        raise UnreachablePoseError(
-            f"IK for frame '{model.frames[fid].name}' did not converge: residual "
-            f"{best_err[0] * 1e3:.2f} mm / {np.rad2deg(best_err[1]):.2f} deg "
-            f"(tolerance {tol_m * 1e3:.2f} mm / {np.rad2deg(tol_rad):.2f} deg) "
-            f"for target {_fmt_pose(target)}"
-        )
-
-
-def _bounded_dls_step(A: NDArray, err: NDArray, z: NDArray, mu: float, lo: NDArray,
-                      hi: NDArray) -> NDArray:
-    """``dq = z + Aᵀ (A Aᵀ + μ I)⁻¹ (err − A z)`` with the joints whose step would leave
-    ``[lo, hi]`` held at that bound and the rest solved again without them (the other
-    joints take their share; a plain clamp of the step leaves the error of the clamped
-    joints to later iterations, which then creep). As the controller's tick
-    (:func:`explore.haptic._kernels.dls_iteration`)."""
-    n = A.shape[1]
-    free = np.ones(n, dtype=bool)
-    dq = np.zeros(n)
-    rhs = err.copy()
-    for _ in range(n):
-        Af = A[:, free]
-        AAt = Af @ Af.T
-        AAt[np.diag_indices(AAt.shape[0])] += mu
-        dq[free] = z[free] + Af.T @ np.linalg.solve(AAt, rhs - Af @ z[free])
-        out = free & ((dq < lo) | (dq > hi))
-        if not out.any():
-            break
-        dq[out] = np.clip(dq[out], lo[out], hi[out])
-        rhs -= A[:, out] @ dq[out]
-        free &= ~out
-        if not free.any():
-            break
-    return dq
-
-
-@dataclass
-class _JointMove:
-    """State of a :meth:`CartesianController.set_joint_target` move: the path
-    ``start + s · delta``, ``s`` in [0, 1] at speed ``sd`` (1/s) within ``vmax``/``amax``,
-    and the two smoothing stages ``f1``/``sm`` of the commanded joints."""
-
-    start: NDArray
-    delta: NDArray
-    vmax: float
-    amax: float
-    f1: NDArray
-    sm: NDArray
-    s: float = 0.0
-    sd: float = 0.0
-    stopping: bool = False
-    done: bool = False
-    pending: Callable[[], None] | None = None   # a pose target or twist asked while moving
 
 
 class _Param:
@@ -386,7 +57,7 @@ class _Param:
         obj._params[self.index] = max(1, int(value)) if self.as_int else float(value)
 
 
-class CartesianController:
+class CartesianController(_JointMoves, _Impedance):
     """Moves the tool frame of ``robot`` towards a target pose or along a twist.
 
     A *commanded* pose moves towards the target with a speed- and acceleration-limited
@@ -652,23 +323,6 @@ class CartesianController:
                 self._posture[:] = self._q_cmd
                 self.set_posture(self._posture_goal_saved)
                 self._posture_goal_saved = None
-
-    def _offset_for_measured_load(self) -> None:
-        """Offset the commanded (and smoothed) pose so that ``J^T K e`` is the measured
-        joint torque beyond gravity (least squares, the IK's damping)."""
-        js = self.robot.joint_state()
-        q = np.asarray(js.q, dtype=float)
-        model, data = self.model.model, self.model.data
-        J, M = _jacobian_and_placement(model, data, q, self._fid, _LWA)
-        tau_load = np.asarray(js.tau, dtype=float) - pin.computeGeneralizedGravity(model, data, q)
-        wrench = np.linalg.solve(J @ J.T + self._lam2I, J @ tau_load)  # J^T w = tau_load
-        e = wrench / self.K
-        for p_row, R_row in ((self._p_cmd, self._R_cmd), (self._p_f1, self._R_f1),
-                             (self._p_sm, self._R_sm)):
-            p_row[:] = M.translation + e[:3]
-            R_row[:] = pin.exp3(e[3:]) @ M.rotation
-        self.hold()
-
     def brake_posture(self, time_s: float = POSTURE_BRAKE_S) -> None:
         """Ramp the null-space pull towards the posture down to nothing over ``time_s``
         (position mode), so that an arm whose pose is held comes to rest.
@@ -843,112 +497,6 @@ class CartesianController:
         e_m, e_rad = self.error()
         return e_m <= tol_m and e_rad <= tol_rad
 
-    # -- joint-space moves ---------------------------------------------------------------
-    def set_joint_target(self, q: NDArray | Sequence[float], speed_rad_s: float = 0.5,
-                         accel_rad_s2: float = 1.0) -> None:
-        """Move the joints to ``q`` along the straight line in joint space (position mode).
-
-        A free-space transit, where the tool's straight line is the wrong path: it may pass
-        the base column, a singularity or a joint limit, and turn the last joint by a full
-        turn; the joint line goes where the IK solution was checked. The path parameter
-        follows a speed- and acceleration-limited profile (every joint arrives at the same
-        time; the fastest at ``speed_rad_s``, within the joints' velocity limits, at most
-        ``accel_rad_s2``), smoothed like the Cartesian motion. The move starts from the
-        commanded joints: call it with the arm at rest (after :meth:`hold` has stopped it).
-        :meth:`hold` brakes along the path, :meth:`stop` ends the move at once, a new pose
-        target or twist brakes it along the path and starts from rest there. Done when :attr:`joint_move_active` is false;
-        then the commanded and target pose are the tool pose at ``q``, and the null-space
-        posture is the configuration reached (not pulled back to the one before).
-        """
-        if self.mode != "position":
-            raise ConfigError("set_joint_target needs position mode (the impedance controller "
-                              "follows a Cartesian pose)")
-        goal = np.asarray(q, dtype=float).reshape(-1)
-        if goal.shape[0] != self.model.n_joints:
-            raise ValueError(f"q has {goal.shape[0]} entries, the arm has {self.model.n_joints} joints")
-        if not (speed_rad_s > 0 and accel_rad_s2 > 0):
-            raise ValueError(f"speed and acceleration must be positive, got {speed_rad_s}, {accel_rad_s2}")
-        if np.any(goal < self._lower - 1e-9) or np.any(goal > self._upper + 1e-9):
-            k = int(np.argmax(np.maximum(self._lower - goal, goal - self._upper)))
-            raise UnreachablePoseError(
-                f"joint target {k} at {goal[k]:.3f} rad is outside [{self._lower[k]:.3f}, "
-                f"{self._upper[k]:.3f}] (the limits less the controller's margin)")
-        self._release_posture()  # the move ends on its own posture: the configuration reached
-        start = self._q_cmd.copy()
-        d = goal - start
-        span = float(np.max(np.abs(d)))
-        self._twist = None
-        self._e[:] = 0.0
-        if span < 1e-9:
-            self._jmove = None
-            self._sync_cartesian(goal)
-            return
-        # the path speed (1/s) at which the fastest joint moves at speed_rad_s, and no joint
-        # beyond its velocity limit
-        vmax = min(speed_rad_s / span, float(np.min(self._vel_limit / np.maximum(np.abs(d), 1e-12))))
-        self._jmove = _JointMove(start=start, delta=d, vmax=vmax, amax=accel_rad_s2 / span,
-                                 f1=start.copy(), sm=start.copy())
-        self._arrived[:] = False
-        goal_pose = self.model.placement(goal)
-        self._p_tgt[:] = goal_pose.translation
-        self._R_tgt[:] = goal_pose.rotation
-
-    @property
-    def joint_move_active(self) -> bool:
-        """A :meth:`set_joint_target` move is under way (braking included)."""
-        return self._jmove is not None
-
-    def _update_joint_move(self) -> None:
-        jm = self._jmove
-        assert jm is not None
-        dt = float(self.robot.dt_s)
-        if not jm.done:
-            if jm.stopping:
-                sd = max(0.0, jm.sd - jm.amax * dt)
-            else:
-                rest = max(0.0, 1.0 - jm.s)
-                sd = min(jm.sd + jm.amax * dt, jm.vmax, math.sqrt(2.0 * jm.amax * rest))
-            jm.s = min(1.0, jm.s + sd * dt)
-            jm.sd = sd
-            if jm.s >= 1.0 - 1e-12 or (jm.stopping and sd == 0.0):
-                jm.done = True
-                jm.sd = 0.0
-        raw = jm.start + jm.s * jm.delta
-        a = float(self._params[_k.PAR_SMOOTH])
-        jm.f1 += a * (raw - jm.f1)
-        q = jm.sm + a * (jm.f1 - jm.sm)
-        self._dq_cmd[:] = (q - self._q_cmd) / dt
-        self._q_cmd[:] = q
-        jm.sm = q
-        self.robot.command_joint_positions(self._q_cmd.copy(), self._dq_cmd.copy())
-        if jm.done and float(np.max(np.abs(q - raw))) < 1e-7:
-            self._jmove = None
-            self._q_cmd[:] = raw
-            self._dq_cmd[:] = 0.0
-            self._sync_cartesian(raw)
-            if jm.pending is not None:
-                jm.pending()
-
-    def _adopt_posture(self) -> None:
-        """After a joint move the null-space posture is the configuration it went to: a pull
-        back to the old one would start at ``posture_gain`` times the whole move at once."""
-        self._posture[:] = self._q_cmd
-        self._posture_goal[:] = self._q_cmd
-        self._posture_moving = False
-        self._has_posture = True
-
-    def _sync_cartesian(self, q: NDArray | None = None) -> None:
-        """The commanded pose, its smoothing stages and the target become the tool pose at
-        ``q`` (default: the commanded joints), at rest."""
-        M = self.model.placement(self._q_cmd if q is None else q)
-        self._adopt_posture()
-        for p_row, R_row in ((self._p_cmd, self._R_cmd), (self._p_f1, self._R_f1),
-                             (self._p_sm, self._R_sm), (self._p_tgt, self._R_tgt)):
-            p_row[:] = M.translation
-            R_row[:] = M.rotation
-        self._vel[:] = 0.0
-        self._arrived[:] = True
-
     # -- the control tick ----------------------------------------------------------------
     # The arithmetic of a tick runs in compiled kernels (explore.haptic._kernels: readable
     # Python that doubles as the reference, NUMBA_DISABLE_JIT=1 runs it as such). A
@@ -1015,53 +563,6 @@ class CartesianController:
                              mode, 1e-3)
             _k.advance(cart, self._params, mode, 1e-3)
         _warm = True
-
-    def _update_impedance(self) -> None:
-        model, data, fid = self.model.model, self.model.data, self._fid
-        js = self.robot.joint_state()
-        q = np.asarray(js.q, dtype=float)
-        dq = np.asarray(js.dq, dtype=float)
-        J, M = _jacobian_and_placement(model, data, q, fid, _LWA)
-        R = M.rotation
-        e = self._e
-        e[:3] = self._p_sm - M.translation
-        e[3:] = R @ pin.log3(R.T @ self._R_sm)
-        A = J @ J.T
-        A += self._lam2I
-        Jpinv = np.linalg.solve(A, J).T  # (n, 6) damped pseudo-inverse
-        N = np.eye(q.size) - Jpinv @ J  # null-space projector
-        kn = self.nullspace_stiffness
-        tau = J.T @ (self.K * e) + N.T @ (kn * (self._posture - q))
-        # Damping with a constant damping ratio on every mode of the linearised closed loop
-        # M x'' + D x' + Kq x = 0, Kq = J^T K J + kn N^T N: with M = L L^T and
-        # L^-1 Kq L^-T = V diag(w^2) V^T, D = 2 zeta L V diag(w) V^T L^T.
-        Mq = pin.crba(model, data, q)
-        Mq = np.triu(Mq) + np.triu(Mq, 1).T
-        Kq = (J.T * self.K) @ J + kn * (N.T @ N)
-        L = np.linalg.cholesky(Mq)
-        Li = np.linalg.inv(L)
-        w2, V = np.linalg.eigh(Li @ Kq @ Li.T)
-        LV = L @ V
-        Dq = (LV * (2.0 * self.damping_ratio * np.sqrt(np.maximum(w2, 0.0)))) @ LV.T
-        dq_ref = Jpinv @ self._vel  # follow the commanded pose's velocity
-        tau -= Dq @ (dq - dq_ref)
-        tau += pin.computeGeneralizedGravity(model, data, q)
-        # the joint limits: a torque controller knows no limit stop, and a joint pressed
-        # into its stop carries a torque nothing in the model explains (the Panda's panda_joint2
-        # held 15 N m there after a touch); within the margin a spring pushes the joint back,
-        # half its effort at the limit itself (at most LIMIT_SPRING_OMEGA_DT on the joint's
-        # inertia: a light wrist joint gets a softer spring), damped critically
-        lo, hi = self._lower, self._upper
-        into = np.where(q < lo, lo - q, np.where(q > hi, hi - q, 0.0))
-        if into.any():
-            k = np.where(np.isfinite(self._effort), LIMIT_SPRING_FRACTION * self._effort, 100.0) / JOINT_LIMIT_MARGIN_RAD
-            m_jj = np.diag(Mq)
-            k = np.minimum(k, (LIMIT_SPRING_OMEGA_DT / float(self.robot.dt_s)) ** 2 * m_jj)
-            d = 2.0 * np.sqrt(k * m_jj)
-            tau += np.where(into != 0.0, k * into - d * dq, 0.0)
-        np.clip(tau, -self._effort, self._effort, out=tau)
-        self._q_cmd[:] = q
-        self.robot.command_joint_torques(tau)
 
 
 def move_to(
