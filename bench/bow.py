@@ -41,11 +41,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from explore.io import write_json
 from explore.recognize.bow import Dictionary, histogram_intersection, preprocess
 from explore.recognize.bow_synthetic import rotation_sweep
 from explore.recognize.dataset import TactileDataset
 from explore.recognize.tactile_sift import describe
-from explore.io import write_json
 
 __all__ = ["bench_bow", "evaluate"]
 

@@ -178,8 +178,8 @@ def draw_poses(seed: int, n: int, robots: Sequence[str] = ROBOTS,
     """``n`` accepted box poses from ``seed`` (module doc): ``{"poses": [...], "draws",
     "rejected": {reason: count}}``; each pose has ``size``, ``xyz``, ``rpy_deg``, ``edge``
     (start, end), ``tilt_deg``, ``region_center``, ``region_size``."""
-    from sim.truth import box_truth
     from explore.types import Pose
+    from sim.truth import box_truth
 
     rng = np.random.default_rng(seed)
     reach = {r: _Reach(r) for r in robots}
@@ -272,8 +272,8 @@ def run_case(plan: str, robot: str, pose: dict[str, Any], seed: int,
              max_sim_time_s: float | None = None) -> dict[str, Any]:
     """Run ``plan`` on ``robot`` against one drawn pose and judge it (an episode)."""
     from bench.judge import judge_run
-    from explore.errors import ExploreError
     from explore.app.run import RunOptions, run_plan
+    from explore.errors import ExploreError
     from planner import load_plan
     from sim.truth import SceneTruth
 

@@ -45,7 +45,8 @@ from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
 
 import yaml
-from hypothesis import HealthCheck, Phase, given, seed as hyp_seed, settings
+from hypothesis import HealthCheck, Phase, given, settings
+from hypothesis import seed as hyp_seed
 from hypothesis import strategies as st
 
 from explore.errors import ExploreError
@@ -484,9 +485,9 @@ def no_work() -> Iterable[None]:
     benchmark. What a command checks before that still runs."""
     from unittest import mock
 
-    import explore.app.dataset as bow_dataset
     import explore.app.batch.executor as executor
     import explore.app.cli as cli
+    import explore.app.dataset as bow_dataset
     import explore.app.run as run
 
     def stop(what: str) -> Callable[..., Any]:

@@ -10,19 +10,27 @@ import keyword
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
-from explore.config import (Problems, ShippedFiles, StrictModel, YamlDocument, apply_overrides,
-                            load_yaml, parse_model, set_path)
+from explore.config import (
+    Problems,
+    ShippedFiles,
+    StrictModel,
+    YamlDocument,
+    apply_overrides,
+    load_yaml,
+    parse_model,
+    set_path,
+)
 from explore.errors import ConfigError, Location, did_you_mean
 from planner.binding import SkillSource, _bind_one, bind_skills, plan_library
 from planner.expressions import BUILTIN_NAMES, CONSTANTS, FUNCTIONS, Expression, parse_expression
 from planner.nodes import (
-    NODE_TYPES,
     _BODIES,
     _BODY_FORMS,
     _COMPOSITES,
     _DECORATORS,
     _NODE_CLASSES,
     _SIBLINGS,
+    NODE_TYPES,
     BehaviourNode,
     ConditionNode,
     ForceFailureNode,

@@ -53,7 +53,6 @@ from explore.profile import (
     SphereShape,
 )
 from explore.types import Pose
-
 from sim.world import ROBOT_GROUP, WORLD_GROUP, WORLD_MASK
 
 __all__ = [

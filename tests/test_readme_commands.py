@@ -35,6 +35,7 @@ from pathlib import Path
 from typing import Any, Callable
 
 import pytest
+
 from tests.explore.rawlog_bags import TOPIC_MAP_YAML
 from tests.plans import TOUCH_PLAN
 

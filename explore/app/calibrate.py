@@ -23,10 +23,16 @@ import numpy as np
 import yaml
 from numpy.typing import NDArray
 
-from explore.app.rawlog.topics import DEFAULT_TOPICS as RAW_TOPICS, load_topic_map
+from explore.app.rawlog.topics import DEFAULT_TOPICS as RAW_TOPICS
+from explore.app.rawlog.topics import load_topic_map
 from explore.errors import ConfigError, ExploreError
-from explore.haptic.calibration import (CalibrationResult, calibrated_spec, fit_calibration, force_at_frames,
-                                        zeroed_normal_force)
+from explore.haptic.calibration import (
+    CalibrationResult,
+    calibrated_spec,
+    fit_calibration,
+    force_at_frames,
+    zeroed_normal_force,
+)
 from explore.io import write_bytes
 from explore.specs import SensorFile, TactileSensorSpec
 

@@ -46,7 +46,6 @@ import math
 from typing import Any
 
 import numpy as np
-
 from scipy.ndimage import convolve
 
 from explore.haptic.fusion import Contact, ContactKind

@@ -16,8 +16,7 @@ from pydantic import Field, PrivateAttr, ValidationInfo, field_validator, model_
 
 from explore.config import StrictModel
 from explore.profile.geometry import Profile
-from explore.profile.pieces import (DEFAULT_CHORD_TOL_M, MIN_LENGTH_M, Arc, FloatArray, Piece, ProfileError,
-                                    Segment)
+from explore.profile.pieces import DEFAULT_CHORD_TOL_M, MIN_LENGTH_M, Arc, FloatArray, Piece, ProfileError, Segment
 
 __all__ = [
     "LinePiece",

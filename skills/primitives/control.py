@@ -15,8 +15,16 @@ from explore.config import StrictModel
 from explore.types import Pose
 from skills.base import SkillContext
 from skills.geometry import unit
-from skills.primitives.registry import (Direction, Primitive, PrimitiveStatus, SkillRun, _MoveTo,
-                                        _normal_force_n, param, primitive)
+from skills.primitives.registry import (
+    Direction,
+    Primitive,
+    PrimitiveStatus,
+    SkillRun,
+    _MoveTo,
+    _normal_force_n,
+    param,
+    primitive,
+)
 
 
 class PressParams(StrictModel):

@@ -20,8 +20,17 @@ from explore.types import Pose
 from skills.base import SkillContext
 from skills.expr import SkillRuntimeError
 from skills.geometry import aligned_rotation, imprint_end, pad_pose_touching, segment_on_line, tilt_about_y
-from skills.primitives.registry import (Primitive, PrimitiveStatus, SkillRun, Vec3, _MoveTo, _pose_with, param,
-                                        primitive, weighted_line)
+from skills.primitives.registry import (
+    Primitive,
+    PrimitiveStatus,
+    SkillRun,
+    Vec3,
+    _MoveTo,
+    _pose_with,
+    param,
+    primitive,
+    weighted_line,
+)
 
 
 class RecordContactParams(StrictModel):

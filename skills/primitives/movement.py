@@ -18,10 +18,22 @@ from explore.errors import UnreachablePoseError, did_you_mean
 from explore.types import Pose
 from skills.base import SkillContext
 from skills.expr import SkillRuntimeError
-from skills.transit import followable
 from skills.geometry import tilt_about_y, unit
-from skills.primitives.registry import (Direction, Primitive, PrimitiveStatus, SkillRun, Vec3, _MoveTo,
-                                        _hold_to_rest, _joints_still, _pose_with, _touching, param, primitive)
+from skills.primitives.registry import (
+    Direction,
+    Primitive,
+    PrimitiveStatus,
+    SkillRun,
+    Vec3,
+    _hold_to_rest,
+    _joints_still,
+    _MoveTo,
+    _pose_with,
+    _touching,
+    param,
+    primitive,
+)
+from skills.transit import followable
 
 
 class PoseArg(StrictModel):

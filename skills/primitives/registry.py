@@ -29,8 +29,8 @@ from explore.haptic.fusion import AlignmentTracker, Contact, ContactKind
 from explore.haptic.tactile import TactileFeatures
 from explore.types import Pose
 from skills.base import SkillContext, SkillOutputs
-from skills.transit import followable, lifted_way
 from skills.geometry import fit_line
+from skills.transit import followable, lifted_way
 
 log = logging.getLogger(__name__)
 

@@ -5,8 +5,14 @@ import json
 
 import pytest
 
-from explore.app.batch.executor import (Episode, EpisodeRecord, episode_path, read_episode_record,
-                                    read_episode_records, run_episodes)
+from explore.app.batch.executor import (
+    Episode,
+    EpisodeRecord,
+    episode_path,
+    read_episode_record,
+    read_episode_records,
+    run_episodes,
+)
 from explore.app.batch.testing import noisy_square
 from explore.errors import ConfigError
 

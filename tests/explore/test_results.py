@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 import explore.app.results as results
-from explore.haptic.fusion import Contact, ContactKind
 from explore.app.results import RunResult, read_result_json, write_result_json
+from explore.haptic.fusion import Contact, ContactKind
 from explore.io import file_sha256, to_jsonable
 from explore.types import Pose
 from skills.base import ShapeEstimate

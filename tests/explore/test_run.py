@@ -12,7 +12,6 @@ from sim.scene import load_scene
 from tests.plans import TOUCH_PLAN as PLAN
 
 
-
 def _box_top_z() -> float:
     scene = load_scene("default")
     table_top = scene.table.height

@@ -14,8 +14,14 @@ import numpy as np
 import pytest
 
 from explore.app import summary_png
-from explore.app.summary_png import (FIGURE_SIZE_PX, SUMMARY_PNG, build_summary_figure, contact_kind,
-                                     render_png, scene_outlines)
+from explore.app.summary_png import (
+    FIGURE_SIZE_PX,
+    SUMMARY_PNG,
+    build_summary_figure,
+    contact_kind,
+    render_png,
+    scene_outlines,
+)
 from explore.app.trace import Activity, RunTrace
 
 TAP_PLAN = Path(__file__).resolve().parents[2] / "examples" / "plans" / "tap_the_box.yaml"

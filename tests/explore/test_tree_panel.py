@@ -3,7 +3,6 @@ selector whose first skill fails on its force limit and whose second succeeds, r
 skill engine on the scripted robot (no PyBullet), recorded to a ``.rrd`` and read back."""
 from __future__ import annotations
 
-import textwrap
 from pathlib import Path
 from typing import Any
 

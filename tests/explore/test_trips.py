@@ -2,7 +2,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import pytest
 
@@ -84,8 +83,8 @@ def test_a_trip_while_no_skill_ran_is_listed_too() -> None:
     skills' own trips in time order, with no skill named."""
     from types import SimpleNamespace
 
-    from explore.haptic.safety import Violation
     from explore.app.run import _safety_trips
+    from explore.haptic.safety import Violation
 
     in_skill = Violation(2.0, "force", "F/T force 19 N reached 90% of the limit 20 N", 19.0, 20.0)
     between = Violation(1.0, "workspace", "pad outside the workspace", 0.1, 0.0)

@@ -15,11 +15,11 @@ import pytest
 import rerun as rr
 from rerun.chunk import RrdReader
 
+from explore.app.recorder import CONTACT_COLORS, UNSAFE_RING_COLOR, Recorder, joint_transforms
 from explore.haptic.fusion import Contact, ContactKind
 from explore.haptic.perception import HapticLayer
 from explore.testing import KinematicRobot, padded_urdf
 from explore.types import Pose, Wrench
-from explore.app.recorder import CONTACT_COLORS, UNSAFE_RING_COLOR, Recorder, joint_transforms
 from skills.base import ShapeEstimate
 from tests.explore.rrd import read_rrd, rows, static_value
 

@@ -94,8 +94,8 @@ def conformance_run(plan: str, seed: int) -> dict[str, Any]:
     from bench.judge import judge_run
     from explore.app.run import RunOptions, run_plan
     from planner import load_plan
-    from skills.library import SkillLibrary
     from sim.truth import SceneTruth
+    from skills.library import SkillLibrary
 
     library = SkillLibrary.default()
     spec = load_plan(plan, library)

@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from explore.config import load_yaml
 from explore.app.run import RunOptions, run_plan
+from explore.config import load_yaml
 from skills.testing import SceneTruth
 
 PLAN = Path(__file__).resolve().parents[2] / "planner" / "plans" / "region_probe.yaml"

@@ -6,8 +6,8 @@ import math
 import numpy as np
 import pytest
 
-from explore.recognize.dataset import TactileDataset, read_run
 from explore.app.dataset import collect, collect_run, dataset_ready
+from explore.recognize.dataset import TactileDataset, read_run
 from sim.bow_collect import BOW_OBJECT_NAMES
 from sim.bow_objects import BOW_OBJECTS, heightmap, mesh_text
 from sim.scene import load_object

@@ -10,10 +10,10 @@ import pytest
 from explore.app.cli import main
 from explore.errors import ConfigError
 from explore.specs import FaultSpec
-from sim.sensor_files import load_sensor_file
 from explore.types import Pose, TactileFrame, Wrench
 from sim.arm import load_robot_file
 from sim.faults import FaultInjector, faults_from_sensor_refs, parse_fault_args
+from sim.sensor_files import load_sensor_file
 
 RF = load_robot_file("iiwa")[0]
 TS, FT = RF.tactile_spec(), RF.ft_spec()

@@ -9,9 +9,9 @@ import pybullet as p
 import pytest
 
 from explore.haptic.motion import ArmModel
-from sim.sensor_files import load_sensor_file
 from sim.foam import FOAM_JOINTS
 from sim.robot import SimRobot
+from sim.sensor_files import load_sensor_file
 from sim.testing_rig import TestingRig
 from sim.world import World
 

@@ -296,7 +296,7 @@ def test_misspelt_key_in_an_object(tmp_path):
     with pytest.raises(ConfigError) as ei:
         load_object(f)
     s = _one_line(ei.value)
-    assert re.match(rf"^.*thing\.yaml:5: 'frction': ", s), s
+    assert re.match(r"^.*thing\.yaml:5: 'frction': ", s), s
     assert "did you mean 'friction'" in s
 
 

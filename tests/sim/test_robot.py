@@ -7,10 +7,9 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from explore.config import load_model
 from explore.errors import ConfigError
 from explore.robot import Robot
-from sim.arm import ROBOT_FILES, RobotFile, load_robot_file
+from sim.arm import ROBOT_FILES, load_robot_file
 from sim.robot import SimRobot
 from sim.world import World
 

@@ -171,8 +171,9 @@ def test_depart_turns_the_pad_about_its_normal_where_no_way_back_as_it_is_is_fol
     """The wrist's last joint at its limit (bench Panda pose 3): the arm follows no departure
     with the pad as it is — straight or tilted — but one with the pad turned about its
     normal: straight back, parallel to the face, the smallest turn first."""
-    import skills.primitives as sp
     from scipy.spatial.transform import Rotation
+
+    import skills.primitives as sp
     from skills.primitives import Depart, DepartParams
 
     ctx, pad, set_to = _depart_ctx(reach_x_max=10.0)
@@ -193,8 +194,9 @@ def test_depart_rocks_the_pad_where_no_turn_about_its_normal_is_followed(monkeyp
     """A wrist joint at its limit after levelling (bench iiwa pose 17): no departure with the
     pad as it is or turned about its normal is followed; one with the pad rocked about its
     long side is, backed off so much farther that its sides stay as far off the face."""
-    import skills.primitives as sp
     from scipy.spatial.transform import Rotation
+
+    import skills.primitives as sp
     from skills.primitives import Depart, DepartParams
 
     ctx, pad, set_to = _depart_ctx(reach_x_max=10.0)
@@ -298,7 +300,7 @@ def test_a_retouch_the_arm_does_not_reach_goes_the_other_way_round_the_touch() -
     the IK error."""
     from explore.errors import UnreachablePoseError
     from explore.types import Pose
-    from skills.edge_search import RETOUCHES, ScanStep, ScanStepParams, _SCAN, _retouch
+    from skills.edge_search import _SCAN, RETOUCHES, ScanStep, ScanStepParams, _retouch
 
     now = Pose(np.array([0.5, 0.0, 0.3]), np.array([1.0, 0.0, 0.0, 0.0]))   # normal down
     told: list = []
@@ -364,8 +366,7 @@ def test_a_scan_the_arm_cannot_follow_on_turns_back_before_it_moves(monkeypatch)
     scan turns to the face's opposite border from its first touch instead of failing; once
     turned, the way is tried as it is (the arm fails to follow, with the residual)."""
     import skills.primitives as sp
-    from explore.types import Pose
-    from skills.edge_search import ScanStep, ScanStepParams, _SCAN
+    from skills.edge_search import _SCAN, ScanStep, ScanStepParams
 
     now, ctx, told = _pad_down_ctx()
     # the arm follows only ways towards +y
@@ -402,7 +403,6 @@ def test_place_across_edge_takes_a_way_the_arm_follows(monkeypatch) -> None:
     follows none, the clear one as before."""
     import skills.edge_search as es
     from explore.errors import UnreachablePoseError
-    from explore.types import Pose
 
     now, ctx, told = _pad_down_ctx()
     monkeypatch.setattr(es, "pose_path_gap", lambda *a, **kw: (1.0, 1.0))   # every way clear
@@ -550,8 +550,8 @@ def test_a_corner_needs_the_line_to_end_on_the_pad_not_to_taper(image, is_corner
     no corner (it runs on past the pad: the false corner of a reported edge 48 mm long on a
     319 mm edge); one that drops to nothing inside the pad is."""
     from explore.haptic.tactile import features_from_pressure
-    from sim.sensor_files import load_sensor_file
     from explore.types import Pose
+    from sim.sensor_files import load_sensor_file
     from skills.primitives import tactile_corner
 
     spec = load_sensor_file("wts0614").tactile

@@ -8,8 +8,7 @@ import pytest
 from explore.haptic.motion import ArmModel
 from explore.testing import padded_urdf
 from explore.types import Pose
-from skills.transit import (choose_solution, followable, ik_choices, lifted_way, link_points, path_clear,
-                            plan_transit)
+from skills.transit import choose_solution, followable, ik_choices, lifted_way, link_points, path_clear, plan_transit
 
 HOME = np.radians([0.0, 45.0, 0.0, -75.0, 0.0, 60.0, 0.0])
 DOWN = Pose.from_xyz_rpy([0, 0, 0], [np.pi, 0.0, 0.0]).quat_xyzw

@@ -210,7 +210,7 @@ class Sweep:
         if self.file.combine == "zip":
             lengths = {len(a) for a in per_axis}
             if len(lengths) > 1:
-                raise ConfigError(f"combine: zip needs axes of one length, got "
+                raise ConfigError("combine: zip needs axes of one length, got "
                                   + ", ".join(f"{n}: {len(a)}" for n, a in zip(self.file.axes, per_axis)),
                                   self.locations.get("combine"))
             combos = list(zip(*per_axis)) if per_axis else [()]

@@ -34,8 +34,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from explore.app.rawlog.topics import MESSAGE_TYPES, TopicMap
-from explore.app.rawlog.writer import (CLOCK_METADATA, END_METADATA, LOG_FORMAT, RUN_METADATA,
-                                       SENSOR_METADATA, URDF_ATTACHMENT)
+from explore.app.rawlog.writer import (
+    CLOCK_METADATA,
+    END_METADATA,
+    LOG_FORMAT,
+    RUN_METADATA,
+    SENSOR_METADATA,
+    URDF_ATTACHMENT,
+)
 from explore.errors import ConfigError
 from explore.robot import JointLimits
 from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec

@@ -115,15 +115,36 @@ recorder uses (``monkeypatch.setattr``) patches the module that uses it, not thi
 """
 from __future__ import annotations
 
-from explore.app.recorder.estimate import (CONTACT_COLORS, CONTACT_RADIUS_M, CORNER_COLOR, EDGE_COLOR, REGION_COLORS,
-                                           RING_RADIUS_M, UNSAFE_RING_COLOR, _edges_strips, _hypotheses_key,
-                                           _hypotheses_strips, _hypothesis_label, _regions_points, _rings, _set_key,
-                                           _values_text, estimate_sets, log_contacts)
+from explore.app.recorder.estimate import (
+    CONTACT_COLORS,
+    CONTACT_RADIUS_M,
+    CORNER_COLOR,
+    EDGE_COLOR,
+    REGION_COLORS,
+    RING_RADIUS_M,
+    UNSAFE_RING_COLOR,
+    _edges_strips,
+    _hypotheses_key,
+    _hypotheses_strips,
+    _hypothesis_label,
+    _regions_points,
+    _rings,
+    _set_key,
+    _values_text,
+    estimate_sets,
+    log_contacts,
+)
 from explore.app.recorder.joints import _JointModel, _quat_from_rpy, _quat_mul, _rotate, joint_transforms
 from explore.app.recorder.layout import default_blueprint
-from explore.app.recorder.recording import FLUSH_TIMEOUT_S, FORCE_ARROW_M_PER_N, _LEVELS, Recorder, _norm_level
+from explore.app.recorder.recording import _LEVELS, FLUSH_TIMEOUT_S, FORCE_ARROW_M_PER_N, Recorder, _norm_level
 from explore.app.recorder.scene import ACTIVE_COLOR, OBJECT_COLOR, PAD_COLOR, _pose, _rect, base_pose, log_object
-from explore.app.recorder.streams import _BLUEPRINT_STREAMS, _STREAM_POOL, _acquire_stream, _finalize_file, _send_blueprint
+from explore.app.recorder.streams import (
+    _BLUEPRINT_STREAMS,
+    _STREAM_POOL,
+    _acquire_stream,
+    _finalize_file,
+    _send_blueprint,
+)
 from explore.app.recorder.timeline import TIMELINE, _durations
 
 __all__ = [

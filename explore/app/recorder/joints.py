@@ -13,6 +13,7 @@ from typing import Any, Sequence
 import numpy as np
 import rerun as rr
 
+
 def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Hamilton product of (..., 4) xyzw quaternions."""
     ax, ay, az, aw = np.moveaxis(a, -1, 0)

@@ -25,11 +25,28 @@ that replaces a name the controller reads (``monkeypatch.setattr``, e.g.
 """
 from __future__ import annotations
 
-from explore.haptic.motion.arm import (_JOINT_KINDS, _LOCAL, _LWA, JOINT_LIMIT_MARGIN_RAD, ArmModel, _bounded_dls_step,
-                                       _fmt_pose, _inner_limits, _jacobian_and_placement, _kinematic_chain,
-                                       pose_to_se3, se3_to_pose)
-from explore.haptic.motion.controller import (ACCEL_TORQUE_FLOOR, DYNAMICS_REFRESH_TICKS, POSTURE_BRAKE_S,
-                                              CartesianController, _Param, move_to)
+from explore.haptic.motion.arm import (
+    _JOINT_KINDS,
+    _LOCAL,
+    _LWA,
+    JOINT_LIMIT_MARGIN_RAD,
+    ArmModel,
+    _bounded_dls_step,
+    _fmt_pose,
+    _inner_limits,
+    _jacobian_and_placement,
+    _kinematic_chain,
+    pose_to_se3,
+    se3_to_pose,
+)
+from explore.haptic.motion.controller import (
+    ACCEL_TORQUE_FLOOR,
+    DYNAMICS_REFRESH_TICKS,
+    POSTURE_BRAKE_S,
+    CartesianController,
+    _Param,
+    move_to,
+)
 from explore.haptic.motion.impedance import LIMIT_SPRING_FRACTION, LIMIT_SPRING_OMEGA_DT
 from explore.haptic.motion.joint_moves import _JointMove
 

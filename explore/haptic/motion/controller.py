@@ -18,8 +18,15 @@ from numpy.typing import NDArray
 
 from explore.errors import ConfigError
 from explore.haptic import _kernels as _k
-from explore.haptic.motion.arm import (_LWA, JOINT_LIMIT_MARGIN_RAD, ArmModel, _inner_limits,
-                                       _jacobian_and_placement, _kinematic_chain, se3_to_pose)
+from explore.haptic.motion.arm import (
+    _LWA,
+    JOINT_LIMIT_MARGIN_RAD,
+    ArmModel,
+    _inner_limits,
+    _jacobian_and_placement,
+    _kinematic_chain,
+    se3_to_pose,
+)
 from explore.haptic.motion.impedance import _Impedance
 from explore.haptic.motion.joint_moves import _JointMove, _JointMoves
 from explore.robot import Robot

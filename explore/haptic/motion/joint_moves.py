@@ -14,6 +14,7 @@ from numpy.typing import NDArray
 from explore.errors import ConfigError, UnreachablePoseError
 from explore.haptic import _kernels as _k
 
+
 @dataclass
 class _JointMove:
     """State of a :meth:`CartesianController.set_joint_target` move: the path

@@ -8,8 +8,13 @@ import pytest
 from pydantic import ValidationError
 from scipy.ndimage import gaussian_filter
 
-from explore.haptic.calibration import (CalibrationError, calibrated_spec, fit_calibration, force_at_frames,
-                                        zeroed_normal_force)
+from explore.haptic.calibration import (
+    CalibrationError,
+    calibrated_spec,
+    fit_calibration,
+    force_at_frames,
+    zeroed_normal_force,
+)
 from explore.haptic.health import SensorHealth
 from explore.haptic.tactile import TactilePerception
 from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec
