@@ -1,0 +1,1 @@
+"""Tests of the project (``pytest`` from the checkout)."""

@@ -1,0 +1,1 @@
+"""Tests of ``explore.app.batch`` (batch experiments)."""

@@ -1,0 +1,1 @@
+"""Tests of ``examples/`` (the example scripts and files)."""

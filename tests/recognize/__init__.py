@@ -1,0 +1,1 @@
+"""Tests of ``explore.recognize`` (object recognition from touch)."""

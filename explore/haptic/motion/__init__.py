@@ -50,4 +50,28 @@ from explore.haptic.motion.controller import (
 from explore.haptic.motion.impedance import LIMIT_SPRING_FRACTION, LIMIT_SPRING_OMEGA_DT
 from explore.haptic.motion.joint_moves import _JointMove
 
-__all__ = ["ArmModel", "CartesianController", "move_to", "pose_to_se3", "se3_to_pose"]
+__all__ = [
+    "ArmModel",
+    "CartesianController",
+    "move_to",
+    "pose_to_se3",
+    "se3_to_pose",
+    # the rest of the names the package has always offered, re-exported from its modules
+    "JOINT_LIMIT_MARGIN_RAD",
+    "ACCEL_TORQUE_FLOOR",
+    "DYNAMICS_REFRESH_TICKS",
+    "POSTURE_BRAKE_S",
+    "LIMIT_SPRING_FRACTION",
+    "LIMIT_SPRING_OMEGA_DT",
+    # private names, re-exported so that the old dotted path keeps working for the code and tests that import them
+    "_JOINT_KINDS",
+    "_LOCAL",
+    "_LWA",
+    "_bounded_dls_step",
+    "_fmt_pose",
+    "_inner_limits",
+    "_jacobian_and_placement",
+    "_kinematic_chain",
+    "_Param",
+    "_JointMove",
+]
