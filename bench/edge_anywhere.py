@@ -394,7 +394,7 @@ def _bench_edge_anywhere(seed: int, runs: int, workers: int | None, max_sim_time
         if out_dir is None:
             shutil.rmtree(folder, ignore_errors=True)
     results: list[dict[str, Any]] = []
-    for ep, rec in zip(episodes, records):
+    for ep, rec in zip(episodes, records, strict=False):
         if rec.ok and rec.result is not None:
             results.append({"case": ep.tags["case"], **rec.result})
         else:  # the worker crashed or run_case raised: a failure

@@ -247,7 +247,7 @@ def _bench_features(frames: int, repeats: int, bar: Any, tactile: Any) -> dict:
         edges = edge_frames(spec, frames)
         if tag == "6x14":  # the one-off cost of the first frame: compile or cache load
             t0 = time.perf_counter()
-            tp.process(edges[0]).boundary_edges
+            _ = tp.process(edges[0]).boundary_edges  # the property computes the edges (the kernels' first call)
             out["jit_first_call_s"] = round(time.perf_counter() - t0, 3)
             out["jit"] = "numba" if tactile._kernels() is not None else "python"
             out["jit_counts_kernel"] = bool(tactile._kernels() is not None and tp.geometry._k_counts_ok)
@@ -260,7 +260,7 @@ def _bench_features(frames: int, repeats: int, bar: Any, tactile: Any) -> dict:
         best_b, _ = _time_us(tp.process, boundary_frames(spec, nb), max(repeats // 2, 1))
         out[f"us_per_frame_{tag}_boundary_frames"] = round(best_b, 2)
         step.advance(description=f"{tag}: with boundary edges")
-        best_e, _ = _time_us(lambda f: tp.process(f).boundary_edges, edges[:nb], max(repeats // 2, 1))
+        best_e, _ = _time_us(lambda f, tp=tp: tp.process(f).boundary_edges, edges[:nb], max(repeats // 2, 1))
         out[f"us_per_frame_{tag}_with_boundary_edges"] = round(best_e, 2)
         step.advance(description=f"{tag}: contact types")
         out[f"contact_types_{tag}"] = dict(Counter(tp.process(f).contact_type.value for f in edges))
@@ -270,7 +270,7 @@ def _bench_features(frames: int, repeats: int, bar: Any, tactile: Any) -> dict:
         for fam, make in FAMILIES.items():
             step.update(description=f"{tag}: full features, {fam} frames")
             fr = edges[:nb] if fam == "edge" else make(spec, nb)
-            us, _ = _time_us(lambda f: tp.process(f).boundary_edges, fr, repeats)
+            us, _ = _time_us(lambda f, tp=tp: tp.process(f).boundary_edges, fr, repeats)
             step.advance()
             out[f"us_per_frame_{tag}_full_{fam}"] = round(us, 2)
             if worst is None or us > worst[1]:

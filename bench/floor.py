@@ -350,7 +350,7 @@ def replay(setup: WorldSetup, capture: Capture) -> FloorResult:
         sampled = set(capture.q_ticks)
         q_floor = np.empty((len(capture.q_ticks), n_mov))
         j = m = 0
-        for i, (n_cmd, n) in enumerate(zip(capture.tick_commands, capture.steps)):
+        for i, (n_cmd, n) in enumerate(zip(capture.tick_commands, capture.steps, strict=False)):
             last = j + n_cmd
             while j < last:
                 kind = kinds[j]

@@ -169,7 +169,7 @@ def _bench_interpret(trials: int, seed: int, bar: Any) -> dict[str, Any]:
     rows = []
     t0 = time.perf_counter()
     step.update(description="trials, uniform and active touches")
-    for k in range(trials):
+    for _ in range(trials):
         rs = master.spawn(3)
         obj = int(rs[0].integers(len(models)))
         pose = np.array([rs[0].uniform(-math.pi, math.pi), *(CENTRE + rs[0].uniform(-HALF_SPREAD_M, HALF_SPREAD_M, 2))])
@@ -230,7 +230,7 @@ def _typical(models: list[RecognitionModel], rows: list[dict], tm: TouchModel, m
         c = r["uniform"]["counts"][:3]
         if len(c) < 3 or c[2] != 1 or not r["uniform"]["correct_at"][2]:
             continue
-        d = sum(abs(math.log((a + 1) / (b + 1))) for a, b in zip(c, med))
+        d = sum(abs(math.log((a + 1) / (b + 1))) for a, b in zip(c, med, strict=False))
         if d < bd:
             best, bd = r, d
     if best is None:

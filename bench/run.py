@@ -134,7 +134,7 @@ def _measure(plan: str, seed: int | None, repeats: int, max_sim_time_s: float | 
         "ticks": int(fw.size),
         "real_time_factor": round(sim / run, 2),
         "floor_real_time_factor": round(sim / floor, 2),
-        "real_time_factor_cpu": round(_median([s / c for s, c in zip(sim_s, cpu_s) if c > 0]), 2),
+        "real_time_factor_cpu": round(_median([s / c for s, c in zip(sim_s, cpu_s, strict=False) if c > 0]), 2),
         "floor_replay_max_joint_dev_rad": float(dev),
         "floor_tactile_frames": frames,
         "floor_tactile_frames_free": free,

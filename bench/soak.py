@@ -16,7 +16,7 @@ import os
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, Callable
 
 __all__ = ["bench_soak", "rss_bytes"]
 
@@ -58,21 +58,23 @@ def bench_soak(sim_minutes: float = 30.0, plan: str = "default", seed: int = 0, 
     with tempfile.TemporaryDirectory(prefix="explore-soak-") as tmp, \
             Stages(f"bench soak {plan}", enabled=progress) as bar:
         task = bar.stage("run 1", total=total_s, unit="s sim")
-        while done_s < total_s - 1e-6:
-            left_s = total_s - done_s
-            base_s = done_s
 
+        def progress_of(base_s: float, run_no: int) -> Callable[[RunProgress], None]:
+            """The progress callback of run ``run_no`` (from 1), which starts at ``base_s`` of the soak."""
             def on_progress(p: RunProgress) -> None:
                 nonlocal next_sample_s
                 now = base_s + p.time_s
-                task.update(completed=now, description=f"run {runs + 1}, {p.skill or 'starting'}")
+                task.update(completed=now, description=f"run {run_no}, {p.skill or 'starting'}")
                 if now >= next_sample_s:
                     sample(now)
                     next_sample_s += 60.0
+            return on_progress
 
+        while done_s < total_s - 1e-6:
+            left_s = total_s - done_s
             opts = RunOptions(seed=seed + runs, out_dir=Path(tmp) / "run", record=record,
                               max_sim_time_s=left_s if left_s < plan_limit_s else None)
-            result = run_plan(plan, opts, on_progress=on_progress)
+            result = run_plan(plan, opts, on_progress=progress_of(done_s, runs + 1))
             runs += 1
             statuses[result.status] = statuses.get(result.status, 0) + 1
             contacts += len(result.contacts)

@@ -124,7 +124,7 @@ class BowRecognize(py_trees.behaviour.Behaviour):
             decision = {
                 "method": "bag of words (Tactile-SIFT, seed 004)", "object": name, "probability": prob,
                 "touches": rec.touches,
-                "probabilities": dict(zip(rec.classifier.names, np.round(rec.probabilities, 6).tolist())),
+                "probabilities": dict(zip(rec.classifier.names, np.round(rec.probabilities, 6).tolist(), strict=False)),
             }
             # the raw frame of every touch used (counts) in the run report; the decision also
             # in the estimate, where the recording shows it (each class's probability over time)

@@ -227,7 +227,7 @@ class SimRobot:
         """Teleport the joints to ``q`` at rest (setup only; never during a run)."""
         self._link_cache: dict[int, Pose] = {}  # link → its pose at the cached step
         self._link_cache_steps = -1  # world step the cache holds
-        for j, qi in zip(self._movable, np.asarray(q, dtype=float)):
+        for j, qi in zip(self._movable, np.asarray(q, dtype=float), strict=False):
             p.resetJointState(self.body, j, float(qi), 0.0, physicsClientId=self.client)
         if hasattr(self, "foam"):
             self.foam.reset()
@@ -260,7 +260,7 @@ class SimRobot:
             links = self._pose_links if link in self._pose_links else [link]
             states = p.getLinkStates(self.body, links, computeForwardKinematics=True,
                                      physicsClientId=self.client)
-            for j, s in zip(links, states):
+            for j, s in zip(links, states, strict=False):
                 self._link_cache[j] = Pose(np.asarray(s[4]), np.asarray(s[5]))
             pose = self._link_cache[link]
         return Pose._trusted(pose.position.copy(), pose.quat_xyzw.copy())

@@ -198,7 +198,7 @@ class SceneTruth:
         out = []
         for a, pa in corners.items():
             for b, pb in corners.items():
-                if a < b and sum(x != y for x, y in zip(a, b)) == 1:
+                if a < b and sum(x != y for x, y in zip(a, b, strict=False)) == 1:
                     out.append((pa, pb))
         return out
 

@@ -108,7 +108,7 @@ def link_points(model: ArmModel, q: NDArray, per_segment: int = 3) -> NDArray:
     tool = pin.updateFramePlacement(model.model, model.data, fid).translation.copy()
     origins = [model.data.oMi[i].translation.copy() for i in range(2, model.model.njoints)] + [tool]
     pts = [origins[0]]
-    for a, b in zip(origins[:-1], origins[1:]):
+    for a, b in zip(origins[:-1], origins[1:], strict=False):
         for k in range(1, per_segment + 1):
             pts.append(a + (b - a) * (k / per_segment))
     return np.asarray(pts)

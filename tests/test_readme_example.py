@@ -54,6 +54,6 @@ def test_the_readme_python_example_prints_what_its_comments_say(tmp_path: Path,
         exec(compile(code, f"{README}:{line}", "exec"), {"__name__": "__readme__"})
     got = buf.getvalue().splitlines()
     assert len(got) == len(want), got
-    for pattern, printed in zip(want, got):
+    for pattern, printed in zip(want, got, strict=False):
         assert matches(pattern, printed), f"README says {pattern!r}, the example printed {printed!r}"
     assert list(tmp_path.iterdir()) == []

@@ -444,7 +444,7 @@ def _draw_timeline(ax: "Axes", trace: RunTrace | None, t_end: float) -> None:
         ax.broken_barh([(a.start_s, a.end_s - a.start_s) for a in spans], (y + 0.1, 0.8),
                        facecolors=[colors[k] for k in key], edgecolors="white", linewidth=0.5,
                        gid=f"timeline:{row}")
-        for a, k in zip(spans, key):
+        for a, k in zip(spans, key, strict=False):
             if (a.end_s - a.start_s) >= 0.035 * t_end:
                 ax.text(0.5 * (a.start_s + a.end_s), y + 0.5, str(k), ha="center", va="center",
                         fontsize=7, clip_on=True)

@@ -371,7 +371,6 @@ def fit_calibration(frames: ArrayLike, normal_force_n: ArrayLike, spec: TactileS
             unloaded = np.asarray(unloaded)[keep]
     th = float(spec.threshold_counts)
     c_max = float(spec.max_counts)
-    n_tax = R * C
     if unloaded is None:
         unloaded = _tactile_unloaded(f, th) & (np.abs(force) <= 0.05 * max(float(np.max(np.abs(force))), 1e-9))
     unloaded = np.asarray(unloaded, dtype=bool)

@@ -460,7 +460,7 @@ class Interpreter:
 
         m = self.models[obj]
         terms = []
-        for node, lab in zip(self.nodes, labels):
+        for node, lab in zip(self.nodes, labels, strict=False):
             cs = next((c.samples for c in node.candidates if c.obj == obj and c.label == lab), None)
             if cs is None:
                 return start, 0.0, 0

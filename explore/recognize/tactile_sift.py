@@ -115,7 +115,7 @@ def _blur_matrix(n: int, sigma: float) -> NDArray:
     k /= k.sum()
     M = np.zeros((n, n))
     for i in range(n):
-        for o, w in zip(range(-r, r + 1), k):
+        for o, w in zip(range(-r, r + 1), k, strict=True):
             M[i, min(max(i + o, 0), n - 1)] += w
     return M
 

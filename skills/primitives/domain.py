@@ -523,7 +523,7 @@ def _beyond_tactile_corners(run: SkillRun, c: np.ndarray, d: np.ndarray, located
     tactile sensor saw (``corner_sources`` ``ts``) on the line ``c + t d``, on that corner's
     side of the contacts' median."""
     sources = list(run.values.get("corner_sources", []))
-    ts = [np.asarray(k, float) for k, src in zip(run.outputs.corners, sources) if src == "ts"]
+    ts = [np.asarray(k, float) for k, src in zip(run.outputs.corners, sources, strict=False) if src == "ts"]
     if not ts or not located:
         return []
     t = np.array([float((np.asarray(k.position_w) - c) @ d) for k in located])
@@ -549,7 +549,7 @@ class FitEdge(Primitive):
         ev = [edge_evidence(k) for k in cs]
         faces = sum(1 for k in run.outputs.contacts if k.features.get("evidence") == FACE) \
             + sum(1 for e in ev if e == FACE)
-        located = [k for k, e in zip(cs, ev) if e in ("edge", "border")]
+        located = [k for k, e in zip(cs, ev, strict=False) if e in ("edge", "border")]
         n_beyond = 0
         while True:
             # the second pass: without the contacts past a corner the tactile image saw (the

@@ -28,7 +28,7 @@ def test_records_are_written_and_returned_in_order(tmp_path):
     eps = _squares(5)
     recs = run_episodes(eps, tmp_path, workers=2, progress=False)
     assert [r.id for r in recs] == [e.id for e in eps]
-    for ep, rec in zip(eps, recs):
+    for ep, rec in zip(eps, recs, strict=False):
         assert rec.status == "ok" and rec.attempts == 1 and not rec.skipped
         assert rec.result == noisy_square(**ep.kwargs)  # same numbers as in this process
         assert rec.worker["backend"] == "process"

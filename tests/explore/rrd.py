@@ -25,7 +25,7 @@ def rows(batches: list[Any], column: str) -> list[tuple[float, Any]]:
     for rb in batches:
         if column not in rb.schema.names or TIMELINE not in rb.schema.names:
             continue
-        for t, v in zip(rb.column(TIMELINE).to_pylist(), rb.column(column).to_pylist()):
+        for t, v in zip(rb.column(TIMELINE).to_pylist(), rb.column(column).to_pylist(), strict=False):
             if v is not None:
                 out.append((t.total_seconds(), v))
     return sorted(out, key=lambda r: r[0])

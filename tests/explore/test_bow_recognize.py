@@ -151,7 +151,7 @@ def test_tiny_two_class_dataset_is_classified_correctly() -> None:
     test = _two_class(rng, 30)
     clf = BowClassifier(TactileSift(8, 3), k=10, seed=0).fit(["line", "bump"], list(train))
     results = []
-    for name, frames in zip(["line", "bump"], test):
+    for name, frames in zip(["line", "bump"], test, strict=False):
         for t in range(6):
             results.append(clf.predict(frames[5 * t:5 * t + 5]) == name)
     assert all(results)

@@ -208,8 +208,8 @@ def _run(robot: KinematicRobot, ctrl: CartesianController, seconds: float) -> li
 
 
 def _speeds(poses: list[Pose], dt: float) -> tuple[np.ndarray, np.ndarray]:
-    lin = np.array([np.linalg.norm(b.position - a.position) / dt for a, b in zip(poses, poses[1:])])
-    ang = np.array([a.distance_to(b)[1] / dt for a, b in zip(poses, poses[1:])])
+    lin = np.array([np.linalg.norm(b.position - a.position) / dt for a, b in zip(poses, poses[1:], strict=False)])
+    ang = np.array([a.distance_to(b)[1] / dt for a, b in zip(poses, poses[1:], strict=False)])
     return lin, ang
 
 

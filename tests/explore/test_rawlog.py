@@ -70,7 +70,7 @@ def _same_ticks(got: list[tuple[Any, ...]], want: list[tuple[Any, ...]]) -> None
     # the log also holds the state the last tick's step left, which no live tick read
     assert len(got) == len(want) + 1
     got = got[:-1]
-    first = next((i for i, (a, b) in enumerate(zip(got, want)) if a != b), None)
+    first = next((i for i, (a, b) in enumerate(zip(got, want, strict=False)) if a != b), None)
     assert first is None, f"tick {first} differs: {got[first]} != {want[first]}"
     assert sum(d[3] is not None for d in got) > 50  # the touch's ticks are compared, not only free air
 

@@ -81,7 +81,7 @@ def test_the_edges_are_the_result_edges_and_end_the_timeline(recorded: Recorded)
     t_last, strips = logged[-1]
     assert t_last == pytest.approx(result["timings"]["sim_time_s"], abs=1.0 / RATE_HZ)
     assert len(strips) == len(edges)
-    for strip, edge in zip(strips, edges):
+    for strip, edge in zip(strips, edges, strict=False):
         np.testing.assert_allclose(strip, [edge["start"], edge["end"]], atol=1e-6)
     labels = rows(data["/world/estimate/edges"], "LineStrips3D:labels")[-1][1]
     assert labels == [e["source"] for e in edges] == ["discrete_edge_track"] * len(edges)
@@ -107,7 +107,7 @@ def test_the_contacts_by_kind_are_the_result_contacts(recorded: Recorded) -> Non
         mine = [c for c in contacts if c["kind"] == kind]
         logged = rows(data[f"/world/contacts/{kind.lower()}"], "Points3D:positions")
         assert len(logged) == len(mine) >= 1, kind  # one row per contact, at its time
-        for c, (t, pos) in zip(mine, logged):
+        for c, (t, pos) in zip(mine, logged, strict=False):
             assert t == pytest.approx(c["time_s"], abs=1e-9)
             np.testing.assert_allclose(pos, [c["position_w"]], atol=1e-6)
     unsafe = [c for c in contacts if not c["safe"]]
@@ -222,5 +222,5 @@ def test_the_viewer_layout_shows_the_tree_panel(recorded: Recorded) -> None:
         if "ViewBlueprint:class_identifier" in rb.schema.names and "ViewBlueprint:space_origin" in rb.schema.names:
             views |= {(kind[0], origin[0]) for kind, origin in zip(
                 rb.column("ViewBlueprint:class_identifier").to_pylist(),
-                rb.column("ViewBlueprint:space_origin").to_pylist())}
+                rb.column("ViewBlueprint:space_origin").to_pylist(), strict=False)}
     assert {("TextDocument", "/tree/status"), ("Graph", "/tree/graph"), ("TextLog", "/tree")} <= views

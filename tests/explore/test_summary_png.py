@@ -105,7 +105,7 @@ def _scripted_trace() -> RunTrace:
 def test_trace_samples_at_its_rate_and_follows_leaves_and_states_every_tick() -> None:
     trace = _scripted_trace()
     assert len(trace.t_s) == 60  # 30 Hz over 2 s of 1 kHz ticks
-    assert all(b - a == pytest.approx(1 / 30, abs=1.1e-3) for a, b in zip(trace.t_s, trace.t_s[1:]))
+    assert all(b - a == pytest.approx(1 / 30, abs=1.1e-3) for a, b in zip(trace.t_s, trace.t_s[1:], strict=False))
     assert trace.force_n == [3.0 * t for t in trace.t_s]
     assert trace.pad_xyz_m[-1] == pytest.approx((0.5 + 0.01 * trace.t_s[-1], 0.0, 0.3))
     first = next(i for i, t in enumerate(trace.t_s) if t >= 1.0)

@@ -229,7 +229,7 @@ def test_joint_transforms_match_rerun_urdf_loader() -> None:
     rng = np.random.default_rng(0)
     q = rng.uniform(-1.5, 1.5, len(names))
     ours = joint_transforms(urdf, names, q)
-    for tf, name, v in zip(ours, names, q):
+    for tf, name, v in zip(ours, names, q, strict=False):
         ref = tree.get_joint_by_name(name).compute_transform(float(v))
         assert tf.child_frame == ref.child_frame and tf.parent_frame == ref.parent_frame
         np.testing.assert_allclose(tf.translation.as_arrow_array().to_pylist(),
@@ -249,7 +249,7 @@ def test_contacts_logged_once_with_colours_per_kind(
         got = rows(data[entity], "Points3D:colors")
         pos = rows(data[entity], "Points3D:positions")
         assert len(got) == len(mine), (entity, len(got))  # each one exactly once
-        for c, (t, colors), (_, p) in zip(mine, got, pos):
+        for c, (t, colors), (_, p) in zip(mine, got, pos, strict=False):
             assert t == pytest.approx(c.time_s, abs=1e-9)
             assert colors == [packed(CONTACT_COLORS[(kind.value, c.safe)])]
             np.testing.assert_allclose(p[0], c.position_w, atol=1e-6)

@@ -16,7 +16,7 @@ from explore.app.run import RunOptions, run_plan
 @pytest.fixture(scope="module")
 def run(tmp_path_factory: pytest.TempPathFactory) -> tuple[dict, Path]:
     out = tmp_path_factory.mktemp("identify")
-    result = run_plan("identify_object", RunOptions(out_dir=out))
+    run_plan("identify_object", RunOptions(out_dir=out))
     return json.loads((out / "result.json").read_text()), out
 
 

@@ -170,7 +170,7 @@ def conformance_results(request: pytest.FixtureRequest, tmp_path_factory: pytest
                 for plan, seed in runnable]
     records = run_episodes(episodes, tmp_path_factory.mktemp("conformance"),
                            workers=max(1, min(2, os.cpu_count() or 1)), progress=False, retries=0)
-    return {(e.kwargs["plan"], e.kwargs["seed"]): r for e, r in zip(episodes, records)}
+    return {(e.kwargs["plan"], e.kwargs["seed"]): r for e, r in zip(episodes, records, strict=False)}
 
 
 def test_the_plans_are_found_by_listing_the_folder():

@@ -63,7 +63,7 @@ def test_fk_and_jacobian_agree_with_pybullet(client: int, arm: str, padded) -> N
     worst_p = worst_r = worst_j = 0.0
     for _ in range(50):
         q = rng.uniform(model.lower, model.upper)
-        for j, qi in zip(to_pb, q):
+        for j, qi in zip(to_pb, q, strict=False):
             p.resetJointState(body, j, float(qi), 0.0, physicsClientId=client)
         q_pb = np.zeros(len(movable))
         q_pb[col] = q
@@ -127,7 +127,7 @@ class _PositionControlledArm:
         self._limits = JointLimits(col(8), col(9), col(11), col(10))
         self._gain = position_gain
         self._steps = 0
-        for j, qi in zip(self._movable, q0):
+        for j, qi in zip(self._movable, q0, strict=False):
             p.resetJointState(self.body, j, float(qi), 0.0, physicsClientId=cid)
         self.command_joint_positions(q0)
 

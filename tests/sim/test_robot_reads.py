@@ -24,7 +24,7 @@ def test_tool_and_ft_pose_follow_the_arm_step_by_step() -> None:
             if k % 10 == 0:
                 robot.command_joint_positions(q0 + rng.normal(scale=0.05, size=q0.shape))
             order = (robot.ft_pose, robot.tool_pose) if k % 2 else (robot.tool_pose, robot.ft_pose)
-            first, second = order[0](), order[1]()
+            first, _ = order[0](), order[1]()  # the other pose read in between
             again = order[0]()
             assert again == first and again is not first and again.position is not first.position
             for pose, link in ((robot.tool_pose(), robot.surface_link), (robot.ft_pose(), robot.ft_link)):

@@ -82,9 +82,9 @@ def _frames(seed: int, n: int = 4) -> list[np.ndarray]:
 
 def test_same_seed_gives_identical_frames_and_another_seed_other_noise() -> None:
     a, b, c = _frames(7), _frames(7), _frames(8)
-    for fa, fb in zip(a, b):
+    for fa, fb in zip(a, b, strict=False):
         assert fa.dtype == fb.dtype and np.array_equal(fa, fb)
-    assert any(not np.array_equal(fa, fc) for fa, fc in zip(a, c))
+    assert any(not np.array_equal(fa, fc) for fa, fc in zip(a, c, strict=False))
     assert not np.array_equal(a[0], a[1])  # noise is drawn per frame
 
 

@@ -48,7 +48,7 @@ def test_palpate_touches_every_point(run_skill_on_scene) -> None:
                             start_pose=start)
     assert tr.status is SkillStatus.SUCCESS, tr.failure
     assert tr.values["missed"] == [] and len(tr.contacts) == 3
-    for c, p in zip(tr.contacts, pts):
+    for c, p in zip(tr.contacts, pts, strict=False):
         assert np.linalg.norm(c.position_w - np.array(p)) < 0.004
     check_force(tr)
 

@@ -136,7 +136,8 @@ def test_runtime_tick_order_and_run_skill() -> None:
     calls: list[str] = []
     for obj, name in ((rt.haptic, "update"), (rt.controller, "update"), (robot, "step")):
         f = getattr(obj, name)
-        setattr(obj, name, lambda *a, _f=f, _n=f"{type(obj).__name__}.{name}", **k: (calls.append(_n), _f(*a, **k))[1])
+        label = f"{type(obj).__name__}.{name}"
+        setattr(obj, name, lambda *a, _f=f, _n=label, **k: (calls.append(_n), _f(*a, **k))[1])
     rt.tick(lambda: calls.append("on_tick"))
     assert calls == ["HapticLayer.update", "on_tick", "CartesianController.update", "KinematicRobot.step"]
     skill = ScriptedSkill(statuses=[SkillStatus.RUNNING] * 3 + [SkillStatus.SUCCESS])

@@ -192,12 +192,12 @@ def plot_metric(rows: list[dict[str, Any]], metric: str, axis: str, path: str | 
     keys.sort(key=lambda k: (_as_float(k) if numeric else str(k)))
     xs = [_as_float(k) if numeric else i for i, k in enumerate(keys)]
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=100)
-    for x, k in zip(xs, keys):
+    for x, k in zip(xs, keys, strict=False):
         ys = groups[k]
         ax.plot([x] * len(ys), ys, "o", color="tab:blue", alpha=0.35, ms=4)
     means = [sum(groups[k]) / len(groups[k]) for k in keys]
     stds = [math.sqrt(sum((y - m) ** 2 for y in groups[k]) / (len(groups[k]) - 1)) if len(groups[k]) > 1 else 0.0
-            for k, m in zip(keys, means)]
+            for k, m in zip(keys, means, strict=False)]
     ax.errorbar(xs, means, yerr=stds, fmt="s-", color="tab:red", capsize=4, label="mean ± std")
     if not numeric:
         ax.set_xticks(xs, [str(k) for k in keys], rotation=20, ha="right")

@@ -211,16 +211,16 @@ class Sweep:
             lengths = {len(a) for a in per_axis}
             if len(lengths) > 1:
                 raise ConfigError("combine: zip needs axes of one length, got "
-                                  + ", ".join(f"{n}: {len(a)}" for n, a in zip(self.file.axes, per_axis)),
+                                  + ", ".join(f"{n}: {len(a)}" for n, a in zip(self.file.axes, per_axis, strict=True)),
                                   self.locations.get("combine"))
-            combos = list(zip(*per_axis)) if per_axis else [()]
+            combos = list(zip(*per_axis, strict=True)) if per_axis else [()]
         else:
             combos = list(itertools.product(*per_axis))
         out = []
         for combo in combos:
             tags: dict[str, Any] = {}
             targets: dict[str, Any] = dict(self.file.fixed)
-            for name, (cell, sets) in zip(self.file.axes, combo):
+            for name, (cell, sets) in zip(self.file.axes, combo, strict=True):
                 tags[name] = cell
                 targets.update(sets)
             out.append((tags, targets))
@@ -539,7 +539,7 @@ def check_outputs(sweep: Sweep, plots: list[tuple[str, str]] | None = None,
     """The plots :func:`run_sweep` makes (the sweep's, then ``plots``) as ``(metric, axis)``;
     a plot against an unknown axis or an unknown table format is a :class:`ConfigError`."""
     wanted = [(p.metric, p.axis) for p in sweep.file.plots] + list(plots or [])
-    for metric, axis in wanted:
+    for _metric, axis in wanted:
         if axis not in sweep.axis_names:
             raise ConfigError(f"plot axis {axis!r} is not an axis of sweep {sweep.name}"
                               + did_you_mean(axis, sweep.axis_names))

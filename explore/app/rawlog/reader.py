@@ -334,7 +334,7 @@ def _tf_stream(log_ns: NDArray[np.int64], msgs: list[Any], tm: TopicMap) -> Stre
     frames given in the world frame."""
     f = tm.frames
     per: dict[str, list[tuple[int, list[float], list[float]]]] = {f.ft: [], f.tool: []}
-    for t, m in zip(log_ns.tolist(), msgs):
+    for t, m in zip(log_ns.tolist(), msgs, strict=False):
         for tr in m.transforms:
             if tr.child_frame_id in per and tr.header.frame_id == f.world:
                 a, r = tr.transform.translation, tr.transform.rotation
@@ -468,7 +468,7 @@ class ReplayRobot:
     def _decode_frames(self, tac: Stream, sec: Any) -> list[TactileFrame]:
         spec = self.tactile_spec
         frames = []
-        for i, (img, seq) in enumerate(zip(tac.values["images"], tac.values["sequence"])):
+        for i, (img, seq) in enumerate(zip(tac.values["images"], tac.values["sequence"], strict=False)):
             t = sec(int(tac.stamp_ns[i]))
             if (int(img.height), int(img.width)) != (spec.rows, spec.cols):
                 raise _problem(self.log.path, (

@@ -81,7 +81,7 @@ class _JointModel:
         self.axis = np.array(axes).reshape(self.n, 3)
         self.prismatic = np.array(prismatic, dtype=bool)
         # translation offset direction of prismatic joints, in the parent frame
-        self.slide = np.array([_rotate(q, a) for q, a in zip(self.origin_q, self.axis)]).reshape(
+        self.slide = np.array([_rotate(q, a) for q, a in zip(self.origin_q, self.axis, strict=False)]).reshape(
             self.n, 3)
 
     def transforms(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -79,7 +79,7 @@ class EdgeFitter:
         out_P: list[list[float]] = []
         out_f: list[tuple[float, ...]] = []
         split_any = False
-        for s0, sz, P, f in zip(starts, sizes, Pl, fits):
+        for s0, sz, P, f in zip(starts, sizes, Pl, fits, strict=True):
             if sz < 2 * mn or not f[8] > tol2:
                 out_st.append(s0)
                 out_sz.append(sz)
@@ -205,7 +205,7 @@ class EdgeFitter:
         ang = g.code_ang.take(c)
         order = ang.argsort(kind="stable")
         al = ang.take(order).tolist()
-        gaps = [y - x for x, y in zip(al, al[1:])]  # gap t: sorted taxel t → t + 1 (Python:
+        gaps = [y - x for x, y in zip(al, al[1:], strict=False)]  # gap t: sorted taxel t → t + 1 (Python:
         gaps.append(al[0] + TWO_PI - al[-1])  # k is tens; the last: round to the first)
         gmax = max(gaps)
         big = gaps.index(gmax)  # the largest gap (first of equals)
@@ -222,13 +222,13 @@ class EdgeFitter:
         # per taxel: [1, u, v, uu, uv, vv, uuu, uuv, uvv, vvv, normal u, normal v]
         rows = g.poly12.take(idx_o, axis=0)
         rows += g.code_N12.take(c.take(order), axis=0)
-        sizes = [b - s for s, b in zip(starts, starts[1:] + [k])]
+        sizes = [b - s for s, b in zip(starts, starts[1:] + [k], strict=True)]
         Pl = np.add.reduceat(rows, starts, axis=0).tolist()  # power sums per edge
         fits = [_line_fit(s) for s in Pl]  # closed form, scalars; canonical direction
         mn = self.min_edge_taxels
         if not closed:
             mn2, tol2 = 2 * mn, self.straight_tol_taxels ** 2
-            for sz, f in zip(sizes, fits):
+            for sz, f in zip(sizes, fits, strict=True):
                 if sz >= mn2 and f[8] > tol2:  # a bent edge: maybe two meeting at a corner
                     split = self._split_bent(idx_o, rows, starts, sizes, Pl, fits)
                     if split is not None:
@@ -238,7 +238,7 @@ class EdgeFitter:
             return []
         io = idx_o.tolist()
         return [self._edge(idx_o, io[s0:s0 + sz], s0, P, fit, shift, closed, geo)
-                for s0, sz, P, fit in zip(starts, sizes, Pl, fits) if sz >= mn]
+                for s0, sz, P, fit in zip(starts, sizes, Pl, fits, strict=True) if sz >= mn]
 
     def _edge(self, idx_o: NDArray, seg: list[int], s0: int, P: list[float], fit: tuple[float, ...],
               shift: float, closed: bool, geo: list[tuple[float, ...]] | None) -> BoundaryEdge:
@@ -305,7 +305,7 @@ class EdgeFitter:
             if sum(e.n_taxels for e in edges) < 5:
                 return False
             # the power sums are exact, so summing the edges' equals summing their taxels'
-            return self._on_circle(np.concatenate([x[9] for x in geo]), list(map(sum, zip(*[x[8] for x in geo]))))
+            return self._on_circle(np.concatenate([x[9] for x in geo]), list(map(sum, zip(*[x[8] for x in geo], strict=False))))
         g = self.geometry
         rc = np.concatenate([e.taxels for e in edges])
         if rc.shape[0] < 5:

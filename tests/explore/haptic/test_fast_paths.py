@@ -59,7 +59,7 @@ def test_fuse_equals_the_plain_contact_constructor(monkeypatch: pytest.MonkeyPat
     ref = [fuse(t, kin, tool) for t, kin, tool in cases for _ in range(2)]
     kinds = {c.kind if c is not None else None for c in ref}
     assert kinds == {ContactKind.TS, ContactKind.FTS, None}  # every branch exercised
-    for a, b in zip(fast, ref):
+    for a, b in zip(fast, ref, strict=False):
         assert (a is None) == (b is None)
         if a is not None:
             assert a == b

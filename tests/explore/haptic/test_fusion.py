@@ -136,11 +136,11 @@ def test_score_functions_on_the_paper_scale():
     assert xy_score(0.0, hw) == 10.0 and xy_score(hw, hw) == 0.0 and xy_score(2 * hw, hw) == 0.0
     assert q2_m(0.0, hw) == hw  # eq. 11 at the centre is y_p
     xs = [xy_score(d, hw) for d in np.linspace(0, hw, 12)]
-    assert all(a > b for a, b in zip(xs, xs[1:]))
+    assert all(a > b for a, b in zip(xs, xs[1:], strict=False))
     assert xy_score(-0.004, hw) == xy_score(0.004, hw)
     assert z_score(0.0) == 10.0 and z_score(math.radians(45)) == 0.0 and z_score(1.2) == 0.0
     zs = [z_score(t) for t in np.linspace(0, math.radians(45), 10)]
-    assert all(a > b for a, b in zip(zs, zs[1:]))
+    assert all(a > b for a, b in zip(zs, zs[1:], strict=False))
     assert z_score(math.radians(9)) == pytest.approx(8.0)
 
 
@@ -193,10 +193,10 @@ def test_offset_and_rotation_lower_the_scores_monotonically():
     for i, x in enumerate((0.42, 0.45, 0.48)):
         tr.add(edge_contact(x, t=i))
     xy = [tr.scores(pad_on_edge(dy=d))["xy_2point"] for d in (0.0, 0.003, 0.006, 0.01, 0.013, 0.02)]
-    assert all(a > b for a, b in zip(xy, xy[1:-1])) and xy[-1] == 0.0
+    assert all(a > b for a, b in zip(xy, xy[1:-1], strict=False)) and xy[-1] == 0.0
     zs = [tr.scores(pad_on_edge(yaw=math.radians(a))) for a in (0.0, 5.0, 10.0, 20.0, 40.0, 60.0)]
     z2 = [s["z_2point"] for s in zs]
-    assert all(a > b for a, b in zip(z2, z2[1:-1])) and z2[-1] == 0.0
+    assert all(a > b for a, b in zip(z2, z2[1:-1], strict=False)) and z2[-1] == 0.0
     assert [s["z_local"] for s in zs] == pytest.approx(z2)
     # rotating about the pad centre on the line keeps it centred: Z drops, XY stays
     assert zs[3]["xy_2point"] == pytest.approx(10.0)

@@ -530,15 +530,15 @@ def _reference_boundary_groups(mask: np.ndarray, gap_rad: float):
             free = [not mask[min(max(i + di, 0), R - 1), min(max(j + dj, 0), C - 1)] for dj, di in offsets]
             if not any(free[:4]):
                 continue
-            nu = sum((2.0 if k < 4 else 1.0) * dj for k, ((dj, di), f) in enumerate(zip(offsets, free)) if f)
-            nv = sum((2.0 if k < 4 else 1.0) * di for k, ((dj, di), f) in enumerate(zip(offsets, free)) if f)
+            nu = sum((2.0 if k < 4 else 1.0) * dj for k, ((dj, di), f) in enumerate(zip(offsets, free, strict=False)) if f)
+            nv = sum((2.0 if k < 4 else 1.0) * di for k, ((dj, di), f) in enumerate(zip(offsets, free, strict=False)) if f)
             if abs(nu) + abs(nv) > 0.5:
                 taxels.append([0.0, i * C + j, nu, nv])
     if not taxels:
         return [], [], False
     # numpy's arctan2, as the code: math.atan2 differs in the last bit for some normals, which
     # would reorder equal angles and move ties for the largest gap
-    for t, a in zip(taxels, np.arctan2([t[3] for t in taxels], [t[2] for t in taxels]).tolist()):
+    for t, a in zip(taxels, np.arctan2([t[3] for t in taxels], [t[2] for t in taxels]).tolist(), strict=False):
         t[0] = a
     taxels.sort(key=lambda t: (t[0], t[1]))
     k = len(taxels)
@@ -574,12 +574,12 @@ def test_boundary_taxels_normals_and_groups_match_the_model_taxel_by_taxel(spec)
     for mask in masks:
         groups, normals, closed = _reference_boundary_groups(mask, tp.edges.normal_gap_rad)
         edges = tp.boundary_edges(mask)
-        kept = [(gr, nr) for gr, nr in zip(groups, normals) if len(gr) >= tp.params.min_edge_taxels]
+        kept = [(gr, nr) for gr, nr in zip(groups, normals, strict=False) if len(gr) >= tp.params.min_edge_taxels]
         if len(groups) == 0 or sum(len(gr) for gr in groups) < tp.params.min_edge_taxels:
             assert edges == []
             continue
         assert len(edges) == len(kept)
-        for e, (gr, (nu, nv)) in zip(edges, kept):
+        for e, (gr, (nu, nv)) in zip(edges, kept, strict=False):
             assert [r * spec.cols + c for r, c in e.taxels.tolist()] == gr
             assert e.closed == closed and e.n_taxels == len(gr)
             # the surface lies opposite the taxels' summed outward normal
@@ -699,7 +699,7 @@ def _bitwise_diff(a, b, path="f"):
     if isinstance(a, (list, tuple)):
         if len(a) != len(b):
             return f"{path}: {len(a)} != {len(b)} items"
-        return next((d for i, (x, y) in enumerate(zip(a, b)) if (d := _bitwise_diff(x, y, f"{path}[{i}]"))), None)
+        return next((d for i, (x, y) in enumerate(zip(a, b, strict=False)) if (d := _bitwise_diff(x, y, f"{path}[{i}]"))), None)
     if dataclasses.is_dataclass(a):
         for fl in dataclasses.fields(a):
             if not fl.name.startswith("_"):
@@ -762,7 +762,6 @@ def test_kernels_match_the_python_reference_bit_for_bit(spec, kw, monkeypatch):
     K = _kernels_or_skip()
     tp = TactilePerception(spec, TactilePerceptionParams(**kw))
     frames = _kernel_frames(spec, 12, 17)
-    rng = np.random.default_rng(5)
 
     def run(mode):
         monkeypatch.setattr(T, "_KERNELS", K if mode else False)
@@ -777,7 +776,7 @@ def test_kernels_match_the_python_reference_bit_for_bit(spec, kw, monkeypatch):
     ref, ref_edges = run(None)
     for mode in ("counts", "numpy-product"):
         got, got_edges = run(mode)
-        for i, (a, b) in enumerate(zip(ref, got)):
+        for i, (a, b) in enumerate(zip(ref, got, strict=False)):
             _assert_same_results(a, b, f"{mode}/{i}")
         assert _bitwise_diff(ref_edges, got_edges, mode + ".masks") is None
     types = {f.contact_type for f in ref}
