@@ -17,7 +17,9 @@ setup: $(BIN)/explore
 run: setup
 	$(BIN)/explore run default --out results
 
+# ruff first (seconds; pyproject's [tool.ruff]), then every shipped file, then the suite
 test: setup
+	$(BIN)/ruff check .
 	$(BIN)/explore validate --all
 	$(BIN)/python -m pytest
 

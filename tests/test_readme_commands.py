@@ -262,7 +262,8 @@ COMMANDS: dict[str, Case] = {
                      how="make", make=("$(BIN)/explore run default --out results",),
                      argv=("run", "default", "--out", "results", *SHORT), exit=1, check=_run_wrote("results")),
     "make test": Case("runs the test suite, the same command CI runs (.ci/run)", how="make",
-                      make=("$(BIN)/explore validate --all", "$(BIN)/python -m pytest")),
+                      make=("$(BIN)/ruff check .", "$(BIN)/explore validate --all",
+                            "$(BIN)/python -m pytest")),
     ".venv/bin/explore validate --all": Case("every shipped file checked, none invalid",
                                              argv=("validate", "--all"), check=_validate_all),
     ".venv/bin/explore validate my_robot.yaml": Case(
