@@ -405,13 +405,13 @@ def test_place_across_edge_takes_a_way_the_arm_follows(monkeypatch) -> None:
     from explore.types import Pose
 
     now, ctx, told = _pad_down_ctx()
-    monkeypatch.setattr(es, "pose_path_gap", lambda *a, **kw: (1.0, 1.0))   # every way clear
+    monkeypatch.setattr(es.place, "pose_path_gap", lambda *a, **kw: (1.0, 1.0))   # every way clear
     import skills.primitives as sp
-    for mod in (es, sp.registry):
+    for mod in (es.place, sp.registry):   # place_across_edge's choice, the pose moves' way
         monkeypatch.setattr(mod, "lifted_way", lambda *a, **kw: None)
 
     def place(follows):
-        for mod in (es, sp.registry):
+        for mod in (es.place, sp.registry):
             monkeypatch.setattr(mod, "followable", lambda model, q, start, poses, **kw: follows(poses[-1]))
         run, _ = _run([])
         run.params = {"region_center": [0.5, 0.0, 0.2], "region_size": [0.9, 0.9, 0.9]}
@@ -436,8 +436,8 @@ def test_place_across_edge_takes_a_way_the_arm_follows(monkeypatch) -> None:
     def no_local(*a, **kw):
         raise UnreachablePoseError("not from here")
 
-    monkeypatch.setattr(es, "pose_path_gap", no_local)
-    monkeypatch.setattr(es, "lifted_way", lambda model, q, now, target, *a, **kw:
+    monkeypatch.setattr(es.place, "pose_path_gap", no_local)
+    monkeypatch.setattr(es.place, "lifted_way", lambda model, q, now, target, *a, **kw:
                         [target] if float(target.R[0, 0]) < 0 else None)
     run, prim = place(lambda pose: False)
     assert float(prim.waypoints[-1].R[0, 0]) < 0 and run.values["across_deg"] == 25.0
@@ -663,13 +663,13 @@ def test_room_along_edge_keeps_the_links_off_the_faces_beside_the_edge(monkeypat
     ctx, _, _ = _arm_ctx(q)
     now = ctx.controller.commanded_pose
     boxes: list = []
-    real = es.lifted_way
+    real = es.configuration.lifted_way
 
     def spy(model, q_now, pose, target, surface, lo, hi, **kw):
         boxes.append((np.asarray(lo), np.asarray(hi)))
         return real(model, q_now, pose, target, surface, lo, hi, **kw)
 
-    monkeypatch.setattr(es, "lifted_way", spy)
+    monkeypatch.setattr(es.configuration, "lifted_way", spy)   # room_along_edge's module
     run, _ = _run([])
     es.RoomAlongEdge(es.RoomAlongEdgeParams(along_m=0.3)).start(ctx, run)
     assert boxes
@@ -731,7 +731,7 @@ def test_reconfigure_not_required_stays_and_says_why(monkeypatch: pytest.MonkeyP
     from explore.errors import UnreachablePoseError
     from skills.edge_search import Reconfigure, ReconfigureParams
 
-    monkeypatch.setattr(es, "lifted_way", lambda *a, **k: None)
+    monkeypatch.setattr(es.configuration, "lifted_way", lambda *a, **k: None)   # reconfigure's module
     home = np.radians([0.0, 45.0, 0.0, -75.0, 0.0, 60.0, 0.0])
     ctx, _, told = _arm_ctx(home)
     run, _ = _run([])
