@@ -15,7 +15,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[1]
 
 #: the packages split by concept, checked here
-PACKAGES = ("planner", "explore/profile")
+PACKAGES = ("planner", "explore/profile", "skills/edge_search")
 #: "No file over ~700 lines outside the compiled kernels" (issue 17)
 MAX_LINES = 700
 
