@@ -91,7 +91,7 @@ from pydantic import Field, TypeAdapter, ValidationError
 from explore.config import StrictModel, YamlDocument, load_yaml, parse_model
 from explore.errors import ConfigError, Location, did_you_mean
 from skills.expr import Expression, is_expression
-from skills.params import RESERVED_PARAMS, ParamSpec, ParamType, _coerce, bind_params
+from skills.params import RESERVED_PARAMS, ParamSpec, _coerce, bind_params
 from skills.primitives import PrimitiveInfo, get_primitive
 
 __all__ = [
