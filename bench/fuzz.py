@@ -486,7 +486,7 @@ def no_work() -> Iterable[None]:
 
     import explore.app.dataset as bow_dataset
     import explore.app.batch.executor as executor
-    import explore.app.cli as cli
+    import explore.app.cli.benches as benches
     import explore.app.run as run
 
     def stop(what: str) -> Callable[..., Any]:
@@ -500,7 +500,7 @@ def no_work() -> Iterable[None]:
         stack.enter_context(mock.patch.object(executor, "run_episodes", stop("batch episodes")))
         stack.enter_context(mock.patch.object(bow_dataset, "run_episodes", stop("a dataset collection")))
         stack.enter_context(mock.patch.object(
-            cli, "_bench_registry", lambda: {n: stop(f"benchmark {n}") for n in cli.BENCHES}))
+            benches, "_bench_registry", lambda: {n: stop(f"benchmark {n}") for n in benches.BENCHES}))
         yield
 
 

@@ -539,10 +539,11 @@ def test_a_row_must_run_the_readme_command_with_settings_only_added() -> None:
 
 def _run_cli(case: Case, cwd: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> Outcome:
     from explore.app import cli
+    from explore.app.cli import benches  # where `explore bench` looks its benchmarks up
 
     if case.bench_kwargs:
         name = case.argv[1]
-        real = cli._bench_registry
+        real = benches._bench_registry
 
         def short_registry() -> dict[str, Callable[..., dict]]:
             reg = real()
@@ -550,7 +551,7 @@ def _run_cli(case: Case, cwd: Path, capsys: pytest.CaptureFixture[str], monkeypa
             reg[name] = lambda **kw: call(**{**kw, **case.bench_kwargs})
             return reg
 
-        monkeypatch.setattr(cli, "_bench_registry", short_registry)
+        monkeypatch.setattr(benches, "_bench_registry", short_registry)
     for target, extra in case.partials.items():
         import functools
         import importlib
