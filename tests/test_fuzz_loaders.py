@@ -1,4 +1,4 @@
-"""Mutated versions of every shipped YAML file through its loader (bench/fuzz.py).
+"""Mutated versions of every shipped YAML file through its loader (bench/fuzz/).
 
 An outcome is fine when the file loads or the loader raises an ExploreError whose one-line
 message names ``file:line``; ``explore bench fuzz`` runs the same check on ≥ 2,000 inputs.
@@ -56,7 +56,7 @@ def test_the_checker_counts_a_loader_that_breaks(work: Path, monkeypatch: pytest
     line 'unlocated'."""
     source = FILES[0]
     m = Mutant(source, source.read_bytes(), ())
-    import bench.fuzz as fuzz
+    import bench.fuzz.loaders as fuzz  # check() looks load_any up there
 
     monkeypatch.setattr(fuzz, "load_any", lambda p: {}["x"])
     assert check(m, work).status == "uncaught"
@@ -193,7 +193,7 @@ def test_odd_values_drawn_into_a_mutant_are_copies() -> None:
     assert repr(_ODD_VALUES) == before
 
 
-# ------------------------------------------------------------------ the command line (bench/fuzz.py)
+# ------------------------------------------------------------------ the command line (bench/fuzz/)
 def test_the_generated_command_lines_hold_what_issue_18_names() -> None:
     from bench.fuzz import cli_cases
 

@@ -16,7 +16,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 #: the packages split by concept, checked here
 PACKAGES = ("planner", "explore/profile", "explore/app/recorder", "explore/haptic/motion", "skills/edge_search",
-            "explore/app/cli")
+            "explore/app/cli", "bench/fuzz")
 #: "No file over ~700 lines outside the compiled kernels" (issue 17)
 MAX_LINES = 700
 

@@ -390,7 +390,7 @@ COMMANDS: dict[str, Case] = {
     ".venv/bin/explore bench fuzz --json": Case(
         "mutated shipped files and bad command lines: 0 uncaught, 0 without location, 0 CLI tracebacks "
         "(1 mutation per file, 60 command lines)", argv=("bench", "fuzz", "--json"),
-        bench_kwargs={"examples_per_file": 1}, partials={"bench.fuzz:run_cli_fuzz": {"max_cases": 60}},
+        bench_kwargs={"examples_per_file": 1}, partials={"bench.fuzz.benchmark:run_cli_fuzz": {"max_cases": 60}},
         check=_has(("inputs_tried", "cli_cases"), uncaught_exceptions=0, errors_without_location=0,
                    cli_tracebacks=0, cli_multiline_errors=0, cli_wrong_exit=0, cli_cases=60)),
     ".venv/bin/explore calibrate presses --sensor wts0614 --out my_sensor.yaml": Case(
