@@ -392,7 +392,7 @@ COMMANDS: dict[str, Case] = {
     ".venv/bin/explore bench fuzz --json": Case(
         "mutated shipped files and bad command lines: 0 uncaught, 0 without location, 0 CLI tracebacks "
         "(1 mutation per file, 60 command lines)", argv=("bench", "fuzz", "--json"),
-        bench_kwargs={"examples_per_file": 1}, partials={"bench.fuzz:run_cli_fuzz": {"max_cases": 60}},
+        bench_kwargs={"examples_per_file": 1}, partials={"bench.fuzz.benchmark:run_cli_fuzz": {"max_cases": 60}},
         check=_has(("inputs_tried", "cli_cases"), uncaught_exceptions=0, errors_without_location=0,
                    cli_tracebacks=0, cli_multiline_errors=0, cli_wrong_exit=0, cli_cases=60)),
     ".venv/bin/explore calibrate presses --sensor wts0614 --out my_sensor.yaml": Case(
@@ -541,10 +541,11 @@ def test_a_row_must_run_the_readme_command_with_settings_only_added() -> None:
 
 def _run_cli(case: Case, cwd: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch) -> Outcome:
     from explore.app import cli
+    from explore.app.cli import benches  # where `explore bench` looks its benchmarks up
 
     if case.bench_kwargs:
         name = case.argv[1]
-        real = cli._bench_registry
+        real = benches._bench_registry
 
         def short_registry() -> dict[str, Callable[..., dict]]:
             reg = real()
@@ -552,7 +553,7 @@ def _run_cli(case: Case, cwd: Path, capsys: pytest.CaptureFixture[str], monkeypa
             reg[name] = lambda **kw: call(**{**kw, **case.bench_kwargs})
             return reg
 
-        monkeypatch.setattr(cli, "_bench_registry", short_registry)
+        monkeypatch.setattr(benches, "_bench_registry", short_registry)
     for target, extra in case.partials.items():
         import functools
         import importlib
