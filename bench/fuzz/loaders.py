@@ -135,9 +135,9 @@ def run_fuzz(examples_per_file: int = 70, files: Iterable[Path] | None = None, s
     t0 = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="explore-fuzz-") as tmp:
         work = Path(tmp)
-        for n, path in enumerate(files):
-            if on_file is not None:
-                on_file(n, len(files), path)
+
+        def fuzz_file(n: int, path: Path) -> None:
+            """The examples of one file (a function: ``one`` binds this file's ``path`` and ``counts``)."""
             kind = _kind_of(path)
             counts = report.per_kind.setdefault(kind, Counter())
 
@@ -169,6 +169,11 @@ def run_fuzz(examples_per_file: int = 70, files: Iterable[Path] | None = None, s
                                             "message": out.message[:300]})
 
             one()
+
+        for n, path in enumerate(files):
+            if on_file is not None:
+                on_file(n, len(files), path)
+            fuzz_file(n, path)
     report.unique_inputs = len(seen)
     report.wall_time_s = time.perf_counter() - t0
     return report

@@ -135,8 +135,8 @@ def _table(rows: list[dict], width: int, indent: str) -> list[str]:
     shown = rows[:_TABLE_ROWS]
     cells = [[_scalar_text(r.get(c)) for c in columns] for r in shown]
     widths = [max(len(str(c)), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]
-    out = [_clip(indent + "  ".join(f"{c:<{w}}" for c, w in zip(columns, widths)).rstrip(), width)]
-    out += [_clip(indent + "  ".join(f"{x:<{w}}" for x, w in zip(row, widths)).rstrip(), width) for row in cells]
+    out = [_clip(indent + "  ".join(f"{c:<{w}}" for c, w in zip(columns, widths, strict=True)).rstrip(), width)]
+    out += [_clip(indent + "  ".join(f"{x:<{w}}" for x, w in zip(row, widths, strict=True)).rstrip(), width) for row in cells]
     if len(rows) > len(shown):
         out.append(f"{indent}... and {len(rows) - len(shown)} more (--json)")
     return out
