@@ -13,7 +13,6 @@ from __future__ import annotations
 
 import functools
 import hashlib
-
 import os
 import tempfile
 import xml.etree.ElementTree as ET
@@ -27,9 +26,9 @@ from pydantic import Field, field_validator, model_validator
 from explore.config import ShippedFiles, StrictModel, load_model
 from explore.errors import ConfigError, SimulationError, did_you_mean
 from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec
-from sim.sensor_files import SENSOR_FILES, load_sensor_file
 from explore.types import PadGeometry, Pose
 from sim.foam import EXTRA_MASS_KG, FOAM_PLATE_LINK, backing_collision, foam_chain, plate_link
+from sim.sensor_files import SENSOR_FILES, load_sensor_file
 
 __all__ = [
     "PoseSpec",

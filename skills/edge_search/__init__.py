@@ -38,16 +38,47 @@ Importing it registers them (in that order); :mod:`skills.primitives` imports it
 """
 from __future__ import annotations
 
+# the import order is the primitives' registration order
+# isort: off
 from skills.edge_search.region import _SCAN, _object_box, _region
 from skills.edge_search.imprint import _strip, imprint_edge_w
-from skills.edge_search.configuration import (ALIGN_ROOM_DEG, RECONFIGURE_LIFTS_M, RECONFIGURE_SEEDS, ROOM_DEPTH_M,
-                                              Reconfigure, ReconfigureParams, RoomAlongEdge, RoomAlongEdgeParams,
-                                              _tilt_room)
+from skills.edge_search.configuration import (
+    ALIGN_ROOM_DEG,
+    RECONFIGURE_LIFTS_M,
+    RECONFIGURE_SEEDS,
+    ROOM_DEPTH_M,
+    Reconfigure,
+    ReconfigureParams,
+    RoomAlongEdge,
+    RoomAlongEdgeParams,
+    _tilt_room,
+)
 from skills.edge_search.touch import SIDESTEP_BACK_M, Sidestep, SidestepParams, TurnPad, TurnPadParams
 from skills.edge_search.enter import EnterRegion, EnterRegionParams
-from skills.edge_search.scan import (CONFIRM_DEG, CONFIRM_M, CONFIRM_SHIFT_M, MAX_CANDIDATES, RETOUCHES, ScanStep,
-                                     ScanStepParams, ScanUpdate, ScanUpdateParams, _rejected, _retouch, _same_line)
-from skills.edge_search.place import (PlaceAcrossEdge, PlaceParams, TurnOverEdge, TurnOverEdgeParams,
-                                      _across_candidates)
+from skills.edge_search.scan import (
+    CONFIRM_DEG,
+    CONFIRM_M,
+    CONFIRM_SHIFT_M,
+    MAX_CANDIDATES,
+    RETOUCHES,
+    ScanStep,
+    ScanStepParams,
+    ScanUpdate,
+    ScanUpdateParams,
+    _rejected,
+    _retouch,
+    _same_line,
+)
+from skills.edge_search.place import PlaceAcrossEdge, PlaceParams, TurnOverEdge, TurnOverEdgeParams, _across_candidates
+# isort: on
 
-__all__ = ["EnterRegion", "Reconfigure", "RoomAlongEdge", "ScanUpdate", "ScanStep", "PlaceAcrossEdge", "TurnOverEdge", "imprint_edge_w"]
+__all__ = [
+    "EnterRegion", "EnterRegionParams", "PlaceAcrossEdge", "PlaceParams", "Reconfigure", "ReconfigureParams",
+    "RoomAlongEdge", "RoomAlongEdgeParams", "ScanStep", "ScanStepParams", "ScanUpdate", "ScanUpdateParams",
+    "Sidestep", "SidestepParams", "TurnOverEdge", "TurnOverEdgeParams", "TurnPad", "TurnPadParams", "imprint_edge_w",
+    "ALIGN_ROOM_DEG", "CONFIRM_DEG", "CONFIRM_M", "CONFIRM_SHIFT_M", "MAX_CANDIDATES", "RECONFIGURE_LIFTS_M",
+    "RECONFIGURE_SEEDS", "RETOUCHES", "ROOM_DEPTH_M", "SIDESTEP_BACK_M",
+    # private names re-exported for the tests (they patch the modules that use them)
+    "_SCAN", "_across_candidates", "_object_box", "_region", "_rejected", "_retouch", "_same_line", "_strip",
+    "_tilt_room",
+]

@@ -14,10 +14,9 @@ from explore.config import StrictModel
 from explore.errors import UnreachablePoseError
 from explore.types import Pose
 from skills.base import SkillContext
-from skills.transit import followable, followable_length, lifted_way
-from skills.primitives import PrimitiveStatus, SkillRun, _MoveTo, param, primitive
 from skills.edge_search.region import _object_box
-
+from skills.primitives import PrimitiveStatus, SkillRun, _MoveTo, param, primitive
+from skills.transit import followable, followable_length, lifted_way
 
 #: how far reconfigure makes room to tilt the pad (about the turn a blocked alignment was
 #: making): the first touch levels the pad on a face tilted up to that much from the approach

@@ -11,10 +11,10 @@ from explore.config import StrictModel
 from explore.errors import UnreachablePoseError
 from explore.types import Pose
 from skills.base import SkillContext
-from skills.geometry import unit
-from skills.transit import plan_transit
-from skills.primitives import SkillRun, _MoveTo, _pose_with, param, primitive
 from skills.edge_search.region import _SCAN, _object_box, _region
+from skills.geometry import unit
+from skills.primitives import SkillRun, _MoveTo, _pose_with, param, primitive
+from skills.transit import plan_transit
 
 
 class EnterRegionParams(StrictModel):

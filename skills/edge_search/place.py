@@ -13,12 +13,12 @@ from explore.errors import UnreachablePoseError
 from explore.haptic.tactile import TactileFeatures
 from explore.types import Pose
 from skills.base import SkillContext
+from skills.edge_search.imprint import imprint_edge_w
+from skills.edge_search.region import _SCAN, _object_box
 from skills.expr import SkillRuntimeError
 from skills.geometry import tilt_about_y, unit
-from skills.transit import LINK_RADIUS_M, followable, lifted_way, pose_path_gap
 from skills.primitives import PrimitiveStatus, SkillRun, _MoveTo, _pose_with, param, primitive
-from skills.edge_search.region import _SCAN, _object_box
-from skills.edge_search.imprint import imprint_edge_w
+from skills.transit import LINK_RADIUS_M, followable, lifted_way, pose_path_gap
 
 
 def _across_candidates(asked: float) -> list[float]:

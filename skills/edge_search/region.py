@@ -11,7 +11,6 @@ from skills.base import SkillContext
 from skills.geometry import unit
 from skills.primitives import SkillRun
 
-
 _SCAN = "edge_scan"   # run.scratch key of the scan's state
 
 

@@ -14,11 +14,11 @@ from explore.haptic.fusion import ContactKind
 from explore.haptic.tactile import ContactType, TactileFeatures
 from explore.types import Pose
 from skills.base import SkillContext
+from skills.edge_search.imprint import _strip, imprint_edge_w
+from skills.edge_search.region import _SCAN, _object_box
 from skills.expr import SkillRuntimeError
 from skills.geometry import unit
 from skills.primitives import Primitive, PrimitiveStatus, SkillRun, Vec3, _MoveTo, _pose_with, param, primitive
-from skills.edge_search.region import _SCAN, _object_box
-from skills.edge_search.imprint import _strip, imprint_edge_w
 
 
 class ScanUpdateParams(StrictModel):

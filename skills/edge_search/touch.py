@@ -13,9 +13,8 @@ from explore.errors import UnreachablePoseError
 from explore.types import Pose
 from skills.base import SkillContext
 from skills.expr import SkillRuntimeError
-from skills.transit import followable
 from skills.primitives import PrimitiveStatus, SkillRun, _MoveTo, param, primitive
-
+from skills.transit import followable
 
 #: sidestep's lower levels: this far back from where the touch was blocked (m), where the
 #: arm does not reach across at the touch's start
