@@ -161,25 +161,22 @@ def _summary(runs: list[dict[str, Any]]) -> dict[str, Any]:
     return out
 
 
-def _bend_radius(points: np.ndarray, window_m: float = 0.03) -> float | None:
-    """Radius of the bend of a followed bar: the contacts where the heading turns fastest
-    (local curvature above half its peak, over chords of ``window_m``) fitted with a circle."""
-    if len(points) < 8:
+def _bend_radius(points: np.ndarray, top: np.ndarray) -> float | None:
+    """Radius of the bend of a followed bar: a circle fitted to the contacts nearest to the
+    bend's chords of the true top edge ``top`` (a polyline: a straight part, the bend's chords,
+    a straight part). Selecting the contacts by their own local curvature instead (above half
+    its peak, over 30 mm chords) made the figure hang on which few contacts passed: 0.254 and
+    0.291 m for two runs of the same follow with 70 and 69 contacts, mean contact errors 1.24
+    and 1.23 mm (the pad's backing split into cells between them); over the true arc both
+    give 0.254-0.256 m."""
+    if len(points) < 8 or len(top) < 4:
         return None
-    s = np.concatenate([[0.0], np.cumsum(np.linalg.norm(np.diff(points, axis=0), axis=1))])
-    kappa = np.zeros(len(points))
-    for i in range(len(points)):
-        j0 = np.searchsorted(s, s[i] - window_m)
-        j1 = min(np.searchsorted(s, s[i] + window_m), len(points) - 1)
-        if j0 >= i or j1 <= i:
-            continue
-        u, v = points[i] - points[j0], points[j1] - points[i]
-        cosang = float(u @ v / (np.linalg.norm(u) * np.linalg.norm(v)))
-        kappa[i] = math.acos(max(-1.0, min(1.0, cosang))) / (0.5 * (s[j1] - s[j0]))
-    sel = kappa > 0.5 * kappa.max()
-    if kappa.max() <= 0 or sel.sum() < 3:
+    nearest = np.array([int(np.argmin([distance_to_segment(p, top[i], top[i + 1]) for i in range(len(top) - 1)]))
+                        for p in points])
+    on_bend = (nearest > 0) & (nearest < len(top) - 2)
+    if on_bend.sum() < 3:
         return None
-    fit = fit_circle(points[sel])
+    fit = fit_circle(points[on_bend])
     return None if fit is None else float(fit[1])
 
 
@@ -235,7 +232,7 @@ def _bent_bar(seed: int, ft_sensor: str = FT_SENSOR) -> dict[str, Any]:
         "success": ok, "failure": tr.failure,
         "phases": [(p["name"], p["end"]) for p in tr.values.get("phases", [])],
         "radius_true_m": float(bends[0].radius) if bends else None,
-        "radius_fit_m": _bend_radius(pts),
+        "radius_fit_m": _bend_radius(pts, top),
         "path_m": float(sum(p.get("travel_m", 0.0) for p in tr.values.get("phases", []))),
         "contacts": len(pts), "contact_error_mm": _mean([1e3 * x for x in dists]),
         "sim_time_s": tr.sim_time_s, "wall_time_s": tr.wall_time_s, "max_force_n": tr.max_force_n,
