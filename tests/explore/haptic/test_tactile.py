@@ -472,7 +472,6 @@ def test_as_dict_keys_other_modules_use():
     assert f.q1 == f.theta_rad
 
 
-
 # ------------------------------------------------------------- imprint cut off by a side
 @pytest.mark.parametrize("y_line", [0.0085, 0.0095, 0.0105])
 def test_an_edge_on_or_beyond_the_outer_row_is_cut_off_by_that_side(y_line):
