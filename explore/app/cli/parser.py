@@ -91,17 +91,17 @@ def _global_options(parser: argparse.ArgumentParser, *, top: bool) -> None:
                         help="print the version and exit")
 
 
-def build_parser() -> argparse.ArgumentParser:
-    parser = _Parser(prog="explore", description="Autonomous haptic exploration with a robot arm.")
-    _global_options(parser, top=True)
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-
+def _add_validate(sub: argparse._SubParsersAction) -> None:
+    """``explore validate``: the files to check."""
     v = sub.add_parser("validate", help="check YAML files (robot, sensor, scene, object, skill, plan)")
     v.add_argument("paths", nargs="*", type=_PATH, help="files to check")
     v.add_argument("--all", action="store_true", help="also check every shipped file")
     v.add_argument("--json", action="store_true", help="print one JSON object: every file's kind, problems, warnings")
     v.set_defaults(func=_cmd_validate)
 
+
+def _add_run(sub: argparse._SubParsersAction) -> None:
+    """``explore run``: the plan, its overrides and the outputs."""
     r = sub.add_parser("run", help="run an exploration plan (headless by default)")
     r.add_argument("plan", type=_PATH, help="shipped plan name (see planner/plans) or a plan file")
     r.add_argument("--seed", type=int, default=None, help="override the plan's seed")
@@ -132,6 +132,9 @@ def build_parser() -> argparse.ArgumentParser:
                         "(docs/real_data.md)")
     r.set_defaults(func=_cmd_run)
 
+
+def _add_replay(sub: argparse._SubParsersAction) -> None:
+    """``explore replay``: the raw log, its sensor and topics, the outputs."""
     rp = sub.add_parser("replay", help="run the haptic layer over a raw log (MCAP or rosbag2), offline")
     rp.add_argument("log", type=_PATH, help="an MCAP file (explore run --log) or a rosbag2 bag")
     rp.add_argument("--sensor", default=None, type=_nonempty("sensor name or file"), metavar="SENSOR",
@@ -143,6 +146,9 @@ def build_parser() -> argparse.ArgumentParser:
     rp.add_argument("--json", action="store_true", help="print result.json's content instead of the summary")
     rp.set_defaults(func=_cmd_replay)
 
+
+def _add_plan(sub: argparse._SubParsersAction) -> None:
+    """``explore plan show``."""
     pl = sub.add_parser("plan", help="inspect plans")
     plsub = pl.add_subparsers(dest="plan_command", metavar="ACTION")
     pl.set_defaults(func=_needs_action(pl))
@@ -153,6 +159,9 @@ def build_parser() -> argparse.ArgumentParser:
     form.add_argument("--json", action="store_true", help="print one JSON object: the header and the tree")
     ps.set_defaults(func=_cmd_plan_show)
 
+
+def _add_skills(sub: argparse._SubParsersAction) -> None:
+    """``explore skills list|show``."""
     sk = sub.add_parser("skills", help="the skill library")
     sksub = sk.add_subparsers(dest="skills_command", metavar="ACTION")
     sk.set_defaults(func=_needs_action(sk))
@@ -164,6 +173,9 @@ def build_parser() -> argparse.ArgumentParser:
     sks.add_argument("--json", action="store_true", help="print one JSON object")
     sks.set_defaults(func=_cmd_skills_show)
 
+
+def _add_batch(sub: argparse._SubParsersAction) -> None:
+    """``explore batch``: the sweep, its workers and outputs."""
     bt = sub.add_parser("batch", help="run a sweep (kind: sweep) on local processes or Ray")
     bt.add_argument("sweep", type=_PATH, help="shipped sweep name (see planner/sweeps) or a sweep file")
     bt.add_argument("--workers", type=int, default=None, help="processes (default: one per core)")
@@ -179,6 +191,9 @@ def build_parser() -> argparse.ArgumentParser:
     bt.add_argument("--json", action="store_true", help="print one JSON object: the summary and the files written")
     bt.set_defaults(func=_cmd_batch)
 
+
+def _add_dataset(sub: argparse._SubParsersAction) -> None:
+    """``explore dataset collect|info``."""
     ds = sub.add_parser("dataset", help="tactile datasets (docs/datasets.md)")
     dssub = ds.add_subparsers(dest="dataset_command", metavar="ACTION")
     ds.set_defaults(func=_needs_action(ds))
@@ -201,10 +216,9 @@ def build_parser() -> argparse.ArgumentParser:
     di.add_argument("--json", action="store_true", help="print one JSON object: sensor, runs, frames per object")
     di.set_defaults(func=_cmd_dataset_info)
 
-    from explore.app.calibrate import add_parser as _add_calibrate  # explore calibrate (its own module)
 
-    _add_calibrate(sub, _PATH)
-
+def _add_bench(sub: argparse._SubParsersAction) -> None:
+    """``explore bench``: the bench's name and the options some benches take."""
     b = sub.add_parser("bench", help="benchmarks that print measured figures")
     b.add_argument("name", help=" | ".join(_bench_registry()))
     b.add_argument("--json", action="store_true", help="print one JSON object")
@@ -219,4 +233,26 @@ def build_parser() -> argparse.ArgumentParser:
     b.add_argument("--max-sim-time", type=float, default=None,
                    help="edge_anywhere, replay, run: sim-time cap of each run, s (default: the plan's limit)")
     b.set_defaults(func=_cmd_bench)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The parser of ``explore``: the global options and every command, one ``_add_*`` each
+    (``explore calibrate`` from its own module), in the order ``--help`` lists them."""
+    parser = _Parser(prog="explore", description="Autonomous haptic exploration with a robot arm.")
+    _global_options(parser, top=True)
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+
+    _add_validate(sub)
+    _add_run(sub)
+    _add_replay(sub)
+    _add_plan(sub)
+    _add_skills(sub)
+    _add_batch(sub)
+    _add_dataset(sub)
+
+    from explore.app.calibrate import add_parser as _add_calibrate  # explore calibrate (its own module)
+
+    _add_calibrate(sub, _PATH)
+
+    _add_bench(sub)
     return parser
