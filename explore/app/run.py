@@ -367,33 +367,10 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
             sim_time = world.time_s
             trace.finish(sim_time)
             wall = time.perf_counter() - wall0
-            estimate = runtime.ctx.estimate if runtime is not None else None
-            files = _used_files(plan, library, scene_path, robot_path)
-            trips = _safety_trips(runtime)
-            log_info = finish_log(rawlog, status, sim_time) if rawlog is not None else None
-            result = RunResult.from_run(
-                status, estimate=estimate, seed=seed, plan=plan.name, files=files,
-                files_relative_to=Path.cwd(), sim_time_s=sim_time, wall_time_s=wall,
-                first_tick_wall_s=first_tick_s,
-                max_force_n=runtime.max_force_n if runtime is not None else 0.0, reason=reason,
-                recognition=report.get("recognition"), safety_trips=trips,
-                extra={**{k: v for k, v in report.items() if k != "recognition"},
-                       "max_normal_force_n": runtime.max_normal_force_n if runtime is not None else 0.0,
-                       "force_limit_n": plan.limits.force_limit_n,
-                       "max_joint_torque_over_limit": getattr(runtime, "max_joint_torque_ratio", None),
-                       "robot": plan.robot,
-                       "transitions": panel.transitions if panel is not None else [],
-                       "rrd": str(rrd) if rrd else None,
-                       **({"log": log_info} if log_info is not None else {}),
-                       "summary_png": [str(p) for p in pngs],
-                       "safety": runtime.safety.summary() if runtime is not None else None,
-                       "sensor_health": runtime.haptic.health.summary() if runtime is not None else None,
-                       "faults": robot.summary() if isinstance(robot, FaultyRobot) else None,
-                       **({"overrides": {"plan": opts.plan_overrides or {},
-                                         "skill_params": opts.skill_params or {},
-                                         "scene": opts.scene_overrides or {}}}
-                          if (opts.plan_overrides or opts.skill_params or opts.scene_overrides) else {})},
-            )
+            result = _run_result(status, reason, plan=plan, library=library, opts=opts, seed=seed,
+                                 scene_path=scene_path, robot_path=robot_path, runtime=runtime, robot=robot,
+                                 rawlog=rawlog, panel=panel, report=report, rrd=rrd, pngs=pngs,
+                                 sim_time=sim_time, wall=wall, first_tick_s=first_tick_s)
             write_result_json(result_path, result.to_dict())
             if recorder is not None:
                 try:
@@ -412,6 +389,42 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
         finally:
             sigint.restore()
     return result
+
+
+def _run_result(status: str, reason: str | None, *, plan: PlanFile, library: SkillLibrary,
+                opts: RunOptions, seed: int, scene_path: Path, robot_path: Path, runtime: Runtime | None,
+                robot: Any, rawlog: Any, panel: TreePanel | None, report: dict[str, Any], rrd: str | Path | None,
+                pngs: list[Path], sim_time: float, wall: float, first_tick_s: float | None) -> RunResult:
+    """The :class:`RunResult` of a finished :func:`run_plan` (before it is written): its
+    estimate, files, safety trips and raw log closed (:func:`finish_log`), and every extra
+    field of ``result.json``."""
+    estimate = runtime.ctx.estimate if runtime is not None else None
+    files = _used_files(plan, library, scene_path, robot_path)
+    trips = _safety_trips(runtime)
+    log_info = finish_log(rawlog, status, sim_time) if rawlog is not None else None
+    return RunResult.from_run(
+        status, estimate=estimate, seed=seed, plan=plan.name, files=files,
+        files_relative_to=Path.cwd(), sim_time_s=sim_time, wall_time_s=wall,
+        first_tick_wall_s=first_tick_s,
+        max_force_n=runtime.max_force_n if runtime is not None else 0.0, reason=reason,
+        recognition=report.get("recognition"), safety_trips=trips,
+        extra={**{k: v for k, v in report.items() if k != "recognition"},
+               "max_normal_force_n": runtime.max_normal_force_n if runtime is not None else 0.0,
+               "force_limit_n": plan.limits.force_limit_n,
+               "max_joint_torque_over_limit": getattr(runtime, "max_joint_torque_ratio", None),
+               "robot": plan.robot,
+               "transitions": panel.transitions if panel is not None else [],
+               "rrd": str(rrd) if rrd else None,
+               **({"log": log_info} if log_info is not None else {}),
+               "summary_png": [str(p) for p in pngs],
+               "safety": runtime.safety.summary() if runtime is not None else None,
+               "sensor_health": runtime.haptic.health.summary() if runtime is not None else None,
+               "faults": robot.summary() if isinstance(robot, FaultyRobot) else None,
+               **({"overrides": {"plan": opts.plan_overrides or {},
+                                 "skill_params": opts.skill_params or {},
+                                 "scene": opts.scene_overrides or {}}}
+                  if (opts.plan_overrides or opts.skill_params or opts.scene_overrides) else {})},
+    )
 
 
 class _SigintFlag:
