@@ -269,20 +269,8 @@ def _geometry(parent: ET.Element, kind: str, pose: Pose, box=None, cyl=None, rgb
         ET.SubElement(mat, "color", rgba=_fmt(rgba))
 
 
-def build_arm_urdf(robot: RobotFile, folder: Path, cache_dir: Path | None = None) -> ArmURDF:
-    """Write (or reuse) the arm-with-pad URDF for ``robot``; content-addressed, atomic."""
-    src = robot.urdf_path(folder)
-    try:
-        tree = ET.parse(src)
-    except (ET.ParseError, OSError) as exc:
-        raise SimulationError(f"{src}: cannot parse URDF: {exc}") from None
-    root = tree.getroot()
-    links = {l.get("name"): l for l in root.findall("link")}
-    if robot.flange_link not in links:
-        raise ConfigError(
-            f"flange link '{robot.flange_link}' is not in {src.name}" + did_you_mean(robot.flange_link, links)
-        )
-    # absolute mesh paths
+def _absolute_mesh_paths(root: ET.Element, src: Path) -> None:
+    """Every mesh file name of the URDF ``src`` made absolute (``package://`` dropped)."""
     for mesh in root.iter("mesh"):
         fn = mesh.get("filename", "")
         if fn.startswith("package://"):
@@ -290,11 +278,14 @@ def build_arm_urdf(robot: RobotFile, folder: Path, cache_dir: Path | None = None
         if not os.path.isabs(fn):
             fn = str((src.parent / fn).resolve())
         mesh.set("filename", fn)
-    # remove the sub-tree below the flange (gripper, fingers, ...)
+
+
+def _remove_below(root: ET.Element, links: dict[str | None, ET.Element], flange_link: str) -> None:
+    """Remove the joints and links below ``flange_link`` (the gripper, fingers, ...)."""
     children: dict[str, list[ET.Element]] = {}
     for j in root.findall("joint"):
         children.setdefault(j.find("parent").get("link"), []).append(j)
-    stack = [robot.flange_link]
+    stack = [flange_link]
     while stack:
         name = stack.pop()
         for j in children.get(name, []):
@@ -303,19 +294,12 @@ def build_arm_urdf(robot: RobotFile, folder: Path, cache_dir: Path | None = None
             if child in links:
                 root.remove(links[child])
             stack.append(child)
-    movable = tuple(
-        j.get("name") for j in root.findall("joint") if j.get("type") not in ("fixed", "floating", "planar")
-    )
-    # sensor stack
-    tactile = robot.tactile_spec()
-    ft = robot.ft_spec()
-    lx, ly = tactile.pad_size_m
-    t_pad = robot.pad.thickness_m
-    if t_pad <= tactile.foam_thickness_m:
-        raise ConfigError(
-            f"pad thickness_m {t_pad} must exceed the foam thickness {tactile.foam_thickness_m} "
-            "(else the contact reaches the rigid link behind the foam)"
-        )
+
+
+def _add_sensor_stack(root: ET.Element, robot: RobotFile, tactile: TactileSensorSpec, ft: ForceTorqueSensorSpec,
+                      lx: float, ly: float, t_pad: float) -> list:
+    """Mount the sensor stack on the flange: the F/T body, the tool plate, the foam springs, the
+    pad and its sensing surface; returns the foam chain's ``(joint, link)`` pairs."""
     t_ft = ft.thickness_m
     r_ft = robot.pad.ft_body_radius_m
 
@@ -352,6 +336,38 @@ def build_arm_urdf(robot: RobotFile, folder: Path, cache_dir: Path | None = None
     ET.SubElement(j, "child", link=PAD_SURFACE_LINK)
     surf = ET.SubElement(root, "link", name=PAD_SURFACE_LINK)
     _inertial(surf, _PAD_SURFACE_MASS_KG)
+    return chain
+
+
+def build_arm_urdf(robot: RobotFile, folder: Path, cache_dir: Path | None = None) -> ArmURDF:
+    """Write (or reuse) the arm-with-pad URDF for ``robot``; content-addressed, atomic."""
+    src = robot.urdf_path(folder)
+    try:
+        tree = ET.parse(src)
+    except (ET.ParseError, OSError) as exc:
+        raise SimulationError(f"{src}: cannot parse URDF: {exc}") from None
+    root = tree.getroot()
+    links = {l.get("name"): l for l in root.findall("link")}
+    if robot.flange_link not in links:
+        raise ConfigError(
+            f"flange link '{robot.flange_link}' is not in {src.name}" + did_you_mean(robot.flange_link, links)
+        )
+    _absolute_mesh_paths(root, src)
+    _remove_below(root, links, robot.flange_link)  # gripper, fingers, ...
+    movable = tuple(
+        j.get("name") for j in root.findall("joint") if j.get("type") not in ("fixed", "floating", "planar")
+    )
+    # sensor stack
+    tactile = robot.tactile_spec()
+    ft = robot.ft_spec()
+    lx, ly = tactile.pad_size_m
+    t_pad = robot.pad.thickness_m
+    if t_pad <= tactile.foam_thickness_m:
+        raise ConfigError(
+            f"pad thickness_m {t_pad} must exceed the foam thickness {tactile.foam_thickness_m} "
+            "(else the contact reaches the rigid link behind the foam)"
+        )
+    chain = _add_sensor_stack(root, robot, tactile, ft, lx, ly, t_pad)
 
     out_dir = cache_dir or Path(tempfile.gettempdir()) / "explore-urdf"
     out_dir.mkdir(parents=True, exist_ok=True)
