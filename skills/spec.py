@@ -437,104 +437,119 @@ def compile_skill(doc: YamlDocument) -> CompiledSkill:
     calls: dict[tuple[Any, ...], list[CallSpec]] = {}
 
     if spec.type == "discrete":
-        if spec.controller is not None:
-            raise ConfigError("a discrete skill has 'states', not 'controller'", doc.location(("controller",)))
-        if not spec.states:
-            raise ConfigError("a discrete skill needs 'states'", doc.location(("type",)))
-        states = spec.states
-        for s in TERMINAL_STATES:
-            if s in states:
-                raise ConfigError(f"'{s}' is a terminal state and cannot be defined", doc.location(("states", s)))
-        if spec.initial is not None and spec.initial not in states:
-            raise ConfigError(f"initial state '{spec.initial}' is not defined" + did_you_mean(spec.initial, states),
-                              doc.location(("initial",), key="initial"))
-        targets = list(states) + list(TERMINAL_STATES)
-        for sname, st in states.items():
-            _check_identifier(sname, doc.location(("states", sname)), "state")
-            base = ("states", sname)
-            calls[base] = [_compile_call(c, base + ("do", i), doc, known) for i, c in enumerate(st.do)]
-            for var, val in st.set.items():
-                _check_var(var, spec.vars, doc, base + ("set", var))
-                exprs[base + ("set", var)] = _expr(val, base + ("set", var), doc, known)
-            if st.timeout_s is not None:
-                exprs[base + ("timeout_s",)] = _num(st.timeout_s, base + ("timeout_s",), doc, known)
-            if not st.transitions:
-                raise ConfigError(f"state '{sname}' has no transitions (end with goto: success or failure)",
-                                  doc.location(base, key=f"states.{sname}"))
-            for i, tr in enumerate(st.transitions):
-                tpath = base + ("transitions", i)
-                if tr.goto not in targets:
-                    raise ConfigError(f"'{tr.goto}' is not a state" + did_you_mean(tr.goto, targets),
-                                      doc.location(tpath + ("goto",), key=f"states.{sname}.transitions[{i}].goto"))
-                if tr.when is not None:
-                    exprs[tpath + ("when",)] = _expr(tr.when, tpath + ("when",), doc, known)
-                for var, val in tr.set.items():
-                    _check_var(var, spec.vars, doc, tpath + ("set", var))
-                    exprs[tpath + ("set", var)] = _expr(val, tpath + ("set", var), doc, known)
-                if tr.reason is not None and tr.goto != "failure":
-                    raise ConfigError("'reason' is only for goto: failure", doc.location(tpath + ("reason",)))
+        _compile_states(spec, doc, known, calls, exprs)
     else:
-        if spec.states is not None:
-            raise ConfigError("a continuous skill has 'controller', not 'states'", doc.location(("states",)))
-        if spec.controller is None:
-            raise ConfigError("a continuous skill needs 'controller'", doc.location(("type",)))
-        ctl = spec.controller
-        cpath = ("controller",)
-        known_c = known_params | set(spec.vars)
-        _nums(ctl.force, cpath + ("force",), doc, known_c, exprs)
-        for i, term in enumerate(ctl.tactile):
-            tpath = cpath + ("tactile", i)
-            if term.feature not in FEATURES:
-                raise ConfigError(f"unknown feature '{term.feature}'" + did_you_mean(term.feature, FEATURES),
-                                  doc.location(tpath + ("feature",), key="feature"))
-            _nums(term, tpath, doc, known_c, exprs)
-        if ctl.feed is not None:
-            _nums(ctl.feed, cpath + ("feed",), doc, known_c, exprs)
-            for fname in ctl.feed.gate:
-                if fname not in FEATURES:
-                    raise ConfigError(f"unknown feature '{fname}'" + did_you_mean(fname, FEATURES),
-                                      doc.location(cpath + ("feed", "gate", fname), key=fname))
-        _nums(ctl.stop, cpath + ("stop",), doc, known_c, exprs)
-        if isinstance(ctl.sample_every_m, str):
-            exprs[cpath + ("sample_every_m",)] = _num(ctl.sample_every_m, cpath + ("sample_every_m",), doc, known_c)
-        if not ctl.phases:
-            raise ConfigError("a controller needs at least one phase", doc.location(cpath + ("phases",)))
-        seen: set[str] = set()
-        for i, ph in enumerate(ctl.phases):
-            ppath = cpath + ("phases", i)
-            if ph.name in seen:
-                raise ConfigError(f"phase name '{ph.name}' is used twice", doc.location(ppath + ("name",)))
-            seen.add(ph.name)
-            if ph.only_if is not None:
-                exprs[ppath + ("if",)] = _expr(ph.only_if, ppath + ("if",), doc, known_c)
-            if ph.timeout_s is not None:
-                exprs[ppath + ("timeout_s",)] = _num(ph.timeout_s, ppath + ("timeout_s",), doc, known_c)
-            for reason, target in ph.next.items():
-                names = [p.name for p in ctl.phases] + ["success", "failure"]
-                if target not in names:
-                    raise ConfigError(f"'{target}' is not a phase" + did_you_mean(target, names),
-                                      doc.location(ppath + ("next", reason), key=f"phases[{i}].next.{reason}"))
-            if ph.fail_on and ph.do is None:
-                raise ConfigError("'fail_on' (events) is for phases with 'do'", doc.location(ppath + ("fail_on",)))
-            if ph.do is not None:
-                if ph.until or ph.fail_if or ph.feed:
-                    raise ConfigError("a phase with 'do' runs its calls: no feed/until/fail_if",
-                                      doc.location(ppath + ("do",)))
-                calls[("phases", i)] = [_compile_call(c, ppath + ("do", j), doc, known_c | set(DISCRETE_NAMES))
-                                        for j, c in enumerate(ph.do)]
-            else:
-                if not ph.until and ph.timeout_s is None:
-                    raise ConfigError(f"servo phase '{ph.name}' never ends: give 'until' or 'timeout_s'",
-                                      doc.location(ppath, key=f"phases[{i}]"))
-                if ph.feed and ctl.feed is None:
-                    raise ConfigError(f"phase '{ph.name}' feeds but the controller has no 'feed'",
-                                      doc.location(ppath + ("feed",)))
-                for cond in set(ph.until) | set(ph.fail_if):
-                    if cond == "travel" and ctl.stop.max_travel_m is None:
-                        raise ConfigError("'travel' needs stop.max_travel_m", doc.location(ppath))
+        _compile_controller(spec, doc, known_params, calls, exprs)
     for oname in spec.outputs:
         _check_identifier(oname, doc.location(("outputs",)), "output")
     return CompiledSkill(spec, doc.file, params, calls, exprs, doc)
+
+
+def _compile_states(spec: SkillFile, doc: YamlDocument, known: set[str],
+                    calls: dict[tuple[Any, ...], list[CallSpec]], exprs: dict[tuple[Any, ...], Expression]) -> None:
+    """A discrete skill's states (:func:`compile_skill`): checked, their calls into ``calls`` and
+    their expressions into ``exprs``, keyed by their path in the document."""
+    if spec.controller is not None:
+        raise ConfigError("a discrete skill has 'states', not 'controller'", doc.location(("controller",)))
+    if not spec.states:
+        raise ConfigError("a discrete skill needs 'states'", doc.location(("type",)))
+    states = spec.states
+    for s in TERMINAL_STATES:
+        if s in states:
+            raise ConfigError(f"'{s}' is a terminal state and cannot be defined", doc.location(("states", s)))
+    if spec.initial is not None and spec.initial not in states:
+        raise ConfigError(f"initial state '{spec.initial}' is not defined" + did_you_mean(spec.initial, states),
+                          doc.location(("initial",), key="initial"))
+    targets = list(states) + list(TERMINAL_STATES)
+    for sname, st in states.items():
+        _check_identifier(sname, doc.location(("states", sname)), "state")
+        base = ("states", sname)
+        calls[base] = [_compile_call(c, base + ("do", i), doc, known) for i, c in enumerate(st.do)]
+        for var, val in st.set.items():
+            _check_var(var, spec.vars, doc, base + ("set", var))
+            exprs[base + ("set", var)] = _expr(val, base + ("set", var), doc, known)
+        if st.timeout_s is not None:
+            exprs[base + ("timeout_s",)] = _num(st.timeout_s, base + ("timeout_s",), doc, known)
+        if not st.transitions:
+            raise ConfigError(f"state '{sname}' has no transitions (end with goto: success or failure)",
+                              doc.location(base, key=f"states.{sname}"))
+        for i, tr in enumerate(st.transitions):
+            tpath = base + ("transitions", i)
+            if tr.goto not in targets:
+                raise ConfigError(f"'{tr.goto}' is not a state" + did_you_mean(tr.goto, targets),
+                                  doc.location(tpath + ("goto",), key=f"states.{sname}.transitions[{i}].goto"))
+            if tr.when is not None:
+                exprs[tpath + ("when",)] = _expr(tr.when, tpath + ("when",), doc, known)
+            for var, val in tr.set.items():
+                _check_var(var, spec.vars, doc, tpath + ("set", var))
+                exprs[tpath + ("set", var)] = _expr(val, tpath + ("set", var), doc, known)
+            if tr.reason is not None and tr.goto != "failure":
+                raise ConfigError("'reason' is only for goto: failure", doc.location(tpath + ("reason",)))
+
+
+def _compile_controller(spec: SkillFile, doc: YamlDocument, known_params: set[str],
+                        calls: dict[tuple[Any, ...], list[CallSpec]],
+                        exprs: dict[tuple[Any, ...], Expression]) -> None:
+    """A continuous skill's controller (:func:`compile_skill`): checked, its phases' calls into
+    ``calls`` and its expressions into ``exprs``, keyed by their path in the document."""
+    if spec.states is not None:
+        raise ConfigError("a continuous skill has 'controller', not 'states'", doc.location(("states",)))
+    if spec.controller is None:
+        raise ConfigError("a continuous skill needs 'controller'", doc.location(("type",)))
+    ctl = spec.controller
+    cpath = ("controller",)
+    known_c = known_params | set(spec.vars)
+    _nums(ctl.force, cpath + ("force",), doc, known_c, exprs)
+    for i, term in enumerate(ctl.tactile):
+        tpath = cpath + ("tactile", i)
+        if term.feature not in FEATURES:
+            raise ConfigError(f"unknown feature '{term.feature}'" + did_you_mean(term.feature, FEATURES),
+                              doc.location(tpath + ("feature",), key="feature"))
+        _nums(term, tpath, doc, known_c, exprs)
+    if ctl.feed is not None:
+        _nums(ctl.feed, cpath + ("feed",), doc, known_c, exprs)
+        for fname in ctl.feed.gate:
+            if fname not in FEATURES:
+                raise ConfigError(f"unknown feature '{fname}'" + did_you_mean(fname, FEATURES),
+                                  doc.location(cpath + ("feed", "gate", fname), key=fname))
+    _nums(ctl.stop, cpath + ("stop",), doc, known_c, exprs)
+    if isinstance(ctl.sample_every_m, str):
+        exprs[cpath + ("sample_every_m",)] = _num(ctl.sample_every_m, cpath + ("sample_every_m",), doc, known_c)
+    if not ctl.phases:
+        raise ConfigError("a controller needs at least one phase", doc.location(cpath + ("phases",)))
+    seen: set[str] = set()
+    for i, ph in enumerate(ctl.phases):
+        ppath = cpath + ("phases", i)
+        if ph.name in seen:
+            raise ConfigError(f"phase name '{ph.name}' is used twice", doc.location(ppath + ("name",)))
+        seen.add(ph.name)
+        if ph.only_if is not None:
+            exprs[ppath + ("if",)] = _expr(ph.only_if, ppath + ("if",), doc, known_c)
+        if ph.timeout_s is not None:
+            exprs[ppath + ("timeout_s",)] = _num(ph.timeout_s, ppath + ("timeout_s",), doc, known_c)
+        for reason, target in ph.next.items():
+            names = [p.name for p in ctl.phases] + ["success", "failure"]
+            if target not in names:
+                raise ConfigError(f"'{target}' is not a phase" + did_you_mean(target, names),
+                                  doc.location(ppath + ("next", reason), key=f"phases[{i}].next.{reason}"))
+        if ph.fail_on and ph.do is None:
+            raise ConfigError("'fail_on' (events) is for phases with 'do'", doc.location(ppath + ("fail_on",)))
+        if ph.do is not None:
+            if ph.until or ph.fail_if or ph.feed:
+                raise ConfigError("a phase with 'do' runs its calls: no feed/until/fail_if",
+                                  doc.location(ppath + ("do",)))
+            calls[("phases", i)] = [_compile_call(c, ppath + ("do", j), doc, known_c | set(DISCRETE_NAMES))
+                                    for j, c in enumerate(ph.do)]
+        else:
+            if not ph.until and ph.timeout_s is None:
+                raise ConfigError(f"servo phase '{ph.name}' never ends: give 'until' or 'timeout_s'",
+                                  doc.location(ppath, key=f"phases[{i}]"))
+            if ph.feed and ctl.feed is None:
+                raise ConfigError(f"phase '{ph.name}' feeds but the controller has no 'feed'",
+                                  doc.location(ppath + ("feed",)))
+            for cond in set(ph.until) | set(ph.fail_if):
+                if cond == "travel" and ctl.stop.max_travel_m is None:
+                    raise ConfigError("'travel' needs stop.max_travel_m", doc.location(ppath))
 
 
 def _check_var(var: str, declared: dict[str, Any], doc: YamlDocument, path: tuple[Any, ...]) -> None:
