@@ -284,15 +284,17 @@ def _box_inertia(mass: float, extent: np.ndarray) -> list[float]:
     return [mass / 12 * (dy * dy + dz * dz), mass / 12 * (dx * dx + dz * dz), mass / 12 * (dx * dx + dy * dy)]
 
 
-def build_object(client: int, model: ObjectModel, pose: Pose, name: str | None = None) -> SimObject:
-    """Create ``model`` as a body at ``pose`` (pose of the object frame in world)."""
+def _shapes(client: int, model: ObjectModel, mass: float
+            ) -> tuple[int, int, np.ndarray, list[float] | None, float | None]:
+    """The collision and visual shapes of ``model`` (``-1``: PyBullet could not create one),
+    its centre of mass in the object frame, its inertia diagonal (``None``: PyBullet's, from
+    the collision shape) and collision margin (``None``: PyBullet's default)."""
     shape = model.shape
     rgba = list(model.color)
     col = vis = -1
     com = np.zeros(3)
     inertia: list[float] | None = None
     margin: float | None = None
-    mass = float(model.mass_kg)
     kind = model.collision_kind
 
     def mesh_shapes(path: Path, flags: int = 0, scale: list[float] | None = None) -> tuple[int, int]:
@@ -361,6 +363,13 @@ def build_object(client: int, model: ObjectModel, pose: Pose, name: str | None =
             inertia = _box_inertia(mass, b[1] - b[0])
     else:  # pragma: no cover - the model union is closed
         raise SimulationError(f"unsupported shape {type(shape).__name__}")
+    return col, vis, com, inertia, margin
+
+
+def build_object(client: int, model: ObjectModel, pose: Pose, name: str | None = None) -> SimObject:
+    """Create ``model`` as a body at ``pose`` (pose of the object frame in world)."""
+    mass = float(model.mass_kg)
+    col, vis, com, inertia, margin = _shapes(client, model, mass)
     if col < 0:
         raise SimulationError(f"PyBullet could not create the collision shape of '{name or model.name}'")
 
