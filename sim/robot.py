@@ -42,6 +42,12 @@ class SimRobot:
                  tactile_spec: TactileSensorSpec | None = None,
                  ft_spec: ForceTorqueSensorSpec | None = None,
                  control_hz: float | None = None) -> None:
+        """Load ``robot`` (a robot file, shipped name or path; ``folder`` for its relative
+        files) into ``world`` with its sensors (default: the robot file's).
+
+        Long because it loads the arm, checks its links and joints, builds the motor-command
+        lists once, and wires the sensors in a fixed order (their random streams depend on
+        it): the constructor reads as the order things are built in."""
         if isinstance(robot, RobotFile):
             self.robot_file, self.folder = robot, folder or Path.cwd()
         else:

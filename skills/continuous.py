@@ -281,6 +281,11 @@ class ContinuousRunner(RunnerBase):
         return self._servo_tick(ctx, ph)
 
     def _servo_tick(self, ctx: SkillContext, ph: PhaseSpec) -> SkillStatus:
+        """One control tick of a servo phase: the force loop, the tactile terms and the feed
+        into a twist, the check that the arm follows, then the phase's stop conditions.
+
+        Long because it is a per-tick path read top to bottom, each stage using the state
+        and twist of the ones before; helpers would add Python calls to every tick."""
         run = self.run
         assert run is not None
         c = self.cascade

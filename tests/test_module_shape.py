@@ -1,6 +1,8 @@
-"""The shape of the split packages (issue 17): one module per concept, no module over
-:data:`MAX_LINES` lines, and no import circle among a package's modules (``planner/build.py``
-and ``planner/plan.py`` used to import each other).
+"""The shape of the code (issue 17): no file over :data:`MAX_LINES` lines outside the compiled
+kernels (:data:`COMPILED_KERNELS`), no function over :data:`MAX_FUNCTION_LINES` lines without a
+reason in its docstring ("Long because ..."), and in the split packages one module per concept
+and no import circle among a package's modules (``planner/build.py`` and ``planner/plan.py``
+used to import each other).
 
 Read from the source (AST), every import statement, at module level, inside functions and
 under ``if TYPE_CHECKING:`` alike.
@@ -8,6 +10,7 @@ under ``if TYPE_CHECKING:`` alike.
 from __future__ import annotations
 
 import ast
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -19,6 +22,38 @@ PACKAGES = ("planner", "explore/profile", "explore/app/recorder", "explore/hapti
             "explore/app/cli", "bench/fuzz")
 #: "No file over ~700 lines outside the compiled kernels" (issue 17)
 MAX_LINES = 700
+#: the compiled (numba) kernels, exempt from :data:`MAX_LINES`
+COMPILED_KERNELS = ("explore/haptic/_kernels.py", "explore/haptic/_tactile_kernels.py",
+                    "explore/recognize/bow_sift_kernel.py")
+#: "no function over ~80 lines without a reason in its docstring" (issue 17)
+MAX_FUNCTION_LINES = 80
+#: what the docstring of a longer function says, followed by the reason
+LONG_REASON = "Long because"
+
+
+def tracked_python_files(root: Path = ROOT) -> list[str]:
+    """Every tracked ``.py`` file (``git ls-files``), relative to ``root``; skips outside a
+    git checkout."""
+    try:
+        proc = subprocess.run(["git", "ls-files", "-z", "*.py"], cwd=root, capture_output=True, text=True,
+                              timeout=60, check=True)
+    except (OSError, subprocess.SubprocessError) as exc:
+        pytest.skip(f"not a git checkout: {exc}")
+    return sorted(f for f in proc.stdout.split("\0") if f)
+
+
+def long_functions(paths: list[Path], root: Path = ROOT) -> dict[str, int]:
+    """``{"file:line name": lines}`` of the functions (methods and nested ones too) over
+    :data:`MAX_FUNCTION_LINES` lines, ``def`` to last line, whose docstring gives no reason
+    (:data:`LONG_REASON`)."""
+    out: dict[str, int] = {}
+    for path in paths:
+        for node in ast.walk(ast.parse(path.read_text(), filename=str(path))):
+            if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                n = node.end_lineno - node.lineno + 1
+                if n > MAX_FUNCTION_LINES and LONG_REASON not in (ast.get_docstring(node) or ""):
+                    out[f"{path.relative_to(root).as_posix()}:{node.lineno} {node.name}"] = n
+    return out
 
 
 def _modules(package: str, root: Path = ROOT) -> dict[str, Path]:
@@ -68,6 +103,36 @@ def test_no_module_of_a_split_package_is_over_the_line_budget(package: str) -> N
     long = {p.relative_to(ROOT).as_posix(): n for p in sorted((ROOT / package).glob("*.py"))
             if (n := len(p.read_text().splitlines())) > MAX_LINES}
     assert long == {}
+
+
+def test_no_file_outside_the_compiled_kernels_is_over_the_line_budget() -> None:
+    """Every tracked ``.py`` file, the tests too."""
+    files = [f for f in tracked_python_files() if f not in COMPILED_KERNELS]
+    long = {f: n for f in files if (n := len((ROOT / f).read_text().splitlines())) > MAX_LINES}
+    assert long == {}, f"split these by topic, at most {MAX_LINES} lines each: {long}"
+
+
+def test_the_exempt_files_are_compiled_kernels() -> None:
+    for f in COMPILED_KERNELS:
+        assert "numba.njit(" in (ROOT / f).read_text(), f
+
+
+def test_every_long_function_says_why_it_is_long() -> None:
+    files = [ROOT / f for f in tracked_python_files() if not f.startswith("tests/")]
+    offenders = long_functions(files)
+    assert offenders == {}, (f"functions over {MAX_FUNCTION_LINES} lines: split them, or give the reason in "
+                             f"the docstring ('{LONG_REASON} ...'): {offenders}")
+
+
+def test_the_long_function_check_reports_a_long_function(tmp_path: Path) -> None:
+    body = [f"    x{i} = {i}\n" for i in range(MAX_FUNCTION_LINES - 1)]  # with the def: 80 lines
+    text = ("def short():\n" + "".join(body)
+            + "\n\ndef long():\n    x = 0\n" + "".join(body)
+            + '\n\ndef reasoned():\n    """Long because it is a test."""\n' + "".join(body)
+            + "\n\nclass C:\n    def method(self):\n        '''No reason given.'''\n"
+            + "".join("    " + b for b in body))
+    (tmp_path / "m.py").write_text(text)
+    assert long_functions([tmp_path / "m.py"], tmp_path) == {"m.py:83 long": 81, "m.py:250 method": 81}
 
 
 @pytest.mark.parametrize("package", PACKAGES)

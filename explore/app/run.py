@@ -241,7 +241,12 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
              on_progress: Callable[[RunProgress], None] | None = None) -> RunResult:
     """Run ``plan_ref`` (a shipped plan name, a path, or a plan :func:`planner.load_plan`
     loaded); returns the written :class:`RunResult`. Anything else is a one-line
-    :class:`~explore.errors.ConfigError` naming its type."""
+    :class:`~explore.errors.ConfigError` naming its type.
+
+    Long because it is one ``try``/``finally`` around the run's live objects (world, robot,
+    recorder, tree, raw log): they are built in order inside it and torn down in order on
+    every way out (success, failure, timeout, Ctrl-C, a run that breaks), so what was
+    measured is always written; the result itself is built by :func:`_run_result`."""
     opts = options or RunOptions()
     library = library or SkillLibrary.default()
     plan = _the_plan(plan_ref, library, opts)  # validated before anything moves

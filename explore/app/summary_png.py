@@ -258,6 +258,12 @@ def _lighter(color: Sequence[float], k: float = 0.35) -> tuple[float, float, flo
 
 def _draw_view(ax: "Axes", view: _View, result: Mapping[str, Any], trace: RunTrace | None,
                objects: Sequence[ObjectOutline]) -> None:
+    """Draw one view of the run's picture on ``ax``: the objects' outlines, the pad's path, the
+    contacts by kind (unsafe ones ringed), the estimated edges and corners, and equal axis
+    scales about what was drawn.
+
+    Long because it draws the layers in their z-order top to bottom, a few matplotlib calls
+    each on the same axes, every layer adding to the focus points the limits are fitted to."""
     from matplotlib.patches import Polygon
 
     ax.set_gid(f"view:{view.name}")

@@ -611,6 +611,10 @@ def dls_iteration(J: np.ndarray, R: tuple, p: tuple, cart: np.ndarray, joints: n
     joint motion. A joint whose step would leave its range this tick (:func:`joint_bounds`)
     is held at the range's edge and drops out of the solve; the other joints take the rest
     of the error (repeated until no joint leaves its range).
+
+    Long because it is one compiled step of the 1 kHz tick, kept whole: the error, the solve
+    and the joint-range loop share the scratch arrays and many scalars, which a split would
+    pass between compiled functions (array views do not travel for free; module docstring).
     """
     n = J.shape[1]
     q = joints[Q_WORK]

@@ -377,7 +377,11 @@ def _circle_le(rows, s0, sz, r, uc, vc, bound):
 @_jit
 def _edges_core(m, R, C, overshoot, tabs, prm):
     """tactile.TactilePerception._boundary_edges of a flat uint8 mask. Returns (status,
-    number of edges, edge blocks (E, EW), their power sums (E, 12), the taxel order (k,))."""
+    number of edges, edge blocks (E, EW), their power sums (E, 12), the taxel order (k,)).
+
+    Long because it ports ``TactilePerception._boundary_edges`` line by line into one
+    compiled function (same operations in the same order: the same results to the bit), kept
+    in one piece so the two read side by side; its phases share the scratch arrays."""
     two = prm[P_TWO]
     three = prm[P_THREE]
     n = R * C
@@ -603,7 +607,11 @@ def _keep_edge(starts, sizes, Pl, fits, w, s0, sz, P, f):
 def _split_bent(rows, starts, sizes, Pl, fits, ne, prm):
     """tactile.TactilePerception._split_bent, in place on (starts, sizes, Pl, fits) (the
     edges after the split are written from index 0 on; the arrays have room for two parts
-    per edge). Returns the new number of edges, or -1 when a decision needs numpy."""
+    per edge). Returns the new number of edges, or -1 when a decision needs numpy.
+
+    Long because it ports ``TactilePerception._split_bent`` line by line into one compiled
+    function (same operations in the same order: the same results to the bit), kept in one
+    piece so the two read side by side."""
     two = prm[P_TWO]
     three = prm[P_THREE]
     tol2 = prm[P_TOL2]
@@ -992,7 +1000,11 @@ def _stats(c, tabs, prm, V, Sa):
     stay 0), as OpenBLAS's dgemm computes them for these shapes: per entry one fused
     multiply-add chain over the taxels in order. Zero terms are skipped
     (``fma(0, b, acc) == acc``); a 0/1 column adds the value (``fma(v, 1, acc)``); the mask
-    and saturation rows' 0/1 sums are exact in any order."""
+    and saturation rows' 0/1 sums are exact in any order.
+
+    Long because every used entry's fused multiply-add chain is written out in OpenBLAS's
+    order (that order is what makes the result bit-identical), in one compiled loop over the
+    taxels."""
     C = int(prm[P_C])
     R = int(prm[P_R])
     tl3 = int(prm[P_TL3])
@@ -1115,6 +1127,13 @@ def frame_features(V, Sa, tabs, prm, overshoot_in):
 
 @_jit
 def _frame_core(V, Sa, tabs, prm, overshoot_in, img):
+    """The features of one calibrated frame (``V``, ``Sa`` as in :func:`frame_features`), for
+    :func:`frame_features` (``img`` 0) and :func:`frame_features_counts` (``img`` 1: the
+    output holds the pressure image too).
+
+    Long because it ports ``TactilePerception._features_py`` line by line into one compiled
+    function (same operations in the same order: the same results to the bit), kept in one
+    piece so the two read side by side."""
     head = np.zeros(F_EDGES)
     two = prm[P_TWO]
     R = int(prm[P_R])

@@ -355,6 +355,10 @@ def fit_calibration(frames: ArrayLike, normal_force_n: ArrayLike, spec: TactileS
     gains, noise and PSF are what is fitted). ``ft_zero_n`` and ``ft_sign`` are only
     reported. Raises :class:`CalibrationError` when a kind of press the fit needs is
     missing or too rare.
+
+    Long because the fit is the module docstring's recipe read top to bottom: the steady
+    frames, the kinds of press, the curve, the gains, the noise and the PSF, each step
+    working on the selections and fits of the steps before it.
     """
     f = np.asarray(frames)
     force = np.asarray(normal_force_n, dtype=float)

@@ -456,6 +456,10 @@ class KinestheticPerception:
         """One sample: raw F/T reading and the poses at that sample → estimate.
 
         ``tool_pose`` defaults to ``ft_pose @ pad.surface_in_ft``.
+
+        Long because it is the per-sample path (every F/T sample, at the control rate):
+        compensation, filtering, contact detection and localisation read top to bottom,
+        without the Python call overhead of a helper per step and sample.
         """
         if tool_pose is None:
             tool_pose = ft_pose @ self.pad.surface_in_ft

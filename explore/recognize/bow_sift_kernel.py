@@ -27,7 +27,11 @@ def describe_kernel(flat: NDArray, gidx: NDArray, gxv: NDArray, gyv: NDArray, u:
     """Descriptors of ``flat`` frames (n, rows·cols) into ``out`` (n, sp, g·g·nb).
 
     The gradient operators come as padded sparse rows: pixel ``r`` of the stacked sub-patches
-    has ``gx = Σ_q gxv[r, q] · flat[gidx[r, q]]`` (padding: value 0)."""
+    has ``gx = Σ_q gxv[r, q] · flat[gidx[r, q]]`` (padding: value 0).
+
+    Long because it is one compiled loop nest per frame and sub-patch (gradients, the
+    orientation histogram, spatial pooling, normalisation) over shared buffers; compiled as
+    one function it pays no call overhead between the stages."""
     n = flat.shape[0]
     nnz = gidx.shape[1]
     npx = u.shape[0]

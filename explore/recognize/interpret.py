@@ -455,7 +455,10 @@ class Interpreter:
         (placement, χ² of the normalised residuals, degrees of freedom). The pairwise
         tolerances of the network are loose where angle errors swing a lever arm; this
         joint fit is the final test (seed 000: "usually only one object placement ...
-        will meet the constraints imposed by all the features")."""
+        will meet the constraints imposed by all the features").
+
+        Long because the residual functions (free space, each feature by its template) are
+        closures over the assignment's arrays, defined where the fit uses them."""
         from scipy.optimize import least_squares
 
         m = self.models[obj]

@@ -136,6 +136,13 @@ def touches_placed(home: Profile, pose: "tuple[float, float, float] | FloatArray
 
 def _touch(prof: Profile, touch: Touch, model: TouchModel,
            end_hits: "tuple[tuple[float, int], tuple[float, int]] | None" = None) -> tuple[TactileFeature | None, float]:
+    """The first contact of the pad moved along ``touch`` with the profile: (the tactile
+    feature it sees or ``None``, travel to it: ``inf`` for a miss). ``end_hits``: the ray
+    casts of the pad's two ends when :func:`touches_placed` did them batched.
+
+    Long because the candidates (the pad's ends, the profile's vertices and arc support
+    points in its strip) and the pivot onto a side are one geometric case analysis read top
+    to bottom, on the same strip and nearest-contact state."""
     d = np.asarray(touch.direction, float)
     d = d / np.linalg.norm(d)
     u = np.array([d[1], -d[0]])  # pad heading: object (ahead, +d) on its left

@@ -50,6 +50,12 @@ class PlaceAcrossEdge(_MoveTo):
     to be in, for the joint moves of the skills after it)."""
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        """Choose the edge (the scan's imprint, else across the bracket), then the first way of
+        lying across it the arm reaches and follows (see the comments), and move there.
+
+        Long because the choice is one ordered search (the asked way, flatter and steeper
+        ones, either way round, clear of the object's box, followed from the configuration)
+        on the same edge, poses and scan state, read top to bottom."""
         p = self.p
         scan = run.scratch.get(_SCAN) or {}
         if "normal" not in scan:

@@ -105,6 +105,11 @@ class ScanUpdate(Primitive):
     """
 
     def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        """Classify the last touch and update the scan (the class docstring's rules, in order).
+
+        Long because it is the class docstring's rules in their order, read top to bottom:
+        one touch is classified once, each rule reading and updating the same scan state
+        (``run.scratch[_SCAN]``)."""
         scan = run.scratch.setdefault(_SCAN, {})
         if self.p.fresh_candidates:
             scan.pop("candidate", None)
@@ -262,6 +267,13 @@ class ScanStep(_MoveTo):
     centre out of the region."""
 
     def start(self, ctx: SkillContext, run: SkillRun) -> None:
+        """Choose the next point of the scan (beside a first touch, across an imprint, over its
+        centre, ``step_m`` on or halfway to the miss) and the way there the arm reaches, and
+        move.
+
+        Long because the cases (retouch, confirm, recentre, the next scan point, the scan's
+        opposite border) are one decision on the same scan state, read top to bottom as the
+        class docstring states them."""
         p = self.p
         scan = run.scratch.get(_SCAN)
         now = ctx.controller.commanded_pose

@@ -159,6 +159,12 @@ class CartesianController(_JointMoves, _Impedance):
         singular_value_threshold: float = 0.06,
         singular_damping: float = 0.04,
     ) -> None:
+        """Check every tunable and set up the controller's state for ``robot`` (``model``: its
+        kinematic model, by default from the robot).
+
+        Long because it validates each of its many tunables and lays out, once, the state
+        arrays the compiled kernels update in place (the attributes are views into them;
+        :mod:`explore.haptic._kernels`): one place where the layout is set up."""
         if mode not in ("position", "impedance"):
             raise ValueError(f"mode must be 'position' or 'impedance', got {mode!r}")
         for name, v in (("max_linear_speed_m_s", max_linear_speed_m_s),

@@ -68,6 +68,9 @@ class EdgeFitter:
         no edge was split. The power sums are exact (taxel coordinates are multiples of ½,
         normals small integers), so the sums of all split parts at once, one product with a
         0/1 matrix (:meth:`_split_weights`), equal direct sums.
+
+        Long because it is the reference ``_tactile_kernels._split_bent`` ports line by
+        line, kept in one piece so the two read side by side.
         """
         g = self.geometry
         tol2 = self.straight_tol_taxels ** 2

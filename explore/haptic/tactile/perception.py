@@ -314,7 +314,7 @@ class TactilePerception:
     def _features_py(self, V: NDArray, fault: str | None, time_s: float, sequence: int) -> TactileFeatures:
         """The Python reference of :meth:`_features` (numpy and scalars).
 
-        Long on purpose: it is the reference :func:`~explore.haptic._tactile_kernels.frame_features`
+        Long because it is the reference :func:`~explore.haptic._tactile_kernels.frame_features`
         ports line by line (same operations in the same order), kept in one piece so the two
         read side by side; rule 5 of the classifier is :meth:`_by_boundary_edges`."""
         g = self.geometry
