@@ -27,6 +27,12 @@ __all__ = [
 
 # Weiss WTS 0614: 6 x 14 cells at 3.4 mm (seed 001, ch. 2; seed 004, sec. III).
 _WTS_PITCH_M = 0.0034
+#: the largest side of one cell of the pad's box backing when a sensor file gives no
+#: ``backing_cells``: PyBullet keeps at most 4 contact points per pair of shapes, and a pad
+#: pressed on a triangle mesh (the bag-of-words reliefs) as one box sank up to 1.3 mm into it
+#: between its 4 points and was pushed out at 18 N (docs/safety.md); 15 mm makes the WTS pad
+#: 4 x 2 cells of 13.4 x 13.2 mm, 32 points
+BACKING_CELL_M = 0.015
 # Weiss DSA-class sensors report 12-bit values.
 _WTS_BITS = 12
 # WTS 0614 frame rate: up to 270 frames/s (issue 3); we run the sim at 250 Hz by default.
@@ -125,6 +131,10 @@ class TactileSensorSpec(StrictModel):
     edge_radius_m: float = Field(
         0.0, ge=0.0, le=0.01,
         description="0: the backing is a box; > 0: a convex hull with its edges rounded by this much")
+    backing_cells: tuple[int, int] | None = Field(
+        None, description="the box backing as (nx, ny) boxes side by side, each its own contact shape "
+                          "(PyBullet keeps at most 4 contact points per pair of shapes); none: cells of "
+                          "at most BACKING_CELL_M a side")
     psf_sigma_m: float = Field(0.0015, ge=0.0, description="Gaussian point-spread of the foam")
     noise_counts: float = Field(2.0, ge=0.0, description="std of additive noise in counts")
     adc_bits: int = Field(_WTS_BITS, ge=4, le=16)
@@ -141,8 +151,21 @@ class TactileSensorSpec(StrictModel):
         default_factory=TactilePerceptionParams,
         description="how the haptic layer reads the frames (thresholds, contact classifier)")
 
+    @property
+    def backing_grid(self) -> tuple[int, int]:
+        """The backing's cells (nx, ny): :attr:`backing_cells`, or cells of at most
+        :data:`BACKING_CELL_M` a side; (1, 1) for a rounded backing (one hull)."""
+        if self.edge_radius_m > 0.0:
+            return (1, 1)
+        if self.backing_cells is not None:
+            return self.backing_cells
+        lx, ly = self.pad_size_m
+        return (max(1, math.ceil(lx / BACKING_CELL_M - 1e-9)), max(1, math.ceil(ly / BACKING_CELL_M - 1e-9)))
+
     @model_validator(mode="after")
     def _check(self) -> "TactileSensorSpec":
+        if self.backing_cells is not None and min(self.backing_cells) < 1:
+            raise ValueError(f"backing_cells {list(self.backing_cells)} must be two counts >= 1")
         if min(self.foam_tilt_stiffness_nm_per_rad) <= 0 or min(self.foam_tilt_damping_nms_per_rad) < 0:
             raise ValueError("foam_tilt_stiffness_nm_per_rad must be > 0 and foam_tilt_damping_nms_per_rad >= 0")
         if self.contact_recess_m >= self.foam_thickness_m:

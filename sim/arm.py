@@ -27,7 +27,7 @@ from explore.config import ShippedFiles, StrictModel, load_model
 from explore.errors import ConfigError, SimulationError, did_you_mean
 from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec
 from explore.types import PadGeometry, Pose
-from sim.foam import EXTRA_MASS_KG, FOAM_PLATE_LINK, backing_collision, foam_chain, plate_link
+from sim.foam import EXTRA_MASS_KG, FOAM_PLATE_LINK, backing_collisions, foam_chain, plate_link
 from sim.sensor_files import SENSOR_FILES, load_sensor_file
 
 __all__ = [
@@ -328,7 +328,7 @@ def _add_sensor_stack(root: ET.Element, robot: RobotFile, tactile: TactileSensor
     pad = ET.SubElement(root, "link", name=PAD_LINK)
     _inertial(pad, robot.pad.mass_kg, box=(lx, ly, t_pad))
     _geometry(pad, "visual", Pose(), box=(lx, ly, t_pad), rgba=(0.15, 0.15, 0.18, 1))
-    pad.append(backing_collision(tactile, t_pad))  # the rigid backing (sim.foam)
+    pad.extend(backing_collisions(tactile, t_pad))  # the rigid backing (sim.foam)
 
     j = ET.SubElement(root, "joint", name="pad_surface_joint", type="fixed")
     _origin(j, Pose(np.array([0.0, 0.0, t_pad / 2])))

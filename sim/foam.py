@@ -39,7 +39,7 @@ import pybullet as p
 from explore.errors import ConfigError
 from explore.specs import TactileSensorSpec
 
-__all__ = ["FOAM_JOINTS", "FOAM_PLATE_LINK", "FoamSpring", "backing_collision", "backing_mesh", "foam_chain", "plate_link"]
+__all__ = ["FOAM_JOINTS", "FOAM_PLATE_LINK", "FoamSpring", "backing_collisions", "backing_mesh", "foam_chain", "plate_link"]
 
 #: (name, type, axis) of the foam joints, parent to child
 FOAM_JOINTS: tuple[tuple[str, str, str], ...] = (
@@ -94,21 +94,30 @@ def plate_link() -> ET.Element:
     return _marker_link(FOAM_PLATE_LINK)
 
 
-def backing_collision(spec: TactileSensorSpec, pad_thickness_m: float) -> ET.Element:
-    """The URDF ``<collision>`` of the pad's rigid backing in the pad link's frame: the pad box
-    less the foam layer in front (``contact_recess_m``); a box, or with ``edge_radius_m`` > 0
-    the convex hull of :func:`backing_mesh` (its edges rounded by the collision margin)."""
-    col = ET.Element("collision")
-    geom = ET.Element("geometry")
+def backing_collisions(spec: TactileSensorSpec, pad_thickness_m: float) -> list[ET.Element]:
+    """The URDF ``<collision>`` elements of the pad's rigid backing in the pad link's frame:
+    the pad box less the foam layer in front (``contact_recess_m``); a box split into
+    :attr:`~explore.specs.TactileSensorSpec.backing_grid` cells side by side (each cell is its
+    own shape, with its own up to 4 contact points: one box pressed on a triangle mesh sank into
+    it between its 4), or with ``edge_radius_m`` > 0 the convex hull of :func:`backing_mesh`
+    (its edges rounded by the collision margin; one hull: seams would be grooves)."""
     if spec.edge_radius_m > 0.0:
+        col = ET.Element("collision")
         ET.SubElement(col, "origin", xyz="0 0 0", rpy="0 0 0")
-        ET.SubElement(geom, "mesh", filename=str(backing_mesh(spec, pad_thickness_m)))
-    else:
-        lx, ly = spec.pad_size_m
-        ET.SubElement(col, "origin", xyz=f"0 0 {-spec.contact_recess_m / 2:.9g}", rpy="0 0 0")
-        ET.SubElement(geom, "box", size=f"{lx:.9g} {ly:.9g} {pad_thickness_m - spec.contact_recess_m:.9g}")
-    col.append(geom)
-    return col
+        ET.SubElement(ET.SubElement(col, "geometry"), "mesh", filename=str(backing_mesh(spec, pad_thickness_m)))
+        return [col]
+    lx, ly = spec.pad_size_m
+    nx, ny = spec.backing_grid
+    depth = pad_thickness_m - spec.contact_recess_m
+    out = []
+    for i in range(nx):
+        for k in range(ny):
+            col = ET.Element("collision")
+            x, y = (i + 0.5) * lx / nx - lx / 2, (k + 0.5) * ly / ny - ly / 2
+            ET.SubElement(col, "origin", xyz=f"{x:.9g} {y:.9g} {-spec.contact_recess_m / 2:.9g}", rpy="0 0 0")
+            ET.SubElement(ET.SubElement(col, "geometry"), "box", size=f"{lx / nx:.9g} {ly / ny:.9g} {depth:.9g}")
+            out.append(col)
+    return out
 
 
 def backing_mesh(spec: TactileSensorSpec, pad_thickness_m: float) -> Path:

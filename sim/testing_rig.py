@@ -44,7 +44,7 @@ from numpy.typing import NDArray
 
 from explore.specs import TactileSensorSpec
 from explore.types import TactileFrame
-from sim.foam import EXTRA_MASS_KG, FOAM_JOINTS, FoamSpring, backing_collision, foam_chain, plate_link
+from sim.foam import EXTRA_MASS_KG, FOAM_JOINTS, FoamSpring, backing_collisions, foam_chain, plate_link
 from sim.tactile_array import TactileArray
 from sim.world import ROBOT_GROUP, WORLD_GROUP, WORLD_MASK
 
@@ -84,7 +84,7 @@ def rig_urdf(spec: TactileSensorSpec, pad_thickness_m: float, pad_mass_kg: float
         + "".join(f"  {ET.tostring(el, encoding='unicode')}\n"
                   for pair in foam_chain(spec, t / 2, "pad") for el in pair if el is not None)
         + _link("pad", pad_mass_kg, _box_inertia(pad_mass_kg, lx, ly, t), (lx, ly, t),
-                f"    {ET.tostring(backing_collision(spec, t), encoding='unicode')}\n")
+                "".join(f"    {ET.tostring(c, encoding='unicode')}\n" for c in backing_collisions(spec, t)))
         + _link("pad_surface", 1e-6, (1e-12, 1e-12, 1e-12))
         + '  <joint name="lift" type="prismatic"><parent link="rig_base"/><child link="carriage"/>'
           '<origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 0 1"/>'
