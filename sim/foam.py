@@ -8,7 +8,10 @@ the pad's x and y axes (the pad rocking on its foam). Every physics step
 pad's collision shape, its backing, is rigid (PyBullet's default contact): a box, or with
 ``edge_radius_m`` > 0 a convex hull with rounded edges (:func:`backing_mesh`), whose face lies
 ``contact_recess_m`` behind the sensing surface that the tactile rays end on, so an object
-pressed against the backing shows an imprint up to that deep. A rigid backing does not give
+pressed against the backing shows an imprint up to that deep. The box backing is built of
+cells side by side (``backing_cells``, :func:`backing_collisions`): PyBullet keeps at most 4
+contact points per pair of shapes, and one box pressed on a triangle mesh sank in between
+them and was pushed out into its own spring (``docs/safety.md``). A rigid backing does not give
 way to a step: the pad sliding along a bar built of lengthened chord boxes stopped against
 a joint between two of them (100 N), which is why bars are mitred segments now
 (:func:`sim.objects.mitred_bar_parts`); rounded edges ride over small steps, but change how

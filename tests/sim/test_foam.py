@@ -119,3 +119,46 @@ def test_an_edge_radius_too_large_for_the_pad_is_a_config_error() -> None:
 
     with pytest.raises(ConfigError, match="edge_radius_m 0.01 is too large"):
         backing_mesh(SPEC.model_copy(update={"edge_radius_m": 0.01}), 0.012)
+
+
+def _press_on_relief(cells: tuple[int, int] | None) -> tuple[float, float, float]:
+    """Press 8 N level on the centre of the bag-of-words cross (a fixed triangle mesh, its
+    relief top 6 mm above the slab) and hold 0.5 s: (settle time s, F/T normal-force std N over
+    the hold, deepest contact mm)."""
+    from pathlib import Path
+
+    from sim.objects import read_obj_triangles
+
+    spec = SPEC.model_copy(update={"backing_cells": cells})
+    with TestingRig(spec) as rig:
+        V, idx = read_obj_triangles(Path(__file__).resolve().parents[2] / "sim/objects/bow_meshes/bow_cross.obj",
+                                    np.full(3, 1e-3))
+        col = p.createCollisionShape(p.GEOM_MESH, vertices=V.tolist(), indices=idx,
+                                     flags=p.GEOM_FORCE_CONCAVE_TRIMESH | p.GEOM_CONCAVE_INTERNAL_EDGE,
+                                     physicsClientId=rig.client)
+        body = rig._add_object(col, (0.0, 0.0, 0.0))
+        rig._floor_top_z = 0.006
+        settle = rig.press(8.0, 0.0, max_time_s=1.0).settle_time_s
+        forces, deepest = [], 0.0
+        for _ in range(500):
+            rig.hold(8.0, rig.dt_s)
+            forces.append(rig.normal_force_n())
+            deepest = min([deepest] + [c[8] for c in p.getContactPoints(rig.body, body, physicsClientId=rig.client)])
+    return settle, float(np.std(forces)), -1e3 * deepest
+
+
+def test_the_split_backing_rests_on_a_triangle_mesh_where_one_box_sinks_in() -> None:
+    # PyBullet keeps at most 4 contact points per pair of shapes: one box backing on the
+    # relief's 1.5 mm triangles sinks in between them and is pushed out again (the chatter
+    # and the 18 N of bench safety's name_by_pressing, docs/safety.md); each of the default
+    # 4 x 2 cells has its own 4
+    assert SPEC.backing_grid == (4, 2)
+    settle, std, deep = _press_on_relief(None)
+    assert settle < 0.3 and std < 0.05 and deep < 0.05
+    settle1, std1, deep1 = _press_on_relief((1, 1))  # the mechanism is still there for one box
+    assert not settle1 < 0.3 and std1 > 10 * std and deep1 > 0.1
+
+
+def test_backing_cells_are_checked() -> None:
+    with pytest.raises(ValueError, match="backing_cells"):
+        type(SPEC).model_validate({**SPEC.model_dump(), "backing_cells": (0, 2)})
