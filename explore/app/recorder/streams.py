@@ -1,5 +1,13 @@
 """The Rerun streams a process reuses: the pool of idle recording streams, the one blueprint
-stream per application id, and closing a stream's file sink alone."""
+stream per application id, and closing a stream's file sink alone.
+
+Two of these reach into rerun's native bindings (``rerun_bindings``), not its public API,
+because the public calls leak: measured on rerun-sdk 0.47.0 (the pinned version), 300
+recordings each saved to a file with a blueprint, one point and a close grow the process by
+76 MB per 100 recordings with ``RecordingStream(...)``, ``send_blueprint`` and ``disconnect``,
+and by 0.5 MB with the pool, the reused blueprint stream and ``finalize_deferred_sinks``
+(the script is in ``docs/performance.md``, "Rerun streams"). Each private call falls back to the public
+one when the bindings change."""
 from __future__ import annotations
 
 import rerun as rr
