@@ -50,6 +50,7 @@ def run_plan(plan: Any, *, seed: int | None = None, out: str | os.PathLike[str] 
     ``result.contacts`` (``explore.haptic.fusion.Contact`` objects), ``result.estimates``,
     ``result.to_dict()`` (``result.json``'s content). Bad input: one-line ``ConfigError``.
     """
-    from explore.app.api import run_plan as run  # the top floor: imported only when called
+    # deferred: the top floor, imported only when called (the entry-point exemption of tests/test_layering.py)
+    from explore.app.api import run_plan as run
 
     return run(plan, seed=seed, out=out, record=record, **options)

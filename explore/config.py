@@ -8,6 +8,7 @@ then validated by a pydantic model with ``extra="forbid"``. Any problem becomes 
 """
 from __future__ import annotations
 
+import copy
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -523,8 +524,6 @@ def set_path(data: Any, dotted: str, value: Any, what: str = "override") -> Any:
     part indexes a list) in nested dicts/lists ``data`` to a deep copy of ``value``, creating
     missing mapping keys; returns ``data``. A path that runs into a scalar or past the end
     of a list is a :class:`ConfigError` naming ``what`` and the path."""
-    import copy
-
     parts = [p for p in str(dotted).split(".")]
     if not parts or any(p == "" for p in parts):
         raise ConfigError(f"{what} {dotted!r} is not a dotted key path (like 'limits.force_limit_n')")

@@ -242,6 +242,7 @@ def padded_urdf(robot: str | Path = "iiwa") -> tuple[Path, PadGeometry]:
     The URDF is built by :func:`sim.arm.build_arm_urdf` (test helpers may use ``sim``), so
     the fake robot and the simulated one share one model of the arm.
     """
+    # deferred: PyBullet; the pytest plugin loads this module (via skills.testing) in every test session
     from sim.arm import build_arm_urdf, load_robot_file
 
     robot_file, folder = load_robot_file(robot)

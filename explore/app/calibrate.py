@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from explore.app.rawlog.topics import DEFAULT_TOPICS as RAW_TOPICS
 from explore.app.rawlog.topics import load_topic_map
+from explore.config import load_yaml_text, parse_model
 from explore.errors import ConfigError, ExploreError
 from explore.haptic.calibration import (
     CalibrationResult,
@@ -35,6 +36,7 @@ from explore.haptic.calibration import (
 )
 from explore.io import write_bytes
 from explore.specs import SensorFile, TactileSensorSpec
+from sim.sensor_files import load_sensor_file
 
 __all__ = ["DEFAULT_TOPICS", "PressData", "read_press_recording", "calibrate_recording",
            "sensor_file_text", "add_parser", "cmd_calibrate"]
@@ -58,7 +60,10 @@ class PressData:
 
 def read_press_recording(path: str | Path, topics: dict[str, str] | None = None) -> PressData:
     """The tactile frames and F/T forces of a ROS 2 bag folder or ``.mcap`` file."""
+    # deferred: rosbags adds 0.1 s to explore --help (the CLI imports this module), only to read a bag
     from rosbags.highlevel import AnyReader
+
+    # deferred: rosbags adds 0.1 s to explore --help (the CLI imports this module), only to read a bag
     from rosbags.typesys import Stores, get_typestore
 
     path = Path(path)
@@ -180,8 +185,6 @@ def sensor_file_text(sensor: SensorFile, fit: CalibrationResult, recording: str)
 
 
 def cmd_calibrate(args: argparse.Namespace) -> int:
-    from sim.sensor_files import load_sensor_file  # the registry of the shipped sensor files
-
     sensor = load_sensor_file(args.sensor)
     if sensor.tactile is None:
         raise ConfigError(f"--sensor {args.sensor!r}: the sensor file has no tactile section")
@@ -218,8 +221,6 @@ def cmd_calibrate(args: argparse.Namespace) -> int:
 
 def _check_loads(text: str, out: str) -> None:
     """The text must load back as a sensor file (nothing is written otherwise)."""
-    from explore.config import load_yaml_text, parse_model
-
     parse_model(SensorFile, load_yaml_text(text, str(out)))
 
 

@@ -70,8 +70,8 @@ def cache_enabled_dispatchers(module: Any) -> list[Any]:
     """The ``njit(cache=True)`` dispatchers defined in ``module`` (not those it imports, not
     ``inline="always"`` ones, which are compiled into their callers and have no cache of their
     own); none under ``NUMBA_DISABLE_JIT=1``."""
-    from numba.core.caching import NullCache
-    from numba.core.dispatcher import Dispatcher
+    from numba.core.caching import NullCache  # deferred: numba: heavy, loaded only when kernels are checked
+    from numba.core.dispatcher import Dispatcher  # deferred: numba: heavy, loaded only when kernels are checked
 
     out = []
     for obj in vars(module).values():
@@ -113,7 +113,7 @@ def _read_times(path: Path) -> dict[str, Any]:
 def compile_estimate_s(path: Path | None = None) -> tuple[float, bool]:
     """``(seconds, measured_here)``: the last full compile this machine measured (for this
     numba version) or :data:`MEASURED_COMPILE_S`."""
-    import numba
+    import numba  # deferred: numba: heavy, loaded only when kernels are checked
 
     doc = _read_times(path if path is not None else compile_times_path())
     value = doc.get("full_compile_s")
@@ -180,7 +180,7 @@ class CompileTimer:
             self.seconds += time.perf_counter() - self._t0
 
     def __enter__(self) -> "CompileTimer":
-        from numba.core import event
+        from numba.core import event  # deferred: numba: heavy, loaded only when a compile is timed
 
         class Listener(event.Listener):
             def on_start(_, ev: Any) -> None:
@@ -196,8 +196,8 @@ class CompileTimer:
 
     def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
                  tb: TracebackType | None) -> None:
-        import numba
-        from numba.core import event
+        import numba  # deferred: numba: heavy, loaded only when a compile is timed
+        from numba.core import event  # deferred: numba: heavy, loaded only when a compile is timed
 
         event.unregister("numba:compile", self._listener)
         all_cold = len(self._cold) == len(self.modules) > 0

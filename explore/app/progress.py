@@ -219,7 +219,7 @@ def run_progress(tree: Any, estimate: Any, time_s: float, expected_s: float | No
     estimate is ``estimate``: the tree's tip (the running leaf), the state the skill is in
     (the last of its ``outputs.states``), and the contacts published so far together with
     those of the running skill (not published until it ends)."""
-    from planner.behaviours import SkillLeaf  # heavy: the planner, only for a run
+    from planner.behaviours import SkillLeaf  # deferred: heavy (the planner's numba kernels), only for a run
 
     skill = state = None
     contacts = list(estimate.contacts) if estimate is not None else []

@@ -38,10 +38,12 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
 from explore.app.results import RunResult, write_result_json
 from explore.app.trace import RunTrace
 from explore.io import write_bytes
+from explore.profile import BarShape, BoxShape, CylinderShape, MeshShape, ProfileShape, SphereShape
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -124,8 +126,6 @@ def _closed(a: np.ndarray) -> np.ndarray:
 
 def _shape_local(model: Any) -> tuple[list[np.ndarray], list[np.ndarray]]:
     """Solids and lines of an object model (``explore.profile.ObjectModel``) in its frame."""
-    from explore.profile import BarShape, BoxShape, CylinderShape, MeshShape, ProfileShape, SphereShape
-
     shape = model.shape
     if isinstance(shape, BoxShape):
         c = _box_corners(np.asarray(shape.size, dtype=float) / 2)
@@ -171,6 +171,7 @@ def scene_outlines(scene: "SceneFile") -> list[ObjectOutline]:
     """The table and every object of a scene (``sim.scene.SceneFile``) where the scene file
     places them (:func:`sim.scene.placed_objects`, as :func:`sim.scene.build_scene` builds
     them): a free object that moved during the run is drawn where it started."""
+    # deferred: sim.scene loads PyBullet; drawing a summary needs none
     from sim.scene import placed_objects
 
     out: list[ObjectOutline] = []
@@ -240,8 +241,6 @@ def _side_view(edges: Sequence[Mapping[str, Any]]) -> _View:
 
 # ------------------------------------------------------------------------------ drawing
 def _hull(points2: np.ndarray) -> np.ndarray | None:
-    from scipy.spatial import ConvexHull, QhullError
-
     if len(points2) < 3:
         return None
     try:
@@ -264,7 +263,7 @@ def _draw_view(ax: "Axes", view: _View, result: Mapping[str, Any], trace: RunTra
 
     Long because it draws the layers in their z-order top to bottom, a few matplotlib calls
     each on the same axes, every layer adding to the focus points the limits are fitted to."""
-    from matplotlib.patches import Polygon
+    from matplotlib.patches import Polygon  # deferred: matplotlib: heavy, loaded only when a PNG is drawn
 
     ax.set_gid(f"view:{view.name}")
     focus: list[np.ndarray] = []
@@ -428,7 +427,7 @@ def _draw_scores(ax: "Axes", result: Mapping[str, Any], trace: RunTrace | None, 
 
 
 def _palette(names: Sequence[str | None], cmap_name: str) -> dict[str | None, Any]:
-    from matplotlib import colormaps
+    from matplotlib import colormaps  # deferred: matplotlib: heavy, loaded only when a PNG is drawn
 
     cmap = colormaps[cmap_name]
     out: dict[str | None, Any] = {}
@@ -492,7 +491,7 @@ def build_summary_figure(result: Mapping[str, Any], trace: RunTrace | None = Non
                          objects: Sequence[ObjectOutline] = ()) -> "Figure":
     """The summary figure of a run from ``result.json``'s content, its trace and its scene's
     objects (see the module docstring). Not attached to pyplot: nothing global changes."""
-    from matplotlib.figure import Figure
+    from matplotlib.figure import Figure  # deferred: matplotlib: heavy, loaded only when a PNG is drawn
 
     # a fixed layout: matplotlib's constrained layout measures every text twice (≈ 3x the cost)
     fig = Figure(figsize=FIGURE_SIZE_IN, dpi=FIGURE_DPI)
@@ -524,6 +523,7 @@ def build_summary_figure(result: Mapping[str, Any], trace: RunTrace | None = Non
 
 def render_png(fig: "Figure") -> bytes:
     """The figure as PNG bytes, on the Agg canvas (no display)."""
+    # deferred: matplotlib: heavy, loaded only when a PNG is drawn
     from matplotlib.backends.backend_agg import FigureCanvasAgg
 
     FigureCanvasAgg(fig)

@@ -21,6 +21,7 @@ from typing import Literal
 
 import numpy as np
 
+from explore.errors import ConfigError, did_you_mean
 from explore.haptic.ft_zero import ForceZeroTracker
 from explore.haptic.fusion import Contact, ContactKind, fuse
 from explore.haptic.health import SensorHealth
@@ -63,8 +64,6 @@ class HapticLayer:
                  tactile: TactilePerception | None = None,
                  kinesthetic: KinestheticPerception | None = None) -> None:
         if sensors not in ("combined", "ts", "fts"):
-            from explore.errors import ConfigError, did_you_mean
-
             raise ConfigError(f"unknown sensor mode {sensors!r}" + did_you_mean(sensors, ["combined", "ts", "fts"]))
         self.robot = robot
         self.sensors: SensorMode = sensors

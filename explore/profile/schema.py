@@ -380,6 +380,7 @@ class MeshShape(StrictModel):
     def _resolve(cls, v: str, info: ValidationInfo) -> str:
         if v.startswith(_PYBULLET_DATA_PREFIX):
             try:
+                # deferred: PyBullet's data folder, only for a 'pybullet_data:' path (explore validate imports this module)
                 import pybullet_data
             except ImportError:  # pragma: no cover
                 raise ValueError("'pybullet_data:' needs pybullet installed") from None

@@ -94,7 +94,7 @@ class Dictionary:
         self.centroids: NDArray | None = None
 
     def fit(self, descriptors: NDArray) -> "Dictionary":
-        from sklearn.cluster import KMeans
+        from sklearn.cluster import KMeans  # deferred: scikit-learn: over a second to import, only to fit a dictionary
 
         X = np.asarray(descriptors, dtype=float).reshape(-1, np.shape(descriptors)[-1])
         if len(X) < self.k:

@@ -444,7 +444,7 @@ class Interpreter:
         return out
 
     def _chi2_limit(self, dof: int) -> float:
-        from scipy.stats import chi2
+        from scipy.stats import chi2  # deferred: scipy.stats: 0.8 s to import, only for a fit's test
 
         return float(chi2.ppf(self.config.joint_confidence, dof))
 
@@ -459,7 +459,7 @@ class Interpreter:
 
         Long because the residual functions (free space, each feature by its template) are
         closures over the assignment's arrays, defined where the fit uses them."""
-        from scipy.optimize import least_squares
+        from scipy.optimize import least_squares  # deferred: scipy.optimize: heavy, only for a fit
 
         m = self.models[obj]
         terms = []

@@ -44,6 +44,7 @@ from typing import Iterable, Literal, Sequence
 import numpy as np
 from numpy.typing import NDArray
 
+from explore.config import load_model
 from explore.profile import Arc, Corner, ObjectModel, Profile, Surface, wrap_angle
 
 __all__ = [
@@ -335,8 +336,6 @@ def load_models(names_or_paths: Iterable[str | Path] | None = None,
                 config: ModelConfig | None = None) -> list[RecognitionModel]:
     """Recognition models from object YAML files (shipped names or paths); default: the
     shipped recognition set. Loading goes through the object loader (located errors)."""
-    from explore.config import load_model
-
     base = Path(__file__).resolve().parents[2] / "sim" / "objects"
     items: Sequence[str | Path] = list(names_or_paths) if names_or_paths is not None else library_names()
     out = []

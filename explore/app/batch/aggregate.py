@@ -70,8 +70,8 @@ def write_table(rows: list[dict[str, Any]], path: str | Path) -> Path:
     path = Path(path)
     columns = list(rows[0]) if rows else ["id"]
     if path.suffix == ".parquet":
-        import pyarrow as pa
-        import pyarrow.parquet as pq
+        import pyarrow as pa  # deferred: pyarrow is optional (not a dependency), only for a .parquet table
+        import pyarrow.parquet as pq  # deferred: pyarrow is optional (not a dependency), only for a .parquet table
 
         buf = pa.BufferOutputStream()
         pq.write_table(pa.Table.from_pylist(rows) if rows else pa.table({"id": pa.array([], pa.string())}), buf)
@@ -90,7 +90,7 @@ def read_table(path: str | Path) -> list[dict[str, Any]]:
     """Rows of a table written by :func:`write_table` (CSV cells come back as text)."""
     path = Path(path)
     if path.suffix == ".parquet":
-        import pyarrow.parquet as pq
+        import pyarrow.parquet as pq  # deferred: pyarrow is optional (not a dependency), only for a .parquet table
 
         return pq.read_table(path).to_pylist()
     with open(path, newline="", encoding="utf-8") as f:
@@ -170,10 +170,10 @@ def plot_metric(rows: list[dict[str, Any]], metric: str, axis: str, path: str | 
     """A PNG of ``metric`` against ``axis`` over the ok rows: every episode as a dot, the
     mean ± std per axis value as an error bar. A numeric axis is drawn to scale, any other
     as evenly spaced categories."""
-    import matplotlib
+    import matplotlib  # deferred: matplotlib: heavy, loaded only for the plots
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # deferred: matplotlib: heavy, loaded only for the plots
 
     ok = [r for r in rows if r.get("episode_status") == "ok"]
     if not ok or axis not in ok[0] or metric not in ok[0]:

@@ -71,6 +71,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any, Literal
 
+from explore.app.progress import Stages
 from explore.errors import ConfigError, ExploreError
 from explore.io import to_jsonable, write_json
 
@@ -318,7 +319,7 @@ def _run_local(todo: list[Episode], workers: int, book: _Book) -> None:
 
 def _run_ray(todo: list[Episode], workers: int | None, address: str, book: _Book) -> None:
     try:
-        import ray
+        import ray  # deferred: ray: seconds to import, loaded only for --ray
     except ImportError as exc:  # pragma: no cover - ray is a dependency
         raise ExploreError(f"--ray needs the 'ray' package ({exc})") from None
     started = False
@@ -401,8 +402,6 @@ def run_episodes(episodes: Iterable[Episode], out_dir: str | Path, workers: int 
             if rec is not None and rec.ok and not same:
                 log.warning("episode %s: stored record has other arguments; running it again", ep.id)
             todo.append(ep)
-
-    from explore.app.progress import Stages
 
     failed = 0
     backend = "processes" if ray_address is None else f"ray {ray_address}"

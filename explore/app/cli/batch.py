@@ -10,8 +10,11 @@ from explore.errors import ConfigError
 
 
 def _cmd_batch(args: argparse.Namespace) -> int:
-    from explore.app.batch.aggregate import summary_text  # heavy: loaded only for this command
-    from explore.app.batch.sweep import check_outputs, load_sweep, run_sweep  # heavy: loaded only for this command
+    # deferred: heavy (rich, the batch executor) on explore --help, loaded only for this command
+    from explore.app.batch.aggregate import summary_text
+
+    # deferred: heavy (planner, simulator), loaded only for this command
+    from explore.app.batch.sweep import check_outputs, load_sweep, run_sweep
 
     out = Path(args.out) if args.out else None
     plots = []

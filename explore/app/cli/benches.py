@@ -10,6 +10,7 @@ from typing import Callable
 from explore.app.cli.checks import _check_at_least, _check_seconds, _check_seed
 from explore.app.cli.output import _announce_compile, _print_json, bench_text
 from explore.errors import ConfigError, did_you_mean
+from sim.sensor_files import load_sensor_file
 
 #: ``explore bench NAME`` runs ``bench.NAME.bench_NAME()`` (in this order in the help text).
 BENCHES: tuple[str, ...] = (
@@ -48,8 +49,6 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.ft_sensor is not None:
         if args.name not in ("contacts", "edge"):
             raise ConfigError(f"--ft-sensor applies to 'explore bench contacts' and 'edge', not {args.name!r}")
-        from sim.sensor_files import load_sensor_file  # heavy: loaded only for this command
-
         if load_sensor_file(args.ft_sensor).force_torque is None:
             raise ConfigError(f"--ft-sensor {args.ft_sensor!r}: the sensor file has no force_torque section")
         kwargs["ft_sensor"] = args.ft_sensor

@@ -11,9 +11,9 @@ from explore.recognize.dataset import read_manifest
 
 
 def _cmd_dataset_collect(args: argparse.Namespace) -> int:
-    from explore.app.dataset import collect  # heavy: loaded only for this command
-    from sim.bow_collect import BOW_OBJECT_NAMES  # heavy: loaded only for this command
-    from sim.scene import OBJECT_FILES  # heavy: loaded only for this command
+    from explore.app.dataset import collect  # deferred: heavy (planner, simulator), loaded only for this command
+    from sim.bow_collect import BOW_OBJECT_NAMES  # deferred: heavy (PyBullet), loaded only for this command
+    from sim.scene import OBJECT_FILES  # deferred: heavy (PyBullet), loaded only for this command
 
     if args.presses < 1 or args.runs < 2:
         raise ConfigError("--presses must be >= 1 and --runs >= 2 (the last run is the test run)")

@@ -24,7 +24,7 @@ def _import_pybullet_quietly() -> None:
     null = os.open(os.devnull, os.O_WRONLY)
     try:
         os.dup2(null, 2)
-        import pybullet  # noqa: F401
+        import pybullet  # noqa: F401  # deferred: PyBullet, imported with its banner dropped, only for a command
     finally:
         os.dup2(saved, 2)
         os.close(saved)

@@ -19,7 +19,8 @@ def _print_json(doc: object) -> None:
 
 def _announce_compile() -> None:
     """A first run's kernel compile, said on stderr before it starts (:mod:`explore.app.kernels`)."""
-    from explore.app.kernels import announce_compile  # heavy: loaded only for this command
+    # deferred: rich (via explore.app.progress) adds to explore --help, loaded only for a run
+    from explore.app.kernels import announce_compile
 
     announce_compile()
 
@@ -42,7 +43,8 @@ def _print_run_summary(d: dict[str, Any], out: Path) -> None:
           + (f" ({rtf:.1f}x real time)" if rtf else ""))
     print(f"max force   {d['max_force_n']:.2f} N")
     if trips:
-        from explore.app.results import trip_line  # heavy: loaded only for this command (the haptic layer)
+        # deferred: the haptic layer adds to explore --help, loaded only for a trip
+        from explore.app.results import trip_line
 
         print(f"safety      {len(trips)} trip(s)" + "".join(f"\n            {trip_line(t)}" for t in trips[:3])
               + (f"\n            ... and {len(trips) - 3} more (result.json safety_trips)" if len(trips) > 3 else ""))

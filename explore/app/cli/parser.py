@@ -250,7 +250,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_batch(sub)
     _add_dataset(sub)
 
-    from explore.app.calibrate import add_parser as _add_calibrate  # explore calibrate (its own module)
+    # deferred: explore.app.calibrate (scipy.stats) loads when the parser is built, not on import
+    from explore.app.calibrate import add_parser as _add_calibrate
 
     _add_calibrate(sub, _PATH)
 

@@ -9,21 +9,29 @@ from pathlib import Path
 
 from explore.app.cli.checks import _check_seconds, _check_seed, _writable_folder
 from explore.app.cli.output import _print_json, _print_run_summary
+from explore.app.rawlog.cli import check_log_option, replay_command
 from explore.errors import ConfigError
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from explore.app.kernels import CompileTimer  # heavy: loaded only for this command
-    from explore.app.progress import RunBar, RunTimes  # heavy: loaded only for this command
-    from explore.app.run import USER_INTERRUPT, RunOptions, run_plan  # heavy: loaded only for this command
-    from explore.app.viewers import check_address, keep_serving, serve_web  # heavy: loaded only for this command
+    # deferred: rich (via explore.app.progress) adds to explore --help, loaded only for this command
+    from explore.app.kernels import CompileTimer
+
+    # deferred: rich adds to explore --help, loaded only for this command
+    from explore.app.progress import RunBar, RunTimes
+
+    # deferred: heavy (planner, simulator), loaded only for this command
+    from explore.app.run import USER_INTERRUPT, RunOptions, run_plan
+
+    # deferred: heavy (rerun's web viewer), loaded only for this command
+    from explore.app.viewers import check_address, keep_serving, serve_web
 
     _check_run_options(args)
     if args.connect is not None:
         check_address(args.connect)
     faults = None
     if args.fault:
-        from sim.faults import parse_fault_args  # heavy: loaded only for this command
+        from sim.faults import parse_fault_args  # deferred: heavy (PyBullet), loaded only for this command
 
         faults = parse_fault_args(args.fault)
     opts = RunOptions(seed=args.seed, out_dir=Path(args.out), rrd=Path(args.rrd) if args.rrd else None,
@@ -52,8 +60,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
-    from explore.app.rawlog.cli import replay_command  # heavy: loaded only for this command
-
     _writable_folder(Path(args.out), "--out")
     d = replay_command(args.log, sensor=args.sensor, topics=args.topics, out=Path(args.out),
                        record=not args.no_record)
@@ -78,8 +84,6 @@ def _check_run_options(args: argparse.Namespace) -> None:
             raise ConfigError(f"--rrd: '{rrd}' is a folder, expected a file name (e.g. {rrd / 'run.rrd'})")
         _writable_folder(rrd.parent, "--rrd")
     if args.log:
-        from explore.app.rawlog.cli import check_log_option  # heavy: loaded only for this command
-
         check_log_option(Path(args.log))
         _writable_folder(Path(args.log).parent, "--log")
     if args.png:

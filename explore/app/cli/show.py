@@ -9,9 +9,11 @@ from explore.errors import ConfigError
 
 
 def _cmd_plan_show(args: argparse.Namespace) -> int:
-    from planner import load_plan  # heavy: loaded only for this command
-    from planner.display import plan_dict, render_dot, render_unicode  # heavy: loaded only for this command
-    from skills.library import SkillLibrary  # heavy: loaded only for this command
+    from planner import load_plan  # deferred: heavy (the planner's numba kernels), loaded only for this command
+
+    # deferred: heavy (the planner's numba kernels), loaded only for this command
+    from planner.display import plan_dict, render_dot, render_unicode
+    from skills.library import SkillLibrary  # deferred: heavy (the skills' numba kernels), loaded only for this command
 
     plan = load_plan(args.plan, SkillLibrary.default())
     if args.json:
@@ -22,7 +24,8 @@ def _cmd_plan_show(args: argparse.Namespace) -> int:
 
 
 def _cmd_skills_list(args: argparse.Namespace) -> int:
-    from skills.library import SkillLibrary, list_skills  # heavy: loaded only for this command
+    # deferred: heavy (the skills' numba kernels), loaded only for this command
+    from skills.library import SkillLibrary, list_skills
 
     if args.json:  # every skill as `explore skills show NAME --json` describes it
         library = SkillLibrary.default()
@@ -33,7 +36,7 @@ def _cmd_skills_list(args: argparse.Namespace) -> int:
 
 
 def _cmd_skills_show(args: argparse.Namespace) -> int:
-    from skills.library import show_skill  # heavy: loaded only for this command
+    from skills.library import show_skill  # deferred: heavy (the skills' numba kernels), loaded only for this command
 
     if not args.name:
         raise ConfigError("'explore skills show' needs a skill name")

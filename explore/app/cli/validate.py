@@ -16,6 +16,7 @@ from explore.app.cli.output import _print_json
 from explore.config import ConfigErrors, Problems, ShippedFiles, load_model, load_yaml
 from explore.errors import ConfigError, ExploreError, did_you_mean
 from explore.specs import SensorFile
+from sim.sensor_files import SENSOR_FILES
 
 Loader = Callable[[Path], object]
 
@@ -25,25 +26,27 @@ def _load_sensor(path: Path) -> object:
 
 
 def _load_robot(path: Path) -> object:
-    from sim.arm import load_robot_file  # heavy: loaded only for this command
+    from sim.arm import load_robot_file  # deferred: heavy (PyBullet), loaded only for this file kind
 
     return load_robot_file(path)[0]
 
 
 def _load_scene(path: Path) -> object:
-    from sim.scene import load_scene  # heavy: loaded only for this command
+    from sim.scene import load_scene  # deferred: heavy (PyBullet), loaded only for this file kind
 
     return load_scene(path)
 
 
 def _load_object(path: Path) -> object:
-    from explore.profile import ObjectModel  # heavy: loaded only for this command
+    # deferred: explore.profile's schemas add 50 ms to explore --help, loaded only for this file kind
+    from explore.profile import ObjectModel
 
     return load_model(path, ObjectModel)
 
 
 def _load_skill(path: Path) -> object:
-    from skills.library import validate_skill_file  # heavy: loaded only for this command
+    # deferred: heavy (the skills' numba kernels), loaded only for this file kind
+    from skills.library import validate_skill_file
 
     return validate_skill_file(path)
 
@@ -52,9 +55,11 @@ def _load_plan(path: Path, warnings: list[str] | None = None) -> object:
     """Every problem of a plan (:func:`planner.plan.check_plan`) and of the files it names
     (:func:`explore.app.run.check_plan_refs`), raised together as one :class:`ConfigErrors`;
     its warnings go to ``warnings`` (printed without one)."""
-    from explore.app.run import check_plan_refs  # heavy: loaded only for this command
-    from planner.plan import check_plan  # heavy: loaded only for this command
-    from skills.library import SkillLibrary  # heavy: loaded only for this command
+    from explore.app.run import check_plan_refs  # deferred: heavy (planner, simulator), loaded only for this file kind
+    from planner.plan import check_plan  # deferred: heavy (the planner's numba kernels), loaded only for this file kind
+
+    # deferred: heavy (the skills' numba kernels), loaded only for this file kind
+    from skills.library import SkillLibrary
 
     plan, found = check_plan(path, SkillLibrary.default())
     problems = Problems()
@@ -72,13 +77,15 @@ def _load_plan(path: Path, warnings: list[str] | None = None) -> object:
 
 
 def _load_subtree(path: Path) -> object:
-    from planner.plan import load_subtree  # heavy: loaded only for this command
+    # deferred: heavy (the planner's numba kernels), loaded only for this file kind
+    from planner.plan import load_subtree
 
     return load_subtree(path)
 
 
 def _load_sweep(path: Path) -> object:
-    from explore.app.batch.sweep import load_sweep  # heavy: loaded only for this command
+    # deferred: heavy (planner, simulator), loaded only for this file kind
+    from explore.app.batch.sweep import load_sweep
 
     with tempfile.TemporaryDirectory(prefix="explore-sweep-") as tmp:  # a skill sweep's plan
         return load_sweep(path, out_dir=tmp)
@@ -87,11 +94,13 @@ def _load_sweep(path: Path) -> object:
 @functools.lru_cache(maxsize=1)
 def file_kinds() -> dict[str, tuple[Loader, ShippedFiles]]:
     """kind → (loader, the registry of its shipped files), for ``explore validate``."""
-    from planner.plan import PLANS, SWEEPS  # heavy: loaded only for this command
-    from sim.arm import ROBOT_FILES  # heavy: loaded only for this command
-    from sim.scene import OBJECT_FILES, SCENE_FILES  # heavy: loaded only for this command
-    from sim.sensor_files import SENSOR_FILES  # heavy: loaded only for this command
-    from skills.library import SKILL_FILES  # heavy: loaded only for this command
+    # deferred: heavy (the planner's numba kernels), loaded only for explore validate
+    from planner.plan import PLANS, SWEEPS
+    from sim.arm import ROBOT_FILES  # deferred: heavy (PyBullet), loaded only for explore validate
+    from sim.scene import OBJECT_FILES, SCENE_FILES  # deferred: heavy (PyBullet), loaded only for explore validate
+
+    # deferred: heavy (the skills' numba kernels), loaded only for explore validate
+    from skills.library import SKILL_FILES
 
     return {
         "sensor": (_load_sensor, SENSOR_FILES),

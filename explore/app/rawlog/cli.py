@@ -20,6 +20,7 @@ def check_log_option(path: Path) -> None:
 def replay_command(log: str | Path, *, sensor: str | None, topics: str | Path | None, out: Path,
                    record: bool) -> dict[str, Any]:
     """``explore replay``: :func:`explore.app.rawlog.replay.replay_log`; ``result.json``'s content."""
+    # deferred: heavy (the haptic kernels, rerun), loaded only for explore replay
     from explore.app.rawlog.replay import replay_log
 
     return replay_log(log, sensor=sensor, topics=topics, out_dir=out, record=record).result.to_dict()

@@ -123,6 +123,7 @@ def _iter_mcap(path: Path, wanted: set[str], out_meta: dict, out_att: dict,
     """``(topic, log_ns, sequence, raw bytes, schema)`` of the wanted topics of an MCAP file, in
     file order; the file's metadata records, attachments, topics and message counts go into
     the dicts given."""
+    # deferred: mcap adds to explore --help (the CLI imports this module), loaded only to read a log
     from mcap.reader import make_reader
 
     with open(path, "rb") as f:
@@ -147,6 +148,7 @@ def _iter_mcap(path: Path, wanted: set[str], out_meta: dict, out_att: dict,
 
 
 def _typestore_for(schemas: dict[str, str]) -> Any:
+    # deferred: rosbags adds to explore --help (the CLI imports this module), loaded only to read a log
     from rosbags.typesys import Stores, get_types_from_msg, get_typestore
 
     store = get_typestore(Stores.EMPTY)
@@ -185,6 +187,7 @@ def read_log(path: str | Path, topic_map: TopicMap | None = None) -> RawLog:
                     store = stores[schema.id] = _typestore_for({schema.name: schema.data.decode()})
                 collected[key].append((log_ns, seq, data, store.deserialize_cdr, schema.name))
         else:
+            # deferred: rosbags adds to explore --help (the CLI imports this module), loaded only to read a bag
             from rosbags.highlevel import AnyReader
 
             with AnyReader([path]) as reader:

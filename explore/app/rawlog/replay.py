@@ -59,6 +59,7 @@ from explore.app.results import RunResult, write_result_json
 from explore.haptic.fusion import AlignmentTracker, Contact
 from explore.haptic.perception import HapticLayer, HapticState
 from explore.io import file_sha256
+from sim.sensor_files import load_sensor_file
 from skills.base import ShapeEstimate
 from skills.primitives import edge_evidence, weighted_line
 
@@ -164,8 +165,6 @@ def replay_log(path: str | Path, *, sensor: str | Path | None = None, topics: st
     tm = topics if isinstance(topics, TopicMap) else load_topic_map(topics)
     sensor_file = None
     if sensor is not None:
-        from sim.sensor_files import load_sensor_file  # the shipped sensor files are the simulator's
-
         sensor_file = load_sensor_file(sensor)
     raw = read_log(path, tm)
     setup = replay_setup(raw, sensor_file)

@@ -55,6 +55,7 @@ _TYPESTORE: Any = None
 def _typestore() -> Any:
     global _TYPESTORE
     if _TYPESTORE is None:
+        # deferred: rosbags adds to explore --help (the CLI imports this module), loaded only to write a log
         from rosbags.typesys import Stores, get_typestore
 
         _TYPESTORE = get_typestore(Stores.ROS2_HUMBLE)
@@ -107,6 +108,7 @@ class RawLogWriter:
     def __init__(self, path: str | Path, topics: TopicMap | None = None,
                  metadata: Mapping[str, Mapping[str, Any]] | None = None,
                  attachments: Mapping[str, tuple[str, bytes]] | None = None) -> None:
+        # deferred: mcap adds to explore --help (the CLI imports this module), loaded only to write a log
         from mcap_ros2.writer import Writer
 
         self.path = Path(path)

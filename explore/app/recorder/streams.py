@@ -37,7 +37,10 @@ def _send_blueprint(rec: rr.RecordingStream, app_id: str, blueprint: rrb.Bluepri
     """``rec.send_blueprint(blueprint, make_active=True, make_default=True)`` through a
     reused blueprint stream (rerun 0.41 internals; the public call when they change)."""
     try:  # private rerun modules: a rerun without them takes the public call below
+        # deferred: rerun's private modules, optional: a rerun without them takes the public call
         import rerun_bindings as bindings
+
+        # deferred: rerun's private modules, optional: a rerun without them takes the public call
         from rerun.recording_stream import RecordingStream
 
         stream = _BLUEPRINT_STREAMS.get(app_id)
@@ -59,6 +62,7 @@ def _finalize_file(rec: rr.RecordingStream) -> None:
     (``finalize_deferred_sinks``, rerun's ``RecordingStream.__exit__``; a rerun without it:
     ``disconnect``, which closes them all)."""
     try:
+        # deferred: rerun's private modules, optional: a rerun without them takes the public call
         import rerun_bindings as bindings
 
         bindings.finalize_deferred_sinks(recording=rec.to_native())

@@ -6,6 +6,7 @@ reference; the package docstring has the pipeline and how the two agree.
 from __future__ import annotations
 
 import math
+import os
 from typing import Any, Literal
 
 import numpy as np
@@ -605,12 +606,11 @@ def _kernels() -> Any:
     ``None`` without numba or with ``EXPLORE_TACTILE_JIT=0`` (then the Python reference runs)."""
     global _KERNELS
     if _KERNELS is None:
-        import os
-
         if os.environ.get("EXPLORE_TACTILE_JIT", "1").strip().lower() in ("0", "false", "no", "off"):
             _KERNELS = False
         else:
             try:
+                # deferred: numba-compiled kernels, loaded (cache or compile) on first use; optional
                 from explore.haptic import _tactile_kernels
             except ImportError:  # numba missing: the Python path
                 _KERNELS = False
