@@ -26,6 +26,8 @@ import py_trees
 from pydantic import Field
 
 from explore.config import StrictModel
+from explore.errors import ExploreError
+from explore.recognize.dataset import TactileDataset
 from planner.registry import BehaviourContext, register_behaviour
 
 __all__ = ["BowNextPress", "BowRecognize", "NextPressParams", "RecognizeParams"]
@@ -72,9 +74,9 @@ _MODELS: dict[tuple, Any] = {}  # trained classifiers by (dataset, dn, sp, k, se
 
 
 def _classifier(p: RecognizeParams) -> Any:
+    # deferred: scikit-learn and the numba SIFT kernel, only for a recognizer
     from explore.recognize.bow import BowClassifier
-    from explore.recognize.dataset import TactileDataset
-    from explore.recognize.tactile_sift import TactileSift
+    from explore.recognize.tactile_sift import TactileSift  # deferred: the numba SIFT kernel, only for a recognizer
 
     key = (str(Path(p.dataset).resolve()), p.dn, p.sp, p.k, p.seed)
     if key not in _MODELS:
@@ -100,7 +102,7 @@ class BowRecognize(py_trees.behaviour.Behaviour):
 
     def initialise(self) -> None:
         if self.recognizer is None and self.error is None:
-            from explore.errors import ExploreError
+            # deferred: scikit-learn and the numba SIFT kernel, only for a recognizer
             from explore.recognize.bow import TouchRecognizer
 
             try:

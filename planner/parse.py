@@ -53,6 +53,7 @@ from planner.nodes import (
     _PlanHeader,
     _SubtreeHeader,
 )
+from planner.registry import behaviour_types
 
 __all__ = [
     "PLANS_DIR",
@@ -268,8 +269,6 @@ class _TreeParser:
 
     def _behaviour(self, doc: YamlDocument, path: KeyPath, data: Mapping[str, Any],
                    loc: Location, label: str | None) -> BehaviourNode:
-        from planner.registry import behaviour_types
-
         name = data["behaviour"]
         types = behaviour_types()
         if not isinstance(name, str) or not name:

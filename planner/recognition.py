@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import logging
 import math
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -122,7 +123,6 @@ class RecognitionSession:
                 o = np.asarray(plan["origin"], float)
                 d = np.asarray(plan["direction"], float)
                 pad = self.plane.inverse().transform_point(c.tool_pose.position)[:2]
-                from dataclasses import replace
 
                 f = replace(f, approach=(float(o[0]), float(o[1]), math.atan2(d[1], d[0]), float((pad - o) @ d)))
             self.interp.add(f)

@@ -40,7 +40,7 @@ from typing import TYPE_CHECKING, Any, Callable, Mapping
 import py_trees
 
 from explore.config import StrictModel
-from explore.errors import ConfigError
+from explore.errors import ConfigError, did_you_mean
 
 if TYPE_CHECKING:
     from skills.base import SkillContext
@@ -156,8 +156,6 @@ def behaviour_types() -> Mapping[str, BehaviourType]:
 
 def get_behaviour(name: str) -> BehaviourType:
     """The registered behaviour ``name``; a :class:`ConfigError` with "did you mean" else."""
-    from explore.errors import did_you_mean
-
     types = behaviour_types()
     if name not in types:
         known = sorted(types)

@@ -22,6 +22,7 @@ from typing import Literal
 import numpy as np
 import pybullet_data
 from pydantic import Field, field_validator, model_validator
+from scipy.spatial.transform import Rotation
 
 from explore.config import ShippedFiles, StrictModel, load_model
 from explore.errors import ConfigError, SimulationError, did_you_mean
@@ -232,8 +233,6 @@ def _fmt(v: object) -> str:
 
 
 def _origin(parent: ET.Element, pose: Pose) -> None:
-    from scipy.spatial.transform import Rotation
-
     rpy = Rotation.from_quat(pose.quat_xyzw).as_euler("xyz")
     ET.SubElement(parent, "origin", xyz=_fmt(pose.position), rpy=_fmt(rpy))
 

@@ -36,6 +36,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 import pybullet as p
 from pydantic import ValidationError
+from scipy.spatial.transform import Rotation
 
 from explore.config import load_yaml
 from explore.errors import ConfigError, did_you_mean
@@ -319,8 +320,6 @@ class FaultyRobot:
         # drift). PyBullet integrates a fixed (mass 0) body's base velocity too, and the
         # contact solver sees the moving surface, instead of a pose reset it must undo.
         u_next = min((now + r.dt_s - m["t0"]) / m["dur"], 1.0)
-        from scipy.spatial.transform import Rotation
-
         pos, quat = p.getBasePositionAndOrientation(body, physicsClientId=c)
         goal_rot = Rotation.from_rotvec([0.0, 0.0, u_next * m["turn"]]) * Rotation.from_quat(m["quat"])
         goal_pos = m["pos"] + u_next * m["push"]

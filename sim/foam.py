@@ -41,6 +41,7 @@ import pybullet as p
 
 from explore.errors import ConfigError
 from explore.specs import TactileSensorSpec
+from sim.objects import _box_part, write_obj
 
 __all__ = ["FOAM_JOINTS", "FOAM_PLATE_LINK", "FoamSpring", "backing_collisions", "backing_mesh", "foam_chain", "plate_link"]
 
@@ -129,8 +130,6 @@ def backing_mesh(spec: TactileSensorSpec, pad_thickness_m: float) -> Path:
     PyBullet inflates a convex hull by its collision margin (set to ``edge_radius_m``): the
     backing is the box with rounded edges, whose contact normal turns smoothly round an edge
     and which rides over steps smaller than the radius."""
-    from sim.objects import _box_part, write_obj
-
     lx, ly = spec.pad_size_m
     m = spec.edge_radius_m
     depth = pad_thickness_m - spec.contact_recess_m

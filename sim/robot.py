@@ -23,6 +23,7 @@ from explore.types import JointState, PadGeometry, Pose, TactileFrame, Wrench
 from sim.arm import FT_JOINT, PAD_LINK, PAD_SURFACE_LINK, ArmURDF, RobotFile, build_arm_urdf, load_robot_file
 from sim.foam import FOAM_JOINTS, FOAM_PLATE_LINK, FoamSpring
 from sim.ft_sensor import ForceTorqueSensor
+from sim.tactile_array import TactileArray
 from sim.world import ROBOT_GROUP, WORLD_GROUP, World
 
 __all__ = ["SimRobot"]
@@ -136,8 +137,6 @@ class SimRobot:
 
         # sensors get child generators in a fixed order: F/T first, then tactile
         self.ft = ForceTorqueSensor(c, self.body, self.ft_joint, self.ft_spec, world.spawn_rng())
-        from sim.tactile_array import TactileArray  # the foam + taxel model
-
         self.tactile = TactileArray(c, self.body, self.pad_link, self.tactile_spec,
                                     self.arm.pad_thickness_m, world.spawn_rng(), ray_mask=WORLD_GROUP)
         self._ft_period_steps = max(1, int(round(world.physics_hz / self.ft_spec.rate_hz)))

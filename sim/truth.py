@@ -233,6 +233,7 @@ class SceneTruth:
     @classmethod
     def from_scene(cls, scene: Any) -> "SceneTruth":
         """The truth of a loaded :class:`sim.scene.SceneFile`."""
+        # deferred: sim.scene loads PyBullet; the truth of a scene needs none (bench workers, judges)
         from sim.scene import placed_objects
 
         truth = cls(scene=scene, table_top_z=scene.table.top_z if scene.table is not None else None)
@@ -250,6 +251,7 @@ class SceneTruth:
     @classmethod
     def load(cls, scene: str | Path, overrides: Mapping[str, Any] | None = None) -> "SceneTruth":
         """The truth of a shipped scene (name) or scene file, with ``load_scene`` overrides."""
+        # deferred: sim.scene loads PyBullet; the truth of a scene needs none (bench workers, judges)
         from sim.scene import load_scene
 
         return cls.from_scene(load_scene(scene, overrides=overrides))

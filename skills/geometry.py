@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.spatial.transform import Rotation
 
 from explore.specs import TactileSensorSpec
 from explore.types import Pose
@@ -73,7 +74,6 @@ def pad_pose_touching(R: ArrayLike, pad_point_m: ArrayLike, world_point: ArrayLi
     Rm = np.asarray(R, dtype=float)
     q = np.array([float(pad_point_m[0]), float(pad_point_m[1]), 0.0])
     target = np.asarray(world_point, dtype=float) - clearance_m * Rm[:, 2]
-    from scipy.spatial.transform import Rotation
 
     return Pose(target - Rm @ q, Rotation.from_matrix(Rm).as_quat())
 

@@ -16,6 +16,8 @@ from typing import Any, Iterable
 from explore.config import ShippedFiles, load_yaml
 from explore.errors import ConfigError, Location, did_you_mean
 from skills.base import SkillRunner
+from skills.continuous import ContinuousRunner
+from skills.discrete import DiscreteRunner
 from skills.spec import CompiledSkill, bind_params, compile_skill
 
 __all__ = ["SkillLibrary", "LIBRARY_DIR", "SKILL_FILES", "validate_skill_file", "list_skills", "show_skill"]
@@ -95,11 +97,7 @@ class SkillLibrary:
         if missing:
             bound_params = self.bind(name, bound_params)
         if s.kind == "discrete":
-            from skills.discrete import DiscreteRunner
-
             return DiscreteRunner(s, bound_params)
-        from skills.continuous import ContinuousRunner
-
         return ContinuousRunner(s, bound_params)
 
 

@@ -26,9 +26,12 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation
 
+from explore.errors import ConfigError
 from explore.testing import KinematicRobot, padded_urdf
 from explore.types import Pose, Wrench
+from sim.sensor_files import load_sensor_file
 from skills.base import SkillContext, SkillOutputs, SkillStatus
 from skills.library import SkillLibrary
 from skills.runtime import Runtime
@@ -51,6 +54,7 @@ __all__ = [
 
 # ------------------------------------------------------------------------- scripted robot
 def home_q(robot: str = "iiwa") -> NDArray:
+    # deferred: the simulator: the pytest plugin imports this module in every test session
     from sim.arm import load_robot_file
 
     rf, _ = load_robot_file(robot)
@@ -61,6 +65,7 @@ def scripted_robot(wrench: Callable[[float, Pose], Wrench] | None = None,
                    tactile: Callable[[float, Pose], NDArray] | None = None,
                    robot: str = "iiwa", q0: NDArray | None = None, dt_s: float = 0.001) -> KinematicRobot:
     """A KinematicRobot of ``robot`` (same URDF as the simulator's) replaying scripts."""
+    # deferred: the simulator: the pytest plugin imports this module in every test session
     from sim.arm import load_robot_file
 
     urdf, pad = padded_urdf(robot)
@@ -115,6 +120,7 @@ def plane_robot(gap_m: float = 0.01, stiffness_n_per_m: float = 5000.0, tactile:
     def counts(t: float, p: Pose) -> NDArray:
         return holder["plane"].tactile(t, p) if "plane" in holder else np.zeros(holder["shape"])
 
+    # deferred: the simulator: the pytest plugin imports this module in every test session
     from sim.arm import load_robot_file
 
     spec = load_robot_file(robot)[0].tactile_spec()
@@ -169,6 +175,7 @@ class SceneTruth:
     """Ground truth of a scene file: where every object is (no PyBullet)."""
 
     def __init__(self, scene: Any) -> None:
+        # deferred: the simulator: the pytest plugin imports this module in every test session
         from sim.scene import placed_objects
 
         self.scene = scene
@@ -176,6 +183,7 @@ class SceneTruth:
 
     @classmethod
     def load(cls, scene: str | Path) -> "SceneTruth":
+        # deferred: the simulator: the pytest plugin imports this module in every test session
         from sim.scene import load_scene
 
         return cls(load_scene(scene))
@@ -251,8 +259,6 @@ def pose_over_edge(a: NDArray, b: NDArray, outward: NDArray, at: float = 0.5, st
     pitched by ``pitch_deg`` about the pad's y axis (the edge inclined to the pad plane: what
     the critical angle limits; positive brings the pad's −x end closer) and turned by
     ``yaw_deg`` about its normal (in the pad plane)."""
-    from scipy.spatial.transform import Rotation
-
     d = (b - a) / float(np.linalg.norm(b - a))
     z = -np.asarray(outward, dtype=float)
     z = z - float(z @ d) * d
@@ -315,10 +321,19 @@ class SceneSession:
     def __init__(self, scene: str | Path, seed: int = 0, robot: str = "iiwa",
                  library: SkillLibrary | None = None, sensors: str = "combined",
                  ft_sensor: str | Path | None = None) -> None:
+        # deferred: the haptic layer and simulator: the pytest plugin imports this module in every test session
         from explore.haptic.motion import ArmModel, CartesianController
+
+        # deferred: the haptic layer and simulator: the pytest plugin imports this module in every test session
         from explore.haptic.perception import HapticLayer
+
+        # deferred: the haptic layer and simulator: the pytest plugin imports this module in every test session
         from sim.robot import SimRobot
+
+        # deferred: the haptic layer and simulator: the pytest plugin imports this module in every test session
         from sim.scene import build_scene, load_scene
+
+        # deferred: the haptic layer and simulator: the pytest plugin imports this module in every test session
         from sim.world import World
 
         self.scene_file = load_scene(scene)
@@ -328,9 +343,6 @@ class SceneSession:
             self.objects = build_scene(self.world.client, self.scene_file)
             ft_spec = None
             if ft_sensor is not None:
-                from explore.errors import ConfigError
-                from sim.sensor_files import load_sensor_file
-
                 ft_spec = load_sensor_file(ft_sensor).force_torque
                 if ft_spec is None:
                     raise ConfigError(f"sensor file {str(ft_sensor)!r} has no force_torque section")

@@ -27,6 +27,7 @@ from typing import Callable
 import numpy as np
 import pinocchio as pin
 from numpy.typing import NDArray
+from scipy.spatial.transform import Rotation, Slerp
 
 from explore.errors import UnreachablePoseError
 from explore.haptic.motion import ArmModel
@@ -122,8 +123,6 @@ def _box_distance(points: NDArray, lo: NDArray, hi: NDArray) -> NDArray:
 def _tool_line(a: Pose, b: Pose, n: int) -> list[Pose]:
     """``n`` poses on the tool's straight line from ``a`` to ``b`` (its end included, its
     start not): positions on the segment, orientations slerped."""
-    from scipy.spatial.transform import Rotation, Slerp
-
     slerp = Slerp([0.0, 1.0], Rotation.from_quat([a.quat_xyzw, b.quat_xyzw]))
     return [Pose(a.position + s * (b.position - a.position), slerp([s])[0].as_quat())
             for s in np.linspace(0.0, 1.0, n + 1)[1:]]

@@ -11,6 +11,7 @@ import math
 from typing import Any, Literal
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from explore.config import StrictModel
 from explore.errors import UnreachablePoseError
@@ -411,8 +412,6 @@ class StepAlongEdge(_MoveTo):
         90° apart, the pad lies ``across_deg`` over it), approached from a little to one
         side. A roll that reaches is kept for the next steps (the approach turns with it);
         none: the arm's reach ends the edge here (``UnreachablePoseError``, as before)."""
-        from scipy.spatial.transform import Rotation
-
         q_now = ctx.robot.joint_state().q
         first: UnreachablePoseError | None = None
         for roll in STEP_ROLLS_DEG:
