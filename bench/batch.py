@@ -18,24 +18,23 @@ import time
 from pathlib import Path
 from typing import Any
 
+from explore.app.batch.aggregate import TIMING_COLUMNS, read_table
+from explore.app.batch.sweep import load_sweep, run_sweep
+from explore.app.progress import Stages
+
 __all__ = ["bench_batch"]
 
 
 def bench_batch(sweep_name: str = "bench_batch", workers: int = 2, progress: bool = True) -> dict:
     """``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`),
     the sweep's episodes drawn with it."""
-    from explore.app.progress import Stages
-
     with Stages(f"bench batch {sweep_name}", enabled=progress) as bar:
         return _bench_batch(sweep_name, workers, bar)
 
 
 def _bench_batch(sweep_name: str, workers: int, bar: Any) -> dict:
     step = bar.stage("importing ray", total=3, unit="sweeps")
-    import ray
-
-    from explore.app.batch.aggregate import TIMING_COLUMNS, read_table
-    from explore.app.batch.sweep import load_sweep, run_sweep
+    import ray  # deferred: ray: seconds to import, loaded only when this bench runs
 
     def table(path: Path) -> list[dict]:
         return [{k: v for k, v in r.items() if k not in TIMING_COLUMNS} for r in read_table(path)]

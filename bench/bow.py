@@ -40,7 +40,10 @@ from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
+from threadpoolctl import threadpool_limits
 
+from explore.app.dataset import collect, dataset_ready
+from explore.app.progress import Stages
 from explore.io import write_json
 from explore.recognize.bow import Dictionary, histogram_intersection, preprocess
 from explore.recognize.bow_synthetic import rotation_sweep
@@ -154,10 +157,10 @@ def _rotation(data: _Data, seeds: int = 1) -> dict[str, list[float]]:
 
 
 def _plots(res: dict[str, Any], out: Path) -> list[str]:
-    import matplotlib
+    import matplotlib  # deferred: matplotlib: heavy, loaded only for the plots
 
     matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    import matplotlib.pyplot as plt  # deferred: matplotlib: heavy, loaded only for the plots
 
     paths = []
 
@@ -220,17 +223,11 @@ def bench_bow(data_dir: str | Path = "data/bow_sim", out_dir: str | Path = _OUT,
               progress: bool = True) -> dict[str, Any]:
     """``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`),
     the dataset collection's episodes drawn with it."""
-    from explore.app.progress import Stages
-
     with Stages("bench bow", enabled=progress) as bar:
         return _bench_bow(data_dir, out_dir, reps, bar)
 
 
 def _bench_bow(data_dir: str | Path, out_dir: str | Path, reps: int, bar: Any) -> dict[str, Any]:
-    from threadpoolctl import threadpool_limits
-
-    from explore.app.dataset import collect, dataset_ready
-
     collection_s = None
     step = bar.stage("checking the dataset", total=None)
     if not dataset_ready(data_dir):

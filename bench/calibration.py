@@ -20,10 +20,17 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import pybullet as p
 from numpy.typing import NDArray
+from rosbags.rosbag2 import StoragePlugin, Writer
+from rosbags.typesys import Stores, get_typestore
 
+from explore.app.calibrate import calibrate_recording, read_press_recording
+from explore.app.progress import Stages
 from explore.app.rawlog.topics import DEFAULT_TOPICS
 from explore.specs import ForceTorqueSensorSpec, TactileSensorSpec
+from sim.ft_sensor import ForceTorqueSensor
+from sim.testing_rig import TestingRig
 
 __all__ = ["PressRecording", "truth_spec", "simulate_presses", "write_bag", "calibration_errors",
            "bench_calibration"]
@@ -81,17 +88,12 @@ def simulate_presses(spec: TactileSensorSpec, *, seed: int = 0, ft_spec: ForceTo
     flat press (held ``hold_s``) then free space, each sphere press at each place and force
     (held ``hold_s``). Only the held phases and free space are recorded (the approach is
     not: a real recording would be cut the same way, or the fit leaves ramps out)."""
-    from sim.ft_sensor import ForceTorqueSensor  # the simulator: only when simulating
-    from sim.testing_rig import TestingRig
-
     ft_spec = ft_spec if ft_spec is not None else ForceTorqueSensorSpec()
     frames: list[NDArray] = []
     frame_t: list[float] = []
     wrench: list[NDArray] = []
     wrench_t: list[float] = []
     with TestingRig(spec, seed=seed) as rig:
-        import pybullet as p
-
         # the rig has switched the joint sensor on already; the sensor model switches it on
         # itself (PyBullet would warn of a second switch-on)
         p.enableJointForceTorqueSensor(rig.body, rig.ft_joint, False, physicsClientId=rig.client)
@@ -141,9 +143,6 @@ def write_bag(path: str | Path, rec: PressRecording, *, tactile_topic: str = TAC
     """``rec`` as a ROS 2 bag folder at ``path`` (MCAP storage, ``rosbags`` writer): frames as
     ``sensor_msgs/msg/Image`` (``mono16``, height = rows, width = cols, little-endian), the
     wrench as ``geometry_msgs/msg/WrenchStamped``; message times = sample times."""
-    from rosbags.rosbag2 import StoragePlugin, Writer
-    from rosbags.typesys import Stores, get_typestore
-
     ts = get_typestore(Stores.ROS2_HUMBLE)
     Image = ts.types["sensor_msgs/msg/Image"]
     Header = ts.types["std_msgs/msg/Header"]
@@ -206,8 +205,6 @@ def calibration_errors(*, faulty: bool = True, seed: int = 0, spec: TactileSenso
     back and fit it as ``explore calibrate`` does; each fitted parameter against the truth
     (relative errors of the curve scale, PSF σ and noise; the gains' largest and rms
     absolute error on the live taxels; dead taxels missed and false), and the residuals."""
-    from explore.app.calibrate import calibrate_recording, read_press_recording
-
     truth = spec if spec is not None else truth_spec(faulty=faulty)
     rec = simulate_presses(truth, seed=seed, **simulate)
     with tempfile.TemporaryDirectory(prefix="calib_bench_") as tmp:
@@ -222,8 +219,6 @@ def calibration_errors(*, faulty: bool = True, seed: int = 0, spec: TactileSenso
 def bench_calibration(*, seed: int = 0, progress: bool = True, **simulate: Any) -> dict[str, Any]:
     """:func:`calibration_errors` of the clean and the faulty truth (docs/calibration.md);
     ``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
-    from explore.app.progress import Stages
-
     out: dict[str, Any] = {}
     cases = (("clean", False), ("dead3_gain10", True))
     with Stages("bench calibration", enabled=progress) as bar:

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from explore.app.progress import RunProgress, Stages
 from explore.app.run import RunOptions, run_plan
 from planner import load_plan
 from skills.library import SkillLibrary
@@ -73,8 +74,6 @@ def bench_combined(seeds: tuple[int, ...] = (0, 1, 2, 3, 4), plan: str = PLAN,
                    progress: bool = True) -> dict[str, Any]:
     """Run ``plan`` once per seed; a plain dict of measured figures (JSON-safe). ``progress``:
     a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
-    from explore.app.progress import RunProgress, Stages
-
     with Stages(f"bench combined {plan}", enabled=progress) as bar:
         step = bar.stage(f"seed {seeds[0] if seeds else '-'}", total=len(seeds), unit="runs")
 

@@ -13,11 +13,13 @@ from __future__ import annotations
 import numpy as np
 import pybullet as p
 
+from explore.app.progress import Stages
 from explore.errors import ConfigError
 from explore.haptic.motion import ArmModel, CartesianController, move_to
 from explore.haptic.perception import HapticLayer
 from explore.types import Pose
 from sim.robot import SimRobot
+from sim.sensor_files import load_sensor_file
 from sim.world import WORLD_GROUP, WORLD_MASK, World
 
 __all__ = ["bench_contacts", "press_at_pad_point"]
@@ -74,9 +76,6 @@ def press_at_pad_point(robot: SimRobot, ctrl: CartesianController, haptic: Hapti
 def bench_contacts(seed: int = 0, ft_sensor: str = "ftc50_40", progress: bool = True) -> dict:
     """Press the references; ``ft_sensor`` names the F/T sensor file (shipped name or path);
     ``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
-    from explore.app.progress import Stages
-    from sim.sensor_files import load_sensor_file
-
     ft_spec = load_sensor_file(ft_sensor).force_torque
     if ft_spec is None:
         raise ConfigError(f"sensor file {ft_sensor!r} has no force_torque section")

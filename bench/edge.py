@@ -36,8 +36,11 @@ import math
 from typing import Any
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from bench.combined import BOUND, contact_kind, handover
+from explore.app.progress import Stages
+from explore.types import Pose
 from skills.geometry import fit_circle
 from skills.testing import SceneSession, SceneTruth, distance_to_segment, pose_over_edge
 
@@ -201,10 +204,6 @@ def _heading_error_deg(points: np.ndarray, polyline: np.ndarray, chord_m: float 
 
 
 def _bent_bar(seed: int, ft_sensor: str = FT_SENSOR) -> dict[str, Any]:
-    from scipy.spatial.transform import Rotation
-
-    from explore.types import Pose
-
     truth = SceneTruth.load("bent_bar")
     top = truth.bar_top_edge()
     bends = [pc for pc in truth.object().model.shape.pieces if getattr(pc, "type", "") == "bend"]
@@ -251,8 +250,6 @@ def bench_edge(reps: int = 5, step_m: float = 0.01, configs: list[str] | None = 
     puts the pad across the edge pitched by φ, and the result is judged against the true edge
     nearest to it; ``both`` (default) — both, the second under ``from_find_edge``.
     ``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
-    from explore.app.progress import Stages
-
     if start not in ("edge", "find_edge", "both"):
         raise ValueError(f"start must be edge, find_edge or both, got {start!r}")
     names = configs or list(CONFIGS)

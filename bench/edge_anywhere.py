@@ -55,6 +55,21 @@ from pathlib import Path
 from typing import Any, Sequence
 
 import numpy as np
+import pinocchio as pin
+
+from bench.judge import judge_run
+from explore.app.batch.executor import Episode, run_episodes
+from explore.app.progress import Stages
+from explore.app.run import RunOptions, run_plan
+from explore.errors import ConfigError, ExploreError, UnreachablePoseError
+from explore.haptic.motion import ArmModel
+from explore.testing import padded_urdf
+from explore.types import Pose
+from planner import load_plan
+from sim.arm import PAD_SURFACE_LINK, load_robot_file
+from sim.scene import load_object
+from sim.truth import SceneTruth, box_truth
+from skills.testing import pose_over_edge
 
 __all__ = ["bench_edge_anywhere", "draw_poses", "run_case", "PLANS", "ROBOTS"]
 
@@ -89,8 +104,6 @@ IK_STANDOFF_M = 0.01
 
 
 def _rotation(rpy_deg: Sequence[float]) -> np.ndarray:
-    from explore.types import Pose
-
     return Pose.from_xyz_rpy([0, 0, 0], [math.radians(a) for a in rpy_deg]).R
 
 
@@ -98,10 +111,6 @@ class _Reach:
     """IK reachability of pad poses across an edge for one arm (see the module doc)."""
 
     def __init__(self, robot: str) -> None:
-        from explore.haptic.motion import ArmModel
-        from explore.testing import padded_urdf
-        from sim.arm import PAD_SURFACE_LINK, load_robot_file
-
         urdf, _ = padded_urdf(robot)
         rf, _ = load_robot_file(robot)
         self.arm = ArmModel(urdf, PAD_SURFACE_LINK)
@@ -114,8 +123,6 @@ class _Reach:
         """World points along the arm's links at ``q``: every frame origin, and points every
         ``spacing_m`` on the segment from each frame to its parent joint's origin (a link's
         body lies between its joints; the frame origins alone miss a long link's middle)."""
-        import pinocchio as pin
-
         model, data = self.arm.model, self.arm.model.createData()
         pin.forwardKinematics(model, data, q)
         pin.updateFramePlacements(model, data)
@@ -134,17 +141,12 @@ class _Reach:
     def _ik(self, pose: Any, q: np.ndarray) -> np.ndarray:
         """IK from the last point's solution (4 restarts), else from the home pose with the
         skills' 20 restarts (a chain can get stuck where another configuration reaches)."""
-        from explore.errors import UnreachablePoseError
-
         try:
             return self.arm.ik(pose, q0=q, restarts=4)
         except UnreachablePoseError:
             return self.arm.ik(pose, q0=self.home, restarts=20)
 
     def reaches(self, a: np.ndarray, b: np.ndarray, bisector: np.ndarray) -> bool:
-        from explore.errors import UnreachablePoseError
-        from skills.testing import pose_over_edge
-
         inv = self.base.inverse()
         length = float(np.linalg.norm(b - a))
         beyond = IK_BEYOND_END_M / max(length, 1e-9)
@@ -178,9 +180,6 @@ def draw_poses(seed: int, n: int, robots: Sequence[str] = ROBOTS,
     """``n`` accepted box poses from ``seed`` (module doc): ``{"poses": [...], "draws",
     "rejected": {reason: count}}``; each pose has ``size``, ``xyz``, ``rpy_deg``, ``edge``
     (start, end), ``tilt_deg``, ``region_center``, ``region_size``."""
-    from explore.types import Pose
-    from sim.truth import box_truth
-
     rng = np.random.default_rng(seed)
     reach = {r: _Reach(r) for r in robots}
     poses: list[dict[str, Any]] = []
@@ -235,8 +234,6 @@ def draw_poses(seed: int, n: int, robots: Sequence[str] = ROBOTS,
 def _scene_overrides(pose: dict[str, Any]) -> dict[str, Any]:
     """The plan scene's box replaced by an inline box of the pose's size (same name, mass,
     friction and colour as the model) at the pose."""
-    from sim.scene import load_object
-
     m = load_object("box_edge")
     return {"objects.0.model": None, "objects.0.name": m.name,
             "objects.0.shape": {"type": "box", "size": list(pose["size"])},
@@ -271,12 +268,6 @@ def _peaks_at(extra: dict[str, Any]) -> dict[str, Any]:
 def run_case(plan: str, robot: str, pose: dict[str, Any], seed: int,
              max_sim_time_s: float | None = None) -> dict[str, Any]:
     """Run ``plan`` on ``robot`` against one drawn pose and judge it (an episode)."""
-    from bench.judge import judge_run
-    from explore.app.run import RunOptions, run_plan
-    from explore.errors import ExploreError
-    from planner import load_plan
-    from sim.truth import SceneTruth
-
     t0 = time.perf_counter()
     scene = _scene_overrides(pose)
     base: dict[str, Any] = {"plan": plan, "robot": robot, "pose": pose["index"], "seed": seed,
@@ -355,9 +346,6 @@ def bench_edge_anywhere(seed: int = 0, runs: int = 40, workers: int | None = Non
     doc). ``out_dir`` keeps the episode records (default: a temporary folder, removed).
     ``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`),
     the episodes drawn with it."""
-    from explore.app.progress import Stages
-    from explore.errors import ConfigError
-
     if runs < 1:
         raise ConfigError(f"--runs must be >= 1, got {runs}")
     if max_sim_time_s is not None and not max_sim_time_s > 0:
@@ -369,8 +357,6 @@ def bench_edge_anywhere(seed: int = 0, runs: int = 40, workers: int | None = Non
 def _bench_edge_anywhere(seed: int, runs: int, workers: int | None, max_sim_time_s: float | None,
                          plans: Sequence[str], robots: Sequence[str], out_dir: str | Path | None,
                          bar: Any) -> dict[str, Any]:
-    from explore.app.batch.executor import Episode, run_episodes
-
     t0 = time.perf_counter()
     step = bar.stage(f"drawing {runs} box poses the arms reach", total=None)
     drawn = draw_poses(seed, runs, robots)

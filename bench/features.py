@@ -59,7 +59,9 @@ from typing import Any, Callable
 import numpy as np
 from scipy.ndimage import gaussian_filter
 
+from explore.app.progress import Stages
 from explore.haptic.tactile import TactilePerception
+from explore.haptic.tactile import perception as tactile
 from explore.specs import TactileSensorSpec
 from explore.types import TactileFrame
 
@@ -228,9 +230,6 @@ def _time_us(fn: Callable[[TactileFrame], object], frames: list[TactileFrame], r
 def bench_features(frames: int = 3000, repeats: int = 5, progress: bool = True) -> dict:
     """Measured µs per frame of the tactile features (see the module docstring); ``progress``:
     a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
-    from explore.app.progress import Stages
-    from explore.haptic.tactile import perception as tactile
-
     with Stages("bench features", enabled=progress) as bar:
         return _bench_features(frames, repeats, bar, tactile)
 

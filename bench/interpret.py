@@ -37,6 +37,7 @@ from typing import Any
 
 import numpy as np
 
+from explore.app.progress import Stages
 from explore.profile import wrap_angle
 from explore.recognize.active import ActiveConfig, choose_touch, random_touch
 from explore.recognize.features import FeatureKind, TactileFeature
@@ -153,8 +154,6 @@ def _alone_count(models: list[RecognitionModel], f: TactileFeature) -> int:
 
 def bench_interpret(trials: int = 200, seed: int = 0, progress: bool = True) -> dict[str, Any]:
     """``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
-    from explore.app.progress import Stages
-
     with Stages("bench interpret", enabled=progress) as bar:
         return _bench_interpret(trials, seed, bar)
 

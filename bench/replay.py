@@ -34,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from bench.calibration import bench_calibration
+from explore.app.progress import RunProgress, Stages
 from explore.app.rawlog.replay import replay_log
 from explore.app.run import RunOptions, run_plan
 from explore.haptic.fusion import Contact, ContactKind, as_border_bound
@@ -62,8 +63,6 @@ def _as_taken(c: Contact, live: dict[str, Any], spec: Any) -> Contact:
 def bench_replay(plan: str = "default", seed: int = 0, max_sim_time_s: float | None = None,
                  progress: bool = True) -> dict:
     """``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
-    from explore.app.progress import RunProgress, Stages
-
     with tempfile.TemporaryDirectory() as tmp, Stages(f"bench replay {plan}", enabled=progress) as bar:
         step = bar.stage("run with --log", total=4, unit="steps")
 

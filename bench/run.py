@@ -47,6 +47,8 @@ from typing import Any
 import numpy as np
 
 from bench.floor import instrumentation_us_per_tick, instrumented, replay, world_setup
+from bench.safety import prepare_plans
+from explore.app.progress import RunProgress, Stages
 from explore.app.run import RunOptions, run_plan
 
 __all__ = ["bench_run", "cold_start_s", "BY_PLAN"]
@@ -62,8 +64,6 @@ def _median(xs: list[float]) -> float:
 def _measure(plan: str, seed: int | None, repeats: int, max_sim_time_s: float | None, tmp: Path,
              step: Any, bar_enabled: bool) -> dict[str, Any]:
     """The keys of the module docstring for one plan (raises if a run ends in ``error``)."""
-    from explore.app.progress import RunProgress
-
     setup = world_setup(plan, seed)
     # untimed warm-up (with the recorder: both paths): lazy imports, numba's cache loads, the
     # first compile of a cold cache (~1 min) stay out of the figures
@@ -167,9 +167,6 @@ def bench_run(plan: str = "default", seed: int | None = None, repeats: int = 3, 
     """The module docstring's figures for ``plan`` (``repeats`` times) and each of ``by_plan``
     (``by_plan_repeats`` times); ``max_sim_time_s`` cuts every run; ``seed`` ``None``: each
     plan's own. ``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
-    from bench.safety import prepare_plans
-    from explore.app.progress import Stages
-
     others = [p for p in dict.fromkeys(by_plan) if p != plan]
     prepared = prepare_plans([plan, *others], progress=progress)
     total = 2 * repeats + 2 * by_plan_repeats * len(others)

@@ -22,6 +22,7 @@ whole exploration), no recording, in a pool of 2 worker processes. Reports:
 from __future__ import annotations
 
 import json
+import logging
 import multiprocessing
 import os
 import tempfile
@@ -29,6 +30,12 @@ import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from pathlib import Path
 from typing import Any
+
+from explore.app.dataset import collect
+from explore.app.progress import Stages
+from explore.app.run import RunOptions, run_plan
+from explore.config import load_yaml
+from explore.specs import FaultSpec
 
 #: simulation seconds per run (the plans' own limits are 300-500 s)
 MAX_SIM_TIME_S = 10.0
@@ -54,8 +61,6 @@ FAULTS: dict[str, dict[str, Any]] = {
 
 
 def shipped_plans() -> list[str]:
-    from explore.config import load_yaml
-
     folder = Path(__file__).resolve().parent.parent / "planner" / "plans"
     out = []
     for path in sorted(folder.glob("*.yaml")):
@@ -83,8 +88,6 @@ def _plan_datasets(node: Any) -> list[str]:
 def prepare_plans(plans: list[str], workers: int = WORKERS, progress: bool = True) -> dict[str, Any]:
     """Collect the datasets the plans read (relative to the working directory, as the runs
     read them) whose manifest is missing; returns what was done per dataset folder."""
-    from explore.config import load_yaml
-
     folder = Path(__file__).resolve().parent.parent / "planner" / "plans"
     done: dict[str, Any] = {}
     for plan in plans:
@@ -99,8 +102,6 @@ def prepare_plans(plans: list[str], workers: int = WORKERS, progress: bool = Tru
             if (Path(ds) / "manifest.json").exists():
                 entry["collected"] = False
             else:
-                from explore.app.dataset import collect
-
                 try:
                     summary = collect(ds, workers=workers, progress=progress)
                     entry.update(collected=True, frames=summary.get("frames"), wall_s=summary.get("wall_s"))
@@ -112,12 +113,7 @@ def prepare_plans(plans: list[str], workers: int = WORKERS, progress: bool = Tru
 
 def _one(plan: str, fault: str, seed: int, out_dir: str, max_sim_time_s: float) -> dict[str, Any]:
     """One run in a worker process; never raises (a crash is reported as such)."""
-    import logging
-
     logging.disable(logging.WARNING)
-    from explore.app.run import RunOptions, run_plan
-    from explore.specs import FaultSpec
-
     out = Path(out_dir)
     row: dict[str, Any] = {"plan": plan, "fault": fault, "seed": seed}
     t0 = time.perf_counter()
@@ -156,8 +152,6 @@ def bench_safety(max_sim_time_s: float = MAX_SIM_TIME_S, plans: list[str] | None
                  workers: int = WORKERS, progress: bool = True) -> dict[str, Any]:
     """``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`),
     a dataset collection's episodes drawn with it."""
-    from explore.app.progress import Stages
-
     with Stages("bench safety", enabled=progress) as bar:
         plans = plans or shipped_plans()
         faults = faults or list(FAULTS)

@@ -19,6 +19,7 @@ import time
 
 import numpy as np
 
+from explore.app.progress import Stages
 from explore.specs import TactileSensorSpec
 from sim.sensor_files import load_sensor_file
 from sim.testing_rig import TestingRig
@@ -106,8 +107,6 @@ def _frame_us(spec: TactileSensorSpec, seed: int, n: int = 300, repeats: int = 5
 def bench_sensor(seed: int = 0, progress: bool = True) -> dict:
     """Measure the default sensor (``sim/sensors/wts0614.yaml``) on the test rig;
     ``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
-    from explore.app.progress import Stages
-
     spec = load_sensor_file("wts0614").tactile
     assert spec is not None
     t0 = time.perf_counter()

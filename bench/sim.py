@@ -19,6 +19,7 @@ import time
 import numpy as np
 import pybullet as p
 
+from explore.app.progress import Stages
 from explore.haptic.motion import ArmModel, CartesianController
 from explore.types import Pose
 from sim.robot import SimRobot
@@ -89,8 +90,6 @@ def _framework_loop(sim_ms: int) -> float:
 def bench_sim(sim_seconds: float = 4.0, repeats: int = 3, progress: bool = True) -> dict:
     """Median over ``repeats`` interleaved runs of each loop (noisy machines); ``progress``:
     a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`)."""
-    from explore.app.progress import Stages
-
     sim_ms = int(sim_seconds * 1000)
     runs: dict[str, list[tuple[float, float]]] = {"raw": [], "raw_all": [], "fw": []}
     with Stages("bench sim", enabled=progress) as bar:

@@ -18,6 +18,10 @@ import time
 from pathlib import Path
 from typing import Any, Callable
 
+from explore.app.progress import RunProgress, Stages
+from explore.app.run import RunOptions, run_plan
+from planner import load_plan
+
 __all__ = ["bench_soak", "rss_bytes"]
 
 
@@ -27,17 +31,13 @@ def rss_bytes() -> int:
         with open("/proc/self/statm", encoding="ascii") as f:
             return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
     except (OSError, ValueError, IndexError):  # pragma: no cover - not Linux
-        import psutil
+        import psutil  # deferred: psutil is optional (not a dependency), needed only off Linux
 
         return int(psutil.Process().memory_info().rss)
 
 
 def bench_soak(sim_minutes: float = 30.0, plan: str = "default", seed: int = 0, record: bool = True,
                progress: bool = True) -> dict[str, Any]:
-    from explore.app.progress import RunProgress, Stages
-    from explore.app.run import RunOptions, run_plan
-    from planner import load_plan
-
     total_s = float(sim_minutes) * 60.0
     if not total_s > 0:
         raise ValueError(f"sim_minutes must be positive, got {sim_minutes}")

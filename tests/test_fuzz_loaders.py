@@ -213,10 +213,10 @@ def test_the_generated_command_lines_hold_what_issue_18_names() -> None:
 def test_every_bad_command_line_is_one_line_and_exit_2(monkeypatch: pytest.MonkeyPatch) -> None:
     """``explore bench fuzz`` with short settings (one file, two mutants): its command-line
     part runs every generated case."""
-    import explore.app.cli
+    import bench.fuzz.benchmark
     from bench.fuzz import bench_fuzz, cli_cases
 
-    monkeypatch.setattr(explore.app.cli, "shipped_files", lambda: FILES[:1])
+    monkeypatch.setattr(bench.fuzz.benchmark, "shipped_files", lambda: FILES[:1])  # where bench_fuzz lists them
     out = bench_fuzz(examples_per_file=2)
     assert out["inputs_tried"] == 2 and out["uncaught_exceptions"] == 0
     assert out["cli_cases"] == len(cli_cases())

@@ -6,6 +6,8 @@ from typing import Any
 
 from bench.fuzz.command_line import run_cli_fuzz
 from bench.fuzz.loaders import run_fuzz
+from explore.app.cli import shipped_files
+from explore.app.progress import Stages
 
 
 def bench_fuzz(examples_per_file: int = 70, seed: int = 0, progress: bool = True) -> dict[str, Any]:
@@ -14,9 +16,6 @@ def bench_fuzz(examples_per_file: int = 70, seed: int = 0, progress: bool = True
     ``progress``: a bar on stderr when it is a terminal (:class:`explore.app.progress.Stages`;
     its console keeps the stderr it was made on, so the command lines' captured stderr, which
     :func:`check_cli` redirects, gets none of it)."""
-    from explore.app.cli import shipped_files
-    from explore.app.progress import Stages
-
     with Stages("bench fuzz", enabled=progress) as bar:
         step = bar.stage("listing the shipped files", total=None, unit="files")
         files = shipped_files()

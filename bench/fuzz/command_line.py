@@ -15,6 +15,10 @@ import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Callable, Iterable, Sequence
+from unittest import mock
+
+import explore.app.cli as cli
+from explore.app.cli import _import_pybullet_quietly, build_parser
 
 
 class WouldRun(BaseException):
@@ -27,11 +31,16 @@ def no_work() -> Iterable[None]:
     """While inside: every way ``explore`` starts real work raises :class:`WouldRun` — the
     simulated world of a run, the episodes of a batch or a dataset collection, any
     benchmark. What a command checks before that still runs."""
-    from unittest import mock
-
+    # deferred: these load PyBullet, whose banner run_cli_fuzz drops by importing it quietly first
     import explore.app.batch.executor as executor
+
+    # deferred: these load PyBullet, whose banner run_cli_fuzz drops by importing it quietly first
     import explore.app.cli.benches as benches
+
+    # deferred: these load PyBullet, whose banner run_cli_fuzz drops by importing it quietly first
     import explore.app.dataset as bow_dataset
+
+    # deferred: these load PyBullet, whose banner run_cli_fuzz drops by importing it quietly first
     import explore.app.run as run
 
     def stop(what: str) -> Callable[..., Any]:
@@ -134,8 +143,6 @@ def _misspelt(option: str) -> list[str]:
 def cli_cases() -> list[tuple[str, ...]]:
     """Bad ``explore`` command lines, from the parser itself (module doc); ``{file}``,
     ``{dir}`` and ``{robot}`` stand for an existing file, folder and robot YAML."""
-    from explore.app.cli import build_parser
-
     top = build_parser()
     cases: list[tuple[str, ...]] = []
 
@@ -221,8 +228,6 @@ class CliOutcome:
 def check_cli(argv: Sequence[str]) -> CliOutcome:
     """Run ``explore.app.cli.main(argv)`` here, its stdout, stderr and warnings logged captured,
     under :func:`no_work`."""
-    import explore.app.cli as cli
-
     out, err = io.StringIO(), io.StringIO()
     handler = logging.StreamHandler(err)
     handler.setLevel(logging.WARNING)
@@ -268,8 +273,6 @@ def run_cli_fuzz(max_cases: int | None = None, seed: int = 0,
     them) through :func:`check_cli`, in a scratch working directory holding a file, a
     folder and a robot file for the placeholders; returns the counts and every offender.
     ``on_case(done, total)`` after each case."""
-    from explore.app.cli import _import_pybullet_quietly
-
     todo = [tuple(c) for c in (cases if cases is not None else cli_cases())]
     if max_cases is not None and max_cases < len(todo):
         todo = random.Random(seed).sample(todo, max_cases)

@@ -18,7 +18,10 @@ from hypothesis import HealthCheck, Phase, given, settings
 from hypothesis import seed as hyp_seed
 
 from bench.fuzz.mutate import Mutant, _adds_nonfinite, mutants
+from explore.app.cli import file_kinds, shipped_files, validate_file
 from explore.errors import ExploreError
+from planner import load_plan
+from skills.library import SkillLibrary
 
 _LOCATED = re.compile(r"[^\s:'\"]+\.ya?ml:\d+")
 
@@ -38,8 +41,6 @@ _LIBRARY: Any = None
 def _library() -> Any:
     global _LIBRARY
     if _LIBRARY is None:
-        from skills.library import SkillLibrary
-
         _LIBRARY = SkillLibrary.default()
     return _LIBRARY
 
@@ -47,11 +48,7 @@ def _library() -> Any:
 def load_any(path: Path) -> str:
     """Load ``path`` with the loader of its ``kind:`` (``explore validate``'s dispatch), the
     shipped skill library loaded once for plans. Returns the kind."""
-    from explore.app.cli import file_kinds, validate_file
-
     kinds = dict(file_kinds())
-    from planner import load_plan
-
     kinds["plan"] = (lambda p: load_plan(p, _library()), kinds["plan"][1])
     return validate_file(path, kinds=kinds)
 
@@ -127,8 +124,6 @@ def run_fuzz(examples_per_file: int = 70, files: Iterable[Path] | None = None, s
              on_file: Callable[[int, int, Path], None] | None = None) -> FuzzReport:
     """Fuzz every file in ``files`` (default: every shipped YAML) with ``examples_per_file``
     hypothesis examples each; returns the counts and the first failures."""
-    from explore.app.cli import shipped_files
-
     files = list(files) if files is not None else shipped_files()
     report = FuzzReport()
     seen: set[int] = set()
