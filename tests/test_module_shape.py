@@ -2,7 +2,8 @@
 kernels (:data:`COMPILED_KERNELS`), no function over :data:`MAX_FUNCTION_LINES` lines without a
 reason in its docstring ("Long because ..."), and in the split packages one module per concept
 and no import circle among a package's modules (``planner/build.py`` and ``planner/plan.py``
-used to import each other).
+used to import each other); every import inside a function says why it is not at the
+module's top (``# deferred: ...``, :data:`DEFERRED`).
 
 Read from the source (AST), every import statement, at module level, inside functions and
 under ``if TYPE_CHECKING:`` alike.
@@ -149,3 +150,48 @@ def test_the_circle_check_reports_a_circle(tmp_path: Path) -> None:
     (pkg / "c.py").write_text("def g():\n    import pkg.a\n")
     (pkg / "d.py").write_text("from pkg.a import f\n")  # imports into the circle, not part of it
     assert import_cycles("pkg", tmp_path) == [["pkg.a", "pkg.b", "pkg.c", "pkg.a"]]
+
+
+#: what an import inside a function says, on its line or alone on the line above, followed by
+#: the reason it is not at the module's top (issue 17: "imports at module top unless a heavy
+#: optional dependency justifies a local import, with a comment")
+DEFERRED = "# deferred:"
+
+
+def local_imports(paths: list[Path], root: Path = ROOT) -> list[str]:
+    """``"file:line import ..."`` of every import statement inside a function (at any depth)
+    with no :data:`DEFERRED` comment at the end of its line nor alone on the line above."""
+    out: list[str] = []
+    for path in paths:
+        text = path.read_text()
+        lines = text.splitlines()
+        seen: set[int] = set()
+        for fn in ast.walk(ast.parse(text, filename=str(path))):
+            if not isinstance(fn, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda)):
+                continue
+            for node in ast.walk(fn):
+                if not isinstance(node, (ast.Import, ast.ImportFrom)) or node.lineno in seen:
+                    continue
+                seen.add(node.lineno)
+                line = lines[node.lineno - 1]
+                above = lines[node.lineno - 2].strip() if node.lineno > 1 else ""
+                if DEFERRED not in line and not above.startswith(DEFERRED):
+                    out.append(f"{path.relative_to(root).as_posix()}:{node.lineno} {line.strip()}")
+    return sorted(out)
+
+
+def test_every_import_inside_a_function_says_why_it_is_deferred() -> None:
+    files = [ROOT / f for f in tracked_python_files() if not f.startswith("tests/")]
+    offenders = local_imports(files)
+    assert offenders == [], (f"move these imports to the module's top, or say why they wait ('{DEFERRED} "
+                             f"heavy/optional dependency, import circle, ...') on the line or the line above: "
+                             f"{offenders}")
+
+
+def test_the_local_import_check_reports_an_unexplained_import(tmp_path: Path) -> None:
+    (tmp_path / "m.py").write_text(
+        "import os\n\n\ndef f():\n    import json\n    import ray  # deferred: heavy\n"
+        "    import numpy  # an other comment\n    # deferred: an optional dependency\n    import yaml\n\n\n"
+        "class C:\n    def g(self):\n        x = 1  # deferred: not an import\n        from a import b\n")
+    assert local_imports([tmp_path / "m.py"], tmp_path) == ["m.py:15 from a import b", "m.py:5 import json",
+                                                            "m.py:7 import numpy  # an other comment"]

@@ -17,7 +17,7 @@ exits 0 when the whole log was replayed, 2 for bad input (nothing written then).
 
 The planner, the skills, the simulator and the run wiring take seconds to import: the CLI
 loads them inside the command (or file loader) that needs them, so that `explore --version`
-and `explore --help` start at once. Each such import says "# heavy: loaded only for this command".
+and `explore --help` start at once. Each such import says why ("# deferred: heavy ...").
 
 Modules, one concept each (every name is re-exported here, so ``from explore.app.cli import
 X`` works as before): :mod:`~explore.app.cli.entry` (:func:`main`),

@@ -2,7 +2,7 @@
 files (:func:`shipped_files`), one file checked by its ``kind:`` (:func:`validate_file`).
 
 The planner, the skills and the simulator take seconds to import: each loader imports
-what it needs when called ("# heavy: loaded only for this command").
+what it needs when called ("# deferred: heavy ..., loaded only for this file kind").
 """
 from __future__ import annotations
 
