@@ -5,8 +5,8 @@ import ``sim``).
   sensor and tactile matrix replay scripted callables; :class:`PlaneContact` is such a
   script: a stiff plane the pad presses (force ∝ penetration, flat tactile imprint), so
   guarded moves, presses and whole state machines run in milliseconds.
-- :class:`ScriptedSkill`: a :class:`~skills.base.SkillRunner` that returns a given status
-  sequence (for planner tests).
+- :class:`ScriptedSkill`: the one scripted-skill fake (:mod:`skills.scripted`, also in
+  :mod:`planner.testing`): a :class:`~skills.base.SkillRunner` playing scripted statuses.
 - :class:`SceneSession` / :func:`run_skill_on_scene`: a skill headless on a shipped or
   given scene (``sim/scenes``) with a seed and a start pose, returning a
   :class:`SkillTrace` (status, states visited, contacts, ticks, max force, sim time).
@@ -32,9 +32,10 @@ from explore.errors import ConfigError
 from explore.testing import KinematicRobot, padded_urdf
 from explore.types import Pose, Wrench
 from sim.sensor_files import load_sensor_file
-from skills.base import SkillContext, SkillOutputs, SkillStatus
+from skills.base import SkillOutputs, SkillStatus
 from skills.library import SkillLibrary
 from skills.runtime import Runtime
+from skills.scripted import ScriptedSkill
 
 __all__ = [
     "scripted_robot",
@@ -132,35 +133,6 @@ def plane_robot(gap_m: float = 0.01, stiffness_n_per_m: float = 5000.0, tactile:
     holder["plane"] = plane
     r._frame = r._sample_tactile()  # the first frame, now with the plane's script
     return r, plane
-
-
-class ScriptedSkill:
-    """A SkillRunner that returns ``statuses`` one per tick (the last one repeats)."""
-
-    def __init__(self, name: str = "scripted", statuses: Sequence[SkillStatus] = (SkillStatus.SUCCESS,),
-                 outputs: SkillOutputs | None = None) -> None:
-        self.name = name
-        self.statuses = list(statuses)
-        self._outputs = outputs or SkillOutputs()
-        self.ticks = 0
-        self.started = False
-        self.halted = False
-
-    def start(self, ctx: SkillContext) -> None:
-        self.started = True
-        self.ticks = 0
-
-    def tick(self, ctx: SkillContext) -> SkillStatus:
-        st = self.statuses[min(self.ticks, len(self.statuses) - 1)]
-        self.ticks += 1
-        return st
-
-    def halt(self, ctx: SkillContext) -> None:
-        self.halted = True
-
-    @property
-    def outputs(self) -> SkillOutputs:
-        return self._outputs
 
 
 # ------------------------------------------------------------------------- ground truth
