@@ -151,8 +151,8 @@ def test_the_split_backing_rests_on_a_triangle_mesh_where_one_box_sinks_in() -> 
     # PyBullet keeps at most 4 contact points per pair of shapes: one box backing on the
     # relief's 1.5 mm triangles sinks in between them and is pushed out again (the chatter
     # and the 18 N of bench safety's name_by_pressing, docs/safety.md); each of the default
-    # 4 x 2 cells has its own 4
-    assert SPEC.backing_grid == (4, 2)
+    # 3 x 3 cells has its own 4
+    assert SPEC.backing_grid == (3, 3)
     settle, std, deep = _press_on_relief(None)
     assert settle < 0.3 and std < 0.05 and deep < 0.05
     settle1, std1, deep1 = _press_on_relief((1, 1))  # the mechanism is still there for one box
@@ -162,3 +162,31 @@ def test_the_split_backing_rests_on_a_triangle_mesh_where_one_box_sinks_in() -> 
 def test_backing_cells_are_checked() -> None:
     with pytest.raises(ValueError, match="backing_cells"):
         type(SPEC).model_validate({**SPEC.model_dump(), "backing_cells": (0, 2)})
+
+
+def _across_edge(cells: tuple[int, int]) -> tuple[float, float]:
+    """The pad 25 deg over a box edge that runs along its long axis through its centre, 6 N
+    held 0.3 s: (the force-weighted share of the contact normals in the pad's plane, the F/T
+    moment about the pad's y axis, N m)."""
+    spec = SPEC.model_copy(update={"backing_cells": cells})
+    with TestingRig(spec) as rig:
+        body = _edge_box(rig, 1.2, 0.0)
+        rig.press(6.0, math.radians(-25.0))
+        rig.hold(6.0, 0.3)
+        R = rig.pad_rotation()
+        cps = p.getContactPoints(rig.body, body, physicsClientId=rig.client)
+        total = sum(c[9] for c in cps)
+        lateral = sum(c[9] * float(np.linalg.norm((R.T @ np.array(c[7]))[:2])) for c in cps) / total
+        return lateral, float(rig.contact_wrench()[4])
+
+
+def test_an_edge_along_the_pads_centre_line_meets_no_seam() -> None:
+    # odd cell counts: no seam on the centre lines. With 4 x 2 cells the edge lay on the
+    # seam between the two rows and met the cells' own edges: 35 % of the contact normal in
+    # the pad's plane, the moment 0.099 instead of one box's 0.077 N m
+    lateral, moment = _across_edge(SPEC.backing_grid)
+    lateral1, moment1 = _across_edge((1, 1))
+    assert lateral < 0.02 and lateral1 < 0.02
+    assert moment == pytest.approx(moment1, rel=0.05)
+    lateral2, moment2 = _across_edge((4, 2))  # the seam: what odd counts avoid
+    assert lateral2 > 0.1 and moment2 > 1.1 * moment1
