@@ -27,12 +27,13 @@ __all__ = [
 
 # Weiss WTS 0614: 6 x 14 cells at 3.4 mm (seed 001, ch. 2; seed 004, sec. III).
 _WTS_PITCH_M = 0.0034
-#: the largest side of one cell of the pad's box backing when a sensor file gives no
-#: ``backing_cells`` (the counts are odd: see :attr:`TactileSensorSpec.backing_grid`): PyBullet
-#: keeps at most 4 contact points per pair of shapes, and a pad pressed on a triangle mesh
-#: (the bag-of-words reliefs) as one box sank up to 1.3 mm into it between its 4 points and
-#: was pushed out at 18 N (docs/safety.md); 18 mm makes the WTS pad 3 x 3 cells of 17.9 x 8.8 mm
-BACKING_CELL_M = 0.018
+#: the widest row of the pad's box backing when a sensor file gives no ``backing_cells``: the
+#: backing is split into an odd number of rows along the pad's x axis
+#: (:attr:`TactileSensorSpec.backing_grid`). PyBullet keeps at most 4 contact points per pair
+#: of shapes, and a pad pressed on a triangle mesh (the bag-of-words reliefs) as one box sank
+#: up to 1.3 mm into it between its 4 points and was pushed out at 18 N (docs/safety.md);
+#: 6 mm makes the WTS pad 1 x 5 rows of 53.6 x 5.3 mm
+BACKING_ROW_M = 0.006
 # Weiss DSA-class sensors report 12-bit values.
 _WTS_BITS = 12
 # WTS 0614 frame rate: up to 270 frames/s (issue 3); we run the sim at 250 Hz by default.
@@ -133,9 +134,8 @@ class TactileSensorSpec(StrictModel):
         description="0: the backing is a box; > 0: a convex hull with its edges rounded by this much")
     backing_cells: tuple[int, int] | None = Field(
         None, description="the box backing as (nx, ny) boxes side by side, each its own contact shape "
-                          "(PyBullet keeps at most 4 contact points per pair of shapes; odd counts keep "
-                          "seams off the pad's centre lines); none: odd counts of cells of at most "
-                          "BACKING_CELL_M a side")
+                          "(PyBullet keeps at most 4 contact points per pair of shapes); none: an odd "
+                          "number of rows along x, at most BACKING_ROW_M wide")
     psf_sigma_m: float = Field(0.0015, ge=0.0, description="Gaussian point-spread of the foam")
     noise_counts: float = Field(2.0, ge=0.0, description="std of additive noise in counts")
     adc_bits: int = Field(_WTS_BITS, ge=4, le=16)
@@ -154,22 +154,19 @@ class TactileSensorSpec(StrictModel):
 
     @property
     def backing_grid(self) -> tuple[int, int]:
-        """The backing's cells (nx, ny): :attr:`backing_cells`, or the fewest cells of at most
-        :data:`BACKING_CELL_M` a side in odd counts; (1, 1) for a rounded backing (one hull).
-        Odd, so no seam runs along the pad's centre lines, where an edge the pad lies across
-        runs: on the rig a box edge along a seam (4 x 2 cells, pad 25 deg over the edge) met
-        the cells' own edges and 35 % of the contact normal lay in the pad's plane; 3 x 3 cells
-        read as one box."""
+        """The backing's cells (nx, ny): :attr:`backing_cells`, or (1, n) rows along the pad's
+        x axis, n the fewest odd count of rows at most :data:`BACKING_ROW_M` wide; (1, 1) for a
+        rounded backing (one hull). Measured on the rig (docs/safety.md): rows only, because a
+        seam across a pad border that presses on a face (cells split along x, the pad 30 deg on
+        a floor) made the force jitter (std 0.13 N against one box's 0.007 N); odd, because a
+        seam along the pad's centre line, where an edge the pad lies across runs (4 x 2 cells),
+        put 35 % of the contact normal in the pad's plane."""
         if self.edge_radius_m > 0.0:
             return (1, 1)
         if self.backing_cells is not None:
             return self.backing_cells
-
-        def odd(n: int) -> int:
-            return n if n % 2 else n + 1
-
-        lx, ly = self.pad_size_m
-        return (odd(max(1, math.ceil(lx / BACKING_CELL_M - 1e-9))), odd(max(1, math.ceil(ly / BACKING_CELL_M - 1e-9))))
+        n = max(1, math.ceil(self.pad_size_m[1] / BACKING_ROW_M - 1e-9))
+        return (1, n if n % 2 else n + 1)
 
     @model_validator(mode="after")
     def _check(self) -> "TactileSensorSpec":

@@ -28,10 +28,10 @@ tactile:
   # 1.2 mm -> 17.0 deg, 1.3 -> 18.0, 1.4 -> 19.5, 1.55 -> 21.0. Paper: 18 deg at 8 N (seed 003, 4.1).
   contact_recess_m: 0.0013
   edge_radius_m: 0.0            # a box backing (> 0: a hull with rounded edges, sim/foam.py)
-  backing_cells: [3, 3]         # the box as 3 x 3 cells of 17.9 x 8.8 mm, each its own shape:
+  backing_cells: [1, 5]         # the box as 5 rows of 53.6 x 5.3 mm, each its own shape:
                                 # PyBullet keeps 4 contact points per shape pair, and one box
                                 # sank 1.3 mm into a triangle mesh between them (docs/safety.md);
-                                # odd counts: no seam on the centre lines, where edges lie
+                                # rows only, odd: no seam on the centre line or across the border
   psf_sigma_m: 0.0015           # 2-D Gaussian point spread of the foam (seed 001, ch. 2 Fig. 2.15);
                                 # sigma ~ 0.44 cell: an indentation also loads the neighbours
   noise_counts: 2.0             # additive Gaussian read-out noise, std in counts

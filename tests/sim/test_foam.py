@@ -151,8 +151,8 @@ def test_the_split_backing_rests_on_a_triangle_mesh_where_one_box_sinks_in() -> 
     # PyBullet keeps at most 4 contact points per pair of shapes: one box backing on the
     # relief's 1.5 mm triangles sinks in between them and is pushed out again (the chatter
     # and the 18 N of bench safety's name_by_pressing, docs/safety.md); each of the default
-    # 3 x 3 cells has its own 4
-    assert SPEC.backing_grid == (3, 3)
+    # 5 rows has its own 4
+    assert SPEC.backing_grid == (1, 5)
     settle, std, deep = _press_on_relief(None)
     assert settle < 0.3 and std < 0.05 and deep < 0.05
     settle1, std1, deep1 = _press_on_relief((1, 1))  # the mechanism is still there for one box
@@ -190,3 +190,24 @@ def test_an_edge_along_the_pads_centre_line_meets_no_seam() -> None:
     assert moment == pytest.approx(moment1, rel=0.05)
     lateral2, moment2 = _across_edge((4, 2))  # the seam: what odd counts avoid
     assert lateral2 > 0.1 and moment2 > 1.1 * moment1
+
+
+def _border_on_a_face(cells: tuple[int, int]) -> float:
+    """The pad 30 deg on a floor (its border presses the face), 8 N: the F/T force's std (N)
+    over 0.2 s of holding."""
+    spec = SPEC.model_copy(update={"backing_cells": cells})
+    with TestingRig(spec) as rig:
+        rig.add_floor()
+        rig.press(8.0, math.radians(30.0))
+        forces = []
+        for _ in range(200):
+            rig.hold(8.0, rig.dt_s)
+            forces.append(rig.normal_force_n())
+    return float(np.std(forces))
+
+
+def test_a_pressed_border_meets_no_seam() -> None:
+    # rows along x only: with cells split along x (3 x 3) the seams cross the pressed border
+    # and the force jitters (std 0.13 N against one box's 0.007 N)
+    assert _border_on_a_face(SPEC.backing_grid) < 0.03
+    assert _border_on_a_face((3, 3)) > 0.08
