@@ -23,14 +23,14 @@ from __future__ import annotations
 
 import json
 import logging
-import multiprocessing
 import os
 import tempfile
 import time
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import as_completed
 from pathlib import Path
 from typing import Any
 
+from explore.app.batch.executor import process_pool, terminate_pool
 from explore.app.dataset import collect
 from explore.app.progress import Stages
 from explore.app.run import RunOptions, run_plan
@@ -170,18 +170,23 @@ def _run_jobs(jobs: list[tuple[str, str, int]], max_sim_time_s: float, workers: 
     """Every (plan, fault, seed) run on a pool of ``workers`` processes: the rows, the wall time."""
     rows: list[dict[str, Any]] = []
     wall0 = time.perf_counter()
-    with tempfile.TemporaryDirectory(prefix="bench_safety_") as tmp, \
-            ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn")) as pool:
-        futs = {pool.submit(_one, p, f, s, os.path.join(tmp, f"{p}-{f}-{s}"), max_sim_time_s): (p, f, s)
-                for p, f, s in jobs}
-        for fut in as_completed(futs):
-            p, f, s = futs[fut]
-            try:
-                rows.append(fut.result())
-            except BaseException as exc:  # noqa: BLE001 - the worker process died
-                rows.append({"plan": p, "fault": f, "seed": s, "raised": f"{type(exc).__name__}: {exc}",
-                             "written": False, "status": None})
-            step.advance(description=f"runs, last {p}/{f}/{s}")
+    with tempfile.TemporaryDirectory(prefix="bench_safety_") as tmp:
+        pool = process_pool(workers)
+        try:
+            futs = {pool.submit(_one, p, f, s, os.path.join(tmp, f"{p}-{f}-{s}"), max_sim_time_s): (p, f, s)
+                    for p, f, s in jobs}
+            for fut in as_completed(futs):
+                p, f, s = futs[fut]
+                try:
+                    rows.append(fut.result())
+                except (Exception, SystemExit) as exc:  # the worker process died (or its run exited)
+                    rows.append({"plan": p, "fault": f, "seed": s, "raised": f"{type(exc).__name__}: {exc}",
+                                 "written": False, "status": None})
+                step.advance(description=f"runs, last {p}/{f}/{s}")
+        except BaseException:  # Ctrl-C / SIGTERM: the running runs are not waited for
+            terminate_pool(pool)
+            raise
+        pool.shutdown(wait=True)
     return rows, time.perf_counter() - wall0
 
 

@@ -2,6 +2,12 @@
 from __future__ import annotations
 
 import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
 
 import pytest
 
@@ -107,3 +113,74 @@ def test_unreadable_record_counts_as_not_done(tmp_path):
     assert read_episode_record(path) is None
     rec = run_episodes(_squares(1), tmp_path, workers=1, progress=False)[0]
     assert rec.status == "ok" and not rec.skipped
+
+
+_DRIVER = """
+import signal, sys
+from explore.app.batch.executor import Episode, run_episodes
+from explore.app.cli.entry import _sigterm_as_sigint
+signal.signal(signal.SIGTERM, _sigterm_as_sigint)
+eps = [Episode(f"s{i}", "explore.app.batch.testing:sleep_in_worker", {"pid_dir": sys.argv[1]}) for i in range(4)]
+try:
+    run_episodes(eps, sys.argv[2], workers=2, progress=False)
+except KeyboardInterrupt:
+    sys.exit(130)
+"""
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    try:  # a zombie (ended, not yet reaped by init) counts as gone
+        return Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0] != "Z"
+    except OSError:
+        return False
+
+
+def _start_driver(tmp_path):
+    pids = tmp_path / "pids"
+    pids.mkdir()
+    proc = subprocess.Popen([sys.executable, "-c", _DRIVER, str(pids), str(tmp_path / "out")])
+    deadline = time.monotonic() + 120
+    while len(list(pids.glob("*.pid"))) < 2:
+        assert proc.poll() is None, "the driver ended before its workers started"
+        assert time.monotonic() < deadline, "the workers did not start within 120 s"
+        time.sleep(0.2)
+    return proc, [int(p.stem) for p in pids.glob("*.pid")]
+
+
+def _wait_gone(pids: list[int], timeout_s: float = 20.0) -> list[int]:
+    deadline = time.monotonic() + timeout_s
+    while any(_alive(p) for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.1)
+    return [p for p in pids if _alive(p)]
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_sigterm_to_the_driver_stops_it_and_its_busy_workers(tmp_path):
+    proc, workers = _start_driver(tmp_path)
+    try:
+        proc.send_signal(signal.SIGTERM)
+        assert proc.wait(timeout=30) == 130
+        assert _wait_gone(workers) == []
+        assert not list((tmp_path / "out" / "episodes").glob("*.json"))  # nothing finished, nothing recorded
+    finally:
+        proc.kill()
+        for p in workers:
+            if _alive(p):
+                os.kill(p, signal.SIGKILL)
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
+def test_workers_of_a_killed_driver_end_with_it(tmp_path):
+    proc, workers = _start_driver(tmp_path)
+    try:
+        proc.kill()  # SIGKILL: no handler runs in the driver
+        proc.wait(timeout=30)
+        assert _wait_gone(workers) == []
+    finally:
+        for p in workers:
+            if _alive(p):
+                os.kill(p, signal.SIGKILL)

@@ -26,6 +26,13 @@ Retries and crashes
     On Ray every task has its own worker, so a death is always attributable. After the
     last try the episode is recorded ``failed`` and the sweep goes on.
 
+Stopping
+    Ctrl-C, or SIGTERM to the ``explore`` command (which treats it as Ctrl-C), stops the
+    driver and terminates the running workers; their episodes are not recorded and run
+    again on resume. Every worker also asks the kernel (Linux ``PR_SET_PDEATHSIG``) for a
+    SIGTERM when the process that started it ends, so a driver killed outright (SIGKILL,
+    the OOM killer) leaves no orphan computing at full speed.
+
 Determinism
     Nothing here seeds anything: an episode's result may depend only on its ``kwargs``
     (pass the seed in them). Workers are reused between episodes, so ``fn`` must not keep
@@ -53,13 +60,16 @@ key                 meaning
 """
 from __future__ import annotations
 
+import ctypes
 import importlib
 import json
 import logging
 import multiprocessing
 import os
 import re
+import signal
 import socket
+import sys
 import time
 import traceback
 from collections import deque
@@ -84,6 +94,9 @@ __all__ = [
     "read_episode_records",
     "episode_path",
     "RECORD_SCHEMA_VERSION",
+    "die_with_parent",
+    "process_pool",
+    "terminate_pool",
 ]
 
 log = logging.getLogger(__name__)
@@ -192,6 +205,35 @@ def read_episode_records(out_dir: str | Path) -> list[EpisodeRecord]:
 
 
 # ---------------------------------------------------------------------------- worker side
+#: ``prctl`` option: the signal a process gets when the thread that started it ends
+_PR_SET_PDEATHSIG = 1
+
+
+def die_with_parent() -> None:
+    """Ask the kernel for a SIGTERM to this process when its parent ends (Linux; nothing
+    elsewhere): the initializer of every worker pool, so a killed driver leaves no orphans."""
+    if not sys.platform.startswith("linux"):
+        return
+    libc = ctypes.CDLL(None, use_errno=True)
+    libc.prctl(_PR_SET_PDEATHSIG, int(signal.SIGTERM), 0, 0, 0)
+    if os.getppid() == 1:  # the parent ended before the request was made
+        os.kill(os.getpid(), signal.SIGTERM)
+
+
+def process_pool(workers: int) -> ProcessPoolExecutor:
+    """A pool of ``workers`` spawned processes (pybullet and numba are not fork-safe) that
+    end with the process that made them (:func:`die_with_parent`)."""
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=die_with_parent)
+
+
+def terminate_pool(pool: ProcessPoolExecutor) -> None:
+    """Terminate ``pool``'s worker processes now (a running episode is lost) and shut it down."""
+    for proc in list((getattr(pool, "_processes", None) or {}).values()):
+        proc.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+
+
 def _resolve(fn: str) -> Callable[..., Any]:
     module, _, name = fn.partition(":")
     obj = getattr(importlib.import_module(module), name)
@@ -256,10 +298,9 @@ def _died(backend: str, why: str) -> dict[str, Any]:
 
 
 def _run_local(todo: list[Episode], workers: int, book: _Book) -> None:
-    ctx = multiprocessing.get_context("spawn")
     pending: deque[Episode] = deque(todo)
     isolate: deque[Episode] = deque()  # in flight during a pool break: one at a time
-    pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+    pool = process_pool(workers)
     inflight: dict[Future, Episode] = {}
 
     def submit(queue: deque[Episode]) -> bool:
@@ -281,7 +322,7 @@ def _run_local(todo: list[Episode], workers: int, book: _Book) -> None:
                     pass
             if not inflight:  # the pool broke with nothing in flight (an idle worker died)
                 pool.shutdown(wait=True, cancel_futures=True)
-                pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+                pool = process_pool(workers)
                 continue
             done, _ = wait(inflight, return_when=FIRST_COMPLETED)
             if any(isinstance(f.exception(), BrokenProcessPool) for f in done):
@@ -300,7 +341,7 @@ def _run_local(todo: list[Episode], workers: int, book: _Book) -> None:
             if not crashed:
                 continue
             pool.shutdown(wait=True, cancel_futures=True)
-            pool = ProcessPoolExecutor(max_workers=workers, mp_context=ctx)
+            pool = process_pool(workers)
             if len(crashed) == 1:  # alone in flight: the death is its own
                 ep, exc = crashed[0]
                 if book.outcome(ep, _died("process", str(exc))):
@@ -310,8 +351,7 @@ def _run_local(todo: list[Episode], workers: int, book: _Book) -> None:
                          len(crashed))
                 isolate.extend(sorted((ep for ep, _ in crashed), key=lambda e: e.id))
     except BaseException:  # Ctrl-C or an error of our own: do not wait for running episodes
-        for proc in list((getattr(pool, "_processes", None) or {}).values()):
-            proc.terminate()
+        terminate_pool(pool)
         raise
     finally:
         pool.shutdown(wait=False, cancel_futures=True)

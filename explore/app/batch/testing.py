@@ -53,3 +53,11 @@ def square_or_crash(x: float, crash_x: float | None = None, seed: int = 0) -> di
     if crash_x is not None and x == crash_x:
         os._exit(5)
     return noisy_square(x, seed)
+
+
+def sleep_in_worker(pid_dir: str, delay_s: float = 120.0) -> dict[str, Any]:
+    """Write this worker's pid as a file in ``pid_dir``, then sleep ``delay_s`` (a worker
+    busy with a long episode, for the tests that stop its driver)."""
+    Path(pid_dir, f"{os.getpid()}.pid").write_text(str(os.getpid()))
+    time.sleep(delay_s)
+    return {"pid": os.getpid()}

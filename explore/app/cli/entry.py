@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import logging
 import os
+import signal
 import sys
-from typing import Sequence
+import threading
+from typing import Any, Sequence
 
 from explore.app.cli.parser import _ArgumentError, build_parser
 from explore.errors import ExploreError
@@ -31,7 +33,23 @@ def _import_pybullet_quietly() -> None:
         os.close(null)
 
 
+def _sigterm_as_sigint(signum: int, frame: Any) -> None:
+    """SIGTERM (a scheduler, ``kill``, a CI timeout) handled as Ctrl-C: a run stops at its
+    next tick and writes its results; a bench or sweep terminates its workers and exits 130."""
+    signal.raise_signal(signal.SIGINT)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    if threading.current_thread() is not threading.main_thread():
+        return _main(argv)
+    previous = signal.signal(signal.SIGTERM, _sigterm_as_sigint)
+    try:
+        return _main(argv)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _main(argv: Sequence[str] | None) -> int:
     parser = build_parser()
     try:
         args = parser.parse_args(argv)
