@@ -2,7 +2,7 @@
 
 First every plan gets what it needs to run (:func:`prepare_plans`): a plan whose behaviour
 reads a ``dataset`` folder (``name_by_pressing``: ``data/bow_sim``) has it collected when its
-manifest is missing (``explore dataset collect``'s default size: 18 objects × 5 runs × 80
+manifest is missing or it was pressed with another sensor model (``explore dataset collect``'s default size: 18 objects × 5 runs × 80
 presses), so that plan really presses instead of failing at its first tick. Each run is ``explore run PLAN --seed S --fault ...`` with a short simulation-time cap
 (``MAX_SIM_TIME_S``, stated in the output: long enough for the first contacts, not for a
 whole exploration), no recording, in a pool of 2 worker processes. Reports:
@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from explore.app.batch.executor import process_pool, terminate_pool
-from explore.app.dataset import collect
+from explore.app.dataset import collect, stale_dataset_reason
 from explore.app.progress import Stages
 from explore.app.run import RunOptions, run_plan
 from explore.config import load_yaml
@@ -87,7 +87,9 @@ def _plan_datasets(node: Any) -> list[str]:
 
 def prepare_plans(plans: list[str], workers: int = WORKERS, progress: bool = True) -> dict[str, Any]:
     """Collect the datasets the plans read (relative to the working directory, as the runs
-    read them) whose manifest is missing; returns what was done per dataset folder."""
+    read them) whose manifest is missing or which were pressed with another sensor model
+    (:func:`explore.app.dataset.stale_dataset_reason`: pressed again); returns what was done
+    per dataset folder."""
     folder = Path(__file__).resolve().parent.parent / "planner" / "plans"
     done: dict[str, Any] = {}
     for plan in plans:
@@ -99,9 +101,12 @@ def prepare_plans(plans: list[str], workers: int = WORKERS, progress: bool = Tru
                 done[ds]["plans"].append(plan)
                 continue
             entry: dict[str, Any] = {"plans": [plan]}
-            if (Path(ds) / "manifest.json").exists():
+            stale = stale_dataset_reason(ds) if (Path(ds) / "manifest.json").exists() else None
+            if (Path(ds) / "manifest.json").exists() and stale is None:
                 entry["collected"] = False
             else:
+                if stale is not None:
+                    entry["stale"] = stale
                 try:
                     summary = collect(ds, workers=workers, progress=progress)
                     entry.update(collected=True, frames=summary.get("frames"), wall_s=summary.get("wall_s"))

@@ -46,6 +46,7 @@ from typing import Any, Callable
 
 import py_trees
 
+from explore.app.dataset import stale_dataset_reason
 from explore.app.progress import RunProgress, RunTimes, run_key, run_progress
 from explore.app.rawlog.run import finish_log, run_record, start_run_log
 from explore.app.recorder import Recorder
@@ -184,11 +185,26 @@ def check_plan_refs(plan: PlanFile, problems: Problems) -> list[str]:
                     warnings.append(f"{where}: 'params.{key}': dataset folder '{value}' not found "
                                     "(not next to the plan, not in the working directory); collect "
                                     "it with 'explore dataset collect' or the run fails at this leaf")
+                elif (stale := stale_dataset_reason(value)) is not None:
+                    warnings.append(f"{where}: 'params.{key}': {stale}")
             elif kind == "object" and isinstance(value, (list, tuple)):
                 for i, ref in enumerate(value):
                     at = Location(where.file, where.line, where.column, f"params.{key}[{i}]")
                     problems.attempt(OBJECT_FILES.resolve, str(ref), base, at)
     return warnings
+
+
+def _stale_datasets(plan: PlanFile) -> list[str]:
+    """Why each dataset the plan reads was pressed with another sensor model (logged as a
+    warning at the run's start: its recognizer learned another pad's frames)."""
+    out = []
+    for node in plan.walk():
+        if isinstance(node, BehaviourNode) and node.behaviour in BEHAVIOUR_REFS:
+            for key, kind in BEHAVIOUR_REFS[node.behaviour].items():
+                value = getattr(node.params, key, None)
+                if kind == "dataset" and isinstance(value, str) and (why := stale_dataset_reason(value)):
+                    out.append(f"{node.location}: 'params.{key}': {why}")
+    return out
 
 
 def robot_option(value: str) -> str:
@@ -251,6 +267,8 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
     library = library or SkillLibrary.default()
     plan = _the_plan(plan_ref, library, opts)  # validated before anything moves
     library = plan_library(plan, library)  # with the plan's own skill files (``skills:``)
+    for why in _stale_datasets(plan):
+        log.warning("%s", why)
     seed = plan.seed if opts.seed is None else int(opts.seed)
     out_dir = Path(opts.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)

@@ -357,3 +357,24 @@ def test_bench_json_is_the_whole_result(monkeypatch: pytest.MonkeyPatch, capsys:
     assert main(["bench", "sensor", "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)  # strict JSON: NaN is null
     assert doc["not_measured"] is None and doc["critical_angle_sweep"] == result["critical_angle_sweep"]
+
+
+def test_validate_and_dataset_info_warn_of_a_dataset_of_another_sensor_model(
+        capsys: pytest.CaptureFixture[str], tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    import json
+
+    from explore.app.dataset import COLLECTOR, sensor_model_id
+    from explore.recognize.dataset import write_manifest
+
+    plan = Path(__file__).resolve().parents[2] / "planner" / "plans" / "name_by_pressing.yaml"
+    monkeypatch.chdir(tmp_path)
+    runs = [{"object": "bow_dots", "label": 0, "run": r, "split": "train", "n_frames": 1} for r in range(2)]
+    write_manifest(tmp_path / "data" / "bow_sim", runs, sensor="wts0614", rows=6, cols=14,
+                   info={"collector": COLLECTOR, "sensor_model": "0123456789abcdef", "seed": 0})
+    assert main(["validate", "--json", str(plan)]) == 0
+    (entry,) = json.loads(capsys.readouterr().out)["files"]
+    assert entry["ok"] and len(entry["warnings"]) == 1
+    assert "pressed with model 0123456789abcdef of sensor 'wts0614'" in entry["warnings"][0]
+    assert main(["dataset", "info", "--json", "data/bow_sim"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["sensor_model"] == "0123456789abcdef" and sensor_model_id("wts0614") in doc["stale"]

@@ -1,13 +1,15 @@
 """The 18 bag-of-words objects, their presses (sim.bow_collect) and the dataset collection (explore.app.dataset)."""
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
 
-from explore.app.dataset import collect, collect_run, dataset_ready
-from explore.recognize.dataset import TactileDataset, read_run
+from explore.app.dataset import collect, collect_run, dataset_ready, sensor_model_id, stale_dataset_reason
+from explore.recognize.dataset import TactileDataset, read_run, run_file
 from sim.bow_collect import BOW_OBJECT_NAMES
 from sim.bow_objects import BOW_OBJECTS, heightmap, mesh_text
 from sim.scene import load_object
@@ -60,3 +62,38 @@ def test_collect_is_parallel_resumable_and_writes_the_manifest(tmp_path) -> None
     assert ds.objects == list(objects)
     assert [(r.object, r.run, r.split) for r in ds.runs] == [
         ("bow_dots", 0, "train"), ("bow_dots", 1, "test"), ("bow_ridges", 0, "train"), ("bow_ridges", 1, "test")]
+
+
+def test_a_collection_of_another_sensor_model_is_stale(tmp_path) -> None:
+    """The manifest and each run keep the sensor model; a changed model (here: the manifest
+    says another) makes the collection not ready, named by validate's reason, and collect
+    presses it again instead of skipping its runs."""
+    objects = ("bow_dots", "bow_ridges")
+    collect(tmp_path, objects=objects, runs=2, n_presses=1, workers=1, progress=False)
+    doc = json.loads((tmp_path / "manifest.json").read_text())
+    assert doc["info"]["sensor_model"] == sensor_model_id("wts0614")
+    assert read_run(tmp_path / run_file("bow_dots", 0)).meta["sensor_model"] == sensor_model_id("wts0614")
+    assert dataset_ready(tmp_path, objects, runs=2) and stale_dataset_reason(tmp_path) is None
+    doc["info"]["sensor_model"] = "0123456789abcdef"
+    (tmp_path / "manifest.json").write_text(json.dumps(doc))
+    why = stale_dataset_reason(tmp_path)
+    assert why is not None and "model 0123456789abcdef" in why and sensor_model_id("wts0614") in why
+    assert f"explore dataset collect --out {tmp_path} --presses 1 --runs 2 --seed 0 --objects bow_dots bow_ridges" in why
+    assert not dataset_ready(tmp_path, objects, runs=2)
+    # episodes of the old model (recorded without its id) are pressed again
+    for rec in (tmp_path / "batch" / "episodes").glob("*.json"):
+        d = json.loads(rec.read_text())
+        d["kwargs"].pop("sensor_model")
+        rec.write_text(json.dumps(d))
+    again = collect(tmp_path, objects=objects, runs=2, n_presses=1, workers=1, progress=False)
+    assert again["skipped"] == 0 and stale_dataset_reason(tmp_path) is None
+
+
+def test_the_sensor_model_id_follows_the_pad_model(tmp_path) -> None:
+    base = (Path(__file__).resolve().parents[2] / "sim" / "sensors" / "wts0614.yaml").read_text()
+    assert "backing_cells: [1, 5]" in base
+    other = tmp_path / "wts_one_box.yaml"
+    other.write_text(base.replace("backing_cells: [1, 5]", "backing_cells: [1, 1]"))
+    same = tmp_path / "wts_copy.yaml"
+    same.write_text(base)
+    assert sensor_model_id(same) == sensor_model_id("wts0614") != sensor_model_id(other)

@@ -37,17 +37,24 @@ def _cmd_dataset_collect(args: argparse.Namespace) -> int:
 
 
 def _cmd_dataset_info(args: argparse.Namespace) -> int:
+    from explore.app.dataset import stale_dataset_reason  # deferred: heavy (simulator), loaded only for this command
+
     doc = read_manifest(args.folder)
     by_object: dict[str, dict[str, int]] = {}
     for e in doc["runs"]:
         d = by_object.setdefault(e["object"], {"train": 0, "test": 0})
         d[e["split"]] += int(e["n_frames"])
+    stale = stale_dataset_reason(args.folder)
+    model = (doc.get("info") or {}).get("sensor_model")
     if args.json:
         _print_json({"folder": args.folder, "sensor": doc["sensor"], "rows": doc["rows"], "cols": doc["cols"],
+                     "sensor_model": model, "stale": stale,
                      "objects": len(doc["objects"]), "runs": len(doc["runs"]), "frames": by_object})
         return 0
-    print(f"{args.folder}: sensor {doc['sensor']} ({doc['rows']} x {doc['cols']}), "
-          f"{len(doc['objects'])} objects, {len(doc['runs'])} runs")
+    print(f"{args.folder}: sensor {doc['sensor']} ({doc['rows']} x {doc['cols']}"
+          f"{f', model {model}' if model else ''}), {len(doc['objects'])} objects, {len(doc['runs'])} runs")
     for name, d in by_object.items():
         print(f"  {name:<24} train {d['train']:>5}  test {d['test']:>5}")
+    if stale:
+        print(f"warning: {stale}")
     return 0
