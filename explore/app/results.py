@@ -5,6 +5,11 @@ the target's folder, fsynced, then ``os.replace`` d over the target): a reader s
 file or the new one, never a half-written one. Run data becomes plain JSON through
 :func:`explore.io.to_jsonable` (NaN and ±inf become ``null``).
 
+:class:`RunResult` is a pydantic model: its fields are validated when it is made (a bad one
+is a one-line ``ValueError``), :meth:`RunResult.to_dict` / :meth:`RunResult.from_dict` are
+the file's content and its inverse, and :func:`result_json_schema` is the JSON schema of
+``result.json`` (``RunResult.model_json_schema()`` is the model's own, the times flat).
+
 ``result.json`` schema (``schema_version`` 3; :class:`RunResult`)
 ----------------------------------------------------------------
 =====================  ==========================================================================
@@ -50,9 +55,19 @@ from __future__ import annotations
 import json
 import math
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    PlainSerializer,
+    ValidationError,
+    WithJsonSchema,
+    field_validator,
+    model_validator,
+)
 
 from explore.haptic.fusion import Contact, ContactKind
 from explore.io import file_sha256, to_jsonable, write_json
@@ -61,6 +76,7 @@ __all__ = [
     "RunStatus",
     "RUN_STATUSES",
     "RunResult",
+    "result_json_schema",
     "write_result_json",
     "read_result_json",
     "file_versions",
@@ -152,43 +168,113 @@ def _contact(c: Any, i: int) -> Contact:
         raise ValueError(f"contacts[{i}]: not a contact ({what})") from None
 
 
-@dataclass
-class RunResult:
+def _vector(n: int) -> dict[str, Any]:
+    return {"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n}
+
+
+_NUMBER_OR_NULL: dict[str, Any] = {"anyOf": [{"type": "number"}, {"type": "null"}]}
+#: the JSON schema of :meth:`Contact.to_dict` (a contact in ``result.json``); the keys
+#: :meth:`Contact.from_dict` needs are required
+_CONTACT_SCHEMA: dict[str, Any] = {
+    "type": "object",
+    "title": "Contact",
+    "properties": {
+        "time_s": {"type": "number"},
+        "kind": {"enum": [k.value for k in ContactKind]},
+        "position_w": _vector(3),
+        "normal_w": _vector(3),
+        "force_n": _NUMBER_OR_NULL,
+        "position_pad_m": _vector(2),
+        "sigma_m": _NUMBER_OR_NULL,
+        "safe": {"type": "boolean"},
+        "features": {"type": "object"},
+        "tool_pose": {"type": "object", "properties": {"position": _vector(3), "quat_xyzw": _vector(4)}},
+    },
+    "required": ["time_s", "kind", "position_w", "normal_w", "position_pad_m", "safe"],
+}
+#: a contact field: a :class:`Contact` in Python, its ``to_dict()`` in JSON
+ContactField = Annotated[Contact, PlainSerializer(Contact.to_dict, when_used="json"),
+                         WithJsonSchema(_CONTACT_SCHEMA)]
+#: the fields ``result.json`` keeps under ``timings`` (with ``real_time_factor``)
+_TIMING_FIELDS = ("sim_time_s", "wall_time_s", "first_tick_wall_s")
+
+
+class RunResult(BaseModel):
     """The outcome of one run; :meth:`to_dict` is the ``result.json`` content (see module doc).
 
-    ``contacts`` are :class:`~explore.haptic.fusion.Contact` objects (``c.kind``,
-    ``c.position_w``, ``c.to_dict()``); they may be given as their dicts (``result.json``'s
-    form), which are turned into contacts (a malformed one is a ``ValueError`` naming its
-    index). ``counts`` is derived from them when left empty. :meth:`from_dict` inverts
-    :meth:`to_dict`.
+    A pydantic model: keyword arguments (``status`` may also come first, positionally) are
+    validated, and an invalid one is a one-line ``ValueError`` (an unknown or missing one a
+    ``TypeError``, as for a dataclass). ``contacts`` are
+    :class:`~explore.haptic.fusion.Contact` objects (``c.kind``, ``c.position_w``,
+    ``c.to_dict()``); they may be given as their dicts (``result.json``'s form), which are
+    turned into contacts (a malformed one is a ``ValueError`` naming its index). ``counts``
+    is derived from them when left empty. :meth:`from_dict` inverts :meth:`to_dict`;
+    :func:`result_json_schema` is the JSON schema of ``result.json``. The fields come in
+    ``result.json``'s order.
     """
 
-    status: RunStatus
-    seed: int | None = None
-    plan: str | None = None
-    file_versions: dict[str, str] = field(default_factory=dict)
-    contacts: list[Contact] = field(default_factory=list)
-    estimates: dict[str, Any] = field(default_factory=dict)
-    alignment: dict[str, float | None] = field(default_factory=dict)
-    recognition: dict[str, Any] = field(default_factory=dict)
-    sim_time_s: float = 0.0
-    wall_time_s: float = 0.0
-    first_tick_wall_s: float | None = None  # process start → first control tick (explore.app.startup)
-    max_force_n: float = 0.0
-    counts: dict[str, int] = field(default_factory=dict)
-    reason: str | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
-    safety_trips: list[dict[str, Any]] = field(default_factory=list)
-    degraded_reasons: list[str] = field(default_factory=list)
-    schema_version: int = SCHEMA_VERSION
+    model_config = ConfigDict(arbitrary_types_allowed=True, extra="forbid")
 
-    def __post_init__(self) -> None:
-        if self.status not in RUN_STATUSES:
-            raise ValueError(f"status must be one of {RUN_STATUSES}, got {self.status!r}")
-        self.contacts = [_contact(c, i) for i, c in enumerate(self.contacts)]
+    schema_version: int = Field(SCHEMA_VERSION, description="result.json schema version")
+    status: RunStatus = Field(description="how the run ended (module doc of explore.app.results)")
+    reason: str | None = Field(None, description="why it did not succeed")
+    safety_trips: list[dict[str, Any]] = Field(
+        default_factory=list,
+        description="every trip of the safety monitor: skill, primitive, state, time_s, kind, reason")
+    degraded_reasons: list[str] = Field(default_factory=list,
+                                        description="why a degraded run is not a success, one line per trip")
+    seed: int | None = Field(None, description="the run's seed")
+    plan: str | None = Field(None, description="the plan's name")
+    file_versions: dict[str, str] = Field(default_factory=dict,
+                                          description="sha256 hex of every plan / skill / scene file used")
+    contacts: list[ContactField] = Field(default_factory=list, description="the contacts, in time order")
+    estimates: dict[str, Any] = Field(default_factory=dict,
+                                      description="edges, corners and values (world frame, m)")
+    alignment: dict[str, float | None] = Field(default_factory=dict,
+                                               description="latest alignment scores, 0..10")
+    recognition: dict[str, Any] = Field(default_factory=dict, description="recognition output")
+    sim_time_s: float = Field(0.0, description="simulated time, s")
+    wall_time_s: float = Field(0.0, description="wall time, s")
+    first_tick_wall_s: float | None = Field(
+        None, description="process start to the first control tick, s (explore.app.startup)")
+    max_force_n: float = Field(0.0, description="largest contact force magnitude seen, N")
+    counts: dict[str, int] = Field(default_factory=dict,
+                                   description="contacts per kind (ts, fts); derived from contacts unless given")
+    extra: dict[str, Any] = Field(default_factory=dict, description="free-form JSON-safe extras")
+
+    def __init__(self, status: RunStatus | None = None, /, **data: Any) -> None:
+        if status is not None:
+            if "status" in data:
+                raise TypeError("RunResult() got multiple values for 'status'")
+            data["status"] = status
+        try:
+            super().__init__(**data)
+        except ValidationError as exc:
+            err = exc.errors(include_url=False)[0]
+            where = ".".join(str(p) for p in err["loc"])
+            if err["type"] == "value_error":  # ours: the message names its field
+                raise ValueError(str(err["msg"]).removeprefix("Value error, ")) from None
+            kind = TypeError if err["type"] in ("missing", "extra_forbidden") else ValueError
+            raise kind(f"RunResult {where}: {err['msg'].lower()}") from None
+
+    @field_validator("status", mode="before")
+    @classmethod
+    def _known_status(cls, status: Any) -> Any:
+        if status not in RUN_STATUSES:
+            raise ValueError(f"status must be one of {RUN_STATUSES}, got {status!r}")
+        return status
+
+    @field_validator("contacts", mode="before")
+    @classmethod
+    def _typed_contacts(cls, contacts: Iterable[Any]) -> list[Contact]:
+        return [_contact(c, i) for i, c in enumerate(contacts)]
+
+    @model_validator(mode="after")
+    def _derived_counts(self) -> "RunResult":
         if not self.counts:
             kinds = [c.kind for c in self.contacts]
             self.counts = {"ts": kinds.count(ContactKind.TS), "fts": kinds.count(ContactKind.FTS)}
+        return self
 
     # -- convenience ----------------------------------------------------------------------
     @classmethod
@@ -265,30 +351,22 @@ class RunResult:
 
     # -- (de)serialisation ----------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
-        """The ``result.json`` content: plain JSON, NaN → ``null``."""
-        return to_jsonable({
-            "schema_version": self.schema_version,
-            "status": self.status,
-            "reason": self.reason,
-            "safety_trips": list(self.safety_trips),
-            "degraded_reasons": list(self.degraded_reasons),
-            "seed": self.seed,
-            "plan": self.plan,
-            "file_versions": dict(self.file_versions),
-            "contacts": [c.to_dict() for c in self.contacts],
-            "estimates": self.estimates,
-            "alignment": self.alignment,
-            "recognition": self.recognition,
-            "timings": self.timings,
-            "max_force_n": self.max_force_n,
-            "counts": dict(self.counts),
-            "extra": self.extra,
-        })
+        """The ``result.json`` content: the fields in their order, the times under
+        ``timings`` (:attr:`timings`), plain JSON through :func:`explore.io.to_jsonable`
+        (NaN → ``null``, numpy → lists and numbers, contacts → their ``to_dict()``)."""
+        out: dict[str, Any] = {}
+        for name in type(self).model_fields:
+            if name == _TIMING_FIELDS[0]:
+                out["timings"] = self.timings
+            elif name not in _TIMING_FIELDS:
+                out[name] = getattr(self, name)
+        return to_jsonable(out)
 
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> "RunResult":
         """The result of a ``result.json``; one of schema 1 or 2 gets today's status names
-        (:func:`upgraded_status`) and schema version."""
+        (:func:`upgraded_status`) and schema version. A ``null`` where a mapping or list
+        belongs reads as an empty one, a ``null`` ``max_force_n`` as NaN."""
         timings = data.get("timings") or {}
         version = int(data.get("schema_version", SCHEMA_VERSION))
         if version > SCHEMA_VERSION:
@@ -323,3 +401,30 @@ class RunResult:
     def write(self, path: str | Path) -> Path:
         """:func:`write_result_json` of this result."""
         return write_result_json(path, self)
+
+
+def result_json_schema() -> dict[str, Any]:
+    """The JSON schema of a ``result.json`` (:meth:`RunResult.to_dict`'s layout):
+    :meth:`RunResult.model_json_schema` (the model's fields) with the times under
+    ``timings`` (and ``real_time_factor``) and ``null`` allowed for a float (NaN, ±inf)."""
+    schema = RunResult.model_json_schema()
+    props = schema["properties"]
+    timings = {k: _or_null(props[k]) for k in _TIMING_FIELDS}
+    timings["real_time_factor"] = {**_NUMBER_OR_NULL, "description": "sim_time_s / wall_time_s"}
+    out: dict[str, Any] = {}
+    for name, prop in props.items():
+        if name == _TIMING_FIELDS[0]:
+            out["timings"] = {"type": "object", "properties": timings,
+                              "required": ["sim_time_s", "wall_time_s", "real_time_factor"]}
+        elif name not in _TIMING_FIELDS:
+            out[name] = _or_null(prop)
+    return {**schema, "title": "result.json", "properties": out,
+            "description": "What one run of explore leaves beside its .rrd (explore.app.results)."}
+
+
+def _or_null(prop: dict[str, Any]) -> dict[str, Any]:
+    """A float's schema that also takes ``null`` (:func:`explore.io.to_jsonable` writes NaN so)."""
+    if prop.get("type") != "number":
+        return prop
+    rest = {k: v for k, v in prop.items() if k != "type"}
+    return {**_NUMBER_OR_NULL, **rest}
