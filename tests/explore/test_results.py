@@ -186,3 +186,73 @@ def test_a_schema_2_result_reads_with_todays_status(tmp_path, status: str, reaso
     back = read_result_json(path)
     assert back.status == now and back.reason == reason
     assert back.schema_version == (results.SCHEMA_VERSION if now != status else 2)
+
+
+def finite_result() -> RunResult:
+    """A run with both kinds of contact, trips and estimates, every float finite (NaN is
+    written ``null`` and reads back NaN, which equals nothing)."""
+    ts, _ = contacts()
+    fts = Contact(time_s=0.75, kind=ContactKind.FTS, position_w=[0.52, 0.01, 0.1], normal_w=[0.0, 1.0, 0.0],
+                  force_n=7.0, position_pad_m=[0.026, 0.0], sigma_m=0.004, safe=False, features={"side": "+x"})
+    est = ShapeEstimate(contacts=[ts, fts], edges=[{"start": np.array([0.5, 0.0, 0.1]), "end": [0.6, 0.0, 0.1]}],
+                        corners=[[0.6, 0.0, 0.1]], scores={"xy_2point": 8.5, "z_2point": None},
+                        values={"radius_m": np.float64(0.05)})
+    trip = {"skill": "press", "primitive": None, "state": "press", "time_s": 1.5, "kind": "force", "reason": "F/T"}
+    return RunResult.from_run("success", estimate=est, seed=4, plan="explore_box", sim_time_s=12.5, wall_time_s=5.0,
+                              first_tick_wall_s=1.25, recognition={"best": "box"}, extra={"rrd": None},
+                              safety_trips=[trip])
+
+
+def test_from_dict_inverts_to_dict_on_a_result_with_contacts() -> None:
+    r = finite_result()
+    assert r.status == "degraded" and r.counts == {"ts": 1, "fts": 1}
+    back = RunResult.from_dict(json.loads(json.dumps(r.to_dict(), allow_nan=False)))
+    assert back == r
+    assert all(isinstance(c, Contact) for c in back.contacts)
+    assert json.dumps(back.to_dict()) == json.dumps(r.to_dict())  # the same text, key order too
+
+
+def test_a_bad_status_is_one_line_naming_the_statuses() -> None:
+    for bad in ("ok", "failed", None):
+        with pytest.raises(ValueError) as err:
+            RunResult(status=bad)  # type: ignore[arg-type]
+        assert str(err.value) == f"status must be one of {results.RUN_STATUSES}, got {bad!r}"
+    with pytest.raises(ValueError, match=r"^status must be one of .*, got 'nope'$"):
+        RunResult.from_dict({"schema_version": 3, "status": "nope"})
+    assert RunResult("timeout").status == "timeout"  # status may come first, as for the dataclass it was
+
+
+def test_a_malformed_contact_names_its_index() -> None:
+    ts = contacts()[0]
+    with pytest.raises(ValueError) as err:
+        RunResult.from_dict({"status": "success", "contacts": [ts.to_dict(), ts.to_dict(), {"kind": "TS"}]})
+    assert str(err.value) == "contacts[2]: not a contact (missing key 'time_s')"
+    with pytest.raises(ValueError, match=r"^contacts\[1\]: expected a Contact or its dict, got int$"):
+        RunResult(status="success", contacts=[ts, 3])  # type: ignore[list-item]
+
+
+def test_other_bad_fields_are_one_line_too() -> None:
+    with pytest.raises(ValueError, match=r"^RunResult seed: input should be a valid integer"):
+        RunResult(status="success", seed="four")  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match=r"^RunResult sim_time: extra inputs are not permitted$"):
+        RunResult(status="success", sim_time=2.0)  # type: ignore[call-arg]
+    with pytest.raises(TypeError, match=r"^RunResult status: field required$"):
+        RunResult()  # type: ignore[call-arg]
+
+
+def test_the_json_schemas_of_the_model_and_of_result_json() -> None:
+    model = RunResult.model_json_schema()
+    assert model["required"] == ["status"] and "sim_time_s" in model["properties"]
+    assert model["properties"]["status"]["enum"] == list(results.RUN_STATUSES)
+    json.dumps(model, allow_nan=False)
+    schema = results.result_json_schema()
+    r = finite_result()
+    r.max_force_n = math.nan  # written null: the file's schema allows it
+    d = r.to_dict()
+    assert list(schema["properties"]) == list(d)  # result.json's keys, in its order
+    assert sorted(schema["properties"]["timings"]["properties"]) == sorted(d["timings"])
+    jsonschema = pytest.importorskip("jsonschema")
+    jsonschema.validate(d, schema)
+    jsonschema.validate(RunResult(status="error").to_dict(), schema)
+    with pytest.raises(jsonschema.ValidationError):
+        jsonschema.validate({**d, "contacts": [{"kind": "TS"}]}, schema)
