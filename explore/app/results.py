@@ -169,6 +169,7 @@ def _contact(c: Any, i: int) -> Contact:
 
 
 def _vector(n: int) -> dict[str, Any]:
+    """The JSON schema of ``n`` numbers (a vector ``tolist()`` wrote)."""
     return {"type": "array", "items": {"type": "number"}, "minItems": n, "maxItems": n}
 
 
@@ -193,7 +194,7 @@ _CONTACT_SCHEMA: dict[str, Any] = {
     "required": ["time_s", "kind", "position_w", "normal_w", "position_pad_m", "safe"],
 }
 #: a contact field: a :class:`Contact` in Python, its ``to_dict()`` in JSON
-ContactField = Annotated[Contact, PlainSerializer(Contact.to_dict, when_used="json"),
+_ContactItem = Annotated[Contact, PlainSerializer(Contact.to_dict, when_used="json"),
                          WithJsonSchema(_CONTACT_SCHEMA)]
 #: the fields ``result.json`` keeps under ``timings`` (with ``real_time_factor``)
 _TIMING_FIELDS = ("sim_time_s", "wall_time_s", "first_tick_wall_s")
@@ -227,7 +228,7 @@ class RunResult(BaseModel):
     plan: str | None = Field(None, description="the plan's name")
     file_versions: dict[str, str] = Field(default_factory=dict,
                                           description="sha256 hex of every plan / skill / scene file used")
-    contacts: list[ContactField] = Field(default_factory=list, description="the contacts, in time order")
+    contacts: list[_ContactItem] = Field(default_factory=list, description="the contacts, in time order")
     estimates: dict[str, Any] = Field(default_factory=dict,
                                       description="edges, corners and values (world frame, m)")
     alignment: dict[str, float | None] = Field(default_factory=dict,
