@@ -6,13 +6,17 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import TYPE_CHECKING, Callable, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
 
 from explore.errors import ConfigError, UnreachablePoseError
 from explore.haptic import _kernels as _k
+
+if TYPE_CHECKING:
+    from explore.haptic.motion.arm import ArmModel
+    from explore.robot import Robot
 
 
 @dataclass
@@ -37,6 +41,38 @@ class _JointMove:
 class _JointMoves:
     """The joint-space moves of :class:`~explore.haptic.motion.controller.CartesianController`
     (a base class of it: the state it reads and writes is the controller's)."""
+
+    # the controller's state read and written here (set in CartesianController.__init__;
+    # declared for the type checker only)
+    robot: Robot
+    model: ArmModel
+    mode: str
+    _params: NDArray
+    _q_cmd: NDArray
+    _dq_cmd: NDArray
+    _lower: NDArray
+    _upper: NDArray
+    _vel_limit: NDArray
+    _posture: NDArray
+    _posture_goal: NDArray
+    _posture_moving: bool
+    _has_posture: bool
+    _e: NDArray
+    _vel: NDArray
+    _arrived: NDArray
+    _p_cmd: NDArray
+    _R_cmd: NDArray
+    _p_f1: NDArray
+    _R_f1: NDArray
+    _p_sm: NDArray
+    _R_sm: NDArray
+    _p_tgt: NDArray
+    _R_tgt: NDArray
+    _twist: tuple[NDArray, NDArray, str] | None
+    _jmove: _JointMove | None
+
+    if TYPE_CHECKING:
+        def _release_posture(self) -> None: ...
 
     def set_joint_target(self, q: NDArray | Sequence[float], speed_rad_s: float = 0.5,
                          accel_rad_s2: float = 1.0) -> None:
