@@ -165,7 +165,7 @@ def _bench_interpret(trials: int, seed: int, bar: Any) -> dict[str, Any]:
     acfg = ActiveConfig(sigma_m=SIGMA_M, sigma_angle_rad=SIGMA_ANGLE_RAD)
     master = np.random.default_rng(seed)
     radius = max(m.radius_m for m in models)
-    rows = []
+    rows: list[dict[str, Any]] = []
     t0 = time.perf_counter()
     step.update(description="trials, uniform and active touches")
     for _ in range(trials):

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -46,7 +46,7 @@ def _matrix_from_quat(q: FloatArray) -> FloatArray:
                       [2 * (xz - yw), 2 * (yz + xw), -x2 - y2 + z2 + w2]]])
 
 
-def _vec(x: object, n: int, name: str) -> FloatArray:
+def _vec(x: ArrayLike, n: int, name: str) -> FloatArray:
     if type(x) is np.ndarray and x.dtype == _F64 and x.shape == (n,):
         return x  # what asarray + reshape return for such an array: the array itself
     a = np.asarray(x, dtype=float).reshape(-1)
@@ -136,7 +136,7 @@ class Pose:
         inv = self.rotation.inv()
         return Pose(-inv.apply(self.position), inv.as_quat())
 
-    def _apply(self, v: NDArray) -> FloatArray:
+    def _apply(self, v: ArrayLike) -> FloatArray:
         """``Rotation.apply`` for one vector (3,) or a stack (N, 3): the same matmul calls
         scipy's Cython backend makes, on the cached matrix."""
         v = np.asarray(v, dtype=float)
@@ -148,11 +148,11 @@ class Pose:
             return np.matmul(self._matrix(), v, axes=[(-2, -1), (-1, -2), (-1, -2)])[0]
         return self.rotation.apply(v)  # other shapes: scipy's checks and messages
 
-    def transform_point(self, p: NDArray) -> FloatArray:
+    def transform_point(self, p: ArrayLike) -> FloatArray:
         """Map point(s) ``p`` (…, 3) from this pose's child frame to its parent frame."""
         return self._apply(p) + self.position
 
-    def transform_vector(self, v: NDArray) -> FloatArray:
+    def transform_vector(self, v: ArrayLike) -> FloatArray:
         return self._apply(v)
 
     def distance_to(self, other: "Pose") -> tuple[float, float]:

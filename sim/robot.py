@@ -54,7 +54,7 @@ class SimRobot:
         else:
             self.robot_file, self.folder = load_robot_file(robot)
         if tactile_spec is not None or ft_spec is not None:
-            update = {}
+            update: dict[str, TactileSensorSpec | ForceTorqueSensorSpec] = {}
             if tactile_spec is not None:
                 update["tactile"] = tactile_spec
             if ft_spec is not None:

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -67,7 +68,7 @@ def tilt_about_y(R: ArrayLike, tilt_rad: float) -> FloatArray:
     return np.asarray(R, dtype=float) @ Ry
 
 
-def pad_pose_touching(R: ArrayLike, pad_point_m: ArrayLike, world_point: ArrayLike,
+def pad_pose_touching(R: ArrayLike, pad_point_m: Sequence[float] | NDArray, world_point: ArrayLike,
                       clearance_m: float) -> Pose:
     """Pad pose with rotation ``R`` whose surface point ``pad_point_m`` (x, y in the pad
     frame) sits ``clearance_m`` before ``world_point`` along the pad normal."""

@@ -87,7 +87,7 @@ class TactileLike(Protocol):
     def as_dict(self) -> dict[str, Any]: ...
 
 
-def _vec(x: object, n: int, name: str) -> FloatArray:
+def _vec(x: ArrayLike, n: int, name: str) -> FloatArray:
     a = np.asarray(x, dtype=float).reshape(-1)
     if a.shape != (n,):
         raise ValueError(f"{name} must have {n} elements, got shape {np.shape(x)}")
@@ -256,6 +256,7 @@ def fuse(
             tactile_key = "tactile"
 
     if ts_contact:
+        assert tactile is not None  # ts_contact says so
         p = _vec(tactile.contact_position_m, 2, "tactile.contact_position_m")
         normal_w = -z_w
         if kinesthetic.in_contact:

@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 from functools import cached_property
-from typing import Iterable, Sequence
+from typing import Any, Iterable, Sequence, cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -79,7 +79,7 @@ class Profile:
     """
 
     def __init__(self, pieces: Iterable[Piece], height: float | None = None,
-                 home: tuple[float, float, float] = (0.0, 0.0, 0.0), *, name: str = "",
+                 home: Sequence[float] = (0.0, 0.0, 0.0), *, name: str = "",
                  normalise: bool = True, merge: bool = True) -> None:
         ps = list(pieces)
         if not ps:
@@ -126,7 +126,7 @@ class Profile:
     # -- constructors --------------------------------------------------------------
     @classmethod
     def polygon(cls, vertices: ArrayLike, fillets: float | Sequence[float] = 0.0,
-                height: float | None = None, **kw: object) -> "Profile":
+                height: float | None = None, **kw: Any) -> "Profile":
         """A polygon, with an optional fillet radius at each vertex (scalar: all)."""
         v = np.asarray(vertices, dtype=float)
         if v.ndim != 2 or v.shape[1] != 2 or len(v) < 3:
@@ -169,11 +169,11 @@ class Profile:
                 p2 = v[j] + nxt / np.linalg.norm(nxt) * cut[j]
                 pieces.append(Arc.from_sweep(b, p2, turns[j]))
         # rotate so the outline starts at vertex 0's outgoing side
-        return cls(pieces, height=height, **kw)  # type: ignore[arg-type]
+        return cls(pieces, height=height, **kw)
 
     @classmethod
     def rectangle(cls, width: float, depth: float, centre: ArrayLike = (0.0, 0.0),
-                  height: float | None = None, **kw: object) -> "Profile":
+                  height: float | None = None, **kw: Any) -> "Profile":
         cx, cy = _pt(centre)
         w, d = width / 2, depth / 2
         return cls.polygon([[cx - w, cy - d], [cx + w, cy - d], [cx + w, cy + d], [cx - w, cy + d]],
@@ -513,7 +513,8 @@ def _merge(pieces: tuple[Piece, ...]) -> tuple[Piece, ...]:
     def joinable(a: Piece, b: Piece) -> Piece | None:
         if isinstance(a, Segment) and isinstance(b, Segment):
             if abs(wrap_angle(b.heading - a.heading)) < 1e-9:
-                return Segment(a.start, b.end)
+                # Segment's __post_init__ turns the arrays into its (x, y) tuples
+                return Segment(cast("tuple[float, float]", a.start), cast("tuple[float, float]", b.end))
         if isinstance(a, Arc) and isinstance(b, Arc):
             if (a.sweep > 0) == (b.sweep > 0) and abs(a.radius - b.radius) <= 1e-9 * max(a.radius, 1e-3) \
                     and np.linalg.norm(a.centre - b.centre) <= 1e-9 * max(a.radius, 1e-3):

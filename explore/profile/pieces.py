@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Literal, Union
+from typing import Literal, Sequence, Union, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -47,6 +47,10 @@ class ProfileError(ExploreError, ValueError):
     """
 
 
+@overload
+def wrap_angle(a: float) -> float: ...
+@overload
+def wrap_angle(a: ArrayLike) -> FloatArray | float: ...
 def wrap_angle(a: ArrayLike) -> FloatArray | float:
     """Wrap angle(s) into (−π, π]."""
     w = np.pi - np.mod(np.pi - np.asarray(a, dtype=float), TWO_PI)
@@ -60,12 +64,12 @@ def _pt(p: ArrayLike) -> tuple[float, float]:
     return (float(a[0]), float(a[1]))
 
 
-def _polar(p: ArrayLike) -> tuple[float, float]:
+def _polar(p: Sequence[float] | NDArray) -> tuple[float, float]:
     x, y = float(p[0]), float(p[1])
     return (math.hypot(x, y), math.atan2(y, x))
 
 
-def _fmt(p: ArrayLike) -> str:
+def _fmt(p: Sequence[float] | NDArray) -> str:
     return f"({float(p[0]):.6g}, {float(p[1]):.6g})"
 
 
@@ -151,7 +155,7 @@ class Segment:
         """(distance, closest point, t) for points (N, 2)."""
         a, b = self.start, self.end
         ab = b - a
-        t = np.clip(((pts - a) @ ab) / max(ab @ ab, 1e-300), 0.0, 1.0)
+        t = np.clip(((pts - a) @ ab) / max(float(ab @ ab), 1e-300), 0.0, 1.0)
         q = a + t[:, None] * ab
         return np.linalg.norm(pts - q, axis=1), q, t
 
@@ -270,7 +274,7 @@ class Arc:
 
     @classmethod
     def circle(cls, centre: ArrayLike, radius: float, start_angle: float = 0.0) -> "Arc":
-        return cls(tuple(_pt(centre)), radius, start_angle, TWO_PI)
+        return cls(_pt(centre), radius, start_angle, TWO_PI)
 
     # -- geometry ------------------------------------------------------------------
     @property
@@ -313,7 +317,7 @@ class Arc:
         ang = self.start_angle + np.asarray(t, dtype=float) * self.sweep
         return self.centre + self.radius * np.stack([np.cos(ang), np.sin(ang)], axis=-1)
 
-    def heading_at(self, t: ArrayLike) -> FloatArray:
+    def heading_at(self, t: ArrayLike) -> FloatArray | float:
         return wrap_angle(self.heading_in + np.asarray(t, dtype=float) * self.sweep)
 
     def n_chords(self, chord_tol: float) -> int:
@@ -335,7 +339,7 @@ class Arc:
         c = _rot2(phi) @ self.centre + np.array([x, y])
         return Arc(tuple(c), self.radius, self.start_angle + phi, self.sweep)
 
-    def _in_range(self, ang: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def _in_range(self, ang: FloatArray) -> tuple[NDArray[np.bool_], FloatArray]:
         """(is the polar angle within the arc, fraction t along it)."""
         if self.sweep > 0:
             rel = np.mod(ang - self.start_angle, TWO_PI)

@@ -8,7 +8,7 @@ import math
 import re
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Annotated, Literal, Union
+from typing import Annotated, Literal, Union, cast
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -180,7 +180,8 @@ class ProfileShape(StrictModel):
             for i, pc in enumerate(self.path):
                 try:
                     if isinstance(pc, LinePiece):
-                        piece: Piece = Segment(cur, pc.to)
+                        # Segment's __post_init__ turns the array into its (x, y) tuple
+                        piece: Piece = Segment(cast("tuple[float, float]", cur), pc.to)
                     else:
                         piece = pc.build(cur)
                 except ProfileError as exc:

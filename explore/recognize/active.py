@@ -188,7 +188,7 @@ def choose_touch(its: Sequence[Interpretation], models: Sequence[RecognitionMode
     return best
 
 
-def random_touch(rng: np.random.Generator, centre: Sequence[float], radius_m: float,
+def random_touch(rng: np.random.Generator, centre: Sequence[float] | NDArray, radius_m: float,
                  standoff_m: float = 0.05) -> Touch:
     """Uniform baseline: a random approach direction and a lateral offset uniform over
     ±``radius_m`` about ``centre``."""

@@ -35,12 +35,12 @@ import math
 import time
 from collections import deque
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any, Sequence, cast
 
 import numpy as np
 from numpy.typing import NDArray
 
-from explore.profile import wrap_angle
+from explore.profile import Arc, wrap_angle
 from explore.recognize.features import FeatureKind, TactileFeature
 from explore.recognize.models import ContactSamples, RecognitionModel
 
@@ -110,7 +110,7 @@ class Candidate:
     step_rad: float
     step_m: FloatArray  # (n,)
     samples: ContactSamples | None = None
-    alive: NDArray[np.bool_] = field(default=None)  # type: ignore[assignment]
+    alive: NDArray[np.bool_] = field(default=None)  # type: ignore[arg-type]  # None: __post_init__ fills it in
 
     def __post_init__(self) -> None:
         if self.alive is None:
@@ -239,9 +239,9 @@ class Interpreter:
         self._network_consistency(new=None if changed_old else len(self.nodes) - 1)
         self.update_times_s.append(time.perf_counter() - t0)
         t1 = time.perf_counter()
-        n = len(self.interpretations())
+        n_interp = len(self.interpretations())
         self.listing_times_s.append(time.perf_counter() - t1)
-        return n
+        return n_interp
 
     def add_free_space(self, sweep: Sweep) -> int:
         """Add free space (e.g. a touch that met nothing); returns the interpretation count."""
@@ -425,17 +425,17 @@ class Interpreter:
         for (obj, labs), items in groups.items():
             res = np.array([r for r, _ in items])
             vals = np.array([v for _, v in items])
-            b = int(np.argmin(res))
-            score = float(res[b])
+            bi = int(np.argmin(res))
+            score = float(res[bi])
             if len(self.nodes) > 1:
                 # placement: the joint least-squares fit over all features and free space;
                 # rank: its χ² (not the pairwise distance of the best grid sample)
-                (th, x, y), chi2, dof = self._refine(obj, labs, vals[b], vals)
+                (th, x, y), chi2, dof = self._refine(obj, labs, vals[bi], vals)
                 if dof > 0 and chi2 > self._chi2_limit(dof):
                     continue  # no placement fits all features jointly
                 score = chi2
             else:
-                th, x, y = vals[b]
+                th, x, y = vals[bi]
             out.append(Interpretation(self.models[obj].name, obj, labs, float(th), float(x), float(y),
                                       score, vals))
         out.sort(key=lambda it: (it.residual, it.object_name, it.elements))
@@ -513,7 +513,7 @@ class Interpreter:
                     out.append(float(nrm @ (cp - a)) / f.sigma_m)
                     out.append(float(wrap_angle(f.phi_p - hd)) / f.sigma_angle_rad)
                 else:  # curved: on the circle, pad tangent there
-                    arc = m.surfaces[cs.element].piece
+                    arc = cast(Arc, m.surfaces[cs.element].piece)  # a curved surface's piece
                     cc = R @ arc.centre + t
                     r = cp - cc
                     out.append((float(np.linalg.norm(r)) - arc.radius) / f.sigma_m)
