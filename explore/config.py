@@ -16,6 +16,7 @@ from typing import Any, Iterable, Mapping, TypeVar
 
 import yaml
 from pydantic import BaseModel, ConfigDict, ValidationError
+from pydantic_core import ErrorDetails
 
 from explore.errors import ConfigError, Location, _relpath, did_you_mean
 
@@ -312,13 +313,13 @@ def _data_loc(err: Mapping[str, Any], doc: YamlDocument, base: KeyPath) -> tuple
     return tuple(data_loc)
 
 
-def _error_groups(exc: ValidationError, doc: YamlDocument, base: KeyPath) -> list[list[dict]]:
+def _error_groups(exc: ValidationError, doc: YamlDocument, base: KeyPath) -> list[list[ErrorDetails]]:
     """pydantic's errors grouped by place: a union reports one error per branch at the same
     place (one problem); errors at unrelated places are separate problems. A misspelt key
     shows up as "unknown" + "missing": the unknown one comes first, it says more."""
     errors = exc.errors(include_url=False)
     errors.sort(key=lambda e: 0 if e["type"] == "extra_forbidden" else 1)
-    groups: list[tuple[tuple[Any, ...], list[dict]]] = []
+    groups: list[tuple[tuple[Any, ...], list[ErrorDetails]]] = []
     for e in errors:
         here = _data_loc(e, doc, base)
         for where, members in groups:
@@ -352,7 +353,7 @@ def format_validation_error(
 
 
 def _format_group(
-    errors: list[dict], model: type[BaseModel], doc: YamlDocument, base: KeyPath = ()
+    errors: list[ErrorDetails], model: type[BaseModel], doc: YamlDocument, base: KeyPath = ()
 ) -> ConfigError:
     """One located :class:`ConfigError` for the errors pydantic reports at one place."""
     err = errors[0]

@@ -74,7 +74,7 @@ def parse_fault_args(items: Sequence[str], base: FaultSpec | None = None) -> Fau
         key = err["loc"][0] if err["loc"] else "?"
         field = FaultSpec.model_fields.get(str(key))
         what = (field.description or "") if field is not None else ""
-        raise ConfigError(f"--fault {key}={update.get(key)}: {err['msg'].lower()}"
+        raise ConfigError(f"--fault {key}={update.get(str(key))}: {err['msg'].lower()}"
                           + (f" ({key}: {what})" if what else "")) from None
 
 
@@ -128,7 +128,7 @@ class FaultInjector:
         if spec.ft_saturation_n is not None:
             frac = spec.ft_saturation_n / np.asarray(ft_spec.force_range_n, dtype=float)
             t_range = np.asarray(ft_spec.torque_range_nm, dtype=float) * float(np.min(frac))
-            self._sat = np.concatenate([np.full(3, spec.ft_saturation_n), t_range])
+            self._sat: np.ndarray | None = np.concatenate([np.full(3, spec.ft_saturation_n), t_range])
         else:
             self._sat = None
         self._last_frame: TactileFrame | None = None

@@ -143,6 +143,7 @@ class ForceTorqueSensor:
             j = 0
         self._drift_next = j + 1
         x = self._drift
+        assert x is not None  # called only with a drift (reading())
         x *= self._drift_a
         x += self._drift_b * self._drift_eps[j]
         return x

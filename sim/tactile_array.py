@@ -106,7 +106,7 @@ def _axis_cells(n: int, pitch: float, offset: float, half_pad: float, s: int
     a0 = offset - n * pitch / 2.0
     centres = list(a0 + (np.arange(n * s) + 0.5) * h)
     widths = [h] * (n * s)
-    index = list(np.arange(n * s) // s)
+    index: list[int | np.integer] = list(np.arange(n * s) // s)
     lo_border = a0 + half_pad  # from the pad edge -half_pad up to a0
     hi_border = half_pad - (a0 + n * pitch)
     for side, border in ((-1, lo_border), (1, hi_border)):
@@ -304,6 +304,7 @@ class TactileArray:
                 continue
             total += fn
             if depth is None:
+                assert res is not None  # a force > 0 had the rays cast
                 depth, key = self._depth_and_key(res)
                 self._last_depth = depth
             hit = key == k
@@ -321,7 +322,7 @@ class TactileArray:
             self.last_taxel_force_n = out
             return out, True
         a = self._active
-        taxel = np.bincount(self._active_taxel, share[a], minlength=self._n_taxels)
+        taxel: NDArray = np.bincount(self._active_taxel, share[a], minlength=self._n_taxels)
         if not self._psf_is_identity:
             taxel = self._psf @ taxel
         out = taxel.reshape(self.spec.rows, self.spec.cols)

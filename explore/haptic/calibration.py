@@ -50,6 +50,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from types import MappingProxyType
+from typing import cast
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -141,7 +142,8 @@ def _tactile_unloaded(frames: NDArray, threshold: float) -> NDArray:
     recording (stuck) are not looked at."""
     flat = frames.reshape(len(frames), -1)
     changing = np.ptp(flat, axis=0) > 0 if len(flat) else np.ones(flat.shape[1], dtype=bool)
-    return (flat[:, changing] < threshold).all(axis=1)
+    # all(axis=1) of a 2-D array is an array (numpy's stubs say "or a bool")
+    return cast(NDArray, (flat[:, changing] < threshold).all(axis=1))
 
 
 def zeroed_normal_force(force_z_n: ArrayLike, frames: ArrayLike, threshold_counts: float

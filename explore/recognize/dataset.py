@@ -122,7 +122,7 @@ def write_manifest(folder: str | Path, runs: Sequence[TactileRun] | Sequence[dic
     keys object, label, run, split, n_frames)."""
     entries = []
     for r in runs:
-        d = r if isinstance(r, dict) else {"object": r.object, "label": r.label, "run": r.run,
+        d: dict[str, Any] = r if isinstance(r, dict) else {"object": r.object, "label": r.label, "run": r.run,
                                            "split": r.split, "n_frames": r.n_frames}
         entries.append({"file": run_file(d["object"], int(d["run"])), "object": d["object"],
                         "label": int(d["label"]), "run": int(d["run"]), "split": d["split"],

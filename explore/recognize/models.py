@@ -39,7 +39,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Literal, Sequence
+from typing import Iterable, Literal, Sequence, cast
 
 import numpy as np
 from numpy.typing import NDArray
@@ -257,7 +257,8 @@ class _Clearance:
         pts = (p[:, None, :] + (self.s[None, :, None] + off[:, None, None]) * u[:, None, :]
                + n_out[:, None, :] * self.cfg.clearance_m)
         inside = self.prof.contains(pts.reshape(-1, 2)).reshape(len(h), -1)
-        return ~inside.any(axis=1)
+        # any(axis=1) of a 2-D array is an array (numpy's stubs say "or a bool")
+        return cast("NDArray[np.bool_]", ~inside.any(axis=1))
 
 
 def _side_samples(s: Surface, cfg: ModelConfig, check: _Clearance) -> list[ContactSamples]:

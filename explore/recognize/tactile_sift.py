@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 try:  # the compiled path (numba); the numpy path below stays as the reference and fallback
     from explore.recognize.bow_sift_kernel import describe_kernel as _kernel
 except Exception:  # pragma: no cover - numba missing or failing to compile
-    _kernel = None
+    _kernel = None  # type: ignore[assignment]  # the module-level fallback: the numpy path
 
 __all__ = [
     "DESCRIPTOR_DIMS",
@@ -206,7 +206,7 @@ def _dominant_orientation(mag: NDArray, ang: NDArray, wgx: NDArray, wgy: NDArray
     f = pos - np.floor(pos)
     b1 = (b0 + 1) % _ORI_BINS
     rows = np.repeat(np.arange(p) * _ORI_BINS, mag.shape[1]).reshape(mag.shape)
-    hist = np.bincount((rows + b0).ravel(), (mag * (1.0 - f)).ravel(), minlength=p * _ORI_BINS)
+    hist: NDArray = np.bincount((rows + b0).ravel(), (mag * (1.0 - f)).ravel(), minlength=p * _ORI_BINS)
     hist += np.bincount((rows + b1).ravel(), (mag * f).ravel(), minlength=p * _ORI_BINS)
     hist = hist.reshape(p, _ORI_BINS)
     # smooth circularly ([1, 1, 1] / 3 twice, as Lowe's implementation does six times)
