@@ -10,6 +10,7 @@ of taxel coordinates (taxel units, centred on the array).
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -184,7 +185,7 @@ class EdgeFitter:
         return self._circle_sq_le(pix, circle, self.round_tol_taxels ** 2 * pix.size)
 
     def boundary_edges(self, m: NDArray, overshoot_m: float,
-                       geo: list[tuple[float, ...]] | None = None) -> list[BoundaryEdge]:
+                       geo: list[tuple] | None = None) -> list[BoundaryEdge]:
         """Seed 000's boundary edges of a flat bool mask (n,), the overshoot known; ``geo``, if
         given, receives per edge the plain floats (start, direction, point, surface normal),
         its power sums and its taxels' flat indices.
@@ -244,7 +245,7 @@ class EdgeFitter:
                 for s0, sz, P, fit in zip(starts, sizes, Pl, fits, strict=True) if sz >= mn]
 
     def _edge(self, idx_o: NDArray, seg: list[int], s0: int, P: list[float], fit: tuple[float, ...],
-              shift: float, closed: bool, geo: list[tuple[float, ...]] | None) -> BoundaryEdge:
+              shift: float, closed: bool, geo: list[tuple] | None) -> BoundaryEdge:
         """One :class:`BoundaryEdge` of :meth:`boundary_edges`: the taxels ``seg`` (flat
         indices; ``idx_o[s0:]`` as an array), their power sums ``P`` and line fit, the line
         moved ``shift`` taxels along the outward normal; its entry appended to ``geo``."""
@@ -464,6 +465,7 @@ def _best_split(Z: NDArray, nsp: int) -> tuple[int, float, float, float]:
             cost = za[0] * la + zb[0] * lb
             if best is None or cost < best[3]:
                 best = (j, la, lb, cost)
+        assert best is not None  # nsp >= 1 split points
         return best
     cnt = Z[:, :1]  # the taxel counts t and n − t
     M = Z[:, 1:6] / cnt  # means of u, v, uu, uv, vv
@@ -503,7 +505,7 @@ def _directions_cos(sa: list[float], sb: list[float], near: float) -> float:
     return abs(float(D[0] @ D[1]))
 
 
-def _kasa(s: NDArray, cu: float, cv: float, suu: float, suv: float, svv: float) -> tuple[float, float, float]:
+def _kasa(s: Sequence[float] | NDArray, cu: float, cv: float, suu: float, suv: float, svv: float) -> tuple[float, float, float]:
     """Algebraic (Kasa) circle fit from raw power sums; (radius, centre u, centre v), taxels.
 
     Minimises Σ (u² + v² + D u + E v + F)² in coordinates centred on the taxels' mean, which

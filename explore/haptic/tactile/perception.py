@@ -255,10 +255,13 @@ class TactilePerception:
         status = o[0]
         if status == 2.0:  # a decision for numpy: the Python reference
             if V is None:
+                assert counts is not None  # V is None: the kernel calibrated counts
                 V = g.lut.take(counts.reshape(-1), axis=0, mode="clip")
             return self._features_py(V, fault, time_s, sequence)
         if status == 0.0:
             return self._no_contact(pressure, fault, time_s, sequence, o[1], o[2], int(o[3]), int(o[4]))
+        ept: NDArray | None
+        edir: NDArray | None
         if o[39] != 0.0:  # an edge line
             ept, edir, eang = out[17:19], out[19:21], o[35]
         else:
@@ -586,6 +589,7 @@ class TactilePerception:
         if f._packed is not None:  # computed with the features; only the objects are left
             out, o, rc = f._packed
             return edges_from_packed(out, o, rc, self._fitter.curvature_unit_m)
+        assert f.pressure_pa is not None  # TactileFeatures.boundary_edges: packed or an image
         return self._fitter.boundary_edges(f.pressure_pa.reshape(-1) > 0.0,
                                           self.geometry.edge_overshoot_m(f.max_pressure_pa))
 
