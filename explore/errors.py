@@ -77,7 +77,7 @@ class UnreachablePoseError(IKError):
     """The requested pose lies outside the arm's reach or joint limits."""
 
 
-def did_you_mean(word: str, choices: Iterable[str]) -> str:
+def did_you_mean(word: str, choices: Iterable[object]) -> str:
     """`` (did you mean 'x'?)`` for the closest of ``choices``, or a list of the valid ones."""
     choices = sorted(set(str(c) for c in choices))
     close = get_close_matches(str(word), choices, n=1, cutoff=0.6)

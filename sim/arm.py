@@ -281,14 +281,15 @@ def _absolute_mesh_paths(root: ET.Element, src: Path) -> None:
 
 def _remove_below(root: ET.Element, links: dict[str | None, ET.Element], flange_link: str) -> None:
     """Remove the joints and links below ``flange_link`` (the gripper, fingers, ...)."""
-    children: dict[str, list[ET.Element]] = {}
+    children: dict[str | None, list[ET.Element]] = {}
     for j in root.findall("joint"):
-        children.setdefault(j.find("parent").get("link"), []).append(j)
-    stack = [flange_link]
+        # a URDF joint has its <parent> and <child> (the URDF parsers check; ET's find may say None)
+        children.setdefault(j.find("parent").get("link"), []).append(j)  # type: ignore[union-attr]
+    stack: list[str | None] = [flange_link]
     while stack:
         name = stack.pop()
         for j in children.get(name, []):
-            child = j.find("child").get("link")
+            child = j.find("child").get("link")  # type: ignore[union-attr]  # see above
             root.remove(j)
             if child in links:
                 root.remove(links[child])
@@ -389,7 +390,8 @@ def build_arm_urdf(robot: RobotFile, folder: Path, cache_dir: Path | None = None
         mass_kg=total,
         com_in_ft_m=com_surface * _PAD_SURFACE_MASS_KG / total,
     )
-    return ArmURDF(out, robot.flange_link, geometry, t_pad, movable, kinematic)
+    # URDF joints are named (the URDF parsers check; ET's get may say None)
+    return ArmURDF(out, robot.flange_link, geometry, t_pad, movable, kinematic)  # type: ignore[arg-type]
 
 
 def _write_once(out: Path, text: str) -> Path:

@@ -37,6 +37,7 @@ import tempfile
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Sequence
 
 import numpy as np
 import pybullet as p
@@ -209,7 +210,7 @@ class TestingRig:
 
     # --- scene -------------------------------------------------------------------------
 
-    def _add_object(self, shape: int, position: tuple[float, float, float]) -> int:
+    def _add_object(self, shape: int, position: Sequence[float]) -> int:
         cid = self.client
         body = p.createMultiBody(0.0, shape, basePosition=position, physicsClientId=cid)
         p.setCollisionFilterGroupMask(body, -1, WORLD_GROUP, WORLD_MASK, physicsClientId=cid)

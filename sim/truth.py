@@ -21,7 +21,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 import numpy as np
 from numpy.typing import NDArray
@@ -184,12 +184,12 @@ class TrueObject:
     pose: Pose
 
 
-def box_truth(name: str, size: tuple[float, float, float], pose: Pose) -> TrueBox:
+def box_truth(name: str, size: Sequence[float], pose: Pose) -> TrueBox:
     """The corners, edges and faces of a box of ``size`` at ``pose`` (world)."""
     h = np.asarray(size, dtype=float) / 2
     R, c = pose.R, pose.position
     signs = [(sx, sy, sz) for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)]
-    corner = {s: c + R @ (np.array(s) * h) for s in signs}
+    corner: dict[tuple[int, ...], NDArray] = {s: c + R @ (np.array(s) * h) for s in signs}
     edges: list[TrueEdge] = []
     for axis in range(3):  # edges along local axis, at the 4 sign pairs of the other two
         o1, o2 = [k for k in range(3) if k != axis]

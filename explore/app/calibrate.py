@@ -87,7 +87,7 @@ def read_press_recording(path: str | Path, topics: dict[str, str] | None = None)
         wt: list[float] = []
         tc, wc = have[names["tactile"]], have[names["wrench"]]
         for conn, _, raw in reader.messages(connections=[tc, wc]):
-            msg = reader.deserialize(raw, conn.msgtype)
+            msg: Any = reader.deserialize(raw, conn.msgtype)  # a sensor_msgs Image or a WrenchStamped
             t = msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
             if conn is tc:
                 dtype = _ENCODINGS.get(msg.encoding)
