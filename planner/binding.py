@@ -6,7 +6,7 @@ files added), and the check of every skill leaf's name and parameters against it
 """
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Protocol, TypeVar, runtime_checkable
 
 from explore.config import Problems
 from explore.errors import ConfigError, Location, did_you_mean
@@ -37,7 +37,10 @@ class SkillSource(Protocol):
         """A fresh runner of ``name`` with parameters from :meth:`bind`."""
 
 
-def plan_library(plan: PlanFile, library: "SkillSource") -> "SkillSource":
+_Source = TypeVar("_Source", bound=SkillSource)
+
+
+def plan_library(plan: PlanFile, library: _Source) -> _Source:
     """``library`` with the plan's own skill files (``skills:``) added, or ``library`` itself."""
     if not plan.skill_files:
         return library

@@ -261,8 +261,7 @@ class _TreeParser:
         source = data.get("params_from")
         if source is not None or "params_from" in data:
             where = doc.location(path + ("params_from",), "params_from")
-            _check_variable_name(source, where, "params_from variable")
-            self.params_from.append((source, where))
+            self.params_from.append((_check_variable_name(source, where, "params_from variable"), where))
         return SkillNode(location=loc, label=label, skill=name, params=dict(params),
                          params_location=params_loc, param_locations=param_locs,
                          params_from=source)
@@ -364,7 +363,7 @@ def _resolve_include(source: str, here: Path, loc: Location) -> Path:
 def _header(doc: YamlDocument, model: type[StrictModel], kind: str) -> Any:
     data = doc.data
     if isinstance(data, Mapping) and data.get("kind") not in (None, kind):
-        other = data.get("kind")
+        other: Any = data.get("kind")
         why = {
             ("plan", "subtree"): "this file is a subtree: include it from a plan ('include: NAME')",
             ("subtree", "plan"): "a plan cannot be included: include a file with 'kind: subtree'",

@@ -196,8 +196,8 @@ def make_context(clock: FakeClock | None = None, tool_pose: Pose | None = None,
 def make_contact(kind: ContactKind | str = ContactKind.TS, position_w: Sequence[float] = (0.5, 0.0, 0.25),
                  time_s: float = 0.0, sigma_m: float = 0.001, safe: bool = True) -> Contact:
     """A contact at ``position_w`` with the normal pointing up."""
-    return Contact(time_s=time_s, kind=ContactKind(kind), position_w=list(position_w),
-                   normal_w=[0.0, 0.0, 1.0], force_n=8.0, position_pad_m=[0.0, 0.0],
+    return Contact(time_s=time_s, kind=ContactKind(kind), position_w=np.array(position_w, dtype=float),
+                   normal_w=np.array([0.0, 0.0, 1.0]), force_n=8.0, position_pad_m=np.array([0.0, 0.0]),
                    sigma_m=sigma_m, safe=safe)
 
 

@@ -114,7 +114,7 @@ def trip_line(trip: Mapping[str, Any]) -> str:
     return f"{who}{at}: {trip.get('reason') or trip.get('kind') or 'tripped'}"
 
 
-def run_status(status: str, safety_trips: Iterable[Mapping[str, Any]]) -> tuple[str, list[str]]:
+def run_status(status: RunStatus, safety_trips: Iterable[Mapping[str, Any]]) -> tuple[RunStatus, list[str]]:
     """The status rule: a ``"success"`` run with any safety trip is ``"degraded"`` (its tree
     succeeded only because a decorator hid the tripped skill, or the trip came between
     skills); returns ``(status, degraded_reasons)``. Other statuses stay as they are."""

@@ -49,7 +49,7 @@ import py_trees
 from explore.app.progress import RunProgress, RunTimes, run_key, run_progress
 from explore.app.rawlog.run import finish_log, run_record, start_run_log
 from explore.app.recorder import Recorder
-from explore.app.results import RunResult, write_result_json
+from explore.app.results import RunResult, RunStatus, write_result_json
 from explore.app.startup import seconds_since_process_start
 from explore.app.summary_png import SUMMARY_PNG, write_run_summary
 from explore.app.trace import RunTrace
@@ -276,12 +276,13 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
         faults = faults.merged(opts.faults)
 
     wall0 = time.perf_counter()
-    status, reason = "error", None
+    status: RunStatus = "error"
+    reason: str | None = None
     runtime: Runtime | None = None
     recorder: Recorder | None = None
     tree = None
     panel: TreePanel | None = None
-    robot = None
+    robot: SimRobot | FaultyRobot | None = None
     rawlog = None                 # the LoggingRobot around robot (RunOptions.log)
     first_tick_s: float | None = None  # process start → first control tick (explore.app.startup)
     report: dict[str, Any] = {}   # what registered behaviours report (planner.registry)
@@ -396,7 +397,7 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
     return result
 
 
-def _run_result(status: str, reason: str | None, *, plan: PlanFile, library: SkillLibrary,
+def _run_result(status: RunStatus, reason: str | None, *, plan: PlanFile, library: SkillLibrary,
                 opts: RunOptions, seed: int, scene_path: Path, robot_path: Path, runtime: Runtime | None,
                 robot: Any, rawlog: Any, panel: TreePanel | None, report: dict[str, Any], rrd: str | Path | None,
                 pngs: list[Path], sim_time: float, wall: float, first_tick_s: float | None) -> RunResult:

@@ -35,7 +35,7 @@ import textwrap
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence, cast
 
 import numpy as np
 from scipy.spatial import ConvexHull, QhullError
@@ -97,7 +97,7 @@ class ObjectOutline:
     name: str
     solids: list[np.ndarray] = field(default_factory=list)
     lines: list[np.ndarray] = field(default_factory=list)
-    color: tuple[float, float, float, float] = (0.7, 0.7, 0.75, 1.0)
+    color: tuple[float, ...] = (0.7, 0.7, 0.75, 1.0)  # RGBA
     table: bool = False
 
 
@@ -340,7 +340,7 @@ def _draw_view(ax: "Axes", view: _View, result: Mapping[str, Any], trace: RunTra
     lo, hi = pts.min(axis=0), pts.max(axis=0)
     lo, hi = lo - np.maximum(0.1 * (hi - lo), 0.02), hi + np.maximum(0.1 * (hi - lo), 0.02)
     # equal scales that fill the axes box: widen the short side about the centre
-    pos, (fw, fh) = ax.get_position(), ax.figure.get_size_inches()
+    pos, (fw, fh) = ax.get_position(), cast("Figure", ax.figure).get_size_inches()  # a subplot's: a Figure
     box = (pos.width * fw) / (pos.height * fh)
     span, mid = hi - lo, 0.5 * (hi + lo)
     if span[0] / span[1] < box:
@@ -412,8 +412,8 @@ def _draw_scores(ax: "Axes", result: Mapping[str, Any], trace: RunTrace | None, 
             drawn = True
     if not drawn:
         final = {k: v for k, v in (result.get("alignment") or {}).items() if isinstance(v, (int, float))}
-        for name, v in final.items():
-            ax.plot([t_end], [v], "o", gid=f"score:{name}", label=f"{name} (final)")
+        for name, val in final.items():
+            ax.plot([t_end], [val], "o", gid=f"score:{name}", label=f"{name} (final)")
             drawn = True
     if drawn:
         ax.legend(loc="upper left", fontsize=8, ncol=6, framealpha=0.8)

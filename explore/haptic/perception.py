@@ -112,6 +112,7 @@ class HapticLayer:
         if new_sample and self.health.ft_fault is None:  # a NaN, saturated or frozen sample is no zero
             self._follow_ft_zero(tool, tac, now)
         tactile = None if self.sensors == "fts" else tac
+        assert self._kin is not None  # set by the first sample (new_sample)
         contact = self.health.contact(fuse(tactile, self._kin, tool))
         if self.sensors == "ts" and contact is not None and contact.kind is ContactKind.FTS:
             contact = None

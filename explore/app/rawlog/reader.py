@@ -28,7 +28,7 @@ import json
 import tempfile
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any, Iterator, overload
 
 import numpy as np
 from numpy.typing import NDArray
@@ -136,9 +136,9 @@ def _iter_mcap(path: Path, wanted: set[str], out_meta: dict, out_att: dict,
             topics_found[ch.topic] = schema.name if schema is not None else "?"
         if summary.statistics is not None:
             for cid, n in summary.statistics.channel_message_counts.items():
-                ch = summary.channels.get(cid)
-                if ch is not None:
-                    counts[ch.topic] = counts.get(ch.topic, 0) + int(n)
+                counted = summary.channels.get(cid)
+                if counted is not None:
+                    counts[counted.topic] = counts.get(counted.topic, 0) + int(n)
         for m in reader.iter_metadata():
             out_meta[m.name] = dict(m.metadata)
         for a in reader.iter_attachments():
@@ -500,6 +500,10 @@ class ReplayRobot:
             frames.append(TactileFrame._trusted(counts, t, spec, int(seq)))
         return frames
 
+    @overload
+    def _poses(self, key: str, child: str) -> tuple[NDArray, NDArray, NDArray]: ...
+    @overload
+    def _poses(self, key: None, child: str) -> tuple[NDArray | None, NDArray, NDArray]: ...
     def _poses(self, key: str | None, child: str) -> tuple[NDArray | None, NDArray, NDArray]:
         """A frame's pose per tick: tf world→child, else the ``key`` topic (PoseStamped)."""
         tf = self.log.streams.get("tf")
