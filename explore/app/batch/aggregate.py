@@ -19,7 +19,7 @@ import json
 import math
 from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 from explore.app.batch.executor import EpisodeRecord
 from explore.errors import ConfigError
@@ -189,8 +189,9 @@ def plot_metric(rows: list[dict[str, Any]], metric: str, axis: str, path: str | 
         raise ConfigError(f"cannot plot {metric!r}: it has no numeric values")
     keys = list(groups)
     numeric = all(_as_float(k) is not None for k in keys)
-    keys.sort(key=lambda k: (_as_float(k) if numeric else str(k)))
-    xs = [_as_float(k) if numeric else i for i, k in enumerate(keys)]
+    # numeric: every key has a float (cast: the checker does not follow `numeric`)
+    keys.sort(key=lambda k: (cast(float, _as_float(k)) if numeric else str(k)))
+    xs = [cast(float, _as_float(k)) if numeric else i for i, k in enumerate(keys)]
     fig, ax = plt.subplots(figsize=(6.4, 4.0), dpi=100)
     for x, k in zip(xs, keys, strict=False):
         ys = groups[k]

@@ -10,7 +10,7 @@ import argparse
 import functools
 import tempfile
 from pathlib import Path
-from typing import Callable
+from typing import Any, Callable
 
 from explore.app.cli.output import _print_json
 from explore.config import ConfigErrors, Problems, ShippedFiles, load_model, load_yaml
@@ -154,7 +154,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
         paths.extend(shipped_files())
     if not paths:
         raise ConfigError("give one or more files to validate, or --all")
-    files: list[dict[str, object]] = []
+    files: list[dict[str, Any]] = []
     for path in paths:
         warnings: list[str] = []
         try:
@@ -173,7 +173,7 @@ def _cmd_validate(args: argparse.Namespace) -> int:
             if not problems:
                 print(f"ok      {kind:<7} {path}")
     bad = sum(1 for f in files if not f["ok"])
-    n_problems = sum(len(f["problems"]) for f in files)  # type: ignore[arg-type]
+    n_problems = sum(len(f["problems"]) for f in files)
     if args.json:
         _print_json({"files": files, "valid": len(files) - bad, "invalid": bad, "problems": n_problems})
     else:

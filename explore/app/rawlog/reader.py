@@ -458,7 +458,7 @@ class ReplayRobot:
         self._pose_cache: dict[tuple[int, int], Pose] = {}
 
     # -- set-up --------------------------------------------------------------------------
-    def _urdf(self, folder: Path | None) -> Path | None:
+    def _urdf(self, folder: Path | None) -> Path:
         data = self.log.attachments.get(URDF_ATTACHMENT)
         self.has_arm = data is not None
         if data is None:  # a bag from elsewhere: no arm to draw, the pad and its readings are

@@ -201,8 +201,10 @@ class Recorder:
                 warnings.warn(f"recorder: cannot draw scene object {obj.get('name')!r}: {exc}",
                               stacklevel=2)
 
-        _send_blueprint(rec, self._app_id if self._owns_stream else str(rec.get_application_id()),
-                        self.blueprint())
+        # rerun binds its module function get_application_id(recording) as this method: the
+        # stream is the argument, which its annotations do not show
+        app_id = self._app_id if self._owns_stream else str(rec.get_application_id())  # type: ignore[misc]
+        _send_blueprint(rec, app_id, self.blueprint())
         self._alloc(robot)
 
     def blueprint(self) -> rrb.Blueprint:
