@@ -84,7 +84,7 @@ def evaluate(data: _Data, dn: int, sp: int, k: int, ms: tuple[int, ...], *, reps
     """Mean accuracy per m over ``reps`` dictionaries × ``trials`` trials per object."""
     train, test = data.descriptors(dn, sp)
     n_obj = len(train)
-    acc = {m: [] for m in ms}
+    acc: dict[int, list[float]] = {m: [] for m in ms}
     conf = np.zeros((n_obj, n_obj))
     all_train = np.concatenate([d.reshape(-1, dn) for d in train])
     for r in range(reps):

@@ -100,7 +100,9 @@ def bench_contacts(seed: int = 0, ft_sensor: str = "ftc50_40", progress: bool = 
         fts_refs = [np.array([x, s * by]) for s in (-1, 1) for x in np.arange(-0.02, 0.0201, 0.01)]
         fts_refs += [np.array([s * bx, y]) for s in (-1, 1) for y in (-0.005, 0.0, 0.005)]
 
-        ts_err, fts_err, kinds = [], [], {"ts_refs": {}, "fts_refs": {}}
+        ts_err: list[float] = []
+        fts_err: list[float] = []
+        kinds: dict[str, dict[str, int]] = {"ts_refs": {}, "fts_refs": {}}
         missed_ts = missed_fts = 0
         presses.update(completed=0, total=len(ts_refs) + len(fts_refs), description="TS references")
         for ref in ts_refs:

@@ -74,9 +74,9 @@ def _kinds(tr: Any) -> list[str]:
     return [contact_kind({"kind": c.kind.value, "features": c.features}) for c in tr.contacts]
 
 
-def _mean(xs: list[float]) -> float | None:
-    xs = [x for x in xs if x is not None and math.isfinite(x)]
-    return float(np.mean(xs)) if xs else None
+def _mean(xs: list[float | None]) -> float | None:
+    vals = [x for x in xs if x is not None and math.isfinite(x)]
+    return float(np.mean(vals)) if vals else None
 
 
 def _edge_errors(edge: dict[str, Any], a: np.ndarray, b: np.ndarray) -> tuple[float, float]:

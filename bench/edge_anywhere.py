@@ -126,7 +126,7 @@ class _Reach:
         model, data = self.arm.model, self.arm.model.createData()
         pin.forwardKinematics(model, data, q)
         pin.updateFramePlacements(model, data)
-        points = []
+        points: list[np.ndarray] = []
         for f, frame in enumerate(model.frames):
             a = data.oMf[f].translation
             b = data.oMi[frame.parentJoint].translation

@@ -15,7 +15,7 @@ reason where there is one), for the run's recording and ``result.json``.
 from __future__ import annotations
 
 import logging
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 from pydantic import ValidationError
@@ -133,7 +133,8 @@ class RunnerBase:
         self._outputs = SkillOutputs(start_time_s=t)
         tracker = AlignmentTracker(ctx.robot.pad.size_m, accept_unsafe=False)
         self._outputs.tracker = tracker
-        self.run = SkillRun(self.name, self.params, self._outputs, tracker, tuple(ctx.robot.pad.size_m), t, ctx=ctx)
+        pad_size = cast("tuple[float, float]", tuple(ctx.robot.pad.size_m))  # the pad's (l_x, l_y)
+        self.run = SkillRun(self.name, self.params, self._outputs, tracker, pad_size, t, ctx=ctx)
         self.run.vars = self._initial_vars()
         self._mode0 = ctx.haptic.sensors
         self._outside = OutsideContactGuard(ctx.robot, ctx.model)

@@ -104,9 +104,10 @@ class ScriptedSkill:
     def tick(self, ctx: SkillContext) -> SkillStatus:
         if not self.started:
             raise RuntimeError(f"ScriptedSkill {self.name!r} ticked before start")
-        if self.finished is not None or self.halted:
-            raise RuntimeError(f"ScriptedSkill {self.name!r} ticked after it "
-                               + ("was halted" if self.halted else f"ended ({self.finished.value})"))
+        if self.halted:
+            raise RuntimeError(f"ScriptedSkill {self.name!r} ticked after it was halted")
+        if self.finished is not None:
+            raise RuntimeError(f"ScriptedSkill {self.name!r} ticked after it ended ({self.finished.value})")
         k = self.ticks
         self.ticks += 1
         statuses = self.run.statuses

@@ -85,7 +85,7 @@ class PlaneContact:
     scripts of :func:`scripted_robot`; ``pressure_counts(force)`` is the per-taxel level.
     """
 
-    def __init__(self, normal: Sequence[float] = (0.0, 0.0, 1.0), offset_m: float = 0.0,
+    def __init__(self, normal: Sequence[float] | NDArray = (0.0, 0.0, 1.0), offset_m: float = 0.0,
                  stiffness_n_per_m: float = 5000.0, spec: Any = None, tactile_on: bool = True) -> None:
         n = np.asarray(normal, dtype=float)
         self.n = n / float(np.linalg.norm(n))
@@ -125,7 +125,7 @@ def plane_robot(gap_m: float = 0.01, stiffness_n_per_m: float = 5000.0, tactile:
     from sim.arm import load_robot_file
 
     spec = load_robot_file(robot)[0].tactile_spec()
-    holder["shape"] = (spec.rows, spec.cols)  # type: ignore[assignment]
+    holder["shape"] = (spec.rows, spec.cols)
     r = scripted_robot(wrench, counts, robot=robot)
     pose = r.tool_pose()
     z = pose.R[:, 2]

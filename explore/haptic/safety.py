@@ -164,7 +164,7 @@ class SafetyLimits:
         return cls(force_n=min(float(force_limit_n), float(min(ft.force_range_n))),
                    torque_nm=np.asarray(ft.torque_range_nm, dtype=float),
                    joint_lower=jl.lower, joint_upper=jl.upper, joint_velocity=jl.velocity,
-                   joint_effort=jl.effort, workspace_min_m=ws[0], workspace_max_m=ws[1],
+                   joint_effort=jl.effort, workspace_min_m=_arr(ws[0]), workspace_max_m=_arr(ws[1]),
                    base=base if base is not None else Pose.identity(), **kw)
 
 

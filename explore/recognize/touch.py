@@ -166,12 +166,12 @@ def _touch(prof: Profile, touch: Touch, model: TouchModel,
     rel = V - a
     s = rel @ u
     h = rel @ d
-    for i in np.nonzero((np.abs(s) <= 0.5 * W) & (h >= 0))[0]:
-        turn = wrap_angle(h_out[i] - h_in[i])
+    for iv in np.nonzero((np.abs(s) <= 0.5 * W) & (h >= 0))[0]:
+        turn = wrap_angle(h_out[iv] - h_in[iv])
         if turn <= 1e-9:
             continue  # smooth or concave joins are never first contacts
-        if h[i] < best[0] - 1e-12:
-            best = (float(h[i]), "vertex", int(i), float(s[i]))
+        if h[iv] < best[0] - 1e-12:
+            best = (float(h[iv]), "vertex", int(iv), float(s[iv]))
     for i, pc in enumerate(pcs):
         if isinstance(pc, Arc) and pc.sweep > 0:
             q = pc.centre - pc.radius * d  # outward normal −d

@@ -198,7 +198,9 @@ class RoomAlongEdge(_MoveTo):
         for target in (now, turned):
             way = lifted_way(model, q_now, now, target, surface, lo, hi, pad_half_m=half,
                              lifts_m=RECONFIGURE_LIFTS_M, min_singular=sing,
-                             accept=lambda q, pose, t=target: accept_full(q, pose, t), extra_seeds=RECONFIGURE_SEEDS)
+                             # (the default binds this iteration's target; mypy cannot infer such a lambda)
+                             accept=lambda q, pose, t=target: accept_full(q, pose, t),  # type: ignore[misc]
+                             extra_seeds=RECONFIGURE_SEEDS)
             if way is not None:
                 got, chosen = seen[-1][2], target
                 break

@@ -68,7 +68,9 @@ class EnterRegion(_MoveTo):
         # the first approach along which the arm also reaches the region's centre (the touch
         # may go that deep: an arm that reaches only the entry folds onto a joint limit on the
         # way down); else the first entry it reaches at all
-        found, reachable, errors = None, [], []
+        found: tuple[Pose, np.ndarray, float, float] | None = None
+        reachable: list[tuple[Pose, np.ndarray, float, float]] = []
+        errors: list[str] = []
         for z in approaches:
             try:
                 found = self._entry(ctx, now, z, centre, half, hint, q0, reachable)

@@ -206,6 +206,7 @@ class TurnOverEdge(_MoveTo):
             run.raise_event("no_edge_seen")
             return
         self.skip = False
+        assert pose is not None  # seen needs the pose
         point, e, out = seen
         z = pose.R[:, 2]
         out = out - float(out @ z) * z - float(out @ e) * e

@@ -153,6 +153,7 @@ class ScanUpdate(Primitive):
         if line and not c.features.get("border_bound"):
             # the touch came down on a line or a strip narrower than the pad (a bar's top, a
             # ridge): that is the edge; the pad stays on the approach direction
+            assert f.edge_direction is not None  # line says so
             d = tool.R @ np.array([float(f.edge_direction[0]), float(f.edge_direction[1]), 0.0])
             scan["normal"] = -tool.R[:, 2].copy()
             scan["edge"] = {"point": c.position_w.copy(), "direction": d / float(np.linalg.norm(d)),
@@ -422,7 +423,7 @@ class ScanStep(_MoveTo):
         for restarts in (0, None):
             for Rc in cands:
                 try:
-                    kw = {} if restarts is None else {"restarts": restarts}
+                    kw: dict[str, Any] = {} if restarts is None else {"restarts": restarts}
                     ctx.model.ik(Pose(q, _pose_with(now, None, Rc).quat_xyzw), q0=q0, **kw)
                     return Rc
                 except UnreachablePoseError:

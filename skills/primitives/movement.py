@@ -255,6 +255,7 @@ class GuardedMove(Primitive):
         """Braked under impedance: hand over to the position servo once the joints are at
         rest (a servo switched on while the arm still moves steps its torque: 55 N m on the
         Panda's joint 1 from a touch at 20 mm/s), at most SETTLE_MAX_S after the stop."""
+        assert self._settle_t0 is not None  # set by _stop: tick calls this only while settling
         dt = ctx.time_s() - self._settle_t0
         if (_joints_still(ctx, SETTLE_JOINT_SPEED_RAD_S) and dt >= SETTLE_MIN_S) or dt >= SETTLE_MAX_S:
             ctx.controller.set_mode("position")  # holds the measured pose, with its load

@@ -55,7 +55,7 @@ class PrimitiveStatus(str, enum.Enum):
 
 def param(default: Any = ..., unit: str | None = None, description: str = "", **kw: Any) -> Any:
     """A parameter field with a unit (exported by :func:`primitive_schema`)."""
-    extra = {"unit": unit} if unit else None
+    extra: dict[str, Any] | None = {"unit": unit} if unit else None
     return Field(default, description=description, json_schema_extra=extra, **kw)
 
 
@@ -141,6 +141,7 @@ class SkillRun:
         cs = self.edge_contacts
         if len(cs) < 2:
             return None
+        line: tuple[np.ndarray, np.ndarray] | None
         if kind == "2point":
             p1, p2 = cs[-2].position_w, cs[-1].position_w
             if float(np.linalg.norm(p2 - p1)) < 1e-3:
