@@ -259,21 +259,24 @@ def _bench_features(frames: int, repeats: int, bar: Any, tactile: Any) -> dict:
         best_b, _ = _time_us(tp.process, boundary_frames(spec, nb), max(repeats // 2, 1))
         out[f"us_per_frame_{tag}_boundary_frames"] = round(best_b, 2)
         step.advance(description=f"{tag}: with boundary edges")
-        best_e, _ = _time_us(lambda f, tp=tp: tp.process(f).boundary_edges, edges[:nb], max(repeats // 2, 1))
+        # (the lambdas' defaults bind this loop's perception; mypy cannot infer such a lambda)
+        best_e, _ = _time_us(lambda f, tp=tp: tp.process(f).boundary_edges,  # type: ignore[misc]
+                             edges[:nb], max(repeats // 2, 1))
         out[f"us_per_frame_{tag}_with_boundary_edges"] = round(best_e, 2)
         step.advance(description=f"{tag}: contact types")
         out[f"contact_types_{tag}"] = dict(Counter(tp.process(f).contact_type.value for f in edges))
         step.advance()
         # the figure that matters: the full feature set with the boundary edges, worst family
-        worst = None
+        worst: tuple[str, float] | None = None
         for fam, make in FAMILIES.items():
             step.update(description=f"{tag}: full features, {fam} frames")
             fr = edges[:nb] if fam == "edge" else make(spec, nb)
-            us, _ = _time_us(lambda f, tp=tp: tp.process(f).boundary_edges, fr, repeats)
+            us, _ = _time_us(lambda f, tp=tp: tp.process(f).boundary_edges, fr, repeats)  # type: ignore[misc]
             step.advance()
             out[f"us_per_frame_{tag}_full_{fam}"] = round(us, 2)
             if worst is None or us > worst[1]:
                 worst = (fam, us)
+        assert worst is not None  # FAMILIES is not empty
         out[f"us_per_frame_{tag}_worst"] = round(worst[1], 2)
         out[f"worst_family_{tag}"] = worst[0]
         out[f"speed_over_rate_{tag}_worst"] = round(1e6 / worst[1] / rate, 1)

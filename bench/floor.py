@@ -164,7 +164,7 @@ def instrumented() -> Iterator[list[Capture]]:
 
 
 @contextlib.contextmanager
-def _wrapped(robot_cls: type, world_cls: type) -> Iterator[list[Capture]]:
+def _wrapped(robot_cls: type[Any], world_cls: type[Any]) -> Iterator[list[Capture]]:
     """:func:`instrumented` on any robot and world classes (the overhead is measured on stand-ins)."""
     captures: list[Capture] = []
     init, cmd_q, cmd_tau = robot_cls.__init__, robot_cls.command_joint_positions, robot_cls.command_joint_torques
@@ -270,7 +270,7 @@ def instrumentation_us_per_tick(ticks: int = 20_000) -> float:
             best = t if best is None else min(best, t)
             cap = getattr(robot, "_bench_capture", None)
             if cap is not None:  # a fresh capture per round: no growing lists
-                robot._bench_capture = Capture()
+                robot._bench_capture = Capture()  # type: ignore[attr-defined]  # instrumented() adds it
         assert best is not None
         return best
 

@@ -223,7 +223,7 @@ def summarise(rows: list[dict[str, Any]], plans: list[str], faults: list[str], s
     per_fault: dict[str, Any] = {}
     for f in faults:
         rs = [r for r in rows if r["fault"] == f]
-        statuses: dict[str, int] = {}
+        statuses = {}
         trip_kinds: dict[str, int] = {}
         detected: dict[str, int] = {}
         for r in rs:

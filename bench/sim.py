@@ -36,7 +36,7 @@ def _add_box(world: World) -> None:
     p.setCollisionFilterGroupMask(body, -1, WORLD_GROUP, WORLD_MASK, physicsClientId=c)
 
 
-def _raw_loop(sim_ms: int, tactile_every: int, rays_on_contact_only: bool = False) -> float:
+def _raw_loop(sim_ms: int, tactile_every: int, rays_on_contact_only: bool = False) -> tuple[float, float]:
     """Bare PyBullet: step + F/T read + one batched ray frame (the model's rays) every
     ``tactile_every`` steps; with ``rays_on_contact_only`` the frame first reads the pad's
     contact points and casts the rays only if one pushes (normal force > 0)."""
@@ -67,7 +67,7 @@ def _raw_loop(sim_ms: int, tactile_every: int, rays_on_contact_only: bool = Fals
         return ((time.perf_counter() - t0) * 1e6 / sim_ms, (time.process_time() - c0) * 1e6 / sim_ms)
 
 
-def _framework_loop(sim_ms: int) -> float:
+def _framework_loop(sim_ms: int) -> tuple[float, float]:
     with World(seed=0) as world:
         robot = SimRobot(world, "iiwa")
         _add_box(world)

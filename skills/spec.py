@@ -319,7 +319,9 @@ def _check_identifier(name: Any, loc: Location, what: str) -> None:
 # ------------------------------------------------------------------------- validation
 def _field_adapter(info: PrimitiveInfo, arg: str) -> TypeAdapter:
     f = info.params.model_fields[arg]
-    ann = Annotated[(f.annotation, *f.metadata)] if f.metadata else f.annotation  # type: ignore[valid-type]
+    # the field's type with its constraints, built at run time (Annotated[(t, *m)] is Annotated[t, *m])
+    args = (f.annotation, *f.metadata)
+    ann: Any = Annotated[args] if f.metadata else f.annotation
     return TypeAdapter(ann)
 
 

@@ -14,7 +14,7 @@ import time
 import traceback
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Callable, Iterable, Sequence
+from typing import Any, Callable, Iterable, Iterator, Sequence
 from unittest import mock
 
 import explore.app.cli as cli
@@ -27,7 +27,7 @@ class WouldRun(BaseException):
 
 
 @contextlib.contextmanager
-def no_work() -> Iterable[None]:
+def no_work() -> Iterator[None]:
     """While inside: every way ``explore`` starts real work raises :class:`WouldRun` — the
     simulated world of a run, the episodes of a batch or a dataset collection, any
     benchmark. What a command checks before that still runs."""
@@ -192,8 +192,8 @@ def cli_cases() -> list[tuple[str, ...]]:
                 continue
             if action.nargs not in ("?", "*"):
                 add(*start, option)  # its value missing
-            bad = _typed_bad_values(action) + _BAD_VALUES.get(action.dest, [])
-            for v in dict.fromkeys(bad):
+            bad_values = _typed_bad_values(action) + _BAD_VALUES.get(action.dest, [])
+            for v in dict.fromkeys(bad_values):
                 add(*start, option, v)
     return cases
 

@@ -98,7 +98,7 @@ def _rename(draw: Callable, key: Any) -> Any:
     if how == 3:
         return k.replace("_", "-") if "_" in k else "_" + k
     if how == 4:
-        return draw(st.text(st.characters(codec="utf-8", exclude_categories=("Cs",)), min_size=1, max_size=8))
+        return draw(st.text(st.characters(codec="utf-8", exclude_categories=["Cs"]), min_size=1, max_size=8))
     return draw(st.sampled_from([1, 2.5, True, "kind", "name", "tree", "params", "description"]))
 
 
