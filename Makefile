@@ -17,9 +17,11 @@ setup: $(BIN)/explore
 run: setup
 	$(BIN)/explore run default --out results
 
-# ruff first (seconds; pyproject's [tool.ruff]), then every shipped file, then the suite
+# ruff first (seconds; pyproject's [tool.ruff]), mypy (pyproject's [tool.mypy]), then every
+# shipped file, then the suite
 test: setup
 	$(BIN)/ruff check .
+	$(BIN)/mypy
 	$(BIN)/explore validate --all
 	$(BIN)/python -m pytest
 
