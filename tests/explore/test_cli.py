@@ -292,6 +292,7 @@ def test_dataset_info_json(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -
     assert main(["dataset", "info", str(tmp_path), "--json"]) == 0
     doc = json.loads(capsys.readouterr().out)
     assert doc == {"folder": str(tmp_path), "sensor": "wts0614", "rows": 14, "cols": 6, "objects": 2, "runs": 3,
+                   "sensor_model": None, "stale": None,  # no collector named: not a simulated collection
                    "frames": {"bow_bar": {"train": 80, "test": 78}, "bow_ring": {"train": 80, "test": 0}}}
 
 
