@@ -15,8 +15,9 @@ scene's truth (sim.truth):
   the plane → surface, deeper within max_travel_m → cavity, none → hole);
 - a plan with the ``recognize`` behaviour: the recognized object is the scene's object
   model and its pose in the recognition plane is within 10 mm and 5° of the scene's;
-- a plan with ``bow_recognize``: the named object is the scene's object model (skipped
-  when the plan's dataset folder is missing: ``explore dataset collect`` makes it).
+- a plan with ``bow_recognize``: the named object is the scene's object model (its dataset
+  folder is collected first when it is missing or of another sensor model, as
+  ``explore dataset collect`` makes it: in a fresh clone, ``data/bow_sim``, ~1-2 min).
 
 The runs go to worker processes (both cores) once per session, only for the tests that were
 selected (``-k``); ``record=False``. Run alone with ``pytest -m conformance``.
@@ -61,13 +62,21 @@ def _leaves(plan: Any) -> tuple[set[str], dict[str, Any]]:
     return skills, behaviours
 
 
-def _missing_dataset(plan_name: str) -> str | None:
+def _prepare_dataset(plan_name: str) -> str | None:
+    """Collect the dataset a ``bow_recognize`` plan reads when it is missing or stale (as
+    ``bench safety`` does: a plan that cannot run is a failure, not a skip); the error when
+    the collection fails, else ``None``."""
+    from explore.app.dataset import collect, dataset_ready
     from planner import load_plan
 
     _, behaviours = _leaves(load_plan(plan_name))
     params = behaviours.get("bow_recognize")
-    if params is not None and not Path(params.dataset).is_dir():
-        return f"plan {plan_name} needs the dataset {params.dataset} ('explore dataset collect')"
+    if params is None or dataset_ready(params.dataset):
+        return None
+    try:
+        collect(params.dataset, workers=max(1, min(2, os.cpu_count() or 1)), progress=False)
+    except Exception as exc:  # noqa: BLE001 - reported by the plan's tests
+        return f"plan {plan_name}: collecting its dataset {params.dataset} failed: {type(exc).__name__}: {exc}"
     return None
 
 
@@ -165,7 +174,9 @@ def conformance_results(request: pytest.FixtureRequest, tmp_path_factory: pytest
         cs = getattr(item, "callspec", None)
         if item.module is not None and item.module.__name__ == __name__ and cs and "plan" in cs.params:
             wanted.append((cs.params["plan"], cs.params["seed"]))
-    runnable = [c for c in dict.fromkeys(wanted) if _missing_dataset(c[0]) is None]
+    unprepared = {plan: why for plan in dict.fromkeys(p for p, _ in wanted) if (why := _prepare_dataset(plan))}
+    request.session.conformance_unprepared = unprepared  # type: ignore[attr-defined]  # read by the tests
+    runnable = [c for c in dict.fromkeys(wanted) if c[0] not in unprepared]
     episodes = [Episode(id=f"{plan}.{seed}", fn=f"{__name__}:conformance_run", kwargs={"plan": plan, "seed": seed})
                 for plan, seed in runnable]
     records = run_episodes(episodes, tmp_path_factory.mktemp("conformance"),
@@ -180,10 +191,8 @@ def test_the_plans_are_found_by_listing_the_folder():
 
 
 @pytest.mark.parametrize(("plan", "seed"), CASES, ids=[f"{p}-{s}" for p, s in CASES])
-def test_plan_runs_to_its_end_and_agrees_with_the_truth(plan, seed, conformance_results):
-    missing = _missing_dataset(plan)
-    if missing:
-        pytest.skip(missing)
+def test_plan_runs_to_its_end_and_agrees_with_the_truth(plan, seed, conformance_results, request):
+    assert (plan, seed) in conformance_results, request.session.conformance_unprepared.get(plan)
     rec = conformance_results[(plan, seed)]
     assert rec.ok, f"the run crashed: {rec.error}"
     failed = [c for c in rec.result["checks"] if not c["ok"]]
