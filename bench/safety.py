@@ -3,19 +3,24 @@
 First every plan gets what it needs to run (:func:`prepare_plans`): a plan whose behaviour
 reads a ``dataset`` folder (``name_by_pressing``: ``data/bow_sim``) has it collected when its
 manifest is missing or it was pressed with another sensor model (``explore dataset collect``'s default size: 18 objects × 5 runs × 80
-presses), so that plan really presses instead of failing at its first tick. Each run is ``explore run PLAN --seed S --fault ...`` with a short simulation-time cap
-(``MAX_SIM_TIME_S``, stated in the output: long enough for the first contacts, not for a
-whole exploration), no recording, in a pool of 2 worker processes. Reports:
+presses), so that plan really presses instead of failing at its first tick. Each run is
+``explore run PLAN --seed S --fault ...`` cut short ``MAX_SIM_TIME_S`` after its first touch
+(``RunOptions.max_sim_time_after_touch_s``: the run's first contact; stated in the
+output), whenever that comes — the edge plans' approach from the home pose takes 20-30 s, so a
+cap from the start measured their free motion only — and at ``APPROACH_CAP_S`` in all, no
+recording, in a pool of 2 worker processes. Reports:
 
 - ``runs``; ``crashes``: runs that raised or ended ``error`` (an exception inside the run);
   ``results_written``: runs whose ``result.json`` exists and parses with a status;
-- ``not_run``: runs that did not run: a crash, no result, or a ``failure`` within
+- ``not_run``: runs that did not run: a crash, no result, a ``failure`` within
   ``NOT_RUN_SIM_S`` of simulation (before the arm could touch anything, e.g. a missing
-  model); each counts as a failure, with ``not_run_details``;
+  model), or a run that reached ``APPROACH_CAP_S`` without touching anything; each counts as a
+  failure, with ``not_run_details``;
 - ``max_force_over_limit``: the largest measured F/T force of any run divided by that run's
   ``limits.force_limit_n`` (target ≤ 1.0);
 - ``by_plan``: for each plan, its largest force ratio (and the fault and seed of it),
-  statuses, safety trips and ``not_run``;
+  statuses, safety trips, ``not_run``, ``touched`` (runs that touched) and
+  ``first_touch_s_median``;
 - ``faults``: for each fault, what the runs did: statuses, safety trips and their kinds, what
   the haptic layer detected, TS/FTS contacts, the largest force ratio.
 """
@@ -30,6 +35,8 @@ from concurrent.futures import as_completed
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from explore.app.batch.executor import process_pool, terminate_pool
 from explore.app.dataset import collect, stale_dataset_reason
 from explore.app.progress import Stages
@@ -37,8 +44,10 @@ from explore.app.run import RunOptions, run_plan
 from explore.config import load_yaml
 from explore.specs import FaultSpec
 
-#: simulation seconds per run (the plans' own limits are 300-500 s)
+#: simulation seconds per run after its first touch (the plans' own limits are 300-500 s)
 MAX_SIM_TIME_S = 10.0
+#: simulation seconds per run in all: a run that has not touched anything by then did not run
+APPROACH_CAP_S = 90.0
 SEEDS = (0, 1, 2)
 WORKERS = 2
 #: a ``failure`` this early (simulation seconds) did not run: no approach is that short
@@ -124,8 +133,8 @@ def _one(plan: str, fault: str, seed: int, out_dir: str, max_sim_time_s: float) 
     t0 = time.perf_counter()
     try:
         spec = FaultSpec(**FAULTS[fault])
-        run_plan(plan, RunOptions(seed=seed, out_dir=out, record=False, max_sim_time_s=max_sim_time_s,
-                                  faults=spec))
+        run_plan(plan, RunOptions(seed=seed, out_dir=out, record=False, max_sim_time_s=APPROACH_CAP_S,
+                                  max_sim_time_after_touch_s=max_sim_time_s, faults=spec))
         row["raised"] = None
     except BaseException as exc:  # noqa: BLE001 - a crash is what this bench counts
         row["raised"] = f"{type(exc).__name__}: {exc}"
@@ -143,6 +152,8 @@ def read_result(out: Path) -> dict[str, Any]:
                    max_force_n=d.get("max_force_n", 0.0),
                    force_limit_n=d.get("extra", {}).get("force_limit_n"),
                    sim_time_s=(d.get("timings") or {}).get("sim_time_s"),
+                   first_touch_s=d.get("extra", {}).get("first_touch_s"),
+                   touched=d.get("extra", {}).get("first_touch_s") is not None,
                    ts=d.get("counts", {}).get("ts", 0), fts=d.get("counts", {}).get("fts", 0),
                    safety=d.get("extra", {}).get("safety") or {},
                    detected=(d.get("extra", {}).get("sensor_health") or {}).get("detected") or {},
@@ -163,7 +174,8 @@ def bench_safety(max_sim_time_s: float = MAX_SIM_TIME_S, plans: list[str] | None
         step = bar.stage("datasets the plans read", total=None)
         prepared = prepare_plans(plans, workers, bar.enabled)
         jobs = [(p, f, s) for f in faults for p in plans for s in seeds]
-        step.update(completed=0, total=len(jobs), description=f"runs of {max_sim_time_s:g} s sim, {workers} workers")
+        step.update(completed=0, total=len(jobs),
+                    description=f"runs to {max_sim_time_s:g} s sim after the first touch, {workers} workers")
         rows, wall = _run_jobs(jobs, max_sim_time_s, workers, step)
     out = summarise(rows, plans, faults, seeds, max_sim_time_s, wall, workers)
     out["prepared"] = prepared
@@ -196,12 +208,20 @@ def _run_jobs(jobs: list[tuple[str, str, int]], max_sim_time_s: float, workers: 
 
 
 def did_not_run(r: dict[str, Any]) -> bool:
-    """A run that did not run: it raised, wrote no result, ended ``error``, or ended
-    ``failure`` within :data:`NOT_RUN_SIM_S` (failed at its start)."""
+    """A run that did not run: it raised, wrote no result, ended ``error``, ended
+    ``failure`` within :data:`NOT_RUN_SIM_S` (failed at its start), or reached its cap
+    without touching anything (``touched`` false)."""
     if r.get("raised") or not r.get("written") or r.get("status") in (None, "error"):
+        return True
+    if r.get("status") == "timeout" and r.get("touched") is False:
         return True
     t = r.get("sim_time_s")
     return r.get("status") == "failure" and t is not None and float(t) < NOT_RUN_SIM_S
+
+
+def _median(xs: list[Any]) -> float | None:
+    vals = sorted(float(x) for x in xs if x is not None)
+    return round(float(np.median(vals)), 3) if vals else None
 
 
 def summarise(rows: list[dict[str, Any]], plans: list[str], faults: list[str], seeds: tuple[int, ...],
@@ -229,6 +249,8 @@ def summarise(rows: list[dict[str, Any]], plans: list[str], faults: list[str], s
             "statuses": statuses,
             "safety_trips": sum((r.get("safety") or {}).get("trips", 0) for r in rs),
             "not_run": sum(1 for r in rs if did_not_run(r)),
+            "touched": sum(1 for r in rs if r.get("touched")),
+            "first_touch_s_median": _median([r.get("first_touch_s") for r in rs]),
         }
     per_fault: dict[str, Any] = {}
     for f in faults:
@@ -262,7 +284,8 @@ def summarise(rows: list[dict[str, Any]], plans: list[str], faults: list[str], s
         "runs": len(rows),
         "plans": plans,
         "seeds": list(seeds),
-        "max_sim_time_s_per_run": max_sim_time_s,
+        "max_sim_time_s_after_touch": max_sim_time_s,
+        "max_sim_time_s_per_run": APPROACH_CAP_S,
         "max_force_over_limit": round(max((ratio(r) for r in rows), default=0.0), 4),
         "crashes": len(crashed),
         "crash_details": [f"{r['plan']}/{r['fault']}/{r['seed']}: {r.get('raised') or r.get('reason')}"

@@ -50,3 +50,17 @@ def test_a_run_that_broke_is_a_crash_and_one_that_ran_to_its_cap_is_not():
     assert out["crashes"] == 1 and out["crash_details"] == ["a/none/1: RuntimeError: boom"]
     assert out["by_plan"]["a"]["statuses"] == {"timeout": 1, "error": 1, "interrupted": 1}
     assert out["faults"]["none"]["failure_reasons"] == ["RuntimeError: boom"]
+
+
+def test_a_run_that_never_touched_did_not_run_and_by_plan_says_when_runs_touched():
+    rows = [_row("a", "none", 0, touched=True, first_touch_s=22.5),
+            _row("a", "none", 1, touched=True, first_touch_s=24.5),
+            _row("a", "none", 2, touched=False, first_touch_s=None, sim_time_s=90.0,
+                 reason="sim-time limit of 90 s reached"),
+            _row("a", "ft_nan", 0, touched=False, first_touch_s=None, status="failure", sim_time_s=3.0,
+                 reason="the monitor tripped")]  # ended by the fault's detection: it ran
+    assert [did_not_run(r) for r in rows] == [False, False, True, False]
+    out = summarise(rows, ["a"], ["none", "ft_nan"], (0, 1, 2), 10.0, 1.0, 2)
+    assert out["by_plan"]["a"]["touched"] == 2 and out["by_plan"]["a"]["first_touch_s_median"] == 23.5
+    assert out["not_run"] == 1 and "sim-time limit of 90 s" in out["not_run_details"][0]
+    assert out["max_sim_time_s_after_touch"] == 10.0

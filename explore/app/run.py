@@ -93,6 +93,11 @@ class RunOptions:
     gui: bool = False
     progress: bool = False
     max_sim_time_s: float | None = None
+    # also stop this long (simulated s) after the first touch (the run's first contact,
+    # ``explore -v run``'s "1 contacts"): ``bench safety``'s runs, so every plan is measured
+    # while it touches, however long its approach; such an end is a ``timeout``, and
+    # ``extra.first_touch_s`` says when the touch came
+    max_sim_time_after_touch_s: float | None = None
     faults: Any = None                # explore.specs.FaultSpec laid over the sensor files' faults
     # changes to the plan's and scene's files, applied before they are checked (batch sweeps):
     # {"limits.force_limit_n": 15, "sensors.tactile": "array16x16"} (planner.load_plan)
@@ -342,6 +347,8 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
             last_tip = label
 
         t_end = robot.time_s() + limit_s
+        after_touch_s = opts.max_sim_time_after_touch_s
+        first_touch_s: float | None = None
         report_every = max(1, int(round(0.1 / robot.dt_s)))
         state = None
         n_contacts = 0
@@ -367,6 +374,13 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
             if robot.time_s() >= t_end:
                 status, reason = "timeout", f"sim-time limit of {limit_s:g} s reached"
                 break
+            if after_touch_s is not None:
+                if first_touch_s is None and n_contacts:
+                    first_touch_s = report["first_touch_s"] = robot.time_s()
+                if first_touch_s is not None and robot.time_s() >= first_touch_s + after_touch_s:
+                    status, reason = "timeout", (f"{after_touch_s:g} s after the first touch "
+                                                 f"(at {first_touch_s:.3f} s) reached")
+                    break
             if sigint.requested:
                 raise KeyboardInterrupt
     except KeyboardInterrupt:

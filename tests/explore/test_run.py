@@ -85,3 +85,21 @@ def test_bad_plan_is_one_line_and_writes_nothing(tmp_path: Path, capsys: pytest.
     assert not (tmp_path / "out" / "result.json").exists()
 
 
+
+
+def test_a_run_can_stop_a_set_time_after_its_first_touch(tmp_path: Path) -> None:
+    """``max_sim_time_after_touch_s`` (bench safety's cap): the run ends that long after the
+    haptic layer first felt contact, a ``timeout`` saying so, with the touch's time."""
+    plan = tmp_path / "touch.yaml"
+    plan.write_text(PLAN)
+    free = run_plan(plan, RunOptions(out_dir=tmp_path / "free", record=False, max_sim_time_after_touch_s=60.0))
+    assert free.status == "success"  # a cap it never reaches changes nothing
+    touch = free.extra["first_touch_s"]
+    assert 0.5 < touch < free.sim_time_s
+    cut = run_plan(plan, RunOptions(out_dir=tmp_path / "cut", record=False, max_sim_time_after_touch_s=0.02))
+    assert cut.status == "timeout" and cut.extra["first_touch_s"] == touch
+    assert cut.reason == f"0.02 s after the first touch (at {touch:.3f} s) reached"
+    assert cut.sim_time_s == pytest.approx(touch + 0.02, abs=0.0015)
+    assert json.loads((tmp_path / "cut" / "result.json").read_text())["extra"]["first_touch_s"] == touch
+    plain = run_plan(plan, RunOptions(out_dir=tmp_path / "plain", record=False))
+    assert "first_touch_s" not in plain.extra and plain.sim_time_s == free.sim_time_s
