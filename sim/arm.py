@@ -114,6 +114,7 @@ class RobotFile(StrictModel):
         path = resolve_urdf(v, base)
         if not path.exists():
             raise ValueError(f"URDF '{v}' not found (looked at {path})")
+        _urdf_structure(str(path), path.stat().st_mtime_ns)  # readable, every joint named and linked
         return v
 
     @field_validator("flange_link")
@@ -175,8 +176,15 @@ def _urdf_structure(path: str, _mtime_ns: int) -> tuple[tuple[str, ...], tuple[t
     except (ET.ParseError, OSError) as exc:
         raise ValueError(f"the URDF {Path(path).name} is not readable: {exc}") from None
     joints = []
-    for j in root.findall("joint"):
+    for k, j in enumerate(root.findall("joint")):
         parent, child = j.find("parent"), j.find("child")
+        given = (("name", j.get("name")),
+                 ("<parent link=...>", parent.get("link") if parent is not None else None),
+                 ("<child link=...>", child.get("link") if child is not None else None))
+        missing = [what for what, value in given if not value]
+        if missing:
+            name = f"'{j.get('name')}'" if j.get("name") else f"number {k + 1}"
+            raise ValueError(f"the URDF {Path(path).name}: joint {name} has no {' and no '.join(missing)}")
         joints.append((str(j.get("type")), str(parent.get("link") if parent is not None else ""),
                        str(child.get("link") if child is not None else "")))
     return tuple(str(el.get("name")) for el in root.findall("link")), tuple(joints)
@@ -283,7 +291,7 @@ def _remove_below(root: ET.Element, links: dict[str | None, ET.Element], flange_
     """Remove the joints and links below ``flange_link`` (the gripper, fingers, ...)."""
     children: dict[str | None, list[ET.Element]] = {}
     for j in root.findall("joint"):
-        # a URDF joint has its <parent> and <child> (the URDF parsers check; ET's find may say None)
+        # every joint has its <parent> and <child>: RobotFile's urdf check (_urdf_structure)
         children.setdefault(j.find("parent").get("link"), []).append(j)  # type: ignore[union-attr]
     stack: list[str | None] = [flange_link]
     while stack:
@@ -390,7 +398,7 @@ def build_arm_urdf(robot: RobotFile, folder: Path, cache_dir: Path | None = None
         mass_kg=total,
         com_in_ft_m=com_surface * _PAD_SURFACE_MASS_KG / total,
     )
-    # URDF joints are named (the URDF parsers check; ET's get may say None)
+    # every joint is named: RobotFile's urdf check (_urdf_structure); ET's get may say None
     return ArmURDF(out, robot.flange_link, geometry, t_pad, movable, kinematic)  # type: ignore[arg-type]
 
 

@@ -249,3 +249,18 @@ def test_the_command_line_checker_counts_what_is_wrong(monkeypatch: pytest.Monke
         assert report.cli_cases == 1 and len(report.cli_failures) == 1, name
         counts = (report.cli_tracebacks, report.cli_multiline_errors, report.cli_wrong_exit)
         assert counts == {"raises": (1, 0, 0), "two_lines": (0, 1, 0), "exit_0": (0, 1, 1)}[name], name
+
+
+def test_a_urdf_joint_without_its_links_is_a_located_error(tmp_path: Path) -> None:
+    import pybullet_data
+
+    urdf = (Path(pybullet_data.getDataPath()) / "kuka_iiwa" / "model.urdf").read_text()
+    bad = urdf.replace('<parent link="lbr_iiwa_link_3"/>', "", 1)
+    assert bad != urdf
+    (tmp_path / "arm.urdf").write_text(bad)
+    text = (Path(__file__).resolve().parent.parent / "sim/robots/iiwa.yaml").read_text()
+    p = tmp_path / "r.yaml"
+    p.write_text(text.replace("pybullet_data:kuka_iiwa/model.urdf", "arm.urdf"))
+    with pytest.raises(ConfigError, match=r"r\.yaml:\d+: 'urdf': the URDF arm\.urdf: joint 'lbr_iiwa_joint_4' "
+                                          r"has no <parent link=\.\.\.>"):
+        load_any(p)
