@@ -120,6 +120,8 @@ import signal, sys
 from explore.app.batch.executor import Episode, run_episodes
 from explore.app.cli.entry import _sigterm_as_sigint
 signal.signal(signal.SIGTERM, _sigterm_as_sigint)
+if sys.argv[3] == "sigint-ignored":  # started by a script in the background: SIGINT is SIG_IGN
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 eps = [Episode(f"s{i}", "explore.app.batch.testing:sleep_in_worker", {"pid_dir": sys.argv[1]}) for i in range(4)]
 try:
     run_episodes(eps, sys.argv[2], workers=2, progress=False)
@@ -139,10 +141,10 @@ def _alive(pid: int) -> bool:
         return False
 
 
-def _start_driver(tmp_path):
+def _start_driver(tmp_path, sigint="default"):
     pids = tmp_path / "pids"
     pids.mkdir()
-    proc = subprocess.Popen([sys.executable, "-c", _DRIVER, str(pids), str(tmp_path / "out")])
+    proc = subprocess.Popen([sys.executable, "-c", _DRIVER, str(pids), str(tmp_path / "out"), sigint])
     deadline = time.monotonic() + 120
     while len(list(pids.glob("*.pid"))) < 2:
         assert proc.poll() is None, "the driver ended before its workers started"
@@ -159,8 +161,11 @@ def _wait_gone(pids: list[int], timeout_s: float = 20.0) -> list[int]:
 
 
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="PR_SET_PDEATHSIG is Linux's")
-def test_sigterm_to_the_driver_stops_it_and_its_busy_workers(tmp_path):
-    proc, workers = _start_driver(tmp_path)
+@pytest.mark.parametrize("sigint", ["default", "sigint-ignored"])
+def test_sigterm_to_the_driver_stops_it_and_its_busy_workers(tmp_path, sigint):
+    # "sigint-ignored": a bench started in the background by a shell script ignores SIGINT;
+    # SIGTERM passed on as a SIGINT was then ignored too (a bench ran on for an hour)
+    proc, workers = _start_driver(tmp_path, sigint)
     try:
         proc.send_signal(signal.SIGTERM)
         assert proc.wait(timeout=30) == 130

@@ -35,8 +35,14 @@ def _import_pybullet_quietly() -> None:
 
 def _sigterm_as_sigint(signum: int, frame: Any) -> None:
     """SIGTERM (a scheduler, ``kill``, a CI timeout) handled as Ctrl-C: a run stops at its
-    next tick and writes its results; a bench or sweep terminates its workers and exits 130."""
-    signal.raise_signal(signal.SIGINT)
+    next tick and writes its results; a bench or sweep terminates its workers and exits 130.
+    The SIGINT handler is called here, at once (a ``raise_signal`` from inside a handler waits
+    for the next signal check, which a driver blocked on its workers may not make for minutes)."""
+    handler = signal.getsignal(signal.SIGINT)
+    if callable(handler):
+        handler(signal.SIGINT, frame)
+    else:  # SIG_IGN / SIG_DFL set by someone else: Ctrl-C's default
+        raise KeyboardInterrupt
 
 
 def main(argv: Sequence[str] | None = None) -> int:
