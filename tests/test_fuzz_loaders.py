@@ -147,10 +147,18 @@ def test_validate_reports_a_mutant_in_one_line(tmp_path: Path, capsys: pytest.Ca
     assert out[0].startswith("error") and "bad.yaml:2:" in out[0]
 
 
+def _iiwa_file_with(tmp_path: Path, old: str, new: str) -> Path:
+    """``tmp_path/r.yaml``: the shipped iiwa robot file with ``old`` replaced by ``new``."""
+    text = (Path(__file__).resolve().parent.parent / "sim/robots/iiwa.yaml").read_text()
+    assert old in text
+    p = tmp_path / "r.yaml"
+    p.write_text(text.replace(old, new))
+    return p
+
+
 def test_robot_flange_link_must_be_in_the_urdf(tmp_path: Path) -> None:
     text = (Path(__file__).resolve().parent.parent / "sim/robots/iiwa.yaml").read_text()
-    p = tmp_path / "r.yaml"
-    p.write_text(text.replace("flange_link: lbr_iiwa_link_7", "flange_link: lbr_iiwa_link_77"))
+    p = _iiwa_file_with(tmp_path, "flange_link: lbr_iiwa_link_7", "flange_link: lbr_iiwa_link_77")
     with pytest.raises(ConfigError, match=r"r\.yaml:\d+: 'flange_link': link 'lbr_iiwa_link_77' is not in "
                                           r"model\.urdf \(did you mean 'lbr_iiwa_link_7'\?\)"):
         load_any(p)
@@ -258,9 +266,7 @@ def test_a_urdf_joint_without_its_links_is_a_located_error(tmp_path: Path) -> No
     bad = urdf.replace('<parent link="lbr_iiwa_link_3"/>', "", 1)
     assert bad != urdf
     (tmp_path / "arm.urdf").write_text(bad)
-    text = (Path(__file__).resolve().parent.parent / "sim/robots/iiwa.yaml").read_text()
-    p = tmp_path / "r.yaml"
-    p.write_text(text.replace("pybullet_data:kuka_iiwa/model.urdf", "arm.urdf"))
+    p = _iiwa_file_with(tmp_path, "pybullet_data:kuka_iiwa/model.urdf", "arm.urdf")
     with pytest.raises(ConfigError, match=r"r\.yaml:\d+: 'urdf': the URDF arm\.urdf: joint 'lbr_iiwa_joint_4' "
                                           r"has no <parent link=\.\.\.>"):
         load_any(p)

@@ -42,7 +42,7 @@ import threading
 import time
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any, Callable, Iterator
 
 import py_trees
 
@@ -178,38 +178,37 @@ def check_plan_refs(plan: PlanFile, problems: Problems) -> list[str]:
             if p is not None:
                 problems.attempt(load_sensor_file, p)
     warnings: list[str] = []
-    for node in plan.walk():
-        if not isinstance(node, BehaviourNode) or node.behaviour not in BEHAVIOUR_REFS:
-            continue
+    for node, key, kind, value in _behaviour_refs(plan):
         base = Path(node.location.file or ".").resolve().parent if node.location.file else plan.folder
-        for key, kind in BEHAVIOUR_REFS[node.behaviour].items():
-            value = getattr(node.params, key, None)
-            where = Location(node.location.file, node.location.line, node.location.column, f"params.{key}")
-            if kind == "dataset" and isinstance(value, str):
-                if not (Path(value) / "manifest.json").is_file() and not Path(value).is_dir():
-                    warnings.append(f"{where}: 'params.{key}': dataset folder '{value}' not found "
-                                    "(not next to the plan, not in the working directory); collect "
-                                    "it with 'explore dataset collect' or the run fails at this leaf")
-                elif (stale := stale_dataset_reason(value)) is not None:
-                    warnings.append(f"{where}: 'params.{key}': {stale}")
-            elif kind == "object" and isinstance(value, (list, tuple)):
-                for i, ref in enumerate(value):
-                    at = Location(where.file, where.line, where.column, f"params.{key}[{i}]")
-                    problems.attempt(OBJECT_FILES.resolve, str(ref), base, at)
+        where = Location(node.location.file, node.location.line, node.location.column, f"params.{key}")
+        if kind == "dataset" and isinstance(value, str):
+            if not (Path(value) / "manifest.json").is_file() and not Path(value).is_dir():
+                warnings.append(f"{where}: 'params.{key}': dataset folder '{value}' not found "
+                                "(not next to the plan, not in the working directory); collect "
+                                "it with 'explore dataset collect' or the run fails at this leaf")
+            elif (stale := stale_dataset_reason(value)) is not None:
+                warnings.append(f"{where}: 'params.{key}': {stale}")
+        elif kind == "object" and isinstance(value, (list, tuple)):
+            for i, ref in enumerate(value):
+                at = Location(where.file, where.line, where.column, f"params.{key}[{i}]")
+                problems.attempt(OBJECT_FILES.resolve, str(ref), base, at)
     return warnings
+
+
+def _behaviour_refs(plan: PlanFile) -> Iterator[tuple[BehaviourNode, str, str, Any]]:
+    """(node, key, kind, value) of every file parameter of the plan's behaviours
+    (:data:`planner.plan.BEHAVIOUR_REFS`)."""
+    for node in plan.walk():
+        if isinstance(node, BehaviourNode) and node.behaviour in BEHAVIOUR_REFS:
+            for key, kind in BEHAVIOUR_REFS[node.behaviour].items():
+                yield node, key, kind, getattr(node.params, key, None)
 
 
 def _stale_datasets(plan: PlanFile) -> list[str]:
     """Why each dataset the plan reads was pressed with another sensor model (logged as a
     warning at the run's start: its recognizer learned another pad's frames)."""
-    out = []
-    for node in plan.walk():
-        if isinstance(node, BehaviourNode) and node.behaviour in BEHAVIOUR_REFS:
-            for key, kind in BEHAVIOUR_REFS[node.behaviour].items():
-                value = getattr(node.params, key, None)
-                if kind == "dataset" and isinstance(value, str) and (why := stale_dataset_reason(value)):
-                    out.append(f"{node.location}: 'params.{key}': {why}")
-    return out
+    return [f"{node.location}: 'params.{key}': {why}" for node, key, kind, value in _behaviour_refs(plan)
+            if kind == "dataset" and isinstance(value, str) and (why := stale_dataset_reason(value))]
 
 
 def robot_option(value: str) -> str:

@@ -12,10 +12,7 @@ import pinocchio as pin
 from numpy.typing import NDArray
 
 from explore.haptic.motion.arm import _LWA, JOINT_LIMIT_MARGIN_RAD, _jacobian_and_placement
-
-if TYPE_CHECKING:
-    from explore.haptic.motion.arm import ArmModel
-    from explore.robot import Robot
+from explore.haptic.motion.state import _ControllerState
 
 #: impedance mode: the limit spring's torque at the joint limit, a fraction of the effort
 LIMIT_SPRING_FRACTION = 0.5
@@ -28,32 +25,18 @@ LIMIT_SPRING_FRACTION = 0.5
 LIMIT_SPRING_OMEGA_DT = 0.3
 
 
-class _Impedance:
+class _Impedance(_ControllerState):
     """The impedance tick of :class:`~explore.haptic.motion.controller.CartesianController`
     (a base class of it: the state it reads and writes is the controller's)."""
 
-    # the controller's state read and written here (set in CartesianController.__init__;
-    # declared for the type checker only)
-    robot: Robot
-    model: ArmModel
+    # the rest of the controller's state read and written here (the shared part:
+    # _ControllerState; set in CartesianController.__init__, declared for the type checker only)
     K: NDArray
     damping_ratio: float
     nullspace_stiffness: float
     _fid: int
     _lam2I: NDArray
-    _q_cmd: NDArray
-    _lower: NDArray
-    _upper: NDArray
     _effort: NDArray
-    _posture: NDArray
-    _e: NDArray
-    _vel: NDArray
-    _p_cmd: NDArray
-    _R_cmd: NDArray
-    _p_f1: NDArray
-    _R_f1: NDArray
-    _p_sm: NDArray
-    _R_sm: NDArray
 
     if TYPE_CHECKING:
         def hold(self) -> None: ...

@@ -13,10 +13,7 @@ from numpy.typing import NDArray
 
 from explore.errors import ConfigError, UnreachablePoseError
 from explore.haptic import _kernels as _k
-
-if TYPE_CHECKING:
-    from explore.haptic.motion.arm import ArmModel
-    from explore.robot import Robot
+from explore.haptic.motion.state import _ControllerState
 
 
 @dataclass
@@ -38,34 +35,20 @@ class _JointMove:
     pending: Callable[[], None] | None = None   # a pose target or twist asked while moving
 
 
-class _JointMoves:
+class _JointMoves(_ControllerState):
     """The joint-space moves of :class:`~explore.haptic.motion.controller.CartesianController`
     (a base class of it: the state it reads and writes is the controller's)."""
 
-    # the controller's state read and written here (set in CartesianController.__init__;
-    # declared for the type checker only)
-    robot: Robot
-    model: ArmModel
+    # the rest of the controller's state read and written here (the shared part:
+    # _ControllerState; set in CartesianController.__init__, declared for the type checker only)
     mode: str
     _params: NDArray
-    _q_cmd: NDArray
     _dq_cmd: NDArray
-    _lower: NDArray
-    _upper: NDArray
     _vel_limit: NDArray
-    _posture: NDArray
     _posture_goal: NDArray
     _posture_moving: bool
     _has_posture: bool
-    _e: NDArray
-    _vel: NDArray
     _arrived: NDArray
-    _p_cmd: NDArray
-    _R_cmd: NDArray
-    _p_f1: NDArray
-    _R_f1: NDArray
-    _p_sm: NDArray
-    _R_sm: NDArray
     _p_tgt: NDArray
     _R_tgt: NDArray
     _twist: tuple[NDArray, NDArray, str] | None
