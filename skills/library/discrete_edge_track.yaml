@@ -11,7 +11,9 @@ description: >
   along the edge estimate (the correction), approach, press, collect the contact with its
   alignment scores (XY, Z; 2-Point and Local), depart — until the tactile sensor sees the
   edge end on the pad (a corner) or no contact is found within the travel (the only corner
-  the F/T sensor can see); (4) at the first corner reverse and jump to the other end, at the
+  the F/T sensor can see) or the press is pushed sideways (oblique) while the tactile image
+  does not show the edge running on under the pad (with it, edge_under_pad, the contact is
+  recorded and the track goes on: a pad rolled near one face meets that face mid-edge); (4) at the first corner reverse and jump to the other end, at the
   second stop; the edge segment is fitted through the contacts. sensors selects the haptic
   mode: ts (tactile only), fts (F/T only: the pad stays pitched by fts_tilt_deg so the edge
   touches its trailing border, where an F/T contact is localised) or combined (F/T contacts
@@ -44,6 +46,7 @@ vars:
   tilt: 0.0
   turns: 0
   face_run: 0
+  end_source: no_contact
 outputs: [contacts, edges, corners, scores]
 states:
   first_contact:
@@ -85,7 +88,10 @@ states:
       - step_along_edge: {step_m: $step_m, clearance_m: $depart_m, tilt_deg: $tilt, window: $window, speed_m_s: $move_speed_m_s}
       - guarded_move: {max_travel_m: "$3 * depart_m", speed_m_s: $speed_m_s}
       - {press_to_force: {force_n: $force_n}, if: found}
-      - {record_contact: {evidence: true}, if: "found and 'oblique' not in events"}
+      # a press pushed sideways ends the edge only when the tactile image does not show the
+      # edge running on under the pad (a pad rolled near one face meets it mid-edge too)
+      - {edge_under_pad: {}, if: "found and 'oblique' in events"}
+      - {record_contact: {evidence: true}, if: "found and ('oblique' not in events or 'edge_under_pad' in events)"}
       - {detect_corner: {}, if: "found and sensors != 'fts' and 'face_contact' not in events"}
       - depart: {distance_m: $depart_m}
       # pressing the face beside the edge: turn the pad over the edge its imprint shows
@@ -93,11 +99,12 @@ states:
     set:
       face_run: "face_run + 1 if 'face_contact' in events else 0"
       turns: "turns + 1 if 'turned' in events else turns"
+      end_source: "'oblique' if 'oblique' in events else 'no_contact'"
     transitions:
       - {when: failed, goto: failure}
       - {when: "face_run >= max_face_contacts", goto: failure, reason: "the pad pressed a face, not the edge, max_face_contacts times in a row: it left the edge"}
       - {when: "'stalled' in events", goto: failure, reason: "no progress along the edge"}
-      - {when: "not found or 'oblique' in events", goto: end_of_edge}
+      - {when: "not found or ('oblique' in events and 'edge_under_pad' not in events)", goto: end_of_edge}
       - {when: "'recorded' not in events", goto: failure, reason: "the edge was felt but no sensor localised the contact (tactile sensor above its critical angle?)"}
       - {when: corner, goto: corner}
       - {when: "n_contacts >= max_contacts and partial_ok", goto: finish}
@@ -105,7 +112,7 @@ states:
       - {goto: collect}
   end_of_edge:
     do:
-      - mark_corner: {source: no_contact, extend_m: "$step_m / 2"}
+      - mark_corner: {source: $end_source, extend_m: "$step_m / 2"}
     transitions:
       - {goto: corner}
   corner:

@@ -22,7 +22,7 @@ move in the tool or world frame (move_relative, move_to, move_above, save_pose,
 guarded_move, depart: :mod:`~skills.primitives.movement`); **control** primitives close a
 loop on the sensors or set them up (press_to_force, hold, zero_force_align,
 rotate_about_contact, set_sensors: :mod:`~skills.primitives.control`); **domain**
-primitives build the skill's estimates (record_contact, detect_corner, mark_corner,
+primitives build the skill's estimates (record_contact, detect_corner, edge_under_pad, mark_corner,
 align_to_edge_estimate, step_along_edge, reverse_direction, fit_edge, classify_region:
 :mod:`~skills.primitives.domain`; find_edge's in :mod:`skills.edge_search`). Importing this
 package registers every one of them, in that order; the names below are re-exported so
@@ -115,6 +115,8 @@ from skills.primitives.domain import (
     ClassifyRegionParams,
     DetectCorner,
     DetectCornerParams,
+    EdgeUnderPad,
+    EdgeUnderPadParams,
     FitEdge,
     FitEdgeParams,
     MarkCorner,
@@ -195,6 +197,8 @@ __all__ = [
     "ClassifyRegionParams",
     "DetectCorner",
     "DetectCornerParams",
+    "EdgeUnderPad",
+    "EdgeUnderPadParams",
     "FitEdge",
     "FitEdgeParams",
     "MarkCorner",

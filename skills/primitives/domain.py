@@ -1,7 +1,7 @@
 """Domain primitives: they build the skill's estimates (contacts, corners, edges, regions).
 
-record_contact, detect_corner, mark_corner, align_to_edge_estimate, step_along_edge,
-reverse_direction, fit_edge and classify_region, with what the continuous engine and the
+record_contact, detect_corner, edge_under_pad, mark_corner, align_to_edge_estimate,
+step_along_edge, reverse_direction, fit_edge and classify_region, with what the continuous engine and the
 raw-log replay share (:func:`edge_evidence`, :func:`tactile_corner`). The find_edge skill's
 primitives are in :mod:`skills.edge_search`.
 """
@@ -212,6 +212,48 @@ class DetectCorner(Primitive):
             run.corner_found = True
             run.add_corner(ctx, pt, "ts")
             run.raise_event("corner")
+        return PrimitiveStatus.DONE
+
+
+class EdgeUnderPadParams(DetectCornerParams):
+    model_config = {"title": "edge_under_pad"}
+    min_contacts: int = param(0, description="only once this many edge contacts were recorded", ge=0)
+
+
+@primitive("edge_under_pad", EdgeUnderPadParams, kind="domain", events=("edge_under_pad",))
+class EdgeUnderPad(Primitive):
+    """Does the tactile sensor see the edge run on under the pad now (after a press that
+    stopped ``oblique``, before the pad departs)?
+
+    A press that the object pushes sideways says only that the pressing direction is
+    blocked: at the edge's end the pad's side meets the corner, but a pad rolled close to
+    one face meets that face with its side mid-edge too (the Panda on a box edge tilted
+    20°, its pad 24° off the side face: 7 N across the pad at 3 N along it, the tactile
+    image an edge line along the pad). Raises ``edge_under_pad`` when the current contact
+    is a TS-contact that is edge evidence (:func:`edge_evidence`: a line along the pad,
+    not a face), not cut off by a long side of the array, and whose imprint does not end
+    on the pad (:func:`tactile_corner`, with the travel direction's leading side): then
+    the edge has not ended here, and the press's contact may be recorded. Nothing
+    otherwise (no imprint, a face, a bound, an end on the pad)."""
+
+    def tick(self, ctx: SkillContext, run: SkillRun) -> PrimitiveStatus:
+        s = ctx.haptic.state
+        c, f, pose = s.contact, s.tactile, s.tool_pose
+        if c is None or c.kind is not ContactKind.TS or not isinstance(f, TactileFeatures) or pose is None:
+            return PrimitiveStatus.DONE
+        if len(run.edge_contacts) < self.p.min_contacts or f.contact_type is not ContactType.EDGE:
+            return PrimitiveStatus.DONE
+        spec = ctx.robot.tactile_spec
+        if edge_evidence(c) != "edge" or truncated_side(f, spec) is not None:
+            return PrimitiveStatus.DONE
+        line = run.edge_line()
+        travel = run.direction * (line[1] if line is not None else pose.R[:, 0])
+        lead = 1.0 if float(travel @ pose.R[:, 0]) >= 0 else -1.0
+        if tactile_corner(f, pose, spec, lead, self.p.min_columns, self.p.margin_taxels, self.p.zmp_tol_m,
+                          math.radians(self.p.max_angle_deg)) is not None:
+            return PrimitiveStatus.DONE
+        run.values["oblique_edge_contacts"] = int(run.values.get("oblique_edge_contacts", 0)) + 1
+        run.raise_event("edge_under_pad")
         return PrimitiveStatus.DONE
 
 
@@ -603,6 +645,7 @@ class FitEdge(Primitive):
             types[t] = types.get(t, 0) + 1
         evidence = {"contacts": kinds, "types": types, "bounds": ev.count("bound"), "face_contacts": faces,
                     "beyond_corners": int(run.values.get("beyond_corner_contacts", 0)),
+                    "oblique_contacts": int(run.values.get("oblique_edge_contacts", 0)),
                     "rms_m": rms, "max_rms_m": p.max_rms_m,
                     "corner_sources": list(run.values.get("corner_sources", []))}
         edge = {"start": a.tolist(), "end": b.tolist(), "direction": d.tolist(),

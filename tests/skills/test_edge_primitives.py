@@ -267,3 +267,37 @@ def test_zero_force_align_stops_where_its_force_loop_has_lost_the_arm() -> None:
     for residual, force in ((lambda t: (2e-3, 0.0), lambda t: 3.0), (lambda t: (0.0, 0.0), rising)):
         run, t, calls = align(residual, force)
         assert "align_blocked" not in run.events and "hold" not in calls and t > 0.045
+
+
+# a line along the pad across every column (rows 2-3 of the 6): the edge runs on past both ends
+_RUNNING_KPA = [[0.0] * 14, [0.0] * 14, [40.0] * 14, [38.0] * 14, [0.0] * 14, [0.0] * 14]
+
+
+@pytest.mark.parametrize("image,under", [(_RUNNING_KPA, True), (_ENDING_KPA, False), (None, False)])
+def test_a_sideways_press_ends_the_edge_only_where_the_tactile_image_does_not_run_on(image, under) -> None:
+    """Panda, box edge tilted 20° (bench edge_anywhere seed 0, pose 12): the pad, rolled to
+    24° off the side face, met that face with its side mid-edge — 7 N across the pad at 3 N
+    along it, an ``oblique`` press — and the track took it for the edge's end: a reported
+    edge of 140 mm on a 353 mm edge (a false success). ``edge_under_pad`` tells that press
+    from one at the end: with the edge's line imprint running on past the pad's leading
+    side it raises ``edge_under_pad`` (the press's contact is recorded, the track goes on);
+    a line that ends on the pad (the corner) or no imprint is an end."""
+    from explore.haptic.tactile import features_from_pressure
+    from explore.types import Pose
+    from sim.sensor_files import load_sensor_file
+    from skills.primitives import EdgeUnderPad, EdgeUnderPadParams
+
+    spec = load_sensor_file("wts0614").tactile
+    pose = Pose(np.array([0.07, 0.0, 0.2]))
+    f, c = None, None
+    if image is not None:
+        f = features_from_pressure(1e3 * np.asarray(image), spec)
+        feats = {"tactile": f.as_dict()}
+        c = Contact(0.0, ContactKind.TS, np.array([0.07, 0.0, 0.2]), np.array([0.0, 0.0, 1.0]), 3.0,
+                    np.zeros(2), 0.001, True, feats)
+    state = SimpleNamespace(contact=c, tactile=f, tool_pose=pose)
+    ctx = SimpleNamespace(haptic=SimpleNamespace(state=state), robot=SimpleNamespace(tactile_spec=spec))
+    run, _ = _run([_contact(x, ContactKind.TS) for x in (0.03, 0.05)])   # travel towards +x
+    assert EdgeUnderPad(EdgeUnderPadParams()).tick(ctx, run) is PrimitiveStatus.DONE
+    assert ("edge_under_pad" in run.events) is under
+    assert run.values.get("oblique_edge_contacts", 0) == int(under)
