@@ -64,3 +64,23 @@ def test_a_run_that_never_touched_did_not_run_and_by_plan_says_when_runs_touched
     assert out["by_plan"]["a"]["touched"] == 2 and out["by_plan"]["a"]["first_touch_s_median"] == 23.5
     assert out["not_run"] == 1 and "sim-time limit of 90 s" in out["not_run_details"][0]
     assert out["max_sim_time_s_after_touch"] == 10.0
+
+
+def test_seeds_option_runs_the_bench_on_those_seeds_each_once(monkeypatch, capsys) -> None:
+    """``explore bench safety --seeds 2 0 2`` calls the bench with seeds (2, 0): the order
+    given, a repeat dropped (the JSON's ``seeds`` then says which ran)."""
+    import json
+
+    import bench.safety as safety
+    from explore.app.cli import main
+
+    calls: list[dict] = []
+
+    def fake(**kwargs):
+        calls.append(kwargs)
+        return {"seeds": list(kwargs["seeds"])}
+
+    monkeypatch.setattr(safety, "bench_safety", fake)
+    assert main(["bench", "safety", "--json", "--seeds", "2", "0", "2"]) == 0
+    assert calls and calls[0]["seeds"] == (2, 0)
+    assert json.loads(capsys.readouterr().out)["seeds"] == [2, 0]

@@ -52,6 +52,12 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         if load_sensor_file(args.ft_sensor).force_torque is None:
             raise ConfigError(f"--ft-sensor {args.ft_sensor!r}: the sensor file has no force_torque section")
         kwargs["ft_sensor"] = args.ft_sensor
+    if args.seeds is not None:
+        if args.name != "safety":
+            raise ConfigError(f"--seeds applies to 'explore bench safety', not {args.name!r}")
+        for s in args.seeds:
+            _check_seed(s, "--seeds")
+        kwargs["seeds"] = tuple(dict.fromkeys(args.seeds))  # in the order given, each once
     runs = {"seed": args.seed, "runs": args.runs, "workers": args.workers, "max_sim_time_s": args.max_sim_time}
     if args.name == "replay" and args.max_sim_time is not None:  # replay: the logged run's cap only
         _check_seconds(args.max_sim_time, "--max-sim-time")

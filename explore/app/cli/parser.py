@@ -232,6 +232,8 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
     b.add_argument("--workers", type=int, default=None, help="edge_anywhere: processes (default: one per core)")
     b.add_argument("--max-sim-time", type=float, default=None,
                    help="edge_anywhere, replay, run: sim-time cap of each run, s (default: the plan's limit)")
+    b.add_argument("--seeds", type=int, nargs="+", default=None, metavar="SEED",
+                   help="safety: the seeds each plan runs under each fault (default 0 1 2)")
     b.set_defaults(func=_cmd_bench)
 
 
