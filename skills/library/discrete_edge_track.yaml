@@ -13,8 +13,8 @@ description: >
   edge end on the pad (a corner) or no contact is found within the travel (the only corner
   the F/T sensor can see) or the press is pushed sideways (oblique) while the tactile image
   does not show the edge running on under the pad (with it, edge_under_pad, the contact is
-  recorded and the track goes on: a pad rolled near one face meets that face mid-edge); (4) at the first corner reverse and jump to the other end, at the
-  second stop; the edge segment is fitted through the contacts. sensors selects the haptic
+  recorded and the track goes on: a pad rolled near one face meets that face mid-edge);
+  (4) at the first corner reverse and jump to the other end, at the second stop; the edge segment is fitted through the contacts. sensors selects the haptic
   mode: ts (tactile only), fts (F/T only: the pad stays pitched by fts_tilt_deg so the edge
   touches its trailing border, where an F/T contact is localised) or combined (F/T contacts
   while the tactile sensor is blind above the critical angle, TS once the pad is aligned).
