@@ -188,6 +188,14 @@ def tactile_corner(features: TactileFeatures, pose: Pose, spec: Any, lead_sign: 
     return pose.transform_point(np.array([end.end_x_m, end.y_m, 0.0]))
 
 
+def _leading_side(run: SkillRun, pose: Pose) -> float:
+    """+1 when the pad's +x side leads in the travel direction (``run.direction`` along the
+    edge estimate, else along the pad's x axis), else −1."""
+    line = run.edge_line()
+    travel = run.direction * (line[1] if line is not None else pose.R[:, 0])
+    return 1.0 if float(travel @ pose.R[:, 0]) >= 0 else -1.0
+
+
 @primitive("detect_corner", DetectCornerParams, kind="domain", events=("corner",))
 class DetectCorner(Primitive):
     """Did the tactile image of the last recorded contact show the edge ending on the pad?
@@ -203,10 +211,7 @@ class DetectCorner(Primitive):
             return PrimitiveStatus.DONE
         if run.contact is None or run.contact.kind is not ContactKind.TS:
             return PrimitiveStatus.DONE
-        line = run.edge_line()
-        travel = run.direction * (line[1] if line is not None else pose.R[:, 0])
-        lead = 1.0 if float(travel @ pose.R[:, 0]) >= 0 else -1.0
-        pt = tactile_corner(f, pose, ctx.robot.tactile_spec, lead, self.p.min_columns, self.p.margin_taxels,
+        pt = tactile_corner(f, pose, ctx.robot.tactile_spec, _leading_side(run, pose), self.p.min_columns, self.p.margin_taxels,
                             self.p.zmp_tol_m, math.radians(self.p.max_angle_deg))
         if pt is not None:
             run.corner_found = True
@@ -246,10 +251,7 @@ class EdgeUnderPad(Primitive):
         spec = ctx.robot.tactile_spec
         if edge_evidence(c) != "edge" or truncated_side(f, spec) is not None:
             return PrimitiveStatus.DONE
-        line = run.edge_line()
-        travel = run.direction * (line[1] if line is not None else pose.R[:, 0])
-        lead = 1.0 if float(travel @ pose.R[:, 0]) >= 0 else -1.0
-        if tactile_corner(f, pose, spec, lead, self.p.min_columns, self.p.margin_taxels, self.p.zmp_tol_m,
+        if tactile_corner(f, pose, spec, _leading_side(run, pose), self.p.min_columns, self.p.margin_taxels, self.p.zmp_tol_m,
                           math.radians(self.p.max_angle_deg)) is not None:
             return PrimitiveStatus.DONE
         run.values["oblique_edge_contacts"] = int(run.values.get("oblique_edge_contacts", 0)) + 1
