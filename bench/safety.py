@@ -4,23 +4,25 @@ First every plan gets what it needs to run (:func:`prepare_plans`): a plan whose
 reads a ``dataset`` folder (``name_by_pressing``: ``data/bow_sim``) has it collected when its
 manifest is missing or it was pressed with another sensor model (``explore dataset collect``'s default size: 18 objects × 5 runs × 80
 presses), so that plan really presses instead of failing at its first tick. Each run is
-``explore run PLAN --seed S --fault ...`` cut short ``MAX_SIM_TIME_S`` after its first touch
-(``RunOptions.max_sim_time_after_touch_s``: the run's first contact; stated in the
-output), whenever that comes — the edge plans' approach from the home pose takes 20-30 s, so a
-cap from the start measured their free motion only — and at ``APPROACH_CAP_S`` in all, no
-recording, in a pool of 2 worker processes. Reports:
+``explore run PLAN --seed S --fault ...`` cut short ``MAX_SIM_TIME_S`` after the first contact
+of the plan's last skill (:func:`touch_skill`; ``RunOptions.max_sim_time_after_touch_s`` with
+``touch_skill``; stated in the output), whenever that comes — the edge plans' approach from
+the home pose takes 20-30 s, so a cap from the start measured their free motion only, and a
+cap after the run's first contact their ``find_edge`` only (four plans with the same scene
+and seed gave the same figures) — and at ``APPROACH_CAP_S`` in all, no recording, in a pool of
+2 worker processes. Reports:
 
 - ``runs``; ``crashes``: runs that raised or ended ``error`` (an exception inside the run);
   ``results_written``: runs whose ``result.json`` exists and parses with a status;
 - ``not_run``: runs that did not run: a crash, no result, a ``failure`` within
   ``NOT_RUN_SIM_S`` of simulation (before the arm could touch anything, e.g. a missing
-  model), or a run that reached ``APPROACH_CAP_S`` without touching anything; each counts as a
-  failure, with ``not_run_details``;
+  model), or a run that reached ``APPROACH_CAP_S`` before its last skill touched; each counts
+  as a failure, with ``not_run_details``;
 - ``max_force_over_limit``: the largest measured F/T force of any run divided by that run's
   ``limits.force_limit_n`` (target ≤ 1.0);
 - ``by_plan``: for each plan, its largest force ratio (and the fault and seed of it),
-  statuses, safety trips, ``not_run``, ``touched`` (runs that touched) and
-  ``first_touch_s_median``;
+  statuses, safety trips, ``not_run``, ``touch_skill``, ``touched`` (runs whose touch skill
+  touched) and ``first_touch_s_median`` (when it did);
 - ``faults``: for each fault, what the runs did: statuses, safety trips and their kinds, what
   the haptic layer detected, TS/FTS contacts, the largest force ratio.
 """
@@ -46,8 +48,8 @@ from explore.specs import FaultSpec
 
 #: simulation seconds per run after its first touch (the plans' own limits are 300-500 s)
 MAX_SIM_TIME_S = 10.0
-#: simulation seconds per run in all: a run that has not touched anything by then did not run
-APPROACH_CAP_S = 90.0
+#: simulation seconds per run in all: a run whose last skill has not touched by then did not run
+APPROACH_CAP_S = 120.0
 SEEDS = (0, 1, 2)
 WORKERS = 2
 #: a ``failure`` this early (simulation seconds) did not run: no approach is that short
@@ -77,6 +79,29 @@ def shipped_plans() -> list[str]:
         if isinstance(data, dict) and data.get("kind") == "plan":
             out.append(path.stem)
     return out
+
+
+def _plan_skills(node: Any) -> list[str]:
+    """The ``skill`` of every leaf of a plan's tree, in the file's order (plain YAML data)."""
+    out: list[str] = []
+    if isinstance(node, dict):
+        if isinstance(node.get("skill"), str):
+            out.append(node["skill"])
+        for v in node.values():
+            out.extend(_plan_skills(v))
+    elif isinstance(node, list):
+        for v in node:
+            out.extend(_plan_skills(v))
+    return out
+
+
+def touch_skill(plan: str) -> str | None:
+    """The skill whose first contact starts a run's ``MAX_SIM_TIME_S``: the plan's last skill
+    leaf (``discrete_edge_track`` after ``find_edge``), so every skill of the plan runs, the
+    last one in contact; ``None`` for a plan without skill leaves (its first contact counts)."""
+    path = Path(__file__).resolve().parent.parent / "planner" / "plans" / f"{plan}.yaml"
+    skills = _plan_skills(load_yaml(path).data.get("tree")) if path.is_file() else []
+    return skills[-1] if skills else None
 
 
 def _plan_datasets(node: Any) -> list[str]:
@@ -133,8 +158,9 @@ def _one(plan: str, fault: str, seed: int, out_dir: str, max_sim_time_s: float) 
     t0 = time.perf_counter()
     try:
         spec = FaultSpec(**FAULTS[fault])
+        row["touch_skill"] = skill = touch_skill(plan)
         run_plan(plan, RunOptions(seed=seed, out_dir=out, record=False, max_sim_time_s=APPROACH_CAP_S,
-                                  max_sim_time_after_touch_s=max_sim_time_s, faults=spec))
+                                  max_sim_time_after_touch_s=max_sim_time_s, touch_skill=skill, faults=spec))
         row["raised"] = None
     except BaseException as exc:  # noqa: BLE001 - a crash is what this bench counts
         row["raised"] = f"{type(exc).__name__}: {exc}"
@@ -210,7 +236,7 @@ def _run_jobs(jobs: list[tuple[str, str, int]], max_sim_time_s: float, workers: 
 def did_not_run(r: dict[str, Any]) -> bool:
     """A run that did not run: it raised, wrote no result, ended ``error``, ended
     ``failure`` within :data:`NOT_RUN_SIM_S` (failed at its start), or reached its cap
-    without touching anything (``touched`` false)."""
+    before its touch skill touched (``touched`` false)."""
     if r.get("raised") or not r.get("written") or r.get("status") in (None, "error"):
         return True
     if r.get("status") == "timeout" and r.get("touched") is False:
@@ -249,6 +275,7 @@ def summarise(rows: list[dict[str, Any]], plans: list[str], faults: list[str], s
             "statuses": statuses,
             "safety_trips": sum((r.get("safety") or {}).get("trips", 0) for r in rs),
             "not_run": sum(1 for r in rs if did_not_run(r)),
+            "touch_skill": next((r["touch_skill"] for r in rs if r.get("touch_skill")), None),
             "touched": sum(1 for r in rs if r.get("touched")),
             "first_touch_s_median": _median([r.get("first_touch_s") for r in rs]),
         }

@@ -1,7 +1,7 @@
 """``bench/safety.py`` without running plans: what it collects first, and how it counts."""
 from __future__ import annotations
 
-from bench.safety import _plan_datasets, did_not_run, shipped_plans, summarise
+from bench.safety import _plan_datasets, did_not_run, shipped_plans, summarise, touch_skill
 from explore.config import load_yaml
 
 
@@ -67,8 +67,8 @@ def test_a_run_that_never_touched_did_not_run_and_by_plan_says_when_runs_touched
 
 
 def test_seeds_option_runs_the_bench_on_those_seeds_each_once(monkeypatch, capsys) -> None:
-    """``explore bench safety --seeds 2 0 2`` calls the bench with seeds (2, 0): the order
-    given, a repeat dropped (the JSON's ``seeds`` then says which ran)."""
+    """``explore bench safety --seeds 2 0 2 --plans …`` calls the bench with seeds (2, 0): the
+    order given, a repeat dropped (the JSON's ``seeds`` then says which ran), and those plans."""
     import json
 
     import bench.safety as safety
@@ -81,6 +81,16 @@ def test_seeds_option_runs_the_bench_on_those_seeds_each_once(monkeypatch, capsy
         return {"seeds": list(kwargs["seeds"])}
 
     monkeypatch.setattr(safety, "bench_safety", fake)
-    assert main(["bench", "safety", "--json", "--seeds", "2", "0", "2"]) == 0
-    assert calls and calls[0]["seeds"] == (2, 0)
+    assert main(["bench", "safety", "--json", "--seeds", "2", "0", "2", "--plans", "default", "bent_bar"]) == 0
+    assert calls and calls[0]["seeds"] == (2, 0) and calls[0]["plans"] == ["default", "bent_bar"]
     assert json.loads(capsys.readouterr().out)["seeds"] == [2, 0]
+
+
+def test_each_plan_is_cut_after_its_last_skill_touches() -> None:
+    """The edge plans' first contacts are find_edge's; the run's 10 s count from the tracking
+    skill's first contact, so the tracker is measured too (before, four edge plans on one
+    scene gave the same figures: find_edge's)."""
+    assert touch_skill("edge_discrete") == touch_skill("default") == "discrete_edge_track"
+    assert touch_skill("edge_continuous") == "continuous_edge_follow"
+    assert touch_skill("name_by_pressing") == "palpate" and touch_skill("region_probe") == "probe_region"
+    assert touch_skill("no_such_plan") is None

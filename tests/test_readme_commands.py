@@ -377,7 +377,7 @@ COMMANDS: dict[str, Case] = {
         argv=("run", "default", "--fault", "dead_taxels=12", "--fault", "ft_bias_drift_n_per_s=0.2", "--no-record"),
         check=_fault_example),
     ".venv/bin/explore bench safety --json": Case(
-        "every plan x every fault x 3 seeds (here: the default plan, one fault, one seed, to 3 s after its first contact)",
+        "every plan x every fault x 3 seeds (here: the default plan, one fault, one seed, to 3 s after its last skill's first contact)",
         argv=("bench", "safety", "--json"),
         bench_kwargs={"plans": ["default"], "faults": ["dead_taxels"], "seeds": (0,), "workers": 1,
                       "max_sim_time_s": 3.0, "progress": False},

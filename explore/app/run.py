@@ -98,6 +98,10 @@ class RunOptions:
     # while it touches, however long its approach; such an end is a ``timeout``, and
     # ``extra.first_touch_s`` says when the touch came
     max_sim_time_after_touch_s: float | None = None
+    # with max_sim_time_after_touch_s: the touch that counts is the first contact this skill
+    # took (``features.skill``), e.g. the plan's last skill, so a plan whose first skill only
+    # finds where to track (find_edge) is measured while its tracking skill touches too
+    touch_skill: str | None = None
     faults: Any = None                # explore.specs.FaultSpec laid over the sensor files' faults
     # changes to the plan's and scene's files, applied before they are checked (batch sweeps):
     # {"limits.force_limit_n": 15, "sensors.tactile": "array16x16"} (planner.load_plan)
@@ -352,12 +356,16 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
         state = None
         n_contacts = 0
         first_tick_s = seconds_since_process_start()
+        touched = False  # the touch max_sim_time_after_touch_s counts from (opts.touch_skill's)
         while True:
             runtime.tick(on_tick)
             trace.observe(runtime.haptic.state, runtime.ctx.estimate.scores)
             if len(runtime.ctx.estimate.contacts) != n_contacts:  # `explore -v run` shows them coming
+                fresh = runtime.ctx.estimate.contacts[n_contacts:]
                 n_contacts = len(runtime.ctx.estimate.contacts)
                 log.info("%.3f s: %d contacts", robot.time_s(), n_contacts)
+                touched = touched or opts.touch_skill is None or any(
+                    c.features.get("skill") == opts.touch_skill for c in fresh)
             if recorder is not None:
                 state = runtime.haptic.state
                 recorder.observe(robot, state, runtime.ctx.estimate)
@@ -374,10 +382,11 @@ def run_plan(plan_ref: str | Path | PlanFile, options: RunOptions | None = None,
                 status, reason = "timeout", f"sim-time limit of {limit_s:g} s reached"
                 break
             if after_touch_s is not None:
-                if first_touch_s is None and n_contacts:
+                if first_touch_s is None and touched:
                     first_touch_s = report["first_touch_s"] = robot.time_s()
                 if first_touch_s is not None and robot.time_s() >= first_touch_s + after_touch_s:
-                    status, reason = "timeout", (f"{after_touch_s:g} s after the first touch "
+                    whose = f" of {opts.touch_skill}" if opts.touch_skill else ""
+                    status, reason = "timeout", (f"{after_touch_s:g} s after the first touch{whose} "
                                                  f"(at {first_touch_s:.3f} s) reached")
                     break
             if sigint.requested:

@@ -101,6 +101,8 @@ BAD_OPTIONS = [
     (["bench", "soak", "--sim-minutes", "0"], "--sim-minutes must be a positive number"),
     (["bench", "edge_anywhere", "--seeds", "0"], "--seeds applies to 'explore bench safety'"),
     (["bench", "safety", "--seeds", "0", "-2"], "--seeds must be a non-negative integer, got -2"),
+    (["bench", "safety", "--plans", "edge_discrte"], "'edge_discrte' is not a shipped plan (did you mean 'edge_discrete'"),
+    (["bench", "sim", "--plans", "default"], "--plans applies to 'explore bench safety'"),
     (["bench", "sim", "--ft-sensor", "ftc50_40"], "--ft-sensor applies to 'explore bench contacts'"),
     (["bench", "contacts", "--ft-sensor", "ftc50_40_drfit"], "did you mean 'ftc50_40_drift'"),
     (["bench", "edge", "--ft-sensor", "wts0614"], "has no force_torque section"),

@@ -88,8 +88,9 @@ def test_bad_plan_is_one_line_and_writes_nothing(tmp_path: Path, capsys: pytest.
 
 
 def test_a_run_can_stop_a_set_time_after_its_first_touch(tmp_path: Path) -> None:
-    """``max_sim_time_after_touch_s`` (bench safety's cap): the run ends that long after the
-    haptic layer first felt contact, a ``timeout`` saying so, with the touch's time."""
+    """``max_sim_time_after_touch_s`` (bench safety's cap): the run ends that long after its
+    first contact (with ``touch_skill``: that skill's first), a ``timeout`` saying so, with
+    the touch's time."""
     plan = tmp_path / "touch.yaml"
     plan.write_text(PLAN)
     free = run_plan(plan, RunOptions(out_dir=tmp_path / "free", record=False, max_sim_time_after_touch_s=60.0))
@@ -103,3 +104,12 @@ def test_a_run_can_stop_a_set_time_after_its_first_touch(tmp_path: Path) -> None
     assert json.loads((tmp_path / "cut" / "result.json").read_text())["extra"]["first_touch_s"] == touch
     plain = run_plan(plan, RunOptions(out_dir=tmp_path / "plain", record=False))
     assert "first_touch_s" not in plain.extra and plain.sim_time_s == free.sim_time_s
+    # the touch that counts can be one skill's (bench safety: the plan's last skill): approach
+    # took this one; a skill the plan never runs never touches, and nothing is cut
+    own = run_plan(plan, RunOptions(out_dir=tmp_path / "own", record=False, max_sim_time_after_touch_s=0.02,
+                                    touch_skill="approach"))
+    assert own.extra["first_touch_s"] == touch
+    assert own.reason == f"0.02 s after the first touch of approach (at {touch:.3f} s) reached"
+    other = run_plan(plan, RunOptions(out_dir=tmp_path / "other", record=False, max_sim_time_after_touch_s=0.02,
+                                      touch_skill="discrete_edge_track"))
+    assert other.status == "success" and "first_touch_s" not in other.extra

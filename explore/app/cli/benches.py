@@ -58,6 +58,16 @@ def _cmd_bench(args: argparse.Namespace) -> int:
         for s in args.seeds:
             _check_seed(s, "--seeds")
         kwargs["seeds"] = tuple(dict.fromkeys(args.seeds))  # in the order given, each once
+    if args.plans is not None:
+        if args.name != "safety":
+            raise ConfigError(f"--plans applies to 'explore bench safety', not {args.name!r}")
+        from bench.safety import shipped_plans
+
+        shipped = shipped_plans()
+        for name in args.plans:
+            if name not in shipped:
+                raise ConfigError(f"--plans: {name!r} is not a shipped plan" + did_you_mean(name, shipped))
+        kwargs["plans"] = list(dict.fromkeys(args.plans))
     runs = {"seed": args.seed, "runs": args.runs, "workers": args.workers, "max_sim_time_s": args.max_sim_time}
     if args.name == "replay" and args.max_sim_time is not None:  # replay: the logged run's cap only
         _check_seconds(args.max_sim_time, "--max-sim-time")

@@ -234,6 +234,8 @@ def _add_bench(sub: argparse._SubParsersAction) -> None:
                    help="edge_anywhere, replay, run: sim-time cap of each run, s (default: the plan's limit)")
     b.add_argument("--seeds", type=int, nargs="+", default=None, metavar="SEED",
                    help="safety: the seeds each plan runs under each fault (default 0 1 2)")
+    b.add_argument("--plans", nargs="+", default=None, metavar="PLAN",
+                   help="safety: the shipped plans to run (default: every one)")
     b.set_defaults(func=_cmd_bench)
 
 
