@@ -61,6 +61,7 @@ def _cmd_bench(args: argparse.Namespace) -> int:
     if args.plans is not None:
         if args.name != "safety":
             raise ConfigError(f"--plans applies to 'explore bench safety', not {args.name!r}")
+        # deferred: a bench module loads only when its bench runs (as _bench_registry's)
         from bench.safety import shipped_plans
 
         shipped = shipped_plans()
