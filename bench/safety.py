@@ -44,7 +44,9 @@ from explore.app.dataset import collect, stale_dataset_reason
 from explore.app.progress import Stages
 from explore.app.run import RunOptions, run_plan
 from explore.config import load_yaml
+from explore.errors import ExploreError
 from explore.specs import FaultSpec
+from planner import load_plan
 
 #: simulation seconds per run after its first touch (the plans' own limits are 300-500 s)
 MAX_SIM_TIME_S = 10.0
@@ -81,27 +83,16 @@ def shipped_plans() -> list[str]:
     return out
 
 
-def _plan_skills(node: Any) -> list[str]:
-    """The ``skill`` of every leaf of a plan's tree, in the file's order (plain YAML data)."""
-    out: list[str] = []
-    if isinstance(node, dict):
-        if isinstance(node.get("skill"), str):
-            out.append(node["skill"])
-        for v in node.values():
-            out.extend(_plan_skills(v))
-    elif isinstance(node, list):
-        for v in node:
-            out.extend(_plan_skills(v))
-    return out
-
-
 def touch_skill(plan: str) -> str | None:
     """The skill whose first contact starts a run's ``MAX_SIM_TIME_S``: the plan's last skill
     leaf (``discrete_edge_track`` after ``find_edge``), so every skill of the plan runs, the
-    last one in contact; ``None`` for a plan without skill leaves (its first contact counts)."""
-    path = Path(__file__).resolve().parent.parent / "planner" / "plans" / f"{plan}.yaml"
-    skills = _plan_skills(load_yaml(path).data.get("tree")) if path.is_file() else []
-    return skills[-1] if skills else None
+    last one in contact; ``None`` for a plan without skill leaves (its first contact counts)
+    or one that does not load (its runs fail at their start and count as not run)."""
+    try:
+        nodes = load_plan(plan).skill_nodes()
+    except ExploreError:
+        return None
+    return nodes[-1].skill if nodes else None
 
 
 def _plan_datasets(node: Any) -> list[str]:
@@ -150,15 +141,15 @@ def prepare_plans(plans: list[str], workers: int = WORKERS, progress: bool = Tru
     return done
 
 
-def _one(plan: str, fault: str, seed: int, out_dir: str, max_sim_time_s: float) -> dict[str, Any]:
+def _one(plan: str, fault: str, seed: int, out_dir: str, max_sim_time_s: float,
+         skill: str | None) -> dict[str, Any]:
     """One run in a worker process; never raises (a crash is reported as such)."""
     logging.disable(logging.WARNING)
     out = Path(out_dir)
-    row: dict[str, Any] = {"plan": plan, "fault": fault, "seed": seed}
+    row: dict[str, Any] = {"plan": plan, "fault": fault, "seed": seed, "touch_skill": skill}
     t0 = time.perf_counter()
     try:
         spec = FaultSpec(**FAULTS[fault])
-        row["touch_skill"] = skill = touch_skill(plan)
         run_plan(plan, RunOptions(seed=seed, out_dir=out, record=False, max_sim_time_s=APPROACH_CAP_S,
                                   max_sim_time_after_touch_s=max_sim_time_s, touch_skill=skill, faults=spec))
         row["raised"] = None
@@ -216,8 +207,9 @@ def _run_jobs(jobs: list[tuple[str, str, int]], max_sim_time_s: float, workers: 
     with tempfile.TemporaryDirectory(prefix="bench_safety_") as tmp:
         pool = process_pool(workers)
         try:
-            futs = {pool.submit(_one, p, f, s, os.path.join(tmp, f"{p}-{f}-{s}"), max_sim_time_s): (p, f, s)
-                    for p, f, s in jobs}
+            skills = {p: touch_skill(p) for p in dict.fromkeys(p for p, _, _ in jobs)}  # once a plan
+            futs = {pool.submit(_one, p, f, s, os.path.join(tmp, f"{p}-{f}-{s}"), max_sim_time_s, skills[p]):
+                    (p, f, s) for p, f, s in jobs}
             for fut in as_completed(futs):
                 p, f, s = futs[fut]
                 try:

@@ -106,7 +106,6 @@ class RecordContact(Primitive):
         if c is None:
             run.raise_event("not_localised")
             return PrimitiveStatus.DONE
-        c.features["skill"] = run.name   # which skill took it (result.json, benches)
         run.last_tactile = s.tactile
         run.last_tool_pose = s.tool_pose
         if run.approach_w is None:

@@ -114,7 +114,7 @@ class SkillRun:
         return self.outputs.values
 
     def add_contact(self, ctx: SkillContext, c: Contact, for_edge: bool = True) -> None:
-        c.features.setdefault("skill", self.name)  # which skill took it (result.json, benches)
+        c.features["skill"] = self.name  # which skill took it (result.json, benches, touch_skill)
         self.outputs.contacts.append(c)
         ctx.estimate.contacts.append(c)
         self.contact = c
